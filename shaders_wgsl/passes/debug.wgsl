@@ -1,0 +1,71 @@
+// Debug views: one G-buffer target, depth or HDR buffer shown as an image,
+// like the original's RenderDoc captures.
+// Bindings (wgpu_cars/passes/debug.py): u_frame; t_depth, [t_input].
+
+#include "common/math.wgsl"
+#include "common/fullscreen.wgsl"
+#include "common/camera.wgsl"
+#include "common/tonemap.wgsl"
+
+override VIEW: u32 = 0u;
+
+// A compact rainbow (Turbo-like) ramp for false colour, t in [0, 1].
+fn false_colour(t_in: f32) -> vec3f {
+    let t = clamp(t_in, 0.0, 1.0);
+    let r = clamp(1.5 - abs(4.0 * t - 3.0), 0.0, 1.0);
+    let g = clamp(1.5 - abs(4.0 * t - 2.0), 0.0, 1.0);
+    let b = clamp(1.5 - abs(4.0 * t - 1.0), 0.0, 1.0);
+    return vec3f(r, g, b);
+}
+
+@fragment
+fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
+    let px = vec2i(in.position.xy);
+    let depth = textureLoad(t_depth, px, 0);
+    let geometry = depth > 0.0;
+#if INPUT
+    let v = textureLoad(t_input, px, 0);
+#else
+    // a `var`, not a `let`: naga's override processing (wgpu 0.32) rejects this
+    // pipeline when a constant `let` reaches the switch below
+    var v = vec4f(0.0);
+#endif
+    var c = vec3f(0.0);
+    switch VIEW {
+        case 0u: { // normal: n * 0.5 + 0.5
+            c = select(vec3f(0.0), v.xyz * 0.5 + 0.5, geometry);
+        }
+        case 1u: { // albedo (stored linear, shown sRGB-encoded)
+            c = select(vec3f(0.0), encode_srgb(v.rgb), geometry);
+        }
+        case 2u: { // ARM: R = AO, G = roughness, B = metallic
+            c = select(vec3f(0.0), v.rgb, geometry);
+        }
+        case 3u: { // emissive, Reinhard-mapped
+            c = encode_srgb(tonemap_reinhard(v.rgb));
+        }
+        case 4u: { // depth: log of view distance between near and far
+            let ld = linear_depth(depth);
+            let t = log(ld / u_frame.clip.x) / log(u_frame.clip.y / u_frame.clip.x);
+            c = select(vec3f(0.0), vec3f(1.0 - t), geometry);
+        }
+        case 5u: { // world position, scaled by the scene radius into [0, 1]
+            let w = rel_position(in.position.xy * u_frame.viewport.zw, depth) + u_frame.camera_pos.xyz;
+            c = select(vec3f(0.0), clamp(w / (2.0 * u_frame.clip.w) + 0.5, vec3f(0.0), vec3f(1.0)), geometry);
+        }
+        case 6u: { // HDR colour, Reinhard-mapped (lighting_direct)
+            c = encode_srgb(tonemap_reinhard(v.rgb));
+        }
+        case 7u: { // HDR luminance, false colour over 1e-3 .. 1e3 (log10)
+            let l = luminance(v.rgb);
+            c = false_colour((log(max(l, 1e-6)) / log(10.0) + 3.0) / 6.0);
+        }
+        case 8u: { // lights per tile, false colour up to 32
+            c = select(vec3f(0.0), false_colour(v.r / 32.0), geometry);
+        }
+        default: { // a single-channel buffer in R
+            c = vec3f(v.r);
+        }
+    }
+    return vec4f(c, 1.0);
+}

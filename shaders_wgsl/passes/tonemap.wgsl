@@ -1,0 +1,22 @@
+// Tone mapping and display encoding: linear HDR in, display-encoded rgba8 out.
+// The one place where display encoding happens (the target is rgba8unorm,
+// not an sRGB format, so nothing encodes twice).
+// Bindings (wgpu_cars/passes/tonemap.py): u_tonemap, t_hdr, [t_bloom, smp_linear].
+
+#include "common/math.wgsl"
+#include "common/fullscreen.wgsl"
+#include "common/tonemap.wgsl"
+
+override OPERATOR: u32 = 2u; // TONEMAP_* in common/tonemap.wgsl
+override ENCODING: u32 = 0u; // 0 sRGB curve, 1 pow(1/2.2)
+
+@fragment
+fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
+    var c = sanitize_hdr(textureLoad(t_hdr, vec2i(in.position.xy), 0).rgb);
+#if BLOOM
+    // the original adds the blurred bright image to the HDR colour before tone mapping
+    c += sanitize_hdr(textureSampleLevel(t_bloom, smp_linear, in.uv, 0.0).rgb) * u_tonemap.params.y;
+#endif
+    let mapped = tonemap(OPERATOR, c * u_tonemap.params.x);
+    return vec4f(encode_display(ENCODING, mapped), 1.0);
+}

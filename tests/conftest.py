@@ -1,0 +1,82 @@
+"""Shared fixtures: a GPU fixture that skips cleanly, and reference-image checks.
+
+Reference images live in tests/refs/. A mismatch writes the rendered image and
+a diff image to tests/_failures/. Regenerate references with
+``pytest --regen-refs`` (then look at them before committing).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REFS = Path(__file__).parent / "refs"
+FAILURES = Path(__file__).parent / "_failures"
+
+
+def pytest_addoption(parser):
+    parser.addoption("--regen-refs", action="store_true", help="rewrite reference images instead of comparing")
+
+
+@pytest.fixture(scope="session")
+def gpu():
+    from wgpu_cars.gpu.device import NoAdapterError, get_gpu
+
+    try:
+        return get_gpu()
+    except NoAdapterError as exc:
+        pytest.skip(f"no wgpu adapter: {str(exc).splitlines()[0]}")
+
+
+@pytest.fixture
+def renderer_factory(gpu):
+    from wgpu_cars.renderer import Renderer
+
+    def make(size=(64, 64), settings=None):
+        return Renderer(size=size, settings=settings, gpu=gpu)
+
+    return make
+
+
+@pytest.fixture
+def regen(request):
+    return request.config.getoption("--regen-refs")
+
+
+def _save(path: Path, img: np.ndarray):
+    import imageio.v3 as iio
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    a = img if img.dtype == np.uint8 else np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8)
+    iio.imwrite(path, a)
+
+
+@pytest.fixture
+def reference_image(regen):
+    """``check(name, img_uint8, max_mean=..., max_pixel=...)`` against tests/refs/name.png."""
+    import imageio.v3 as iio
+
+    def check(name: str, img: np.ndarray, max_mean: float = 1.5, max_pixel_fraction: float = 0.01, pixel_tol: int = 24):
+        ref_path = REFS / f"{name}.png"
+        if regen or not ref_path.exists():
+            if not regen and os.environ.get("CI"):
+                pytest.fail(f"missing reference image {ref_path}; run pytest --regen-refs and commit it")
+            _save(ref_path, img[:, :, :3])
+            return
+        ref = iio.imread(ref_path)[:, :, :3].astype(np.int16)
+        got = img[:, :, :3].astype(np.int16)
+        assert ref.shape == got.shape, f"{name}: shape {got.shape} != reference {ref.shape}"
+        diff = np.abs(ref - got)
+        mean = float(diff.mean())
+        frac = float((diff.max(axis=2) > pixel_tol).mean())
+        if mean > max_mean or frac > max_pixel_fraction:
+            _save(FAILURES / f"{name}.png", img[:, :, :3])
+            _save(FAILURES / f"{name}.diff.png", np.clip(diff * 4, 0, 255).astype(np.uint8))
+            pytest.fail(f"{name}: mean abs diff {mean:.2f} (max {max_mean}), {frac:.3%} pixels off by > {pixel_tol} "
+                        f"(max {max_pixel_fraction:.1%}); see {FAILURES}/{name}.png and .diff.png; "
+                        f"if the change is intended, rerun with --regen-refs")
+
+    return check

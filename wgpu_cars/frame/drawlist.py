@@ -1,0 +1,108 @@
+"""Draw lists: frustum culling and instance selection, in vectorised numpy.
+
+For every scene object (a model plus K instance transforms) the visible
+instances are selected against a frustum, made camera-relative in float64,
+and packed as float32 column-major matrices into one instance array. Each
+object then becomes one ``draw_indexed`` per sub-mesh, whatever K is. The
+same function serves the camera and every shadow view.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..scene.camera import Frustum
+
+
+@dataclass
+class Batch:
+    object_index: int
+    model: object
+    first_instance: int
+    instance_count: int
+
+
+@dataclass
+class DrawList:
+    instances: np.ndarray  # (N,16) float32, column-major camera-relative model matrices
+    batches: list = field(default_factory=list)
+    instances_total: int = 0
+    instances_culled: int = 0
+    triangles: int = 0
+
+    @property
+    def instances_drawn(self) -> int:
+        return int(sum(b.instance_count for b in self.batches))
+
+    @property
+    def draws(self) -> int:
+        return int(sum(len(b.model.submeshes) for b in self.batches if b.instance_count))
+
+    def stats(self) -> dict:
+        return {
+            "draws": self.draws,
+            "instances_drawn": self.instances_drawn,
+            "instances_culled": int(self.instances_culled),
+            "triangles_submitted": int(self.triangles),
+        }
+
+
+def relative_matrices(transforms: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    rel = np.array(transforms, dtype=np.float64, copy=True)
+    rel[:, :3, 3] -= origin
+    return rel
+
+
+def pack_columns(mats: np.ndarray) -> np.ndarray:
+    """(K,4,4) math-convention matrices -> (K,16) float32 in WGSL column order."""
+    return np.ascontiguousarray(np.swapaxes(mats, 1, 2).reshape(len(mats), 16), dtype=np.float32)
+
+
+def build(objects, origin, frustum: Frustum | None, only_casters: bool = False, extra_planes=None) -> DrawList:
+    """Select visible instances of ``objects`` against ``frustum`` (None: keep all).
+
+    ``frustum`` is expressed in camera-relative coordinates (world minus
+    ``origin``), like the matrices this returns.
+    """
+    origin = np.asarray(origin, dtype=np.float64)
+    chunks = []
+    batches = []
+    total = culled = tris = 0
+    first = 0
+    for i, obj in enumerate(objects):
+        if only_casters and not obj.cast_shadows:
+            continue
+        k = len(obj.transforms)
+        total += k
+        rel = relative_matrices(obj.transforms, origin)
+        if frustum is not None:
+            lo, hi = obj.model.aabb
+            mask = frustum.visible(lo, hi, rel)
+            if extra_planes is not None:
+                mask &= Frustum(extra_planes).visible(lo, hi, rel)
+            rel = rel[mask]
+        n = len(rel)
+        culled += k - n
+        if n == 0:
+            continue
+        chunks.append(pack_columns(rel))
+        batches.append(Batch(i, obj.model, first, n))
+        first += n
+        tris += n * obj.model.triangle_count
+    inst = np.concatenate(chunks) if chunks else np.zeros((0, 16), np.float32)
+    return DrawList(inst, batches, total, culled, tris)
+
+
+def brute_force_visible(lo, hi, matrices, vp) -> int:
+    """Reference count for tests: an instance is outside when all 8 AABB corners are outside one plane."""
+    planes = Frustum.from_matrix(vp).planes
+    corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    count = 0
+    for m in matrices:
+        w = corners @ m.T  # (8,4)
+        d = w[:, :3] @ planes[:, :3].T + planes[:, 3]  # (8,6)
+        if not np.any(np.all(d < 0, axis=0)):
+            count += 1
+    return count

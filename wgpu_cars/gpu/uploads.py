@@ -1,0 +1,291 @@
+"""GPU resources for scene data, created once and reused while the data is unchanged.
+
+* :class:`TextureCache`: one GPU texture per (image, colour space), mips on the GPU.
+* :class:`ModelCache`: vertex/index buffers per model, a bind group per material.
+* :class:`StreamBuffer`: a buffer rewritten each frame (instances, lights), grown by doubling.
+* :class:`BindGroupCache`: bind groups keyed by the identity of what they bind.
+* :class:`TexturePool`: the frame graph's transient targets, reused across frames.
+
+Counters (``created``) let tests assert that a second identical frame creates
+nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import wgpu
+
+from . import bindings as B
+from . import textures as T
+from .pipelines import freeze
+from .uniforms import Struct
+from ..scene.material import SRGB_SLOTS, SLOTS
+
+MATERIAL = Struct(
+    "Material",
+    [
+        ("base_color", "vec4f"),  # linear RGBA factor
+        ("emissive", "vec4f"),  # rgb = emissive * emissive_strength
+        ("params", "vec4f"),  # roughness, metallic, ao, normal_scale
+        ("alpha", "vec4f"),  # mode (0 opaque, 1 mask, 2 dither), cutoff, opacity, 0
+        ("uv_transform", "vec4f"),  # scale.xy, offset.xy
+        ("flags", "vec4u"),  # x: MAP_FLAGS bits of the maps present (also the MAPS pipeline constant), y, z, w: 0
+    ],
+)
+
+MATERIAL_GROUP = B.BindGroupSpec(
+    "material",
+    [B.uniform("u_material", MATERIAL, B.FS)]
+    + [B.texture(f"t_{slot}") for slot in SLOTS]
+    + [B.sampler("smp_material")],
+)
+
+VERTEX_LAYOUT = freeze(
+    {
+        "array_stride": 56,
+        "step_mode": "vertex",
+        "attributes": [
+            {"format": "float32x3", "offset": 0, "shader_location": 0},
+            {"format": "float32x3", "offset": 12, "shader_location": 1},
+            {"format": "float32x2", "offset": 24, "shader_location": 2},
+            {"format": "float32x3", "offset": 32, "shader_location": 3},
+            {"format": "float32x3", "offset": 44, "shader_location": 4},
+        ],
+    }
+)
+INSTANCE_LAYOUT = freeze(
+    {
+        "array_stride": 64,
+        "step_mode": "instance",
+        "attributes": [{"format": "float32x4", "offset": 16 * i, "shader_location": 5 + i} for i in range(4)],
+    }
+)
+ALPHA_MODE_INDEX = {"opaque": 0.0, "mask": 1.0, "dither": 2.0}
+# bits of Material.flags.x, mirrored by the HAS_* constants in passes/gbuffer.wgsl
+MAP_FLAGS = {"base_color": 1, "normal": 2, "emissive": 4, "metallic": 8, "roughness": 16, "ao": 32}
+PACKED_ARM = 64
+
+# neutral 1x1 defaults per slot (see scene/material.py)
+_DEFAULTS = {
+    "base_color": (255, 255, 255, 255),
+    "normal": (128, 128, 255, 255),
+    "emissive": (255, 255, 255, 255),
+    "metallic": (255, 255, 255, 255),
+    "roughness": (255, 255, 255, 255),
+    "ao": (255, 255, 255, 255),
+}
+
+
+class TextureCache:
+    def __init__(self, device, max_size: int):
+        self.device = device
+        self.max_size = max_size
+        self._tex: dict = {}
+        self.created = 0
+
+    def get(self, key: str, image: np.ndarray, srgb: bool):
+        k = (key, srgb)
+        tex = self._tex.get(k)
+        if tex is None:
+            fmt = "rgba8unorm-srgb" if srgb else "rgba8unorm"
+            tex = T.upload(self.device, image, fmt, mips=max(image.shape[:2]) > 1, label=key, limit=self.max_size)
+            self._tex[k] = tex
+            self.created += 1
+        return tex
+
+    def default(self, slot: str):
+        px = np.array(_DEFAULTS[slot], np.uint8).reshape(1, 1, 4)
+        return self.get(f"default:{slot}", px, slot in SRGB_SLOTS)
+
+
+@dataclass
+class SubMeshGPU:
+    first_index: int
+    index_count: int
+    base_vertex: int
+    material: int
+
+
+@dataclass
+class ModelGPU:
+    vertex_buffer: object
+    index_buffer: object
+    submeshes: list
+    material_groups: list
+    material_features: list  # per material: (MAPS bits, ALPHA_MODE), the G-buffer pipeline constants
+    material_emits: list
+
+
+class ModelCache:
+    def __init__(self, device, textures: TextureCache, anisotropy: int = 1):
+        self.device = device
+        self.anisotropy = anisotropy
+        self.textures = textures
+        self._models: dict = {}
+        self.created = 0
+
+    def get(self, model) -> ModelGPU:
+        gm = self._models.get(model.uid)
+        if gm is None:
+            gm = self._upload(model)
+            self._models[model.uid] = gm
+            self.created += 1
+        return gm
+
+    def _upload(self, model) -> ModelGPU:
+        dev = self.device
+        verts, idx, subs = [], [], []
+        vbase = ibase = 0
+        for sm in model.submeshes:
+            m = sm.mesh
+            verts.append(m.interleaved())
+            idx.append(m.indices.reshape(-1))
+            subs.append(SubMeshGPU(ibase, m.indices.size, vbase, sm.material))
+            vbase += m.vertex_count
+            ibase += m.indices.size
+        vdata = np.concatenate(verts) if verts else np.zeros((1, 14), np.float32)
+        idata = np.concatenate(idx).astype(np.uint32) if idx else np.zeros(3, np.uint32)
+        vbuf = dev.create_buffer_with_data(label=f"{model.name}:vertices", data=vdata.tobytes(), usage=wgpu.BufferUsage.VERTEX)
+        ibuf = dev.create_buffer_with_data(label=f"{model.name}:indices", data=idata.tobytes(), usage=wgpu.BufferUsage.INDEX)
+        groups, features, emits = [], [], []
+        for mi, mat in enumerate(model.materials):
+            group, maps = self._material_group(model, mi, mat)
+            groups.append(group)
+            features.append((maps, int(ALPHA_MODE_INDEX[mat.alpha_mode])))
+            emits.append(mat.emits)
+        return ModelGPU(vbuf, ibuf, subs, groups, features, emits)
+
+    def _material_group(self, model, index, mat):
+        dev = self.device
+        views = {}
+        flags = 0
+        for slot in SLOTS:
+            ref = mat.textures.get(slot)
+            if ref is None:
+                tex = self.textures.default(slot)
+            else:
+                tex = self.textures.get(ref.key, ref.image, slot in SRGB_SLOTS)
+                flags |= MAP_FLAGS[slot]
+            views[f"t_{slot}"] = tex.create_view()
+        arm = [mat.textures.get(s) for s in ("ao", "roughness", "metallic")]
+        if all(arm) and [r.channel for r in arm] == [0, 1, 2] and len({r.key for r in arm}) == 1:
+            flags |= PACKED_ARM
+        data = MATERIAL.pack(
+            base_color=mat.base_color,
+            emissive=(*(np.asarray(mat.emissive) * mat.emissive_strength), 0.0),
+            params=(mat.roughness, mat.metallic, mat.ao, mat.normal_scale),
+            alpha=(ALPHA_MODE_INDEX[mat.alpha_mode], mat.alpha_cutoff, mat.opacity, 0.0),
+            uv_transform=(*mat.uv_scale, *mat.uv_offset),
+            flags=(flags, 0, 0, 0),
+        )
+        ubuf = dev.create_buffer_with_data(label=f"{model.name}:{mat.name}", data=data, usage=wgpu.BufferUsage.UNIFORM)
+        views["u_material"] = ubuf
+        views["smp_material"] = T.repeat_sampler(dev, anisotropy=self.anisotropy)
+        return MATERIAL_GROUP.create(dev, views), flags
+
+
+class StreamBuffer:
+    """A buffer whose content is rewritten every frame; reallocated only when it must grow."""
+
+    def __init__(self, device, usage, label: str, min_size: int = 256):
+        self.device = device
+        self.usage = usage | wgpu.BufferUsage.COPY_DST
+        self.label = label
+        self.buffer = None
+        self.min_size = min_size
+        self.created = 0
+
+    def write(self, data: bytes | np.ndarray) -> object:
+        raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
+        need = max(len(raw), self.min_size)
+        need = (need + 15) // 16 * 16
+        if self.buffer is None or self.buffer.size < need:
+            size = max(need, 2 * (self.buffer.size if self.buffer is not None else 0))
+            if self.buffer is not None:
+                self.buffer.destroy()
+            self.buffer = self.device.create_buffer(label=self.label, size=size, usage=self.usage)
+            self.created += 1
+        if raw:
+            pad = (-len(raw)) % 4
+            self.device.queue.write_buffer(self.buffer, 0, raw + b"\0" * pad)
+        return self.buffer
+
+
+class BindGroupCache:
+    """Bind groups keyed by the identity of their resources; textures get default views."""
+
+    def __init__(self, device):
+        self.device = device
+        self._groups: dict = {}
+        self._views: dict = {}
+        self.created = 0
+
+    def view(self, tex, **kw):
+        k = (id(tex), tuple(sorted(kw.items())))
+        v = self._views.get(k)
+        if v is None:
+            v = (tex, tex.create_view(**kw))
+            self._views[k] = v
+        return v[1]
+
+    def get(self, spec: B.BindGroupSpec, resources: dict):
+        key = (spec.key, tuple((n, id(r)) for n, r in sorted(resources.items())))
+        hit = self._groups.get(key)
+        if hit is None:
+            res = {n: (self.view(r) if isinstance(r, wgpu.GPUTexture) else r) for n, r in resources.items()}
+            hit = (spec.create(self.device, res), tuple(resources.values()))  # keep referents alive
+            self._groups[key] = hit
+            self.created += 1
+        return hit[0]
+
+    def clear(self):
+        self._groups.clear()
+        self._views.clear()
+
+
+class TexturePool:
+    """Physical textures for the frame graph's transient slots, keyed by description and size."""
+
+    def __init__(self, device):
+        self.device = device
+        self._free: dict = {}
+        self.created = 0
+
+    def acquire(self, descs: dict, render_size) -> dict:
+        """``{slot id: TextureDesc}`` -> ``{slot id: GPUTexture}``, reusing last frame's textures."""
+        taken: dict = {}
+        used: dict = {}
+        for sid, desc in sorted(descs.items()):
+            w, h = desc.extent(render_size)
+            key = (desc, w, h)
+            lst = self._free.setdefault(key, [])
+            n = used.get(key, 0)
+            if n >= len(lst):
+                usage = wgpu.TextureUsage.COPY_SRC
+                if "render" in desc.usage:
+                    usage |= wgpu.TextureUsage.RENDER_ATTACHMENT
+                if "sampled" in desc.usage:
+                    usage |= wgpu.TextureUsage.TEXTURE_BINDING
+                if "storage" in desc.usage:
+                    usage |= wgpu.TextureUsage.STORAGE_BINDING
+                lst.append(T.create(self.device, (w, h), desc.format, usage, mips=desc.mips, layers=desc.layers, label=f"transient{sid}:{desc.format}"))
+                self.created += 1
+            taken[sid] = lst[n]
+            used[key] = n + 1
+        return taken
+
+    def clear(self) -> int:
+        """Destroy every pooled texture (after a resize); returns how many."""
+        dropped = 0
+        for lst in self._free.values():
+            for t in lst:
+                t.destroy()
+                dropped += 1
+        self._free.clear()
+        return dropped
+
+    @property
+    def count(self) -> int:
+        return sum(len(v) for v in self._free.values())

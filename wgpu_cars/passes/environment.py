@@ -1,0 +1,69 @@
+"""The environment cubemap: equirect -> cube on the GPU (compute), or 6 faces uploaded.
+
+This runs once per environment and size, at load time, not per frame; the
+result is cached by the environment's content hash. The cube has a full mip
+chain (box-filtered) so the skybox and later the IBL prefilter can read
+lower levels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import wgpu
+
+from ..gpu import bindings as B
+from ..gpu import textures as T
+from ..gpu.pipelines import ComputeProgram
+
+CUBE_FORMAT = "rgba16float"
+
+EQUIRECT_GROUP = B.BindGroupSpec(
+    "equirect_to_cube",
+    [B.texture("t_equirect", visibility=B.CS), B.sampler("smp_equirect", visibility=B.CS), B.storage_texture("st_cube", CUBE_FORMAT, "2d-array")],
+)
+EQUIRECT_PROGRAM = ComputeProgram.create("passes/equirect_to_cube.wgsl", [EQUIRECT_GROUP])
+
+
+def _pow2_at_most(n: int) -> int:
+    p = 1
+    while p * 2 <= n:
+        p *= 2
+    return p
+
+
+def cube_size_for(env, requested: int) -> int:
+    if env.kind == "cubemap":
+        return env.faces[0].shape[0]
+    # a face spans 90 degrees of the 360-degree equirect width
+    return max(16, min(_pow2_at_most(max(16, env.image.shape[1] // 4)), requested))
+
+
+def build_cube(device, env, requested_size: int = 512, limit: int = 16384):
+    """A (size x size x 6) rgba16float cube texture with mips."""
+    size = min(cube_size_for(env, requested_size), limit)
+    mips = T.mip_count(size, size)
+    usage = wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_DST | wgpu.TextureUsage.COPY_SRC
+    cube = T.create(device, (size, size), CUBE_FORMAT, usage, mips=mips, layers=6, label=f"env_cube:{env.source[:40]}")
+    if env.kind == "cubemap":
+        for layer, face in enumerate(env.faces):
+            f = face if face.shape[0] == size else face[:size, :size]
+            data = np.concatenate([f, np.ones(f.shape[:2] + (1,), np.float32)], axis=2).astype(np.float16)
+            device.queue.write_texture({"texture": cube, "mip_level": 0, "origin": (0, 0, layer)}, np.ascontiguousarray(data),
+                                       {"offset": 0, "bytes_per_row": size * 8, "rows_per_image": size}, (size, size, 1))
+    else:
+        img = np.clip(env.image, 0.0, 65504.0)
+        src = T.upload(device, np.concatenate([img, np.ones(img.shape[:2] + (1,), np.float32)], axis=2), "rgba16float", mips=False,
+                       label="equirect", limit=limit)
+        smp = device.create_sampler(address_mode_u="repeat", address_mode_v="clamp-to-edge", mag_filter="linear", min_filter="linear")
+        bg = EQUIRECT_GROUP.create(device, {"t_equirect": src.create_view(), "smp_equirect": smp,
+                                            "st_cube": cube.create_view(dimension="2d-array", base_mip_level=0, mip_level_count=1)})
+        enc = device.create_command_encoder(label="equirect_to_cube")
+        cp = enc.begin_compute_pass()
+        cp.set_pipeline(EQUIRECT_PROGRAM.pipeline(device))
+        cp.set_bind_group(0, bg)
+        n = (size + 7) // 8
+        cp.dispatch_workgroups(n, n, 6)
+        cp.end()
+        device.queue.submit([enc.finish()])
+    T.generate_mips(device, cube, layer_count=6)
+    return cube

@@ -1,0 +1,114 @@
+"""G-buffer pass: the original's geometry pass into MRT targets.
+
+Targets (formats chosen for lavapipe's fill rate and for precision):
+
+=============  ==================  ==========================================
+resource       format              content
+=============  ==================  ==========================================
+depth          depth32float        reversed Z; positions are rebuilt from it
+gb_normal      rgba16float         world-space shading normal
+gb_albedo      rgba8unorm-srgb     base colour (linear in, sRGB-encoded store)
+gb_arm         rgba8unorm          AO, roughness, metallic (the original's ARM)
+gb_emissive    rgba16float         emission x strength (only when something emits)
+=============  ==================  ==========================================
+
+The original's fp16 position target is replaced by depth reconstruction:
+fp16 keeps 11 bits of mantissa, so 100 m from the origin a position is only
+good to 3 cm, and 10 km out to 4 m; reconstruction from reversed-Z float32
+depth with camera-relative matrices does not depend on the distance to the
+origin (see README, "G-buffer").
+"""
+
+from __future__ import annotations
+
+from ..frame.graph import TextureDesc
+from ..gpu.pipelines import RenderProgram
+from ..gpu.uploads import INSTANCE_LAYOUT, MATERIAL_GROUP, VERTEX_LAYOUT
+from .base import FRAME_GROUP, Pass, color_attachment
+
+TARGETS = {
+    "depth": TextureDesc("depth32float"),
+    "gb_normal": TextureDesc("rgba16float"),
+    "gb_albedo": TextureDesc("rgba8unorm-srgb"),
+    "gb_arm": TextureDesc("rgba8unorm"),
+    "gb_emissive": TextureDesc("rgba16float"),
+}
+CULL = {"back": "back", "front": "front", "none": "none"}
+
+
+def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_mode: int = 0) -> RenderProgram:
+    """``maps`` and ``alpha_mode`` are the material permutation (pipeline constants MAPS, ALPHA_MODE)."""
+    targets = [TARGETS["gb_normal"].format, TARGETS["gb_albedo"].format, TARGETS["gb_arm"].format]
+    if emissive:
+        targets.append(TARGETS["gb_emissive"].format)
+    return RenderProgram.create(
+        "passes/gbuffer.wgsl",
+        [FRAME_GROUP, None, MATERIAL_GROUP],
+        flags={"EMISSIVE": emissive},
+        constants={"SPECULAR_AA": specular_aa, "MAPS": maps, "ALPHA_MODE": alpha_mode},
+        targets=targets,
+        depth_format="depth32float",
+        depth_write=True,
+        depth_compare="greater",
+        cull_mode=CULL[cull],
+        vertex_buffers=(VERTEX_LAYOUT, INSTANCE_LAYOUT),
+        fs_entry="fs_main",
+    )
+
+
+class GBufferPass(Pass):
+    name = "gbuffer"
+
+    def __init__(self, emissive: bool, cull: str, specular_aa: bool):
+        self.emissive = emissive
+        self.cull = cull
+        self.specular_aa = specular_aa
+        self.reads = ("scene_geometry",)
+        self.writes = ("depth", "gb_normal", "gb_albedo", "gb_arm") + (("gb_emissive",) if emissive else ())
+
+    @classmethod
+    def variants(cls):
+        # every structural flag and pipeline-state combination, the material
+        # permutations at their extremes (no maps / all maps / packed ARM) per alpha mode
+        out = [program(e, c, s) for e in (False, True) for c in CULL for s in (False, True)]
+        out += [program(e, "back", True, maps, a) for e in (False, True) for maps in (0, 63, 64 | 7) for a in (0, 1, 2)]
+        return out
+
+    def record(self, ctx):
+        dev = ctx.device
+        frame = ctx.frame
+        colors = [color_attachment(ctx.view("gb_normal"), (0, 0, 1, 0)), color_attachment(ctx.view("gb_albedo")), color_attachment(ctx.view("gb_arm"), (1, 1, 0, 0))]
+        if self.emissive:
+            colors.append(color_attachment(ctx.view("gb_emissive")))
+        rp = ctx.begin_render_pass(
+            color_attachments=colors,
+            depth_stencil_attachment={"view": ctx.view("depth"), "depth_clear_value": 0.0, "depth_load_op": "clear", "depth_store_op": "store"},
+        )
+        rp.set_bind_group(0, ctx.frame_group)
+        # one pipeline per material permutation present; opaque ones first
+        perms = sorted({f for b in frame.main_draws.batches for f in frame.models.get(b.model).material_features}, key=lambda f: (f[1], f[0]))
+        for maps, alpha in perms:
+            rp.set_pipeline(program(self.emissive, self.cull, self.specular_aa, maps, alpha).pipeline(dev))
+            draw_batches(rp, frame.main_draws, frame.models, frame.instance_buffer, with_materials=True,
+                         material_filter=lambda gm, mi, f=(maps, alpha): gm.material_features[mi] == f)
+        rp.end()
+
+
+def draw_batches(rp, drawlist, models, instance_buffer, with_materials: bool, base_instance_offset: int = 0, material_filter=None):
+    """Issue one draw_indexed per (batch, sub-mesh); returns the draw count."""
+    draws = 0
+    for b in drawlist.batches:
+        if not b.instance_count:
+            continue
+        gm = models.get(b.model)
+        rp.set_vertex_buffer(0, gm.vertex_buffer)
+        rp.set_vertex_buffer(1, instance_buffer, (base_instance_offset + b.first_instance) * 64, b.instance_count * 64)
+        rp.set_index_buffer(gm.index_buffer, "uint32")
+        for sm in gm.submeshes:
+            if material_filter is not None and not material_filter(gm, sm.material):
+                continue
+            if with_materials:
+                rp.set_bind_group(2, gm.material_groups[sm.material])
+            rp.draw_indexed(sm.index_count, b.instance_count, sm.first_index, sm.base_vertex, 0)
+            draws += 1
+    return draws

@@ -1,0 +1,53 @@
+"""Tone mapping + display encoding: HDR (+ bloom) to display-encoded rgba8."""
+
+from __future__ import annotations
+
+from ..frame.graph import TextureDesc
+from ..gpu import bindings as B
+from ..gpu.pipelines import RenderProgram
+from ..gpu.uniforms import Struct
+from .base import Pass, draw_fullscreen
+
+LDR = TextureDesc("rgba8unorm")
+OPERATORS = {"exposure": 0, "reinhard": 1, "aces": 2, "agx": 3, "neutral": 4}
+ENCODINGS = {"srgb": 0, "gamma22": 1}
+TONEMAP = Struct("TonemapParams", [("params", "vec4f")])  # exposure, bloom strength, 0, 0
+
+
+def group(bloom: bool) -> B.BindGroupSpec:
+    b = [B.uniform("u_tonemap", TONEMAP, B.FS), B.texture("t_hdr", sample="unfilterable-float")]
+    if bloom:
+        b += [B.texture("t_bloom"), B.sampler("smp_linear")]
+    return B.BindGroupSpec("tonemap" + ("+bloom" if bloom else ""), b)
+
+
+def program(operator: str, encoding: str, bloom: bool) -> RenderProgram:
+    return RenderProgram.create("passes/tonemap.wgsl", [None, group(bloom)], flags={"BLOOM": bloom},
+                                constants={"OPERATOR": OPERATORS[operator], "ENCODING": ENCODINGS[encoding]},
+                                targets=[LDR.format], vs_entry="vs_fullscreen")
+
+
+class TonemapPass(Pass):
+    name = "tonemap"
+
+    def __init__(self, operator: str, encoding: str, exposure: float, src: str = "hdr", bloom_strength: float = 1.0):
+        self.operator, self.encoding, self.exposure = operator, encoding, exposure
+        self.bloom_strength = bloom_strength
+        self.src = src
+        self.reads = (src,)
+        self.optional = ("bloom",)
+        self.writes = ("ldr",)
+
+    @classmethod
+    def variants(cls):
+        return [program(o, e, b) for o in OPERATORS for e in ENCODINGS for b in (False, True)]
+
+    def record(self, ctx):
+        bloom = "bloom" in ctx.present
+        prog = program(self.operator, self.encoding, bloom)
+        f = ctx.frame
+        res = {"u_tonemap": f.uniform("tonemap", TONEMAP.pack(params=(self.exposure, self.bloom_strength, 0.0, 0.0))), "t_hdr": ctx.texture(self.src)}
+        if bloom:
+            res["t_bloom"] = ctx.texture("bloom")
+            res["smp_linear"] = f.samplers["linear"]
+        draw_fullscreen(ctx, prog, res, ctx.view("ldr"))

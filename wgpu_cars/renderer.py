@@ -1,0 +1,380 @@
+"""The renderer: scene -> frame graph of passes -> output.
+
+::
+
+    Scene (pure data)            RenderSettings
+        |                             |
+        v                             v
+    prepare (CPU, numpy)    camera-relative matrices (float64 -> float32),
+                            frustum culling + instance selection (drawlist),
+                            light packing + tile binning (frame/lights)
+        |
+    upload/cache            models, materials, textures, environment cube:
+                            created once, keyed by content; per-frame data
+                            (instances, lights, uniforms) rewritten in place
+        |
+    build graph             FrameGraph: every pass declares reads/writes;
+                            settings and scene content enable or starve passes;
+                            the graph culls, orders and allocates (frame/graph)
+        |
+    record + submit         each pass records into one encoder, timed with
+                            timestamp queries (gpu/timing)
+        |
+    read back               offscreen: numpy / PNG; windowed: present
+
+Culled passes cost nothing: no pipeline, no target, no binding.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import wgpu
+
+from .frame import drawlist
+from .frame import lights as light_packing
+from .frame.graph import FrameGraph, TextureDesc
+from .gpu import textures as T
+from .gpu.device import get_gpu
+from .gpu.pipelines import CACHE
+from .gpu.timing import PassTimer
+from .gpu.uploads import BindGroupCache, ModelCache, StreamBuffer, TextureCache, TexturePool
+from .passes import environment as envmaps
+from .passes.base import FRAME, FRAME_GROUP, PassContext
+from .passes.debug import VIEWS as DEBUG_VIEWS
+from .passes.debug import DebugViewPass
+from .passes.gbuffer import TARGETS as GB_TARGETS
+from .passes.gbuffer import GBufferPass
+from .passes.lighting import HDR, LightingPass
+from .passes.post import FxaaPass, PostFilterPass, ResolvePass
+from .passes.skybox import SkyboxPass
+from .passes.tonemap import LDR, TonemapPass
+from .scene.camera import Camera, Frustum
+from .settings import RenderSettings, SettingsError
+
+OUTPUTS = ("ldr", "hdr")
+
+
+def debug_view_names() -> list[str]:
+    return list(DEBUG_VIEWS)
+
+
+@dataclass
+class FrameData:
+    """What passes read while recording: prepared on the CPU for one frame."""
+
+    settings: RenderSettings
+    camera: Camera
+    origin: np.ndarray
+    render_size: tuple
+    main_draws: drawlist.DrawList
+    models: ModelCache
+    instance_buffer: object
+    lights: light_packing.PackedLights
+    light_buffer: object
+    tile_buffer: object
+    ambient: tuple
+    background: tuple
+    env_rotation: tuple
+    env_intensity: float
+    bind_groups: BindGroupCache
+    samplers: dict
+    streams: dict
+    device: object
+    extras: dict = field(default_factory=dict)
+
+    def uniform(self, name: str, data: bytes):
+        s = self.streams.get(name)
+        if s is None:
+            s = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, f"uniform:{name}")
+            self.streams[name] = s
+        return s.write(data)
+
+
+def _as_overrides(settings) -> dict:
+    if settings is None:
+        return {}
+    if isinstance(settings, RenderSettings):
+        default = RenderSettings().to_dict()
+        return {k: v for k, v in settings.to_dict().items() if default[k] != v}
+    if isinstance(settings, dict):
+        RenderSettings().with_overrides(settings)  # validate now, with the clear message
+        return dict(settings)
+    if isinstance(settings, (list, tuple)):
+        return RenderSettings.from_strings(settings).to_dict()
+    raise SettingsError(f"settings must be a RenderSettings, a dict or a list of 'key=value', got {type(settings).__name__}")
+
+
+class Renderer:
+    """Offscreen (and windowed, via the viewer) deferred renderer.
+
+    ``settings`` (a :class:`RenderSettings`, a ``{key: value}`` dict or a list
+    of ``"key=value"``) override the scene's own settings, which override the
+    defaults.
+    """
+
+    def __init__(self, size=(1280, 720), settings=None, gpu=None):
+        self.gpu = gpu or get_gpu()
+        self.device = self.gpu.device
+        self.size = self._check_size(size)
+        self.overrides = _as_overrides(settings)
+        limit = self.gpu.limits.get("max-texture-dimension-2d", 8192)
+        self.textures = TextureCache(self.device, limit)
+        self.models = ModelCache(self.device, self.textures)
+        self.pool = TexturePool(self.device)
+        self.bind_groups = BindGroupCache(self.device)
+        self.streams: dict = {}
+        self.instances = StreamBuffer(self.device, wgpu.BufferUsage.VERTEX, "instances")
+        self.light_stream = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, "lights")
+        self.tile_stream = StreamBuffer(self.device, wgpu.BufferUsage.STORAGE, "tiles")
+        self.frame_stream = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, "frame")
+        self.timer = PassTimer(self.device, self.gpu.has("timestamp-query"))
+        self.samplers = {"linear": T.linear_sampler(self.device), "nearest": T.nearest_sampler(self.device)}
+        self._env_cache: dict = {}
+        self._render_size = None
+        self.frame_index = 0
+        self.last_stats: dict = {}
+        self.last_graph = None
+        self.last_resources: dict = {}
+        # True: no two transients share a texture, so read_resource() sees every
+        # target as its pass left it (tests, debugging); costs memory.
+        self.keep_resources = False
+
+    @staticmethod
+    def _check_size(size) -> tuple:
+        try:
+            w, h = int(size[0]), int(size[1])
+        except (TypeError, ValueError, IndexError):
+            raise SettingsError(f"size must be (width, height), got {size!r}") from None
+        if w < 1 or h < 1 or w > 16384 or h > 16384:
+            raise SettingsError(f"size must be between 1x1 and 16384x16384, got {w}x{h}")
+        return (w, h)
+
+    def resize(self, size) -> None:
+        self.size = self._check_size(size)
+
+    def settings_for(self, scene) -> RenderSettings:
+        s = RenderSettings()
+        if scene is not None and scene.settings:
+            s = s.with_overrides(scene.settings, source=f"scene {scene.name!r}")
+        return s.with_overrides(self.overrides) if self.overrides else s
+
+    # -- public API ----------------------------------------------------------
+    def render(self, scene, camera: Camera | None = None, debug_view: str | None = None) -> np.ndarray:
+        """Render to display-encoded (H, W, 4) uint8."""
+        tex = self.render_texture(scene, camera, "ldr", debug_view)
+        return T.read(self.device, tex)
+
+    def render_hdr(self, scene, camera: Camera | None = None) -> np.ndarray:
+        """Render the linear HDR image (what the tone mapper sees), (H, W, 4) float32."""
+        return T.read(self.device, self.render_texture(scene, camera, "hdr"))
+
+    def read_resource(self, name: str) -> np.ndarray:
+        """Read back a resource of the last frame (e.g. ``gb_normal``), for tests and tools."""
+        tex = self.last_resources[name]
+        return T.read(self.device, tex)
+
+    # -- one frame ---------------------------------------------------------
+    def render_texture(self, scene, camera=None, output: str = "ldr", debug_view: str | None = None, target=None):
+        """Render one frame; returns the output texture (valid until the next frame)."""
+        t0 = time.perf_counter()
+        if output not in OUTPUTS:
+            raise SettingsError(f"output must be one of {OUTPUTS}, got {output!r}")
+        if debug_view is not None and debug_view not in DEBUG_VIEWS:
+            raise SettingsError(f"unknown debug view {debug_view!r}; valid: {', '.join(DEBUG_VIEWS)}")
+        settings = self.settings_for(scene)
+        frame = self._prepare(scene, camera, settings)
+        graph = self._build_graph(scene, settings, frame, output, debug_view)
+        compiled = graph.compile(alias=not self.keep_resources)
+        created_before = (CACHE.pipelines_created, self.bind_groups.created, self.pool.created)
+        slot_tex = self.pool.acquire(compiled.slot_descs, frame.render_size)
+        resources = {name: slot_tex[sid] for name, sid in compiled.slots.items()}
+        for name in compiled.available:
+            if name not in resources:
+                try:
+                    resources[name] = graph.imported(name)
+                except KeyError:
+                    pass
+        t_prep = time.perf_counter()
+        frame_group = self.bind_groups.get(FRAME_GROUP, {"u_frame": self._frame_uniform(frame)})
+        enc = self.device.create_command_encoder(label=f"frame {self.frame_index}")
+        self.timer.begin_frame()
+        cpu_timed = not self.timer.gpu
+        for node in compiled.order:
+            ctx = PassContext(self.device, enc, resources, frame_group, frame, self.timer, node.name,
+                              frozenset(r for r in node.optional if r in compiled.available))
+            node.obj.record(ctx)
+            if cpu_timed:
+                self.timer.time_cpu(node.name, lambda e=enc: self.device.queue.submit([e.finish()]))
+                enc = self.device.create_command_encoder(label=f"frame {self.frame_index}")
+        self.timer.resolve(enc)
+        self.device.queue.submit([enc.finish()])
+        ms = self.timer.collect()
+        t_end = time.perf_counter()
+        out_name = graph._outputs[-1]
+        self.last_graph = compiled
+        self.last_resources = resources
+        self.last_stats = self._stats(compiled, ms, frame, settings, created_before, (t_prep - t0, t_end - t_prep))
+        self.frame_index += 1
+        return resources[out_name]
+
+    def _prepare(self, scene, camera, settings) -> FrameData:
+        w, h = self.size
+        scale = settings.render_scale
+        rsize = (max(1, int(round(w * scale))), max(1, int(round(h * scale))))
+        if rsize != self._render_size:
+            self.pool.clear()
+            self.bind_groups.clear()
+            self._render_size = rsize
+        if settings.textures.anisotropy != self.models.anisotropy:
+            self.models = ModelCache(self.device, self.textures, settings.textures.anisotropy)
+        cam = camera or scene.camera or scene.frame_camera()
+        origin = cam.eye
+        rot = cam.rotation()
+        proj = cam.projection(w / h)
+        vp = proj @ rot
+        frustum = Frustum.from_matrix(vp)
+        cull = frustum if settings.culling.frustum else None
+        draws = drawlist.build(scene.objects, origin, cull)
+        inst_buf = self.instances.write(draws.instances if len(draws.instances) else np.zeros((1, 16), np.float32))
+        packed = light_packing.pack(scene.lights, origin, frustum if settings.culling.frustum else _everything(),
+                                    rot, proj, rsize, settings.lighting.tile_size)
+        light_buf = self.light_stream.write(packed.data)
+        tile_buf = self.tile_stream.write(packed.tiles)
+        env = scene.environment
+        rot_rad = math.radians(settings.environment.rotation)
+        self._scene_radius = float(np.linalg.norm(np.subtract(*scene.bounds()[::-1]))) * 0.5 or 1.0
+        frame = FrameData(
+            settings=settings, camera=cam, origin=origin, render_size=rsize, main_draws=draws, models=self.models,
+            instance_buffer=inst_buf, lights=packed, light_buffer=light_buf, tile_buffer=tile_buf,
+            ambient=tuple(np.asarray(scene.ambient, dtype=np.float64) * settings.lighting.ambient),
+            background=tuple(scene.background) if env is None else (0.0, 0.0, 0.0),
+            env_rotation=(math.cos(rot_rad), math.sin(rot_rad)), env_intensity=settings.environment.intensity,
+            bind_groups=self.bind_groups, samplers=self.samplers, streams=self.streams, device=self.device,
+        )
+        frame.extras["view_rot"] = rot
+        frame.extras["proj"] = proj
+        frame.extras["frustum"] = frustum
+        return frame
+
+    def _frame_uniform(self, f: FrameData):
+        rot = f.extras["view_rot"]
+        proj = f.extras["proj"]
+        vp = proj @ rot
+        w, h = f.render_size
+        data = FRAME.pack(
+            view=rot, proj=proj, view_proj=vp, inv_view_proj=np.linalg.inv(vp), inv_proj=np.linalg.inv(proj), inv_view=rot.T,
+            camera_pos=(*f.origin, 1.0), viewport=(w, h, 1.0 / w, 1.0 / h),
+            clip=(f.camera.near, f.camera.far, float(self.frame_index), self._scene_radius),
+        )
+        return self.frame_stream.write(data)
+
+    def _environment_cube(self, env, settings):
+        key = (env.content_hash, settings.environment.cube_size)
+        cube = self._env_cache.get(key)
+        if cube is None:
+            cube = envmaps.build_cube(self.device, env, settings.environment.cube_size, self.gpu.limits.get("max-texture-dimension-2d", 8192))
+            self._env_cache[key] = cube
+        return cube
+
+    # -- the graph -------------------------------------------------------------
+    def _build_graph(self, scene, s: RenderSettings, frame: FrameData, output: str, debug_view: str | None) -> FrameGraph:
+        g = FrameGraph()
+        g.import_resource("scene_geometry", True)
+        g.import_resource("scene_lights", True)
+        if scene.environment is not None:
+            g.import_resource("env_cube", self._environment_cube(scene.environment, s))
+        else:
+            g.import_resource("env_cube", None, "scene has no environment")
+        for name, desc in GB_TARGETS.items():
+            g.declare(name, desc)
+        g.declare("hdr", HDR)
+        g.declare("ldr", LDR)
+        out_w, out_h = self.size
+        scaled = frame.render_size != self.size
+
+        emissive = any(b.model.emits for b in frame.main_draws.batches) or debug_view == "emissive"
+        if not emissive:
+            g.note("gb_emissive", "folded away: no emissive material in view, so the G-buffer writes no emissive target")
+        gb = GBufferPass(emissive, s.culling.face, s.lighting.specular_aa)
+        g.add_pass("gbuffer", gb, **_io(gb))
+        mode = {"lighting_direct": "direct", "light_count": "light_count"}.get(debug_view, "lit")
+        lp = LightingPass(s.lighting.model, emissive, mode)
+        g.add_pass("lighting", lp, **_io(lp))
+        sky = SkyboxPass()
+        g.add_pass("skybox", sky, **_io(sky), enabled=mode == "lit", reason=f"debug view {debug_view}")
+
+        tm = TonemapPass(s.tonemap.operator, s.output.encoding, s.tonemap.exposure)
+        g.add_pass("tonemap", tm, **_io(tm))
+        cur = "ldr"
+        if debug_view is not None:
+            g.declare("debug_out", LDR)
+            dv = DebugViewPass(debug_view)
+            g.add_pass("debug_view", dv, **_io(dv))
+            cur = "debug_out"
+        g.declare("ldr_post", LDR)
+        pf = PostFilterPass(s.post.filter if s.post.filter != "none" else "grayscale", cur, "ldr_post")
+        post_on = s.post.filter != "none" and debug_view is None
+        g.add_pass("post_filter", pf, **_io(pf), enabled=post_on, reason="post.filter=none" if debug_view is None else "debug view")
+        if post_on:
+            cur = "ldr_post"
+        g.declare("ldr_out", TextureDesc(LDR.format, size=(out_w, out_h)))
+        rv = ResolvePass(cur, "ldr_out", LDR.format)
+        g.add_pass("resolve", rv, **_io(rv), enabled=scaled, reason="render_scale=1")
+        if scaled:
+            cur = "ldr_out"
+        g.declare("ldr_aa", TextureDesc(LDR.format, size=(out_w, out_h)))
+        fx = FxaaPass(cur, "ldr_aa")
+        fxaa_on = s.aa == "fxaa" and debug_view is None
+        g.add_pass("fxaa", fx, **_io(fx), enabled=fxaa_on, reason="aa=none" if debug_view is None else "debug view")
+        if fxaa_on:
+            cur = "ldr_aa"
+        if output == "hdr":
+            cur = "hdr"
+            if scaled:
+                g.declare("hdr_out", TextureDesc(HDR.format, size=(out_w, out_h)))
+                rh = ResolvePass("hdr", "hdr_out", HDR.format, name="resolve_hdr")
+                g.add_pass("resolve_hdr", rh, **_io(rh))
+                cur = "hdr_out"
+        g.output(cur)
+        return g
+
+    # -- stats -----------------------------------------------------------------
+    def _stats(self, compiled, ms, frame: FrameData, s, created_before, cpu) -> dict:
+        passes = {}
+        for node in compiled.order:
+            passes[node.name] = {"ran": True, "ms": round(ms.get(node.name, float("nan")), 3)}
+        for name, why in compiled.culled.items():
+            passes[name] = {"ran": False, "reason": why}
+        total = sum(v for v in ms.values())
+        return {
+            "size": list(self.size),
+            "render_size": list(frame.render_size),
+            "timing": "gpu-timestamps" if self.timer.gpu else "cpu-per-pass",
+            "frame_gpu_ms": round(total, 3),
+            "cpu_prepare_ms": round(cpu[0] * 1e3, 3),
+            "cpu_record_submit_ms": round(cpu[1] * 1e3, 3),
+            "passes": passes,
+            "culling": frame.main_draws.stats(),
+            "lights": frame.lights.stats(),
+            "notes": compiled.notes,
+            "transient_textures": len(compiled.slot_descs),
+            "created_this_frame": {
+                "pipelines": CACHE.pipelines_created - created_before[0],
+                "bind_groups": self.bind_groups.created - created_before[1],
+                "textures": self.pool.created - created_before[2],
+            },
+            "settings": {k: v for k, v in s.to_dict().items()},
+        }
+
+
+def _io(p) -> dict:
+    return {"reads": p.reads, "writes": p.writes, "optional": p.optional}
+
+
+def _everything() -> Frustum:
+    """A frustum that contains everything (culling switched off)."""
+    return Frustum(np.array([[0.0, 0.0, 0.0, 1.0]] * 6))

@@ -1,0 +1,168 @@
+"""Radiance RGBE (``.hdr``) reading and writing in numpy.
+
+Supports the ``32-bit_rle_rgbe`` format with both scanline encodings: the
+"new" adaptive run-length scheme (per channel runs, scanline width 8..32767)
+and flat, uncompressed RGBE. Orientation ``-Y H +X W`` (the standard one) is
+required; other orientations are flipped into it.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .images import AssetError
+
+_RES = re.compile(rb"^([+-])([XY])\s+(\d+)\s+([+-])([XY])\s+(\d+)\s*$")
+
+
+def _rgbe_to_float(rgbe: np.ndarray) -> np.ndarray:
+    e = rgbe[..., 3].astype(np.int32)
+    scale = np.where(e > 0, np.ldexp(1.0, e - 136), 0.0).astype(np.float32)  # 2^(e-128) / 256
+    return (rgbe[..., :3].astype(np.float32) + 0.5) * scale[..., None] * (e > 0)[..., None]
+
+
+def _decode_rle_scanline(data: bytes, pos: int, width: int, path) -> tuple[np.ndarray, int]:
+    line = np.empty((4, width), dtype=np.uint8)
+    for ch in range(4):
+        x = 0
+        while x < width:
+            if pos >= len(data):
+                raise AssetError(f"{path}: truncated run-length data")
+            count = data[pos]
+            pos += 1
+            if count > 128:  # a run
+                count -= 128
+                if count == 0 or x + count > width or pos >= len(data):
+                    raise AssetError(f"{path}: bad run-length data")
+                line[ch, x : x + count] = data[pos]
+                pos += 1
+            else:  # a literal dump
+                if count == 0 or x + count > width or pos + count > len(data):
+                    raise AssetError(f"{path}: bad run-length data")
+                line[ch, x : x + count] = np.frombuffer(data, np.uint8, count, pos)
+                pos += count
+            x += count
+    return line.T, pos
+
+
+def read_hdr(path) -> np.ndarray:
+    """(H,W,3) float32 linear values."""
+    path = Path(path)
+    data = path.read_bytes()
+    if not (data.startswith(b"#?RADIANCE") or data.startswith(b"#?RGBE")):
+        raise AssetError(f"{path}: not a Radiance .hdr file (missing '#?RADIANCE' signature)")
+    pos = 0
+    fmt_ok = False
+    exposure = 1.0
+    while True:
+        end = data.find(b"\n", pos)
+        if end < 0:
+            raise AssetError(f"{path}: header has no resolution line")
+        line = data[pos:end].strip()
+        pos = end + 1
+        if line.startswith(b"FORMAT="):
+            if line != b"FORMAT=32-bit_rle_rgbe":
+                raise AssetError(f"{path}: unsupported pixel format {line[7:].decode(errors='replace')!r} (only 32-bit_rle_rgbe)")
+            fmt_ok = True
+        elif line.startswith(b"EXPOSURE="):
+            try:
+                exposure *= float(line[9:])
+            except ValueError:
+                pass
+        elif line == b"":
+            break
+    end = data.find(b"\n", pos)
+    m = _RES.match(data[pos:end].strip() if end >= 0 else b"")
+    if not m:
+        raise AssetError(f"{path}: bad resolution line {data[pos:end][:40]!r}")
+    pos = end + 1
+    s1, a1, n1, s2, a2, n2 = m.groups()
+    if a1 == a2:
+        raise AssetError(f"{path}: bad resolution line")
+    h, w = (int(n1), int(n2)) if a1 == b"Y" else (int(n2), int(n1))
+    if h < 1 or w < 1:
+        raise AssetError(f"{path}: empty image {w}x{h}")
+    del fmt_ok  # a missing FORMAT line means RGBE by convention
+    out = np.empty((h, w, 4), dtype=np.uint8)
+    for y in range(h):
+        if pos + 4 > len(data):
+            raise AssetError(f"{path}: truncated pixel data at scanline {y} of {h}")
+        head = data[pos : pos + 4]
+        if 8 <= w <= 0x7FFF and head[0] == 2 and head[1] == 2 and (head[2] << 8 | head[3]) == w:
+            out[y], pos = _decode_rle_scanline(data, pos + 4, w, path)
+        else:
+            need = 4 * w
+            if pos + need > len(data):
+                raise AssetError(f"{path}: truncated pixel data at scanline {y} of {h}")
+            out[y] = np.frombuffer(data, np.uint8, need, pos).reshape(w, 4)
+            pos += need
+    img = _rgbe_to_float(out)
+    if a1 == b"X":  # column-major storage: transpose into rows
+        img = img.reshape(w, h, 3).transpose(1, 0, 2)
+    if (a1 == b"Y" and s1 == b"+") or (a1 == b"X" and s2 == b"+"):
+        img = img[::-1]
+    if (a1 == b"Y" and s2 == b"-") or (a1 == b"X" and s1 == b"-"):
+        img = img[:, ::-1]
+    if exposure != 1.0 and exposure > 0:
+        img = img / exposure
+    return np.ascontiguousarray(img, dtype=np.float32)
+
+
+def float_to_rgbe(img: np.ndarray) -> np.ndarray:
+    rgb = np.maximum(np.nan_to_num(np.asarray(img, dtype=np.float32)[..., :3], nan=0.0, posinf=0.0), 0.0)
+    m = rgb.max(axis=-1)
+    mant, exp = np.frexp(m)
+    ok = m > 1e-32
+    scale = np.where(ok, mant * 256.0 / np.where(ok, m, 1.0), 0.0)
+    out = np.zeros(rgb.shape[:-1] + (4,), np.uint8)
+    out[..., :3] = np.clip(rgb * scale[..., None], 0, 255).astype(np.uint8)
+    out[..., 3] = np.where(ok, exp + 128, 0).astype(np.uint8)
+    return out
+
+
+def write_hdr(path, img: np.ndarray, rle: bool = True) -> Path:
+    """Write (H,W,3) float as .hdr; ``rle`` uses the adaptive run-length scheme."""
+    path = Path(path)
+    rgbe = float_to_rgbe(img)
+    h, w = rgbe.shape[:2]
+    chunks = [b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n", f"-Y {h} +X {w}\n".encode()]
+    for y in range(h):
+        row = rgbe[y]
+        if not rle or not (8 <= w <= 0x7FFF):
+            chunks.append(row.tobytes())
+            continue
+        chunks.append(bytes([2, 2, w >> 8, w & 0xFF]))
+        for ch in range(4):
+            chunks.append(_encode_channel(row[:, ch]))
+    path.write_bytes(b"".join(chunks))
+    return path
+
+
+def _encode_channel(v: np.ndarray) -> bytes:
+    out = bytearray()
+    i, n = 0, len(v)
+    while i < n:
+        # find a run of at least 4 equal bytes
+        j = i
+        while j < n:
+            k = j
+            while k < n and k - j < 127 and v[k] == v[j]:
+                k += 1
+            if k - j >= 4:
+                break
+            j += 1
+        # literal dump from i to j
+        while i < j:
+            c = min(128, j - i)
+            out.append(c)
+            out += bytes(v[i : i + c])
+            i += c
+        if j < n:
+            c = k - j
+            out.append(128 + c)
+            out.append(int(v[j]))
+            i = k
+    return bytes(out)

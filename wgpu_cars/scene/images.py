@@ -1,0 +1,83 @@
+"""Image files to numpy, with messages that name the file and the problem.
+
+LDR images (PNG, JPEG, TGA, BMP) go through imageio. Radiance ``.hdr`` goes
+through our own RGBE decoder in :mod:`wgpu_cars.scene.hdr`, because imageio
+has no HDR backend of its own and silently hands ``.exr`` to a plugin that
+returns garbage; ``.exr`` is therefore refused with a clear message.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+LDR_SUFFIXES = {".png", ".jpg", ".jpeg", ".tga", ".bmp", ".gif", ".tif", ".tiff", ".webp"}
+HDR_SUFFIXES = {".hdr", ".pic"}
+
+
+class AssetError(ValueError):
+    """A model, texture, environment or scene file that cannot be used. The message names it."""
+
+
+class AssetWarning(UserWarning):
+    """Something in an asset was wrong but has a safe fallback (a missing texture, say)."""
+
+
+def warn(message: str) -> None:
+    warnings.warn(message, AssetWarning, stacklevel=3)
+
+
+def load_ldr(path) -> np.ndarray:
+    """(H,W,C) uint8, C in 1..4. 16-bit images are reduced to 8 bits."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".exr":
+        raise AssetError(f"{path}: OpenEXR is not supported; convert it to Radiance .hdr (e.g. with `oiiotool in.exr -o out.hdr`)")
+    if suffix in HDR_SUFFIXES:
+        raise AssetError(f"{path}: an HDR image cannot be used as an 8-bit texture map")
+    if suffix not in LDR_SUFFIXES:
+        raise AssetError(f"{path}: unsupported image format {suffix or '(no suffix)'}; use one of {sorted(LDR_SUFFIXES)}")
+    if not path.is_file():
+        raise AssetError(f"{path}: file not found")
+    import imageio.v3 as iio
+
+    try:
+        img = iio.imread(path)
+    except Exception as exc:
+        raise AssetError(f"{path}: cannot decode image ({type(exc).__name__}: {exc})") from None
+    img = np.asarray(img)
+    if img.ndim == 4:  # animated GIF etc: first frame
+        img = img[0]
+    if img.ndim == 2:
+        img = img[:, :, None]
+    if img.ndim != 3 or img.shape[2] not in (1, 2, 3, 4) or img.shape[0] < 1 or img.shape[1] < 1:
+        raise AssetError(f"{path}: unexpected image shape {img.shape}")
+    if img.dtype == np.uint16:
+        img = (img >> 8).astype(np.uint8)
+    elif img.dtype == bool:
+        img = img.astype(np.uint8) * 255
+    elif img.dtype != np.uint8:
+        if np.issubdtype(img.dtype, np.floating):
+            img = np.clip(np.nan_to_num(img) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+        else:
+            img = np.clip(img, 0, 255).astype(np.uint8)
+    return np.ascontiguousarray(img)
+
+
+def load_hdr_image(path) -> np.ndarray:
+    """(H,W,3) float32 linear radiance from .hdr (or an LDR image, decoded from sRGB)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if not path.is_file():
+        raise AssetError(f"{path}: file not found")
+    if suffix in HDR_SUFFIXES:
+        from .hdr import read_hdr
+
+        return read_hdr(path)
+    img = load_ldr(path)
+    from .color import srgb_to_linear
+
+    rgb = img[:, :, :3] if img.shape[2] >= 3 else np.repeat(img[:, :, :1], 3, axis=2)
+    return srgb_to_linear(rgb.astype(np.float32) / 255.0)

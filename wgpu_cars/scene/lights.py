@@ -1,0 +1,66 @@
+"""Directional, point and spot lights.
+
+Units: ``color * intensity`` is the radiance scale. A directional light gives
+irradiance ``intensity`` on a surface facing it. A point or spot light gives
+``intensity / d^2`` at distance ``d`` (inverse square), times a smooth window
+that reaches exactly 0 at ``range`` (see ``common/lights.wgsl``). A spot light
+fades from full at ``inner_angle`` to exactly 0 at ``outer_angle`` (half
+angles, in degrees).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+KINDS = ("directional", "point", "spot")
+
+
+def _unit(v, what):
+    a = np.asarray(v, dtype=np.float64).reshape(3)
+    n = np.linalg.norm(a)
+    if not np.isfinite(n) or n < 1e-12:
+        raise ValueError(f"light {what} must be a non-zero finite vector, got {v!r}")
+    return tuple(float(x) for x in a / n)
+
+
+@dataclass
+class Light:
+    kind: str = "point"
+    color: tuple = (1.0, 1.0, 1.0)
+    intensity: float = 1.0
+    position: tuple = (0.0, 0.0, 0.0)
+    direction: tuple = (0.0, -1.0, 0.0)  # where the light travels (directional, spot)
+    range: float = 10.0
+    inner_angle: float = 20.0
+    outer_angle: float = 30.0
+    cast_shadows: bool = False
+    name: str = ""
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"light kind must be one of {KINDS}, got {self.kind!r}")
+        c = np.asarray(self.color, dtype=np.float64).reshape(3)
+        if not np.all(np.isfinite(c)) or np.any(c < 0):
+            raise ValueError(f"light colour must be finite and >= 0, got {self.color!r}")
+        self.color = tuple(float(x) for x in c)
+        if not (math.isfinite(self.intensity) and self.intensity >= 0):
+            raise ValueError(f"light intensity must be finite and >= 0, got {self.intensity!r}")
+        self.intensity = float(self.intensity)
+        p = np.asarray(self.position, dtype=np.float64).reshape(3)
+        if not np.all(np.isfinite(p)):
+            raise ValueError(f"light position must be finite, got {self.position!r}")
+        self.position = tuple(float(x) for x in p)
+        if self.kind in ("directional", "spot"):
+            self.direction = _unit(self.direction, "direction")
+        if self.kind in ("point", "spot") and not (math.isfinite(self.range) and self.range > 0):
+            raise ValueError(f"light range must be finite and > 0, got {self.range!r}")
+        if self.kind == "spot":
+            if not (0 <= self.inner_angle <= self.outer_angle <= 89.0):
+                raise ValueError(f"spot angles need 0 <= inner <= outer <= 89 degrees, got {self.inner_angle}, {self.outer_angle}")
+
+    @property
+    def radiance(self) -> np.ndarray:
+        return np.asarray(self.color) * self.intensity

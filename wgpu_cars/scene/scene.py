@@ -1,0 +1,120 @@
+"""The scene: pure data (numpy + pyglm), no wgpu.
+
+A :class:`Scene` holds objects (a model plus one or more instance transforms),
+lights, a camera, an optional environment and render-setting overrides.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .camera import Camera
+from .environment import Environment
+from .lights import Light
+from .model import Model
+
+
+def transform(position=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0), scale=1.0) -> np.ndarray:
+    """4x4 from translation, XYZ Euler angles in degrees (applied X, then Y, then Z) and scale."""
+    rx, ry, rz = (math.radians(a) for a in rotation)
+    cx, sx, cy, sy, cz, sz = math.cos(rx), math.sin(rx), math.cos(ry), math.sin(ry), math.cos(rz), math.sin(rz)
+    RX = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    RY = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    RZ = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    s = np.broadcast_to(np.asarray(scale, dtype=np.float64), (3,))
+    m = np.eye(4)
+    m[:3, :3] = RZ @ RY @ RX @ np.diag(s)
+    m[:3, 3] = position
+    return m
+
+
+@dataclass
+class SceneObject:
+    name: str
+    model: Model
+    transforms: np.ndarray  # (K,4,4) float64; K > 1 means an instanced batch
+    cast_shadows: bool = True
+    version: int = 0  # bump when transforms change, so shadow caches see it
+
+    def __post_init__(self):
+        t = np.asarray(self.transforms, dtype=np.float64)
+        if t.shape == (4, 4):
+            t = t[None]
+        if t.ndim != 3 or t.shape[1:] != (4, 4):
+            raise ValueError(f"object {self.name!r}: transforms must be (K,4,4), got {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise ValueError(f"object {self.name!r}: transforms contain NaN or Inf")
+        self.transforms = np.ascontiguousarray(t)
+
+    @property
+    def instanced(self) -> bool:
+        return len(self.transforms) > 1
+
+    def set_transforms(self, transforms) -> None:
+        self.transforms = np.ascontiguousarray(np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4))
+        self.version += 1
+
+    def world_aabbs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(K,3) min and max of each instance's transformed model AABB."""
+        lo, hi = self.model.aabb
+        c = (lo + hi) * 0.5
+        e = (hi - lo) * 0.5
+        m = self.transforms
+        centers = m[:, :3, :3] @ c + m[:, :3, 3]
+        ext = np.abs(m[:, :3, :3]) @ e
+        return centers - ext, centers + ext
+
+
+@dataclass
+class Scene:
+    name: str = "scene"
+    objects: list = field(default_factory=list)
+    lights: list = field(default_factory=list)
+    camera: Camera | None = None
+    environment: Environment | None = None
+    settings: dict = field(default_factory=dict)  # dotted-key overrides, e.g. {"ssao.samples": 32}
+    ambient: tuple = (0.03, 0.03, 0.03)  # constant ambient radiance when there is no environment
+    background: tuple = (0.02, 0.02, 0.025)  # radiance behind everything when there is no environment
+
+    def add(self, name: str, model: Model, transforms=None, cast_shadows: bool = True) -> SceneObject:
+        if transforms is None:
+            transforms = np.eye(4)
+        obj = SceneObject(name, model, transforms, cast_shadows)
+        self.objects.append(obj)
+        return obj
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        los, his = [], []
+        for o in self.objects:
+            lo, hi = o.world_aabbs()
+            los.append(lo.min(axis=0))
+            his.append(hi.max(axis=0))
+        if not los:
+            return np.zeros(3), np.zeros(3)
+        return np.min(los, axis=0), np.max(his, axis=0)
+
+    def frame_camera(self, fov_y: float = 40.0, direction=(0.55, 0.38, 0.75)) -> Camera:
+        """A camera that frames the whole scene from ``direction``."""
+        lo, hi = self.bounds()
+        center = (lo + hi) * 0.5
+        radius = max(float(np.linalg.norm(hi - lo)) * 0.5, 1e-3)
+        d = np.asarray(direction, dtype=np.float64)
+        d /= np.linalg.norm(d)
+        dist = radius / math.sin(math.radians(fov_y) * 0.5) * 1.05
+        near = max(dist - radius * 1.5, dist * 1e-3, 1e-4)
+        return Camera(position=tuple(center + d * dist), target=tuple(center), fov_y=fov_y, near=near, far=dist + radius * 3.0)
+
+    @property
+    def shadow_lights(self) -> list:
+        return [l for l in self.lights if l.cast_shadows]
+
+    def validate(self) -> None:
+        for o in self.objects:
+            if not isinstance(o.model, Model):
+                raise ValueError(f"object {o.name!r} has no model")
+        for l in self.lights:
+            if not isinstance(l, Light):
+                raise ValueError(f"scene {self.name!r}: lights must be Light objects")

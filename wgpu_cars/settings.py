@@ -1,0 +1,206 @@
+"""Render settings: frozen dataclasses, dotted keys, validation with clear messages.
+
+Every setting has a dotted key (``ssao.samples``) used by ``--set``, scene
+files and the Python API::
+
+    s = RenderSettings().with_overrides({"lighting.model": "blinn_phong"})
+    s = RenderSettings.from_strings(["tonemap.operator=agx"])
+
+Unknown keys and bad values raise :class:`SettingsError`, listing what is valid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+
+
+class SettingsError(ValueError):
+    pass
+
+
+def opt(default, doc, choices=None, lo=None, hi=None):
+    return field(default=default, metadata={"doc": doc, "choices": choices, "lo": lo, "hi": hi})
+
+
+@dataclass(frozen=True)
+class CullingSettings:
+    face: str = opt("back", "triangle culling: back (default), front (see the inside), none", ("back", "front", "none"))
+    frustum: bool = opt(True, "skip objects and instances outside the view frustum")
+
+
+@dataclass(frozen=True)
+class TextureSettings:
+    anisotropy: int = opt(1, "anisotropic filtering of material maps (1 = off; each step costs fill rate on software rasterisers)", lo=1, hi=16)
+
+
+@dataclass(frozen=True)
+class LightingSettings:
+    model: str = opt("pbr", "lighting model: Cook-Torrance PBR or the original's first Blinn-Phong", ("pbr", "blinn_phong"))
+    ambient: float = opt(1.0, "multiplier on the scene's constant ambient (used when there is no IBL)", lo=0.0, hi=100.0)
+    tile_size: int = opt(16, "screen tile size in pixels for light culling", lo=8, hi=128)
+    specular_aa: bool = opt(True, "widen roughness from normal variance (Tokuyoshi and Kaplanyan) against specular aliasing")
+
+
+@dataclass(frozen=True)
+class TonemapSettings:
+    operator: str = opt("aces", "tone-mapping operator", ("exposure", "reinhard", "aces", "agx", "neutral"))
+    exposure: float = opt(1.0, "linear exposure multiplier applied before the operator", lo=1e-6, hi=1e6)
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    encoding: str = opt("srgb", "display encoding: srgb (IEC 61966-2-1 curve) or gamma22 (the original's pow(1/2.2))", ("srgb", "gamma22"))
+
+
+@dataclass(frozen=True)
+class PostSettings:
+    filter: str = opt("none", "screen-quad filter on the tone-mapped image (the original's)", ("none", "grayscale", "inverse", "sharpen"))
+
+
+@dataclass(frozen=True)
+class EnvironmentSettings:
+    intensity: float = opt(1.0, "radiance multiplier on the environment, for the sky and its lighting alike", lo=0.0, hi=1e6)
+    rotation: float = opt(0.0, "rotation of the environment about +Y, in degrees (sky and lighting alike)", lo=-3600.0, hi=3600.0)
+    cube_size: int = opt(512, "face size of the environment cubemap made from an equirectangular image", lo=16, hi=4096)
+
+
+GROUPS = {
+    "culling": CullingSettings,
+    "textures": TextureSettings,
+    "lighting": LightingSettings,
+    "tonemap": TonemapSettings,
+    "output": OutputSettings,
+    "post": PostSettings,
+    "environment": EnvironmentSettings,
+}
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    render_scale: float = opt(1.0, "internal resolution scale (2 = supersampling, <1 = upscaled)", lo=0.25, hi=4.0)
+    aa: str = opt("none", "post-process anti-aliasing", ("none", "fxaa"))
+    culling: CullingSettings = field(default_factory=CullingSettings)
+    textures: TextureSettings = field(default_factory=TextureSettings)
+    lighting: LightingSettings = field(default_factory=LightingSettings)
+    tonemap: TonemapSettings = field(default_factory=TonemapSettings)
+    output: OutputSettings = field(default_factory=OutputSettings)
+    post: PostSettings = field(default_factory=PostSettings)
+    environment: EnvironmentSettings = field(default_factory=EnvironmentSettings)
+
+    # -- introspection -----------------------------------------------------
+    @classmethod
+    def spec(cls) -> dict:
+        """``{dotted key: (type, default, metadata)}`` for every setting."""
+        out = {}
+        for f in fields(cls):
+            if f.name in GROUPS:
+                for g in fields(GROUPS[f.name]):
+                    out[f"{f.name}.{g.name}"] = (g.type, g.default, g.metadata)
+            else:
+                out[f.name] = (f.type, f.default, f.metadata)
+        return out
+
+    def get(self, key: str):
+        if "." in key:
+            group, name = key.split(".", 1)
+            return getattr(getattr(self, group), name)
+        return getattr(self, key)
+
+    def to_dict(self) -> dict:
+        return {k: self.get(k) for k in self.spec()}
+
+    # -- overrides ---------------------------------------------------------
+    def with_overrides(self, overrides: dict, source: str = "") -> "RenderSettings":
+        spec = self.spec()
+        where = f"{source}: " if source else ""
+        flat = _flatten(overrides)
+        values = {}
+        for key, raw in flat.items():
+            if key not in spec:
+                raise SettingsError(f"{where}unknown setting {key!r}. Valid settings:\n{describe()}")
+            typ, _, meta = spec[key]
+            values[key] = _coerce(key, raw, typ, meta, where)
+        new = self
+        groups: dict = {}
+        top: dict = {}
+        for key, v in values.items():
+            if "." in key:
+                g, n = key.split(".", 1)
+                groups.setdefault(g, {})[n] = v
+            else:
+                top[key] = v
+        for g, vals in groups.items():
+            top[g] = replace(getattr(new, g), **vals)
+        return replace(new, **top)
+
+    @classmethod
+    def from_strings(cls, items, base: "RenderSettings | None" = None) -> "RenderSettings":
+        overrides = {}
+        for item in items or ():
+            if "=" not in item:
+                raise SettingsError(f"--set expects key=value, got {item!r}")
+            k, v = item.split("=", 1)
+            overrides[k.strip()] = v.strip()
+        return (base or cls()).with_overrides(overrides, source="--set")
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+_TRUE = {"true", "1", "yes", "on"}
+_FALSE = {"false", "0", "no", "off"}
+
+
+def _coerce(key, raw, typ, meta, where):
+    typ = {"bool": bool, "int": int, "float": float, "str": str}.get(typ, typ) if isinstance(typ, str) else typ
+    try:
+        if typ is bool:
+            if isinstance(raw, bool):
+                v = raw
+            elif isinstance(raw, str) and raw.lower() in _TRUE | _FALSE:
+                v = raw.lower() in _TRUE
+            else:
+                raise ValueError
+        elif typ is int:
+            if isinstance(raw, bool):
+                raise ValueError
+            v = int(raw) if not isinstance(raw, float) or raw.is_integer() else None
+            if v is None:
+                raise ValueError
+        elif typ is float:
+            if isinstance(raw, bool):
+                raise ValueError
+            v = float(raw)
+            if v != v or v in (float("inf"), float("-inf")):
+                raise ValueError
+        else:
+            v = str(raw)
+    except (TypeError, ValueError):
+        raise SettingsError(f"{where}{key}: expected {typ.__name__}, got {raw!r}") from None
+    choices = meta.get("choices")
+    if choices and v not in choices:
+        raise SettingsError(f"{where}{key}: {v!r} is not one of {', '.join(map(str, choices))}")
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if lo is not None and v < lo or hi is not None and v > hi:
+        raise SettingsError(f"{where}{key}: {v!r} is outside [{lo}, {hi}]")
+    return v
+
+
+def describe() -> str:
+    lines = []
+    for key, (typ, default, meta) in RenderSettings.spec().items():
+        t = typ if isinstance(typ, str) else typ.__name__
+        extra = f" one of {'|'.join(map(str, meta['choices']))}" if meta.get("choices") else ""
+        if meta.get("lo") is not None:
+            extra += f" in [{meta['lo']}, {meta['hi']}]"
+        lines.append(f"  {key} = {default!r}  ({t}{extra}) {meta.get('doc', '')}")
+    return "\n".join(lines)
+
