@@ -50,7 +50,10 @@ from .passes.gbuffer import TARGETS as GB_TARGETS
 from .passes.gbuffer import GBufferPass
 from .passes.lighting import HDR, LightingPass
 from .passes.post import FxaaPass, PostFilterPass, ResolvePass
+from .passes.shadow import ShadowDirPass, ShadowLocalPass, ShadowMaps
 from .passes.skybox import SkyboxPass
+from .passes.ssao import SSAOBlurPass, SSAOPass, SSAOResources
+from .passes.ssao import target as ssao_target
 from .passes.tonemap import LDR, TonemapPass
 from .scene.camera import Camera, Frustum
 from .settings import RenderSettings, SettingsError
@@ -132,7 +135,10 @@ class Renderer:
         self.tile_stream = StreamBuffer(self.device, wgpu.BufferUsage.STORAGE, "tiles")
         self.frame_stream = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, "frame")
         self.timer = PassTimer(self.device, self.gpu.has("timestamp-query"))
-        self.samplers = {"linear": T.linear_sampler(self.device), "nearest": T.nearest_sampler(self.device)}
+        self.samplers = {"linear": T.linear_sampler(self.device), "nearest": T.nearest_sampler(self.device),
+                         "shadow": T.comparison_sampler(self.device), "shadow_hard": T.comparison_sampler(self.device, filtered=False)}
+        self.shadows = ShadowMaps(self.device)
+        self.ssao = SSAOResources(self.device)
         self._env_cache: dict = {}
         self._render_size = None
         self.frame_index = 0
@@ -239,9 +245,18 @@ class Renderer:
         frustum = Frustum.from_matrix(vp)
         cull = frustum if settings.culling.frustum else None
         draws = drawlist.build(scene.objects, origin, cull)
-        inst_buf = self.instances.write(draws.instances if len(draws.instances) else np.zeros((1, 16), np.float32))
+        plan = self.shadows.plan(scene, settings, cam, w / h)
+        shadow_draws = self.shadows.build_draws(plan, scene.objects, origin)
+        # one instance buffer per frame: the camera's instances, then each shadow view's
+        chunks, base = [draws.instances], len(draws.instances)
+        for v in plan.dir_views + plan.local_views:
+            v.base = base
+            chunks.append(v.draws.instances)
+            base += len(v.draws.instances)
+        inst = np.concatenate(chunks) if base else np.zeros((1, 16), np.float32)
+        inst_buf = self.instances.write(inst)
         packed = light_packing.pack(scene.lights, origin, frustum if settings.culling.frustum else _everything(),
-                                    rot, proj, rsize, settings.lighting.tile_size)
+                                    rot, proj, rsize, settings.lighting.tile_size, shadow_slots=plan.slots)
         light_buf = self.light_stream.write(packed.data)
         tile_buf = self.tile_stream.write(packed.tiles)
         env = scene.environment
@@ -258,6 +273,10 @@ class Renderer:
         frame.extras["view_rot"] = rot
         frame.extras["proj"] = proj
         frame.extras["frustum"] = frustum
+        frame.extras["shadow_plan"] = plan
+        frame.extras["shadow_draws"] = shadow_draws
+        if plan.enabled:
+            frame.extras["shadow_uniform"] = self.shadows.uniform(plan, settings, origin)
         return frame
 
     def _frame_uniform(self, f: FrameData):
@@ -301,8 +320,15 @@ class Renderer:
             g.note("gb_emissive", "folded away: no emissive material in view, so the G-buffer writes no emissive target")
         gb = GBufferPass(emissive, s.culling.face, s.lighting.specular_aa)
         g.add_pass("gbuffer", gb, **_io(gb))
-        mode = {"lighting_direct": "direct", "light_count": "light_count"}.get(debug_view, "lit")
-        lp = LightingPass(s.lighting.model, emissive, mode)
+        self._add_shadow_passes(g, frame.extras["shadow_plan"])
+        g.declare("ssao_raw", ssao_target(s.ssao.resolution))
+        g.declare("ssao", ssao_target(s.ssao.resolution))
+        ao = SSAOPass(s, self.ssao)
+        g.add_pass("ssao", ao, **_io(ao), enabled=s.ssao.enabled, reason="ssao.enabled=false")
+        ab = SSAOBlurPass(s)
+        g.add_pass("ssao_blur", ab, **_io(ab), enabled=s.ssao.enabled, reason="ssao.enabled=false")
+        mode = {"lighting_direct": "direct", "light_count": "light_count", "shadow_factor": "shadow_factor", "cascades": "cascades"}.get(debug_view, "lit")
+        lp = LightingPass(s.lighting.model, emissive, mode, s.shadows.filter, s.ssao.resolution == "half")
         g.add_pass("lighting", lp, **_io(lp))
         sky = SkyboxPass()
         g.add_pass("skybox", sky, **_io(sky), enabled=mode == "lit", reason=f"debug view {debug_view}")
@@ -342,6 +368,23 @@ class Renderer:
         g.output(cur)
         return g
 
+    def _add_shadow_passes(self, g: FrameGraph, plan) -> None:
+        """Shadow maps are persistent (imported) resources: a depth pass runs only when they are stale."""
+        if not plan.enabled:
+            for res in ("shadow_dir_map", "shadow_point_maps", "shadow_spot_maps"):
+                g.import_resource(res, None, plan.reason)
+            g.add_pass("shadow_dir", None, reads=("scene_geometry",), writes=("shadow_dir_map",), enabled=False, reason=plan.reason)
+            g.add_pass("shadow_local", None, reads=("scene_geometry",), writes=("shadow_point_maps", "shadow_spot_maps"), enabled=False, reason=plan.reason)
+            return
+        g.import_resource("shadow_dir_map", self.shadows.dir_tex if plan.has_dir else None, plan.dir_reason)
+        g.import_resource("shadow_point_maps", self.shadows.point_tex if plan.points else None, "no point light casts shadows")
+        g.import_resource("shadow_spot_maps", self.shadows.spot_tex if plan.spots else None, "no spot light casts shadows")
+        dp = ShadowDirPass(plan.dir_views, self.shadows)
+        g.add_pass("shadow_dir", dp, **_io(dp), enabled=bool(plan.dir_views), reason=plan.dir_reason)
+        writes = tuple(r for r, on in (("shadow_point_maps", plan.points), ("shadow_spot_maps", plan.spots)) if on) or ("shadow_point_maps",)
+        lp = ShadowLocalPass(plan.local_views, self.shadows, writes)
+        g.add_pass("shadow_local", lp, **_io(lp), enabled=bool(plan.local_views), reason=plan.local_reason)
+
     # -- stats -----------------------------------------------------------------
     def _stats(self, compiled, ms, frame: FrameData, s, created_before, cpu) -> dict:
         passes = {}
@@ -359,6 +402,7 @@ class Renderer:
             "cpu_record_submit_ms": round(cpu[1] * 1e3, 3),
             "passes": passes,
             "culling": frame.main_draws.stats(),
+            "shadow_culling": [d.stats() for d in frame.extras["shadow_draws"]],
             "lights": frame.lights.stats(),
             "notes": compiled.notes,
             "transient_textures": len(compiled.slot_descs),

@@ -58,6 +58,32 @@ class PostSettings:
 
 
 @dataclass(frozen=True)
+class ShadowSettings:
+    enabled: bool = opt(True, "render shadow maps for lights with cast_shadows (false: no shadow pass, no shadow sampling)")
+    filter: str = opt("poisson", "hard, 3x3 PCF, or the original's 16-tap Poisson disk rotated per pixel", ("hard", "pcf", "poisson"))
+    map_size: int = opt(2048, "directional shadow map size in texels (per cascade)", lo=128, hi=8192)
+    cascades: int = opt(1, "directional cascades: 1 = one camera-independent map (cached while static), 2-4 = CSM following the camera", lo=1, hi=4)
+    split_lambda: float = opt(0.75, "cascade splits: 0 uniform .. 1 logarithmic (practical split scheme)", lo=0.0, hi=1.0)
+    max_distance: float = opt(80.0, "view distance covered by cascades", lo=0.1, hi=1e6)
+    cascade_blend: float = opt(0.1, "fraction of each cascade blended into the next", lo=0.0, hi=0.5)
+    bias: float = opt(1.0, "constant depth bias, in shadow-map texels", lo=0.0, hi=100.0)
+    normal_bias: float = opt(1.0, "receiver offset along the normal in texels, scaled by sin(angle to the light)", lo=0.0, hi=100.0)
+    poisson_radius: float = opt(2.0, "Poisson disk radius in texels (the original's diskRadius)", lo=0.0, hi=64.0)
+    cube_size: int = opt(1024, "cube shadow map face size for point lights", lo=32, hi=4096)
+    spot_size: int = opt(1024, "shadow map size for spot lights", lo=32, hi=8192)
+
+
+@dataclass(frozen=True)
+class SSAOSettings:
+    enabled: bool = opt(True, "screen-space ambient occlusion (multiplies the ambient/indirect term only)")
+    samples: int = opt(16, "hemisphere kernel samples (the original: 64)", lo=4, hi=64)
+    radius: float = opt(0.5, "kernel radius in world units", lo=1e-3, hi=100.0)
+    bias: float = opt(0.025, "depth bias against self-occlusion, world units", lo=0.0, hi=10.0)
+    resolution: str = opt("half", "full, or half (a quarter of the cost; bilateral upsampling keeps edges)", ("full", "half"))
+    blur: str = opt("bilateral", "box (the original's 4x4) or bilateral (depth and normal aware)", ("box", "bilateral"))
+
+
+@dataclass(frozen=True)
 class EnvironmentSettings:
     intensity: float = opt(1.0, "radiance multiplier on the environment, for the sky and its lighting alike", lo=0.0, hi=1e6)
     rotation: float = opt(0.0, "rotation of the environment about +Y, in degrees (sky and lighting alike)", lo=-3600.0, hi=3600.0)
@@ -72,6 +98,8 @@ GROUPS = {
     "output": OutputSettings,
     "post": PostSettings,
     "environment": EnvironmentSettings,
+    "shadows": ShadowSettings,
+    "ssao": SSAOSettings,
 }
 
 
@@ -86,6 +114,8 @@ class RenderSettings:
     output: OutputSettings = field(default_factory=OutputSettings)
     post: PostSettings = field(default_factory=PostSettings)
     environment: EnvironmentSettings = field(default_factory=EnvironmentSettings)
+    shadows: ShadowSettings = field(default_factory=ShadowSettings)
+    ssao: SSAOSettings = field(default_factory=SSAOSettings)
 
     # -- introspection -----------------------------------------------------
     @classmethod

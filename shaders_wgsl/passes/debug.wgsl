@@ -24,7 +24,13 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
     let depth = textureLoad(t_depth, px, 0);
     let geometry = depth > 0.0;
 #if INPUT
-    let v = textureLoad(t_input, px, 0);
+    // inputs may be at another resolution (half-resolution SSAO): address by uv
+    let v = textureLoad(t_input, vec2i(in.uv * vec2f(textureDimensions(t_input))), 0);
+#elif SHADOW_MAP
+    // the directional shadow map (cascade 0), stretched over the screen
+    let size = vec2f(textureDimensions(t_shadow_map));
+    let sp = vec2i(in.uv * size);
+    var v = vec4f(textureLoad(t_shadow_map, sp, 0, 0));
 #else
     // a `var`, not a `let`: naga's override processing (wgpu 0.32) rejects this
     // pipeline when a constant `let` reaches the switch below
@@ -62,6 +68,19 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
         }
         case 8u: { // lights per tile, false colour up to 32
             c = select(vec3f(0.0), false_colour(v.r / 32.0), geometry);
+        }
+        case 9u: { // sun visibility: white lit, black shadowed
+            c = select(vec3f(0.0, 0.0, 0.3), vec3f(v.r), geometry);
+        }
+        case 10u: { // cascade index in colour, darkened in shadow
+            var tint = array<vec3f, 4>(vec3f(1.0, 0.3, 0.3), vec3f(0.3, 1.0, 0.3), vec3f(0.3, 0.4, 1.0), vec3f(1.0, 1.0, 0.3));
+            c = select(vec3f(0.0), tint[min(u32(v.r), 3u)] * (0.35 + 0.65 * v.g), geometry);
+        }
+        case 11u: { // shadow map depth (near white, far black)
+            c = vec3f(1.0 - v.r);
+        }
+        case 12u: { // ambient occlusion: white open, black occluded
+            c = vec3f(v.r);
         }
         default: { // a single-channel buffer in R
             c = vec3f(v.r);

@@ -10,16 +10,20 @@
 // a storage array on lavapipe (measured 21 vs 37 ms for 8 lights, 720p).
 //
 // Bindings (wgpu_cars/passes/lighting.py): u_frame; u_lighting, t_depth,
-// t_gb_normal, t_gb_albedo, t_gb_arm, [t_gb_emissive], u_lights, sb_tiles.
+// t_gb_normal, t_gb_albedo, t_gb_arm, [t_gb_emissive], u_lights, sb_tiles,
+// [u_shadow, t_shadow_dir, t_shadow_point, t_shadow_spot, smp_shadow, smp_shadow_hard], [t_ssao].
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"
 #include "common/camera.wgsl"
 #include "common/brdf.wgsl"
 #include "common/lights.wgsl"
+#if SHADOWS
+#include "common/shadow.wgsl"
+#endif
 
 override LIGHTING_MODEL: u32 = 0u; // 0 Cook-Torrance PBR, 1 Blinn-Phong
-override OUTPUT_MODE: u32 = 0u; // 0 lit, 1 direct light only, 2 tile light count
+override OUTPUT_MODE: u32 = 0u; // 0 lit, 1 direct light only, 2 tile light count, 3 sun visibility, 4 cascade index
 
 struct Surface {
     albedo: vec3f,
@@ -38,7 +42,8 @@ fn surface_brdf(b: BrdfSurface, l: vec3f) -> vec3f {
 // Radiance reflected towards v from light i, before shadowing. Members are
 // read one at a time, and only when needed: on lavapipe copying the whole
 // Light struct costs four times as much as one vec4 member, and an
-// out-of-range light then costs a single load.
+// out-of-range light then costs a single load. Shadow lookups are done by
+// the caller at the top level of fs_main (see frame/lights.py for why).
 fn light_contribution(i: u32, p: vec3f, b: BrdfSurface) -> vec3f {
     let pos_range = u_lights.lights[i].position_range;
     if (pos_range.w == 0.0) { // directional: no position, no range
@@ -61,6 +66,43 @@ fn light_contribution(i: u32, p: vec3f, b: BrdfSurface) -> vec3f {
     }
     return surface_brdf(b, l) * (u_lights.lights[i].color_shadow.rgb * atten);
 }
+
+#if SSAO
+override HALF_RES_AO: bool = true;
+
+// Screen-space AO at this pixel. Half-resolution AO is upsampled with a joint
+// bilateral filter: the four nearest AO texels, bilinear weights times a
+// view-depth similarity, so occlusion does not leak across silhouettes.
+fn screen_ao(px: vec2f, view_depth: f32) -> f32 {
+    if (!HALF_RES_AO) {
+        return textureLoad(t_ssao, vec2i(px), 0).r;
+    }
+    let size = vec2i(textureDimensions(t_ssao));
+    let p = px * vec2f(size) / u_frame.viewport.xy - 0.5;
+    let base = vec2i(floor(p));
+    let f = p - floor(p);
+    var sum = 0.0;
+    var wsum = 0.0;
+    var nearest = 1.0;
+    var nearest_dz = 1e30;
+    for (var j = 0; j < 2; j++) {
+        for (var i = 0; i < 2; i++) {
+            let q = clamp(base + vec2i(i, j), vec2i(0), size - 1);
+            let s = textureLoad(t_ssao, q, 0).rg;
+            let wb = select(1.0 - f.x, f.x, i == 1) * select(1.0 - f.y, f.y, j == 1);
+            let dz = abs(s.g - view_depth) / max(view_depth * 0.05, 1e-4);
+            let w = wb * exp(-dz * dz);
+            sum += s.r * w;
+            wsum += w;
+            if (abs(s.g - view_depth) < nearest_dz) {
+                nearest_dz = abs(s.g - view_depth);
+                nearest = s.r;
+            }
+        }
+    }
+    return select(nearest, sum / wsum, wsum > 1e-3);
+}
+#endif
 
 // Ambient term. Constant ambient x AO until an environment provides IBL.
 fn ambient_light(n: vec3f, v: vec3f, s: Surface) -> vec3f {
@@ -88,11 +130,44 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
     s.metallic = clamp(finite_or(arm.b, 0.0), 0.0, 1.0);
 
     let bs = brdf_surface(n, v, s.albedo, s.roughness, s.metallic);
+    let view_dist = -(u_frame.view * vec4f(p, 0.0)).z;
+    let fpx = in.position.xy;
     var direct = vec3f(0.0);
+    // directional lights; the shadowed sun is light 0 (frame/lights.py orders it first)
     for (var i = 0u; i < u_lighting.counts.y; i++) {
         direct += light_contribution(i, p, bs);
     }
-    let tile = vec2u(in.position.xy) / u_lighting.counts.w;
+#if DIR_SHADOWS
+    if (u_lighting.counts.y > 0u && u_lights.lights[0].color_shadow.w >= 0.0) {
+        let sun_l = -u_lights.lights[0].direction_kind.xyz;
+        if (dot(n, sun_l) > 0.0) {
+            let sun = light_contribution(0u, p, bs);
+            direct -= sun * (1.0 - dir_shadow(p, n, sun_l, view_dist, fpx));
+        }
+    }
+#endif
+    // shadowed point and spot lights, looped over directly
+    for (var k = 0u; k < u_lighting.tiles.z; k++) {
+        let i = u_lighting.counts.y + k;
+        var c = light_contribution(i, p, bs);
+        if (any(c > vec3f(0.0))) {
+            let pos_range = u_lights.lights[i].position_range;
+            let slot = u32(u_lights.lights[i].color_shadow.w);
+            let l = safe_normalize(pos_range.xyz - p, n);
+            if (u_lights.lights[i].direction_kind.w == 1.0) {
+#if POINT_SHADOWS
+                c *= point_shadow(slot, p - pos_range.xyz, pos_range.w, n, l, fpx);
+#endif
+            } else {
+#if SPOT_SHADOWS
+                c *= spot_shadow(slot, p, pos_range.xyz, pos_range.w, n, l, fpx);
+#endif
+            }
+        }
+        direct += c;
+    }
+    // unshadowed point and spot lights through the screen tile's list
+    let tile = vec2u(fpx) / u_lighting.counts.w;
     let ti = min(tile.y, u_lighting.tiles.y - 1u) * u_lighting.counts.z + min(tile.x, u_lighting.counts.z - 1u);
     let first = sb_tiles[2u * ti];
     let count = sb_tiles[2u * ti + 1u];
@@ -102,14 +177,30 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
 
     var color = direct;
     if (OUTPUT_MODE == 0u) {
+#if SSAO
+        color += ambient_light(n, v, s) * screen_ao(in.position.xy, view_dist);
+#else
         color += ambient_light(n, v, s);
+#endif
 #if EMISSIVE
         // emission needs no light and casts no shadow: added after lighting (the original's order)
         color += textureLoad(t_gb_emissive, px, 0).rgb;
 #endif
     } else if (OUTPUT_MODE == 2u) {
-        color = vec3f(f32(count + u_lighting.counts.y), 0.0, 0.0);
+        color = vec3f(f32(count + u_lighting.counts.y + u_lighting.tiles.z), 0.0, 0.0);
     }
+#if DIR_SHADOWS
+    if (OUTPUT_MODE == 3u) {
+        // the sun's visibility alone (1 lit, 0 shadowed), over the whole surface
+        color = vec3f(dir_shadow(p, n, -u_lights.lights[0].direction_kind.xyz, view_dist, in.position.xy));
+    } else if (OUTPUT_MODE == 4u) {
+        var ci = 0u;
+        while (ci + 1u < u_shadow.counts.x && view_dist > u_shadow.dir_info[ci].z) {
+            ci++;
+        }
+        color = vec3f(f32(ci), dir_shadow(p, n, -u_lights.lights[0].direction_kind.xyz, view_dist, in.position.xy), 0.0);
+    }
+#endif
     var o: LightingOut;
     o.color = vec4f(sanitize_hdr(color), 1.0);
     return o;

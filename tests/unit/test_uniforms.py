@@ -21,6 +21,13 @@ def test_matrix_is_written_column_major():
     assert np.array_equal(raw[:4], m[:, 0])  # first column first
 
 
+def test_matrix_arrays_are_written_column_major_too():
+    s = Struct("MA", [("ms", "array<mat4x4f, 2>")])
+    m = np.arange(32, dtype=np.float32).reshape(2, 4, 4)
+    raw = np.frombuffer(s.pack(ms=m), dtype=np.float32)
+    assert np.array_equal(raw[:4], m[0][:, 0]) and np.array_equal(raw[16:20], m[1][:, 0])
+
+
 def test_uniform_array_needs_16_byte_stride():
     with pytest.raises(ValueError, match="stride"):
         Struct("A", [("x", "array<f32, 4>")])

@@ -136,7 +136,7 @@ class FrameGraph:
         known = set(self._imports) | set(self._missing) | set(self._transients)
         for p in passes:
             for r in p.writes:
-                if r not in self._transients and r not in self._imports:
+                if r not in self._transients and r not in self._imports and r not in self._missing:
                     raise GraphError(f"pass {p.name!r} writes {r!r}, which is neither declared nor imported")
             for r in p.reads:  # optional reads may name resources this frame never has
                 if r not in known and not any(r in q.writes for q in passes):

@@ -1,11 +1,15 @@
 """Light packing and screen-tile light culling, in numpy.
 
 Lights go to one uniform array (``u_lights``): directional lights first,
-then the point and spot lights whose range sphere touches the view frustum.
-The screen is cut into tiles; each local light is binned into the tiles its
-sphere's projected bounds cover, and the lighting pass loops only over its
-tile's list (``sb_tiles``: per tile an (offset, count) pair, then the light
-indices). The projected bounds come from the sphere's view-space box, which
+then the shadowed point and spot lights, then the unshadowed ones whose range
+sphere touches the view frustum. The screen is cut into tiles; each
+unshadowed local light is binned into the tiles its sphere's projected bounds
+cover, and the lighting pass loops only over its tile's list (``sb_tiles``:
+per tile an (offset, count) pair, then the light indices). Shadowed lights
+(at most 16) are looped over directly: their shadow-map lookups must sit at
+the top level of the shader, because lavapipe runs a texture sample inside
+the per-light helper several times slower (measured: 364 vs 98 ms for the
+sun's 16 Poisson taps at 720p). The projected bounds come from the sphere's view-space box, which
 contains the sphere, so binning is conservative: a light is never missing
 from a tile it lights. Spheres that cross the near plane cover every tile.
 """
@@ -39,6 +43,7 @@ class PackedLights:
     data: np.ndarray  # MAX_LIGHTS LIGHT.dtype records (the LightBlock uniform)
     lights: list  # the Light objects, in buffer order
     num_directional: int
+    num_shadowed_local: int  # lights [num_directional, num_directional + this) have shadow maps
     tiles: np.ndarray  # uint32: 2 per tile (offset, count), then indices
     tiles_x: int
     tiles_y: int
@@ -56,6 +61,7 @@ class PackedLights:
         return {
             "lights": len(self.lights),
             "lights_directional": self.num_directional,
+            "lights_shadowed_local": self.num_shadowed_local,
             "lights_culled": self.culled,
             "tiles": n,
             "tile_lights_mean": float(counts.mean()) if n else 0.0,
@@ -67,7 +73,8 @@ def pack(lights, origin, frustum, view_rot, proj, size, tile_size=16, shadow_slo
     """``frustum`` and positions are camera-relative (world minus ``origin``)."""
     origin = np.asarray(origin, dtype=np.float64)
     shadow_slots = shadow_slots or {}
-    directional = [l for l in lights if l.kind == "directional"]
+    # the shadowed directional light goes first: the lighting pass's debug views read slot 0
+    directional = sorted((l for l in lights if l.kind == "directional"), key=lambda l: not l.cast_shadows)
     local = [l for l in lights if l.kind != "directional"]
     keep = []
     for l in local:
@@ -75,6 +82,8 @@ def pack(lights, origin, frustum, view_rot, proj, size, tile_size=16, shadow_slo
         d = frustum.planes[:, :3] @ p + frustum.planes[:, 3]
         if np.all(d >= -l.range):
             keep.append(l)
+    shadowed = [l for l in keep if id(l) in shadow_slots]
+    keep = shadowed + [l for l in keep if id(l) not in shadow_slots]
     ordered = directional + keep
     if len(ordered) > MAX_LIGHTS:
         import warnings
@@ -82,6 +91,7 @@ def pack(lights, origin, frustum, view_rot, proj, size, tile_size=16, shadow_slo
         warnings.warn(f"{len(ordered)} lights in view; only the first {MAX_LIGHTS} are used", stacklevel=2)
         keep = keep[: MAX_LIGHTS - len(directional)]
         ordered = (directional + keep)[:MAX_LIGHTS]
+    binned = keep[len(shadowed):]
     data = LIGHT.zeros(MAX_LIGHTS)
     for i, l in enumerate(ordered):
         p = np.asarray(l.position) - origin
@@ -100,9 +110,9 @@ def pack(lights, origin, frustum, view_rot, proj, size, tile_size=16, shadow_slo
     tx = max(1, -(-w // tile_size))
     ty = max(1, -(-h // tile_size))
     ntiles = tx * ty
-    local_idx = np.arange(len(directional), len(ordered))
-    if len(keep):
-        rects = _screen_rects(keep, origin, view_rot, proj, w, h)  # (L,4) pixel x0,y0,x1,y1
+    local_idx = np.arange(len(directional) + len(shadowed), len(ordered))
+    if len(binned):
+        rects = _screen_rects(binned, origin, view_rot, proj, w, h)  # (L,4) pixel x0,y0,x1,y1
         x0 = np.clip(np.floor(rects[:, 0] / tile_size), 0, tx - 1).astype(int)
         x1 = np.clip(np.floor(rects[:, 2] / tile_size), 0, tx - 1).astype(int)
         y0 = np.clip(np.floor(rects[:, 1] / tile_size), 0, ty - 1).astype(int)
@@ -111,7 +121,7 @@ def pack(lights, origin, frustum, view_rot, proj, size, tile_size=16, shadow_slo
         ys = np.arange(ty)
         inside = ((ys[None, :, None] >= y0[:, None, None]) & (ys[None, :, None] <= y1[:, None, None]) &
                   (xs[None, None, :] >= x0[:, None, None]) & (xs[None, None, :] <= x1[:, None, None]))
-        mask = np.transpose(inside, (1, 2, 0)).reshape(ntiles, len(keep))  # (tile, light)
+        mask = np.transpose(inside, (1, 2, 0)).reshape(ntiles, len(binned))  # (tile, light)
         counts = mask.sum(axis=1).astype(np.uint32)
         tile_ids, light_ids = np.nonzero(mask)
         indices = local_idx[light_ids].astype(np.uint32)
@@ -121,7 +131,7 @@ def pack(lights, origin, frustum, view_rot, proj, size, tile_size=16, shadow_slo
     offsets = (2 * ntiles + np.concatenate([[0], np.cumsum(counts)[:-1]])).astype(np.uint32)
     header = np.stack([offsets, counts], axis=1).reshape(-1)
     tiles = np.concatenate([header, indices, np.zeros(1, np.uint32)]).astype(np.uint32)
-    return PackedLights(data, ordered, len(directional), tiles, tx, ty, tile_size, len(local) - len(keep))
+    return PackedLights(data, ordered, len(directional), len(shadowed), tiles, tx, ty, tile_size, len(local) - len(keep))
 
 
 def _screen_rects(lights, origin, view_rot, proj, w, h) -> np.ndarray:

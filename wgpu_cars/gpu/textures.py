@@ -149,9 +149,11 @@ def nearest_sampler(device):
     return _sampler(device, "nearest_clamp", mag_filter="nearest", min_filter="nearest", mipmap_filter="nearest")
 
 
-def comparison_sampler(device):
-    # Standard-Z shadow maps: a texel passes when the receiver is nearer.
-    return _sampler(device, "shadow_compare", mag_filter="linear", min_filter="linear", compare="less-equal")
+def comparison_sampler(device, filtered: bool = True):
+    # Standard-Z shadow maps: a texel passes when the receiver is nearer. Linear
+    # filtering makes each comparison tap a bilinear 2x2 PCF on hardware.
+    f = "linear" if filtered else "nearest"
+    return _sampler(device, f"shadow_compare_{f}", mag_filter=f, min_filter=f, compare="less-equal")
 
 
 def read(device, tex, mip: int = 0, layer: int = 0, aspect: str = "all") -> np.ndarray:

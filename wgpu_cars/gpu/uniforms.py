@@ -102,7 +102,7 @@ class Struct:
                 raise ValueError(f"struct {self.name}: array<{elem}> has stride {stride}, uniform arrays need a multiple of 16")
             if stride != size:
                 raise ValueError(f"struct {self.name}: array<{elem}> would need padding between elements; use a vec4 type")
-            return align, stride * count, (elem_fmt, (count,)), ftype, False
+            return align, stride * count, (elem_fmt, (count,)), ftype, elem.startswith("mat")
         if ftype in structs:
             s = structs[ftype]
             return s.align, s.size, s.dtype, s.name, False

@@ -231,7 +231,7 @@ class BindGroupCache:
         return v[1]
 
     def get(self, spec: B.BindGroupSpec, resources: dict):
-        key = (spec.key, tuple((n, id(r)) for n, r in sorted(resources.items())))
+        key = (spec.key, tuple((n, (id(r[0]),) + tuple(r[1:]) if isinstance(r, tuple) else id(r)) for n, r in sorted(resources.items())))
         hit = self._groups.get(key)
         if hit is None:
             res = {n: (self.view(r) if isinstance(r, wgpu.GPUTexture) else r) for n, r in resources.items()}

@@ -18,18 +18,31 @@ VIEWS = {
     "lighting_direct": (6, "hdr"),
     "hdr_luminance": (7, "hdr"),
     "light_count": (8, "hdr"),
+    "shadow_factor": (9, "hdr"),
+    "cascades": (10, "hdr"),
+    "shadow_map": (11, "shadow_dir_map"),
+    "ssao_raw": (12, "ssao_raw"),
+    "ssao": (12, "ssao"),
 }
 
 
-def group(has_input: bool) -> B.BindGroupSpec:
+def input_kind(resource: str | None) -> str:
+    if resource is None:
+        return "none"
+    return "shadow_map" if resource == "shadow_dir_map" else "texture"
+
+
+def group(kind: str) -> B.BindGroupSpec:
     b = [B.texture("t_depth", sample="depth")]
-    if has_input:
+    if kind == "texture":
         b.append(B.texture("t_input", sample="unfilterable-float"))
-    return B.BindGroupSpec("debug" + ("+input" if has_input else ""), b)
+    elif kind == "shadow_map":
+        b.append(B.texture("t_shadow_map", dim="2d-array", sample="depth"))
+    return B.BindGroupSpec(f"debug+{kind}", b)
 
 
-def program(view_index: int, has_input: bool) -> RenderProgram:
-    return RenderProgram.create("passes/debug.wgsl", [FRAME_GROUP, group(has_input)], flags={"INPUT": has_input},
+def program(view_index: int, kind: str) -> RenderProgram:
+    return RenderProgram.create("passes/debug.wgsl", [FRAME_GROUP, group(kind)], flags={"INPUT": kind == "texture", "SHADOW_MAP": kind == "shadow_map"},
                                 constants={"VIEW": view_index}, targets=[LDR.format], vs_entry="vs_fullscreen")
 
 
@@ -44,10 +57,13 @@ class DebugViewPass(Pass):
 
     @classmethod
     def variants(cls):
-        return [program(i, inp is not None) for i, inp in VIEWS.values()]
+        return [program(i, input_kind(inp)) for i, inp in VIEWS.values()]
 
     def record(self, ctx):
+        kind = input_kind(self.input)
         res = {"t_depth": ctx.texture("depth")}
-        if self.input:
+        if kind == "texture":
             res["t_input"] = ctx.texture(self.input)
-        draw_fullscreen(ctx, program(self.index, self.input is not None), res, ctx.view(self.writes[0]), with_frame=True)
+        elif kind == "shadow_map":
+            res["t_shadow_map"] = ctx.frame.bind_groups.view(ctx.texture(self.input), dimension="2d-array")
+        draw_fullscreen(ctx, program(self.index, kind), res, ctx.view(self.writes[0]), with_frame=True)

@@ -2,10 +2,12 @@
 
 Optional inputs pick the shader variant, so a frame without them compiles no
 code and declares no binding for them: ``gb_emissive`` (only when something
-visible emits).
+visible emits), ``shadow_dir_map``, ``shadow_point_maps``, ``shadow_spot_maps``.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 from ..frame.graph import TextureDesc
 from ..frame.lights import LIGHT_BLOCK
@@ -13,22 +15,47 @@ from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Struct
 from .base import FRAME_GROUP, Pass, color_attachment
+from .shadow import FILTERS as SHADOW_FILTERS
+from .shadow import SHADOW_PARAMS
 
 HDR = TextureDesc("rgba16float")
 MODELS = {"pbr": 0, "blinn_phong": 1}
-OUTPUT_MODES = {"lit": 0, "direct": 1, "light_count": 2}
+OUTPUT_MODES = {"lit": 0, "direct": 1, "light_count": 2, "shadow_factor": 3, "cascades": 4}
 
 LIGHTING = Struct(
     "LightingParams",
     [
         ("counts", "vec4u"),  # lights, directional lights, tiles in x, tile size
-        ("tiles", "vec4u"),  # tiles in x, tiles in y, 0, 0
+        ("tiles", "vec4u"),  # tiles in x, tiles in y, shadowed point/spot lights (after the directional ones), 0
         ("ambient", "vec4f"),  # constant ambient radiance (no IBL)
     ],
 )
 
 
-def group(emissive: bool) -> B.BindGroupSpec:
+@dataclass(frozen=True)
+class Variant:
+    """The structural flags of a lighting shader: which optional inputs it binds."""
+
+    emissive: bool = False
+    dir_shadows: bool = False
+    point_shadows: bool = False
+    spot_shadows: bool = False
+    ssao: bool = False
+
+    @property
+    def shadows(self) -> bool:
+        return self.dir_shadows or self.point_shadows or self.spot_shadows
+
+    def flags(self) -> dict:
+        return {"EMISSIVE": self.emissive, "SHADOWS": self.shadows, "DIR_SHADOWS": self.dir_shadows,
+                "POINT_SHADOWS": self.point_shadows, "SPOT_SHADOWS": self.spot_shadows, "SSAO": self.ssao}
+
+    @classmethod
+    def all(cls):
+        return [cls(e, d, p, s, a) for e in (False, True) for d in (False, True) for p in (False, True) for s in (False, True) for a in (False, True)]
+
+
+def group(v: Variant) -> B.BindGroupSpec:
     b = [
         B.uniform("u_lighting", LIGHTING, B.FS),
         B.texture("t_depth", sample="depth"),
@@ -36,18 +63,35 @@ def group(emissive: bool) -> B.BindGroupSpec:
         B.texture("t_gb_albedo", sample="unfilterable-float"),
         B.texture("t_gb_arm", sample="unfilterable-float"),
     ]
-    if emissive:
+    if v.emissive:
         b.append(B.texture("t_gb_emissive", sample="unfilterable-float"))
     b += [B.uniform("u_lights", LIGHT_BLOCK, B.FS), B.storage("sb_tiles", "array<u32>")]
-    return B.BindGroupSpec("lighting" + ("+emissive" if emissive else ""), b)
+    if v.shadows:
+        b.append(B.uniform("u_shadow", SHADOW_PARAMS, B.FS))
+        if v.dir_shadows:
+            b.append(B.texture("t_shadow_dir", dim="2d-array", sample="depth"))
+        if v.point_shadows:
+            b.append(B.texture("t_shadow_point", dim="cube-array", sample="depth"))
+        if v.spot_shadows:
+            b.append(B.texture("t_shadow_spot", dim="2d-array", sample="depth"))
+        b += [B.sampler("smp_shadow", "comparison"), B.sampler("smp_shadow_hard", "comparison")]
+    if v.ssao:
+        b.append(B.texture("t_ssao", sample="unfilterable-float"))
+    label = "lighting" + "".join(f"+{k.lower()}" for k, on in v.flags().items() if on)
+    return B.BindGroupSpec(label, b)
 
 
-def program(model: str, emissive: bool, output_mode: str = "lit") -> RenderProgram:
+def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True) -> RenderProgram:
+    constants = {"LIGHTING_MODEL": MODELS[model], "OUTPUT_MODE": OUTPUT_MODES[output_mode]}
+    if v.shadows:
+        constants["SHADOW_FILTER"] = SHADOW_FILTERS[shadow_filter]
+    if v.ssao:
+        constants["HALF_RES_AO"] = half_ao
     return RenderProgram.create(
         "passes/lighting.wgsl",
-        [FRAME_GROUP, group(emissive)],
-        flags={"EMISSIVE": emissive},
-        constants={"LIGHTING_MODEL": MODELS[model], "OUTPUT_MODE": OUTPUT_MODES[output_mode]},
+        [FRAME_GROUP, group(v)],
+        flags=v.flags(),
+        constants=constants,
         targets=[HDR.format],
         depth_format="depth32float",
         depth_compare="less",  # z = 0 triangle passes only over geometry (depth > 0)
@@ -58,26 +102,34 @@ def program(model: str, emissive: bool, output_mode: str = "lit") -> RenderProgr
 class LightingPass(Pass):
     name = "lighting"
 
-    def __init__(self, model: str, emissive: bool, output_mode: str = "lit"):
+    def __init__(self, model: str, emissive: bool, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True):
         self.model = model
         self.emissive = emissive
         self.output_mode = output_mode
+        self.shadow_filter = shadow_filter
+        self.half_ao = half_ao
         self.reads = ("depth", "gb_normal", "gb_albedo", "gb_arm", "scene_lights")
-        self.optional = ("gb_emissive",) if emissive else ()
+        self.optional = (("gb_emissive",) if emissive else ()) + ("shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ssao")
         self.writes = ("hdr",)
 
     @classmethod
     def variants(cls):
-        return [program(m, e, o) for m in MODELS for e in (False, True) for o in OUTPUT_MODES]
+        out = [program(m, v, "lit", f) for m in MODELS for v in Variant.all() for f in (SHADOW_FILTERS if v.shadows else ["poisson"])]
+        out += [program("pbr", Variant(dir_shadows=True), o) for o in OUTPUT_MODES]
+        out += [program("pbr", Variant(ssao=True), "lit", half_ao=h) for h in (False, True)]
+        return out
 
     def record(self, ctx):
         frame = ctx.frame
-        emissive = self.emissive and "gb_emissive" in ctx.present
-        prog = program(self.model, emissive, self.output_mode)
+        have = ctx.present
+        v = Variant(self.emissive and "gb_emissive" in have, "shadow_dir_map" in have, "shadow_point_maps" in have,
+                    "shadow_spot_maps" in have, "ssao" in have and self.output_mode == "lit")
+        mode = self.output_mode if (v.dir_shadows or self.output_mode not in ("shadow_factor", "cascades")) else "lit"
+        prog = program(self.model, v, mode, self.shadow_filter, self.half_ao)
         lp = frame.lights
         ubuf = frame.uniform("lighting", LIGHTING.pack(
             counts=(len(lp.lights), lp.num_directional, lp.tiles_x, lp.tile_size),
-            tiles=(lp.tiles_x, lp.tiles_y, 0, 0),
+            tiles=(lp.tiles_x, lp.tiles_y, lp.num_shadowed_local, 0),
             ambient=(*frame.ambient, 0.0),
         ))
         res = {
@@ -89,8 +141,21 @@ class LightingPass(Pass):
             "u_lights": frame.light_buffer,
             "sb_tiles": frame.tile_buffer,
         }
-        if emissive:
+        if v.emissive:
             res["t_gb_emissive"] = ctx.texture("gb_emissive")
+        if v.shadows:
+            sh = frame.extras["shadow_plan"]
+            res["u_shadow"] = frame.uniform("shadow", frame.extras["shadow_uniform"])
+            if v.dir_shadows:
+                res["t_shadow_dir"] = frame.bind_groups.view(ctx.texture("shadow_dir_map"), dimension="2d-array")
+            if v.point_shadows:
+                res["t_shadow_point"] = frame.bind_groups.view(ctx.texture("shadow_point_maps"), dimension="cube-array", array_layer_count=6 * len(sh.points))
+            if v.spot_shadows:
+                res["t_shadow_spot"] = frame.bind_groups.view(ctx.texture("shadow_spot_maps"), dimension="2d-array")
+            res["smp_shadow"] = frame.samplers["shadow"]
+            res["smp_shadow_hard"] = frame.samplers["shadow_hard"]
+        if v.ssao:
+            res["t_ssao"] = ctx.texture("ssao")
         bg = frame.bind_groups.get(prog.groups[1], res)
         rp = ctx.begin_render_pass(
             color_attachments=[color_attachment(ctx.view("hdr"), (*frame.background, 1.0))],

@@ -1,0 +1,63 @@
+// Shadow depth pass: casters seen from a light. One view (cascade, cube face
+// or spot) per render pass; u_view holds that view's matrix.
+//   directional cascades: orthographic, hardware depth (vertex stage only
+//     unless the material is alpha-tested)
+//   point and spot lights (LINEAR_DEPTH): the fragment writes the distance to
+//     the light divided by the light's range, so lookups compare distances
+//     (the original's depth map plus the cube maps its author listed as missing)
+// Bindings (wgpu_cars/passes/shadow.py): u_view; [material group 2 for ALPHA_TEST].
+
+#include "common/math.wgsl"
+
+struct ShadowVertexIn {
+    @location(0) position: vec3f,
+    @location(2) uv: vec2f,
+    @location(5) m0: vec4f,
+    @location(6) m1: vec4f,
+    @location(7) m2: vec4f,
+    @location(8) m3: vec4f,
+};
+
+struct ShadowVsOut {
+    @builtin(position) position: vec4f,
+    @location(0) rel_pos: vec3f,
+    @location(1) uv: vec2f,
+};
+
+@vertex
+fn vs_main(v: ShadowVertexIn) -> ShadowVsOut {
+    let world = mat4x4f(v.m0, v.m1, v.m2, v.m3) * vec4f(v.position, 1.0);
+    var o: ShadowVsOut;
+    o.position = u_view.view_proj * world;
+    o.rel_pos = world.xyz;
+    o.uv = v.uv;
+    return o;
+}
+
+#if FRAGMENT
+fn alpha_test(in: ShadowVsOut) {
+#if ALPHA_TEST
+    let uv = in.uv * u_material.uv_transform.xy + u_material.uv_transform.zw;
+    let alpha = textureSample(t_base_color, smp_material, uv).a * u_material.base_color.a;
+    if (u_material.alpha.x == 1.0 && alpha < u_material.alpha.y) {
+        discard;
+    }
+    if (u_material.alpha.x == 2.0 && u_material.alpha.z < bayer4(vec2u(in.position.xy))) {
+        discard;
+    }
+#endif
+}
+
+#if LINEAR_DEPTH
+@fragment
+fn fs_main(in: ShadowVsOut) -> @builtin(frag_depth) f32 {
+    alpha_test(in);
+    return clamp(length(in.rel_pos - u_view.light.xyz) * u_view.light.w, 0.0, 1.0);
+}
+#else
+@fragment
+fn fs_main(in: ShadowVsOut) {
+    alpha_test(in);
+}
+#endif
+#endif

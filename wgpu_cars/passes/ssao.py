@@ -1,0 +1,130 @@
+"""SSAO: the original's hemisphere-kernel occlusion, then a box or bilateral blur.
+
+Half resolution is what makes SSAO affordable on a software rasteriser (64
+taps at full 1280x720 cost about 250 ms on lavapipe, a quarter of that at
+half). The lighting pass upsamples half-resolution AO with a depth-aware
+(joint bilateral) filter so edges stay sharp. AO multiplies only the ambient
+term.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..frame.graph import TextureDesc
+from ..gpu import bindings as B
+from ..gpu import textures as T
+from ..gpu.pipelines import RenderProgram
+from ..gpu.uniforms import Struct
+from .base import FRAME_GROUP, Pass, draw_fullscreen
+
+MAX_SAMPLES = 64
+SSAO_FORMAT = "rg16float"  # R: AO (1 = open), G: view depth (for the bilateral filters)
+
+SSAO = Struct("SSAOParams", [
+    ("kernel", f"array<vec4f, {MAX_SAMPLES}>"),
+    ("params", "vec4f"),  # radius, bias, 0, 0
+    ("size", "vec4f"),  # output width, height, full-resolution width, height
+])
+SSAO_GROUP = B.BindGroupSpec("ssao", [B.uniform("u_ssao", SSAO, B.FS), B.texture("t_depth", sample="depth"),
+                                      B.texture("t_gb_normal", sample="unfilterable-float"), B.texture("t_noise", sample="unfilterable-float")])
+BLUR_GROUP = B.BindGroupSpec("ssao_blur", [B.texture("t_ssao_raw", sample="unfilterable-float"), B.texture("t_gb_normal", sample="unfilterable-float")])
+
+
+def target(resolution: str) -> TextureDesc:
+    return TextureDesc(SSAO_FORMAT, scale=0.5 if resolution == "half" else 1.0)
+
+
+def make_kernel(n: int, seed: int = 0) -> np.ndarray:
+    """The original's kernel: points in the +z hemisphere, scaled by lerp(0.1, 1, (i/n)^2) toward the centre."""
+    rng = np.random.default_rng(seed)
+    k = np.empty((n, 4), np.float32)
+    for i in range(n):
+        v = np.array([rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(0, 1)])
+        v /= max(np.linalg.norm(v), 1e-9)
+        v *= rng.uniform(0, 1)
+        t = i / n
+        v *= 0.1 + (1.0 - 0.1) * t * t
+        k[i] = (*v, 0.0)
+    return k
+
+
+def make_noise(seed: int = 1) -> np.ndarray:
+    """The original's 4x4 rotation noise: random (x, y, 0) vectors in [-1, 1]^2."""
+    rng = np.random.default_rng(seed)
+    n = np.zeros((4, 4, 4), np.float32)
+    n[:, :, 0:2] = rng.uniform(-1, 1, (4, 4, 2))
+    return n
+
+
+def ssao_program(samples: int) -> RenderProgram:
+    return RenderProgram.create("passes/ssao.wgsl", [FRAME_GROUP, SSAO_GROUP], constants={"SAMPLES": samples},
+                                targets=[SSAO_FORMAT], vs_entry="vs_fullscreen")
+
+
+def blur_program(box: bool) -> RenderProgram:
+    return RenderProgram.create("passes/ssao_blur.wgsl", [None, BLUR_GROUP], constants={"BOX": box}, targets=[SSAO_FORMAT], vs_entry="vs_fullscreen")
+
+
+class SSAOResources:
+    """The kernel uniform data and the 4x4 noise texture, made once per sample count."""
+
+    def __init__(self, device):
+        self.device = device
+        self.noise = None
+        self._kernels: dict = {}
+        self.set_noise(make_noise())
+
+    def set_noise(self, noise: np.ndarray) -> None:
+        """Replace the 4x4 rotation noise (tests use this for degenerate cases)."""
+        noise = np.asarray(noise, np.float32).reshape(4, 4, -1)
+        if noise.shape[2] < 4:
+            noise = np.concatenate([noise, np.zeros((4, 4, 4 - noise.shape[2]), np.float32)], axis=2)
+        self.noise = T.upload(self.device, noise, "rgba16float", mips=False, label="ssao_noise")
+
+    def kernel(self, n: int) -> np.ndarray:
+        if n not in self._kernels:
+            k = np.zeros((MAX_SAMPLES, 4), np.float32)
+            k[:n] = make_kernel(n)
+            self._kernels[n] = k
+        return self._kernels[n]
+
+
+class SSAOPass(Pass):
+    name = "ssao"
+    reads = ("depth", "gb_normal")
+    writes = ("ssao_raw",)
+
+    def __init__(self, settings, resources: SSAOResources):
+        self.s = settings.ssao
+        self.res = resources
+
+    @classmethod
+    def variants(cls):
+        return [ssao_program(n) for n in (4, 8, 16, 32, 64)]
+
+    def record(self, ctx):
+        f = ctx.frame
+        out = ctx.texture("ssao_raw")
+        depth = ctx.texture("depth")
+        data = SSAO.pack(kernel=self.res.kernel(self.s.samples), params=(self.s.radius, self.s.bias, 0.0, 0.0),
+                         size=(out.width, out.height, depth.width, depth.height))
+        resources = {"u_ssao": f.uniform("ssao", data), "t_depth": depth, "t_gb_normal": ctx.texture("gb_normal"), "t_noise": self.res.noise}
+        draw_fullscreen(ctx, ssao_program(self.s.samples), resources, out.create_view(), with_frame=True, clear=(1, 0, 0, 1))
+
+
+class SSAOBlurPass(Pass):
+    name = "ssao_blur"
+    reads = ("ssao_raw", "gb_normal")
+    writes = ("ssao",)
+
+    def __init__(self, settings):
+        self.box = settings.ssao.blur == "box"
+
+    @classmethod
+    def variants(cls):
+        return [blur_program(b) for b in (False, True)]
+
+    def record(self, ctx):
+        res = {"t_ssao_raw": ctx.texture("ssao_raw"), "t_gb_normal": ctx.texture("gb_normal")}
+        draw_fullscreen(ctx, blur_program(self.box), res, ctx.view("ssao"), clear=(1, 0, 0, 1))
