@@ -22,6 +22,14 @@ fn D_GGX(n_dot_h: f32, alpha: f32) -> f32 {
     return a2 / (PI * d * d);
 }
 
+// Walter et al. 2007 GGX NDF with 1 - (n.h)^2 passed in as |n x h|^2 (Lagrange's identity), as Filament's
+// D_GGX. The (n.h)^2 (alpha^2 - 1) + 1 form cancels near n.h = 1: in fp32 the sum keeps only ~6e-8 of
+// absolute precision, which at roughness 0.05 (alpha^2 = 6e-6) is 1% of the denominator at the highlight.
+fn D_GGX_lagrange(n_dot_h: f32, one_minus_n_dot_h2: f32, alpha2: f32) -> f32 {
+    let d = n_dot_h * n_dot_h * alpha2 + one_minus_n_dot_h2;
+    return alpha2 / (PI * d * d);
+}
+
 // Karis 2013, "Real Shading in Unreal Engine 4": Schlick-GGX k for analytic lights, k = (r + 1)^2 / 8
 fn k_direct(roughness: f32) -> f32 {
     let r1 = roughness + 1.0;
@@ -115,8 +123,11 @@ fn eval_cook_torrance(s: BrdfSurface, l: vec3f) -> vec3f {
     let n_dot_h = clamp(dot(s.n, h), 0.0, 1.0);
     let h_dot_v = clamp(dot(h, s.v), 0.0, 1.0);
     let F = F_Schlick(h_dot_v, s.f0);
-    let d = n_dot_h * n_dot_h * (s.alpha2 - 1.0) + 1.0;
-    let D = s.alpha2 / (PI * d * d); // D_GGX, inlined to reuse alpha^2
+    // |n x h|^2 = 1 - (n.h)^2 only above the horizon: for h below it (back-facing v) n.h is clamped
+    // to 0, and 1 - 0^2 = 1 keeps D at D(0) (at h = -n, |n x h|^2 = 0 would make D infinite)
+    let n_x_h = cross(s.n, h);
+    let one_minus_n_dot_h2 = select(1.0, dot(n_x_h, n_x_h), n_dot_h > 0.0);
+    let D = D_GGX_lagrange(n_dot_h, one_minus_n_dot_h2, s.alpha2);
     let Vis = V_SmithSchlick(s.n_dot_v, n_dot_l, s.k);
     return ((vec3f(1.0) - F) * s.diffuse + D * Vis * F) * n_dot_l;
 }
