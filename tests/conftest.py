@@ -36,7 +36,7 @@ def renderer_factory(gpu):
     from wgpu_cars.renderer import Renderer
 
     def make(size=(64, 64), settings=None):
-        return Renderer(size=size, settings=settings, gpu=gpu)
+        return Renderer(size=size, settings=settings, gpu=gpu, cache_dir=False)  # no disk cache: tests stay independent of ~/.cache
 
     return make
 

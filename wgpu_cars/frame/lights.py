@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..gpu.uniforms import Struct
+from ..scene.lights import MAX_RADIANCE
 
 MAX_LIGHTS = 256  # lights per frame after view culling (uniform array: 256 x 64 B = 16 KB)
 
@@ -103,7 +104,7 @@ def pack(lights, origin, frustum, view_rot, proj, size, tile_size=16, shadow_slo
             data, i,
             position_range=(*p, inv_range),
             direction_kind=(*l.direction, KIND_INDEX[l.kind]),
-            color_shadow=(*l.radiance, float(shadow_slots.get(id(l), -1))),
+            color_shadow=(*np.minimum(l.radiance, MAX_RADIANCE), float(shadow_slots.get(id(l), -1))),
             spot=(cos_outer, 1.0 / span if span > 1e-6 else 1e6, 0.0, 0.0),
         )
     w, h = int(size[0]), int(size[1])

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 KINDS = ("directional", "point", "spot")
+MAX_RADIANCE = 1e30  # well inside float32 range, so sums of a few lights stay finite
 
 
 def _unit(v, what):
@@ -49,6 +50,9 @@ class Light:
         if not (math.isfinite(self.intensity) and self.intensity >= 0):
             raise ValueError(f"light intensity must be finite and >= 0, got {self.intensity!r}")
         self.intensity = float(self.intensity)
+        if max(self.color) * self.intensity > MAX_RADIANCE:
+            # beyond this, colour x intensity is +Inf in float32 on the GPU and 0 x Inf = NaN
+            raise ValueError(f"light colour x intensity must be <= {MAX_RADIANCE:g}, got {max(self.color) * self.intensity:g}")
         p = np.asarray(self.position, dtype=np.float64).reshape(3)
         if not np.all(np.isfinite(p)):
             raise ValueError(f"light position must be finite, got {self.position!r}")
