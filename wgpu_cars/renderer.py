@@ -45,8 +45,10 @@ from .gpu.uploads import BindGroupCache, ModelCache, StreamBuffer, TextureCache,
 from .passes import environment as envmaps
 from .passes.base import FRAME, FRAME_GROUP, PassContext
 from .passes.debug import VIEWS as DEBUG_VIEWS
+from .passes import bloom as bloom_passes
 from .passes.debug import DebugViewPass
 from .passes.gbuffer import TARGETS as GB_TARGETS
+from .passes.ibl import IBLCache
 from .passes.gbuffer import GBufferPass
 from .passes.lighting import HDR, LightingPass
 from .passes.post import FxaaPass, PostFilterPass, ResolvePass
@@ -119,7 +121,8 @@ class Renderer:
     defaults.
     """
 
-    def __init__(self, size=(1280, 720), settings=None, gpu=None):
+    def __init__(self, size=(1280, 720), settings=None, gpu=None, cache_dir=None):
+        """``cache_dir``: where IBL maps are cached (default: the user cache dir); ``False`` disables the disk cache."""
         self.gpu = gpu or get_gpu()
         self.device = self.gpu.device
         self.size = self._check_size(size)
@@ -139,6 +142,7 @@ class Renderer:
                          "shadow": T.comparison_sampler(self.device), "shadow_hard": T.comparison_sampler(self.device, filtered=False)}
         self.shadows = ShadowMaps(self.device)
         self.ssao = SSAOResources(self.device)
+        self.ibl = IBLCache(self.device, cache_dir)
         self._env_cache: dict = {}
         self._render_size = None
         self.frame_index = 0
@@ -304,10 +308,22 @@ class Renderer:
         g = FrameGraph()
         g.import_resource("scene_geometry", True)
         g.import_resource("scene_lights", True)
+        ibl_res = ("ibl_irradiance", "ibl_prefilter", "brdf_lut")
         if scene.environment is not None:
-            g.import_resource("env_cube", self._environment_cube(scene.environment, s))
+            cube = self._environment_cube(scene.environment, s)
+            g.import_resource("env_cube", cube)
+            if s.ibl.enabled:
+                maps = self.ibl.get(scene.environment, cube, s)
+                frame.extras["ibl"] = {"source": maps.source, "ms": round(maps.ms, 1)}
+                for name, tex in zip(ibl_res, (maps.irradiance, maps.prefilter, maps.lut)):
+                    g.import_resource(name, tex)
+            else:
+                for name in ibl_res:
+                    g.import_resource(name, None, "ibl.enabled=false")
         else:
             g.import_resource("env_cube", None, "scene has no environment")
+            for name in ibl_res:
+                g.import_resource(name, None, "scene has no environment")
         for name, desc in GB_TARGETS.items():
             g.declare(name, desc)
         g.declare("hdr", HDR)
@@ -328,12 +344,17 @@ class Renderer:
         ab = SSAOBlurPass(s)
         g.add_pass("ssao_blur", ab, **_io(ab), enabled=s.ssao.enabled, reason="ssao.enabled=false")
         mode = {"lighting_direct": "direct", "light_count": "light_count", "shadow_factor": "shadow_factor", "cascades": "cascades"}.get(debug_view, "lit")
-        lp = LightingPass(s.lighting.model, emissive, mode, s.shadows.filter, s.ssao.resolution == "half")
+        gaussian = s.bloom.mode == "gaussian" and mode == "lit"
+        lp = LightingPass(s.lighting.model, emissive, mode, s.shadows.filter, s.ssao.resolution == "half", s.ibl.multiscatter,
+                          s.bloom.threshold if gaussian else None)
+        if s.bloom.mode == "gaussian":
+            g.declare("bright", HDR)  # written by the lighting pass when it renders the lit image
         g.add_pass("lighting", lp, **_io(lp))
         sky = SkyboxPass()
         g.add_pass("skybox", sky, **_io(sky), enabled=mode == "lit", reason=f"debug view {debug_view}")
 
-        tm = TonemapPass(s.tonemap.operator, s.output.encoding, s.tonemap.exposure)
+        strength = self._add_bloom(g, s, debug_view)
+        tm = TonemapPass(s.tonemap.operator, s.output.encoding, s.tonemap.exposure, bloom_strength=strength)
         g.add_pass("tonemap", tm, **_io(tm))
         cur = "ldr"
         if debug_view is not None:
@@ -367,6 +388,25 @@ class Renderer:
                 cur = "hdr_out"
         g.output(cur)
         return g
+
+    def _add_bloom(self, g: FrameGraph, s, debug_view) -> float:
+        """Declare the bloom targets and pass for the mode; returns the tone mapper's bloom strength."""
+        b = s.bloom
+        if b.mode == "gaussian":
+            for name, desc in bloom_passes.gaussian_targets(b.resolution).items():
+                g.declare(name, desc)
+            bp = bloom_passes.GaussianBloomPass(b.iterations)
+            g.add_pass("bloom", bp, **_io(bp))
+            return b.intensity
+        if b.mode == "mips":
+            for name, desc in bloom_passes.mip_targets(b.levels).items():
+                g.declare(name, desc)
+            bp = bloom_passes.MipBloomPass(b.levels, b.threshold, b.knee, b.radius)
+            g.add_pass("bloom", bp, **_io(bp))
+            return b.intensity / b.levels
+        g.add_pass("bloom", None, reads=("hdr",), writes=("bloom",), enabled=False, reason="bloom.mode=off")
+        g.import_resource("bloom", None, "bloom.mode=off")
+        return 0.0
 
     def _add_shadow_passes(self, g: FrameGraph, plan) -> None:
         """Shadow maps are persistent (imported) resources: a depth pass runs only when they are stale."""
@@ -405,6 +445,7 @@ class Renderer:
             "shadow_culling": [d.stats() for d in frame.extras["shadow_draws"]],
             "lights": frame.lights.stats(),
             "notes": compiled.notes,
+            "ibl": frame.extras.get("ibl", {"source": "none"}),
             "transient_textures": len(compiled.slot_descs),
             "created_this_frame": {
                 "pipelines": CACHE.pipelines_created - created_before[0],

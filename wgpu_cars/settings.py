@@ -84,6 +84,30 @@ class SSAOSettings:
 
 
 @dataclass(frozen=True)
+class IBLSettings:
+    enabled: bool = opt(True, "image-based lighting from the environment (false: constant ambient, no IBL maps)")
+    irradiance_size: int = opt(32, "face size of the irradiance cube", lo=4, hi=512)
+    irradiance_samples: int = opt(512, "cosine-weighted samples per irradiance texel", lo=16, hi=16384)
+    prefilter_size: int = opt(128, "face size of the prefiltered specular cube (mip 0)", lo=8, hi=2048)
+    prefilter_samples: int = opt(256, "GGX importance samples per prefiltered texel", lo=8, hi=16384)
+    lut_size: int = opt(128, "BRDF LUT size (n.v by roughness)", lo=8, hi=1024)
+    lut_samples: int = opt(1024, "Hammersley samples per LUT texel (the original: 1024)", lo=16, hi=65536)
+    multiscatter: bool = opt(True, "multiple-scattering energy compensation (Fdez-Aguera 2019)")
+
+
+@dataclass(frozen=True)
+class BloomSettings:
+    mode: str = opt("mips", "off, gaussian (the original: bright-pass + ping-pong blur) or mips (Jimenez 2014 mip chain)", ("off", "gaussian", "mips"))
+    threshold: float = opt(1.0, "gaussian: luminance above which a pixel blooms (the original: 1.0); mips: soft threshold, 0 = none", lo=0.0, hi=1e6)
+    knee: float = opt(0.5, "mips: soft-threshold knee as a fraction of the threshold", lo=0.0, hi=1.0)
+    intensity: float = opt(0.6, "bloom added to the HDR image (gaussian: times this; mips: times this over the level count)", lo=0.0, hi=100.0)
+    iterations: int = opt(10, "gaussian: blur passes, alternating horizontal and vertical (the original: 10)", lo=1, hi=64)
+    resolution: str = opt("full", "gaussian: blur resolution (the original: full)", ("full", "half"))
+    levels: int = opt(6, "mips: downsample levels", lo=1, hi=10)
+    radius: float = opt(1.0, "mips: tent upsample radius in texels", lo=0.1, hi=8.0)
+
+
+@dataclass(frozen=True)
 class EnvironmentSettings:
     intensity: float = opt(1.0, "radiance multiplier on the environment, for the sky and its lighting alike", lo=0.0, hi=1e6)
     rotation: float = opt(0.0, "rotation of the environment about +Y, in degrees (sky and lighting alike)", lo=-3600.0, hi=3600.0)
@@ -100,6 +124,8 @@ GROUPS = {
     "environment": EnvironmentSettings,
     "shadows": ShadowSettings,
     "ssao": SSAOSettings,
+    "ibl": IBLSettings,
+    "bloom": BloomSettings,
 }
 
 
@@ -116,6 +142,8 @@ class RenderSettings:
     environment: EnvironmentSettings = field(default_factory=EnvironmentSettings)
     shadows: ShadowSettings = field(default_factory=ShadowSettings)
     ssao: SSAOSettings = field(default_factory=SSAOSettings)
+    ibl: IBLSettings = field(default_factory=IBLSettings)
+    bloom: BloomSettings = field(default_factory=BloomSettings)
 
     # -- introspection -----------------------------------------------------
     @classmethod

@@ -11,7 +11,8 @@
 //
 // Bindings (wgpu_cars/passes/lighting.py): u_frame; u_lighting, t_depth,
 // t_gb_normal, t_gb_albedo, t_gb_arm, [t_gb_emissive], u_lights, sb_tiles,
-// [u_shadow, t_shadow_dir, t_shadow_point, t_shadow_spot, smp_shadow, smp_shadow_hard], [t_ssao].
+// [u_shadow, t_shadow_dir, t_shadow_point, t_shadow_spot, smp_shadow, smp_shadow_hard], [t_ssao],
+// [u_ibl_shade, t_irradiance, t_prefilter, t_brdf_lut, smp_ibl].
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"
@@ -20,6 +21,10 @@
 #include "common/lights.wgsl"
 #if SHADOWS
 #include "common/shadow.wgsl"
+#endif
+#if IBL
+#include "common/envmap.wgsl"
+#include "common/ibl.wgsl"
 #endif
 
 override LIGHTING_MODEL: u32 = 0u; // 0 Cook-Torrance PBR, 1 Blinn-Phong
@@ -104,13 +109,22 @@ fn screen_ao(px: vec2f, view_depth: f32) -> f32 {
 }
 #endif
 
-// Ambient term. Constant ambient x AO until an environment provides IBL.
+// Ambient term, times the material's AO: split-sum IBL from the environment,
+// or the constant ambient when the scene has none.
 fn ambient_light(n: vec3f, v: vec3f, s: Surface) -> vec3f {
+#if IBL
+    return ambient_ibl(n, v, s.albedo, s.roughness, s.metallic) * s.ao;
+#else
     return u_lighting.ambient.rgb * s.albedo * s.ao;
+#endif
 }
 
 struct LightingOut {
     @location(0) color: vec4f,
+#if BRIGHT
+    // the original's second target: pixels whose luminance passes the bloom threshold
+    @location(1) bright: vec4f,
+#endif
 };
 
 @fragment
@@ -202,6 +216,10 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
     }
 #endif
     var o: LightingOut;
-    o.color = vec4f(sanitize_hdr(color), 1.0);
+    let out_c = sanitize_hdr(color);
+    o.color = vec4f(out_c, 1.0);
+#if BRIGHT
+    o.bright = select(vec4f(0.0, 0.0, 0.0, 1.0), vec4f(out_c, 1.0), luminance(out_c) > u_lighting.bloom.x);
+#endif
     return o;
 }

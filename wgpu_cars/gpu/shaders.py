@@ -27,7 +27,8 @@ _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 _IF = re.compile(r"^\s*#(if|elif)\s+(!?)\s*([A-Za-z_][A-Za-z0-9_]*)\s*$")
 _ELSE = re.compile(r"^\s*#else\s*$")
 _ENDIF = re.compile(r"^\s*#endif\s*$")
-_NAGA_LOC = re.compile(r"wgsl:(\d+):(\d+)")
+# naga prints parse errors as "wgsl:LINE:COL" and validation errors as "┌─ :LINE:COL"
+_NAGA_LOC = re.compile(r"(?:wgsl|(?<=─ )):(\d+):(\d+)")
 
 
 def shader_root() -> Path:

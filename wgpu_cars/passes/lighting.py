@@ -22,12 +22,15 @@ HDR = TextureDesc("rgba16float")
 MODELS = {"pbr": 0, "blinn_phong": 1}
 OUTPUT_MODES = {"lit": 0, "direct": 1, "light_count": 2, "shadow_factor": 3, "cascades": 4}
 
+IBL_SHADE = Struct("IBLShade", [("params", "vec4f")])  # cos, sin of the environment rotation, intensity, prefilter max mip
+
 LIGHTING = Struct(
     "LightingParams",
     [
         ("counts", "vec4u"),  # lights, directional lights, tiles in x, tile size
         ("tiles", "vec4u"),  # tiles in x, tiles in y, shadowed point/spot lights (after the directional ones), 0
         ("ambient", "vec4f"),  # constant ambient radiance (no IBL)
+        ("bloom", "vec4f"),  # bright-pass threshold (gaussian bloom), 0, 0, 0
     ],
 )
 
@@ -41,6 +44,8 @@ class Variant:
     point_shadows: bool = False
     spot_shadows: bool = False
     ssao: bool = False
+    ibl: bool = False
+    bright: bool = False
 
     @property
     def shadows(self) -> bool:
@@ -48,11 +53,13 @@ class Variant:
 
     def flags(self) -> dict:
         return {"EMISSIVE": self.emissive, "SHADOWS": self.shadows, "DIR_SHADOWS": self.dir_shadows,
-                "POINT_SHADOWS": self.point_shadows, "SPOT_SHADOWS": self.spot_shadows, "SSAO": self.ssao}
+                "POINT_SHADOWS": self.point_shadows, "SPOT_SHADOWS": self.spot_shadows, "SSAO": self.ssao, "IBL": self.ibl, "BRIGHT": self.bright}
 
     @classmethod
     def all(cls):
-        return [cls(e, d, p, s, a) for e in (False, True) for d in (False, True) for p in (False, True) for s in (False, True) for a in (False, True)]
+        import itertools
+
+        return [cls(*bits) for bits in itertools.product((False, True), repeat=7)]
 
 
 def group(v: Variant) -> B.BindGroupSpec:
@@ -77,22 +84,28 @@ def group(v: Variant) -> B.BindGroupSpec:
         b += [B.sampler("smp_shadow", "comparison"), B.sampler("smp_shadow_hard", "comparison")]
     if v.ssao:
         b.append(B.texture("t_ssao", sample="unfilterable-float"))
+    if v.ibl:
+        b += [B.uniform("u_ibl_shade", IBL_SHADE, B.FS), B.texture("t_irradiance", dim="cube"), B.texture("t_prefilter", dim="cube"),
+              B.texture("t_brdf_lut"), B.sampler("smp_ibl")]
     label = "lighting" + "".join(f"+{k.lower()}" for k, on in v.flags().items() if on)
     return B.BindGroupSpec(label, b)
 
 
-def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True) -> RenderProgram:
+def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True,
+            multiscatter: bool = True) -> RenderProgram:
     constants = {"LIGHTING_MODEL": MODELS[model], "OUTPUT_MODE": OUTPUT_MODES[output_mode]}
     if v.shadows:
         constants["SHADOW_FILTER"] = SHADOW_FILTERS[shadow_filter]
     if v.ssao:
         constants["HALF_RES_AO"] = half_ao
+    if v.ibl:
+        constants["MULTISCATTER"] = multiscatter
     return RenderProgram.create(
         "passes/lighting.wgsl",
         [FRAME_GROUP, group(v)],
         flags=v.flags(),
         constants=constants,
-        targets=[HDR.format],
+        targets=[HDR.format] + ([HDR.format] if v.bright else []),
         depth_format="depth32float",
         depth_compare="less",  # z = 0 triangle passes only over geometry (depth > 0)
         vs_entry="vs_fullscreen",
@@ -102,35 +115,42 @@ def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str
 class LightingPass(Pass):
     name = "lighting"
 
-    def __init__(self, model: str, emissive: bool, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True):
+    def __init__(self, model: str, emissive: bool, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True,
+                 multiscatter: bool = True, bright_threshold: float | None = None):
         self.model = model
+        self.multiscatter = multiscatter
+        self.bright_threshold = bright_threshold  # set: also write the bloom bright-pass target
         self.emissive = emissive
         self.output_mode = output_mode
         self.shadow_filter = shadow_filter
         self.half_ao = half_ao
         self.reads = ("depth", "gb_normal", "gb_albedo", "gb_arm", "scene_lights")
-        self.optional = (("gb_emissive",) if emissive else ()) + ("shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ssao")
-        self.writes = ("hdr",)
+        self.optional = (("gb_emissive",) if emissive else ()) + ("shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ssao",
+                                                                  "ibl_irradiance", "ibl_prefilter", "brdf_lut")
+        self.writes = ("hdr",) + (("bright",) if bright_threshold is not None else ())
 
     @classmethod
     def variants(cls):
         out = [program(m, v, "lit", f) for m in MODELS for v in Variant.all() for f in (SHADOW_FILTERS if v.shadows else ["poisson"])]
         out += [program("pbr", Variant(dir_shadows=True), o) for o in OUTPUT_MODES]
         out += [program("pbr", Variant(ssao=True), "lit", half_ao=h) for h in (False, True)]
+        out += [program(m, Variant(ibl=True), "lit", multiscatter=ms) for m in MODELS for ms in (False, True)]
         return out
 
     def record(self, ctx):
         frame = ctx.frame
         have = ctx.present
         v = Variant(self.emissive and "gb_emissive" in have, "shadow_dir_map" in have, "shadow_point_maps" in have,
-                    "shadow_spot_maps" in have, "ssao" in have and self.output_mode == "lit")
+                    "shadow_spot_maps" in have, "ssao" in have and self.output_mode == "lit",
+                    "ibl_irradiance" in have and self.output_mode == "lit", self.bright_threshold is not None)
         mode = self.output_mode if (v.dir_shadows or self.output_mode not in ("shadow_factor", "cascades")) else "lit"
-        prog = program(self.model, v, mode, self.shadow_filter, self.half_ao)
+        prog = program(self.model, v, mode, self.shadow_filter, self.half_ao, self.multiscatter)
         lp = frame.lights
         ubuf = frame.uniform("lighting", LIGHTING.pack(
             counts=(len(lp.lights), lp.num_directional, lp.tiles_x, lp.tile_size),
             tiles=(lp.tiles_x, lp.tiles_y, lp.num_shadowed_local, 0),
             ambient=(*frame.ambient, 0.0),
+            bloom=(self.bright_threshold or 0.0, 0.0, 0.0, 0.0),
         ))
         res = {
             "u_lighting": ubuf,
@@ -156,9 +176,19 @@ class LightingPass(Pass):
             res["smp_shadow_hard"] = frame.samplers["shadow_hard"]
         if v.ssao:
             res["t_ssao"] = ctx.texture("ssao")
+        if v.ibl:
+            mips = ctx.texture("ibl_prefilter").mip_level_count
+            res["u_ibl_shade"] = frame.uniform("ibl_shade", IBL_SHADE.pack(params=(*frame.env_rotation, frame.env_intensity, mips - 1)))
+            res["t_irradiance"] = frame.bind_groups.view(ctx.texture("ibl_irradiance"), dimension="cube")
+            res["t_prefilter"] = frame.bind_groups.view(ctx.texture("ibl_prefilter"), dimension="cube")
+            res["t_brdf_lut"] = ctx.texture("brdf_lut")
+            res["smp_ibl"] = frame.samplers["linear"]
         bg = frame.bind_groups.get(prog.groups[1], res)
+        targets = [color_attachment(ctx.view("hdr"), (*frame.background, 1.0))]
+        if v.bright:
+            targets.append(color_attachment(ctx.view("bright"), (0.0, 0.0, 0.0, 1.0)))
         rp = ctx.begin_render_pass(
-            color_attachments=[color_attachment(ctx.view("hdr"), (*frame.background, 1.0))],
+            color_attachments=targets,
             depth_stencil_attachment={"view": ctx.view("depth"), "depth_read_only": True},
         )
         rp.set_pipeline(prog.pipeline(ctx.device))

@@ -1,0 +1,34 @@
+// Image-based ambient light: split-sum specular and irradiance diffuse.
+// Requires u_ibl_shade, t_irradiance, t_prefilter, t_brdf_lut, smp_ibl.
+
+override MULTISCATTER: bool = true;
+
+// Split-sum ambient term (Karis 2013) with the Fresnel-with-roughness kS
+// (Lagarde 2011). With MULTISCATTER, the energy lost by single-scattering
+// GGX is added back (Fdez-Aguera 2019, "A Multiple-Scattering Microfacet
+// Model for Real-Time Image-based Lighting"), so rough metals do not darken.
+// Returns radiance before ambient occlusion.
+fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32) -> vec3f {
+    let n_dot_v = clamp(dot(n, v), MIN_N_DOT_V, 1.0);
+    let rot = u_ibl_shade.params.xy;
+    let intensity = u_ibl_shade.params.z;
+    let r = reflect(-v, n);
+    let irradiance = textureSampleLevel(t_irradiance, smp_ibl, env_rotate(n, rot), 0.0).rgb * intensity;
+    let prefiltered = textureSampleLevel(t_prefilter, smp_ibl, env_rotate(r, rot), roughness * u_ibl_shade.params.w).rgb * intensity;
+    let ab = textureSampleLevel(t_brdf_lut, smp_ibl, vec2f(n_dot_v, roughness), 0.0).rg;
+    let f0 = f0_from(albedo, metallic);
+    let ks = F_SchlickRoughness(n_dot_v, f0, roughness);
+    let fss_ess = ks * ab.x + ab.y;
+    let diffuse_color = albedo * (1.0 - metallic);
+    if (MULTISCATTER) {
+        let ess = ab.x + ab.y;
+        let ems = 1.0 - ess;
+        let f_avg = f0 + (1.0 - f0) / 21.0;
+        let fms = fss_ess * f_avg / (1.0 - ems * f_avg);
+        let kd = diffuse_color * (1.0 - fss_ess - fms * ems);
+        return fss_ess * prefiltered + (fms * ems + kd) * irradiance;
+    }
+    // single scattering, as the original (without its extra (1 - roughness) factor)
+    let kd = (1.0 - ks) * (1.0 - metallic);
+    return kd * albedo * irradiance + fss_ess * prefiltered;
+}

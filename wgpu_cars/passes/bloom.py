@@ -1,0 +1,121 @@
+"""Bloom: the original's Gaussian ping-pong, or a mip chain (Jimenez 2014).
+
+* ``bloom.mode=gaussian``: the lighting pass writes pixels brighter than
+  ``bloom.threshold`` (luminance) to a second target, ``bright``; then
+  ``bloom.iterations`` separable 9-tap Gaussian passes alternate horizontal
+  and vertical between two targets. The original ran 10 at full resolution
+  (about 500 ms at 720p on lavapipe).
+* ``bloom.mode=mips``: ``bloom.levels`` 13-tap downsamples from the HDR image,
+  soft threshold and Karis average on the first, then tent upsamples added
+  back up the chain. Each level has a quarter of the pixels of the one above,
+  so the whole chain costs about as much as two full-resolution passes.
+* ``bloom.mode=off``: no bloom pass, no bloom target.
+
+Either way the result is added to the HDR image before tone mapping.
+"""
+
+from __future__ import annotations
+
+from ..frame.graph import TextureDesc
+from ..gpu import bindings as B
+from ..gpu.pipelines import ADDITIVE, RenderProgram
+from ..gpu.uniforms import Struct
+from .base import Pass, color_attachment, draw_fullscreen
+
+FORMAT = "rgba16float"
+BLOOM = Struct("BloomParams", [("params", "vec4f")])  # threshold, knee, tent radius, 0
+BLUR_GROUP = B.BindGroupSpec("bloom_blur", [B.texture("t_src"), B.sampler("smp_linear")])
+MIPS_GROUP = B.BindGroupSpec("bloom_mips", [B.uniform("u_bloom", BLOOM, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
+
+
+def gaussian_targets(resolution: str) -> dict:
+    scale = 0.5 if resolution == "half" else 1.0
+    return {"bloom_ping": TextureDesc(FORMAT, scale=scale), "bloom": TextureDesc(FORMAT, scale=scale)}
+
+
+def mip_targets(levels: int) -> dict:
+    out = {f"bloom_mip_{i}": TextureDesc(FORMAT, scale=0.5 ** i) for i in range(1, levels + 1)}
+    out["bloom"] = TextureDesc(FORMAT, scale=0.5)
+    return out
+
+
+def blur_program(horizontal: bool) -> RenderProgram:
+    return RenderProgram.create("passes/bloom_blur.wgsl", [None, BLUR_GROUP], constants={"HORIZONTAL": horizontal},
+                                targets=[FORMAT], vs_entry="vs_fullscreen")
+
+
+def down_program(first: bool) -> RenderProgram:
+    return RenderProgram.create("passes/bloom_mips.wgsl", [None, MIPS_GROUP], constants={"FIRST": first},
+                                targets=[FORMAT], vs_entry="vs_fullscreen", fs_entry="fs_down")
+
+
+def up_program(additive: bool) -> RenderProgram:
+    return RenderProgram.create("passes/bloom_mips.wgsl", [None, MIPS_GROUP], targets=[(FORMAT, ADDITIVE if additive else None)],
+                                vs_entry="vs_fullscreen", fs_entry="fs_up")
+
+
+class GaussianBloomPass(Pass):
+    name = "bloom"
+    reads = ("bright",)
+    writes = ("bloom_ping", "bloom")
+
+    def __init__(self, iterations: int):
+        self.iterations = iterations
+
+    @classmethod
+    def variants(cls):
+        return [blur_program(h) for h in (False, True)]
+
+    def record(self, ctx):
+        smp = ctx.frame.samplers["linear"]
+        ping, pong = ctx.texture("bloom_ping"), ctx.texture("bloom")
+        # ping-pong so that the last pass lands in "bloom"
+        targets = [pong if (self.iterations - 1 - i) % 2 == 0 else ping for i in range(self.iterations)]
+        src = ctx.texture("bright")
+        for i, dst in enumerate(targets):
+            draw_fullscreen(ctx, blur_program(i % 2 == 0), {"t_src": src, "smp_linear": smp}, dst.create_view())
+            src = dst
+
+
+class MipBloomPass(Pass):
+    name = "bloom"
+
+    def __init__(self, levels: int, threshold: float, knee: float, radius: float, src: str = "hdr"):
+        self.levels = levels
+        self.params = (threshold, knee, radius, 0.0)
+        self.reads = (src,)
+        self.writes = tuple(mip_targets(levels))
+
+    @classmethod
+    def variants(cls):
+        return [down_program(f) for f in (False, True)] + [up_program(a) for a in (False, True)]
+
+    def record(self, ctx):
+        f = ctx.frame
+        smp = f.samplers["linear"]
+        ubuf = f.uniform("bloom", BLOOM.pack(params=self.params))
+        src = ctx.texture(self.reads[0])
+        mips = [ctx.texture(f"bloom_mip_{i}") for i in range(1, self.levels + 1)]
+        for i, dst in enumerate(mips):
+            draw_fullscreen(ctx, down_program(i == 0), {"u_bloom": ubuf, "t_src": src, "smp_linear": smp}, dst.create_view())
+            src = dst
+        # upsample: add the tent-filtered smaller level into each level, smallest first
+        for i in range(self.levels - 1, 1, -1):
+            self._up(ctx, mips[i], mips[i - 1], ubuf, smp, additive=True)
+        # the top level goes to "bloom" as mip 1 + tent(mip 2), leaving mip 1 intact for its debug view
+        out = ctx.texture("bloom")
+        self._copy_add(ctx, mips[0], mips[1] if self.levels > 1 else None, out, ubuf, smp)
+
+    def _up(self, ctx, src, dst, ubuf, smp, additive):
+        bg = ctx.frame.bind_groups.get(MIPS_GROUP, {"u_bloom": ubuf, "t_src": src, "smp_linear": smp})
+        rp = ctx.begin_render_pass(color_attachments=[color_attachment(dst.create_view(), load=additive)])
+        rp.set_pipeline(up_program(additive).pipeline(ctx.device))
+        rp.set_bind_group(1, bg)
+        rp.draw(3)
+        rp.end()
+
+    def _copy_add(self, ctx, top, below, out, ubuf, smp):
+        # out = top (a 1:1 tent of a same-size source is a slight blur, as in the reference) + tent(below)
+        self._up(ctx, top, out, ubuf, smp, additive=False)
+        if below is not None:
+            self._up(ctx, below, out, ubuf, smp, additive=True)

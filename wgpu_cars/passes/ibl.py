@@ -1,0 +1,259 @@
+"""Image-based lighting precomputed on the GPU, cached in memory and on disk.
+
+From the environment cube (:mod:`wgpu_cars.passes.environment`):
+
+* ``generate_irradiance``: a small cube of cosine-convolved radiance (E / pi);
+* ``generate_prefilter``: a cube whose mip m holds GGX-filtered radiance for
+  roughness m / (mips - 1), importance-sampled with filtered importance sampling;
+* ``generate_brdf_lut``: the split-sum (A, B) table, rg16float.
+
+The original made these offline with cmft Studio. Here they are made at load
+time and stored under the user cache directory (``$XDG_CACHE_HOME`` or
+``~/.cache``, ``wgpu-cars/ibl``), keyed by a hash of the environment's pixels
+and the settings, so a second run with the same environment skips the
+compute entirely. The LUT depends only on its own settings and is cached
+separately.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import wgpu
+
+from ..gpu import bindings as B
+from ..gpu import textures as T
+from ..gpu.pipelines import ComputeProgram
+from ..gpu.uniforms import Struct
+
+CACHE_VERSION = 1
+CUBE_FORMAT = "rgba16float"
+LUT_FORMAT = "rg16float"
+
+IBL = Struct("IBLParams", [("params", "vec4f")])  # env face size, env max mip, first face, roughness
+
+CUBE_GROUP = B.BindGroupSpec("ibl_cube", [B.uniform("u_ibl", IBL, B.CS), B.texture("t_env", dim="cube", visibility=B.CS),
+                                          B.sampler("smp_linear", visibility=B.CS), B.storage_texture("st_out", CUBE_FORMAT, "2d-array")])
+LUT_GROUP = B.BindGroupSpec("ibl_lut", [B.storage_texture("st_lut", "rg32float")])
+
+
+def irradiance_program(samples: int) -> ComputeProgram:
+    return ComputeProgram.create("passes/ibl_irradiance.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples})
+
+
+def prefilter_program(samples: int) -> ComputeProgram:
+    return ComputeProgram.create("passes/ibl_prefilter.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples})
+
+
+def lut_program(samples: int) -> ComputeProgram:
+    return ComputeProgram.create("passes/ibl_brdf_lut.wgsl", [LUT_GROUP], constants={"SAMPLES": samples})
+
+
+def default_cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "wgpu-cars" / "ibl"
+
+
+@dataclass
+class IBLMaps:
+    irradiance: object  # cube texture
+    prefilter: object  # cube texture with mips
+    lut: object  # 2D rg16float
+    prefilter_mips: int
+    source: str  # "computed" | "memory" | "disk"
+    ms: float
+
+
+def _sync(device):
+    """Wait for the queue: reading back a tiny buffer waits for all prior work."""
+    buf = device.create_buffer(size=4, usage=wgpu.BufferUsage.COPY_SRC)
+    device.queue.read_buffer(buf)
+
+
+class IBLCache:
+    """Makes, caches and reloads IBL maps. ``precompute_runs`` counts GPU precomputes (tests)."""
+
+    def __init__(self, device, cache_dir: Path | None | bool = None):
+        self.device = device
+        if cache_dir is False:
+            self.cache_dir = None
+        else:
+            self.cache_dir = Path(cache_dir) if cache_dir else default_cache_dir()
+        self._memory: dict = {}
+        self._luts: dict = {}
+        self.precompute_runs = 0
+        self.lut_runs = 0
+        self.progress = None  # callable(fraction, label) for long precomputes (the CLI sets one)
+
+    # -- keys ----------------------------------------------------------------
+    @staticmethod
+    def env_key(env, s) -> str:
+        i = s.ibl
+        h = hashlib.sha256(f"v{CACHE_VERSION}:{env.content_hash}:{s.environment.cube_size}:{i.irradiance_size}:{i.irradiance_samples}:"
+                           f"{i.prefilter_size}:{i.prefilter_samples}".encode())
+        return h.hexdigest()[:32]
+
+    @staticmethod
+    def lut_key(s) -> str:
+        return f"lut-v{CACHE_VERSION}-{s.ibl.lut_size}-{s.ibl.lut_samples}"
+
+    # -- entry point -------------------------------------------------------------
+    def get(self, env, env_cube, s) -> IBLMaps:
+        t0 = time.perf_counter()
+        key = self.env_key(env, s)
+        lut = self._lut(s)
+        hit = self._memory.get(key)
+        if hit is not None:
+            irr, pre, mips = hit
+            return IBLMaps(irr, pre, lut, mips, "memory", (time.perf_counter() - t0) * 1e3)
+        loaded = self._load(key)
+        if loaded is not None:
+            irr, pre, mips = loaded
+            source = "disk"
+        else:
+            irr = self.generate_irradiance(env_cube, s.ibl.irradiance_size, s.ibl.irradiance_samples)
+            pre = self.generate_prefilter(env_cube, s.ibl.prefilter_size, s.ibl.prefilter_samples)
+            mips = pre.mip_level_count
+            self.precompute_runs += 1
+            source = "computed"
+            self._store(key, irr, pre)
+        self._memory[key] = (irr, pre, mips)
+        return IBLMaps(irr, pre, lut, mips, source, (time.perf_counter() - t0) * 1e3)
+
+    def _report(self, fraction, label):
+        if self.progress is not None:
+            self.progress(fraction, label)
+
+    # -- GPU generation ------------------------------------------------------------
+    def _cube(self, size, mips, label):
+        usage = wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING | wgpu.TextureUsage.COPY_SRC | wgpu.TextureUsage.COPY_DST
+        return T.create(self.device, (size, size), CUBE_FORMAT, usage, mips=mips, layers=6, label=label)
+
+    def _dispatch_cube(self, prog, env_cube, out, mip, roughness, label, done, total):
+        dev = self.device
+        env_size = env_cube.width
+        size = max(1, out.width >> mip)
+        smp = T.linear_sampler(dev)
+        env_view = env_cube.create_view(dimension="cube")
+        for face in range(6):  # one face per submit: keeps each submission short and lets progress advance
+            ubuf = dev.create_buffer_with_data(data=IBL.pack(params=(env_size, env_cube.mip_level_count - 1, face, roughness)), usage=wgpu.BufferUsage.UNIFORM)
+            bg = CUBE_GROUP.create(dev, {"u_ibl": ubuf, "t_env": env_view, "smp_linear": smp,
+                                         "st_out": out.create_view(dimension="2d-array", base_mip_level=mip, mip_level_count=1, base_array_layer=face, array_layer_count=1)})
+            enc = dev.create_command_encoder(label=label)
+            cp = enc.begin_compute_pass()
+            cp.set_pipeline(prog.pipeline(dev))
+            cp.set_bind_group(0, bg)
+            n = (size + 7) // 8
+            cp.dispatch_workgroups(n, n, 1)
+            cp.end()
+            dev.queue.submit([enc.finish()])
+            if self.progress is not None:
+                _sync(dev)
+                done[0] += size * size
+                self._report(done[0] / total, label)
+
+    def generate_irradiance(self, env_cube, size: int, samples: int):
+        out = self._cube(size, 1, "ibl_irradiance")
+        self._dispatch_cube(irradiance_program(samples), env_cube, out, 0, 0.0, "irradiance", [0], 6 * size * size)
+        return out
+
+    def generate_prefilter(self, env_cube, size: int, samples: int):
+        mips = max(1, min(T.mip_count(size, size), 6))  # 128 -> 128, 64, 32, 16, 8, 4
+        out = self._cube(size, mips, "ibl_prefilter")
+        prog = prefilter_program(samples)
+        total = sum(6 * max(1, size >> m) ** 2 for m in range(mips))
+        done = [0]
+        for m in range(mips):
+            roughness = m / (mips - 1) if mips > 1 else 0.0
+            self._dispatch_cube(prog, env_cube, out, m, roughness, f"prefilter mip {m}", done, total)
+        return out
+
+    def generate_brdf_lut(self, size: int, samples: int):
+        dev = self.device
+        # computed in rg32float (storage), stored rg16float for filtering everywhere
+        tmp = T.create(dev, (size, size), "rg32float", wgpu.TextureUsage.STORAGE_BINDING | wgpu.TextureUsage.COPY_SRC, label="brdf_lut_f32")
+        bg = LUT_GROUP.create(dev, {"st_lut": tmp.create_view()})
+        enc = dev.create_command_encoder(label="brdf_lut")
+        cp = enc.begin_compute_pass()
+        cp.set_pipeline(lut_program(samples).pipeline(dev))
+        cp.set_bind_group(0, bg)
+        n = (size + 7) // 8
+        cp.dispatch_workgroups(n, n, 1)
+        cp.end()
+        dev.queue.submit([enc.finish()])
+        data = T.read(dev, tmp)
+        tmp.destroy()
+        self.lut_runs += 1
+        return data  # (size, size, 2) float32
+
+    def _lut(self, s):
+        key = self.lut_key(s)
+        tex = self._luts.get(key)
+        if tex is not None:
+            return tex
+        data = None
+        path = self.cache_dir / f"{key}.npy" if self.cache_dir else None
+        if path is not None and path.is_file():
+            try:
+                data = np.load(path)
+            except (OSError, ValueError):
+                data = None
+        if data is None or data.shape != (s.ibl.lut_size, s.ibl.lut_size, 2):
+            data = self.generate_brdf_lut(s.ibl.lut_size, s.ibl.lut_samples)
+            if path is not None:
+                _atomic_save(path, lambda f: np.save(f, data))
+        tex = T.upload(self.device, data.astype(np.float32), LUT_FORMAT, mips=False, label="brdf_lut")
+        self._luts[key] = tex
+        return tex
+
+    # -- disk cache ------------------------------------------------------------------
+    def _store(self, key, irr, pre):
+        if self.cache_dir is None:
+            return
+        arrays = {"irradiance": np.stack([T.read(self.device, irr, 0, f) for f in range(6)]).astype(np.float16)}
+        for m in range(pre.mip_level_count):
+            arrays[f"prefilter{m}"] = np.stack([T.read(self.device, pre, m, f) for f in range(6)]).astype(np.float16)
+        _atomic_save(self.cache_dir / f"{key}.npz", lambda f: np.savez(f, **arrays))
+
+    def _load(self, key):
+        if self.cache_dir is None:
+            return None
+        path = self.cache_dir / f"{key}.npz"
+        if not path.is_file():
+            return None
+        try:
+            with np.load(path) as z:
+                irr_data = z["irradiance"]
+                mips = sum(1 for k in z.files if k.startswith("prefilter"))
+                pre_data = [z[f"prefilter{m}"] for m in range(mips)]
+        except (OSError, ValueError, KeyError):
+            return None  # a broken cache file is recomputed, not an error
+        irr = self._cube(irr_data.shape[1], 1, "ibl_irradiance")
+        self._upload_cube(irr, [irr_data])
+        pre = self._cube(pre_data[0].shape[1], mips, "ibl_prefilter")
+        self._upload_cube(pre, pre_data)
+        return irr, pre, mips
+
+    def _upload_cube(self, tex, mip_arrays):
+        for m, faces in enumerate(mip_arrays):
+            size = faces.shape[1]
+            for f in range(6):
+                self.device.queue.write_texture({"texture": tex, "mip_level": m, "origin": (0, 0, f)}, np.ascontiguousarray(faces[f].astype(np.float16)),
+                                                {"offset": 0, "bytes_per_row": size * 8, "rows_per_image": size}, (size, size, 1))
+
+
+def _atomic_save(path: Path, write) -> None:
+    """Write to a temporary file and rename, so a crash never leaves a half-written cache entry."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
+        with open(tmp, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except OSError:
+        pass  # an unwritable cache directory only costs the speed-up
