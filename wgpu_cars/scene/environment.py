@@ -21,6 +21,7 @@ import numpy as np
 from .images import AssetError, load_hdr_image
 
 FACE_NAMES = ("right", "left", "top", "bottom", "front", "back")
+SUN_RADIUS_DEG = 0.53  # the procedural sun disc's angular radius
 
 
 @dataclass
@@ -132,9 +133,18 @@ def procedural_sky(width: int = 512, sun_direction=(-0.45, 0.55, -0.35), sun_rad
     """A clear HDR sky with a sun, as an equirectangular image.
 
     Zenith-to-horizon gradient with a brighter horizon band, a Mie-like glow
-    around the sun, a sun disc of 0.53 degrees, and a dark ground below the
-    horizon. ``sun_direction`` points from the ground towards the sun.
+    around the sun, a sun disc of 0.53 degrees radius with radiance
+    ``sun_radiance``, and a dark ground below the horizon. ``sun_direction``
+    points from the ground towards the sun.
+
+    The disc is drawn into the texels whose centres it covers (at least the
+    nearest one, so a small image never loses the sun), and their radiance is
+    scaled so that they carry the disc's power, radiance x solid angle: the
+    sun lights a scene alike at every width.
     """
+    width = int(width)
+    if width < 4 or width % 2:
+        raise AssetError(f"procedural sky: width must be even and at least 4, got {width}")
     h = width // 2
     d = equirect_directions(h, width)
     s = np.asarray(sun_direction, dtype=np.float64)
@@ -150,7 +160,14 @@ def procedural_sky(width: int = 512, sun_direction=(-0.45, 0.55, -0.35), sun_rad
     sky = sky * 1.4 + glow[..., None] * np.array([1.0, 0.85, 0.6])
     below = np.clip(-y * 12.0, 0.0, 1.0)[..., None]
     img = sky * (1 - below) + np.asarray(ground) * below
-    disc = cos_sun > math.cos(math.radians(0.53))
-    img[disc] = np.array([1.0, 0.93, 0.82]) * sun_radiance
-    env = Environment("equirect", f"procedural-sky(w={width}, sun={tuple(round(x, 3) for x in s)}, L={sun_radiance})", image=img.astype(np.float32))
-    return env
+    radius = math.radians(SUN_RADIUS_DEG)
+    disc = cos_sun > math.cos(radius)
+    if not disc.any():
+        disc.flat[int(np.argmax(cos_sun))] = True
+    theta = (np.arange(h) + 0.5) / h * math.pi
+    texel_sr = (math.pi / h) * (2 * math.pi / width) * np.sin(theta)  # solid angle of a texel in each row
+    covered = float(np.broadcast_to(texel_sr[:, None], disc.shape)[disc].sum())
+    disc_sr = 2 * math.pi * (1 - math.cos(radius))
+    img[disc] = np.array([1.0, 0.93, 0.82]) * (sun_radiance * disc_sr / covered)
+    sun = tuple(round(float(x), 3) for x in s)
+    return Environment("equirect", f"procedural-sky(w={width}, sun={sun}, L={sun_radiance})", image=img.astype(np.float32))

@@ -24,24 +24,30 @@ def _rgbe_to_float(rgbe: np.ndarray) -> np.ndarray:
     return (rgbe[..., :3].astype(np.float32) + 0.5) * scale[..., None] * (e > 0)[..., None]
 
 
-def _decode_rle_scanline(data: bytes, pos: int, width: int, path) -> tuple[np.ndarray, int]:
+def _decode_rle_scanline(data: bytes, pos: int, width: int, path, y: int) -> tuple[np.ndarray, int]:
+    """One adaptive run-length scanline: per channel, runs (count > 128) and literal dumps."""
     line = np.empty((4, width), dtype=np.uint8)
+    n = len(data)
     for ch in range(4):
         x = 0
         while x < width:
-            if pos >= len(data):
-                raise AssetError(f"{path}: truncated run-length data")
+            if pos >= n:
+                raise AssetError(f"{path}: truncated run-length data at scanline {y}")
             count = data[pos]
             pos += 1
             if count > 128:  # a run
                 count -= 128
-                if count == 0 or x + count > width or pos >= len(data):
-                    raise AssetError(f"{path}: bad run-length data")
+                if x + count > width:
+                    raise AssetError(f"{path}: bad run-length data at scanline {y} (a run past the end of the line)")
+                if pos >= n:
+                    raise AssetError(f"{path}: truncated run-length data at scanline {y}")
                 line[ch, x : x + count] = data[pos]
                 pos += 1
             else:  # a literal dump
-                if count == 0 or x + count > width or pos + count > len(data):
-                    raise AssetError(f"{path}: bad run-length data")
+                if count == 0 or x + count > width:
+                    raise AssetError(f"{path}: bad run-length data at scanline {y} (a dump of {count} at x = {x})")
+                if pos + count > n:
+                    raise AssetError(f"{path}: truncated run-length data at scanline {y}")
                 line[ch, x : x + count] = np.frombuffer(data, np.uint8, count, pos)
                 pos += count
             x += count
@@ -51,7 +57,10 @@ def _decode_rle_scanline(data: bytes, pos: int, width: int, path) -> tuple[np.nd
 def read_hdr(path) -> np.ndarray:
     """(H,W,3) float32 linear values."""
     path = Path(path)
-    data = path.read_bytes()
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise AssetError(f"{path}: cannot read ({exc.strerror or exc})") from None
     if not (data.startswith(b"#?RADIANCE") or data.startswith(b"#?RGBE")):
         raise AssetError(f"{path}: not a Radiance .hdr file (missing '#?RADIANCE' signature)")
     pos = 0
@@ -86,13 +95,21 @@ def read_hdr(path) -> np.ndarray:
     if h < 1 or w < 1:
         raise AssetError(f"{path}: empty image {w}x{h}")
     del fmt_ok  # a missing FORMAT line means RGBE by convention
+    rle_ok = 8 <= w <= 0x7FFF
+    # the smallest possible scanline: 4 header bytes + one 2-byte run per 127 pixels per channel
+    least = (4 + 8 * -(-w // 127)) if rle_ok else 4 * w
+    if h * least > len(data) - pos:
+        raise AssetError(f"{path}: truncated: a {w}x{h} image needs more than the {len(data) - pos} bytes of pixel data present")
     out = np.empty((h, w, 4), dtype=np.uint8)
     for y in range(h):
         if pos + 4 > len(data):
             raise AssetError(f"{path}: truncated pixel data at scanline {y} of {h}")
         head = data[pos : pos + 4]
-        if 8 <= w <= 0x7FFF and head[0] == 2 and head[1] == 2 and (head[2] << 8 | head[3]) == w:
-            out[y], pos = _decode_rle_scanline(data, pos + 4, w, path)
+        # Radiance's rule (color.c, freadscan): 2, 2, then a high byte < 128 marks a run-length scanline
+        if rle_ok and head[0] == 2 and head[1] == 2 and head[2] < 128:
+            if (head[2] << 8 | head[3]) != w:
+                raise AssetError(f"{path}: scanline {y} is {head[2] << 8 | head[3]} pixels long, the image {w}")
+            out[y], pos = _decode_rle_scanline(data, pos + 4, w, path, y)
         else:
             need = 4 * w
             if pos + need > len(data):
@@ -112,7 +129,8 @@ def read_hdr(path) -> np.ndarray:
 
 
 def float_to_rgbe(img: np.ndarray) -> np.ndarray:
-    rgb = np.maximum(np.nan_to_num(np.asarray(img, dtype=np.float32)[..., :3], nan=0.0, posinf=0.0), 0.0)
+    # NaN -> 0; +Inf and values past RGBE's range (exponent byte 255) -> its largest value
+    rgb = np.clip(np.nan_to_num(np.asarray(img, dtype=np.float32)[..., :3], nan=0.0, posinf=1.0e38), 0.0, 1.0e38)
     m = rgb.max(axis=-1)
     mant, exp = np.frexp(m)
     ok = m > 1e-32

@@ -44,7 +44,9 @@ def load_ldr(path) -> np.ndarray:
     import imageio.v3 as iio
 
     try:
-        img = iio.imread(path)
+        img = _palette_with_alpha(path)
+        if img is None:
+            img = iio.imread(path)
     except Exception as exc:
         raise AssetError(f"{path}: cannot decode image ({type(exc).__name__}: {exc})") from None
     img = np.asarray(img)
@@ -62,8 +64,23 @@ def load_ldr(path) -> np.ndarray:
         if np.issubdtype(img.dtype, np.floating):
             img = np.clip(np.nan_to_num(img) * 255.0 + 0.5, 0, 255).astype(np.uint8)
         else:
-            img = np.clip(img, 0, 255).astype(np.uint8)
+            # 32-bit integer images (Pillow's mode "I") usually hold 16-bit data: scale, do not clip
+            top = int(img.max()) if img.size else 0
+            full = 255 if top <= 255 else (65535 if top <= 65535 else top)
+            img = np.clip(np.rint(np.maximum(img, 0) * (255.0 / full)), 0, 255).astype(np.uint8)
     return np.ascontiguousarray(img)
+
+
+def _palette_with_alpha(path: Path):
+    """RGBA for palette (or single-colour-key) images with transparency, which imageio reads as RGB; else None."""
+    if path.suffix.lower() not in (".png", ".gif", ".tga", ".bmp", ".webp"):
+        return None
+    from PIL import Image
+
+    with Image.open(path) as im:
+        if im.mode in ("P", "PA", "L", "LA", "RGB") and "transparency" in im.info:
+            return np.asarray(im.convert("RGBA"))
+    return None
 
 
 def load_hdr_image(path) -> np.ndarray:

@@ -1,23 +1,53 @@
 """Wavefront MTL parsing: Assimp-style keys (the original's) and the PBR extension.
 
-Texture slots::
+Texture slots (first match wins)::
 
     base_color  map_Kd
-    normal      norm, map_Kn, map_Bump / bump  (map_Bump usually holds a
-                tangent-space normal map, as Blender exports it; a grey image
-                there is a height map and is converted to normals)
+    normal      norm or map_Kn, else map_Bump / bump. map_Bump usually holds a
+                tangent-space normal map (Blender writes it so, with -bm for the
+                strength); a grey image there is a height map and is converted
+                to normals, -bm scaling the slope
     emissive    map_Ke
-    metallic    map_Pm, or map_Ks when no map_Pm is given (the original's)
-    roughness   map_Pr, or map_Ns
-    ao          map_Ka or map_ao
-    alpha       map_d (baked into the base-colour alpha: a cut-out)
-    scalars     Kd, Ke, Pr, Pm, d (Tr = 1 - d), Ns (roughness when no Pr)
+    metallic    map_Pm, else map_refl (Blender without PBR extensions), else
+                map_Ks (the original's Assimp specular slot)
+    roughness   map_Pr, else map_Ns
+    ao          map_ao, else map_Ka
+    alpha       map_d: baked into the base-colour alpha, a cut-out (alpha_mode "mask")
 
-Texture lines may carry options (``-bm 1.0``, ``-s 2 2``, ``-o 0 0``, ...),
-which are parsed, never taken as file names. File names may contain spaces
-and backslashes. Paths resolve relative to the MTL file; a path that does not
-exist there (``C:\\Users\\me\\tex.png`` from another machine) falls back to
-its file name next to the MTL or the model, as Blender and Assimp do.
+Scalars::
+
+    base_color  Kd, ignored when map_Kd is given: exporters write Kd next to
+                the map (Blender 3.x, 3ds Max), and Blender, Max and the
+                original all show the map alone
+    emissive    Ke; with map_Ke and no (or a black) Ke, the map is the emission
+    roughness   Pr, else from Ns as Blender converts it (1 - sqrt(Ns / 1000));
+                with a roughness map, Pr (default 1) multiplies the map
+    metallic    Pm, else the mean of Ka when illum is 3..8 (Blender's importer
+                rule: its exporter writes metallic into Ka); with a map, Pm
+                (default 1) multiplies the map
+    opacity     d (or 1 - Tr); below 1 -> alpha_mode "dither"
+
+Packed maps: when metallic, roughness and AO name one file it is read as ARM
+(R = AO, G = roughness, B = metallic, the renderer's packed path); when only
+metallic and roughness share an RGB file it is read the glTF way (G =
+roughness, B = metallic). ``-imfchan r|g|b|m|l`` picks the channel of a scalar
+map. The renderer reads single-channel maps from R, so picked channels are
+extracted here into their own images.
+
+Texture lines may carry options (``-bm 1.0``, ``-s 2 2 1``, ``-o 0 0``,
+``-clamp on``, ``-imfchan r``, ...), which are parsed, never taken as file
+names. ``-s`` and ``-o`` (of the base-colour map, else the first map that has
+them) become the material's UV transform. File names may contain spaces and
+backslashes. Paths resolve relative to the MTL file; a path that does not exist
+there (``C:\\Users\\me\\tex.png`` from another machine) falls back to its file
+name next to the MTL or the model, as Blender and Assimp do; names match
+case-insensitively when the exact case is not there. A texture that cannot be
+found or decoded is an :class:`AssetWarning` naming it, and its slot keeps the
+neutral default.
+
+Sources: the MTL spec (Wavefront, "mtl" appendix of the Advanced Visualizer
+manual); Blender's io_obj importer/exporter (``obj_import_mtl.cc``,
+``obj_export_mtl.cc``) for the Ns, Ka and map_refl conventions.
 """
 
 from __future__ import annotations
@@ -30,46 +60,62 @@ import numpy as np
 from .images import AssetError, load_ldr, warn
 from .material import Material, TextureRef, height_to_normal, is_grayscale
 
-# option -> number of numeric arguments (max); "-o/-s/-t" take 1 to 3 numbers
+# option -> most numeric arguments; "-o/-s/-t" take 1 to 3 numbers
 _OPTIONS = {
     "-bm": 1, "-blendu": 1, "-blendv": 1, "-boost": 1, "-cc": 1, "-clamp": 1,
     "-imfchan": 1, "-mm": 2, "-o": 3, "-s": 3, "-t": 3, "-texres": 1, "-type": 1,
 }
+_ON_OFF = {"-clamp", "-blendu", "-blendv", "-cc"}
+_WORD = {"-imfchan", "-type"}
 _NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
+# key -> (slot, priority): a lower priority number wins when several keys fill one slot
 _MAP_KEYS = {
-    "map_kd": "base_color",
-    "norm": "normal", "map_kn": "normal", "map_bump": "normal", "bump": "normal",
-    "map_ke": "emissive",
-    "map_pm": "metallic", "map_ks": "metallic_ks",
-    "map_pr": "roughness", "map_ns": "roughness_ns",
-    "map_ka": "ao", "map_ao": "ao",
-    "map_d": "alpha",
+    "map_kd": ("base_color", 0),
+    "norm": ("normal", 0), "map_kn": ("normal", 0), "map_bump": ("normal", 1), "bump": ("normal", 1),
+    "map_ke": ("emissive", 0),
+    "map_pm": ("metallic", 0), "map_refl": ("metallic", 1), "map_ks": ("metallic", 2),
+    "map_pr": ("roughness", 0), "map_ns": ("roughness", 1),
+    "map_ao": ("ao", 0), "map_ka": ("ao", 1),
+    "map_d": ("alpha", 0),
 }
+_COLOR_KEYS = ("kd", "ke", "ka", "ks", "tf")
+_SCALAR_KEYS = ("pr", "pm", "d", "tr", "ns", "ni", "illum", "pc", "pcr", "ps", "aniso", "anisor", "sharpness")
+_CHANNELS = {"r": 0, "g": 1, "b": 2, "m": 3, "l": -1}
+_REFLECTIVE_ILLUM = {3, 4, 5, 6, 7, 8}  # Blender's importer: these illum models read Ka as metallic
 
 
-def parse_map_line(args: str):
+def parse_map_line(args: str, where: str = ""):
     """Split a ``map_*`` line's arguments into (options, file name)."""
     tokens = args.split()
     opts: dict = {}
     i = 0
-    while i < len(tokens) and tokens[i].startswith("-") and tokens[i].lower() in _OPTIONS:
+    while i < len(tokens) and tokens[i].startswith("-") and not _NUMBER.match(tokens[i]):
         key = tokens[i].lower()
         i += 1
-        vals = []
-        limit = _OPTIONS[key]
-        while i < len(tokens) and len(vals) < limit:
+        if key not in _OPTIONS:
+            if i == len(tokens):  # the last token: a file name that starts with '-'
+                i -= 1
+                break
+            # an option we do not know: skip it and its numbers rather than read it as a file name
+            warn(f"{where}: unknown texture option {key!r} ignored")
+            while i < len(tokens) - 1 and _NUMBER.match(tokens[i]):
+                i += 1
+            continue
+        vals: list = []
+        while i < len(tokens) and len(vals) < _OPTIONS[key]:
             t = tokens[i]
-            if key in ("-clamp", "-blendu", "-blendv") and t.lower() in ("on", "off"):
+            if key in _ON_OFF:
+                if t.lower() in ("on", "off"):
+                    vals.append(t.lower())
+                    i += 1
+                break
+            if key in _WORD:
                 vals.append(t.lower())
                 i += 1
                 break
-            if key in ("-imfchan", "-type") and not _NUMBER.match(t):
-                vals.append(t)
-                i += 1
-                break
-            if not _NUMBER.match(t):
-                break
+            if not _NUMBER.match(t) or i == len(tokens) - 1 and vals:
+                break  # never eat the last token once the option has a value: it is the file name
             vals.append(float(t))
             i += 1
         opts[key[1:]] = vals
@@ -77,29 +123,51 @@ def parse_map_line(args: str):
     return opts, name
 
 
+def _case_insensitive(folder: Path, parts: list[str]) -> Path | None:
+    """``folder/parts...`` matching each component without regard to case."""
+    cur = folder
+    for part in parts:
+        if not cur.is_dir():
+            return None
+        exact = cur / part
+        if exact.exists():
+            cur = exact
+            continue
+        low = part.lower()
+        match = next((c for c in cur.iterdir() if c.name.lower() == low), None)
+        if match is None:
+            return None
+        cur = match
+    return cur if cur.is_file() else None
+
+
 def resolve_texture_path(name: str, mtl_dir: Path, model_dir: Path) -> Path | None:
     """Find a texture the way Blender and Assimp do; ``None`` when it is nowhere."""
     if not name:
         return None
+    foreign = "\\" in name or re.match(r"^[A-Za-z]:", name) is not None  # written on Windows
     unix = name.replace("\\", "/")
-    candidates = []
     p = Path(unix)
-    candidates.append(p if p.is_absolute() else mtl_dir / p)
-    if not p.is_absolute():
-        candidates.append(model_dir / p)
-    base = PureWindowsPath(name).name if "\\" in name else p.name
-    for d in (mtl_dir, model_dir, mtl_dir / "textures", model_dir / "textures"):
+    is_abs = p.is_absolute() or re.match(r"^[A-Za-z]:/", unix) is not None
+    base = PureWindowsPath(name).name if foreign else p.name
+    rel_parts = [] if is_abs else [x for x in p.parts if x not in ("", ".")]
+    candidates = []
+    if p.is_absolute():
+        candidates.append(p)
+    for d in dict.fromkeys((mtl_dir, model_dir)):
+        if rel_parts:
+            candidates.append(d.joinpath(*rel_parts))
+    for d in dict.fromkeys((mtl_dir, model_dir, mtl_dir / "textures", model_dir / "textures")):
         candidates.append(d / base)
     for c in candidates:
         if c.is_file():
             return c
     # case-insensitive match (exports made on Windows or macOS)
-    low = base.lower()
-    for d in (mtl_dir, model_dir):
-        if d.is_dir():
-            for f in d.iterdir():
-                if f.name.lower() == low and f.is_file():
-                    return f
+    for d in dict.fromkeys((mtl_dir, model_dir)):
+        for parts in ([rel_parts] if rel_parts else []) + [[base], ["textures", base]]:
+            found = _case_insensitive(d, parts)
+            if found is not None:
+                return found
     return None
 
 
@@ -123,7 +191,7 @@ class _Pending:
         self.name = name
         self.where = where
         self.scalars: dict = {}
-        self.maps: dict = {}  # slot -> (options, name, where)
+        self.maps: dict = {}  # slot -> (priority, options, name, where)
 
 
 def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = None) -> dict:
@@ -131,18 +199,20 @@ def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = No
     path = Path(path)
     model_dir = Path(model_dir) if model_dir else path.parent
     try:
-        text = path.read_text(encoding="utf-8", errors="replace")
+        text = path.read_bytes().decode("utf-8-sig", errors="replace")
     except OSError as exc:
         raise AssetError(f"{path}: cannot read material library ({exc.strerror})") from None
     pending: list[_Pending] = []
     cur = None
     for lineno, raw in enumerate(text.splitlines(), 1):
-        line = raw.split("#", 1)[0].strip() if not raw.lstrip().lower().startswith(("map_", "norm", "bump")) else raw.strip()
-        if not line or line.startswith("#"):
+        parts = raw.strip().split(None, 1)
+        if not parts or parts[0].startswith("#"):
             continue
-        key, _, args = line.partition(" ")
+        key = parts[0]
         key_l = key.lower()
-        args = args.strip()
+        args = parts[1].strip() if len(parts) > 1 else ""
+        if key_l not in _MAP_KEYS and "#" in args:  # file names may hold '#'; other lines may end in comments
+            args = args.split("#", 1)[0].strip()
         where = f"{path}:{lineno}"
         if key_l == "newmtl":
             cur = _Pending(args or f"material_{len(pending)}", where)
@@ -150,22 +220,36 @@ def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = No
             continue
         if cur is None:
             continue  # keys before the first newmtl are ignored, as other readers do
-        if key_l in ("kd", "ke", "ka", "ks"):
+        if key_l in _COLOR_KEYS:
+            first = args.split(None, 1)[0].lower() if args else ""
+            if first == "spectral":
+                warn(f"{where}: spectral {key} (a .rfl curve) is not supported; ignored")
+                continue
+            if first == "xyz":  # CIE XYZ, read as RGB: close for greys, the usual case
+                warn(f"{where}: {key} xyz is read as RGB")
+                args = args.split(None, 1)[1] if len(args.split(None, 1)) > 1 else ""
             cur.scalars[key_l] = _floats(args, 3, where)
-        elif key_l in ("pr", "pm", "d", "tr", "ns", "ni", "illum", "pc", "pcr", "aniso", "anisor", "ps"):
+        elif key_l in _SCALAR_KEYS:
+            if key_l == "d" and args.lower().startswith("-halo"):  # "d -halo f": view-dependent; read as plain d
+                args = args[5:].strip()
             cur.scalars[key_l] = _floats(args, 1, where)[0]
         elif key_l in _MAP_KEYS:
-            opts, name = parse_map_line(args)
+            slot, prio = _MAP_KEYS[key_l]
+            opts, name = parse_map_line(args, where)
             if not name:
-                raise AssetError(f"{where}: {key} has no file name")
-            cur.maps[_MAP_KEYS[key_l]] = (opts, name, where)
-        # other keys (Tf, sharpness, refl, ...) have no meaning here
+                warn(f"{where}: {key} has no file name; ignored")
+                continue
+            if slot not in cur.maps or prio < cur.maps[slot][0]:
+                cur.maps[slot] = (prio, opts, name, where)
+        # other keys (sharpness, disp, decal, refl, vendor extensions) have no meaning here
     cache = image_cache if image_cache is not None else {}
     return {p.name: _build(p, path.parent, model_dir, cache) for p in pending}
 
 
 def _load(name, where, mtl_dir, model_dir, cache, slot, material):
     found = resolve_texture_path(name, mtl_dir, model_dir)
+    if found is None and " #" in name:  # a trailing comment on the map line
+        found = resolve_texture_path(name.split(" #", 1)[0].strip(), mtl_dir, model_dir)
     if found is None:
         warn(f"{where}: {slot} texture {name!r} of material {material!r} not found; using a neutral default")
         return None, None
@@ -179,20 +263,51 @@ def _load(name, where, mtl_dir, model_dir, cache, slot, material):
     return cache[key], found
 
 
+def _channel(img: np.ndarray, ch: int) -> np.ndarray:
+    """One channel as an (H,W,1) image; -1 = luminance (Rec. 709 weights)."""
+    if ch < 0:
+        if img.shape[2] < 3:
+            return np.ascontiguousarray(img[:, :, :1])
+        lum = img[:, :, :3].astype(np.float32) @ np.array([0.2126, 0.7152, 0.0722], np.float32)
+        return np.clip(np.rint(lum), 0, 255).astype(np.uint8)[:, :, None]
+    return np.ascontiguousarray(img[:, :, ch : ch + 1])
+
+
+def _imfchan(opts: dict, img: np.ndarray, where: str):
+    """The channel ``-imfchan`` asks for (-1 = luminance), or None when it is not given."""
+    v = opts.get("imfchan")
+    if not v:
+        return None
+    ch = _CHANNELS.get(str(v[0]))
+    if ch is None:
+        warn(f"{where}: -imfchan {v[0]!r} is not supported (use r, g, b, m or l); using r")
+        return 0
+    c = img.shape[2]
+    if ch == -1 or ch < c and c != 2:
+        return ch
+    if c <= 2:
+        return 1 if (c == 2 and ch == 3) else 0  # grey (+ alpha): r, g and b are the grey channel
+    warn(f"{where}: -imfchan {v[0]} asks for a channel the image does not have; using r")
+    return 0
+
+
+def _uv_transform(opts: dict):
+    """(scale, offset) in the renderer's flipped-v space from MTL ``-s`` and ``-o`` (OBJ space, v up)."""
+    s = list(opts.get("s") or [])
+    o = list(opts.get("o") or [])
+    su, sv = (s + [1.0, 1.0])[:2] if s else (1.0, 1.0)  # spec: a missing v scale is 1, a missing offset 0
+    ou, ov = (o + [0.0, 0.0])[:2] if o else (0.0, 0.0)
+    # v' = 1 - v in the shader: 1 - (v*sv + ov) = v'*sv + (1 - sv - ov)
+    return (su, sv), (ou, 1.0 - sv - ov)
+
+
 def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material:
     s = p.scalars
-    maps = dict(p.maps)
-    if "metallic" not in maps and "metallic_ks" in maps:
-        maps["metallic"] = maps["metallic_ks"]
-    if "roughness" not in maps and "roughness_ns" in maps:
-        maps["roughness"] = maps["roughness_ns"]
-    maps.pop("metallic_ks", None)
-    maps.pop("roughness_ns", None)
+    maps = {slot: (opts, name, where) for slot, (_, opts, name, where) in p.maps.items()}
 
     kw: dict = {"name": p.name, "source": p.where}
     kd = s.get("kd", [0.8, 0.8, 0.8])
     opacity = s.get("d", 1.0 - s["tr"] if "tr" in s else 1.0)
-    kw["base_color"] = (kd[0], kd[1], kd[2], 1.0)
     kw["opacity"] = float(np.clip(opacity, 0.0, 1.0))
     ke = s.get("ke")
     if ke is not None:
@@ -200,54 +315,94 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material
     if "pr" in s:
         kw["roughness"] = s["pr"]
     elif "ns" in s:
-        # Blender writes Ns = (1 - roughness)^2 * 1000
+        # Blender's exporter writes Ns = (1 - roughness)^2 * 1000; its importer inverts that
         kw["roughness"] = 1.0 - float(np.sqrt(np.clip(s["ns"], 0.0, 1000.0) / 1000.0))
     if "pm" in s:
         kw["metallic"] = s["pm"]
+    elif "ka" in s and int(s.get("illum", -1)) in _REFLECTIVE_ILLUM:
+        kw["metallic"] = float(np.clip(np.mean(s["ka"]), 0.0, 1.0))
 
-    textures: dict = {}
+    images: dict = {}
     files: dict = {}
     for slot in ("base_color", "normal", "emissive", "metallic", "roughness", "ao"):
-        if slot not in maps:
-            continue
-        opts, name, where = maps[slot]
-        img, found = _load(name, where, mtl_dir, model_dir, cache, slot, p.name)
-        if img is None:
-            continue
-        files[slot] = found
+        if slot in maps:
+            opts, name, where = maps[slot]
+            img, found = _load(name, where, mtl_dir, model_dir, cache, slot, p.name)
+            if img is not None:
+                images[slot], files[slot] = img, found
+
+    textures: dict = {}
+    channels: dict = {}
+    for slot in ("metallic", "roughness", "ao"):
+        if slot in images:
+            channels[slot] = _imfchan(maps[slot][0], images[slot], maps[slot][2])
+    scalar_files = {k: str(files[k]) for k in ("ao", "roughness", "metallic") if k in files}
+    packed = None
+    if len(scalar_files) == 3 and len(set(scalar_files.values())) == 1 and images["ao"].shape[2] >= 3 \
+            and all(channels[k] is None for k in scalar_files):
+        packed = {"ao": 0, "roughness": 1, "metallic": 2}  # ARM: the renderer samples one texture
+        for slot, ch in packed.items():
+            textures[slot] = TextureRef(scalar_files[slot], images[slot], ch, dict(maps[slot][0]))
+    elif "metallic" in files and "roughness" in files and scalar_files["metallic"] == scalar_files["roughness"] \
+            and images["metallic"].shape[2] >= 3 and not is_grayscale(images["metallic"]):
+        # glTF metallicRoughness packing (G = roughness, B = metallic), unless -imfchan says otherwise
+        if channels["metallic"] is None:
+            channels["metallic"] = 2
+        if channels["roughness"] is None:
+            channels["roughness"] = 1
+    for slot in ("metallic", "roughness", "ao"):
+        if slot in images and slot not in textures:
+            img, ch, name = images[slot], channels.get(slot), str(files[slot])
+            if ch not in (None, 0):
+                img, name = _channel(img, ch), f"{name}#channel{ch}"  # the renderer reads R
+            textures[slot] = TextureRef(name, img, 0, dict(maps[slot][0]))
+
+    if "base_color" in images:
+        textures["base_color"] = TextureRef(str(files["base_color"]), images["base_color"], 0, dict(maps["base_color"][0]))
+    if "emissive" in images:
+        textures["emissive"] = TextureRef(str(files["emissive"]), images["emissive"], 0, dict(maps["emissive"][0]))
+    if "normal" in images:
+        opts, _, where = maps["normal"]
+        img, name = images["normal"], str(files["normal"])
+        strength = float(opts["bm"][0]) if opts.get("bm") else 1.0
         ref_opts = dict(opts)
-        if slot == "normal":
-            strength = float(opts.get("bm", [1.0])[0]) if opts.get("bm") else 1.0
-            if is_grayscale(img):
-                img = height_to_normal(img, strength)
-                ref_opts["converted_from_height"] = True
-            else:
-                kw["normal_scale"] = strength
-        textures[slot] = TextureRef(str(found), img, 0, ref_opts)
-        if slot in ("base_color",) and (opts.get("s") or opts.get("o")):
-            sc = opts.get("s") or [1.0]
-            of = opts.get("o") or [0.0]
-            kw["uv_scale"] = (sc[0], sc[1] if len(sc) > 1 else sc[0])
-            kw["uv_offset"] = (of[0], of[1] if len(of) > 1 else 0.0)
-    # packed ARM: the same file in metallic, roughness and AO slots
-    arm = [files.get(k) for k in ("ao", "roughness", "metallic")]
-    if all(arm) and len({str(f) for f in arm}) == 1 and textures["ao"].image.shape[2] >= 3:
-        for ch, slot in enumerate(("ao", "roughness", "metallic")):
-            textures[slot].channel = ch
-    if "emissive" in textures and ke is None:
-        kw["emissive"] = (1.0, 1.0, 1.0)  # a map alone means "the map is the emission"
+        if is_grayscale(img):
+            ch = _imfchan(opts, img, where)
+            height = img if ch is None else _channel(img, ch)
+            img = height_to_normal(height, strength)
+            name = f"{name}#height-to-normal(bm={strength:g},ch={ch})"  # not the file's own pixels: its own cache key
+            ref_opts["converted_from_height"] = True
+        else:
+            kw["normal_scale"] = strength
+        textures["normal"] = TextureRef(name, img, 0, ref_opts)
+
+    kw["base_color"] = (1.0, 1.0, 1.0, 1.0) if "base_color" in textures else (*(float(np.clip(c, 0.0, 1.0)) for c in kd), 1.0)
+    if "emissive" in textures and (ke is None or max(ke) <= 0.0):
+        kw["emissive"] = (1.0, 1.0, 1.0)  # a map alone (or with Blender's black Ke) means "the map is the emission"
     if "metallic" in textures and "pm" not in s:
         kw["metallic"] = 1.0
     if "roughness" in textures and "pr" not in s:
         kw["roughness"] = 1.0
+
+    for slot in ("base_color", "normal", "emissive", "metallic", "roughness", "ao"):
+        if slot in textures and (maps[slot][0].get("s") or maps[slot][0].get("o")):
+            kw["uv_scale"], kw["uv_offset"] = _uv_transform(maps[slot][0])
+            break
+
     alpha_mode = "opaque"
     if "alpha" in maps:
         opts, name, where = maps["alpha"]
-        img, _ = _load(name, where, mtl_dir, model_dir, cache, "alpha (map_d)", p.name)
+        img, found = _load(name, where, mtl_dir, model_dir, cache, "alpha (map_d)", p.name)
         if img is not None:
+            ch = _imfchan(opts, img, where)
+            if ch is None:
+                ch = 3 if img.shape[2] == 4 else (1 if img.shape[2] == 2 else 0)
+            a = _channel(img, ch)[:, :, 0]
             base = textures.get("base_color")
             base_img = base.image if base is not None else np.full(img.shape[:2] + (4,), 255, np.uint8)
-            textures["base_color"] = TextureRef(base.name if base else name, _with_alpha(base_img, img), 0, base.options if base else {})
+            base_name = base.name if base is not None else "white"
+            textures["base_color"] = TextureRef(f"{base_name}+alpha({found}#{ch})", _with_alpha(base_img, a), 0,
+                                                dict(base.options) if base is not None else {})
             alpha_mode = "mask"
     base = textures.get("base_color")
     if alpha_mode == "opaque" and base is not None and base.image.shape[2] in (2, 4) and int(base.image[:, :, -1].min()) < 250:
@@ -259,13 +414,14 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material
     return Material(**kw)
 
 
-def _with_alpha(base: np.ndarray, alpha_img: np.ndarray) -> np.ndarray:
-    rgba = base if base.shape[2] == 4 else np.concatenate([base[:, :, :3] if base.shape[2] >= 3 else np.repeat(base[:, :, :1], 3, 2), np.full(base.shape[:2] + (1,), 255, np.uint8)], axis=2)
-    a = alpha_img[:, :, 0] if alpha_img.shape[2] < 4 else alpha_img[:, :, 3]
-    if a.shape != rgba.shape[:2]:  # nearest-neighbour resize to the base colour's size
-        ys = (np.arange(rgba.shape[0]) * a.shape[0]) // rgba.shape[0]
-        xs = (np.arange(rgba.shape[1]) * a.shape[1]) // rgba.shape[1]
+def _with_alpha(base: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """RGBA: the base colour's RGB with ``a`` (H',W') as alpha, resized nearest-neighbour to the base's size."""
+    if base.shape[2] >= 3:
+        rgb = base[:, :, :3]
+    else:
+        rgb = np.repeat(base[:, :, :1], 3, axis=2)
+    if a.shape != rgb.shape[:2]:
+        ys = (np.arange(rgb.shape[0]) * a.shape[0]) // rgb.shape[0]
+        xs = (np.arange(rgb.shape[1]) * a.shape[1]) // rgb.shape[1]
         a = a[ys][:, xs]
-    out = rgba.copy()
-    out[:, :, 3] = a
-    return out
+    return np.ascontiguousarray(np.concatenate([rgb, a[:, :, None]], axis=2))

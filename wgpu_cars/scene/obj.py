@@ -1,18 +1,41 @@
-"""Wavefront OBJ loading through trimesh, with a validating pre-pass.
+"""Wavefront OBJ loading: one validating pass over the lines, then numpy.
 
-trimesh's OBJ reader is fast (vectorised) but lenient: it skips lines it does
-not understand and knows no line numbers. So a pre-pass reads every line once,
-reports the first malformed one as ``file:line: problem``, turns negative
-(relative) indices into absolute ones, and collects ``mtllib`` and ``usemtl``
-names. trimesh then parses the checked text, triangulates polygons and splits
-it into one sub-mesh per (object, material), as Assimp does. Materials come
-from our own MTL parser (:mod:`wgpu_cars.scene.mtl`); trimesh only sees a stub
-library naming the materials, so it never touches the textures.
+The pass checks every statement and reports the first malformed one as
+``file:line: problem`` (bad number, index 0, index out of range, a face that
+mixes ``v``, ``v/vt``, ``v//vn`` and ``v/vt/vn``, an unknown statement).
+Numbers are collected as text and converted in bulk afterwards; a value that
+does not convert is traced back to its line.
+
+Geometry follows what Assimp gives the original renderer with
+``aiProcess_Triangulate``:
+
+- polygons (quads, n-gons) are fan-triangulated;
+- negative indices are relative to the elements read so far, as the spec says;
+- the file is split into one sub-mesh per (``o`` object, ``usemtl`` material),
+  in the order they first appear; faces of the same pair that come back later
+  join their sub-mesh. ``g`` groups do not split (they often mark vertex groups);
+- each sub-mesh gets one vertex per distinct (position, texcoord, normal) corner;
+- UVs keep the OBJ convention (v = 0 at the bottom of the image);
+  :meth:`MeshData.build` flips them for sampling.
+
+Faces without ``vn`` get normals here: faces in a smoothing group (``s 1``,
+``s 2``... or no ``s`` statement at all) share area-weighted normals per
+position; faces after ``s 0`` / ``s off`` are flat, as the spec intends.
+
+Materials come from :mod:`wgpu_cars.scene.mtl`. A missing MTL library or a
+``usemtl`` of a material no library defines is a warning and a default
+material. ``l``, ``p`` and free-form curve statements are skipped with one
+warning, since only faces are rendered.
+
+This replaces an earlier pre-pass + trimesh reader: trimesh hands back
+un-triangulated quads when every face of a group is a quad, orders groups by
+name rather than by the file, and needs a stub MTL to keep material groups;
+the pre-pass already tokenised every line, so building the arrays directly
+costs less than handing the text to a second parser.
 """
 
 from __future__ import annotations
 
-import io
 import re
 from pathlib import Path
 
@@ -24,189 +47,320 @@ from .mesh import MeshData
 from .model import Model, SubMesh
 from .mtl import parse_mtl
 
-_FLOAT = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf)"
-_FLOAT_RE = re.compile(rf"^(?:{_FLOAT})$", re.IGNORECASE)
-_REF_RE = re.compile(r"^(-?\d+)(?:/(-?\d*)(?:/(-?\d+))?)?$")
-_IGNORED = {"s", "g", "l", "p", "vp", "cstype", "deg", "bmat", "step", "curv", "curv2", "surf", "parm", "trim", "hole",
-            "scrv", "sp", "end", "con", "mg", "bevel", "c_interp", "d_interp", "lod", "shadow_obj", "trace_obj", "ctech", "stech"}
+_NUMBER_RE = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
+# statements with no effect on triangle meshes: grouping, smoothing-independent
+# attributes, free-form geometry and the pre-MTL texture statements
+_IGNORED = {"g", "mg", "vp", "cstype", "deg", "bmat", "step", "curv", "curv2", "surf", "parm", "trim", "hole", "scrv",
+            "sp", "end", "con", "bevel", "c_interp", "d_interp", "lod", "shadow_obj", "trace_obj", "ctech", "stech",
+            "usemap", "maplib", "l", "p"}
+_NOT_RENDERED = {"l": "line", "p": "point", "curv": "curve", "curv2": "curve", "surf": "free-form surface"}
+_FLAT_BASE = 1 << 40  # smoothing keys at or above this are per-face (flat shading)
 
 
-def _check_floats(parts, lo, hi, where, raw, what):
-    n = len(parts) - 1
-    if n < lo:
-        raise AssetError(f"{where}: {what} needs at least {lo} numbers: {raw.strip()!r}")
-    for t in parts[1 : 1 + hi]:
-        if not _FLOAT_RE.match(t):
-            raise AssetError(f"{where}: {what} has a value that is not a number ({t!r}): {raw.strip()!r}")
-        if t.lower().lstrip("+-") in ("nan", "inf"):
-            raise AssetError(f"{where}: {what} has a non-finite value ({t!r})")
-
-
-def _preprocess(path: Path, text: str):
-    """Validate; return (clean text for trimesh, mtllib names, usemtl names, counts)."""
-    out: list[str] = []
-    nv = nvt = nvn = 0
-    mtllibs: list[str] = []
-    usemtl: list[str] = []
-    faces = 0
-    warned: set[str] = set()
+def _logical_lines(text: str):
+    """(line number, text) with ``\\`` continuations joined; comment lines never continue."""
+    pending = None
+    start = 0
     for lineno, raw in enumerate(text.splitlines(), 1):
-        line = raw.split("#", 1)[0].strip()
-        if not line:
+        if raw.endswith("\\") and not raw.lstrip().startswith("#"):
+            if pending is None:
+                pending, start = raw[:-1], lineno
+            else:
+                pending += " " + raw[:-1]
             continue
-        parts = line.split()
-        key = parts[0]
-        where = f"{path}:{lineno}"
-        if key == "v":
-            _check_floats(parts, 3, 6, where, raw, "vertex 'v'")
-            nv += 1
-            out.append(" ".join(parts[:4]))
-        elif key == "vt":
-            _check_floats(parts, 1, 3, where, raw, "texture coordinate 'vt'")
-            nvt += 1
-            out.append("vt " + " ".join((parts[1:3] + ["0"])[:2]))
-        elif key == "vn":
-            _check_floats(parts, 3, 3, where, raw, "normal 'vn'")
-            nvn += 1
-            out.append(" ".join(parts[:4]))
-        elif key == "f":
-            if len(parts) < 4:
-                raise AssetError(f"{where}: face 'f' needs at least 3 vertices: {raw.strip()!r}")
-            refs = []
-            shape = None
-            for tok in parts[1:]:
-                m = _REF_RE.match(tok)
-                if not m:
-                    raise AssetError(f"{where}: bad face vertex {tok!r} (expected v, v/vt, v//vn or v/vt/vn)")
-                iv, it, inn = m.group(1), m.group(2), m.group(3)
-                this_shape = (bool(it), inn is not None)
-                if shape is None:
-                    shape = this_shape
-                elif shape != this_shape:
-                    raise AssetError(f"{where}: face mixes vertex formats ({raw.strip()!r})")
-                ref = [_abs_index(int(iv), nv, where, "vertex")]
-                if it:
-                    ref.append(_abs_index(int(it), nvt, where, "texture coordinate"))
-                elif inn is not None:
-                    ref.append("")
-                if inn is not None:
-                    ref.append(_abs_index(int(inn), nvn, where, "normal"))
-                refs.append("/".join(str(r) for r in ref))
-            faces += 1
-            out.append("f " + " ".join(refs))
-        elif key == "usemtl":
-            name = line[6:].strip() or "default"
-            if name not in usemtl:
-                usemtl.append(name)
-            out.append(f"usemtl {name}")
-        elif key == "mtllib":
-            mtllibs.append(line[6:].strip())
-        elif key == "o":
-            out.append(f"o {line[1:].strip() or 'object'}")
-        elif key in _IGNORED:
-            if key in ("l", "p", "curv", "surf") and key not in warned:
-                warn(f"{where}: {key!r} elements are not rendered (only faces are)")
-                warned.add(key)
+        if pending is not None:
+            yield start, pending + " " + raw
+            pending = None
         else:
-            raise AssetError(f"{where}: unknown OBJ statement {key!r}; is this a Wavefront OBJ file?")
-    # trimesh only asks its resolver for materials when it sees an mtllib line
-    return "mtllib __names__.mtl\n" + "\n".join(out) + "\n", mtllibs, usemtl, (nv, nvt, nvn, faces)
+            yield lineno, raw
+    if pending is not None:
+        yield start, pending
 
 
-def _abs_index(i: int, count: int, where: str, what: str) -> int:
-    if i == 0:
-        raise AssetError(f"{where}: {what} index 0 is invalid (OBJ indices start at 1)")
-    a = i if i > 0 else count + 1 + i
-    if a < 1 or a > count:
-        raise AssetError(f"{where}: {what} index {i} is out of range (only {count} defined so far)")
+class _Reader:
+    """The line pass: collects tokens, corners and groups; raises on the first bad line."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.v: list[str] = []
+        self.vt: list[str] = []
+        self.vn: list[str] = []
+        self.v_line: list[int] = []
+        self.vt_line: list[int] = []
+        self.vn_line: list[int] = []
+        self.cv: list[int] = []  # per face corner, 0-based; -1 = absent
+        self.ct: list[int] = []
+        self.cn: list[int] = []
+        self.f_size: list[int] = []
+        self.f_line: list[int] = []
+        self.f_group: list[int] = []
+        self.f_smooth: list[int] = []
+        self.groups: dict = {}  # (object, material or None) -> index, in order of first use
+        self.mtllibs: list[tuple[str, int]] = []
+        self._warned: set = set()
+
+    def error(self, lineno: int, msg: str):
+        raise AssetError(f"{self.path}:{lineno}: {msg}")
+
+    def _numbers(self, parts, lineno, what, raw):
+        for t in parts:
+            if not _NUMBER_RE.match(t):
+                self.error(lineno, f"{what} has a value that is not a finite number ({t!r}): {raw.strip()!r}")
+
+    def read(self, text: str) -> None:
+        obj_name = self.path.stem
+        mat_name = None
+        smooth = -1  # no 's' statement yet: smooth, as most readers do
+        group = None
+        v, vt, vn, v_line = self.v, self.vt, self.vn, self.v_line
+        cv, ct, cn = self.cv, self.ct, self.cn
+        for lineno, raw in _logical_lines(text):
+            if "#" in raw:
+                raw = raw.split("#", 1)[0]
+            parts = raw.split()
+            if not parts:
+                continue
+            key = parts[0]
+            if key == "v":
+                if len(parts) < 4:
+                    self.error(lineno, f"vertex 'v' needs 3 numbers: {raw.strip()!r}")
+                v += parts[1:4]
+                v_line.append(lineno)
+                if len(parts) > 4:  # a w, or a Blender/ZBrush vertex colour: checked, not used
+                    self._numbers(parts[4:], lineno, "vertex 'v'", raw)
+            elif key == "f":
+                nv, nvt, nvn = len(v_line), len(self.vt_line), len(self.vn_line)
+                toks = parts[1:]
+                if len(toks) < 3:
+                    self.error(lineno, f"face 'f' needs at least 3 vertices: {raw.strip()!r}")
+                first = toks[0].split("/")
+                shape = len(first)
+                has_t = shape >= 2 and first[1] != ""
+                has_n = shape == 3
+                for tok in toks:
+                    a = tok.split("/")
+                    if len(a) != shape or (shape >= 2 and (a[1] != "") != has_t):
+                        if 1 <= len(a) <= 3:
+                            self.error(lineno, f"face mixes vertex formats ({toks[0]!r} and {tok!r}); use one of v, v/vt, v//vn, v/vt/vn per face")
+                        self.error(lineno, f"bad face vertex {tok!r} (expected v, v/vt, v//vn or v/vt/vn)")
+                    try:
+                        iv = int(a[0])
+                        it = int(a[1]) if has_t else 0
+                        inn = int(a[2]) if has_n else 0
+                    except ValueError:
+                        self.error(lineno, f"bad face vertex {tok!r} (expected v, v/vt, v//vn or v/vt/vn with integer indices)")
+                    cv.append(self._index(iv, nv, lineno, "vertex"))
+                    ct.append(self._index(it, nvt, lineno, "texture coordinate") if has_t else -1)
+                    cn.append(self._index(inn, nvn, lineno, "normal") if has_n else -1)
+                if group is None:
+                    group = self.groups.setdefault((obj_name, mat_name), len(self.groups))
+                self.f_size.append(len(toks))
+                self.f_line.append(lineno)
+                self.f_group.append(group)
+                self.f_smooth.append(smooth)
+            elif key == "vt":
+                if len(parts) < 2:
+                    self.error(lineno, f"texture coordinate 'vt' needs at least 1 number: {raw.strip()!r}")
+                vt += parts[1:3] if len(parts) >= 3 else [parts[1], "0"]
+                self.vt_line.append(lineno)
+                if len(parts) > 3:
+                    self._numbers(parts[3:], lineno, "texture coordinate 'vt'", raw)
+            elif key == "vn":
+                if len(parts) < 4:
+                    self.error(lineno, f"normal 'vn' needs 3 numbers: {raw.strip()!r}")
+                vn += parts[1:4]
+                self.vn_line.append(lineno)
+            elif key == "usemtl":
+                mat_name = raw.strip()[6:].strip() or None  # Blender writes an empty name for "no material"
+                group = None
+            elif key == "o":
+                obj_name = raw.strip()[1:].strip() or "object"
+                group = None
+            elif key == "s":
+                arg = parts[1].lower() if len(parts) > 1 else "off"
+                if arg in ("off", "0"):
+                    smooth = 0
+                elif arg.isdigit():
+                    smooth = int(arg)
+                else:
+                    self.error(lineno, f"smoothing group 's' expects a number or 'off', got {parts[1]!r}")
+            elif key == "mtllib":
+                self.mtllibs.append((raw.strip()[6:].strip(), lineno))
+            elif key in _IGNORED:
+                if key in _NOT_RENDERED and key not in self._warned:
+                    warn(f"{self.path}:{lineno}: {_NOT_RENDERED[key]} elements ({key!r}) are not rendered; only faces are")
+                    self._warned.add(key)
+            else:
+                shown = key if key.isprintable() and len(key) <= 20 else key[:20].encode("unicode_escape").decode()
+                self.error(lineno, f"unknown OBJ statement {shown!r}; is this a Wavefront OBJ file?")
+
+    def _index(self, i: int, count: int, lineno: int, what: str) -> int:
+        if i > 0:
+            return i - 1  # checked against the final count afterwards (forward references are legal)
+        if i == 0:
+            self.error(lineno, f"{what} index 0 is invalid (OBJ indices start at 1)")
+        if count + i < 0:
+            self.error(lineno, f"relative {what} index {i} is out of range (only {count} defined so far)")
+        return count + i
+
+
+def _floats(tokens: list, k: int, lines: list, path: Path, what: str) -> np.ndarray:
+    """(N, k) float64 from tokens, or an error naming the line of the first bad value."""
+    if not tokens:
+        return np.zeros((0, k))
+    try:
+        a = np.array(tokens, dtype=np.float64)
+    except ValueError:
+        for idx, t in enumerate(tokens):
+            try:
+                float(t)
+            except ValueError:
+                raise AssetError(f"{path}:{lines[idx // k]}: {what} has a value that is not a number ({t!r})") from None
+        raise
+    a = a.reshape(-1, k)
+    bad = ~np.isfinite(a).all(axis=1)
+    if bad.any():
+        r = int(np.argmax(bad))
+        raise AssetError(f"{path}:{lines[r]}: {what} has a non-finite value ({' '.join(tokens[r * k:(r + 1) * k])})")
     return a
 
 
-class _StubResolver:
-    """Gives trimesh an MTL that only names the materials, so it keeps usemtl groups."""
+def _distinct_rows(cols: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(first index of each distinct row, row -> distinct id), ids in order of first appearance."""
+    stack = np.stack([c.astype(np.int64) for c in cols], axis=1)
+    lo = stack.min(axis=0)
+    span = stack.max(axis=0) - lo + 1
+    if float(np.prod(span.astype(np.float64))) < 2.0 ** 62:  # pack into one int64 key: a 1-D unique is much faster
+        key = np.zeros(len(stack), np.int64)
+        for c in range(stack.shape[1]):
+            key = key * span[c] + (stack[:, c] - lo[c])
+        _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    else:
+        _, first, inv = np.unique(stack, axis=0, return_index=True, return_inverse=True)
+    inv = inv.reshape(-1)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return first[order], rank[inv]
 
-    def __init__(self, names, file_name):
-        self._text = "".join(f"newmtl {n}\n" for n in names).encode()
-        self.file_name = file_name
 
-    def get(self, name):
-        return self._text
+def _build_group(tri: np.ndarray, tri_face: np.ndarray, cv, ct, cn, smooth, V, VT, VN) -> MeshData:
+    """One sub-mesh from its triangles (as corner ids) and the file's attribute arrays."""
+    corners = tri.reshape(-1)
+    v, t, n = cv[corners], ct[corners], cn[corners]
+    face = np.repeat(tri_face, 3)
+    lacks_n = n < 0
+    # corners without a normal are told apart by smoothing group; s 0 makes each face its own group
+    sk = np.where(lacks_n, smooth[face], -1)
+    sk = np.where(lacks_n & (sk == 0), _FLAT_BASE + face, sk)
+    first, vid = _distinct_rows([v, t, n, sk])
+    positions = V[v[first]]
+    uvs = np.where((t[first] >= 0)[:, None], VT[np.maximum(t[first], 0)], 0.0) if len(VT) else np.zeros((len(first), 2))
+    normals = VN[np.maximum(n[first], 0)] if len(VN) else np.zeros((len(first), 3))
+    if lacks_n.any():
+        # area-weighted normals shared by the corners of one (position, smoothing key)
+        p = V[v].reshape(-1, 3, 3)
+        fn = np.repeat(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), 3, axis=0)
+        sel = np.nonzero(lacks_n)[0]
+        nfirst, nid = _distinct_rows([v[sel], sk[sel]])
+        acc = np.stack([np.bincount(nid, weights=fn[sel, c], minlength=len(nfirst)) for c in range(3)], axis=1)
+        owner = np.full(len(first), -1, np.int64)  # distinct vertex -> its normal id
+        owner[vid[sel]] = nid
+        missing = owner >= 0
+        normals = np.array(normals, dtype=np.float64)
+        normals[missing] = acc[owner[missing]]
+    return MeshData.build(positions, vid.reshape(-1, 3), normals=normals, uvs=uvs)
 
-    def __getitem__(self, name):
-        return self._text
+
+def _find_mtl(folder: Path, name: str) -> Path | None:
+    unix = name.replace("\\", "/")
+    for c in (folder / unix, folder / Path(unix).name):
+        if c.is_file():
+            return c
+    low = Path(unix).name.lower()
+    if folder.is_dir():
+        for f in folder.iterdir():
+            if f.name.lower() == low and f.is_file():
+                return f
+    return None
+
+
+def _material_libraries(path: Path, mtllibs, cache: dict) -> dict:
+    materials: dict[str, Material] = {}
+    for lib, lineno in mtllibs:
+        found = [_find_mtl(path.parent, lib)] if lib else []
+        if lib and found[0] is None and len(lib.split()) > 1:
+            # "mtllib a.mtl b.mtl" names several libraries; a single name may also contain spaces
+            found = [_find_mtl(path.parent, part) for part in lib.split()]
+        if not found or any(f is None for f in found):
+            warn(f"{path}:{lineno}: material library {lib!r} not found next to the model; using default materials")
+            found = [f for f in found if f is not None]
+        for f in found:
+            materials.update(parse_mtl(f, model_dir=path.parent, image_cache=cache))
+    return materials
 
 
 def load_obj(path, image_cache: dict | None = None) -> Model:
-    """Load an OBJ and its MTL libraries into a :class:`Model`."""
-    from trimesh.exchange.obj import load_obj as trimesh_load_obj
-
+    """Load an OBJ and its MTL libraries into a :class:`Model`, one sub-mesh per (object, material)."""
     path = Path(path)
     if not path.is_file():
         raise AssetError(f"{path}: file not found")
     data = path.read_bytes()
     if b"\x00" in data[:4096]:
         raise AssetError(f"{path}: binary data; this is not a Wavefront OBJ text file")
-    text = data.decode("utf-8", errors="replace")
-    clean, mtllibs, usemtl, (nv, _, _, nf) = _preprocess(path, text)
+    text = data.decode("utf-8-sig", errors="replace")  # -sig: a BOM is not part of the first statement
+    r = _Reader(path)
+    r.read(text)
+    nv, nf = len(r.v_line), len(r.f_size)
     if nv == 0 or nf == 0:
-        raise AssetError(f"{path}: no faces found ({nv} vertices, {nf} faces)")
+        raise AssetError(f"{path}: no faces found ({nv} vertices, {nf} faces); nothing to render")
 
-    materials: dict[str, Material] = {}
+    V = _floats(r.v, 3, r.v_line, path, "vertex 'v'")
+    VT = _floats(r.vt, 2, r.vt_line, path, "texture coordinate 'vt'")
+    VN = _floats(r.vn, 3, r.vn_line, path, "normal 'vn'")
+    cv, ct, cn = (np.asarray(a, dtype=np.int64) for a in (r.cv, r.ct, r.cn))
+    sizes = np.asarray(r.f_size, dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    for arr, count, what in ((cv, nv, "vertex"), (ct, len(VT), "texture coordinate"), (cn, len(VN), "normal")):
+        bad = arr >= count
+        if bad.any():
+            c = int(np.argmax(bad))
+            f = int(np.searchsorted(starts, c, side="right") - 1)
+            raise AssetError(f"{path}:{r.f_line[f]}: {what} index {int(arr[c]) + 1} is out of range (the file defines {count})")
+
+    # fan triangulation: face with corners c0..c(n-1) -> (c0, ck, ck+1)
+    ntri = sizes - 2
+    tri_face = np.repeat(np.arange(nf), ntri)
+    k = np.arange(int(ntri.sum())) - np.repeat(np.cumsum(ntri) - ntri, ntri)
+    s0 = starts[tri_face]
+    tri = np.stack([s0, s0 + k + 1, s0 + k + 2], axis=1)
+    tri_group = np.asarray(r.f_group, dtype=np.int64)[tri_face]
+    smooth = np.asarray(r.f_smooth, dtype=np.int64)
+    order = np.argsort(tri_group, kind="stable")
+    bounds = np.searchsorted(tri_group[order], np.arange(len(r.groups) + 1))
+
     cache = image_cache if image_cache is not None else {}
-    for lib in mtllibs:
-        lib_path = _find_mtl(path.parent, lib)
-        if lib_path is None:
-            warn(f"{path}: material library {lib!r} not found; using default materials")
-            continue
-        materials.update(parse_mtl(lib_path, model_dir=path.parent, image_cache=cache))
-
-    names = usemtl or ["default"]
-    import logging
-
-    logging.getLogger("trimesh").setLevel(logging.ERROR)
-    kw = trimesh_load_obj(io.BytesIO(clean.encode()), resolver=_StubResolver(names, path.name),
-                          group_material=True, split_objects=True, maintain_order=False)
-    geometry = kw.get("geometry", {})
-    if not geometry:
-        raise AssetError(f"{path}: trimesh found no geometry in the file")
-
+    materials = _material_libraries(path, r.mtllibs, cache)
     mat_list: list[Material] = []
-    mat_index: dict[str, int] = {}
-    submeshes: list[SubMesh] = []
-    missing_warned: set[str] = set()
-    for gname in sorted(geometry):
-        g = geometry[gname]
-        vis = g.get("visual")
-        mname = getattr(getattr(vis, "material", None), "name", None) or "default"
-        if mname not in mat_index:
-            if mname in materials:
-                mat = materials[mname]
+    mat_index: dict = {}
+    per_object: dict = {}
+    for obj_name, mat_name in r.groups:
+        per_object[obj_name] = per_object.get(obj_name, 0) + 1
+    submeshes = []
+    for g, (obj_name, mat_name) in enumerate(r.groups):
+        if mat_name not in mat_index:
+            if mat_name is None:
+                mat = Material(name="default")
+            elif mat_name in materials:
+                mat = materials[mat_name]
             else:
-                if usemtl and mname not in missing_warned:
-                    warn(f"{path}: material {mname!r} is used but not defined in any MTL library; using a default material")
-                    missing_warned.add(mname)
-                mat = Material(name=mname)
-            mat_index[mname] = len(mat_list)
+                where = "any MTL library" if r.mtllibs else "an MTL library (the file has no mtllib)"
+                warn(f"{path}: material {mat_name!r} is used but not defined in {where}; using a default material")
+                mat = Material(name=mat_name)
+            mat_index[mat_name] = len(mat_list)
             mat_list.append(mat)
-        uv = getattr(vis, "uv", None)
-        faces = np.asarray(g["faces"], dtype=np.int64)
-        verts = np.asarray(g["vertices"], dtype=np.float64)
-        if not len(faces):
-            continue
-        normals = g.get("vertex_normals")
-        mesh = MeshData.build(verts, faces, normals=None if normals is None else np.asarray(normals),
-                              uvs=None if uv is None else np.asarray(uv, dtype=np.float64))
-        submeshes.append(SubMesh(name=gname, mesh=mesh, material=mat_index[mname]))
+        sel = order[bounds[g]:bounds[g + 1]]
+        mesh = _build_group(tri[sel], tri_face[sel], cv, ct, cn, smooth, V, VT, VN)
+        name = obj_name if per_object[obj_name] == 1 else f"{obj_name}/{mat_name or 'default'}"
+        submeshes.append(SubMesh(name=name, mesh=mesh, material=mat_index[mat_name]))
     return Model(name=path.stem, submeshes=submeshes, materials=mat_list, source=str(path))
-
-
-def _find_mtl(folder: Path, name: str) -> Path | None:
-    cand = [folder / name.replace("\\", "/"), folder / Path(name.replace("\\", "/")).name]
-    for c in cand:
-        if c.is_file():
-            return c
-    low = Path(name.replace("\\", "/")).name.lower()
-    for f in folder.iterdir():
-        if f.name.lower() == low:
-            return f
-    return None

@@ -1,24 +1,608 @@
 """Scene files (TOML) and bare models.
 
-Minimal loader for now: a bare ``.obj`` model is framed with the default
-environment and lights. The TOML format is documented in the README.
+``load_scene(path)`` takes a ``.obj`` model (framed automatically under the
+default sky and sun) or a ``.toml`` scene file. A scene file; every table and
+key is optional, and the example is valid TOML as it stands::
+
+    name = "showroom"                 # default: the file name without .toml
+    ambient = [0.03, 0.03, 0.03]      # constant ambient radiance, standing in for the sky's diffuse
+                                      # light where there is no IBL; default: from the sky (or 0.03)
+    background = [0.02, 0.02, 0.025]  # radiance behind everything when there is no environment
+
+    [camera]                  # absent: framed on the scene's bounds (Scene.frame_camera)
+    position = [6, 3, 8]      # absent: framed, looking at `target`
+    target = [0, 0.5, 0]      # absent: the centre of the scene's bounds
+    up = [0, 1, 0]
+    fov = 45                  # vertical field of view, degrees
+    near = 0.1
+    far = 300
+
+    [environment]             # absent: the default procedural sky
+    hdr = "studio.hdr"        # an equirectangular image (2:1; .hdr, or an sRGB .png/.jpg)
+    # or: cubemap = ["px.png", "nx.png", "py.png", "ny.png", "pz.png", "nz.png"]
+    #     (right, left, top, bottom, front, back = +X, -X, +Y, -Y, +Z, -Z)
+    # or: sky = "procedural", with optional sun_direction = [x, y, z] (towards the sun),
+    #     sun_radiance = 600, turbidity = 1, width = 512 (the equirect width, even)
+    # or: none = true         # no environment: no sky, no image-based lighting;
+    #                         # `environment = false` at the top level says the same
+
+    [[lights]]                # absent: the default sun; `lights = []` means no lights at all
+    type = "spot"             # directional | point | spot (required)
+    color = [1, 0.9, 0.8]     # linear RGB
+    intensity = 80            # directional: irradiance; point/spot: intensity / d^2
+    position = [0, 6, 4]      # point, spot
+    direction = [0, -1, -0.6] # directional, spot: where the light travels
+    range = 20                # point, spot: the light reaches exactly 0 here
+    inner_angle = 15          # spot: half angles in degrees
+    outer_angle = 25
+    cast_shadows = false
+    name = "key"
+
+    [[models]]
+    path = "car.obj"          # relative to this file; each file is loaded once however often it is used
+    name = "car"              # default: the file stem or the builtin name
+    position = [0, 0, 0]
+    rotation = [0, 90, 0]     # degrees, applied X, then Y, then Z
+    scale = 1.0               # a number, or [x, y, z] (not 0)
+    cast_shadows = true
+    # instancing, one of: a list, [models.scatter] or [models.grid] (below)
+    instances = [[0, 0, 0], [2, 0, 0, 45, 1.5]]  # [x, y, z] or [x, y, z, yaw_degrees, scale]
+
+    [[models]]
+    builtin = "traffic_cone"  # cube, sphere, plane, cone, cylinder, torus, capsule, traffic_cone, lamp_post
+    segments = 16             # sphere, cone, cylinder, torus, capsule, traffic_cone: tessellation
+    [models.scatter]          # uniform random positions in a box, random yaw; deterministic for a seed
+    count = 10000
+    center = [0, 0, 0]
+    size = [100, 0, 100]      # box extents; 0 on an axis keeps it flat
+    seed = 1
+    yaw = true                # true: uniform in [0, 360); false: 0; or [min, max] degrees
+    scale = 1.0               # a number, or [min, max] for a uniform random scale
+
+    [[models]]
+    builtin = "sphere"
+    [models.material]         # builtin primitives only; linear colours
+    name = "red"
+    base_color = [0.8, 0.1, 0.1]   # RGB or RGBA, in [0, 1]
+    roughness = 0.3
+    metallic = 0.0
+    emissive = [0, 0, 0]
+    emissive_strength = 1.0
+    [models.grid]             # a regular grid centred on `center`
+    count = [10, 10]          # [nx, nz] or [nx, ny, nz]
+    spacing = 2.0             # a number or [dx, dy, dz]
+    center = [0, 0.5, 0]
+
+    [settings]                # render settings: nested tables or dotted keys (see `wgpu-cars info`)
+    tonemap.operator = "agx"
+    "lighting.ambient" = 0.5
+
+Built-in primitives fit a unit cube: ``cube`` 1 x 1 x 1; ``sphere`` and
+``cylinder`` of diameter 1 (height 1) centred on the origin; ``plane`` 1 x 1
+in XZ facing +Y; ``cone`` of base diameter 1 standing on y = 0, apex at
+y = 1; ``torus`` of outer diameter 1 lying in XZ; ``capsule`` 1 high.
+``traffic_cone`` (70 cm, about 50 triangles: made for batches of 10,000) and
+``lamp_post`` are the Cars scene's props, with their own materials.
+
+An instanced entry places each copy as ``T(position) . T(p_i) . Ry(yaw_i) .
+S(s_i) . R(rotation) . S(scale)``: ``position`` moves the whole batch,
+``rotation`` and ``scale`` orient and size every copy.
+
+Errors name the file and the key path, counting entries from 0, e.g.
+``scene.toml: models[2].scale: expected a number or 3 numbers, got "big"``.
+Unknown keys are errors that list the valid ones. TOML syntax errors keep
+tomllib's line and column. Errors from an OBJ or an image keep their own
+``file:line`` after the key path.
 """
 
 from __future__ import annotations
 
+import difflib
+import json
+import math
 from pathlib import Path
+
+import numpy as np
 
 from .images import AssetError
 
+try:  # Python 3.11+
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+MAX_INSTANCES = 1_000_000
+
+_TOP_KEYS = ("name", "camera", "environment", "ambient", "background", "lights", "models", "settings")
+_CAMERA_KEYS = ("position", "target", "up", "fov", "near", "far")
+_LIGHT_KEYS = {
+    "directional": ("type", "color", "intensity", "direction", "cast_shadows", "name"),
+    "point": ("type", "color", "intensity", "position", "range", "cast_shadows", "name"),
+    "spot": ("type", "color", "intensity", "position", "direction", "range", "inner_angle", "outer_angle", "cast_shadows", "name"),
+}
+_MODEL_KEYS = ("path", "builtin", "name", "position", "rotation", "scale", "cast_shadows", "material", "segments",
+               "instances", "scatter", "grid")
+_MATERIAL_KEYS = ("name", "base_color", "roughness", "metallic", "emissive", "emissive_strength")
+_SCATTER_KEYS = ("count", "center", "size", "seed", "yaw", "scale")
+_GRID_KEYS = ("count", "spacing", "center")
+_ENV_SOURCES = ("hdr", "cubemap", "sky", "none")
+_SKY_KEYS = ("sun_direction", "sun_radiance", "turbidity", "width")
+BUILTINS = ("cube", "sphere", "plane", "cone", "cylinder", "torus", "capsule", "traffic_cone", "lamp_post")
+_SEGMENTED = ("sphere", "cone", "cylinder", "torus", "capsule", "traffic_cone")
+_OWN_MATERIALS = ("traffic_cone", "lamp_post")
+
+
+def _show(v) -> str:
+    """A value as TOML-ish text for messages."""
+    if isinstance(v, dict):
+        return "a table"
+    try:
+        text = json.dumps(v)
+    except (TypeError, ValueError):
+        text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+class _SceneError(AssetError):
+    """An error already worded as ``scene.toml: key.path: problem``."""
+
+
+class _Ctx:
+    """The file being read: turns problems into messages that name it and the key path."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.dir = path.parent
+
+    def fail(self, where: str, msg: str):
+        raise _SceneError(f"{self.path}: {where}: {msg}" if where else f"{self.path}: {msg}")
+
+    def keys(self, table, allowed, where: str):
+        if not isinstance(table, dict):
+            self.fail(where, f"expected a table, got {_show(table)}")
+        for k in table:
+            if k not in allowed:
+                near = difflib.get_close_matches(k, allowed, n=1)
+                hint = f" (did you mean {near[0]!r}?)" if near else ""
+                self.fail(f"{where}.{k}" if where else k, f"unknown key{hint}; valid keys: {', '.join(allowed)}")
+
+    # -- values ---------------------------------------------------------------
+    def number(self, v, where, lo=None, hi=None, integer=False):
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool)
+        if integer and not (isinstance(v, int) and not isinstance(v, bool)):
+            self.fail(where, f"expected an integer, got {_show(v)}")
+        if not ok:
+            self.fail(where, f"expected a number, got {_show(v)}")
+        if not math.isfinite(v):
+            self.fail(where, f"expected a finite number, got {v}")
+        if lo is not None and v < lo or hi is not None and v > hi:
+            rng = f">= {lo}" if hi is None else (f"<= {hi}" if lo is None else f"in [{lo}, {hi}]")
+            self.fail(where, f"must be {rng}, got {v}")
+        return int(v) if integer else float(v)
+
+    def vector(self, v, where, n=3, lo=None, hi=None, sizes=None):
+        sizes = sizes or (n,)
+        if not (isinstance(v, list) and len(v) in sizes and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
+            want = " or ".join(str(s) for s in sizes)
+            self.fail(where, f"expected {want} numbers, got {_show(v)}")
+        return tuple(self.number(x, f"{where}[{i}]", lo, hi) for i, x in enumerate(v))
+
+    def boolean(self, v, where):
+        if not isinstance(v, bool):
+            self.fail(where, f"expected true or false, got {_show(v)}")
+        return v
+
+    def string(self, v, where, choices=None):
+        if not isinstance(v, str) or not v:
+            self.fail(where, f"expected a non-empty string, got {_show(v)}")
+        if choices is not None and v not in choices:
+            self.fail(where, f"expected one of {', '.join(choices)}, got {_show(v)}")
+        return v
+
+    def file(self, v, where) -> Path:
+        p = Path(self.string(v, where)).expanduser()
+        p = p if p.is_absolute() else self.dir / p
+        if not p.is_file():
+            self.fail(where, f"file not found: {p}")
+        return p
+
+    def scale(self, v, where):
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            s = (self.number(v, where),) * 3
+        elif isinstance(v, list) and len(v) == 3 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            s = tuple(self.number(x, f"{where}[{i}]") for i, x in enumerate(v))
+        else:
+            self.fail(where, f"expected a number or 3 numbers, got {_show(v)}")
+        if any(abs(x) < 1e-12 for x in s):
+            self.fail(where, f"a scale of 0 flattens the model and breaks its normals; got {_show(v)}")
+        return s
+
+
+# -- sections -------------------------------------------------------------------
+
+def _camera(ctx: _Ctx, t, scene):
+    from .camera import Camera
+
+    if t is None:
+        return scene.frame_camera()
+    ctx.keys(t, _CAMERA_KEYS, "camera")
+    fov = ctx.number(t["fov"], "camera.fov", 0.1, 179.0) if "fov" in t else 40.0
+    framed = scene.frame_camera(fov_y=fov)
+    lo, hi = scene.bounds()
+    center = (lo + hi) * 0.5
+    radius = max(float(np.linalg.norm(hi - lo)) * 0.5, 1e-3)
+    position = ctx.vector(t["position"], "camera.position") if "position" in t else framed.position
+    target = ctx.vector(t["target"], "camera.target") if "target" in t else tuple(center)
+    up = ctx.vector(t["up"], "camera.up") if "up" in t else (0.0, 1.0, 0.0)
+    if np.linalg.norm(np.subtract(target, position)) < 1e-9:
+        ctx.fail("camera", "position and target are the same point")
+    if np.linalg.norm(up) < 1e-12:
+        ctx.fail("camera.up", "must not be the zero vector")
+    if "position" in t:
+        dist = float(np.linalg.norm(np.subtract(position, center)))
+        near, far = 0.1, max(500.0, 2.0 * (dist + radius))
+    else:
+        near, far = framed.near, framed.far
+    near = ctx.number(t["near"], "camera.near", lo=0.0) if "near" in t else near
+    far = ctx.number(t["far"], "camera.far", lo=0.0) if "far" in t else far
+    if not 0.0 < near < far:
+        ctx.fail("camera", f"needs 0 < near < far, got near = {near}, far = {far}")
+    return Camera(position=position, target=target, up=up, fov_y=fov, near=near, far=far)
+
+
+def _environment(ctx: _Ctx, data: dict):
+    from .builtin import default_environment
+    from .environment import Environment, procedural_sky
+
+    if "environment" not in data:
+        return default_environment()
+    t = data["environment"]
+    if isinstance(t, bool):
+        return default_environment() if t else None
+    if not isinstance(t, dict):
+        ctx.fail("environment", f"expected a table or true/false, got {_show(t)}")
+    ctx.keys(t, _ENV_SOURCES + _SKY_KEYS, "environment")
+    sources = [k for k in _ENV_SOURCES if k in t]
+    if len(sources) > 1:
+        ctx.fail("environment", f"give one of {', '.join(_ENV_SOURCES)}, not {' and '.join(sources)}")
+    src = sources[0] if sources else "sky"
+    extra = [k for k in _SKY_KEYS if k in t]
+    if extra and src != "sky":
+        ctx.fail(f"environment.{extra[0]}", f"only applies to sky = \"procedural\", not to {src}")
+    try:
+        if src == "none":
+            if ctx.boolean(t["none"], "environment.none"):
+                return None
+            return default_environment() if not extra else _sky(ctx, t, procedural_sky)
+        if src == "hdr":
+            return Environment.from_file(ctx.file(t["hdr"], "environment.hdr"))
+        if src == "cubemap":
+            faces = t["cubemap"]
+            if not (isinstance(faces, list) and len(faces) == 6):
+                ctx.fail("environment.cubemap", f"expected 6 file names (right, left, top, bottom, front, back), got {_show(faces)}")
+            return Environment.from_faces([ctx.file(f, f"environment.cubemap[{i}]") for i, f in enumerate(faces)])
+        return _sky(ctx, t, procedural_sky)
+    except _SceneError:
+        raise
+    except AssetError as exc:  # from the image reader: keep its own file name after the key path
+        ctx.fail(f"environment.{src}", str(exc))
+
+
+def _sky(ctx: _Ctx, t: dict, procedural_sky):
+    from .builtin import SUN_DIRECTION
+
+    if "sky" in t:
+        ctx.string(t["sky"], "environment.sky", choices=("procedural",))
+    kw = {}
+    kw["sun_direction"] = ctx.vector(t["sun_direction"], "environment.sun_direction") if "sun_direction" in t else SUN_DIRECTION
+    if np.linalg.norm(kw["sun_direction"]) < 1e-9:
+        ctx.fail("environment.sun_direction", "must not be the zero vector")
+    if "sun_radiance" in t:
+        kw["sun_radiance"] = ctx.number(t["sun_radiance"], "environment.sun_radiance", 0.0, 1e6)
+    if "turbidity" in t:
+        kw["turbidity"] = ctx.number(t["turbidity"], "environment.turbidity", 0.0, 100.0)
+    width = ctx.number(t["width"], "environment.width", 16, 8192, integer=True) if "width" in t else 512
+    if width % 2:
+        ctx.fail("environment.width", f"must be even (the image is width x width/2), got {width}")
+    return procedural_sky(width, **kw)
+
+
+def _lights(ctx: _Ctx, data: dict):
+    from .builtin import default_lights
+    from .lights import Light
+
+    if "lights" not in data:
+        return default_lights()
+    items = data["lights"]
+    if not isinstance(items, list):
+        ctx.fail("lights", f"expected an array of tables ([[lights]]), got {_show(items)}")
+    out = []
+    for i, t in enumerate(items):
+        where = f"lights[{i}]"
+        if not isinstance(t, dict):
+            ctx.fail(where, f"expected a table, got {_show(t)}")
+        if "type" not in t:
+            ctx.fail(where, f"needs a type: one of {', '.join(_LIGHT_KEYS)}")
+        kind = ctx.string(t["type"], f"{where}.type", choices=tuple(_LIGHT_KEYS))
+        ctx.keys(t, _LIGHT_KEYS[kind], where)
+        kw = {"kind": kind}
+        for key in ("color", "position", "direction"):
+            if key in t:
+                kw[key] = ctx.vector(t[key], f"{where}.{key}", lo=0.0 if key == "color" else None)
+        if "direction" in kw and np.linalg.norm(kw["direction"]) < 1e-12:
+            ctx.fail(f"{where}.direction", "must not be the zero vector")
+        if "intensity" in t:
+            kw["intensity"] = ctx.number(t["intensity"], f"{where}.intensity", lo=0.0)
+        if "range" in t:
+            kw["range"] = ctx.number(t["range"], f"{where}.range", lo=1e-6)
+        for key in ("inner_angle", "outer_angle"):
+            if key in t:
+                kw[key] = ctx.number(t[key], f"{where}.{key}", 0.0, 89.0)
+        if "cast_shadows" in t:
+            kw["cast_shadows"] = ctx.boolean(t["cast_shadows"], f"{where}.cast_shadows")
+        kw["name"] = ctx.string(t["name"], f"{where}.name") if "name" in t else f"{kind}{i}"
+        try:
+            out.append(Light(**kw))
+        except ValueError as exc:
+            ctx.fail(where, str(exc))
+    return out
+
+
+def _primitive(ctx: _Ctx, t: dict, where: str):
+    from . import builtin
+    from . import primitives as P
+    from .material import Material
+    from .model import Model
+
+    name = t["builtin"]
+    if "segments" in t and name not in _SEGMENTED:
+        ctx.fail(f"{where}.segments", f"only applies to builtin {', '.join(_SEGMENTED)}, not {name}")
+    seg = ctx.number(t["segments"], f"{where}.segments", 3, 512, integer=True) if "segments" in t else None
+    if name in _OWN_MATERIALS:
+        if "material" in t:
+            ctx.fail(f"{where}.material", f"{name} has its own materials; a material table only applies to simple primitives")
+        return builtin.cone_model(seg or 16) if name == "traffic_cone" else builtin.lamp_post_model()
+    mesh = {
+        "cube": lambda: P.box((1.0, 1.0, 1.0)),
+        "sphere": lambda: P.sphere(0.5, seg or 48, max(3, (seg or 48) // 2)),
+        "plane": lambda: P.plane((1.0, 1.0)),
+        "cone": lambda: P.cone(0.5, 1.0, seg or 24),
+        "cylinder": lambda: P.cylinder(0.5, 1.0, seg or 32),
+        "torus": lambda: P.torus(0.35, 0.15, seg or 48, max(3, (seg or 48) // 3)),
+        "capsule": lambda: P.capsule(0.25, 0.5, seg or 32),
+    }[name]()
+    m = t.get("material", {})
+    mw = f"{where}.material"
+    ctx.keys(m, _MATERIAL_KEYS, mw)
+    kw = {"name": ctx.string(m["name"], f"{mw}.name") if "name" in m else name}
+    if "base_color" in m:
+        c = ctx.vector(m["base_color"], f"{mw}.base_color", lo=0.0, hi=1.0, sizes=(3, 4))
+        kw["base_color"] = c if len(c) == 4 else (*c, 1.0)
+    for key in ("roughness", "metallic"):
+        if key in m:
+            kw[key] = ctx.number(m[key], f"{mw}.{key}", 0.0, 1.0)
+    if "emissive" in m:
+        kw["emissive"] = ctx.vector(m["emissive"], f"{mw}.emissive", lo=0.0)
+    if "emissive_strength" in m:
+        kw["emissive_strength"] = ctx.number(m["emissive_strength"], f"{mw}.emissive_strength", lo=0.0)
+    return Model.single(name, mesh, Material(**kw))
+
+
+def _instances(ctx: _Ctx, t: dict, where: str) -> np.ndarray | None:
+    """(K,4,4) instance placements T(p) Ry(yaw) S(s), or None for a single copy."""
+    forms = [k for k in ("instances", "scatter", "grid") if k in t]
+    if len(forms) > 1:
+        ctx.fail(where, f"give one of instances, scatter or grid, not {' and '.join(forms)}")
+    if not forms:
+        return None
+    form = forms[0]
+    w = f"{where}.{form}"
+    if form == "instances":
+        items = t["instances"]
+        if not isinstance(items, list) or not items:
+            ctx.fail(w, f"expected a non-empty array of [x, y, z] or [x, y, z, yaw_degrees, scale], got {_show(items)}")
+        if len(items) > MAX_INSTANCES:
+            ctx.fail(w, f"at most {MAX_INSTANCES} instances, got {len(items)}")
+        rows = np.zeros((len(items), 5))
+        rows[:, 4] = 1.0
+        for i, it in enumerate(items):
+            if not (isinstance(it, list) and len(it) in (3, 5) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)):
+                ctx.fail(f"{w}[{i}]", f"expected [x, y, z] or [x, y, z, yaw_degrees, scale], got {_show(it)}")
+            rows[i, : len(it)] = it
+        if not np.all(np.isfinite(rows)):
+            i = int(np.argmax(~np.all(np.isfinite(rows), axis=1)))
+            ctx.fail(f"{w}[{i}]", f"values must be finite, got {_show(items[i])}")
+        if np.any(np.abs(rows[:, 4]) < 1e-12):
+            i = int(np.argmax(np.abs(rows[:, 4]) < 1e-12))
+            ctx.fail(f"{w}[{i}]", "a scale of 0 flattens the model and breaks its normals")
+        return _placements(rows[:, :3], rows[:, 3], rows[:, 4])
+    if form == "scatter":
+        s = t["scatter"]
+        ctx.keys(s, _SCATTER_KEYS, w)
+        if "count" not in s:
+            ctx.fail(w, "needs a count")
+        count = ctx.number(s["count"], f"{w}.count", 1, MAX_INSTANCES, integer=True)
+        center = np.array(ctx.vector(s["center"], f"{w}.center")) if "center" in s else np.zeros(3)
+        size = np.array(ctx.vector(s["size"], f"{w}.size", lo=0.0)) if "size" in s else np.array([10.0, 0.0, 10.0])
+        seed = ctx.number(s["seed"], f"{w}.seed", lo=0, integer=True) if "seed" in s else 0
+        rng = np.random.default_rng(seed)
+        pos = center + (rng.random((count, 3)) - 0.5) * size
+        yaw_spec = s.get("yaw", True)
+        if isinstance(yaw_spec, bool):
+            yaw = rng.random(count) * 360.0 if yaw_spec else np.zeros(count)
+        else:
+            lo, hi = ctx.vector(yaw_spec, f"{w}.yaw", n=2)
+            yaw = lo + rng.random(count) * (hi - lo)
+        sc = s.get("scale", 1.0)
+        if isinstance(sc, list):
+            lo, hi = ctx.vector(sc, f"{w}.scale", n=2, lo=1e-6)
+            if lo > hi:
+                ctx.fail(f"{w}.scale", f"expected [min, max] with min <= max, got {_show(sc)}")
+            scale = lo + rng.random(count) * (hi - lo)
+        else:
+            scale = np.full(count, ctx.number(sc, f"{w}.scale", lo=1e-6))
+        return _placements(pos, yaw, scale)
+    g = t["grid"]
+    ctx.keys(g, _GRID_KEYS, w)
+    if "count" not in g:
+        ctx.fail(w, "needs a count: [nx, nz] or [nx, ny, nz]")
+    cnt = g["count"]
+    if not (isinstance(cnt, list) and len(cnt) in (2, 3)):
+        ctx.fail(f"{w}.count", f"expected [nx, nz] or [nx, ny, nz], got {_show(cnt)}")
+    n = [ctx.number(c, f"{w}.count[{i}]", 1, MAX_INSTANCES, integer=True) for i, c in enumerate(cnt)]
+    nx, ny, nz = (n[0], 1, n[1]) if len(n) == 2 else n
+    if nx * ny * nz > MAX_INSTANCES:
+        ctx.fail(f"{w}.count", f"at most {MAX_INSTANCES} instances, got {nx * ny * nz}")
+    sp = g.get("spacing", 1.0)
+    spacing = np.array((ctx.number(sp, f"{w}.spacing", lo=0.0),) * 3 if not isinstance(sp, list) else ctx.vector(sp, f"{w}.spacing", lo=0.0))
+    center = np.array(ctx.vector(g["center"], f"{w}.center")) if "center" in g else np.zeros(3)
+    ii, jj, kk = np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij")
+    idx = np.stack([ii.ravel(), jj.ravel(), kk.ravel()], axis=1).astype(np.float64)
+    pos = center + (idx - (np.array([nx, ny, nz]) - 1) / 2.0) * spacing
+    return _placements(pos, np.zeros(len(pos)), np.ones(len(pos)))
+
+
+def _placements(pos: np.ndarray, yaw_deg: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """(K,4,4) = T(pos) . Ry(yaw) . S(scale), vectorised (same Ry as scene.transform)."""
+    k = len(pos)
+    a = np.radians(yaw_deg)
+    c, s = np.cos(a) * scale, np.sin(a) * scale
+    m = np.zeros((k, 4, 4))
+    m[:, 0, 0], m[:, 0, 2] = c, s
+    m[:, 1, 1] = scale
+    m[:, 2, 0], m[:, 2, 2] = -s, c
+    m[:, :3, 3] = pos
+    m[:, 3, 3] = 1.0
+    return m
+
+
+def _models(ctx: _Ctx, data: dict, scene) -> None:
+    from .obj import load_obj
+    from .scene import transform
+
+    items = data.get("models", [])
+    if not isinstance(items, list):
+        ctx.fail("models", f"expected an array of tables ([[models]]), got {_show(items)}")
+    loaded: dict = {}  # resolved OBJ path -> Model, so a file used twice is read (and uploaded) once
+    images: dict = {}  # texture cache shared by every OBJ of the scene
+    names: dict = {}
+    for i, t in enumerate(items):
+        where = f"models[{i}]"
+        if not isinstance(t, dict):
+            ctx.fail(where, f"expected a table, got {_show(t)}")
+        ctx.keys(t, _MODEL_KEYS, where)
+        has = [k for k in ("path", "builtin") if k in t]
+        if len(has) != 1:
+            ctx.fail(where, "give exactly one of path (an .obj file) or builtin (" + ", ".join(BUILTINS) + ")")
+        if "path" in t:
+            for key in ("material", "segments"):
+                if key in t:
+                    ctx.fail(f"{where}.{key}", "only applies to builtin primitives; edit the model's MTL file instead")
+            p = ctx.file(t["path"], f"{where}.path")
+            if p.suffix.lower() != ".obj":
+                ctx.fail(f"{where}.path", f"expected a Wavefront .obj model, got {p.name}")
+            key = str(p.resolve())
+            if key not in loaded:
+                try:
+                    loaded[key] = load_obj(p, image_cache=images)
+                except AssetError as exc:
+                    ctx.fail(f"{where}.path", str(exc))
+            model = loaded[key]
+            default_name = p.stem
+        else:
+            ctx.string(t["builtin"], f"{where}.builtin", choices=BUILTINS)
+            model = _primitive(ctx, t, where)
+            default_name = t["builtin"]
+        name = ctx.string(t["name"], f"{where}.name") if "name" in t else default_name
+        if name in names:
+            names[name] += 1
+            name = f"{name}#{names[name]}"
+        else:
+            names[name] = 0
+        position = ctx.vector(t["position"], f"{where}.position") if "position" in t else (0.0, 0.0, 0.0)
+        rotation = ctx.vector(t["rotation"], f"{where}.rotation") if "rotation" in t else (0.0, 0.0, 0.0)
+        scale = ctx.scale(t["scale"], f"{where}.scale") if "scale" in t else (1.0, 1.0, 1.0)
+        cast = ctx.boolean(t["cast_shadows"], f"{where}.cast_shadows") if "cast_shadows" in t else True
+        place = _instances(ctx, t, where)
+        if place is None:
+            mats = transform(position, rotation, scale)
+        else:
+            local = transform((0.0, 0.0, 0.0), rotation, scale)
+            mats = place @ local
+            mats[:, :3, 3] += position
+        scene.add(name, model, mats, cast_shadows=cast)
+
+
+def _flatten(t: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in t.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _settings(ctx: _Ctx, data: dict) -> dict:
+    """Dotted-key overrides, checked now so a typo names this file (SettingsError becomes AssetError)."""
+    from ..settings import RenderSettings, SettingsError
+
+    t = data.get("settings", {})
+    if not isinstance(t, dict):
+        ctx.fail("settings", f"expected a table, got {_show(t)}")
+    flat = _flatten(t)
+    try:
+        RenderSettings().with_overrides(flat, source=f"{ctx.path}: settings")
+    except SettingsError as exc:
+        raise _SceneError(str(exc)) from None
+    return flat
+
+
+def load_toml_scene(path):
+    """A :class:`Scene` from a TOML scene file (format in the module docstring)."""
+    from .scene import Scene
+
+    path = Path(path)
+    ctx = _Ctx(path)
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise AssetError(f"{path}: TOML syntax error: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise AssetError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); is this a TOML scene file?") from None
+    except OSError as exc:
+        raise AssetError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    ctx.keys(data, _TOP_KEYS, "")
+    scene = Scene(name=ctx.string(data["name"], "name") if "name" in data else path.stem)
+    for key in ("ambient", "background"):
+        if key in data:
+            setattr(scene, key, ctx.vector(data[key], key, lo=0.0))
+    scene.settings = _settings(ctx, data)  # cheap checks first: a typo fails before any model loads
+    scene.lights = _lights(ctx, data)
+    _models(ctx, data, scene)
+    scene.environment = _environment(ctx, data)
+    if "ambient" not in data and scene.environment is not None:
+        from .builtin import sky_ambient
+
+        scene.ambient = sky_ambient(scene.environment)  # as for a bare model: the sky's diffuse light, until IBL
+    scene.camera = _camera(ctx, data.get("camera"), scene)
+    return scene
+
 
 def load_scene(path):
+    """A :class:`Scene` from a ``.toml`` scene file, or a bare ``.obj`` framed with the default sky and sun."""
     path = Path(path)
     if not path.exists():
         raise AssetError(f"{path}: file not found")
+    if path.is_dir():
+        raise AssetError(f"{path}: is a directory; give a .toml scene or an .obj model")
     suffix = path.suffix.lower()
     if suffix == ".obj":
         from .builtin import scene_for_model
         from .obj import load_obj
 
         return scene_for_model(load_obj(path))
-    raise AssetError(f"{path}: unsupported scene format {suffix!r}; use a .toml scene or an .obj model")
+    if suffix == ".toml":
+        return load_toml_scene(path)
+    raise AssetError(f"{path}: unsupported scene format {suffix or '(no suffix)'!r}; use a .toml scene or an .obj model")
