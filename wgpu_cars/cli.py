@@ -30,14 +30,53 @@ def _warning_printer(message, category, filename, lineno, file=None, line=None):
     print(f"warning: {message}", file=sys.stderr)
 
 
-def cmd_render(args) -> int:
-    from .gpu.textures import save_png
+class ProgressBar:
+    """A one-line progress bar on stderr for work longer than about a second (the library stays quiet)."""
+
+    def __init__(self, delay: float = 1.0, width: int = 30):
+        import time
+
+        self.t0 = time.perf_counter()
+        self.delay = delay
+        self.width = width
+        self.shown = False
+
+    def __call__(self, fraction: float, label: str) -> None:
+        import time
+
+        if not self.shown and time.perf_counter() - self.t0 < self.delay and fraction < 1.0:
+            return
+        self.shown = True
+        n = int(round(self.width * min(max(fraction, 0.0), 1.0)))
+        sys.stderr.write(f"\r  IBL precompute [{'#' * n}{'.' * (self.width - n)}] {fraction * 100:5.1f}%  {label:<24}")
+        if fraction >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def make_renderer(args, scene):
+    """The renderer for a command: scene settings, then --set, with the CLI's cache choice and progress bar."""
     from .renderer import Renderer
     from .settings import RenderSettings
 
-    scene = _load(args.scene)
     settings = RenderSettings.from_strings(args.set, base=RenderSettings().with_overrides(scene.settings, source=f"scene {scene.name}"))
-    renderer = Renderer(size=args.size, settings=settings)
+    renderer = Renderer(size=args.size, settings=settings, cache_dir=False if getattr(args, "no_cache", False) else None)
+    renderer.ibl.progress = ProgressBar()
+    return renderer
+
+
+def add_render_options(p, default_size=(1280, 720)) -> None:
+    p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
+    p.add_argument("--size", type=_size, default=default_size, help=f"WxH (default {default_size[0]}x{default_size[1]})")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting (repeatable); see `wgpu-cars settings`")
+    p.add_argument("--no-cache", action="store_true", help="do not read or write the IBL disk cache")
+
+
+def cmd_render(args) -> int:
+    from .gpu.textures import save_png
+
+    scene = _load(args.scene)
+    renderer = make_renderer(args, scene)
     img = renderer.render(scene, debug_view=args.debug_view)
     out = save_png(args.output, img)
     print(f"wrote {out} ({img.shape[1]}x{img.shape[0]}, {renderer.last_stats['frame_gpu_ms']:.1f} ms GPU)")
@@ -80,19 +119,24 @@ def cmd_settings(args) -> int:
     return 0
 
 
+# Commands that live in their own modules: each module has add_parser(subparsers).
+COMMAND_MODULES = ("wgpu_cars.validate", "wgpu_cars.viewer", "wgpu_cars.bench", "wgpu_cars.stress")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    from .passes.debug import VIEWS
+    import importlib
+    import importlib.util
+
+    from .renderer import debug_view_names
 
     p = argparse.ArgumentParser(prog="wgpu-cars", description="Deferred PBR renderer on wgpu: render, inspect and measure.")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("render", help="render a scene (TOML), a model (OBJ) or the built-in scene to PNG")
-    r.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
+    add_render_options(r)
     r.add_argument("-o", "--output", default="out/render.png", help="output PNG (default out/render.png)")
-    r.add_argument("--size", type=_size, default=(1280, 720), help="WxH (default 1280x720)")
-    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting (repeatable); see `wgpu-cars settings`")
     r.add_argument("--stats", metavar="FILE", help="write per-pass timing, culling and skipped passes as JSON")
-    r.add_argument("--debug-view", choices=sorted(VIEWS), help="write one internal buffer instead of the image")
+    r.add_argument("--debug-view", metavar="NAME", help="write one internal buffer instead of the image: " + ", ".join(debug_view_names()))
     r.add_argument("--hdr", metavar="FILE.hdr", help="also write the linear HDR image (Radiance .hdr)")
     r.set_defaults(func=cmd_render)
 
@@ -102,6 +146,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("settings", help="list every setting with its default and valid values")
     s.set_defaults(func=cmd_settings)
+
+    for name in COMMAND_MODULES:
+        if importlib.util.find_spec(name) is not None:
+            importlib.import_module(name).add_parser(sub)
     return p
 
 

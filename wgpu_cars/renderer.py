@@ -42,14 +42,14 @@ from .gpu.device import get_gpu
 from .gpu.pipelines import CACHE
 from .gpu.timing import PassTimer
 from .gpu.uploads import BindGroupCache, ModelCache, StreamBuffer, TextureCache, TexturePool
+from .passes import bloom as bloom_passes
+from .passes import debug as debug_views
 from .passes import environment as envmaps
 from .passes.base import FRAME, FRAME_GROUP, PassContext
-from .passes.debug import VIEWS as DEBUG_VIEWS
-from .passes import bloom as bloom_passes
 from .passes.debug import DebugViewPass
 from .passes.gbuffer import TARGETS as GB_TARGETS
-from .passes.ibl import IBLCache
 from .passes.gbuffer import GBufferPass
+from .passes.ibl import IBLCache, prefilter_mip_count
 from .passes.lighting import HDR, LightingPass
 from .passes.post import FxaaPass, PostFilterPass, ResolvePass
 from .passes.shadow import ShadowDirPass, ShadowLocalPass, ShadowMaps
@@ -63,8 +63,14 @@ from .settings import RenderSettings, SettingsError
 OUTPUTS = ("ldr", "hdr")
 
 
-def debug_view_names() -> list[str]:
-    return list(DEBUG_VIEWS)
+def debug_view_names(settings: RenderSettings | None = None) -> list[str]:
+    """Every valid ``debug_view`` (numbered ones depend on the prefilter size and bloom levels)."""
+    s = settings or RenderSettings()
+    return debug_views.names(_prefilter_mips(s), s.bloom.levels)
+
+
+def _prefilter_mips(s: RenderSettings) -> int:
+    return prefilter_mip_count(s.ibl.prefilter_size)
 
 
 @dataclass
@@ -193,11 +199,15 @@ class Renderer:
         t0 = time.perf_counter()
         if output not in OUTPUTS:
             raise SettingsError(f"output must be one of {OUTPUTS}, got {output!r}")
-        if debug_view is not None and debug_view not in DEBUG_VIEWS:
-            raise SettingsError(f"unknown debug view {debug_view!r}; valid: {', '.join(DEBUG_VIEWS)}")
         settings = self.settings_for(scene)
+        view = None
+        if debug_view is not None:
+            try:
+                view = debug_views.resolve(debug_view, _prefilter_mips(settings), settings.bloom.levels)
+            except KeyError:
+                raise SettingsError(f"unknown debug view {debug_view!r}; valid: {', '.join(debug_view_names(settings))}") from None
         frame = self._prepare(scene, camera, settings)
-        graph = self._build_graph(scene, settings, frame, output, debug_view)
+        graph = self._build_graph(scene, settings, frame, output, debug_view, view)
         compiled = graph.compile(alias=not self.keep_resources)
         created_before = (CACHE.pipelines_created, self.bind_groups.created, self.pool.created)
         slot_tex = self.pool.acquire(compiled.slot_descs, frame.render_size)
@@ -304,7 +314,7 @@ class Renderer:
         return cube
 
     # -- the graph -------------------------------------------------------------
-    def _build_graph(self, scene, s: RenderSettings, frame: FrameData, output: str, debug_view: str | None) -> FrameGraph:
+    def _build_graph(self, scene, s: RenderSettings, frame: FrameData, output: str, debug_view: str | None, view=None) -> FrameGraph:
         g = FrameGraph()
         g.import_resource("scene_geometry", True)
         g.import_resource("scene_lights", True)
@@ -359,7 +369,7 @@ class Renderer:
         cur = "ldr"
         if debug_view is not None:
             g.declare("debug_out", LDR)
-            dv = DebugViewPass(debug_view)
+            dv = DebugViewPass(view)
             g.add_pass("debug_view", dv, **_io(dv))
             cur = "debug_out"
         g.declare("ldr_post", LDR)
@@ -419,10 +429,10 @@ class Renderer:
         g.import_resource("shadow_dir_map", self.shadows.dir_tex if plan.has_dir else None, plan.dir_reason)
         g.import_resource("shadow_point_maps", self.shadows.point_tex if plan.points else None, "no point light casts shadows")
         g.import_resource("shadow_spot_maps", self.shadows.spot_tex if plan.spots else None, "no spot light casts shadows")
-        dp = ShadowDirPass(plan.dir_views, self.shadows)
+        dp = ShadowDirPass(plan.dir_views, self.shadows, plan)
         g.add_pass("shadow_dir", dp, **_io(dp), enabled=bool(plan.dir_views), reason=plan.dir_reason)
         writes = tuple(r for r, on in (("shadow_point_maps", plan.points), ("shadow_spot_maps", plan.spots)) if on) or ("shadow_point_maps",)
-        lp = ShadowLocalPass(plan.local_views, self.shadows, writes)
+        lp = ShadowLocalPass(plan.local_views, self.shadows, writes, plan)
         g.add_pass("shadow_local", lp, **_io(lp), enabled=bool(plan.local_views), reason=plan.local_reason)
 
     # -- stats -----------------------------------------------------------------

@@ -231,15 +231,17 @@ class PassHarness:
     def run(self, pass_obj, inputs: dict, outputs: dict | None = None) -> dict:
         """Record ``pass_obj`` on ``inputs`` and return ``{output name: (H, W, C) numpy}``.
 
-        ``outputs`` maps the names the pass writes to formats; by default every
-        name in ``pass_obj.writes``, in its format from :data:`FORMATS`.
+        ``outputs`` maps the names the pass writes to formats, or to
+        ``(format, (width, height))`` for targets not at the render size (bloom
+        levels); by default every name in ``pass_obj.writes``, in its format
+        from :data:`FORMATS`.
         """
         r = self.renderer
         resources = {name: self._as_texture(name, v) for name, v in inputs.items()}
         outputs = outputs or {name: FORMATS[name] for name in pass_obj.writes}
-        w, h = self.size
-        for name, fmt in outputs.items():
-            resources[name] = T.create(self.device, (w, h), fmt, U.RENDER_ATTACHMENT | U.COPY_SRC | U.TEXTURE_BINDING, label=name)
+        for name, spec in outputs.items():
+            fmt, size = spec if isinstance(spec, tuple) else (spec, self.size)
+            resources[name] = T.create(self.device, size, fmt, U.RENDER_ATTACHMENT | U.COPY_SRC | U.TEXTURE_BINDING, label=name)
         missing = [n for n in pass_obj.reads if n not in resources and not n.startswith("scene_")]
         if missing:
             raise ValueError(f"{pass_obj.name}: missing inputs {missing}")

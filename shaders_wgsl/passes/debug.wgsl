@@ -6,8 +6,10 @@
 #include "common/fullscreen.wgsl"
 #include "common/camera.wgsl"
 #include "common/tonemap.wgsl"
+#include "common/envmap.wgsl"
 
 override VIEW: u32 = 0u;
+override LOD: f32 = 0.0; // cube-map views: mip level
 
 // A compact rainbow (Turbo-like) ramp for false colour, t in [0, 1].
 fn false_colour(t_in: f32) -> vec3f {
@@ -26,6 +28,12 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
 #if INPUT
     // inputs may be at another resolution (half-resolution SSAO): address by uv
     let v = textureLoad(t_input, vec2i(in.uv * vec2f(textureDimensions(t_input))), 0);
+#elif CUBE
+    // a cube map unwrapped as an equirectangular panorama (u: azimuth, v: polar angle)
+    let phi = (in.uv.x - 0.5) * TWO_PI;
+    let theta = in.uv.y * PI;
+    let dir = vec3f(sin(theta) * cos(phi), cos(theta), sin(theta) * sin(phi));
+    var v = textureSampleLevel(t_cube, smp_linear, dir, LOD);
 #elif SHADOW_MAP
     // the directional shadow map (cascade 0), stretched over the screen
     let size = vec2f(textureDimensions(t_shadow_map));
@@ -81,6 +89,12 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
         }
         case 12u: { // ambient occlusion: white open, black occluded
             c = vec3f(v.r);
+        }
+        case 13u: { // an environment cube (irradiance, prefilter mip), Reinhard-mapped
+            c = encode_srgb(tonemap_reinhard(v.rgb));
+        }
+        case 14u: { // the BRDF LUT: R = scale A, G = bias B; x = n.v, y = roughness (down)
+            c = vec3f(v.r, v.g, 0.0);
         }
         default: { // a single-channel buffer in R
             c = vec3f(v.r);

@@ -20,10 +20,14 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3u) {
     }
     let face = gid.z + u32(u_ibl.params.z);
     let n = cube_direction(face, (vec2f(gid.xy) + 0.5) / f32(size));
-    let roughness = u_ibl.params.w;
+    // the shading clamps roughness to MIN_ROUGHNESS too; at exactly 0 the GGX pdf would be 0 / 0
+    let roughness = clamp_roughness(u_ibl.params.w);
     let alpha = roughness * roughness;
     let env_size = u_ibl.params.x;
     let texel_omega = 4.0 * PI / (6.0 * env_size * env_size);
+    // never read finer than this level's own texels: at roughness 0 the level is
+    // then the box-filtered environment, not an aliased point sampling of it
+    let base_lod = max(log2(env_size / f32(size)), 0.0);
     var sum = vec3f(0.0);
     var weight = 0.0;
     for (var i = 0u; i < SAMPLES; i++) {
@@ -34,7 +38,7 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3u) {
         if (n_dot_l > 0.0) {
             // pdf(l) = D(h) (n.h) / (4 v.h) = D / 4 when v = n
             let pdf = D_GGX(n_dot_h, alpha) * 0.25;
-            let lod = clamp(0.5 * log2(1.0 / (f32(SAMPLES) * max(pdf, 1e-8) * texel_omega)) + 1.0, 0.0, u_ibl.params.y);
+            let lod = clamp(max(0.5 * log2(1.0 / (f32(SAMPLES) * max(pdf, 1e-8) * texel_omega)) + 1.0, base_lod), 0.0, u_ibl.params.y);
             sum += textureSampleLevel(t_env, smp_linear, l, lod).rgb * n_dot_l;
             weight += n_dot_l;
         }

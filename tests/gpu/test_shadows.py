@@ -127,3 +127,13 @@ def test_no_shadow_pass_and_no_shadow_sampling_when_disabled(renderer_factory):
     assert r.last_stats["passes"]["shadow_dir"]["reason"] == "no light casts shadows"
     lighting = r.last_graph.order[[p.name for p in r.last_graph.order].index("lighting")].obj
     assert not any(k.startswith("shadow") for k in lighting.optional if k in r.last_graph.available)
+
+
+def test_a_frame_that_culls_the_shadow_pass_does_not_mark_the_map_fresh(renderer_factory):
+    sc = box_scene(Light("directional", intensity=3.0, direction=(0.6, -1, 0.35), cast_shadows=True))
+    r = renderer_factory(SIZE, {"ssao.enabled": False})
+    r.render(sc, debug_view="normal")  # the graph culls lighting, so the shadow pass too
+    assert not r.last_stats["passes"]["shadow_dir"]["ran"]
+    assert r.last_stats["passes"]["shadow_dir"]["reason"].startswith("outputs not read")
+    r.render(sc)
+    assert r.last_stats["passes"]["shadow_dir"]["ran"]

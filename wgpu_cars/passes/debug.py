@@ -1,6 +1,14 @@
-"""Debug views: a G-buffer target, the depth, or an HDR buffer as an image."""
+"""Debug views: a G-buffer target, the depth, an HDR buffer, a shadow map, an IBL map or a bloom level as an image.
+
+Names with a number select a level: ``prefilter_mip0`` .. ``prefilter_mipN``
+(roughness 0 .. 1) and ``bloom_mip_1`` .. ``bloom_mip_N``. Cube maps are shown
+unwrapped as an equirectangular panorama.
+"""
 
 from __future__ import annotations
+
+import re
+from dataclasses import dataclass
 
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
@@ -23,13 +31,44 @@ VIEWS = {
     "shadow_map": (11, "shadow_dir_map"),
     "ssao_raw": (12, "ssao_raw"),
     "ssao": (12, "ssao"),
+    "irradiance": (13, "ibl_irradiance"),
+    "brdf_lut": (14, "brdf_lut"),
+    "bloom": (6, "bloom"),
 }
+CUBES = {"ibl_irradiance", "ibl_prefilter"}
+
+
+@dataclass(frozen=True)
+class View:
+    name: str
+    index: int  # the shader's VIEW constant
+    input: str | None  # resource shown
+    lod: float = 0.0  # mip level, for cube maps
+
+
+def resolve(name: str, prefilter_mips: int = 6, bloom_levels: int = 6) -> View:
+    """The view for a debug-view name; numbered names pick a mip or a bloom level."""
+    if name in VIEWS:
+        return View(name, *VIEWS[name])
+    m = re.fullmatch(r"prefilter_mip(\d+)", name)
+    if m and int(m.group(1)) < prefilter_mips:
+        return View(name, 13, "ibl_prefilter", float(m.group(1)))
+    m = re.fullmatch(r"bloom_mip_(\d+)", name)
+    if m and 1 <= int(m.group(1)) <= bloom_levels:
+        return View(name, 6, f"bloom_mip_{m.group(1)}")
+    raise KeyError(name)
+
+
+def names(prefilter_mips: int = 6, bloom_levels: int = 6) -> list[str]:
+    return list(VIEWS) + [f"prefilter_mip{i}" for i in range(prefilter_mips)] + [f"bloom_mip_{i}" for i in range(1, bloom_levels + 1)]
 
 
 def input_kind(resource: str | None) -> str:
     if resource is None:
         return "none"
-    return "shadow_map" if resource == "shadow_dir_map" else "texture"
+    if resource == "shadow_dir_map":
+        return "shadow_map"
+    return "cube" if resource in CUBES else "texture"
 
 
 def group(kind: str) -> B.BindGroupSpec:
@@ -38,26 +77,29 @@ def group(kind: str) -> B.BindGroupSpec:
         b.append(B.texture("t_input", sample="unfilterable-float"))
     elif kind == "shadow_map":
         b.append(B.texture("t_shadow_map", dim="2d-array", sample="depth"))
+    elif kind == "cube":
+        b += [B.texture("t_cube", dim="cube"), B.sampler("smp_linear")]
     return B.BindGroupSpec(f"debug+{kind}", b)
 
 
-def program(view_index: int, kind: str) -> RenderProgram:
-    return RenderProgram.create("passes/debug.wgsl", [FRAME_GROUP, group(kind)], flags={"INPUT": kind == "texture", "SHADOW_MAP": kind == "shadow_map"},
-                                constants={"VIEW": view_index}, targets=[LDR.format], vs_entry="vs_fullscreen")
+def program(view_index: int, kind: str, lod: float = 0.0) -> RenderProgram:
+    return RenderProgram.create("passes/debug.wgsl", [FRAME_GROUP, group(kind)],
+                                flags={"INPUT": kind == "texture", "SHADOW_MAP": kind == "shadow_map", "CUBE": kind == "cube"},
+                                constants={"VIEW": view_index, "LOD": lod}, targets=[LDR.format], vs_entry="vs_fullscreen")
 
 
 class DebugViewPass(Pass):
     name = "debug_view"
 
-    def __init__(self, view: str, dst: str = "debug_out"):
-        self.view_name = view
-        self.index, self.input = VIEWS[view]
+    def __init__(self, view: View, dst: str = "debug_out"):
+        self.view = view
+        self.input = view.input
         self.reads = ("depth",) + ((self.input,) if self.input else ())
         self.writes = (dst,)
 
     @classmethod
     def variants(cls):
-        return [program(i, input_kind(inp)) for i, inp in VIEWS.values()]
+        return [program(v.index, input_kind(v.input), v.lod) for v in (resolve(n) for n in names())]
 
     def record(self, ctx):
         kind = input_kind(self.input)
@@ -66,4 +108,7 @@ class DebugViewPass(Pass):
             res["t_input"] = ctx.texture(self.input)
         elif kind == "shadow_map":
             res["t_shadow_map"] = ctx.frame.bind_groups.view(ctx.texture(self.input), dimension="2d-array")
-        draw_fullscreen(ctx, program(self.index, kind), res, ctx.view(self.writes[0]), with_frame=True)
+        elif kind == "cube":
+            res["t_cube"] = ctx.frame.bind_groups.view(ctx.texture(self.input), dimension="cube")
+            res["smp_linear"] = ctx.frame.samplers["linear"]
+        draw_fullscreen(ctx, program(self.view.index, kind, self.view.lod), res, ctx.view(self.writes[0]), with_frame=True)

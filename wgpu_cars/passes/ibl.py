@@ -54,6 +54,11 @@ def lut_program(samples: int) -> ComputeProgram:
     return ComputeProgram.create("passes/ibl_brdf_lut.wgsl", [LUT_GROUP], constants={"SAMPLES": samples})
 
 
+def prefilter_mip_count(size: int) -> int:
+    """Mips of the prefiltered cube: roughness 0, 0.2, .. 1 on 6 levels (128 -> 4 texels), fewer for tiny cubes."""
+    return max(1, min(T.mip_count(size, size), 6))
+
+
 def default_cache_dir() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "wgpu-cars" / "ibl"
@@ -89,6 +94,7 @@ class IBLCache:
         self.precompute_runs = 0
         self.lut_runs = 0
         self.progress = None  # callable(fraction, label) for long precomputes (the CLI sets one)
+        self._done, self._work = 0, 1
 
     # -- keys ----------------------------------------------------------------
     @staticmethod
@@ -116,8 +122,13 @@ class IBLCache:
             irr, pre, mips = loaded
             source = "disk"
         else:
-            irr = self.generate_irradiance(env_cube, s.ibl.irradiance_size, s.ibl.irradiance_samples)
-            pre = self.generate_prefilter(env_cube, s.ibl.prefilter_size, s.ibl.prefilter_samples)
+            i = s.ibl
+            # progress in units of samples taken, over both maps
+            work = 6 * i.irradiance_size ** 2 * i.irradiance_samples + sum(
+                6 * max(1, i.prefilter_size >> m) ** 2 * i.prefilter_samples for m in range(prefilter_mip_count(i.prefilter_size)))
+            self._done, self._work = 0, work
+            irr = self.generate_irradiance(env_cube, i.irradiance_size, i.irradiance_samples)
+            pre = self.generate_prefilter(env_cube, i.prefilter_size, i.prefilter_samples)
             mips = pre.mip_level_count
             self.precompute_runs += 1
             source = "computed"
@@ -134,7 +145,7 @@ class IBLCache:
         usage = wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING | wgpu.TextureUsage.COPY_SRC | wgpu.TextureUsage.COPY_DST
         return T.create(self.device, (size, size), CUBE_FORMAT, usage, mips=mips, layers=6, label=label)
 
-    def _dispatch_cube(self, prog, env_cube, out, mip, roughness, label, done, total):
+    def _dispatch_cube(self, prog, env_cube, out, mip, roughness, label, samples):
         dev = self.device
         env_size = env_cube.width
         size = max(1, out.width >> mip)
@@ -154,23 +165,21 @@ class IBLCache:
             dev.queue.submit([enc.finish()])
             if self.progress is not None:
                 _sync(dev)
-                done[0] += size * size
-                self._report(done[0] / total, label)
+                self._done += size * size * samples
+                self._report(self._done / max(self._work, 1), label)
 
     def generate_irradiance(self, env_cube, size: int, samples: int):
         out = self._cube(size, 1, "ibl_irradiance")
-        self._dispatch_cube(irradiance_program(samples), env_cube, out, 0, 0.0, "irradiance", [0], 6 * size * size)
+        self._dispatch_cube(irradiance_program(samples), env_cube, out, 0, 0.0, "irradiance", samples)
         return out
 
     def generate_prefilter(self, env_cube, size: int, samples: int):
-        mips = max(1, min(T.mip_count(size, size), 6))  # 128 -> 128, 64, 32, 16, 8, 4
+        mips = prefilter_mip_count(size)
         out = self._cube(size, mips, "ibl_prefilter")
         prog = prefilter_program(samples)
-        total = sum(6 * max(1, size >> m) ** 2 for m in range(mips))
-        done = [0]
         for m in range(mips):
             roughness = m / (mips - 1) if mips > 1 else 0.0
-            self._dispatch_cube(prog, env_cube, out, m, roughness, f"prefilter mip {m}", done, total)
+            self._dispatch_cube(prog, env_cube, out, m, roughness, f"prefilter mip {m}", samples)
         return out
 
     def generate_brdf_lut(self, size: int, samples: int):

@@ -100,6 +100,10 @@ class ShadowPlan:
     dir_reason: str = ""  # why the directional pass is not run (cached / no light)
     local_reason: str = ""
     slots: dict = field(default_factory=dict)  # id(light) -> slot for the Light struct
+    # what the maps will hold once the passes run; committed by the passes, so a
+    # frame whose graph culls them (a debug view) does not mark stale maps fresh
+    dir_key: object = None
+    local_keys: dict = field(default_factory=dict)
 
     @property
     def has_dir(self) -> bool:
@@ -180,7 +184,7 @@ class ShadowMaps:
                 key = (sig, _light_key(light), sh.map_size, sh.cascades, tuple(np.round(c.view_proj, 9).tobytes() for c in cascades))
                 if key != self._dir_key:
                     plan.dir_views = [ShadowView("dir", i, c.view_proj, np.zeros(3), 0.0) for i, c in enumerate(cascades)]
-                    self._dir_key = key
+                    plan.dir_key = key
                 else:
                     plan.dir_reason = "up to date: no light or shadow caster changed since the last render"
         if plan.dir_light is None:
@@ -200,7 +204,7 @@ class ShadowMaps:
             plan.slots[id(l)] = slot
             key = (sig, _light_key(l), sh.cube_size)
             if self._local_keys.get(("point_tex", slot)) != key:
-                self._local_keys[("point_tex", slot)] = key
+                plan.local_keys[("point_tex", slot)] = key
                 for face in range(6):
                     vp = geo.cube_face_view_proj(l.position, face, LOCAL_NEAR, l.range)
                     plan.local_views.append(ShadowView("point", 6 * slot + face, vp, np.asarray(l.position), 1.0 / l.range))
@@ -208,7 +212,7 @@ class ShadowMaps:
             plan.slots[id(l)] = slot
             key = (sig, _light_key(l), sh.spot_size)
             if self._local_keys.get(("spot_tex", slot)) != key:
-                self._local_keys[("spot_tex", slot)] = key
+                plan.local_keys[("spot_tex", slot)] = key
                 vp = geo.spot_view_proj(l.position, l.direction, l.outer_angle, LOCAL_NEAR, l.range)
                 plan.local_views.append(ShadowView("spot", slot, vp, np.asarray(l.position), 1.0 / l.range))
         if not (plan.points or plan.spots):
@@ -216,6 +220,13 @@ class ShadowMaps:
         elif not plan.local_views:
             plan.local_reason = "up to date: no light or shadow caster changed since the last render"
         return plan
+
+    def commit(self, plan: ShadowPlan, kind: str) -> None:
+        """Record what the maps now hold (called by the depth pass that rendered them)."""
+        if kind == "dir":
+            self._dir_key = plan.dir_key
+        else:
+            self._local_keys.update(plan.local_keys)
 
     def build_draws(self, plan: ShadowPlan, objects, origin) -> list:
         """Cull casters per view (light frustum); returns the draw lists in view order."""
@@ -248,9 +259,10 @@ class ShadowMaps:
 class _DepthPass(Pass):
     kind = ""
 
-    def __init__(self, name, views, maps, tex, writes):
+    def __init__(self, name, views, maps, tex, writes, plan):
         self.name = name
         self.maps = maps
+        self.plan = plan
         self.views = views
         self.tex = tex
         self.reads = ("scene_geometry",)
@@ -280,6 +292,7 @@ class _DepthPass(Pass):
                 _draw_casters(rp, v, f, alpha)
             rp.end()
         self.maps.renders[self.kind] += 1
+        self.maps.commit(self.plan, self.kind)
 
 
 def _draw_casters(rp, view, f, alpha: bool):
@@ -299,12 +312,12 @@ def _draw_casters(rp, view, f, alpha: bool):
 class ShadowDirPass(_DepthPass):
     kind = "dir"
 
-    def __init__(self, views, maps: ShadowMaps):
-        super().__init__("shadow_dir", views, maps, lambda kind: maps.dir_tex, ("shadow_dir_map",))
+    def __init__(self, views, maps: ShadowMaps, plan: ShadowPlan):
+        super().__init__("shadow_dir", views, maps, lambda kind: maps.dir_tex, ("shadow_dir_map",), plan)
 
 
 class ShadowLocalPass(_DepthPass):
     kind = "local"
 
-    def __init__(self, views, maps: ShadowMaps, writes):
-        super().__init__("shadow_local", views, maps, lambda kind: maps.point_tex if kind == "point" else maps.spot_tex, writes)
+    def __init__(self, views, maps: ShadowMaps, writes, plan: ShadowPlan):
+        super().__init__("shadow_local", views, maps, lambda kind: maps.point_tex if kind == "point" else maps.spot_tex, writes, plan)

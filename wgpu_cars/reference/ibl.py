@@ -1,0 +1,54 @@
+"""Numpy references for image-based lighting: the split-sum BRDF LUT and cosine-weighted irradiance.
+
+These are the oracles of tests/gpu/test_ibl.py and of the LUT error table in
+the README: the same integrals as ``passes/ibl_brdf_lut.wgsl`` and
+``passes/ibl_irradiance.wgsl``, evaluated with many more samples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import brdf as R
+
+
+def brdf_lut(size: int, samples: int = 16384, chunk: int = 4096) -> np.ndarray:
+    """(size, size, 2) split-sum (A, B) at texel centres: x = n.v, y = roughness (Karis 2013, k = r^2/2)."""
+    nv = (np.arange(size) + 0.5) / size
+    rough = (np.arange(size) + 0.5) / size
+    out = np.zeros((size, size, 2))
+    n = np.array([0.0, 0.0, 1.0])
+    for y, r in enumerate(rough):
+        v = np.stack([np.sqrt(1.0 - nv * nv), np.zeros_like(nv), nv], axis=1)  # (size, 3)
+        k = float(R.k_ibl(r))
+        acc = np.zeros((size, 2))
+        for start in range(0, samples, chunk):
+            i = np.arange(start, min(samples, start + chunk))
+            xi = R.hammersley(i, samples).astype(np.float64)  # (c, 2)
+            h = R.importance_sample_GGX(xi, np.broadcast_to(n, (len(i), 3)), np.full(len(i), r)).astype(np.float64)  # (c, 3)
+            vdh = np.clip(v @ h.T, 0.0, 1.0)  # (size, c)
+            l = 2.0 * vdh[..., None] * h[None] - v[:, None, :]  # (size, c, 3)
+            ndl = np.clip(l[..., 2], 0.0, 1.0)
+            ndh = np.clip(h[:, 2], 0.0, 1.0)[None]
+            ok = ndl > 0.0
+            g = R.G_Smith(nv[:, None], ndl, k)
+            g_vis = np.where(ok, g * vdh / np.maximum(ndh * nv[:, None], 1e-8), 0.0)
+            fc = (1.0 - vdh) ** 5
+            acc[:, 0] += np.sum((1.0 - fc) * g_vis, axis=1)
+            acc[:, 1] += np.sum(fc * g_vis, axis=1)
+        out[y] = acc / samples
+    return out
+
+
+def irradiance_brute_force(env, directions: np.ndarray) -> np.ndarray:
+    """(1/pi) * integral L cos over every texel of an equirectangular environment, for unit directions (N,3)."""
+    from ..scene.environment import equirect_directions
+
+    img = env.image.astype(np.float64)
+    h, w = img.shape[:2]
+    d = equirect_directions(h, w).reshape(-1, 3)
+    theta = (np.arange(h) + 0.5) / h * np.pi
+    omega = np.repeat((np.sin(theta) * (np.pi / h) * (2 * np.pi / w))[:, None], w, axis=1).reshape(-1)
+    L = img.reshape(-1, 3)
+    cos = np.clip(directions @ d.T, 0.0, None)  # (N, texels)
+    return (cos * omega[None]) @ L / np.pi
