@@ -194,8 +194,13 @@ class Renderer:
         return T.read(self.device, tex)
 
     # -- one frame ---------------------------------------------------------
-    def render_texture(self, scene, camera=None, output: str = "ldr", debug_view: str | None = None, target=None):
-        """Render one frame; returns the output texture (valid until the next frame)."""
+    def render_texture(self, scene, camera=None, output: str = "ldr", debug_view: str | None = None, cull_camera: Camera | None = None):
+        """Render one frame; returns the output texture (valid until the next frame).
+
+        ``cull_camera``: cull objects, instances and lights against this camera's
+        frustum instead of the view's (the viewer's culling freeze: lock it, fly
+        out, and see what is culled).
+        """
         t0 = time.perf_counter()
         if output not in OUTPUTS:
             raise SettingsError(f"output must be one of {OUTPUTS}, got {output!r}")
@@ -206,7 +211,7 @@ class Renderer:
                 view = debug_views.resolve(debug_view, _prefilter_mips(settings), settings.bloom.levels)
             except KeyError:
                 raise SettingsError(f"unknown debug view {debug_view!r}; valid: {', '.join(debug_view_names(settings))}") from None
-        frame = self._prepare(scene, camera, settings)
+        frame = self._prepare(scene, camera, settings, cull_camera)
         graph = self._build_graph(scene, settings, frame, output, debug_view, view)
         compiled = graph.compile(alias=not self.keep_resources)
         created_before = (CACHE.pipelines_created, self.bind_groups.created, self.pool.created)
@@ -241,7 +246,7 @@ class Renderer:
         self.frame_index += 1
         return resources[out_name]
 
-    def _prepare(self, scene, camera, settings) -> FrameData:
+    def _prepare(self, scene, camera, settings, cull_camera: Camera | None = None) -> FrameData:
         w, h = self.size
         scale = settings.render_scale
         rsize = (max(1, int(round(w * scale))), max(1, int(round(h * scale))))
@@ -257,6 +262,10 @@ class Renderer:
         proj = cam.projection(w / h)
         vp = proj @ rot
         frustum = Frustum.from_matrix(vp)
+        if cull_camera is not None:
+            t = np.eye(4)
+            t[:3, 3] = origin  # the frozen frustum, in this frame's camera-relative coordinates
+            frustum = Frustum.from_matrix(cull_camera.projection(w / h) @ cull_camera.view() @ t)
         cull = frustum if settings.culling.frustum else None
         draws = drawlist.build(scene.objects, origin, cull)
         plan = self.shadows.plan(scene, settings, cam, w / h)
