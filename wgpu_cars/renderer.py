@@ -66,7 +66,7 @@ OUTPUTS = ("ldr", "hdr")
 def debug_view_names(settings: RenderSettings | None = None) -> list[str]:
     """Every valid ``debug_view`` (numbered ones depend on the prefilter size and bloom levels)."""
     s = settings or RenderSettings()
-    return debug_views.names(_prefilter_mips(s), s.bloom.levels)
+    return debug_views.names(_prefilter_mips(s), bloom_passes.chain_levels(s.bloom.levels, s.render_scale)[0])
 
 
 def _prefilter_mips(s: RenderSettings) -> int:
@@ -208,7 +208,7 @@ class Renderer:
         view = None
         if debug_view is not None:
             try:
-                view = debug_views.resolve(debug_view, _prefilter_mips(settings), settings.bloom.levels)
+                view = debug_views.resolve(debug_view, _prefilter_mips(settings), bloom_passes.chain_levels(settings.bloom.levels, settings.render_scale)[0])
             except KeyError:
                 raise SettingsError(f"unknown debug view {debug_view!r}; valid: {', '.join(debug_view_names(settings))}") from None
         frame = self._prepare(scene, camera, settings, cull_camera)
@@ -414,15 +414,17 @@ class Renderer:
         if b.mode == "gaussian":
             for name, desc in bloom_passes.gaussian_targets(b.resolution).items():
                 g.declare(name, desc)
-            bp = bloom_passes.GaussianBloomPass(b.iterations)
+            spacing = s.render_scale * (0.5 if b.resolution == "half" else 1.0)
+            bp = bloom_passes.GaussianBloomPass(b.iterations, spacing)
             g.add_pass("bloom", bp, **_io(bp))
             return b.intensity
         if b.mode == "mips":
-            for name, desc in bloom_passes.mip_targets(b.levels).items():
+            levels, radius = bloom_passes.chain_levels(b.levels, s.render_scale)
+            for name, desc in bloom_passes.mip_targets(levels).items():
                 g.declare(name, desc)
-            bp = bloom_passes.MipBloomPass(b.levels, b.threshold, b.knee, b.radius)
+            bp = bloom_passes.MipBloomPass(levels, b.threshold, b.knee, b.radius * radius)
             g.add_pass("bloom", bp, **_io(bp))
-            return b.intensity / b.levels
+            return b.intensity / levels
         g.add_pass("bloom", None, reads=("hdr",), writes=("bloom",), enabled=False, reason="bloom.mode=off")
         g.import_resource("bloom", None, "bloom.mode=off")
         return 0.0

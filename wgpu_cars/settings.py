@@ -60,7 +60,7 @@ class PostSettings:
 @dataclass(frozen=True)
 class ShadowSettings:
     enabled: bool = opt(True, "render shadow maps for lights with cast_shadows (false: no shadow pass, no shadow sampling)")
-    filter: str = opt("poisson", "hard, 3x3 PCF, or the original's 16-tap Poisson disk rotated per pixel", ("hard", "pcf", "poisson"))
+    filter: str = opt("poisson", "hard, 3x3 PCF (four bilinear comparison taps), or the original's 16-tap Poisson disk rotated per pixel", ("hard", "pcf", "poisson"))
     map_size: int = opt(2048, "directional shadow map size in texels (per cascade)", lo=128, hi=8192)
     cascades: int = opt(1, "directional cascades: 1 = one camera-independent map (cached while static), 2-4 = CSM following the camera", lo=1, hi=4)
     split_lambda: float = opt(0.75, "cascade splits: 0 uniform .. 1 logarithmic (practical split scheme)", lo=0.0, hi=1.0)
@@ -129,8 +129,34 @@ GROUPS = {
 }
 
 
+# Quality presets: values chosen from the measured Pareto front of `wgpu-cars bench --sweep`
+# (README, "Run time against error"). `ultra` is the original renderer's choices.
+PRESETS = {
+    "low": {
+        "render_scale": 0.5, "aa": "none", "ssao.enabled": False, "shadows.filter": "hard", "shadows.map_size": 1024,
+        "bloom.mode": "mips", "bloom.levels": 4, "ibl.prefilter_samples": 64,
+    },
+    "medium": {
+        "render_scale": 0.75, "aa": "none", "ssao.enabled": True, "ssao.samples": 8, "ssao.resolution": "half", "ssao.blur": "bilateral",
+        "shadows.filter": "hard", "shadows.map_size": 2048, "bloom.mode": "mips", "bloom.levels": 5,
+    },
+    "high": {
+        "render_scale": 1.0, "aa": "none", "ssao.enabled": True, "ssao.samples": 16, "ssao.resolution": "half", "ssao.blur": "bilateral",
+        "shadows.filter": "pcf", "shadows.map_size": 2048, "bloom.mode": "mips", "bloom.levels": 6,
+    },
+    "ultra": {
+        # the original: 64-sample full-resolution SSAO with the 4x4 box blur, 16-tap rotated Poisson
+        # shadows, 10 full-resolution Gaussian bloom passes
+        "render_scale": 1.0, "aa": "none", "ssao.enabled": True, "ssao.samples": 64, "ssao.resolution": "full", "ssao.blur": "box",
+        "shadows.filter": "poisson", "shadows.map_size": 2048, "bloom.mode": "gaussian", "bloom.iterations": 10, "bloom.resolution": "full",
+    },
+}
+
+
 @dataclass(frozen=True)
 class RenderSettings:
+    preset: str = opt("none", "quality preset applied before the other settings: low, medium, high, ultra (the original's choices)",
+                      ("none",) + tuple(PRESETS))
     render_scale: float = opt(1.0, "internal resolution scale (2 = supersampling, <1 = upscaled)", lo=0.25, hi=4.0)
     aa: str = opt("none", "post-process anti-aliasing", ("none", "fxaa"))
     culling: CullingSettings = field(default_factory=CullingSettings)
@@ -172,6 +198,12 @@ class RenderSettings:
         spec = self.spec()
         where = f"{source}: " if source else ""
         flat = _flatten(overrides)
+        preset = flat.get("preset")
+        if preset is not None and preset != "none":
+            if preset not in PRESETS:
+                raise SettingsError(f"{where}preset: {preset!r} is not one of none, {', '.join(PRESETS)}")
+            # the preset's values first; keys given alongside it win
+            flat = {**PRESETS[preset], **flat}
         values = {}
         for key, raw in flat.items():
             if key not in spec:

@@ -18,7 +18,7 @@ fn poisson_disk() -> array<vec2f, 16> {
 // see more of a sloped receiver's own depth, so the offset below grows with it.
 fn filter_reach() -> f32 {
     if (SHADOW_FILTER == 1u) {
-        return 1.5; // 3x3 bilinear comparison taps
+        return 1.0; // four bilinear comparison taps over 3x3 texels
     }
     if (SHADOW_FILTER == 2u) {
         return u_shadow.params.z; // the Poisson disk radius
@@ -41,12 +41,15 @@ fn filter_2d_array(t: texture_depth_2d_array, uv: vec2f, layer: u32, z: f32, tex
     }
     var sum = 0.0;
     if (SHADOW_FILTER == 1u) {
-        for (var y = -1; y <= 1; y++) {
-            for (var x = -1; x <= 1; x++) {
-                sum += textureSampleCompareLevel(t, smp_shadow, uv + vec2f(f32(x), f32(y)) * texel_uv, layer, z);
-            }
-        }
-        return sum / 9.0;
+        // 3x3 PCF as four bilinear comparison taps half a texel off centre: together
+        // they cover the 3x3 texels around the lookup with tent weights (1 2 1)^2 / 16,
+        // for four texture reads instead of nine
+        let h = 0.5 * texel_uv;
+        sum += textureSampleCompareLevel(t, smp_shadow, uv + vec2f(-h.x, -h.y), layer, z);
+        sum += textureSampleCompareLevel(t, smp_shadow, uv + vec2f(h.x, -h.y), layer, z);
+        sum += textureSampleCompareLevel(t, smp_shadow, uv + vec2f(-h.x, h.y), layer, z);
+        sum += textureSampleCompareLevel(t, smp_shadow, uv + vec2f(h.x, h.y), layer, z);
+        return sum * 0.25;
     }
     // the original: 16 Poisson taps rotated per pixel by a random angle, radius in texels
     var disk = poisson_disk();
@@ -122,7 +125,7 @@ fn point_shadow(slot: u32, to_frag: vec3f, inv_range: f32, n: vec3f, l: vec3f, p
 fn spot_shadow(slot: u32, p: vec3f, light_pos: vec3f, inv_range: f32, n: vec3f, l: vec3f, px: vec2f) -> f32 {
     let dist = length(p - light_pos);
     let texel = 2.0 * dist * u_shadow.spot_info[slot].x / u_shadow.local.y; // 2 d tan(half fov) / size
-    let q = p + normal_offset(n, l, texel, select(0.0, 1.5, SHADOW_FILTER != 0u));
+    let q = p + normal_offset(n, l, texel, select(0.0, 1.0, SHADOW_FILTER != 0u));
     let c = u_shadow.spot_vp[slot] * vec4f(q, 1.0);
     if (c.w <= 0.0) {
         return 1.0;
@@ -135,13 +138,11 @@ fn spot_shadow(slot: u32, p: vec3f, light_pos: vec3f, inv_range: f32, n: vec3f, 
     if (SHADOW_FILTER == 0u) {
         return textureSampleCompareLevel(t_shadow_spot, smp_shadow_hard, uv, slot, z);
     }
-    let tx = 1.0 / u_shadow.local.y;
-    var sum = 0.0;
-    for (var y = -1; y <= 1; y++) {
-        for (var x = -1; x <= 1; x++) {
-            sum += textureSampleCompareLevel(t_shadow_spot, smp_shadow, uv + vec2f(f32(x), f32(y)) * tx, slot, z);
-        }
-    }
-    return sum / 9.0;
+    let h = 0.5 / u_shadow.local.y; // four bilinear comparison taps over 3x3 texels, as the sun's PCF
+    var sum = textureSampleCompareLevel(t_shadow_spot, smp_shadow, uv + vec2f(-h, -h), slot, z);
+    sum += textureSampleCompareLevel(t_shadow_spot, smp_shadow, uv + vec2f(h, -h), slot, z);
+    sum += textureSampleCompareLevel(t_shadow_spot, smp_shadow, uv + vec2f(-h, h), slot, z);
+    sum += textureSampleCompareLevel(t_shadow_spot, smp_shadow, uv + vec2f(h, h), slot, z);
+    return sum * 0.25;
 }
 #endif

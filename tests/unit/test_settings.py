@@ -45,3 +45,17 @@ def test_settings_are_frozen_and_round_trip():
         s.aa = "fxaa"
     d = s.to_dict()
     assert RenderSettings().with_overrides(d) == s
+
+
+def test_preset_applies_first_and_explicit_keys_win():
+    from wgpu_cars.settings import PRESETS
+
+    s = RenderSettings.from_strings(["preset=ultra"])
+    assert s.preset == "ultra" and s.ssao.samples == 64 and s.ssao.blur == "box" and s.bloom.mode == "gaussian" and s.bloom.iterations == 10
+    assert s.shadows.filter == "poisson" and s.ssao.resolution == "full"
+    s = RenderSettings.from_strings(["ssao.samples=8", "preset=ultra"])  # order on the command line does not matter
+    assert s.ssao.samples == 8 and s.ssao.blur == "box"
+    for name in PRESETS:
+        RenderSettings.from_strings([f"preset={name}"])  # every preset is made of valid settings
+    with pytest.raises(SettingsError, match="preset"):
+        RenderSettings.from_strings(["preset=insane"])

@@ -12,6 +12,11 @@
 * ``bloom.mode=off``: no bloom pass, no bloom target.
 
 Either way the result is added to the HDR image before tone mapping.
+
+Bloom is a property of the image, not of the internal resolution: with
+``render_scale`` s the Gaussian taps are spaced s internal texels apart and the
+mip chain gets log2(s) more levels (the tent radius takes the rest), so the
+halo has the same size in output pixels at any render scale.
 """
 
 from __future__ import annotations
@@ -22,9 +27,19 @@ from ..gpu.pipelines import ADDITIVE, RenderProgram
 from ..gpu.uniforms import Struct
 from .base import Pass, color_attachment, draw_fullscreen
 
+import math
+
 FORMAT = "rgba16float"
 BLOOM = Struct("BloomParams", [("params", "vec4f")])  # threshold, knee, tent radius, 0
-BLUR_GROUP = B.BindGroupSpec("bloom_blur", [B.texture("t_src"), B.sampler("smp_linear")])
+BLUR = Struct("BlurParams", [("params", "vec4f")])  # tap spacing in source texels, 0, 0, 0
+BLUR_GROUP = B.BindGroupSpec("bloom_blur", [B.uniform("u_blur", BLUR, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
+
+
+def chain_levels(levels: int, render_scale: float) -> tuple[int, float]:
+    """(levels of the mip chain, tent radius factor) that keep the halo's size in output pixels."""
+    extra = math.log2(render_scale)
+    n = max(1, levels + int(round(extra)))
+    return n, 2.0 ** (extra - round(extra))
 MIPS_GROUP = B.BindGroupSpec("bloom_mips", [B.uniform("u_bloom", BLOOM, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
 
 
@@ -59,8 +74,9 @@ class GaussianBloomPass(Pass):
     reads = ("bright",)
     writes = ("bloom_ping", "bloom")
 
-    def __init__(self, iterations: int):
+    def __init__(self, iterations: int, spacing: float = 1.0):
         self.iterations = iterations
+        self.spacing = spacing  # tap spacing in source texels (render scale, halved at half resolution)
 
     @classmethod
     def variants(cls):
@@ -68,12 +84,13 @@ class GaussianBloomPass(Pass):
 
     def record(self, ctx):
         smp = ctx.frame.samplers["linear"]
+        ubuf = ctx.frame.uniform("bloom_blur", BLUR.pack(params=(self.spacing, 0.0, 0.0, 0.0)))
         ping, pong = ctx.texture("bloom_ping"), ctx.texture("bloom")
         # ping-pong so that the last pass lands in "bloom"
         targets = [pong if (self.iterations - 1 - i) % 2 == 0 else ping for i in range(self.iterations)]
         src = ctx.texture("bright")
         for i, dst in enumerate(targets):
-            draw_fullscreen(ctx, blur_program(i % 2 == 0), {"t_src": src, "smp_linear": smp}, dst.create_view())
+            draw_fullscreen(ctx, blur_program(i % 2 == 0), {"u_blur": ubuf, "t_src": src, "smp_linear": smp}, dst.create_view())
             src = dst
 
 

@@ -1,0 +1,352 @@
+"""``wgpu-cars bench``: run time against error, per knob, with the presets on the Pareto plot.
+
+For a scene (the built-in one by default):
+
+1. A **reference** image is rendered once with every knob at its most accurate
+   value and 2x supersampling (:data:`REFERENCE`).
+2. Each **configuration** (the defaults, each preset, and with ``--sweep`` each
+   quality knob varied on its own from the defaults) is timed over ``--frames``
+   frames after warm-up; the median wall-clock frame time (record, submit and
+   wait for the GPU; no readback) and the median per-pass GPU times are kept.
+3. Its **error** against the reference: mean FLIP on the tone-mapped image
+   (``flip-evaluator``), linear-HDR RMSE, and the 99th percentile of the FLIP
+   map. For the SSAO, shadow and IBL knobs also the error of that pass's own
+   output against the reference's (AO buffer, sun visibility, ambient-only HDR).
+4. **Savings** measured in the same run: the scene with its costly features off
+   against the full scene; 10,000 cones with 90 % out of view against only the
+   visible 1,000; a static second frame skipping the shadow pass.
+
+Output: a table on stdout, ``--json`` with everything, ``--plot`` a Pareto plot
+(matplotlib, the ``bench`` extra). ``--quick`` is a small run (640x360, few
+frames, a reduced sweep) for CI smoke use; it is not a timed test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+# every knob at its most accurate value; with render_scale 2 (supersampling)
+REFERENCE = {
+    "render_scale": 2.0,
+    "aa": "none",
+    "textures.anisotropy": 16,
+    "ssao.samples": 64,
+    "ssao.resolution": "full",
+    "ssao.blur": "bilateral",
+    "shadows.map_size": 4096,
+    "shadows.filter": "pcf",
+    "shadows.cube_size": 2048,
+    "shadows.spot_size": 2048,
+    "ibl.prefilter_samples": 1024,
+    "ibl.prefilter_size": 256,
+    "ibl.irradiance_samples": 4096,
+    "ibl.lut_samples": 4096,
+    "environment.cube_size": 1024,
+    "bloom.mode": "mips",
+}
+
+
+def sweep(quick: bool) -> list[tuple[str, object, dict]]:
+    """(knob, value, overrides) for each knob varied on its own from the defaults."""
+    out = []
+    ssao_samples = (4, 16, 64) if quick else (4, 8, 16, 32, 64)
+    for n in ssao_samples:
+        for res in (("half",) if quick else ("full", "half")):
+            for blur in (("bilateral",) if quick else ("box", "bilateral")):
+                out.append(("ssao", f"{n}/{res}/{blur}", {"ssao.samples": n, "ssao.resolution": res, "ssao.blur": blur}))
+    out.append(("ssao", "off", {"ssao.enabled": False}))
+    sizes = (1024, 2048) if quick else (512, 1024, 2048, 4096)
+    for size in sizes:
+        for filt in (("hard", "poisson") if quick else ("hard", "pcf", "poisson")):
+            for cascades in ((1,) if quick else (1, 2, 4)):
+                out.append(("shadows", f"{size}/{filt}/c{cascades}", {"shadows.map_size": size, "shadows.filter": filt, "shadows.cascades": cascades}))
+    out.append(("shadows", "off", {"shadows.enabled": False}))
+    for n in ((32, 256) if quick else (32, 64, 128, 256, 512, 1024)):
+        out.append(("ibl.prefilter_samples", n, {"ibl.prefilter_samples": n}))
+    for sz in ((64, 128) if quick else (32, 64, 128, 256)):
+        out.append(("ibl.prefilter_size", sz, {"ibl.prefilter_size": sz}))
+    for n in ((64, 1024) if quick else (64, 256, 1024, 4096)):
+        out.append(("ibl.lut_samples", n, {"ibl.lut_samples": n}))
+    out.append(("ibl", "off", {"ibl.enabled": False}))
+    for it in ((2, 10) if quick else (2, 4, 6, 10)):
+        out.append(("bloom", f"gaussian/{it}", {"bloom.mode": "gaussian", "bloom.iterations": it}))
+    if not quick:
+        out.append(("bloom", "gaussian/10/half", {"bloom.mode": "gaussian", "bloom.iterations": 10, "bloom.resolution": "half"}))
+    for lv in ((4, 6) if quick else (3, 4, 5, 6, 7)):
+        out.append(("bloom", f"mips/{lv}", {"bloom.mode": "mips", "bloom.levels": lv}))
+    out.append(("bloom", "off", {"bloom.mode": "off"}))
+    for rs in ((0.5, 1.0) if quick else (0.5, 0.625, 0.75, 0.875, 1.0, 1.5, 2.0)):
+        for aa in ("none", "fxaa"):
+            out.append(("render_scale/aa", f"{rs}/{aa}", {"render_scale": rs, "aa": aa}))
+    return out
+
+
+@dataclass
+class Result:
+    name: str
+    knob: str
+    value: str
+    overrides: dict
+    frame_ms: float  # median wall clock per frame
+    gpu_ms: float  # median sum of per-pass GPU times
+    pass_ms: dict
+    flip: float = math.nan
+    flip_p99: float = math.nan
+    hdr_rmse: float = math.nan
+    pass_error: dict = field(default_factory=dict)
+
+
+def _ldr01(img: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(img[..., :3].astype(np.float32) / 255.0)
+
+
+def flip_error(ref: np.ndarray, test: np.ndarray) -> tuple[float, float]:
+    """Mean FLIP and the 99th percentile of the FLIP map (LDR, sRGB-encoded inputs)."""
+    import flip_evaluator as fe
+
+    fmap, mean, _ = fe.evaluate(ref, test, "LDR", inputsRGB=True, applyMagma=False)
+    return float(mean), float(np.percentile(fmap, 99))
+
+
+def time_frames(renderer, scene, frames: int, warmup: int = 2, **kw) -> tuple[float, float, dict]:
+    walls, gpus, per = [], [], {}
+    for i in range(warmup + frames):
+        t0 = time.perf_counter()
+        renderer.render_texture(scene, **kw)
+        renderer.timer.wait_idle()
+        dt = (time.perf_counter() - t0) * 1e3
+        if i >= warmup:
+            walls.append(dt)
+            gpus.append(renderer.last_stats["frame_gpu_ms"])
+            for k, v in renderer.last_stats["passes"].items():
+                if v["ran"]:
+                    per.setdefault(k, []).append(v["ms"])
+    return statistics.median(walls), statistics.median(gpus), {k: round(statistics.median(v), 2) for k, v in per.items()}
+
+
+def _resample(a: np.ndarray, shape) -> np.ndarray:
+    """Nearest-neighbour resample of (H, W) to shape: compares buffers of different resolutions."""
+    ys = (np.arange(shape[0]) * a.shape[0]) // shape[0]
+    xs = (np.arange(shape[1]) * a.shape[1]) // shape[1]
+    return a[ys][:, xs]
+
+
+class Bench:
+    def __init__(self, scene, size, frames: int, quick: bool, gpu=None, log=print):
+        from .renderer import Renderer
+
+        self.Renderer = Renderer
+        self.scene = scene
+        self.size = size
+        self.frames = frames
+        self.quick = quick
+        self.gpu = gpu
+        self.log = log
+        self.ref = None
+
+    def renderer(self, overrides: dict):
+        return self.Renderer(size=self.size, settings=overrides, gpu=self.gpu)
+
+    # -- the reference and the per-pass buffers ----------------------------------------
+    def reference(self) -> dict:
+        t0 = time.perf_counter()
+        r = self.renderer(REFERENCE)
+        ref = {"ldr": _ldr01(r.render(self.scene)), "hdr": r.render_hdr(self.scene)[..., :3]}
+        ref.update(self.pass_buffers({k: v for k, v in REFERENCE.items() if k != "render_scale"}))
+        ref["seconds"] = time.perf_counter() - t0
+        self.ref = ref
+        return ref
+
+    def pass_buffers(self, overrides: dict) -> dict:
+        """AO, sun visibility and ambient-only HDR at render scale 1, for per-pass errors."""
+        r = self.renderer(dict(overrides, render_scale=1.0))
+        r.keep_resources = True
+        out = {}
+        s = r.settings_for(self.scene)
+        if s.ssao.enabled:
+            r.render(self.scene, debug_view="ssao")
+            out["ao"] = r.read_resource("ssao")[..., 0]
+        if s.shadows.enabled and self.scene.shadow_lights:
+            out["shadow"] = r.render(self.scene, debug_view="shadow_factor")[..., 0].astype(np.float32) / 255.0
+        if s.ibl.enabled and self.scene.environment is not None:
+            lights = self.scene.lights
+            self.scene.lights = []
+            try:
+                r2 = self.renderer(dict(overrides, render_scale=1.0, **{"ssao.enabled": False}))
+                out["ambient"] = r2.render_hdr(self.scene)[..., :3]
+            finally:
+                self.scene.lights = lights
+        return out
+
+    # -- one configuration ---------------------------------------------------------------
+    def measure(self, name: str, knob: str, value, overrides: dict, per_pass: str | None = None) -> Result:
+        r = self.renderer(overrides)
+        frame_ms, gpu_ms, per = time_frames(r, self.scene, self.frames)
+        res = Result(name, knob, str(value), overrides, round(frame_ms, 2), round(gpu_ms, 2), per)
+        ldr = _ldr01(r.render(self.scene))
+        res.flip, res.flip_p99 = flip_error(self.ref["ldr"], ldr)
+        hdr = r.render_hdr(self.scene)[..., :3]
+        res.hdr_rmse = float(np.sqrt(np.mean((hdr - self.ref["hdr"]) ** 2)))
+        if per_pass:
+            bufs = self.pass_buffers(overrides)
+            key = {"ssao": "ao", "shadows": "shadow"}.get(per_pass, "ambient")
+            if key in bufs and key in self.ref:
+                a, b = bufs[key], self.ref[key]
+                if a.shape[:2] != b.shape[:2]:
+                    a = _resample(a, b.shape[:2])
+                res.pass_error[key] = float(np.sqrt(np.mean((a - b) ** 2)))
+        return res
+
+    # -- what skipping saves -------------------------------------------------------------
+    def savings(self) -> dict:
+        from .scene.builtin import cone_model
+        from .scene.camera import Camera
+        from .scene.scene import Scene, transform
+
+        out = {}
+        full = self.renderer({})
+        lean = self.renderer({"shadows.enabled": False, "ssao.enabled": False, "bloom.mode": "off", "ibl.enabled": False})
+        f_ms = time_frames(full, self.scene, self.frames)[0]
+        l_ms = time_frames(lean, self.scene, self.frames)[0]
+        out["features_off_over_full"] = {"full_ms": round(f_ms, 2), "lean_ms": round(l_ms, 2), "ratio": round(l_ms / f_ms, 3), "target": 0.40}
+        # 10,000 cones, 90% of them outside the view, against only the 1,000 visible ones
+        cone = cone_model()
+        rng = np.random.default_rng(11)
+        cam = Camera(position=(0.0, 12.0, 30.0), target=(0.0, 0.0, 0.0), fov_y=40.0, near=0.5, far=400.0)
+        inside = [transform((x, 0, z), (0, rng.uniform(0, 360), 0)) for x, z in rng.uniform(-8, 8, (1000, 2))]
+        outside = [transform((x, 0, z), (0, rng.uniform(0, 360), 0)) for x, z in np.c_[rng.uniform(-150, 150, 9000), rng.uniform(60, 200, 9000)]]
+
+        def cones(mats):
+            sc = Scene(name="cones", camera=cam, lights=self.scene.lights[:1], environment=self.scene.environment)
+            sc.add("cones", cone, np.array(mats))
+            return sc
+
+        big, small = cones(inside + outside), cones(inside)
+        rb, rsm = self.renderer({}), self.renderer({})
+        b_ms = time_frames(rb, big, self.frames)[0]
+        s_ms = time_frames(rsm, small, self.frames)[0]
+        visible = rb.last_stats["culling"]["instances_drawn"]
+        out["cones_10000_vs_visible_1000"] = {"all_ms": round(b_ms, 2), "visible_only_ms": round(s_ms, 2), "ratio": round(b_ms / s_ms, 3),
+                                              "drawn": visible, "culled": rb.last_stats["culling"]["instances_culled"], "target": 1.3}
+        # a static second frame with a shadowed light skips the shadow pass
+        r = self.renderer({})
+        r.render_texture(self.scene)
+        first = r.last_stats["passes"].get("shadow_dir", {})
+        r.render_texture(self.scene)
+        second = r.last_stats["passes"].get("shadow_dir", {})
+        out["static_second_frame"] = {"first": first, "second": second, "skipped": not second.get("ran", True)}
+        return out
+
+    # -- everything ----------------------------------------------------------------------
+    def run(self, do_sweep: bool) -> dict:
+        from .settings import PRESETS
+
+        self.log(f"reference: {REFERENCE}")
+        ref = self.reference()
+        self.log(f"  rendered in {ref['seconds']:.1f} s")
+        results = [self.measure("defaults", "defaults", "", {})]
+        for p in PRESETS:
+            results.append(self.measure(f"preset {p}", "preset", p, {"preset": p}))
+            self.log(_row(results[-1]))
+        if do_sweep:
+            for knob, value, ov in sweep(self.quick):
+                group = knob.split(".")[0].split("/")[0]
+                results.append(self.measure(f"{knob}={value}", knob, value, ov, per_pass=group if group in ("ssao", "shadows", "ibl") else None))
+                self.log(_row(results[-1]))
+        sav = self.savings()
+        return {"size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
+                "results": [asdict(r) for r in results], "savings": sav}
+
+
+def _row(r: Result) -> str:
+    pe = " ".join(f"{k}={v:.4f}" for k, v in r.pass_error.items())
+    return f"{r.name:<40} {r.frame_ms:8.1f} ms  gpu {r.gpu_ms:7.1f}  FLIP {r.flip:.4f}  p99 {r.flip_p99:.3f}  HDR-RMSE {r.hdr_rmse:.4f}  {pe}"
+
+
+def pareto(points: list[tuple[float, float]]) -> list[int]:
+    """Indices of the points not dominated in (time, error), both minimised."""
+    order = sorted(range(len(points)), key=lambda i: (points[i][0], points[i][1]))
+    front, best = [], math.inf
+    for i in order:
+        if points[i][1] < best:
+            front.append(i)
+            best = points[i][1]
+    return front
+
+
+def plot(report: dict, path: str) -> Path:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise SystemExit("--plot needs matplotlib: pip install 'wgpu-cars[bench]'") from None
+    res = report["results"]
+    pts = [(r["frame_ms"], r["flip"]) for r in res]
+    front = pareto(pts)
+    fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
+    groups = sorted({r["knob"].split(".")[0].split("/")[0] for r in res if r["knob"] != "preset"})
+    for g in groups:
+        sel = [r for r in res if r["knob"].split(".")[0].split("/")[0] == g]
+        ax.scatter([r["frame_ms"] for r in sel], [r["flip"] for r in sel], s=18, alpha=0.7, label=g)
+    fx = [pts[i][0] for i in front]
+    fy = [pts[i][1] for i in front]
+    ax.step(fx, fy, where="post", color="black", lw=1, alpha=0.6, label="Pareto front")
+    for r in res:
+        if r["knob"] == "preset":
+            ax.scatter([r["frame_ms"]], [r["flip"]], marker="*", s=220, color="crimson", edgecolor="black", zorder=5)
+            ax.annotate(r["value"], (r["frame_ms"], r["flip"]), textcoords="offset points", xytext=(6, 6), fontsize=10, weight="bold")
+    ax.set_xlabel("frame time, ms (median, wall clock)")
+    ax.set_ylabel("mean FLIP against the reference")
+    ax.set_title(f"wgpu-cars: run time against error, {report['size'][0]}x{report['size'][1]}")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    return out
+
+
+def cmd_bench(args) -> int:
+    from .cli import _load
+
+    scene = _load(args.scene)
+    size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
+    frames = args.frames or (3 if args.quick else 7)
+    b = Bench(scene, size, frames, args.quick, log=lambda s: print(s, flush=True))
+    report = b.run(args.sweep or args.quick)
+    print("\nsavings:")
+    for k, v in report["savings"].items():
+        print(f"  {k}: {v}")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(report, indent=2))
+        print(f"wrote {args.json}")
+    if args.plot:
+        print(f"wrote {plot(report, args.plot)}")
+    return 0
+
+
+def add_parser(sub) -> None:
+    from .cli import _size
+
+    p = sub.add_parser("bench", help="benchmark run time against error (reference, sweep, presets, savings)")
+    p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
+    p.add_argument("--size", type=_size, default=None, help="WxH (default 1280x720; 640x360 with --quick)")
+    p.add_argument("--frames", type=int, default=None, help="timed frames per configuration after 2 warm-up frames")
+    p.add_argument("--sweep", action="store_true", help="vary each quality knob on its own")
+    p.add_argument("--json", metavar="OUT", help="write the full report as JSON")
+    p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
+    p.add_argument("--quick", action="store_true", help="small and fast (640x360, 3 frames, reduced sweep): a CI smoke run")
+    p.set_defaults(func=cmd_bench)
