@@ -10,11 +10,25 @@ from .model import Model, SubMesh
 from .scene import Scene, SceneObject, transform
 
 
+MODEL_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl", ".off")
+
+
 def load_model(path):
-    """Load a Wavefront OBJ (+ MTL) into a :class:`Model`; every sub-mesh keeps its material."""
+    """Load a model into a :class:`Model`; every sub-mesh keeps its material.
+
+    Wavefront OBJ (+ MTL) through our own reader; glTF 2.0, PLY, STL and OFF through trimesh.
+    """
+    from pathlib import Path
+
+    from .formats import TRIMESH_SUFFIXES, load_with_trimesh
     from .obj import load_obj
 
-    return load_obj(path)
+    suffix = Path(path).suffix.lower()
+    if suffix == ".obj":
+        return load_obj(path)
+    if suffix in TRIMESH_SUFFIXES:
+        return load_with_trimesh(path)
+    raise AssetError(f"{path}: unsupported model format {suffix or '(no suffix)'!r}; use one of {', '.join(MODEL_SUFFIXES)}")
 
 
 def load_scene(path):

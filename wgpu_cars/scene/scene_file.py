@@ -499,12 +499,15 @@ def _models(ctx: _Ctx, data: dict, scene) -> None:
                 if key in t:
                     ctx.fail(f"{where}.{key}", "only applies to builtin primitives; edit the model's MTL file instead")
             p = ctx.file(t["path"], f"{where}.path")
-            if p.suffix.lower() != ".obj":
-                ctx.fail(f"{where}.path", f"expected a Wavefront .obj model, got {p.name}")
+            from . import MODEL_SUFFIXES
+            from .formats import load_with_trimesh
+
+            if p.suffix.lower() not in MODEL_SUFFIXES:
+                ctx.fail(f"{where}.path", f"expected a model file ({', '.join(MODEL_SUFFIXES)}), got {p.name}")
             key = str(p.resolve())
             if key not in loaded:
                 try:
-                    loaded[key] = load_obj(p, image_cache=images)
+                    loaded[key] = load_obj(p, image_cache=images) if p.suffix.lower() == ".obj" else load_with_trimesh(p)
                 except AssetError as exc:
                     ctx.fail(f"{where}.path", str(exc))
             model = loaded[key]
@@ -598,11 +601,12 @@ def load_scene(path):
     if path.is_dir():
         raise AssetError(f"{path}: is a directory; give a .toml scene or an .obj model")
     suffix = path.suffix.lower()
-    if suffix == ".obj":
-        from .builtin import scene_for_model
-        from .obj import load_obj
+    from . import MODEL_SUFFIXES, load_model
 
-        return scene_for_model(load_obj(path))
+    if suffix in MODEL_SUFFIXES:
+        from .builtin import scene_for_model
+
+        return scene_for_model(load_model(path))
     if suffix == ".toml":
         return load_toml_scene(path)
-    raise AssetError(f"{path}: unsupported scene format {suffix or '(no suffix)'!r}; use a .toml scene or an .obj model")
+    raise AssetError(f"{path}: unsupported scene format {suffix or '(no suffix)'!r}; use a .toml scene or a model ({', '.join(MODEL_SUFFIXES)})")
