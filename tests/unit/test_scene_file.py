@@ -241,8 +241,11 @@ def test_bare_obj_and_bad_scene_paths(tmp_path):
     write_text(tmp_path / "m.obj", TRI)
     sc = load_scene(tmp_path / "m.obj")
     assert len(sc.objects) == 1 and sc.environment is not None and sc.camera is not None
-    (tmp_path / "m.gltf").write_text("{}")
-    with pytest.raises(AssetError, match=r"m\.gltf: unsupported scene format '\.gltf'"):
+    (tmp_path / "m.fbx").write_text("{}")
+    with pytest.raises(AssetError, match=r"m\.fbx: unsupported scene format '\.fbx'"):
+        load_scene(tmp_path / "m.fbx")
+    (tmp_path / "m.gltf").write_text("{}")  # a supported model format with nothing in it
+    with pytest.raises(AssetError, match=r"m\.gltf: no triangle meshes found"):
         load_scene(tmp_path / "m.gltf")
     with pytest.raises(AssetError, match=r"gone\.toml: file not found"):
         load_scene(tmp_path / "gone.toml")
@@ -348,7 +351,7 @@ def test_errors_inside_an_obj_keep_its_line(tmp_path):
 
 def test_model_path_must_be_an_obj(tmp_path):
     write_png(tmp_path / "pic.png", solid(2, 2, (0, 0, 0)))
-    assert error_of(tmp_path, '[[models]]\npath = "pic.png"\n').startswith("models[0].path: expected a Wavefront .obj model, got pic.png")
+    assert error_of(tmp_path, '[[models]]\npath = "pic.png"\n').startswith("models[0].path: expected a model file (.obj, .glb, .gltf, .ply, .stl, .off), got pic.png")
     write_text(tmp_path / "tri.obj", TRI)
     assert error_of(tmp_path, '[[models]]\npath = "tri.obj"\nmaterial = { roughness = 0.1 }\n').startswith(
         "models[0].material: only applies to builtin primitives")
