@@ -246,6 +246,49 @@ class Bench:
         out["static_second_frame"] = {"first": first, "second": second, "skipped": not second.get("ran", True)}
         return out
 
+    # -- G-buffer position precision ---------------------------------------------------------
+    def precision(self, offsets=(0.0, 1e2, 1e3, 1e4, 1e5)) -> list[dict]:
+        """Position error of depth reconstruction against an fp16 position target, far from the origin.
+
+        A wall 10 m in front of the camera; scene and camera moved by ``offset``
+        along x. Ours: the shader's reconstruction (float32 camera-relative
+        inverse view-projection times the reversed-Z depth read back) plus the
+        float64 camera position. fp16: the original's rgba16f world-position
+        target, simulated by rounding the exact positions to float16.
+        """
+        from .scene import Camera, Material, Model, Scene
+        from .scene import primitives as P
+        from .scene.scene import transform
+
+        out = []
+        w, h = 256, 144
+        for off in offsets:
+            sc = Scene(name="precision")
+            sc.add("wall", Model.single("wall", P.plane((40, 40)), Material()), transform((off, 0.0, -10.0), (90, 0, 0)))
+            cam = Camera(position=(off, 0.0, 0.0), target=(off, 0.0, -1.0), fov_y=60, near=0.1, far=100)
+            r = self.Renderer(size=(w, h), settings={"ssao.enabled": False, "bloom.mode": "off"}, gpu=self.gpu)
+            r.keep_resources = True
+            r.render(sc, cam, debug_view="depth")
+            depth = r.read_resource("depth")[..., 0]
+            vp = (cam.projection(w / h) @ cam.rotation()).astype(np.float32)
+            inv = np.linalg.inv(vp.astype(np.float64)).astype(np.float32)
+            ys, xs = np.mgrid[0:h, 0:w]
+            ndc = np.stack([(xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / h * 2, depth, np.ones_like(depth)], -1).astype(np.float32)
+            hp = ndc @ inv.T
+            rel = (hp[..., :3] / hp[..., 3:4]).astype(np.float64)
+            world = rel + cam.eye
+            # exact: the ray through each pixel centre meets the wall z = -10
+            d = (np.stack([(xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / h * 2, np.full_like(depth, 0.5), np.ones_like(depth)], -1) @ np.linalg.inv(cam.projection(w / h) @ cam.rotation()).T)
+            d = d[..., :3] / d[..., 3:4]
+            exact = cam.eye + d * (-10.0 / d[..., 2:3])
+            m = depth > 0
+            ours = np.abs(world - exact)[m].max()
+            with np.errstate(over="ignore"):
+                fp16 = np.abs(exact.astype(np.float16).astype(np.float64) - exact)[m]
+            out.append({"offset_m": off, "depth_reconstruction_max_error_m": float(ours),
+                        "fp16_position_max_error_m": float(fp16.max()) if np.all(np.isfinite(fp16)) else math.inf})
+        return out
+
     # -- everything ----------------------------------------------------------------------
     def run(self, do_sweep: bool) -> dict:
         from .settings import PRESETS
@@ -263,8 +306,9 @@ class Bench:
                 results.append(self.measure(f"{knob}={value}", knob, value, ov, per_pass=group if group in ("ssao", "shadows", "ibl") else None))
                 self.log(_row(results[-1]))
         sav = self.savings()
+        prec = self.precision()
         return {"size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
-                "results": [asdict(r) for r in results], "savings": sav}
+                "results": [asdict(r) for r in results], "savings": sav, "gbuffer_precision": prec}
 
 
 def _row(r: Result) -> str:
@@ -329,6 +373,9 @@ def cmd_bench(args) -> int:
     print("\nsavings:")
     for k, v in report["savings"].items():
         print(f"  {k}: {v}")
+    print("\nG-buffer position error (m): depth reconstruction vs an fp16 position target")
+    for p in report["gbuffer_precision"]:
+        print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   fp16 {p['fp16_position_max_error_m']:.2e}")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(report, indent=2))

@@ -79,3 +79,13 @@ def test_alpha_mask_cuts_out_and_dither_thins_out(renderer_factory):
     _, t = render_targets(renderer_factory, glass)
     covered = float((inside(t["depth"])[..., 0] > 0).mean())
     assert covered == pytest.approx(0.5, abs=0.02)
+
+
+def test_position_from_depth_keeps_precision_far_from_the_origin(gpu):
+    from wgpu_cars.bench import Bench
+
+    res = Bench(None, (64, 36), 1, True, gpu=gpu).precision(offsets=(0.0, 1e4, 1e5))
+    for r in res:
+        assert r["depth_reconstruction_max_error_m"] < 1e-4, r  # a wall 10 m away: sub-0.1 mm at any offset
+    assert res[1]["fp16_position_max_error_m"] > 1.0  # the original's fp16 target is metres off at 10 km
+    assert res[2]["fp16_position_max_error_m"] == float("inf")  # and overflows at 100 km
