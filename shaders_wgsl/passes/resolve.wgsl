@@ -2,8 +2,12 @@
 //   MODE 0: downsample by any factor s >= 1 with a separable tent filter of
 //           radius s source pixels (SSAA resolve; s = 2 is a [1 3 3 1]/8
 //           quadratic B-spline over 4x4 source pixels).
-//   MODE 1: upsample (s < 1) with Catmull-Rom bicubic, 16 taps.
-// Bindings (wgpu_cars/passes/resolve.py): u_resolve, t_src.
+//   MODE 2: downsample by exactly 2: the same [1 3 3 1]/8 filter as four
+//           bilinear taps 0.75 source texels off centre (4 fetches, not 16).
+//   MODE 1: upsample (s < 1) with Catmull-Rom bicubic in five bilinear taps
+//           (Jimenez 2016 / Pettineo's "Bicubic filtering in fewer taps": the
+//           separable weights folded into bilinear fetches, corners dropped).
+// Bindings (wgpu_cars/passes/post.py): u_resolve, t_src, smp_linear.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"
@@ -15,17 +19,6 @@ fn load_clamped(p: vec2i) -> vec4f {
     return textureLoad(t_src, clamp(p, vec2i(0), size - 1), 0);
 }
 
-fn catmull_rom(x: f32) -> f32 {
-    let a = abs(x);
-    if (a < 1.0) {
-        return 1.5 * a * a * a - 2.5 * a * a + 1.0;
-    }
-    if (a < 2.0) {
-        return -0.5 * a * a * a + 2.5 * a * a - 4.0 * a + 2.0;
-    }
-    return 0.0;
-}
-
 @fragment
 fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
     let src_size = vec2f(textureDimensions(t_src));
@@ -33,7 +26,13 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
     let center = in.position.xy * scale; // output pixel centre in source pixel units
     var acc = vec4f(0.0);
     var wsum = 0.0;
-    if (MODE == 0u) {
+    if (MODE == 2u) {
+        let o = 0.75 / src_size;
+        let uv = in.position.xy / vec2f(textureDimensions(t_src)) * scale;
+        acc = textureSampleLevel(t_src, smp_linear, uv + vec2f(-o.x, -o.y), 0.0) + textureSampleLevel(t_src, smp_linear, uv + vec2f(o.x, -o.y), 0.0)
+            + textureSampleLevel(t_src, smp_linear, uv + vec2f(-o.x, o.y), 0.0) + textureSampleLevel(t_src, smp_linear, uv + vec2f(o.x, o.y), 0.0);
+        wsum = 4.0;
+    } else if (MODE == 0u) {
         let r = max(scale, vec2f(1.0));
         let lo = vec2i(floor(center - r));
         let hi = vec2i(ceil(center + r));
@@ -50,16 +49,24 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
             }
         }
     } else {
-        let base = floor(center - 0.5);
-        let f = center - 0.5 - base;
-        for (var j = -1; j <= 2; j++) {
-            let wy = catmull_rom(f32(j) - f.y);
-            for (var i = -1; i <= 2; i++) {
-                let w = catmull_rom(f32(i) - f.x) * wy;
-                acc += load_clamped(vec2i(base) + vec2i(i, j)) * w;
-                wsum += w;
-            }
-        }
+        // Catmull-Rom weights for the 4 texels around `center` on each axis
+        let inv = 1.0 / src_size;
+        let tc = floor(center - 0.5) + 0.5; // centre of the texel left of / above the sample point
+        let f = center - tc;
+        let w0 = f * (-0.5 + f * (1.0 - 0.5 * f));
+        let w1 = 1.0 + f * f * (-2.5 + 1.5 * f);
+        let w2 = f * (0.5 + f * (2.0 - 1.5 * f));
+        let w3 = f * f * (-0.5 + 0.5 * f);
+        let w12 = w1 + w2;
+        let tc12 = (tc + w2 / w12) * inv;
+        let tc0 = (tc - 1.0) * inv;
+        let tc3 = (tc + 2.0) * inv;
+        acc += textureSampleLevel(t_src, smp_linear, vec2f(tc12.x, tc0.y), 0.0) * (w12.x * w0.y);
+        acc += textureSampleLevel(t_src, smp_linear, vec2f(tc0.x, tc12.y), 0.0) * (w0.x * w12.y);
+        acc += textureSampleLevel(t_src, smp_linear, vec2f(tc12.x, tc12.y), 0.0) * (w12.x * w12.y);
+        acc += textureSampleLevel(t_src, smp_linear, vec2f(tc3.x, tc12.y), 0.0) * (w3.x * w12.y);
+        acc += textureSampleLevel(t_src, smp_linear, vec2f(tc12.x, tc3.y), 0.0) * (w12.x * w3.y);
+        wsum = w12.x * w0.y + w0.x * w12.y + w12.x * w12.y + w3.x * w12.y + w12.x * w3.y;
     }
     var o = acc / max(wsum, 1e-6);
     if (u_resolve.scale.z > 0.5) {

@@ -12,7 +12,7 @@ FILTERS = {"grayscale": 1, "inverse": 2, "sharpen": 3}
 POST_GROUP = B.BindGroupSpec("post", [B.texture("t_ldr", sample="unfilterable-float")])
 FXAA_GROUP = B.BindGroupSpec("fxaa", [B.texture("t_ldr"), B.sampler("smp_linear")])
 RESOLVE = Struct("ResolveParams", [("scale", "vec4f")])  # source px per output px (x, y), ldr flag, 0
-RESOLVE_GROUP = B.BindGroupSpec("resolve", [B.uniform("u_resolve", RESOLVE, B.FS), B.texture("t_src", sample="unfilterable-float")])
+RESOLVE_GROUP = B.BindGroupSpec("resolve", [B.uniform("u_resolve", RESOLVE, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
 
 
 def post_program(name: str) -> RenderProgram:
@@ -23,8 +23,11 @@ def fxaa_program() -> RenderProgram:
     return RenderProgram.create("passes/fxaa.wgsl", [None, FXAA_GROUP], targets=[LDR.format], vs_entry="vs_fullscreen")
 
 
-def resolve_program(fmt: str, upsample: bool) -> RenderProgram:
-    return RenderProgram.create("passes/resolve.wgsl", [None, RESOLVE_GROUP], constants={"MODE": 1 if upsample else 0}, targets=[fmt], vs_entry="vs_fullscreen")
+RESOLVE_MODES = {"tent": 0, "catmull_rom": 1, "half": 2}
+
+
+def resolve_program(fmt: str, mode: str) -> RenderProgram:
+    return RenderProgram.create("passes/resolve.wgsl", [None, RESOLVE_GROUP], constants={"MODE": RESOLVE_MODES[mode]}, targets=[fmt], vs_entry="vs_fullscreen")
 
 
 class PostFilterPass(Pass):
@@ -69,12 +72,17 @@ class ResolvePass(Pass):
 
     @classmethod
     def variants(cls):
-        return [resolve_program(f, u) for f in ("rgba8unorm", "rgba16float") for u in (False, True)]
+        return [resolve_program(f, m) for f in ("rgba8unorm", "rgba16float") for m in RESOLVE_MODES]
 
     def record(self, ctx):
         src = ctx.texture(self.reads[0])
         dst = ctx.texture(self.writes[0])
         sx, sy = src.width / dst.width, src.height / dst.height
-        upsample = sx < 1.0
+        if sx < 1.0:
+            mode = "catmull_rom"
+        elif src.width == 2 * dst.width and src.height == 2 * dst.height:
+            mode = "half"
+        else:
+            mode = "tent"
         ubuf = ctx.frame.uniform(f"resolve:{self.name}", RESOLVE.pack(scale=(sx, sy, 1.0 if self.fmt == "rgba8unorm" else 0.0, 0.0)))
-        draw_fullscreen(ctx, resolve_program(self.fmt, upsample), {"u_resolve": ubuf, "t_src": src}, dst.create_view())
+        draw_fullscreen(ctx, resolve_program(self.fmt, mode), {"u_resolve": ubuf, "t_src": src, "smp_linear": ctx.frame.samplers["linear"]}, dst.create_view())
