@@ -50,6 +50,8 @@ from .passes.debug import DebugViewPass
 from .passes.gbuffer import TARGETS as GB_TARGETS
 from .passes.gbuffer import GBufferPass
 from .passes.ibl import IBLCache, prefilter_mip_count
+from .passes.light_tiles import LightTilesPass
+from .passes.light_tiles import target as light_tiles_target
 from .passes.lighting import HDR, LightingPass
 from .passes.post import FxaaPass, PostFilterPass, ResolvePass
 from .passes.shadow import ShadowDirPass, ShadowLocalPass, ShadowMaps
@@ -86,7 +88,6 @@ class FrameData:
     instance_buffer: object
     lights: light_packing.PackedLights
     light_buffer: object
-    tile_buffer: object
     ambient: tuple
     background: tuple
     env_rotation: tuple
@@ -141,7 +142,6 @@ class Renderer:
         self.streams: dict = {}
         self.instances = StreamBuffer(self.device, wgpu.BufferUsage.VERTEX, "instances")
         self.light_stream = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, "lights")
-        self.tile_stream = StreamBuffer(self.device, wgpu.BufferUsage.STORAGE, "tiles")
         self.frame_stream = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, "frame")
         self.timer = PassTimer(self.device, self.gpu.has("timestamp-query"))
         self.samplers = {"linear": T.linear_sampler(self.device), "nearest": T.nearest_sampler(self.device),
@@ -155,6 +155,7 @@ class Renderer:
         self.last_stats: dict = {}
         self.last_graph = None
         self.last_resources: dict = {}
+        self.last_frame = None
         # True: no two transients share a texture, so read_resource() sees every
         # target as its pass left it (tests, debugging); costs memory.
         self.keep_resources = False
@@ -242,6 +243,7 @@ class Renderer:
         out_name = graph._outputs[-1]
         self.last_graph = compiled
         self.last_resources = resources
+        self.last_frame = frame
         self.last_stats = self._stats(compiled, ms, frame, settings, created_before, (t_prep - t0, t_end - t_prep))
         self.frame_index += 1
         return resources[out_name]
@@ -279,15 +281,14 @@ class Renderer:
         inst = np.concatenate(chunks) if base else np.zeros((1, 16), np.float32)
         inst_buf = self.instances.write(inst)
         packed = light_packing.pack(scene.lights, origin, frustum if settings.culling.frustum else _everything(),
-                                    rot, proj, rsize, settings.lighting.tile_size, shadow_slots=plan.slots)
+                                    rsize, settings.lighting.tile_size, shadow_slots=plan.slots)
         light_buf = self.light_stream.write(packed.data)
-        tile_buf = self.tile_stream.write(packed.tiles)
         env = scene.environment
         rot_rad = math.radians(settings.environment.rotation)
         self._scene_radius = float(np.linalg.norm(np.subtract(*scene.bounds()[::-1]))) * 0.5 or 1.0
         frame = FrameData(
             settings=settings, camera=cam, origin=origin, render_size=rsize, main_draws=draws, models=self.models,
-            instance_buffer=inst_buf, lights=packed, light_buffer=light_buf, tile_buffer=tile_buf,
+            instance_buffer=inst_buf, lights=packed, light_buffer=light_buf,
             ambient=tuple(np.asarray(scene.ambient, dtype=np.float64) * settings.lighting.ambient),
             background=tuple(scene.background) if env is None else (0.0, 0.0, 0.0),
             env_rotation=(math.cos(rot_rad), math.sin(rot_rad)), env_intensity=settings.environment.intensity,
@@ -355,6 +356,9 @@ class Renderer:
             g.note("gb_emissive", "folded away: no emissive material in view, so the G-buffer writes no emissive target")
         gb = GBufferPass(emissive, s.culling.face, s.lighting.specular_aa)
         g.add_pass("gbuffer", gb, **_io(gb))
+        g.declare("light_tiles", light_tiles_target(frame.lights.tiles_x, frame.lights.tiles_y))
+        lt = LightTilesPass()
+        g.add_pass("light_tiles", lt, **_io(lt))
         self._add_shadow_passes(g, frame.extras["shadow_plan"])
         g.declare("ssao_raw", ssao_target(s.ssao.resolution))
         g.declare("ssao", ssao_target(s.ssao.resolution))
@@ -377,6 +381,10 @@ class Renderer:
         g.add_pass("tonemap", tm, **_io(tm))
         cur = "ldr"
         if debug_view is not None:
+            needs = view.input
+            if needs and not g.knows(needs):
+                raise SettingsError(f"debug view {debug_view!r} shows {needs}, which these settings do not produce"
+                                    + (" (bloom.mode is not mips)" if needs.startswith("bloom") else ""))
             g.declare("debug_out", LDR)
             dv = DebugViewPass(view)
             g.add_pass("debug_view", dv, **_io(dv))

@@ -37,7 +37,7 @@ class TextureSettings:
 class LightingSettings:
     model: str = opt("pbr", "lighting model: Cook-Torrance PBR or the original's first Blinn-Phong", ("pbr", "blinn_phong"))
     ambient: float = opt(1.0, "multiplier on the scene's constant ambient (used when there is no IBL)", lo=0.0, hi=100.0)
-    tile_size: int = opt(16, "screen tile size in pixels for light culling", lo=8, hi=128)
+    tile_size: int = opt(16, "screen tile size in pixels for GPU light culling (one workgroup per tile)", (8, 16))
     specular_aa: bool = opt(True, "widen roughness from normal variance (Tokuyoshi and Kaplanyan) against specular aliasing")
 
 

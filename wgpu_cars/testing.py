@@ -242,13 +242,24 @@ class PassHarness:
         for name, spec in outputs.items():
             fmt, size = spec if isinstance(spec, tuple) else (spec, self.size)
             resources[name] = T.create(self.device, size, fmt, U.RENDER_ATTACHMENT | U.COPY_SRC | U.TEXTURE_BINDING, label=name)
+        needs_tiles = "light_tiles" in pass_obj.reads and "light_tiles" not in resources
+        if needs_tiles:  # filled below by the renderer's own culling pass
+            from .passes.light_tiles import FORMAT as TILE_FORMAT
+
+            lp = self.frame.lights
+            resources["light_tiles"] = T.create(self.device, (lp.tiles_x, lp.tiles_y), TILE_FORMAT, U.RENDER_ATTACHMENT | U.TEXTURE_BINDING, label="light_tiles")
         missing = [n for n in pass_obj.reads if n not in resources and not n.startswith("scene_")]
         if missing:
             raise ValueError(f"{pass_obj.name}: missing inputs {missing}")
         frame_group = r.bind_groups.get(FRAME_GROUP, {"u_frame": r._frame_uniform(self.frame)})
         enc = self.device.create_command_encoder(label=f"harness {pass_obj.name}")
         present = frozenset(n for n in pass_obj.optional if n in resources)
-        ctx = PassContext(self.device, enc, resources, frame_group, self.frame, PassTimer(self.device, False), pass_obj.name, present)
+        timer = PassTimer(self.device, False)
+        if needs_tiles:
+            from .passes.light_tiles import LightTilesPass
+
+            LightTilesPass().record(PassContext(self.device, enc, resources, frame_group, self.frame, timer, "light_tiles"))
+        ctx = PassContext(self.device, enc, resources, frame_group, self.frame, timer, pass_obj.name, present)
         pass_obj.record(ctx)
         self.device.queue.submit([enc.finish()])
         return {name: T.read(self.device, resources[name]) for name in outputs}

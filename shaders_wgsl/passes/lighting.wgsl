@@ -4,13 +4,13 @@
 // pixels where geometry wrote depth > 0 run the shader.
 //
 // Lights come from a uniform array (u_lights, up to MAX_LIGHTS): directional
-// lights first (every pixel loops over them), then point and spot lights
-// through the pixel's screen tile list (sb_tiles), built on the CPU
-// (wgpu_cars/frame/lights.py). A uniform array reads about twice as fast as
+// lights first (every pixel loops over them), then shadowed point and spot
+// lights, then the rest through the pixel's screen-tile bitmask
+// (t_tile_masks, culled on the GPU by passes/light_tiles.wgsl). A uniform array reads about twice as fast as
 // a storage array on lavapipe (measured 21 vs 37 ms for 8 lights, 720p).
 //
 // Bindings (wgpu_cars/passes/lighting.py): u_frame; u_lighting, t_depth,
-// t_gb_normal, t_gb_albedo, t_gb_arm, [t_gb_emissive], u_lights, sb_tiles,
+// t_gb_normal, t_gb_albedo, t_gb_arm, [t_gb_emissive], u_lights, t_tile_masks,
 // [u_shadow, t_shadow_dir, t_shadow_point, t_shadow_spot, smp_shadow, smp_shadow_hard], [t_ssao],
 // [u_ibl_shade, t_irradiance, t_prefilter, t_brdf_lut, smp_ibl].
 
@@ -180,13 +180,22 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
         }
         direct += c;
     }
-    // unshadowed point and spot lights through the screen tile's list
-    let tile = vec2u(fpx) / u_lighting.counts.w;
-    let ti = min(tile.y, u_lighting.tiles.y - 1u) * u_lighting.counts.z + min(tile.x, u_lighting.counts.z - 1u);
-    let first = sb_tiles[2u * ti];
-    let count = sb_tiles[2u * ti + 1u];
-    for (var j = 0u; j < count; j++) {
-        direct += light_contribution(sb_tiles[first + j], p, bs);
+    // unshadowed point and spot lights: the set bits of this screen tile's mask
+    // (culled per tile on the GPU, passes/light_tiles.wgsl), in index order
+    let tile = min(vec2u(fpx) / u_lighting.counts.w, u_lighting.tiles.xy - 1u);
+    let mask = textureLoad(t_tile_masks, vec2i(tile), 0);
+    let first_tiled = u_lighting.counts.y + u_lighting.tiles.z;
+    var tile_lights = 0u;
+    // only the words that can hold a candidate: each extra (even empty) word of
+    // this loop costs about 5 ms at 720p on lavapipe
+    for (var w = 0u; w < u_lighting.tiles.w; w++) {
+        var bits = mask[w];
+        tile_lights += countOneBits(bits);
+        while (bits != 0u) {
+            let j = firstTrailingBit(bits);
+            bits &= bits - 1u;
+            direct += light_contribution(first_tiled + w * 32u + j, p, bs);
+        }
     }
 
     var color = direct;
@@ -201,7 +210,7 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
         color += textureLoad(t_gb_emissive, px, 0).rgb;
 #endif
     } else if (OUTPUT_MODE == 2u) {
-        color = vec3f(f32(count + u_lighting.counts.y + u_lighting.tiles.z), 0.0, 0.0);
+        color = vec3f(f32(tile_lights + u_lighting.counts.y + u_lighting.tiles.z), 0.0, 0.0);
     }
 #if DIR_SHADOWS
     if (OUTPUT_MODE == 3u) {

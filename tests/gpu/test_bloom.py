@@ -93,3 +93,16 @@ def test_bloom_off_runs_nothing_and_allocates_nothing(renderer_factory):
         r = renderer_factory((32, 32), {"bloom.mode": mode})
         r.render(sc)
         assert r.last_stats["passes"]["bloom"]["ran"]
+
+
+def test_bloom_level_debug_view_without_the_mip_chain_is_a_clear_error(renderer_factory):
+    from wgpu_cars.scene import Camera, Material, Model, Scene
+    from wgpu_cars.scene import primitives as P
+    from wgpu_cars.settings import SettingsError
+
+    sc = Scene()
+    sc.add("ball", Model.single("ball", P.sphere(0.5, 16, 8), Material()))
+    sc.camera = Camera(position=(0, 0, 3), target=(0, 0, 0))
+    r = renderer_factory((16, 16), {"bloom.mode": "off"})
+    with pytest.raises(SettingsError, match="bloom_mip_1.*bloom.mode is not mips"):
+        r.render(sc, debug_view="bloom_mip_1")

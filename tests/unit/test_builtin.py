@@ -264,14 +264,15 @@ def test_default_camera_frames_the_cars(scene):
         assert clip[3] > 0 and np.all(np.abs(ndc) < 0.9), f"{o.name} is out of the frame"
 
 
-def test_light_tiles_stay_short_at_720p(scene):
+def test_lights_in_view_stay_few_at_720p(scene):
+    # the tile-level count is measured on the GPU (tests/gpu/test_light_tiles.py); here: frustum culling keeps
+    # the point/spot lights that can reach the default view, a fraction of the scene's
     from wgpu_cars.frame import lights as L
 
     cam = scene.camera
     size = (1280, 720)
-    rot, proj = cam.rotation(), cam.projection(size[0] / size[1])
-    packed = L.pack(scene.lights, cam.eye, Frustum.from_matrix(proj @ rot), rot, proj, size, 16)
-    assert packed.stats()["tile_lights_mean"] <= 3.5
+    packed = L.pack(scene.lights, cam.eye, Frustum.from_matrix(cam.projection(size[0] / size[1]) @ cam.rotation()), size, 16)
+    assert packed.num_binned <= 24 and packed.culled >= 1
 
 
 # ---------------------------------------------------------------- budget, determinism, timing

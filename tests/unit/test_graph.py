@@ -144,3 +144,11 @@ def test_pass_must_write_and_names_are_unique():
     g.add_pass("p", writes=("a",))
     with pytest.raises(GraphError, match="added twice"):
         g.add_pass("p", writes=("a",))
+
+
+def test_knows_declared_imported_and_missing():
+    g = FrameGraph()
+    g.declare("a", RGBA)
+    g.import_resource("b", object())
+    g.import_resource("c", None, "absent")
+    assert g.knows("a") and g.knows("b") and g.knows("c") and not g.knows("d")

@@ -6,11 +6,11 @@ from wgpu_cars.settings import RenderSettings, SettingsError
 
 
 def test_from_strings_coerces_types():
-    s = RenderSettings.from_strings(["lighting.model=blinn_phong", "tonemap.exposure=2.5", "culling.frustum=false", "lighting.tile_size=32"])
+    s = RenderSettings.from_strings(["lighting.model=blinn_phong", "tonemap.exposure=2.5", "culling.frustum=false", "lighting.tile_size=8"])
     assert s.lighting.model == "blinn_phong"
     assert s.tonemap.exposure == 2.5
     assert s.culling.frustum is False
-    assert s.lighting.tile_size == 32
+    assert s.lighting.tile_size == 8
 
 
 def test_unknown_key_lists_valid_keys():

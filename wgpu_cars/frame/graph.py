@@ -260,6 +260,10 @@ class FrameGraph:
             slot_free_at[chosen] = last
         return {r: tuple(v) for r, v in lifetimes.items()}, slots, slot_descs
 
+    def knows(self, name: str) -> bool:
+        """Whether ``name`` is declared, imported, or declared missing."""
+        return name in self._transients or name in self._imports or name in self._missing
+
     def desc(self, name: str) -> TextureDesc:
         return self._transients[name]
 

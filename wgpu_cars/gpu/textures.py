@@ -33,6 +33,7 @@ FORMAT_INFO = {
     "rg32float": (8, np.float32, 2),
     "r32float": (4, np.float32, 1),
     "depth32float": (4, np.float32, 1),
+    "rgba32uint": (16, np.uint32, 4),
 }
 
 HALF_MAX = 65504.0
@@ -98,14 +99,22 @@ def upload(device, arr: np.ndarray, fmt="rgba8unorm", mips=True, label="", limit
 _MIP_GROUP = B.BindGroupSpec("mipgen", [B.texture("t_src"), B.sampler("smp_linear")])
 
 
+# the formats generate_mips runs on: material maps (linear and sRGB) and the environment cube
+MIP_FORMATS = ("rgba8unorm", "rgba8unorm-srgb", "rgba16float")
+
+
+def mip_program(fmt: str) -> RenderProgram:
+    """The mip generator's program for a texture format (also listed by ``wgpu-cars validate``)."""
+    return RenderProgram.create("passes/mipgen.wgsl", [_MIP_GROUP], targets=[fmt], vs_entry="vs_fullscreen")
+
+
 def generate_mips(device, tex, layer_count: int = 1) -> None:
     """Fill mips 1..N-1 from mip 0 with a 2x2 box filter on the GPU.
 
     For sRGB formats the views decode on read and encode on write, so the
     average is taken in linear light, as it must be.
     """
-    prog = RenderProgram.create("passes/mipgen.wgsl", [_MIP_GROUP], targets=[tex.format], vs_entry="vs_fullscreen")
-    pipe = prog.pipeline(device)
+    pipe = mip_program(tex.format).pipeline(device)
     smp = linear_sampler(device)
     enc = device.create_command_encoder(label="mipgen")
     dim = "2d"

@@ -197,16 +197,20 @@ class StreamBuffer:
         self.min_size = min_size
         self.created = 0
 
-    def write(self, data: bytes | np.ndarray) -> object:
-        raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
-        need = max(len(raw), self.min_size)
-        need = (need + 15) // 16 * 16
+    def reserve(self, nbytes: int) -> object:
+        """The buffer with room for ``nbytes`` (content left to the GPU), reallocated only to grow."""
+        need = (max(int(nbytes), self.min_size) + 15) // 16 * 16
         if self.buffer is None or self.buffer.size < need:
             size = max(need, 2 * (self.buffer.size if self.buffer is not None else 0))
             if self.buffer is not None:
                 self.buffer.destroy()
             self.buffer = self.device.create_buffer(label=self.label, size=size, usage=self.usage)
             self.created += 1
+        return self.buffer
+
+    def write(self, data: bytes | np.ndarray) -> object:
+        raw = data.tobytes() if isinstance(data, np.ndarray) else bytes(data)
+        self.reserve(len(raw))
         if raw:
             pad = (-len(raw)) % 4
             self.device.queue.write_buffer(self.buffer, 0, raw + b"\0" * pad)
@@ -246,11 +250,18 @@ class BindGroupCache:
 
 
 class TexturePool:
-    """Physical textures for the frame graph's transient slots, keyed by description and size."""
+    """Physical textures for the frame graph's transient slots, keyed by description and size.
 
-    def __init__(self, device):
+    Textures no frame has used for ``keep_frames`` frames are destroyed, so
+    switching a feature off frees its targets (not only a resize does).
+    """
+
+    def __init__(self, device, keep_frames: int = 30):
         self.device = device
         self._free: dict = {}
+        self._last_used: dict = {}
+        self._frame = 0
+        self.keep_frames = keep_frames
         self.created = 0
 
     def acquire(self, descs: dict, render_size) -> dict:
@@ -274,6 +285,13 @@ class TexturePool:
                 self.created += 1
             taken[sid] = lst[n]
             used[key] = n + 1
+        self._frame += 1
+        for key in used:
+            self._last_used[key] = self._frame
+        for key in [k for k, t in self._last_used.items() if self._frame - t > self.keep_frames]:
+            for tex in self._free.pop(key, []):
+                tex.destroy()
+            del self._last_used[key]
         return taken
 
     def clear(self) -> int:
@@ -284,6 +302,7 @@ class TexturePool:
                 t.destroy()
                 dropped += 1
         self._free.clear()
+        self._last_used.clear()
         return dropped
 
     @property

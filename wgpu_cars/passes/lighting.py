@@ -28,7 +28,7 @@ LIGHTING = Struct(
     "LightingParams",
     [
         ("counts", "vec4u"),  # lights, directional lights, tiles in x, tile size
-        ("tiles", "vec4u"),  # tiles in x, tiles in y, shadowed point/spot lights (after the directional ones), 0
+        ("tiles", "vec4u"),  # tiles in x, tiles in y, shadowed point/spot lights (after the directional ones), mask words in use
         ("ambient", "vec4f"),  # constant ambient radiance (no IBL)
         ("bloom", "vec4f"),  # bright-pass threshold (gaussian bloom), 0, 0, 0
     ],
@@ -72,7 +72,7 @@ def group(v: Variant) -> B.BindGroupSpec:
     ]
     if v.emissive:
         b.append(B.texture("t_gb_emissive", sample="unfilterable-float"))
-    b += [B.uniform("u_lights", LIGHT_BLOCK, B.FS), B.storage("sb_tiles", "array<u32>")]
+    b += [B.uniform("u_lights", LIGHT_BLOCK, B.FS), B.texture("t_tile_masks", sample="uint")]
     if v.shadows:
         b.append(B.uniform("u_shadow", SHADOW_PARAMS, B.FS))
         if v.dir_shadows:
@@ -124,7 +124,7 @@ class LightingPass(Pass):
         self.output_mode = output_mode
         self.shadow_filter = shadow_filter
         self.half_ao = half_ao
-        self.reads = ("depth", "gb_normal", "gb_albedo", "gb_arm", "scene_lights")
+        self.reads = ("depth", "gb_normal", "gb_albedo", "gb_arm", "scene_lights", "light_tiles")
         self.optional = (("gb_emissive",) if emissive else ()) + ("shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ssao",
                                                                   "ibl_irradiance", "ibl_prefilter", "brdf_lut")
         self.writes = ("hdr",) + (("bright",) if bright_threshold is not None else ())
@@ -148,7 +148,7 @@ class LightingPass(Pass):
         lp = frame.lights
         ubuf = frame.uniform("lighting", LIGHTING.pack(
             counts=(len(lp.lights), lp.num_directional, lp.tiles_x, lp.tile_size),
-            tiles=(lp.tiles_x, lp.tiles_y, lp.num_shadowed_local, 0),
+            tiles=(lp.tiles_x, lp.tiles_y, lp.num_shadowed_local, -(-lp.num_binned // 32)),
             ambient=(*frame.ambient, 0.0),
             bloom=(self.bright_threshold or 0.0, 0.0, 0.0, 0.0),
         ))
@@ -159,7 +159,7 @@ class LightingPass(Pass):
             "t_gb_albedo": ctx.texture("gb_albedo"),
             "t_gb_arm": ctx.texture("gb_arm"),
             "u_lights": frame.light_buffer,
-            "sb_tiles": frame.tile_buffer,
+            "t_tile_masks": ctx.texture("light_tiles"),
         }
         if v.emissive:
             res["t_gb_emissive"] = ctx.texture("gb_emissive")
