@@ -289,6 +289,27 @@ class Bench:
                         "fp16_position_max_error_m": float(fp16.max()) if np.all(np.isfinite(fp16)) else math.inf})
         return out
 
+    # -- BRDF LUT: samples against error -------------------------------------------------------
+    def lut_table(self, size: int = 32, counts=(64, 256, 1024, 4096)) -> list[dict]:
+        """GPU LUT error against a 16,384-sample numpy reference, and its compute time, per sample count."""
+        from .gpu.device import get_gpu
+        from .passes.ibl import IBLCache
+        from .reference.ibl import brdf_lut
+
+        ref = brdf_lut(size, 16384)
+        cache = IBLCache((self.gpu or get_gpu()).device, cache_dir=False)
+        nv = (np.arange(size) + 0.5) / size
+        out = []
+        for n in counts:
+            cache.generate_brdf_lut(size, n)  # warm the pipeline
+            t0 = time.perf_counter()
+            lut = cache.generate_brdf_lut(size, n)
+            ms = (time.perf_counter() - t0) * 1e3
+            err = np.abs(lut - ref).max(axis=2)
+            out.append({"samples": n, "max_err_nv_ge_0.05": float(err[:, nv >= 0.05].max()), "max_err": float(err.max()),
+                        "mean_err": float(err.mean()), "ms_32x32": round(ms, 2)})
+        return out
+
     # -- everything ----------------------------------------------------------------------
     def run(self, do_sweep: bool) -> dict:
         from .settings import PRESETS
@@ -307,7 +328,8 @@ class Bench:
                 self.log(_row(results[-1]))
         sav = self.savings()
         prec = self.precision()
-        return {"size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
+        lut = self.lut_table()
+        return {"brdf_lut": lut, "size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
                 "results": [asdict(r) for r in results], "savings": sav, "gbuffer_precision": prec}
 
 
@@ -373,6 +395,9 @@ def cmd_bench(args) -> int:
     print("\nsavings:")
     for k, v in report["savings"].items():
         print(f"  {k}: {v}")
+    print("\nBRDF LUT (32x32) against a 16k-sample numpy reference")
+    for row in report["brdf_lut"]:
+        print(f"  {row['samples']:5d} samples: max |err| {row['max_err']:.4f} (n.v >= 0.05: {row['max_err_nv_ge_0.05']:.4f}), mean {row['mean_err']:.5f}, {row['ms_32x32']} ms")
     print("\nG-buffer position error (m): depth reconstruction vs an fp16 position target")
     for p in report["gbuffer_precision"]:
         print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   fp16 {p['fp16_position_max_error_m']:.2e}")

@@ -77,7 +77,7 @@ class ShadowSettings:
 class SSAOSettings:
     enabled: bool = opt(True, "screen-space ambient occlusion (multiplies the ambient/indirect term only)")
     samples: int = opt(16, "hemisphere kernel samples (the original: 64)", lo=4, hi=64)
-    radius: float = opt(0.5, "kernel radius in world units", lo=1e-3, hi=100.0)
+    radius: float = opt(1.0, "kernel radius in world units (1 m: contact shadows under car bodies)", lo=1e-3, hi=100.0)
     bias: float = opt(0.025, "depth bias against self-occlusion, world units", lo=0.0, hi=10.0)
     resolution: str = opt("half", "full, or half (a quarter of the cost; bilateral upsampling keeps edges)", ("full", "half"))
     blur: str = opt("bilateral", "box (the original's 4x4) or bilateral (depth and normal aware)", ("box", "bilateral"))
