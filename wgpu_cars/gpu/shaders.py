@@ -27,8 +27,12 @@ _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 _IF = re.compile(r"^\s*#(if|elif)\s+(!?)\s*([A-Za-z_][A-Za-z0-9_]*)\s*$")
 _ELSE = re.compile(r"^\s*#else\s*$")
 _ENDIF = re.compile(r"^\s*#endif\s*$")
-# naga prints parse errors as "wgsl:LINE:COL" and validation errors as "┌─ :LINE:COL"
-_NAGA_LOC = re.compile(r"(?:wgsl|(?<=─ )):(\d+):(\d+)")
+# naga's codespan frame (see _frame_location): "┌─ NAME:LINE:COL", "NN │ code", "   │ ^^^ label", "   = note"
+_FRAME_HEAD = re.compile(r"┌─ (.*):(\d+):(\d+)\s*$")
+_FRAME_ROW = re.compile(r"^\s*(\d+) │ (.*)$")
+_FRAME_MARK = re.compile(r"^\s*│ (.*\S.*)$")
+_FRAME_BLANK = re.compile(r"^\s*│()\s*$")
+_FRAME_NOTE = re.compile(r"^\s+= (.*)$")
 
 
 def shader_root() -> Path:
@@ -137,19 +141,108 @@ def load(entry: str, flags: dict | None = None, header: str = "", header_name: s
     return ShaderSource(entry, "\n".join(b.lines) + "\n", b.line_map)
 
 
-def format_naga_error(src: ShaderSource, message: str) -> str:
-    """Rewrite naga's ``wgsl:L:C`` locations into ``file:line:col`` with the source line."""
-    m = _NAGA_LOC.search(message)
-    head = ""
+def _frame_location(message: str):
+    """(generated line, col, span text) of naga's most precise caret label, else of the frame header, else None.
+
+    naga prints a codespan frame: ``┌─ NAME:LINE:COL`` (NAME is ``wgsl`` for
+    parse errors, the module label for validation errors), numbered source rows
+    ``24 │ code`` and caret rows ``   │     ^^^^ label`` under them. A validation
+    error's header points at the enclosing function; the single-row caret label
+    marks the offending expression, so it wins.
+    """
+    last_row = None
+    for ln in message.splitlines():
+        m = _FRAME_ROW.match(ln)
+        if m:
+            last_row = (int(m.group(1)), m.group(2))
+            continue
+        m = _FRAME_MARK.match(ln)
+        if m and last_row and "^" in m.group(1) and "╰" not in m.group(1):
+            marks = m.group(1)
+            a = marks.index("^")
+            b = a
+            while b < len(marks) and marks[b] == "^":
+                b += 1
+            return last_row[0], None, last_row[1][a:b]
+    m = _FRAME_HEAD.search(message)
     if m:
-        line, col = int(m.group(1)), int(m.group(2))
-        fname, fline = src.locate(line)
-        code = src.text.splitlines()[line - 1] if line - 1 < len(src.text.splitlines()) else ""
-        head = f"{fname}:{fline}:{col}: error in shader module {src.name}\n    {code.strip()}\n"
-    # drop wgpu's "Caused by" scaffolding, keep naga's own text
-    body = message.split("parsing error:", 1)[-1] if "parsing error:" in message else message
-    body = _NAGA_LOC.sub(lambda mm: "{}:{}".format(*src.locate(int(mm.group(1)))) + f":{mm.group(2)}", body)
-    return (head + "naga: " + body.strip()) if head else f"{src.name}: " + body.strip()
+        return int(m.group(2)), int(m.group(3)), ""
+    return None
+
+
+def _strip_wgpu_scaffolding(message: str) -> str:
+    """naga's own text: without wgpu's "Validation Error / Caused by / In wgpuDevice..." lines and the repeated cause chain."""
+    text = message.split("parsing error:", 1)[-1] if "parsing error:" in message else message
+    text = text.replace("Shader validation error:", "")
+    keep = [ln for ln in text.splitlines() if ln.strip() not in ("Validation Error", "Caused by:") and not ln.strip().startswith("In wgpuDevice")]
+    # wgpu-py appends the error's sources again after blank lines; drop them when already said
+    blocks = "\n".join(keep).strip("\n").split("\n\n\n")
+    seen = {ln.strip().lstrip("= ").strip() for ln in blocks[0].splitlines()}
+    out = [blocks[0]] + [b for b in blocks[1:] if any(ln.strip() and ln.strip() not in seen for ln in b.splitlines())]
+    return "\n\n".join(out).strip()
+
+
+def _remap_frame(src: ShaderSource, body: str) -> str:
+    """Frame header and row numbers in original file lines instead of generated-module lines."""
+    lines = body.splitlines()
+    rows = [int(m.group(1)) for m in map(_FRAME_ROW.match, lines) if m]
+    head_file = None
+    hm = next((m for m in map(_FRAME_HEAD.search, lines) if m), None)
+    if hm:
+        head_file = src.locate(int(hm.group(2)))[0]
+    width = max([len(str(src.locate(r)[1])) for r in rows] + [1])
+    out = []
+    for ln in lines:
+        m = _FRAME_HEAD.search(ln)
+        if m:
+            f, fl = src.locate(int(m.group(2)))
+            out.append(f"{' ' * width} ┌─ {f}:{fl}:{m.group(3)}")
+            continue
+        m = _FRAME_ROW.match(ln)
+        if m:
+            f, fl = src.locate(int(m.group(1)))
+            note = f"   ({f})" if head_file and f != head_file else ""
+            out.append(f"{fl:>{width}} │ {m.group(2)}{note}")
+            continue
+        m = _FRAME_MARK.match(ln) or _FRAME_BLANK.match(ln)
+        if m:
+            out.append(f"{' ' * width} │ {m.group(1)}".rstrip())
+            continue
+        m = _FRAME_NOTE.match(ln)
+        if m:
+            out.append(f"{' ' * width} = {m.group(1)}")
+            continue
+        out.append(ln)
+    return "\n".join(out)
+
+
+def format_naga_error(src: ShaderSource, message: str) -> str:
+    """naga's error with its location in ``file:line:col`` of the original files, the source line, and naga's text.
+
+    Format::
+
+        common/bad_helper.wgsl:5:12: error in shader module passes/bad_include.wgsl
+            return c * vec4f(0.5, 0.5, 0.5, 1.0);
+                       ^^^^^^^^^^^^^^^^^^^^^^^^^^^^^
+        naga: Function [0] 'tint' is invalid
+          ┌─ common/bad_helper.wgsl:4:1
+          ...
+    """
+    body = _strip_wgpu_scaffolding(message)
+    loc = _frame_location(message)
+    src_lines = src.text.splitlines()
+    if loc is None:
+        return body if body.startswith(src.name) else f"{src.name}: {body}"
+    line, col, span = loc
+    code = src_lines[line - 1] if 1 <= line <= len(src_lines) else ""
+    if span.strip() and code.find(span.strip()) >= 0:
+        col = code.find(span.strip()) + 1
+    col = col or 1
+    fname, fline = src.locate(line)
+    indent = len(code) - len(code.lstrip())
+    marker = " " * max(col - 1 - indent, 0) + "^" * max(len(span.strip()), 1)
+    head = f"{fname}:{fline}:{col}: error in shader module {src.name}\n    {code.strip()}\n    {marker}\n"
+    return head + "naga: " + _remap_frame(src, body)
 
 
 def compile_module(device, src: ShaderSource, label: str | None = None):
