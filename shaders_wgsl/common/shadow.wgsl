@@ -51,7 +51,10 @@ fn filter_2d_array(t: texture_depth_2d_array, uv: vec2f, layer: u32, z: f32, tex
         sum += textureSampleCompareLevel(t, smp_shadow, uv + vec2f(h.x, h.y), layer, z);
         return sum * 0.25;
     }
-    // the original: 16 Poisson taps rotated per pixel by a random angle, radius in texels
+    // the original: 16 Poisson taps rotated per pixel by a random angle, radius in
+    // texels, each a single (nearest) comparison as the original's GL_NEAREST map
+    // gave; the per-pixel rotation dithers the penumbra. (Bilinear comparison taps
+    // are free on hardware but cost 20 ms more at 720p on lavapipe.)
     var disk = poisson_disk();
     let angle = rand2(px) * TWO_PI;
     let c = cos(angle);
@@ -59,7 +62,7 @@ fn filter_2d_array(t: texture_depth_2d_array, uv: vec2f, layer: u32, z: f32, tex
     let radius = texel_uv * u_shadow.params.z;
     for (var i = 0; i < 16; i++) {
         let o = vec2f(c * disk[i].x - s * disk[i].y, s * disk[i].x + c * disk[i].y);
-        sum += textureSampleCompareLevel(t, smp_shadow, uv + o * radius, layer, z);
+        sum += textureSampleCompareLevel(t, smp_shadow_hard, uv + o * radius, layer, z);
     }
     return sum / 16.0;
 }

@@ -259,7 +259,7 @@ const vec2 poissonDisk[16] = vec2[](
 
 float filterReach() {
     if (shadowFilter == 1) {
-        return 1.5;
+        return 1.0; // four bilinear taps over 3x3 texels
     }
     if (shadowFilter == 2) {
         return shadowParams.z;
@@ -288,21 +288,23 @@ float filter2DArray(vec2 uv, int layer, float z, vec2 texelUV, vec2 px) {
     }
     float sum = 0.0;
     if (shadowFilter == 1) {
-        for (int y = -1; y <= 1; ++y) {
-            for (int x = -1; x <= 1; ++x) {
-                sum += compareTap(false, uv + vec2(float(x), float(y)) * texelUV, fl, z);
-            }
-        }
-        return sum / 9.0;
+        // 3x3 PCF as four bilinear comparison taps half a texel off centre (tent weights over 3x3 texels)
+        vec2 h = 0.5 * texelUV;
+        sum += compareTap(false, uv + vec2(-h.x, -h.y), fl, z);
+        sum += compareTap(false, uv + vec2(h.x, -h.y), fl, z);
+        sum += compareTap(false, uv + vec2(-h.x, h.y), fl, z);
+        sum += compareTap(false, uv + vec2(h.x, h.y), fl, z);
+        return sum * 0.25;
     }
-    // the original: 16 Poisson taps rotated per pixel by a random angle, radius in texels
+    // the original: 16 Poisson taps rotated per pixel by a random angle, radius in texels,
+    // each a nearest comparison (the original's GL_NEAREST shadow map)
     float angle = rand(px) * TWO_PI;
     float c = cos(angle);
     float s = sin(angle);
     vec2 radius = texelUV * shadowParams.z;
     for (int i = 0; i < 16; ++i) {
         vec2 o = vec2(c * poissonDisk[i].x - s * poissonDisk[i].y, s * poissonDisk[i].x + c * poissonDisk[i].y);
-        sum += compareTap(false, uv + o * radius, fl, z);
+        sum += compareTap(true, uv + o * radius, fl, z);
     }
     return sum / 16.0;
 }
