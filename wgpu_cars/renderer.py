@@ -7,7 +7,8 @@
         v                             v
     prepare (CPU, numpy)    camera-relative matrices (float64 -> float32),
                             frustum culling + instance selection (drawlist),
-                            light packing + tile binning (frame/lights)
+                            lights packed and frustum-culled (frame/lights),
+                            shadow plan: which maps are stale (passes/shadow)
         |
     upload/cache            models, materials, textures, environment cube:
                             created once, keyed by content; per-frame data
@@ -116,7 +117,8 @@ def _as_overrides(settings) -> dict:
         RenderSettings().with_overrides(settings)  # validate now, with the clear message
         return dict(settings)
     if isinstance(settings, (list, tuple)):
-        return RenderSettings.from_strings(settings).to_dict()
+        RenderSettings.from_strings(settings)  # validate now, with the clear message
+        return dict(item.split("=", 1) for item in settings)
     raise SettingsError(f"settings must be a RenderSettings, a dict or a list of 'key=value', got {type(settings).__name__}")
 
 
@@ -186,7 +188,7 @@ class Renderer:
         return T.read(self.device, tex)
 
     def render_hdr(self, scene, camera: Camera | None = None) -> np.ndarray:
-        """Render the linear HDR image (what the tone mapper sees), (H, W, 4) float32."""
+        """Render the linear HDR image (before bloom and tone mapping), (H, W, 4) float32."""
         return T.read(self.device, self.render_texture(scene, camera, "hdr"))
 
     def read_resource(self, name: str) -> np.ndarray:
@@ -382,9 +384,11 @@ class Renderer:
         cur = "ldr"
         if debug_view is not None:
             needs = view.input
+            if debug_view.startswith("bloom_mip_") and s.bloom.mode != "mips":
+                raise SettingsError(f"debug view {debug_view!r} shows a level of the bloom mip chain, "
+                                    f"which these settings do not produce (bloom.mode is not mips)")
             if needs and not g.knows(needs):
-                raise SettingsError(f"debug view {debug_view!r} shows {needs}, which these settings do not produce"
-                                    + (" (bloom.mode is not mips)" if needs.startswith("bloom") else ""))
+                raise SettingsError(f"debug view {debug_view!r} shows {needs}, which these settings do not produce")
             g.declare("debug_out", LDR)
             dv = DebugViewPass(view)
             g.add_pass("debug_view", dv, **_io(dv))

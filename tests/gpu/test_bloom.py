@@ -61,7 +61,8 @@ def test_mip_halo_is_symmetric_and_bounded(gpu):
     total = b.sum() * 4  # half resolution: each texel stands for 4 input pixels
     assert 0.5 * energy_in < total <= 4 * energy_in * 1.01
     for i in range(1, 5):
-        assert out[f"bloom_mip_{i}"][..., 0].sum() * 4 ** i <= 4 * energy_in * 1.01
+        level = out["bloom" if i == 1 else f"bloom_mip_{i}"]
+        assert level[..., 0].sum() * 4 ** i <= 4 * energy_in * 1.01
     assert b.max() < 100.0 and (b > 1e-3).sum() > 20  # spread, not copied
 
 

@@ -49,8 +49,10 @@ def gaussian_targets(resolution: str) -> dict:
 
 
 def mip_targets(levels: int) -> dict:
-    out = {f"bloom_mip_{i}": TextureDesc(FORMAT, scale=0.5 ** i) for i in range(1, levels + 1)}
-    out["bloom"] = TextureDesc(FORMAT, scale=0.5)
+    # level 1 is the output itself: the chain accumulates into it (a separate
+    # copy of level 1 cost two half-resolution passes, a third of the chain)
+    out = {"bloom": TextureDesc(FORMAT, scale=0.5)}
+    out.update({f"bloom_mip_{i}": TextureDesc(FORMAT, scale=0.5 ** i) for i in range(2, levels + 1)})
     return out
 
 
@@ -64,8 +66,9 @@ def down_program(first: bool) -> RenderProgram:
                                 targets=[FORMAT], vs_entry="vs_fullscreen", fs_entry="fs_down")
 
 
-def up_program(additive: bool) -> RenderProgram:
-    return RenderProgram.create("passes/bloom_mips.wgsl", [None, MIPS_GROUP], targets=[(FORMAT, ADDITIVE if additive else None)],
+def up_program() -> RenderProgram:
+    """Tent upsample, added onto the level above by the blend state."""
+    return RenderProgram.create("passes/bloom_mips.wgsl", [None, MIPS_GROUP], targets=[(FORMAT, ADDITIVE)],
                                 vs_entry="vs_fullscreen", fs_entry="fs_up")
 
 
@@ -105,34 +108,25 @@ class MipBloomPass(Pass):
 
     @classmethod
     def variants(cls):
-        return [down_program(f) for f in (False, True)] + [up_program(a) for a in (False, True)]
+        return [down_program(f) for f in (False, True)] + [up_program()]
 
     def record(self, ctx):
         f = ctx.frame
         smp = f.samplers["linear"]
         ubuf = f.uniform("bloom", BLOOM.pack(params=self.params))
         src = ctx.texture(self.reads[0])
-        mips = [ctx.texture(f"bloom_mip_{i}") for i in range(1, self.levels + 1)]
+        mips = [ctx.texture("bloom")] + [ctx.texture(f"bloom_mip_{i}") for i in range(2, self.levels + 1)]
         for i, dst in enumerate(mips):
             draw_fullscreen(ctx, down_program(i == 0), {"u_bloom": ubuf, "t_src": src, "smp_linear": smp}, dst.create_view())
             src = dst
-        # upsample: add the tent-filtered smaller level into each level, smallest first
-        for i in range(self.levels - 1, 1, -1):
-            self._up(ctx, mips[i], mips[i - 1], ubuf, smp, additive=True)
-        # the top level goes to "bloom" as mip 1 + tent(mip 2), leaving mip 1 intact for its debug view
-        out = ctx.texture("bloom")
-        self._copy_add(ctx, mips[0], mips[1] if self.levels > 1 else None, out, ubuf, smp)
+        # upsample: add the tent-filtered smaller level into each level, smallest first, up to level 1
+        for i in range(self.levels - 1, 0, -1):
+            self._add_up(ctx, mips[i], mips[i - 1], ubuf, smp)
 
-    def _up(self, ctx, src, dst, ubuf, smp, additive):
+    def _add_up(self, ctx, src, dst, ubuf, smp):
         bg = ctx.frame.bind_groups.get(MIPS_GROUP, {"u_bloom": ubuf, "t_src": src, "smp_linear": smp})
-        rp = ctx.begin_render_pass(color_attachments=[color_attachment(dst.create_view(), load=additive)])
-        rp.set_pipeline(up_program(additive).pipeline(ctx.device))
+        rp = ctx.begin_render_pass(color_attachments=[color_attachment(dst.create_view(), load=True)])
+        rp.set_pipeline(up_program().pipeline(ctx.device))
         rp.set_bind_group(1, bg)
         rp.draw(3)
         rp.end()
-
-    def _copy_add(self, ctx, top, below, out, ubuf, smp):
-        # out = top (a 1:1 tent of a same-size source is a slight blur, as in the reference) + tent(below)
-        self._up(ctx, top, out, ubuf, smp, additive=False)
-        if below is not None:
-            self._up(ctx, below, out, ubuf, smp, additive=True)

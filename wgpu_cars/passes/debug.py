@@ -55,7 +55,9 @@ def resolve(name: str, prefilter_mips: int = 6, bloom_levels: int = 6) -> View:
         return View(name, 13, "ibl_prefilter", float(m.group(1)))
     m = re.fullmatch(r"bloom_mip_(\d+)", name)
     if m and 1 <= int(m.group(1)) <= bloom_levels:
-        return View(name, 6, f"bloom_mip_{m.group(1)}")
+        level = int(m.group(1))
+        # level 1 is the accumulated chain, the bloom that is added to the image
+        return View(name, 6, "bloom" if level == 1 else f"bloom_mip_{level}")
     raise KeyError(name)
 
 
