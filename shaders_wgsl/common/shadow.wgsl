@@ -4,6 +4,10 @@
 // PCF on hardware) and smp_shadow_hard (nearest comparison).
 
 override SHADOW_FILTER: u32 = 2u; // 0 hard, 1 3x3 PCF, 2 16-tap rotated Poisson (the original's)
+// More than one directional cascade. A pipeline constant, not the runtime
+// count alone: lavapipe pays for the never-taken blend with the next cascade
+// (a second filtered lookup) unless the code folds away (measured 8.7 ms at 720p).
+override CASCADED: bool = true;
 
 // The original's 16-point Poisson disk (LearnOpenGL / opengl-tutorial.org).
 fn poisson_disk() -> array<vec2f, 16> {
@@ -81,6 +85,9 @@ fn dir_shadow_cascade(ci: u32, p: vec3f, n: vec3f, l: vec3f, px: vec2f) -> f32 {
 
 // Cascade by view distance, blended over the last `blend` fraction of each slice.
 fn dir_shadow(p: vec3f, n: vec3f, l: vec3f, view_dist: f32, px: vec2f) -> f32 {
+    if (!CASCADED) {
+        return dir_shadow_cascade(0u, p, n, l, px);
+    }
     let count = u_shadow.counts.x;
     var ci = 0u;
     while (ci + 1u < count && view_dist > u_shadow.dir_info[ci].z) {

@@ -92,10 +92,11 @@ def group(v: Variant) -> B.BindGroupSpec:
 
 
 def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True,
-            multiscatter: bool = True) -> RenderProgram:
+            multiscatter: bool = True, cascaded: bool = False) -> RenderProgram:
     constants = {"LIGHTING_MODEL": MODELS[model], "OUTPUT_MODE": OUTPUT_MODES[output_mode]}
     if v.shadows:
         constants["SHADOW_FILTER"] = SHADOW_FILTERS[shadow_filter]
+        constants["CASCADED"] = cascaded and v.dir_shadows
     if v.ssao:
         constants["HALF_RES_AO"] = half_ao
     if v.ibl:
@@ -132,7 +133,7 @@ class LightingPass(Pass):
     @classmethod
     def variants(cls):
         out = [program(m, v, "lit", f) for m in MODELS for v in Variant.all() for f in (SHADOW_FILTERS if v.shadows else ["poisson"])]
-        out += [program("pbr", Variant(dir_shadows=True), o) for o in OUTPUT_MODES]
+        out += [program("pbr", Variant(dir_shadows=True), o, cascaded=c) for o in OUTPUT_MODES for c in (False, True)]
         out += [program("pbr", Variant(ssao=True), "lit", half_ao=h) for h in (False, True)]
         out += [program(m, Variant(ibl=True), "lit", multiscatter=ms) for m in MODELS for ms in (False, True)]
         return out
@@ -144,7 +145,8 @@ class LightingPass(Pass):
                     "shadow_spot_maps" in have, "ssao" in have and self.output_mode == "lit",
                     "ibl_irradiance" in have and self.output_mode == "lit", self.bright_threshold is not None)
         mode = self.output_mode if (v.dir_shadows or self.output_mode not in ("shadow_factor", "cascades")) else "lit"
-        prog = program(self.model, v, mode, self.shadow_filter, self.half_ao, self.multiscatter)
+        cascaded = v.dir_shadows and len(frame.extras["shadow_plan"].cascades) > 1
+        prog = program(self.model, v, mode, self.shadow_filter, self.half_ao, self.multiscatter, cascaded)
         lp = frame.lights
         ubuf = frame.uniform("lighting", LIGHTING.pack(
             counts=(len(lp.lights), lp.num_directional, lp.tiles_x, lp.tile_size),
