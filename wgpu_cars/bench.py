@@ -55,6 +55,64 @@ REFERENCE = {
 }
 
 
+# The issue's goals per tier: (median frame ms, mean FLIP), built-in scene, 1280x720, lavapipe on 2 cores.
+TARGETS = {"low": (35.0, 0.08), "medium": (60.0, 0.05), "high": (100.0, 0.03)}
+
+# Feature bundles for the preset candidates, from cheapest to most accurate. Each
+# names every knob it sets, so a chosen candidate is a complete preset. The values
+# come from the per-knob sweep (each lies on its own knob's front): half-resolution
+# SSAO, never full; hard or PCF shadows, which are closer to the reference than the
+# per-pixel-rotated Poisson disk at the same size; six bloom levels, as the
+# reference (fewer change the halo's shape and save about 1 ms).
+_SSAO_OFF = {"ssao.enabled": False, "ssao.samples": 16, "ssao.resolution": "half", "ssao.blur": "bilateral"}
+BUNDLES = {
+    "lean": {**_SSAO_OFF, "shadows.filter": "hard", "shadows.map_size": 1024, "shadows.cascades": 1,
+             "bloom.mode": "mips", "bloom.levels": 6},
+    "mid": {"ssao.enabled": True, "ssao.samples": 8, "ssao.resolution": "half", "ssao.blur": "box",
+            "shadows.filter": "hard", "shadows.map_size": 2048, "shadows.cascades": 1, "bloom.mode": "mips", "bloom.levels": 6},
+    "full": {"ssao.enabled": True, "ssao.samples": 16, "ssao.resolution": "half", "ssao.blur": "bilateral",
+             "shadows.filter": "pcf", "shadows.map_size": 2048, "shadows.cascades": 1, "bloom.mode": "mips", "bloom.levels": 6},
+    "fine": {"ssao.enabled": True, "ssao.samples": 32, "ssao.resolution": "half", "ssao.blur": "bilateral",
+             "shadows.filter": "pcf", "shadows.map_size": 4096, "shadows.cascades": 1, "bloom.mode": "mips", "bloom.levels": 6},
+}
+CANDIDATE_SCALES = (0.5, 0.625, 0.75, 0.875, 1.0)
+
+
+def candidates(quick: bool) -> list[tuple[str, dict]]:
+    """(label, overrides) of the preset candidates: every bundle at every render scale."""
+    scales = (0.5, 1.0) if quick else CANDIDATE_SCALES
+    bundles = ("lean", "full") if quick else tuple(BUNDLES)
+    return [(f"{b}@{rs}", {"render_scale": rs, "aa": "none", **BUNDLES[b]}) for rs in scales for b in bundles]
+
+
+def target_score(frame_ms: float, flip: float, tier: str) -> float:
+    """How far a point is from a tier's goals: the larger of its time and its error over their targets (<= 1: both met)."""
+    t_ms, t_flip = TARGETS[tier]
+    return max(frame_ms / t_ms, flip / t_flip)
+
+
+def choose_presets(results: list[dict]) -> dict:
+    """Per tier, the measured point on the Pareto front with the smallest :func:`target_score`.
+
+    Only points that are complete presets (the candidates and the presets
+    themselves) are eligible; the per-knob sweep rows still shape the front.
+    """
+    pts = [(r["frame_ms"], r["flip"]) for r in results]
+    front = set(pareto(pts))
+    out = {}
+    for tier in TARGETS:
+        eligible = [i for i in front if results[i]["knob"] in ("candidate", "preset")] or \
+                   [i for i, r in enumerate(results) if r["knob"] in ("candidate", "preset")]
+        if not eligible:
+            continue
+        best = min(eligible, key=lambda i: target_score(*pts[i], tier))
+        r = results[best]
+        out[tier] = {"name": r["name"], "overrides": r["overrides"], "frame_ms": r["frame_ms"], "flip": r["flip"],
+                     "score": round(target_score(*pts[best], tier), 3), "targets": TARGETS[tier],
+                     "meets_targets": r["frame_ms"] <= TARGETS[tier][0] and r["flip"] <= TARGETS[tier][1]}
+    return out
+
+
 def sweep(quick: bool) -> list[tuple[str, object, dict]]:
     """(knob, value, overrides) for each knob varied on its own from the defaults."""
     out = []
@@ -152,6 +210,7 @@ class Bench:
         self.gpu = gpu
         self.log = log
         self.ref = None
+        self.cache_dir = None  # the renderer's default IBL disk cache; False: none (tests)
 
     def renderer(self, overrides: dict):
         return self.Renderer(size=self.size, settings=overrides, gpu=self.gpu)
@@ -289,6 +348,106 @@ class Bench:
                         "fp16_position_max_error_m": float(fp16.max()) if np.all(np.isfinite(fp16)) else math.inf})
         return out
 
+    # -- IBL against a path-traced ground truth -------------------------------------------------
+    def ibl_ground_truth(self, size=(640, 288), per_sphere: int = 120, samples: int = 1024, seed: int = 5, only=None) -> dict:
+        """Spheres under the default sky, IBL only, against the Monte Carlo reflected-radiance integral.
+
+        Two rows of five spheres (a gold metal and a red dielectric, roughness
+        0.05 .. 1). For ``per_sphere`` random pixels of each, away from the
+        silhouette, the exact ray-sphere hit gives n and v and
+        :func:`wgpu_cars.reference.groundtruth.reflected_radiance` the true
+        radiance; the renderer's HDR at those pixels is compared with it, for
+        the reference's IBL settings and for the defaults (single scattering,
+        like the ground truth; and the defaults with multiple scattering on,
+        which adds back energy the single-scattering integral does not have).
+        ``only``: the names of the configurations to run (all by default).
+        """
+        from .reference import groundtruth as GT
+        from .scene import Camera, Material, Model, Scene
+        from .scene import primitives as P
+        from .scene.builtin import default_environment
+        from .scene.scene import transform
+
+        env = default_environment(512)
+        roughs = (0.05, 0.25, 0.5, 0.75, 1.0)
+        kinds = (("metal", (1.0, 0.78, 0.34), 1.0), ("dielectric", (0.8, 0.12, 0.1), 0.0))
+        radius = 0.45
+        mesh = P.sphere(radius, 128, 64)
+        sc = Scene(name="ibl-spheres")
+        sc.lights = []
+        sc.environment = env
+        spheres = []
+        for j, (label, albedo, metal) in enumerate(kinds):
+            for i, r in enumerate(roughs):
+                c = np.array([i - 2.0, 0.55 - 1.1 * j, 0.0])
+                name = f"{label} r={r:g}"
+                sc.add(name, Model.single(name, mesh, Material(name=name, base_color=(*albedo, 1.0), roughness=r, metallic=metal)), transform(tuple(c)))
+                spheres.append((name, c, np.array(albedo), r, metal))
+        cam = Camera(position=(0.0, 0.8, 7.5), target=(0.0, 0.0, 0.0), fov_y=32.0, near=0.1, far=50.0)
+        sc.camera = cam
+        w, h = size
+        # pixel-centre rays, as the rasteriser samples them
+        inv = np.linalg.inv(cam.projection(w / h) @ cam.rotation())
+        ys, xs = np.mgrid[0:h, 0:w]
+        ndc = np.stack([(xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / h * 2, np.full(xs.shape, 0.5), np.ones(xs.shape)], -1) @ inv.T
+        dirs = ndc[..., :3] / ndc[..., 3:4]
+        dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
+        eye = np.asarray(cam.eye, np.float64)
+        best_t = np.full((h, w), np.inf)
+        which = np.full((h, w), -1)
+        for k, (_, c, *_rest) in enumerate(spheres):
+            oc = eye - c
+            b = dirs @ oc
+            disc = b * b - (oc @ oc - radius * radius)
+            t = np.where(disc > 0, -b - np.sqrt(np.maximum(disc, 0.0)), np.inf)
+            hit = (t > 0) & (t < best_t)
+            best_t[hit] = t[hit]
+            which[hit] = k
+        pts = eye + dirs * best_t[..., None]
+        rng = np.random.default_rng(seed)
+        sel_y, sel_x, sel_k = [], [], []
+        for k, (_, c, *_rest) in enumerate(spheres):
+            n = (pts - c) / radius
+            nv = -np.sum(n * dirs, axis=-1)
+            cand = np.argwhere((which == k) & (nv > 0.25))
+            pick = cand[rng.choice(len(cand), min(per_sphere, len(cand)), replace=False)]
+            sel_y += list(pick[:, 0]); sel_x += list(pick[:, 1]); sel_k += [k] * len(pick)
+        sel_y, sel_x, sel_k = np.array(sel_y), np.array(sel_x), np.array(sel_k)
+        centres = np.array([s[1] for s in spheres])[sel_k]
+        n = (pts[sel_y, sel_x] - centres) / radius
+        v = -dirs[sel_y, sel_x]
+        albedo = np.array([s[2] for s in spheres])[sel_k]
+        rough = np.array([s[3] for s in spheres], np.float64)[sel_k]
+        metal = np.array([s[4] for s in spheres], np.float64)[sel_k]
+        t0 = time.perf_counter()
+        gt, se = GT.reflected_radiance(GT.EnvironmentSampler(env.image), n, v, albedo, rough, metal, samples=samples, seed=seed)
+        gt_seconds = time.perf_counter() - t0
+        base = {"render_scale": 1.0, "ssao.enabled": False, "bloom.mode": "off", "lighting.specular_aa": False}
+        ref_ibl = {k: v for k, v in REFERENCE.items() if k.startswith(("ibl.", "environment."))}
+        configs = [("reference IBL, single scattering", {**base, **ref_ibl, "ibl.multiscatter": False}),
+                   ("default IBL, single scattering", {**base, "ibl.multiscatter": False}),
+                   ("default IBL, multiple scattering", base)]
+        configs = [c for c in configs if only is None or c[0] in only]
+        luma = GT.LUMA
+        mean_gt = float(np.mean(gt @ luma))
+        g = gt @ luma
+        # per-pixel figures are medians: the sun's reflection covers a few pixels whose radiance
+        # (and Monte Carlo noise) is hundreds of times the rest, and would be all a mean reports
+        out = {"points": int(len(sel_k)), "samples_per_strategy": samples, "ground_truth_seconds": round(gt_seconds, 1),
+               "noise_rel_median": float(np.median((se @ luma) / np.maximum(g, 1e-12))), "configs": []}
+        for label, ov in configs:
+            r = self.Renderer(size=size, settings=ov, gpu=self.gpu, cache_dir=self.cache_dir)
+            hdr = r.render_hdr(sc)[..., :3].astype(np.float64)[sel_y, sel_x]
+            d = hdr - gt
+            signed = (d @ luma) / np.maximum(g, 1e-12)
+            rel = np.abs(signed)
+            # per sphere: the median signed relative error of its pixels
+            per = {name: round(float(np.median(signed[sel_k == k])), 4) for k, (name, *_rest) in enumerate(spheres)}
+            out["configs"].append({"name": label, "overrides": ov, "rel_rmse": float(np.sqrt(np.mean((d @ luma) ** 2)) / mean_gt),
+                                   "median_abs_rel": float(np.median(rel)), "p90_abs_rel": float(np.percentile(rel, 90)),
+                                   "bias_by_sphere": per})
+        return out
+
     # -- BRDF LUT: samples against error -------------------------------------------------------
     def lut_table(self, size: int = 32, counts=(64, 256, 1024, 4096)) -> list[dict]:
         """GPU LUT error against a 16,384-sample numpy reference, and its compute time, per sample count."""
@@ -326,11 +485,20 @@ class Bench:
                 group = knob.split(".")[0].split("/")[0]
                 results.append(self.measure(f"{knob}={value}", knob, value, ov, per_pass=group if group in ("ssao", "shadows", "ibl") else None))
                 self.log(_row(results[-1]))
+            for label, ov in candidates(self.quick):
+                results.append(self.measure(f"candidate {label}", "candidate", label, ov))
+                self.log(_row(results[-1]))
+        rows = [asdict(r) for r in results]
+        front = set(pareto([(r["frame_ms"], r["flip"]) for r in rows]))
+        for i, r in enumerate(rows):
+            r["on_front"] = i in front
         sav = self.savings()
         prec = self.precision()
         lut = self.lut_table()
-        return {"brdf_lut": lut, "size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
-                "results": [asdict(r) for r in results], "savings": sav, "gbuffer_precision": prec}
+        gt = self.ibl_ground_truth(samples=256 if self.quick else 1024, per_sphere=40 if self.quick else 120)
+        return {"brdf_lut": lut, "ibl_ground_truth": gt, "size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
+                "results": rows, "savings": sav, "gbuffer_precision": prec,
+                "chosen_presets": choose_presets(rows) if do_sweep else {}}
 
 
 def _row(r: Result) -> str:
@@ -361,7 +529,11 @@ def plot(report: dict, path: str) -> Path:
     pts = [(r["frame_ms"], r["flip"]) for r in res]
     front = pareto(pts)
     fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
-    groups = sorted({r["knob"].split(".")[0].split("/")[0] for r in res if r["knob"] != "preset"})
+    groups = sorted({r["knob"].split(".")[0].split("/")[0] for r in res if r["knob"] not in ("preset", "candidate")})
+    cand = [r for r in res if r["knob"] == "candidate"]
+    if cand:
+        ax.scatter([r["frame_ms"] for r in cand], [r["flip"] for r in cand], s=30, marker="D", facecolor="none", edgecolor="gray",
+                   label="preset candidates (bundle x render scale)")
     for g in groups:
         sel = [r for r in res if r["knob"].split(".")[0].split("/")[0] == g]
         ax.scatter([r["frame_ms"] for r in sel], [r["flip"] for r in sel], s=18, alpha=0.7, label=g)
@@ -372,7 +544,11 @@ def plot(report: dict, path: str) -> Path:
         if r["knob"] == "preset":
             ax.scatter([r["frame_ms"]], [r["flip"]], marker="*", s=220, color="crimson", edgecolor="black", zorder=5)
             ax.annotate(r["value"], (r["frame_ms"], r["flip"]), textcoords="offset points", xytext=(6, 6), fontsize=10, weight="bold")
-    ax.set_xlabel("frame time, ms (median, wall clock)")
+    for tier, (t_ms, t_flip) in TARGETS.items():
+        ax.scatter([t_ms], [t_flip], marker="x", s=60, color="crimson", zorder=4)
+        ax.annotate(f"{tier} target", (t_ms, t_flip), textcoords="offset points", xytext=(5, -12), fontsize=8, color="crimson")
+    ax.set_xscale("log")
+    ax.set_xlabel("frame time, ms (median, wall clock; log scale)")
     ax.set_ylabel("mean FLIP against the reference")
     ax.set_title(f"wgpu-cars: run time against error, {report['size'][0]}x{report['size'][1]}")
     ax.grid(alpha=0.3)
@@ -384,6 +560,28 @@ def plot(report: dict, path: str) -> Path:
     return out
 
 
+def print_presets(report: dict) -> None:
+    from .settings import PRESETS
+
+    print("\npresets against the targets (frame ms, mean FLIP):")
+    for r in report["results"]:
+        if r["knob"] != "preset":
+            continue
+        tier = r["value"]
+        goal = TARGETS.get(tier)
+        status = "the original's choices" if goal is None else (
+            f"target <= {goal[0]:g} ms, <= {goal[1]:g}: " + ("met" if r["frame_ms"] <= goal[0] and r["flip"] <= goal[1] else
+                                                           f"not met (score {target_score(r['frame_ms'], r['flip'], tier):.2f})"))
+        print(f"  {tier:<7} {r['frame_ms']:7.1f} ms  FLIP {r['flip']:.4f}  {'on' if r.get('on_front') else 'off'} the front;  {status}")
+    chosen = report.get("chosen_presets") or {}
+    if chosen:
+        print("chosen from this run's front (smallest max(ms / target, FLIP / target)):")
+        for tier, c in chosen.items():
+            same = PRESETS.get(tier) == c["overrides"]
+            print(f"  {tier:<7} {c['name']:<26} {c['frame_ms']:7.1f} ms  FLIP {c['flip']:.4f}  score {c['score']:.2f}"
+                  f"  {'= settings.PRESETS' if same else '!= settings.PRESETS: ' + json.dumps(c['overrides'])}")
+
+
 def cmd_bench(args) -> int:
     from .cli import _load
 
@@ -392,12 +590,20 @@ def cmd_bench(args) -> int:
     frames = args.frames or (3 if args.quick else 7)
     b = Bench(scene, size, frames, args.quick, log=lambda s: print(s, flush=True))
     report = b.run(args.sweep or args.quick)
+    print_presets(report)
     print("\nsavings:")
     for k, v in report["savings"].items():
         print(f"  {k}: {v}")
     print("\nBRDF LUT (32x32) against a 16k-sample numpy reference")
     for row in report["brdf_lut"]:
         print(f"  {row['samples']:5d} samples: max |err| {row['max_err']:.4f} (n.v >= 0.05: {row['max_err_nv_ge_0.05']:.4f}), mean {row['mean_err']:.5f}, {row['ms_32x32']} ms")
+    gt = report["ibl_ground_truth"]
+    print(f"\nIBL spheres against a Monte Carlo ground truth ({gt['points']} pixels, {gt['samples_per_strategy']} samples x 3 strategies;"
+          f" its own noise: median {gt['noise_rel_median']:.4f} relative)")
+    for c in gt["configs"]:
+        worst = max(c["bias_by_sphere"].items(), key=lambda kv: abs(kv[1]))
+        print(f"  {c['name']:<34} per pixel |rel err| median {c['median_abs_rel']:.4f}, p90 {c['p90_abs_rel']:.4f};"
+              f"  worst sphere (median signed) {worst[0]} {worst[1]:+.3f}")
     print("\nG-buffer position error (m): depth reconstruction vs an fp16 position target")
     for p in report["gbuffer_precision"]:
         print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   fp16 {p['fp16_position_max_error_m']:.2e}")

@@ -6,7 +6,7 @@
 override SHADOW_FILTER: u32 = 2u; // 0 hard, 1 3x3 PCF, 2 16-tap rotated Poisson (the original's)
 // More than one directional cascade. A pipeline constant, not the runtime
 // count alone: lavapipe pays for the never-taken blend with the next cascade
-// (a second filtered lookup) unless the code folds away (measured 8.7 ms at 720p).
+// (a second filtered lookup) unless the code folds away (lighting 72 -> 62 ms at 720p).
 override CASCADED: bool = true;
 
 // The original's 16-point Poisson disk (LearnOpenGL / opengl-tutorial.org).

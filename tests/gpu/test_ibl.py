@@ -174,3 +174,19 @@ def test_no_environment_means_no_ibl_bindings(renderer_factory):
     prog_groups = [g.label for g in __import__("wgpu_cars.passes.lighting", fromlist=["x"]).program("pbr", __import__("wgpu_cars.passes.lighting", fromlist=["x"]).Variant()).groups if g]
     assert not any("ibl" in label for label in prog_groups)
     assert r.last_stats["passes"]["skybox"]["reason"] == "missing input env_cube: scene has no environment"
+
+
+def test_split_sum_ibl_is_close_to_the_monte_carlo_ground_truth(gpu):
+    # spheres under the default sky, IBL only, against the reflected-radiance integral of the
+    # same material model (reference/groundtruth.py). The split sum with the Schlick-GGX LUT
+    # is an approximation: dielectrics land within a few percent, metals within about 10%.
+    from wgpu_cars.bench import Bench
+
+    b = Bench(None, (320, 144), 1, True, gpu=gpu)
+    b.cache_dir = False
+    res = b.ibl_ground_truth(size=(320, 144), per_sphere=25, samples=256, only=("default IBL, single scattering",))
+    assert res["points"] == 250
+    c = res["configs"][0]
+    for name, bias in c["bias_by_sphere"].items():
+        assert abs(bias) < (0.06 if name.startswith("dielectric") else 0.12), (name, bias)
+    assert c["median_abs_rel"] < 0.08
