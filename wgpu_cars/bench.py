@@ -12,9 +12,16 @@ For a scene (the built-in one by default):
    (``flip-evaluator``), linear-HDR RMSE, and the 99th percentile of the FLIP
    map. For the SSAO, shadow and IBL knobs also the error of that pass's own
    output against the reference's (AO buffer, sun visibility, ambient-only HDR).
-4. **Savings** measured in the same run: the scene with its costly features off
-   against the full scene; 10,000 cones with 90 % out of view against only the
-   visible 1,000; a static second frame skipping the shadow pass.
+4. **Presets**: with ``--sweep``, every preset candidate (``presets.BUNDLES`` x
+   render scale) is measured too; candidates and presets are timed in three
+   rounds (the fastest median is kept), and per tier the point of the Pareto
+   front closest to the tier's targets is reported (:func:`choose_presets`).
+5. **Savings** measured in the same run, A B A B: the scene with its costly
+   features off against the full scene; 10,000 cones with 90 % out of view
+   against only the visible 1,000; a static second frame skipping the shadow pass.
+6. **Pass accuracy**: the BRDF LUT against numpy, IBL spheres against a Monte
+   Carlo ground truth (``reference/groundtruth.py``), and position precision
+   far from the origin.
 
 Output: a table on stdout, ``--json`` with everything, ``--plot`` a Pareto plot
 (matplotlib, the ``bench`` extra). ``--quick`` is a small run (640x360, few
@@ -33,6 +40,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .presets import BUNDLES, CANDIDATE_SCALES, TARGETS, candidate
 
 # every knob at its most accurate value; with render_scale 2 (supersampling)
 REFERENCE = {
@@ -55,34 +64,15 @@ REFERENCE = {
 }
 
 
-# The issue's goals per tier: (median frame ms, mean FLIP), built-in scene, 1280x720, lavapipe on 2 cores.
-TARGETS = {"low": (35.0, 0.08), "medium": (60.0, 0.05), "high": (100.0, 0.03)}
-
-# Feature bundles for the preset candidates, from cheapest to most accurate. Each
-# names every knob it sets, so a chosen candidate is a complete preset. The values
-# come from the per-knob sweep (each lies on its own knob's front): half-resolution
-# SSAO, never full; hard or PCF shadows, which are closer to the reference than the
-# per-pixel-rotated Poisson disk at the same size; six bloom levels, as the
-# reference (fewer change the halo's shape and save about 1 ms).
-_SSAO_OFF = {"ssao.enabled": False, "ssao.samples": 16, "ssao.resolution": "half", "ssao.blur": "bilateral"}
-BUNDLES = {
-    "lean": {**_SSAO_OFF, "shadows.filter": "hard", "shadows.map_size": 1024, "shadows.cascades": 1,
-             "bloom.mode": "mips", "bloom.levels": 6},
-    "mid": {"ssao.enabled": True, "ssao.samples": 8, "ssao.resolution": "half", "ssao.blur": "box",
-            "shadows.filter": "hard", "shadows.map_size": 2048, "shadows.cascades": 1, "bloom.mode": "mips", "bloom.levels": 6},
-    "full": {"ssao.enabled": True, "ssao.samples": 16, "ssao.resolution": "half", "ssao.blur": "bilateral",
-             "shadows.filter": "pcf", "shadows.map_size": 2048, "shadows.cascades": 1, "bloom.mode": "mips", "bloom.levels": 6},
-    "fine": {"ssao.enabled": True, "ssao.samples": 32, "ssao.resolution": "half", "ssao.blur": "bilateral",
-             "shadows.filter": "pcf", "shadows.map_size": 4096, "shadows.cascades": 1, "bloom.mode": "mips", "bloom.levels": 6},
-}
-CANDIDATE_SCALES = (0.5, 0.625, 0.75, 0.875, 1.0)
+# the per-pass error buffers and the knobs that decide each
+PASS_KNOBS = {"ao": ("ssao.",), "shadow": ("shadows.",), "ambient": ("ibl.", "environment.")}
 
 
 def candidates(quick: bool) -> list[tuple[str, dict]]:
     """(label, overrides) of the preset candidates: every bundle at every render scale."""
     scales = (0.5, 1.0) if quick else CANDIDATE_SCALES
     bundles = ("lean", "full") if quick else tuple(BUNDLES)
-    return [(f"{b}@{rs}", {"render_scale": rs, "aa": "none", **BUNDLES[b]}) for rs in scales for b in bundles]
+    return [(f"{b}@{rs}", candidate(b, rs)) for rs in scales for b in bundles]
 
 
 def target_score(frame_ms: float, flip: float, tier: str) -> float:
@@ -161,6 +151,7 @@ class Result:
     flip_p99: float = math.nan
     hdr_rmse: float = math.nan
     pass_error: dict = field(default_factory=dict)
+    frame_ms_rounds: list = field(default_factory=list)  # presets and candidates: each timing round's median
 
 
 def _ldr01(img: np.ndarray) -> np.ndarray:
@@ -220,7 +211,13 @@ class Bench:
         t0 = time.perf_counter()
         r = self.renderer(REFERENCE)
         ref = {"ldr": _ldr01(r.render(self.scene)), "hdr": r.render_hdr(self.scene)[..., :3]}
-        ref.update(self.pass_buffers({k: v for k, v in REFERENCE.items() if k != "render_scale"}))
+        # per-pass reference buffers: the defaults with only that pass's knobs at their reference
+        # values, so each pass's error is its own (the full reference's anisotropic texture
+        # filtering alone would otherwise put a floor under the ambient term's error)
+        for key, prefixes in PASS_KNOBS.items():
+            bufs = self.pass_buffers({k: v for k, v in REFERENCE.items() if k.startswith(prefixes)})
+            if key in bufs:
+                ref[key] = bufs[key]
         ref["seconds"] = time.perf_counter() - t0
         self.ref = ref
         return ref
@@ -265,7 +262,32 @@ class Bench:
                 res.pass_error[key] = float(np.sqrt(np.mean((a - b) ** 2)))
         return res
 
+    def retime(self, results: list, rounds: int = 3) -> None:
+        """Time these configurations ``rounds - 1`` more times, in order, and keep the fastest median.
+
+        The presets are chosen among these points, so they get more rounds:
+        on a shared machine a burst of outside load lasts seconds, longer than
+        one configuration's frames, and it only ever adds time.
+        """
+        for rnd in range(2, rounds + 1):
+            self.log(f"timing round {rnd} of {rounds} of the presets and candidates (the fastest median is kept)")
+            for res in results:
+                r = self.renderer(res.overrides)
+                frame_ms, gpu_ms, per = time_frames(r, self.scene, self.frames)
+                res.frame_ms_rounds = (res.frame_ms_rounds or [res.frame_ms]) + [round(frame_ms, 2)]
+                if frame_ms < res.frame_ms:
+                    res.frame_ms, res.gpu_ms, res.pass_ms = round(frame_ms, 2), round(gpu_ms, 2), per
+                self.log(_row(res))
+
     # -- what skipping saves -------------------------------------------------------------
+    def paired(self, a, b) -> tuple[float, float]:
+        """Median frame ms of two (renderer, scene) pairs, timed A B A B; the faster round of each."""
+        ta, tb = [], []
+        for _ in range(2):
+            ta.append(time_frames(*a, self.frames)[0])
+            tb.append(time_frames(*b, self.frames)[0])
+        return min(ta), min(tb)
+
     def savings(self) -> dict:
         from .scene.builtin import cone_model
         from .scene.camera import Camera
@@ -274,8 +296,7 @@ class Bench:
         out = {}
         full = self.renderer({})
         lean = self.renderer({"shadows.enabled": False, "ssao.enabled": False, "bloom.mode": "off", "ibl.enabled": False})
-        f_ms = time_frames(full, self.scene, self.frames)[0]
-        l_ms = time_frames(lean, self.scene, self.frames)[0]
+        f_ms, l_ms = self.paired((full, self.scene), (lean, self.scene))
         out["features_off_over_full"] = {"full_ms": round(f_ms, 2), "lean_ms": round(l_ms, 2), "ratio": round(l_ms / f_ms, 3), "target": 0.40}
         # 10,000 cones, 90% of them outside the view, against only the 1,000 visible ones
         cone = cone_model()
@@ -291,8 +312,7 @@ class Bench:
 
         big, small = cones(inside + outside), cones(inside)
         rb, rsm = self.renderer({}), self.renderer({})
-        b_ms = time_frames(rb, big, self.frames)[0]
-        s_ms = time_frames(rsm, small, self.frames)[0]
+        b_ms, s_ms = self.paired((rb, big), (rsm, small))
         visible = rb.last_stats["culling"]["instances_drawn"]
         out["cones_10000_vs_visible_1000"] = {"all_ms": round(b_ms, 2), "visible_only_ms": round(s_ms, 2), "ratio": round(b_ms / s_ms, 3),
                                               "drawn": visible, "culled": rb.last_stats["culling"]["instances_culled"], "target": 1.3}
@@ -488,6 +508,7 @@ class Bench:
             for label, ov in candidates(self.quick):
                 results.append(self.measure(f"candidate {label}", "candidate", label, ov))
                 self.log(_row(results[-1]))
+            self.retime([r for r in results if r.knob in ("preset", "candidate")])
         rows = [asdict(r) for r in results]
         front = set(pareto([(r["frame_ms"], r["flip"]) for r in rows]))
         for i, r in enumerate(rows):
@@ -544,7 +565,7 @@ def plot(report: dict, path: str) -> Path:
         if r["knob"] == "preset":
             ax.scatter([r["frame_ms"]], [r["flip"]], marker="*", s=220, color="crimson", edgecolor="black", zorder=5)
             ax.annotate(r["value"], (r["frame_ms"], r["flip"]), textcoords="offset points", xytext=(6, 6), fontsize=10, weight="bold")
-    for tier, (t_ms, t_flip) in TARGETS.items():
+    for tier, (t_ms, t_flip) in (TARGETS.items() if tuple(report["size"]) == (1280, 720) else ()):  # the targets are for 720p
         ax.scatter([t_ms], [t_flip], marker="x", s=60, color="crimson", zorder=4)
         ax.annotate(f"{tier} target", (t_ms, t_flip), textcoords="offset points", xytext=(5, -12), fontsize=8, color="crimson")
     ax.set_xscale("log")
@@ -577,9 +598,11 @@ def print_presets(report: dict) -> None:
     if chosen:
         print("chosen from this run's front (smallest max(ms / target, FLIP / target)):")
         for tier, c in chosen.items():
-            same = PRESETS.get(tier) == c["overrides"]
+            ov = c["overrides"]
+            ov = PRESETS.get(ov["preset"], ov) if set(ov) == {"preset"} else ov
+            same = PRESETS.get(tier) == ov
             print(f"  {tier:<7} {c['name']:<26} {c['frame_ms']:7.1f} ms  FLIP {c['flip']:.4f}  score {c['score']:.2f}"
-                  f"  {'= settings.PRESETS' if same else '!= settings.PRESETS: ' + json.dumps(c['overrides'])}")
+                  f"  {'= settings.PRESETS' if same else '!= settings.PRESETS: ' + json.dumps(ov)}")
 
 
 def cmd_bench(args) -> int:

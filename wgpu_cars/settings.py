@@ -13,6 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 
+from .presets import PRESETS  # chosen by wgpu-cars bench --sweep (presets.py)
+
 
 class SettingsError(ValueError):
     pass
@@ -129,28 +131,6 @@ GROUPS = {
 }
 
 
-# Quality presets: values chosen from the measured Pareto front of `wgpu-cars bench --sweep`
-# (README, "Run time against error"). `ultra` is the original renderer's choices.
-PRESETS = {
-    "low": {
-        "render_scale": 0.5, "aa": "none", "ssao.enabled": False, "shadows.filter": "hard", "shadows.map_size": 1024,
-        "bloom.mode": "mips", "bloom.levels": 4, "ibl.prefilter_samples": 64,
-    },
-    "medium": {
-        "render_scale": 0.75, "aa": "none", "ssao.enabled": True, "ssao.samples": 8, "ssao.resolution": "half", "ssao.blur": "bilateral",
-        "shadows.filter": "hard", "shadows.map_size": 2048, "bloom.mode": "mips", "bloom.levels": 5,
-    },
-    "high": {
-        "render_scale": 1.0, "aa": "none", "ssao.enabled": True, "ssao.samples": 16, "ssao.resolution": "half", "ssao.blur": "bilateral",
-        "shadows.filter": "pcf", "shadows.map_size": 2048, "bloom.mode": "mips", "bloom.levels": 6,
-    },
-    "ultra": {
-        # the original: 64-sample full-resolution SSAO with the 4x4 box blur, 16-tap rotated Poisson
-        # shadows, 10 full-resolution Gaussian bloom passes
-        "render_scale": 1.0, "aa": "none", "ssao.enabled": True, "ssao.samples": 64, "ssao.resolution": "full", "ssao.blur": "box",
-        "shadows.filter": "poisson", "shadows.map_size": 2048, "bloom.mode": "gaussian", "bloom.iterations": 10, "bloom.resolution": "full",
-    },
-}
 
 
 @dataclass(frozen=True)
