@@ -368,7 +368,7 @@ class Bench:
                         "fp16_position_max_error_m": float(fp16.max()) if np.all(np.isfinite(fp16)) else math.inf})
         return out
 
-    # -- IBL against a path-traced ground truth -------------------------------------------------
+    # -- IBL against a Monte Carlo ground truth -------------------------------------------------
     def ibl_ground_truth(self, size=(640, 288), per_sphere: int = 120, samples: int = 1024, seed: int = 5, only=None) -> dict:
         """Spheres under the default sky, IBL only, against the Monte Carlo reflected-radiance integral.
 
@@ -431,7 +431,9 @@ class Bench:
             nv = -np.sum(n * dirs, axis=-1)
             cand = np.argwhere((which == k) & (nv > 0.25))
             pick = cand[rng.choice(len(cand), min(per_sphere, len(cand)), replace=False)]
-            sel_y += list(pick[:, 0]); sel_x += list(pick[:, 1]); sel_k += [k] * len(pick)
+            sel_y += list(pick[:, 0])
+            sel_x += list(pick[:, 1])
+            sel_k += [k] * len(pick)
         sel_y, sel_x, sel_k = np.array(sel_y), np.array(sel_x), np.array(sel_k)
         centres = np.array([s[1] for s in spheres])[sel_k]
         n = (pts[sel_y, sel_x] - centres) / radius

@@ -118,7 +118,7 @@ def _as_overrides(settings) -> dict:
         return dict(settings)
     if isinstance(settings, (list, tuple)):
         RenderSettings.from_strings(settings)  # validate now, with the clear message
-        return dict(item.split("=", 1) for item in settings)
+        return {k.strip(): v.strip() for k, v in (item.split("=", 1) for item in settings)}
     raise SettingsError(f"settings must be a RenderSettings, a dict or a list of 'key=value', got {type(settings).__name__}")
 
 

@@ -48,7 +48,7 @@ fn surface_brdf(b: BrdfSurface, l: vec3f) -> vec3f {
 // and local lights have separate functions: lavapipe runs both sides of a
 // branch whenever it cannot prove a lane skips it, so one function with a
 // kind switch made the sun pay for the point and spot code as well
-// (measured: 39 -> 31 ms for the sun alone at 720p). Members are read one
+// (measured: 39 -> 29 ms for the sun alone at 720p). Members are read one
 // at a time, and only when needed: copying the whole Light struct costs four
 // times as much as one vec4 member. Shadow lookups are done by the caller at
 // the top level of fs_main (see frame/lights.py for why).
