@@ -41,24 +41,8 @@ U = wgpu.TextureUsage
 FORMATS = {name: desc.format for name, desc in GB_TARGETS.items()}
 FORMATS.update({"hdr": HDR.format, "ldr": LDR.format, "ldr_post": LDR.format, "ldr_aa": LDR.format, "debug_out": LDR.format})
 
-# Test-only shader (no pass of the renderer uses it): copies an r32float image into a depth target.
-_DEPTH_WRITE_WGSL = """
-@group(0) @binding(0) var t_src: texture_2d<f32>;
-
-@vertex
-fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4f {
-    let p = vec2f(f32((i << 1u) & 2u), f32(i & 2u));
-    return vec4f(p.x * 2.0 - 1.0, 1.0 - p.y * 2.0, 0.5, 1.0);
-}
-
-@fragment
-fn fs_main(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {
-    return textureLoad(t_src, vec2i(pos.xy), 0).r;
-}
-"""
-
-# Test-only shader: what a shader's textureLoad returns for each texel (sRGB decode included), as rgba32float.
-_LOAD_AS_FLOAT_WGSL = """
+# The test-only shaders below draw one full-screen triangle over a texture the size of the target.
+_FULLSCREEN_VS = """
 @group(0) @binding(0) var t_src: texture_2d<f32>;
 
 @vertex
@@ -66,7 +50,18 @@ fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4f {
     let p = vec2f(f32((i << 1u) & 2u), f32(i & 2u));
     return vec4f(p.x * 2.0 - 1.0, 1.0 - p.y * 2.0, 0.0, 1.0);
 }
+"""
 
+# Test-only shader (no pass of the renderer uses it): copies an r32float image into a depth target.
+_DEPTH_WRITE_WGSL = _FULLSCREEN_VS + """
+@fragment
+fn fs_main(@builtin(position) pos: vec4f) -> @builtin(frag_depth) f32 {
+    return textureLoad(t_src, vec2i(pos.xy), 0).r;
+}
+"""
+
+# Test-only shader: what a shader's textureLoad returns for each texel (sRGB decode included), as rgba32float.
+_LOAD_AS_FLOAT_WGSL = _FULLSCREEN_VS + """
 @fragment
 fn fs_main(@builtin(position) pos: vec4f) -> @location(0) vec4f {
     return textureLoad(t_src, vec2i(pos.xy), 0);

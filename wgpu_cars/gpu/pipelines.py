@@ -174,6 +174,16 @@ class ComputeProgram(Program):
 
         return cache.pipeline(("compute", self), build)
 
+    def run(self, device, bind_group, workgroups: tuple, label: str = "") -> None:
+        """Record and submit one dispatch of this program on its own encoder (load-time work: IBL maps, the environment cube)."""
+        enc = device.create_command_encoder(label=label or self.shader)
+        cp = enc.begin_compute_pass()
+        cp.set_pipeline(self.pipeline(device))
+        cp.set_bind_group(0, bind_group)
+        cp.dispatch_workgroups(*workgroups)
+        cp.end()
+        device.queue.submit([enc.finish()])
+
 
 def freeze(obj):
     """Make nested dict/list structures hashable for program keys."""

@@ -21,13 +21,13 @@ halo has the same size in output pixels at any render scale.
 
 from __future__ import annotations
 
+import math
+
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu.pipelines import ADDITIVE, RenderProgram
 from ..gpu.uniforms import Struct
-from .base import Pass, color_attachment, draw_fullscreen
-
-import math
+from .base import Pass, draw_fullscreen
 
 FORMAT = "rgba16float"
 BLOOM = Struct("BloomParams", [("params", "vec4f")])  # threshold, knee, tent radius, 0
@@ -121,12 +121,4 @@ class MipBloomPass(Pass):
             src = dst
         # upsample: add the tent-filtered smaller level into each level, smallest first, up to level 1
         for i in range(self.levels - 1, 0, -1):
-            self._add_up(ctx, mips[i], mips[i - 1], ubuf, smp)
-
-    def _add_up(self, ctx, src, dst, ubuf, smp):
-        bg = ctx.frame.bind_groups.get(MIPS_GROUP, {"u_bloom": ubuf, "t_src": src, "smp_linear": smp})
-        rp = ctx.begin_render_pass(color_attachments=[color_attachment(dst.create_view(), load=True)])
-        rp.set_pipeline(up_program().pipeline(ctx.device))
-        rp.set_bind_group(1, bg)
-        rp.draw(3)
-        rp.end()
+            draw_fullscreen(ctx, up_program(), {"u_bloom": ubuf, "t_src": mips[i], "smp_linear": smp}, mips[i - 1].create_view(), load=True)

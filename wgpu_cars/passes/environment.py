@@ -57,13 +57,7 @@ def build_cube(device, env, requested_size: int = 512, limit: int = 16384):
         smp = device.create_sampler(address_mode_u="repeat", address_mode_v="clamp-to-edge", mag_filter="linear", min_filter="linear")
         bg = EQUIRECT_GROUP.create(device, {"t_equirect": src.create_view(), "smp_equirect": smp,
                                             "st_cube": cube.create_view(dimension="2d-array", base_mip_level=0, mip_level_count=1)})
-        enc = device.create_command_encoder(label="equirect_to_cube")
-        cp = enc.begin_compute_pass()
-        cp.set_pipeline(EQUIRECT_PROGRAM.pipeline(device))
-        cp.set_bind_group(0, bg)
-        n = (size + 7) // 8
-        cp.dispatch_workgroups(n, n, 6)
-        cp.end()
-        device.queue.submit([enc.finish()])
+        n = (size + 7) // 8  # 8x8 workgroups, one layer per face
+        EQUIRECT_PROGRAM.run(device, bg, (n, n, 6), "equirect_to_cube")
     T.generate_mips(device, cube, layer_count=6)
     return cube

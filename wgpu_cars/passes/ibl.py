@@ -155,14 +155,8 @@ class IBLCache:
             ubuf = dev.create_buffer_with_data(data=IBL.pack(params=(env_size, env_cube.mip_level_count - 1, face, roughness)), usage=wgpu.BufferUsage.UNIFORM)
             bg = CUBE_GROUP.create(dev, {"u_ibl": ubuf, "t_env": env_view, "smp_linear": smp,
                                          "st_out": out.create_view(dimension="2d-array", base_mip_level=mip, mip_level_count=1, base_array_layer=face, array_layer_count=1)})
-            enc = dev.create_command_encoder(label=label)
-            cp = enc.begin_compute_pass()
-            cp.set_pipeline(prog.pipeline(dev))
-            cp.set_bind_group(0, bg)
-            n = (size + 7) // 8
-            cp.dispatch_workgroups(n, n, 1)
-            cp.end()
-            dev.queue.submit([enc.finish()])
+            n = (size + 7) // 8  # 8x8 workgroups
+            prog.run(dev, bg, (n, n, 1), label)
             if self.progress is not None:
                 _sync(dev)
                 self._done += size * size * samples
@@ -187,14 +181,8 @@ class IBLCache:
         # computed in rg32float (storage), stored rg16float for filtering everywhere
         tmp = T.create(dev, (size, size), "rg32float", wgpu.TextureUsage.STORAGE_BINDING | wgpu.TextureUsage.COPY_SRC, label="brdf_lut_f32")
         bg = LUT_GROUP.create(dev, {"st_lut": tmp.create_view()})
-        enc = dev.create_command_encoder(label="brdf_lut")
-        cp = enc.begin_compute_pass()
-        cp.set_pipeline(lut_program(samples).pipeline(dev))
-        cp.set_bind_group(0, bg)
-        n = (size + 7) // 8
-        cp.dispatch_workgroups(n, n, 1)
-        cp.end()
-        dev.queue.submit([enc.finish()])
+        n = (size + 7) // 8  # 8x8 workgroups
+        lut_program(samples).run(dev, bg, (n, n, 1), "brdf_lut")
         data = T.read(dev, tmp)
         tmp.destroy()
         self.lut_runs += 1
