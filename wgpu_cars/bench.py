@@ -89,12 +89,12 @@ def choose_presets(results: list[dict]) -> dict:
     """
     pts = [(r["frame_ms"], r["flip"]) for r in results]
     front = set(pareto(pts))
+    complete = [i for i, r in enumerate(results) if r["knob"] in ("candidate", "preset")]
+    eligible = [i for i in complete if i in front] or complete
     out = {}
+    if not eligible:
+        return out
     for tier in TARGETS:
-        eligible = [i for i in front if results[i]["knob"] in ("candidate", "preset")] or \
-                   [i for i, r in enumerate(results) if r["knob"] in ("candidate", "preset")]
-        if not eligible:
-            continue
         best = min(eligible, key=lambda i: target_score(*pts[i], tier))
         r = results[best]
         out[tier] = {"name": r["name"], "overrides": r["overrides"], "frame_ms": r["frame_ms"], "flip": r["flip"],
@@ -215,25 +215,23 @@ class Bench:
         # values, so each pass's error is its own (the full reference's anisotropic texture
         # filtering alone would otherwise put a floor under the ambient term's error)
         for key, prefixes in PASS_KNOBS.items():
-            bufs = self.pass_buffers({k: v for k, v in REFERENCE.items() if k.startswith(prefixes)})
-            if key in bufs:
-                ref[key] = bufs[key]
+            ref.update(self.pass_buffers({k: v for k, v in REFERENCE.items() if k.startswith(prefixes)}, keys=(key,)))
         ref["seconds"] = time.perf_counter() - t0
         self.ref = ref
         return ref
 
-    def pass_buffers(self, overrides: dict) -> dict:
-        """AO, sun visibility and ambient-only HDR at render scale 1, for per-pass errors."""
+    def pass_buffers(self, overrides: dict, keys=tuple(PASS_KNOBS)) -> dict:
+        """The per-pass error buffers named in ``keys`` (AO, sun visibility, ambient-only HDR) at render scale 1."""
         r = self.renderer(dict(overrides, render_scale=1.0))
         r.keep_resources = True
         out = {}
         s = r.settings_for(self.scene)
-        if s.ssao.enabled:
+        if "ao" in keys and s.ssao.enabled:
             r.render(self.scene, debug_view="ssao")
             out["ao"] = r.read_resource("ssao")[..., 0]
-        if s.shadows.enabled and self.scene.shadow_lights:
+        if "shadow" in keys and s.shadows.enabled and self.scene.shadow_lights:
             out["shadow"] = r.render(self.scene, debug_view="shadow_factor")[..., 0].astype(np.float32) / 255.0
-        if s.ibl.enabled and self.scene.environment is not None:
+        if "ambient" in keys and s.ibl.enabled and self.scene.environment is not None:
             lights = self.scene.lights
             self.scene.lights = []
             try:
@@ -253,8 +251,8 @@ class Bench:
         hdr = r.render_hdr(self.scene)[..., :3]
         res.hdr_rmse = float(np.sqrt(np.mean((hdr - self.ref["hdr"]) ** 2)))
         if per_pass:
-            bufs = self.pass_buffers(overrides)
             key = {"ssao": "ao", "shadows": "shadow"}.get(per_pass, "ambient")
+            bufs = self.pass_buffers(overrides, keys=(key,))
             if key in bufs and key in self.ref:
                 a, b = bufs[key], self.ref[key]
                 if a.shape[:2] != b.shape[:2]:
@@ -451,7 +449,6 @@ class Bench:
                    ("default IBL, multiple scattering", base)]
         configs = [c for c in configs if only is None or c[0] in only]
         luma = GT.LUMA
-        mean_gt = float(np.mean(gt @ luma))
         g = gt @ luma
         # per-pixel figures are medians: the sun's reflection covers a few pixels whose radiance
         # (and Monte Carlo noise) is hundreds of times the rest, and would be all a mean reports
@@ -460,12 +457,12 @@ class Bench:
         for label, ov in configs:
             r = self.Renderer(size=size, settings=ov, gpu=self.gpu, cache_dir=self.cache_dir)
             hdr = r.render_hdr(sc)[..., :3].astype(np.float64)[sel_y, sel_x]
-            d = hdr - gt
-            signed = (d @ luma) / np.maximum(g, 1e-12)
+            d = hdr @ luma - g
+            signed = d / np.maximum(g, 1e-12)
             rel = np.abs(signed)
             # per sphere: the median signed relative error of its pixels
             per = {name: round(float(np.median(signed[sel_k == k])), 4) for k, (name, *_rest) in enumerate(spheres)}
-            out["configs"].append({"name": label, "overrides": ov, "rel_rmse": float(np.sqrt(np.mean((d @ luma) ** 2)) / mean_gt),
+            out["configs"].append({"name": label, "overrides": ov, "rel_rmse": float(np.sqrt(np.mean(d ** 2)) / np.mean(g)),
                                    "median_abs_rel": float(np.median(rel)), "p90_abs_rel": float(np.percentile(rel, 90)),
                                    "bias_by_sphere": per})
         return out
