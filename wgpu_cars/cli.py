@@ -154,17 +154,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from .gpu.device import NoAdapterError
-    from .gpu.shaders import ShaderError
-    from .scene.images import AssetError
-    from .settings import SettingsError
+    from .errors import WgpuCarsError
 
     warnings.showwarning = _warning_printer
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (AssetError, SettingsError, NoAdapterError, ShaderError, FileNotFoundError) as exc:
+    except (WgpuCarsError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

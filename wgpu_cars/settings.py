@@ -13,11 +13,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 
+from .errors import SettingsError  # noqa: F401  (part of this module's API)
 from .presets import PRESETS  # chosen by wgpu-cars bench --sweep (presets.py)
-
-
-class SettingsError(ValueError):
-    pass
 
 
 def opt(default, doc, choices=None, lo=None, hi=None):

@@ -34,6 +34,8 @@ _quiet_runtime_dir()
 
 import wgpu  # noqa: E402  (must come after the environment fix above)
 
+from ..errors import NoAdapterError  # noqa: E402,F401  (part of this module's API)
+
 # Features we use when the adapter has them. Each one has a fallback path.
 WANTED_FEATURES = (
     "timestamp-query",  # per-pass GPU timing; CPU fallback otherwise
@@ -51,9 +53,6 @@ INSTALL_HINT = (
     "Then run `wgpu-cars info` to check."
 )
 
-
-class NoAdapterError(RuntimeError):
-    """Raised when wgpu finds no usable adapter; the message says what to install."""
 
 
 @dataclass

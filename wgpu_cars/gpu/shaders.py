@@ -23,6 +23,8 @@ from pathlib import Path
 
 import wgpu
 
+from ..errors import ShaderError  # noqa: F401  (part of this module's API)
+
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 _IF = re.compile(r"^\s*#(if|elif)\s+(!?)\s*([A-Za-z_][A-Za-z0-9_]*)\s*$")
 _ELSE = re.compile(r"^\s*#else\s*$")
@@ -49,9 +51,6 @@ def shader_root() -> Path:
         return repo
     raise FileNotFoundError(f"shader folder not found: looked for {installed} and {repo}")
 
-
-class ShaderError(RuntimeError):
-    """A shader failed to load or compile; the message names file and line."""
 
 
 @dataclass

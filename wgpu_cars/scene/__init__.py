@@ -2,7 +2,7 @@
 
 from .camera import Camera, Frustum
 from .environment import Environment, procedural_sky
-from .images import AssetError, AssetWarning
+from ..errors import AssetError, AssetWarning
 from .lights import Light
 from .material import Material, TextureRef
 from .mesh import MeshData

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import AssetError, load_hdr_image
+from ..errors import AssetError
+from .images import load_hdr_image
 
 FACE_NAMES = ("right", "left", "top", "bottom", "front", "back")
 SUN_RADIUS_DEG = 0.53  # the procedural sun disc's angular radius

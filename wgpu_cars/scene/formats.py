@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import AssetError, warn
+from ..errors import AssetError, warn
 from .material import Material, TextureRef
 from .mesh import MeshData
 from .model import Model, SubMesh

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import AssetError
+from ..errors import AssetError
 
 _RES = re.compile(rb"^([+-])([XY])\s+(\d+)\s+([+-])([XY])\s+(\d+)\s*$")
 

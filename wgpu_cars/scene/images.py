@@ -8,25 +8,15 @@ returns garbage; ``.exr`` is therefore refused with a clear message.
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import AssetError, AssetWarning, warn  # noqa: F401  (re-exported for older imports)
+
 LDR_SUFFIXES = {".png", ".jpg", ".jpeg", ".tga", ".bmp", ".gif", ".tif", ".tiff", ".webp"}
 HDR_SUFFIXES = {".hdr", ".pic"}
 
-
-class AssetError(ValueError):
-    """A model, texture, environment or scene file that cannot be used. The message names it."""
-
-
-class AssetWarning(UserWarning):
-    """Something in an asset was wrong but has a safe fallback (a missing texture, say)."""
-
-
-def warn(message: str) -> None:
-    warnings.warn(message, AssetWarning, stacklevel=3)
 
 
 def load_ldr(path) -> np.ndarray:

@@ -57,7 +57,8 @@ from pathlib import Path, PureWindowsPath
 
 import numpy as np
 
-from .images import AssetError, load_ldr, warn
+from ..errors import AssetError, warn
+from .images import load_ldr
 from .material import Material, TextureRef, height_to_normal, is_grayscale
 
 # option -> most numeric arguments; "-o/-s/-t" take 1 to 3 numbers

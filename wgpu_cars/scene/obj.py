@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import AssetError, warn
+from ..errors import AssetError, warn
 from .material import Material
 from .mesh import MeshData
 from .model import Model, SubMesh

@@ -104,7 +104,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .images import AssetError
+from ..errors import AssetError
 
 try:  # Python 3.11+
     import tomllib
