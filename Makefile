@@ -1,44 +1,57 @@
 # wgpu-cars: `make demo` renders the built-in scene, `make test` runs the tests.
-# Both create .venv and install the package (editable, with the dev and window extras) first.
+# Both create .venv and install the package (editable, with the dev and window extras) first, then check what
+# they need from the system (tools/ensure-system.sh): a usable adapter, and for the tests Xvfb. On Debian as
+# root they offer to install what is missing (lavapipe, Xvfb) and ask first; without a terminal they answer yes.
 
 PYTHON ?= python3
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test validate bench setup vulkan clean help
+.PHONY: demo test validate bench lint setup vulkan xvfb clean help
 
 help:
 	@echo "make demo      set up .venv and render the built-in scene to out/demo.png"
 	@echo "make test      set up .venv and run the test suite"
 	@echo "make validate  compile every shader and variant (WGSL and the GLSL ES reference set)"
 	@echo "make bench     run the quick benchmark (wgpu-cars bench --quick)"
+	@echo "make lint      ruff check"
 
 $(STAMP): pyproject.toml
-	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip "setuptools>=68" wheel
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV) || { echo "'$(PYTHON) -m venv' failed; on Debian/Ubuntu: apt-get install python3-venv"; exit 1; }
+	$(PY) -m pip install --quiet --upgrade pip "setuptools>=77" wheel
 	$(PY) -m pip install --quiet -e '.[dev,window]'
 	@touch $(STAMP)
 
 setup: $(STAMP)
 
-# Offers lavapipe (software Vulkan) on Debian when no adapter is found; see tools/ensure-vulkan.sh.
+# what the machine needs, offered as `make demo` / `make test` offer it
 vulkan: $(STAMP)
-	@sh tools/ensure-vulkan.sh $(PY)
+	@sh tools/ensure-system.sh $(PY) vulkan
 
-demo: vulkan
+xvfb: $(STAMP)
+	@sh tools/ensure-system.sh $(PY) xvfb
+
+demo: $(STAMP)
+	@sh tools/ensure-system.sh $(PY) vulkan
 	$(PY) -m wgpu_cars render -o out/demo.png --stats out/demo-stats.json
 
-# Tests that need a GPU skip cleanly without an adapter; the check only offers the install.
+# Without an adapter or Xvfb the tests that need them are skipped, and the summary says which groups were
+# skipped and the command that enables each; with CI=true such a skip is a failure.
 test: $(STAMP)
-	@sh tools/ensure-vulkan.sh $(PY) || echo "continuing without a GPU adapter: GPU tests will be skipped"
+	@sh tools/ensure-system.sh $(PY) vulkan xvfb || echo "continuing: the tests that need what is missing will be skipped"
 	$(PY) -m pytest -q
 
-validate: vulkan
+validate: $(STAMP)
+	@sh tools/ensure-system.sh $(PY) vulkan
 	$(PY) -m wgpu_cars validate
 
-bench: vulkan
+bench: $(STAMP)
+	@sh tools/ensure-system.sh $(PY) vulkan
 	$(PY) -m wgpu_cars bench --quick
+
+lint: $(STAMP)
+	$(PY) -m ruff check wgpu_cars tests tools
 
 clean:
 	rm -rf out build dist *.egg-info .pytest_cache tests/_failures

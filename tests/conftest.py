@@ -8,6 +8,7 @@ a diff image to tests/_failures/. Regenerate references with
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -21,14 +22,49 @@ def pytest_addoption(parser):
     parser.addoption("--regen-refs", action="store_true", help="rewrite reference images instead of comparing")
 
 
+def pytest_collection_modifyitems(items):
+    """Tests that use a GPU fixture carry the ``gpu`` marker (``pytest -m "not gpu"`` runs the rest)."""
+    for item in items:
+        if "gpu" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.gpu)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Which groups were skipped, how many tests each, and the one command that enables each."""
+    from fixtures.groups import GROUPS
+
+    counts: dict = {}
+    other: dict = {}
+    for rep in terminalreporter.stats.get("skipped", []):
+        reason = rep.longrepr[2] if isinstance(rep.longrepr, tuple) else str(rep.longrepr)
+        m = re.search(r"\[([a-z-]+)\] (.*)", reason)
+        if m and m.group(1) in GROUPS:
+            n, why = counts.get(m.group(1), (0, m.group(2)))
+            counts[m.group(1)] = (n + 1, why)
+        else:
+            other[reason] = other.get(reason, 0) + 1
+    if not counts and not other:
+        return
+    tr = terminalreporter
+    tr.section("skipped tests, by group")
+    for group, (n, why) in sorted(counts.items()):
+        need, command = GROUPS[group]
+        tr.write_line(f"{group}: {n} test{'s' if n != 1 else ''} skipped, they need {need}")
+        tr.write_line(f"    why:    {why}")
+        tr.write_line(f"    enable: {command}")
+    for reason, n in sorted(other.items()):
+        tr.write_line(f"other: {n} skipped: {reason}")
+
+
 @pytest.fixture(scope="session")
 def gpu():
+    from fixtures.groups import skip
     from wgpu_cars.gpu.device import NoAdapterError, get_gpu
 
     try:
         return get_gpu()
     except NoAdapterError as exc:
-        pytest.skip(f"no wgpu adapter: {str(exc).splitlines()[0]}")
+        skip("gpu", str(exc))
 
 
 @pytest.fixture

@@ -93,16 +93,22 @@ def cmd_render(args) -> int:
 
 
 def cmd_info(args) -> int:
-    from .gpu.device import report
+    """Every adapter wgpu finds, its backend and whether wgpu-cars can use it; exit 1 when none is usable."""
+    from .gpu.device import describe_adapter, report
 
     info = report()
     if args.json:
         print(json.dumps(info, indent=2))
-        return 0
+        return 0 if info["usable"] else 1
+    print(f"wgpu-py:  {info['wgpu_py']}   python {info['python']}" + (f"   WGPU_BACKEND_TYPE={info['forced_backend']}" if info["forced_backend"] else ""))
+    for a in info["adapters"]:
+        print(f"found:    {describe_adapter(a)}  {'usable' if a['usable'] else 'not usable: ' + a['why_not']}")
+    if not info["usable"]:
+        print(f"error: {info['error']}", file=sys.stderr)
+        return 1
     a = info["adapter"]
-    print(f"adapter:  {a.get('device')} ({a.get('adapter_type')}, {a.get('backend_type')}){'  [software]' if info['software'] else ''}")
+    print(f"adapter:  {describe_adapter(a)}{'  [software]' if info['software'] else ''}")
     print(f"driver:   {a.get('description')}")
-    print(f"wgpu-py:  {info['wgpu_py']}   python {info['python']}")
     print("features enabled: " + ", ".join(info["features_enabled"]))
     print("limits:")
     for k in ("max-texture-dimension-2d", "max-texture-array-layers", "max-color-attachments", "max-bind-groups",
@@ -142,10 +148,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     i = sub.add_parser("info", help="adapter, features and limits")
     i.add_argument("--json", action="store_true")
-    i.set_defaults(func=cmd_info)
+    i.set_defaults(func=cmd_info, needs_gpu=False)
 
     s = sub.add_parser("settings", help="list every setting with its default and valid values")
-    s.set_defaults(func=cmd_settings)
+    s.set_defaults(func=cmd_settings, needs_gpu=False)
 
     for name in COMMAND_MODULES:
         if importlib.util.find_spec(name) is not None:
@@ -160,6 +166,10 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if getattr(args, "needs_gpu", True):
+            from .gpu.device import get_gpu
+
+            get_gpu()  # no usable adapter: one line naming what was found and the fix, before any other work
         return args.func(args)
     except (WgpuCarsError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)

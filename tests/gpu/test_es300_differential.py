@@ -39,6 +39,7 @@ from wgpu_cars.scene import Camera, Scene
 from wgpu_cars.scene.lights import Light
 from wgpu_cars.settings import RenderSettings
 from wgpu_cars.testing import PassHarness
+from fixtures.groups import skip
 
 N = 32
 TOL = 1e-3
@@ -49,7 +50,7 @@ U = wgpu.TextureUsage
 def tools():
     missing = {k: v for k, v in es300.tools().items() if k.endswith(".missing")}
     if missing:
-        pytest.skip("GLSL ES toolchain missing: " + "; ".join(missing.values()))
+        skip("glsl-es", "GLSL ES toolchain missing: " + "; ".join(missing.values()))
 
 
 def es(name: str, *targets: str) -> es300.EsProgram:

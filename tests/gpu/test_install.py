@@ -1,11 +1,14 @@
-"""The package installed non-editable (a wheel-style install) finds its shaders and renders."""
+"""The package installed non-editable (a wheel-style install) finds its shaders and renders, and the build
+prints no warning caused by our pyproject.toml (licence format, shader folders left out of the packages)."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from fixtures.groups import skip
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -14,15 +17,20 @@ def test_non_editable_install_renders(tmp_path, gpu):
     try:
         import setuptools
     except ImportError:
-        pytest.skip("setuptools is not installed")
-    if int(setuptools.__version__.split(".")[0]) < 64:
-        pytest.skip(f"setuptools {setuptools.__version__} is too old to build from pyproject.toml (make test installs >= 68)")
+        skip("build", "setuptools is not installed")
+    if int(setuptools.__version__.split(".")[0]) < 77:
+        skip("build", f"setuptools {setuptools.__version__} is too old to build from pyproject.toml")
     target = tmp_path / "site"
-    build = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "--target", str(target), str(ROOT)],
+    build = subprocess.run([sys.executable, "-m", "pip", "install", "-v", "--no-deps", "--no-build-isolation", "--target", str(target), str(ROOT)],
                            capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stderr[-3000:]
+    # setuptools' warnings about a project's configuration (not pip's notes about this machine)
+    ours = [ln.strip() for ln in (build.stdout + build.stderr).splitlines()
+            if re.search(r"BuildBackendWarning|SetuptoolsDeprecationWarning|would be ignored|is absent from the .packages.", ln)]
+    assert not ours, "\n".join(ours)
     shaders = target / "wgpu_cars" / "_shaders"
     assert (shaders / "passes" / "lighting.wgsl").is_file() and (shaders / "common" / "brdf.wgsl").is_file()
+    assert (shaders / "es300" / "deferred_lit.frag").is_file()  # the GLSL ES reference set ships too
     code = (
         "import wgpu_cars, sys\n"
         "from wgpu_cars.gpu.shaders import shader_root\n"

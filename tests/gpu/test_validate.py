@@ -24,6 +24,7 @@ from wgpu_cars import es300, validate
 from wgpu_cars.gpu import bindings as B
 from wgpu_cars.gpu import shaders
 from wgpu_cars.gpu.pipelines import PipelineCache, RenderProgram
+from fixtures.groups import skip
 
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures" / "shaders"
 WGSL_ROOT = FIXTURES / "wgsl"
@@ -52,7 +53,7 @@ def _module_id(p) -> str:
 def tools():
     missing = {k: v for k, v in es300.tools().items() if k.endswith(".missing")}
     if missing:
-        pytest.skip("GLSL ES toolchain missing: " + "; ".join(missing.values()))
+        skip("glsl-es", "GLSL ES toolchain missing: " + "; ".join(missing.values()))
 
 
 # -- the renderer's WGSL --------------------------------------------------------------
@@ -113,7 +114,10 @@ def test_the_reference_set_is_complete_original_style_and_shipped():
 
     files = es300.es_files()
     assert {f"es300/{n}" for n in MINIMUM_SET} <= set(files)
-    patterns = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]["wgpu_cars._shaders"]
+    package_data = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    # "wgpu_cars._shaders.es300" = ["*.frag", ...] ships shaders_wgsl/es300/*.frag as es300/...
+    patterns = [pkg.removeprefix("wgpu_cars._shaders").lstrip(".").replace(".", "/") + "/" + pat
+                for pkg, pats in package_data.items() if pkg.startswith("wgpu_cars._shaders") for pat in pats]
     for f in files:
         text = (shaders.shader_root() / f).read_text()
         assert text.startswith("#version 300 es\n"), f

@@ -8,6 +8,7 @@ small and has no environment (no IBL precompute), so a run takes ~3 s.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fixtures.groups import skip
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -46,7 +48,7 @@ instances = [[2, 0, 0], [-2, 0, 1], [1, 0, -2]]
 def xvfb(gpu):
     exe = shutil.which("Xvfb")
     if exe is None:
-        pytest.skip("Xvfb is not installed (Debian: apt-get install xvfb)")
+        skip("xvfb", "Xvfb is not installed")
     r, w = os.pipe()
     proc = subprocess.Popen([exe, "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
                             pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -55,7 +57,7 @@ def xvfb(gpu):
         with os.fdopen(r) as f:  # Xvfb writes the display number once it accepts connections
             number = f.readline().strip()
         if not number.isdigit():
-            pytest.skip(f"Xvfb did not start (exit code {proc.poll()})")
+            skip("xvfb", f"Xvfb did not start (exit code {proc.poll()})")
         yield f":{number}"
     finally:
         proc.terminate()
@@ -256,7 +258,8 @@ def test_view_without_display_points_to_render(monkeypatch, capsys):
 
 
 def test_view_with_unreachable_display_does_not_abort(tmp_path):
-    pytest.importorskip("glfw")
+    if importlib.util.find_spec("glfw") is None:
+        skip("window", "glfw is not installed")
     # a display number nobody serves: glfw.init() fails, and the command says so instead of aborting in glfw
     p = subprocess.run([sys.executable, "-m", "wgpu_cars", "view", "--frames", "1"], cwd=ROOT, env=_env(":4093"),
                        capture_output=True, text=True, timeout=60)

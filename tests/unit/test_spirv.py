@@ -16,6 +16,7 @@ import subprocess
 import pytest
 
 from wgpu_cars.gpu import spirv as S
+from fixtures.groups import skip
 
 # a few opcodes the hand-built module needs beyond those spirv.py names
 OP_CAPABILITY, OP_MEMORY_MODEL, OP_EXECUTION_MODE, OP_TYPE_FUNCTION = 17, 14, 16, 33
@@ -170,7 +171,7 @@ def _tool(name):
     try:
         return es300.glslang_path() if name == "glslang" else es300.spirv_opt_path()
     except es300.ToolMissing as exc:
-        pytest.skip(str(exc))
+        skip("glsl-es", str(exc))
 
 
 def test_spirv_val_accepts_the_edited_module(tmp_path):

@@ -44,15 +44,16 @@ WANTED_FEATURES = (
     "rg11b10ufloat-renderable",
 )
 
-INSTALL_HINT = (
-    "No wgpu adapter (Vulkan, Metal or D3D12) was found.\n"
-    "  Debian/Ubuntu: apt-get install -y mesa-vulkan-drivers   (lavapipe, software Vulkan)\n"
-    "  Fedora:        dnf install mesa-vulkan-drivers\n"
-    "  Arch:          pacman -S vulkan-swrast\n"
-    "  macOS/Windows: a GPU driver with Metal or D3D12/Vulkan support\n"
-    "Then run `wgpu-cars info` to check."
-)
+# Backends with the full WebGPU feature set. wgpu-native also offers OpenGL (and GLES/WebGL), but as a
+# "downlevel" backend: no storage textures of rg32float/rgba16float (the IBL and LUT compute passes), no
+# textureLoad from depth textures; so an OpenGL adapter counts as no usable adapter, with one clear line.
+FULL_BACKENDS = ("Vulkan", "Metal", "D3D12")
+# high-performance preference: a real GPU before a software one
+_TYPE_RANK = {"DiscreteGPU": 0, "IntegratedGPU": 1, "VirtualGPU": 2, "Unknown": 3, "CPU": 4}
 
+INSTALL_FIX = ("install a Vulkan driver (Debian/Ubuntu: apt-get install mesa-vulkan-drivers, which is lavapipe, "
+               "software Vulkan; Fedora: dnf install mesa-vulkan-drivers; Arch: pacman -S vulkan-swrast), "
+               "or on macOS/Windows a GPU driver with Metal or D3D12; then run `wgpu-cars info`")
 
 
 @dataclass
@@ -72,20 +73,62 @@ class GPU:
 
     @property
     def is_software(self) -> bool:
-        return self.info.get("adapter_type", "").upper() == "CPU" or "llvmpipe" in self.info.get("device", "")
+        return is_software(self.info)
 
 
 _GPU: GPU | None = None
 
 
-def _request_adapter():
+def is_software(info: dict) -> bool:
+    return str(info.get("adapter_type", "")).upper() == "CPU" or "llvmpipe" in str(info.get("device", ""))
+
+
+def describe_adapter(info: dict) -> str:
+    """``llvmpipe (LLVM 15.0.6, 256 bits) (CPU, OpenGL)``"""
+    return f"{info.get('device') or info.get('vendor') or 'unknown adapter'} ({info.get('adapter_type', '?')}, {info.get('backend_type', '?')})"
+
+
+def usable(info: dict) -> tuple[bool, str]:
+    """Whether wgpu-cars can run on an adapter, and why not."""
+    backend = str(info.get("backend_type", ""))
+    if backend not in FULL_BACKENDS:
+        return False, (f"{backend or 'an unknown'} backend is a downlevel backend "
+                       f"(wgpu-cars needs {', '.join(FULL_BACKENDS[:-1])} or {FULL_BACKENDS[-1]})")
+    return True, ""
+
+
+def adapters() -> list:
+    """Every adapter wgpu finds, as ``(adapter, info dict)``; an empty list when there are none.
+
+    ``WGPU_BACKEND_TYPE`` (wgpu-py's switch, e.g. ``OpenGL`` to simulate a machine without Vulkan) keeps
+    only that backend's adapters, as wgpu's own ``request_adapter`` does.
+    """
     try:
-        adapter = wgpu.gpu.request_adapter_sync(power_preference="high-performance")
-    except Exception as exc:  # wgpu raises a plain RuntimeError when nothing is found
-        raise NoAdapterError(f"{INSTALL_HINT}\n(wgpu said: {exc})") from None
-    if adapter is None:
-        raise NoAdapterError(INSTALL_HINT)
-    return adapter
+        found = [(a, dict(a.info)) for a in wgpu.gpu.enumerate_adapters_sync()]
+    except Exception:  # wgpu-native raises a plain RuntimeError when no backend loads at all
+        return []
+    forced = os.environ.get("WGPU_BACKEND_TYPE", "").strip()
+    if forced:
+        found = [(a, i) for a, i in found if str(i.get("backend_type", "")).lower() == forced.lower()]
+    return found
+
+
+def _fix() -> str:
+    forced = os.environ.get("WGPU_BACKEND_TYPE")
+    if forced and forced not in FULL_BACKENDS:
+        return f"unset WGPU_BACKEND_TYPE={forced}: it restricts wgpu to a backend wgpu-cars cannot use"
+    return INSTALL_FIX
+
+
+def _request_adapter():
+    found = adapters()
+    good = [(a, i) for a, i in found if usable(i)[0]]
+    if good:
+        return min(good, key=lambda ai: _TYPE_RANK.get(str(ai[1].get("adapter_type")), 3))[0]
+    if not found:
+        raise NoAdapterError(f"no GPU adapter found: wgpu sees no Vulkan, Metal or D3D12 device; {_fix()}")
+    names = "; ".join(f"{describe_adapter(i)}: {usable(i)[1]}" for _, i in found)
+    raise NoAdapterError(f"no usable GPU adapter: found {names}; {_fix()}")
 
 
 def get_gpu() -> GPU:
@@ -102,7 +145,10 @@ def get_gpu() -> GPU:
     for key in ("max-texture-dimension-2d", "max-texture-array-layers", "max-storage-buffer-binding-size", "max-buffer-size"):
         if key in adapter.limits:
             limits[key] = adapter.limits[key]
-    device = adapter.request_device_sync(label="wgpu-cars", required_features=features, required_limits=limits)
+    try:
+        device = adapter.request_device_sync(label="wgpu-cars", required_features=features, required_limits=limits)
+    except Exception as exc:  # a driver that lists an adapter but cannot open it
+        raise NoAdapterError(f"{describe_adapter(dict(adapter.info))}: the device could not be opened ({exc}); {_fix()}") from None
     info = {k: adapter.info[k] for k in ("vendor", "device", "description", "adapter_type", "backend_type") if k in adapter.info}
     _GPU = GPU(adapter=adapter, device=device, features=frozenset(features), limits=dict(device.limits), info=info)
     return _GPU
@@ -117,14 +163,21 @@ def has_adapter() -> bool:
 
 
 def report() -> dict:
-    """Adapter, enabled features and limits, for `wgpu-cars info`."""
-    gpu = get_gpu()
+    """Every adapter wgpu finds with its backend and whether wgpu-cars can use it; the chosen one's features
+    and limits (for `wgpu-cars info`). ``usable`` is False (and ``error`` says why) when none can be used."""
+    out = {"wgpu_py": wgpu.__version__, "python": sys.version.split()[0], "forced_backend": os.environ.get("WGPU_BACKEND_TYPE"),
+           "adapters": [{**{k: i.get(k) for k in ("device", "vendor", "description", "adapter_type", "backend_type")},
+                         "usable": usable(i)[0], "why_not": usable(i)[1]} for _, i in adapters()]}
+    try:
+        gpu = get_gpu()
+    except NoAdapterError as exc:
+        return {**out, "usable": False, "error": str(exc)}
     return {
+        **out,
+        "usable": True,
         "adapter": gpu.info,
         "software": gpu.is_software,
         "features_enabled": sorted(gpu.features),
         "features_available": sorted(gpu.adapter.features),
         "limits": {k: gpu.limits[k] for k in sorted(gpu.limits)},
-        "wgpu_py": wgpu.__version__,
-        "python": sys.version.split()[0],
     }
