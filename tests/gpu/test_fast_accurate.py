@@ -76,7 +76,7 @@ def test_skipped_passes_cost_nothing(renderer_factory, scene):
     assert [o for o in lighting.optional if o in r.last_graph.available] == ["gb_emissive"]  # no shadow/SSAO/IBL variant
 
 
-def test_stress_suite_small_fixed_seed():
+def test_stress_suite_small_fixed_seed(gpu):
     from wgpu_cars.stress import KINDS, run
 
     report = run(seed=7, cases=len(KINDS) * 2)

@@ -245,7 +245,7 @@ def test_every_toggle_and_debug_view_renders_in_the_window(xvfb, scene_file, tmp
     assert res["live"]["instances_culled"] < res["frozen"]["instances_culled"]
 
 
-def test_view_without_display_points_to_render(monkeypatch, capsys):
+def test_view_without_display_points_to_render(gpu, monkeypatch, capsys):
     if not sys.platform.startswith("linux"):
         pytest.skip("the DISPLAY check is for Linux")
     from wgpu_cars.cli import main
@@ -257,7 +257,7 @@ def test_view_without_display_points_to_render(monkeypatch, capsys):
     assert "DISPLAY" in err and "wgpu-cars render" in err and "xvfb-run" in err
 
 
-def test_view_with_unreachable_display_does_not_abort(tmp_path):
+def test_view_with_unreachable_display_does_not_abort(gpu, tmp_path):
     if importlib.util.find_spec("glfw") is None:
         skip("window", "glfw is not installed")
     # a display number nobody serves: glfw.init() fails, and the command says so instead of aborting in glfw
