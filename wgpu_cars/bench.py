@@ -225,7 +225,7 @@ class Bench:
         r = self.renderer(dict(overrides, render_scale=1.0))
         r.keep_resources = True
         out = {}
-        s = r.settings_for(self.scene)
+        s = r.resolve_settings(self.scene).settings
         if "ao" in keys and s.ssao.enabled:
             r.render(self.scene, debug_view="ssao")
             out["ao"] = r.read_resource("ssao")[..., 0]

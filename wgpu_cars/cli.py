@@ -55,12 +55,12 @@ class ProgressBar:
 
 
 def make_renderer(args, scene):
-    """The renderer for a command: scene settings, then --set, with the CLI's cache choice and progress bar."""
+    """The renderer for a command: --set is the user layer (the scene's [settings] stay the scene layer),
+    with the CLI's cache choice and progress bar."""
     from .renderer import Renderer
-    from .settings import RenderSettings
 
-    settings = RenderSettings.from_strings(args.set, base=RenderSettings().with_overrides(scene.settings, source=f"scene {scene.name}"))
-    renderer = Renderer(size=args.size, settings=settings, cache_dir=False if getattr(args, "no_cache", False) else None)
+    renderer = Renderer(size=args.size, settings=list(args.set), cache_dir=False if getattr(args, "no_cache", False) else None)
+    renderer.resolve_settings(scene)  # a bad --set or scene setting fails here, before any GPU work
     renderer.ibl.progress = ProgressBar()
     return renderer
 

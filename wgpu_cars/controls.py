@@ -5,8 +5,9 @@ quaternion (pyglm, float64) and turns mouse and key input into a
 :class:`~wgpu_cars.scene.camera.Camera` each frame. :class:`Controls` takes
 rendercanvas-style event dicts (``{"event_type": "key_down", "key": "1",
 "modifiers": ()}``, ``pointer_down`` / ``pointer_move`` / ``pointer_up``,
-``wheel``, ``resize``), toggles settings by writing dotted keys into the
-renderer's ``overrides`` dict, and writes the HUD lines. The viewer
+``wheel``, ``resize``), toggles settings by writing dotted keys into its
+``live`` dict (the top settings layer, which the viewer hands the renderer
+each frame), and writes the HUD lines. The viewer
 (:mod:`wgpu_cars.viewer`) only wires these to a window and a renderer, so all
 of this is tested without either.
 """
@@ -203,16 +204,17 @@ def _fmt(v) -> str:
 class Controls:
     """Window-independent state of the viewer: camera, toggled settings, debug view, culling freeze, HUD.
 
-    ``settings()`` returns the effective settings (scene, ``--set`` and the
-    toggles); ``overrides`` is the dict toggles write to (the renderer's
-    ``overrides``); ``debug_views(settings)`` lists every debug view;
-    ``spec`` is the settings spec (``RenderSettings.spec()`` by default).
+    ``settings()`` returns the effective settings (all layers, the toggles
+    on top); ``live`` is the dict toggles write to, the settings layer above
+    the user's (``Renderer.render_texture(..., live=controls.live)``);
+    ``debug_views(settings)`` lists every debug view; ``spec`` is the
+    settings spec (``RenderSettings.spec()`` by default).
     """
 
-    def __init__(self, orbit: OrbitCamera, settings, overrides: dict, debug_views=None, spec: dict | None = None):
+    def __init__(self, orbit: OrbitCamera, settings, live: dict | None = None, debug_views=None, spec: dict | None = None):
         self.orbit = orbit
         self._settings = settings
-        self.overrides = overrides
+        self.live = {} if live is None else live
         self._debug_views = debug_views or _default_debug_views
         self.spec = spec if spec is not None else RenderSettings.spec()
         self.debug_view: str | None = None
@@ -225,7 +227,7 @@ class Controls:
         self.screenshot_requested = False
         self.quit_requested = False
         self.message = ""  # the last action, shown on the HUD
-        self.last_change: tuple | None = None  # (setting, the overrides before it) for undo()
+        self.last_change: tuple | None = None  # (setting, the live layer before it) for undo()
         self._drag = None  # (button, x, y)
 
     # -- events ----------------------------------------------------------------
@@ -312,39 +314,17 @@ class Controls:
         cur = self.current(t)
         i = vals.index(cur) if cur in vals else -step
         new = vals[(i + step) % len(vals)]
-        self.last_change = (t.setting, dict(self.overrides))
-        if t.setting == "preset":
-            self._release_preset_keys(cur)
-        self.overrides[t.setting] = new
+        self.last_change = (t.setting, dict(self.live))
+        self.live[t.setting] = new
         self.message = f"{t.setting} = {_fmt(new)}"
-
-    def _release_preset_keys(self, preset) -> None:
-        """Drop overrides that only repeat what the outgoing preset sets, so the incoming one governs them.
-
-        The renderer's overrides hold the start settings as a diff from the
-        defaults, so a preset given by ``--set`` or the scene arrives expanded
-        into its keys; left there, they would pin the old preset's values.
-        A toggled value that differs from the preset's stays.
-        """
-        if preset in (None, "none"):
-            return
-        try:
-            base = RenderSettings()
-            expanded = base.with_overrides({"preset": preset}).to_dict()
-        except ValueError:  # SettingsError: not a preset this build knows
-            return
-        default = base.to_dict()
-        for k, val in list(self.overrides.items()):
-            if k != "preset" and expanded.get(k, default.get(k)) != default.get(k) and val == expanded[k]:
-                del self.overrides[k]
 
     def undo(self) -> str | None:
         """Revert the last toggle (after the renderer refused it); returns the setting's key."""
         if self.last_change is None:
             return None
         key, before = self.last_change
-        self.overrides.clear()
-        self.overrides.update(before)
+        self.live.clear()
+        self.live.update(before)
         self.last_change = None
         return key
 

@@ -1,4 +1,4 @@
-"""Render settings: frozen dataclasses, dotted keys, validation with clear messages.
+"""Render settings: frozen dataclasses, dotted keys, validation with clear messages, and layers.
 
 Every setting has a dotted key (``ssao.samples``) used by ``--set``, scene
 files and the Python API::
@@ -7,6 +7,22 @@ files and the Python API::
     s = RenderSettings.from_strings(["tonemap.operator=agx"])
 
 Unknown keys and bad values raise :class:`SettingsError`, listing what is valid.
+
+Layers
+------
+A frame's settings come from five layers, lowest first::
+
+    default  <  preset  <  scene  <  user  <  live
+                 |           |         |        the viewer's toggles
+                 |           |         the CLI's --set, the API's Renderer(settings=...)
+                 |           the scene file's [settings]
+                 the preset named by the highest layer that names one
+
+Each layer is the set of keys it sets explicitly, validated once with the
+layer's own name in the message; :func:`resolve` merges them into one frozen
+:class:`RenderSettings` and records which layer set each key
+(:class:`ResolvedSettings`). A user value equal to the default still beats
+the scene: layers hold what was set, not differences from the defaults.
 """
 
 from __future__ import annotations
@@ -147,6 +163,9 @@ class RenderSettings:
     ssao: SSAOSettings = field(default_factory=SSAOSettings)
     ibl: IBLSettings = field(default_factory=IBLSettings)
     bloom: BloomSettings = field(default_factory=BloomSettings)
+    # the keys set through with_overrides / from_strings, as (key, value) pairs: what this object means as a
+    # layer (see user_layer); not a setting, not compared
+    explicit: tuple = field(default=(), compare=False, repr=False, metadata={"internal": True})
 
     # -- introspection -----------------------------------------------------
     @classmethod
@@ -154,6 +173,8 @@ class RenderSettings:
         """``{dotted key: (type, default, metadata)}`` for every setting."""
         out = {}
         for f in fields(cls):
+            if f.metadata.get("internal"):
+                continue
             if f.name in GROUPS:
                 for g in fields(GROUPS[f.name]):
                     out[f"{f.name}.{g.name}"] = (g.type, g.default, g.metadata)
@@ -170,24 +191,21 @@ class RenderSettings:
     def to_dict(self) -> dict:
         return {k: self.get(k) for k in self.spec()}
 
+    def section(self, name: str) -> dict:
+        """``{dotted key: value}`` of one settings group (``ssao``), for --stats."""
+        return {k: v for k, v in self.to_dict().items() if k.startswith(name + ".")}
+
     # -- overrides ---------------------------------------------------------
     def with_overrides(self, overrides: dict, source: str = "") -> "RenderSettings":
-        spec = self.spec()
-        where = f"{source}: " if source else ""
-        flat = _flatten(overrides)
+        """These settings with ``overrides`` applied; a ``preset`` among them is expanded first, and the
+        keys given alongside it win. Validated: a bad key or value raises SettingsError naming ``source``."""
+        flat = normalize(overrides, source)
         preset = flat.get("preset")
-        if preset is not None and preset != "none":
-            if preset not in PRESETS:
-                raise SettingsError(f"{where}preset: {preset!r} is not one of none, {', '.join(PRESETS)}")
-            # the preset's values first; keys given alongside it win
-            flat = {**PRESETS[preset], **flat}
-        values = {}
-        for key, raw in flat.items():
-            if key not in spec:
-                raise SettingsError(f"{where}unknown setting {key!r}. Valid settings:\n{describe()}")
-            typ, _, meta = spec[key]
-            values[key] = _coerce(key, raw, typ, meta, where)
-        new = self
+        expanded = {**PRESETS[preset], **flat} if preset not in (None, "none") else flat
+        return self._apply(expanded, explicit=tuple({**dict(self.explicit), **flat}.items()))
+
+    def _apply(self, values: dict, explicit: tuple | None = None) -> "RenderSettings":
+        """A copy with validated ``{dotted key: value}`` set (no preset expansion)."""
         groups: dict = {}
         top: dict = {}
         for key, v in values.items():
@@ -197,18 +215,101 @@ class RenderSettings:
             else:
                 top[key] = v
         for g, vals in groups.items():
-            top[g] = replace(getattr(new, g), **vals)
-        return replace(new, **top)
+            top[g] = replace(getattr(self, g), **vals)
+        if explicit is not None:
+            top["explicit"] = explicit
+        return replace(self, **top)
 
     @classmethod
     def from_strings(cls, items, base: "RenderSettings | None" = None) -> "RenderSettings":
-        overrides = {}
-        for item in items or ():
-            if "=" not in item:
-                raise SettingsError(f"--set expects key=value, got {item!r}")
-            k, v = item.split("=", 1)
-            overrides[k.strip()] = v.strip()
-        return (base or cls()).with_overrides(overrides, source="--set")
+        return (base or cls()).with_overrides(parse_strings(items), source="--set")
+
+
+def parse_strings(items) -> dict:
+    """``["ssao.samples=16", ...]`` -> ``{"ssao.samples": "16"}`` (values still strings; see normalize)."""
+    out = {}
+    for item in items or ():
+        if not isinstance(item, str) or "=" not in item:
+            raise SettingsError(f"--set expects key=value, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def normalize(overrides: dict, source: str = "") -> dict:
+    """A flat ``{dotted key: value}`` with every key known and every value coerced and in range."""
+    if not isinstance(overrides, dict):
+        raise SettingsError(f"{source + ': ' if source else ''}settings must be a table of key = value, got {type(overrides).__name__}")
+    spec = RenderSettings.spec()
+    where = f"{source}: " if source else ""
+    out = {}
+    for key, raw in _flatten(overrides).items():
+        if key not in spec:
+            raise SettingsError(f"{where}unknown setting {key!r}. Valid settings:\n{describe()}")
+        typ, _, meta = spec[key]
+        out[key] = _coerce(key, raw, typ, meta, where)
+    return out
+
+
+# -- layers -------------------------------------------------------------------
+
+LAYERS = ("default", "preset", "scene", "user", "live")
+
+
+@dataclass(frozen=True)
+class ResolvedSettings:
+    """One frame's settings and, per key, the layer that set it (``default``, ``preset:high``, ``scene``,
+    ``user``, ``live``)."""
+
+    settings: RenderSettings
+    origin: dict
+
+    def sources(self) -> dict:
+        """``{key: layer}`` for the keys not at their default (what --stats shows)."""
+        return {k: v for k, v in self.origin.items() if v != "default"}
+
+
+def user_layer(settings, source: str = "settings") -> dict:
+    """The user layer from what the API or CLI was given: ``None``, a ``{key: value}`` dict, a list of
+    ``"key=value"`` strings, or a :class:`RenderSettings`. A RenderSettings made with with_overrides or
+    from_strings means the keys it was given; one made with the constructor means its non-default keys."""
+    if settings is None:
+        return {}
+    if isinstance(settings, RenderSettings):
+        if settings.explicit:
+            return dict(settings.explicit)
+        default = RenderSettings().to_dict()
+        return {k: v for k, v in settings.to_dict().items() if default[k] != v}
+    if isinstance(settings, dict):
+        return normalize(settings, source)
+    if isinstance(settings, (list, tuple)):
+        return normalize(parse_strings(settings), "--set")
+    raise SettingsError(f"settings must be a RenderSettings, a dict or a list of 'key=value', got {type(settings).__name__}")
+
+
+def resolve(scene: dict | None = None, user: dict | None = None, live: dict | None = None, scene_source: str = "scene") -> ResolvedSettings:
+    """Merge the layers (each a dict of the keys it sets) into one :class:`ResolvedSettings`.
+
+    ``scene`` is validated here with ``scene_source`` in the message; ``user`` and ``live`` are expected
+    normalized already (:func:`user_layer`), and are validated again cheaply.
+    """
+    layers = [("scene", normalize(scene or {}, scene_source)), ("user", normalize(user or {}, "settings")),
+              ("live", normalize(live or {}, "viewer"))]
+    origin = dict.fromkeys(RenderSettings.spec(), "default")
+    preset = "none"
+    for _, vals in layers:
+        preset = vals.get("preset", preset)
+    values: dict = {}
+    if preset != "none":
+        for k, v in PRESETS[preset].items():
+            values[k] = v
+            origin[k] = f"preset:{preset}"
+    for name, vals in layers:
+        for k, v in vals.items():
+            values[k] = v
+            origin[k] = name
+    values["preset"] = preset
+    return ResolvedSettings(RenderSettings()._apply(values), origin)
 
 
 def _flatten(d: dict, prefix: str = "") -> dict:

@@ -220,7 +220,7 @@ def run_case(case: Case, gpu=None) -> Finding:
 
     r = Renderer(size=case.size, settings=case.settings, gpu=gpu, cache_dir=False)
     if case.noise is not None:
-        r.ssao.set_noise(case.noise)
+        r.passes["ssao"].set_noise(case.noise)
     hdr = r.render_hdr(case.scene)
     ldr = r.render(case.scene)
     problems, stats = check(hdr, physical_bound(case))

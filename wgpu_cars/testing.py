@@ -4,14 +4,17 @@ For tests that need inputs no scene produces (a G-buffer full of NaN normals,
 an exact HDR ramp, a given LDR image)::
 
     h = PassHarness((32, 32), scene)          # scene: lights, camera, ambient
-    out = h.run(LightingPass("pbr", False), {"depth": d, "gb_normal": n, "gb_albedo": a, "gb_arm": m})
+    out = h.run(LightingPass, {"depth": d, "gb_normal": n, "gb_albedo": a, "gb_arm": m},
+                settings={"lighting.model": "blinn_phong"})
     hdr = out["hdr"]                          # (H, W, 4) float32, read back
 
 The frame's CPU data (matrices, packed lights, tiles, uniforms, bind-group
 cache) is the renderer's own: a real :class:`~wgpu_cars.renderer.Renderer`
-prepares it with ``_prepare`` and ``_frame_uniform``, exactly as for a frame,
-and the pass records through a real :class:`~wgpu_cars.passes.base.PassContext`.
-Only the graph is skipped: the harness hands the pass the textures it names.
+prepares it with ``_prepare`` and ``_frame_uniform``, exactly as for a frame.
+The pass declares itself through its own ``setup`` (so its reads, writes and
+target formats are the real ones) and records through a real
+:class:`~wgpu_cars.passes.base.PassContext`. Only the graph's decisions are
+skipped: the harness hands the pass the textures it names.
 
 Inputs are numpy arrays uploaded in the format of the resource they stand
 for (``passes/gbuffer.py`` ``TARGETS``, ``hdr``, ``ldr``), or an explicit
@@ -22,18 +25,24 @@ draw that outputs ``frag_depth`` from an r32float upload.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import wgpu
 
+from .frame.graph import FrameGraph, PassBuilder
 from .gpu import textures as T
 from .gpu.timing import PassTimer
-from .passes.base import FRAME_GROUP, PassContext
+from .passes.base import FRAME_GROUP, Blackboard, PassContext
+from .passes.light_tiles import FORMAT as TILE_FORMAT
+from .passes.light_tiles import LightTilesPass
 from .passes.gbuffer import TARGETS as GB_TARGETS
 from .passes.lighting import HDR
 from .passes.tonemap import LDR
 from .renderer import Renderer
 from .scene.camera import Camera
 from .scene.scene import Scene
+from .settings import resolve, user_layer
 
 U = wgpu.TextureUsage
 
@@ -99,11 +108,21 @@ class PassHarness:
         self.renderer = Renderer(size=size, settings=settings, gpu=gpu)
         self.device = self.renderer.device
         self.scene = scene if scene is not None else Scene()
-        self.settings = self.renderer.settings_for(self.scene)
+        self._camera = camera
+        self.settings = self.renderer.resolve_settings(self.scene).settings
         self.frame = self.renderer._prepare(self.scene, camera, self.settings)
         self.size = tuple(self.frame.render_size)
         self.camera = self.frame.camera
         self._depth_pipeline = None
+
+    def frame_for(self, settings: dict | None = None, **fields):
+        """The frame data with extra user settings and FrameData fields replaced (``output_size``, ``debug_view``)."""
+        frame = self.frame
+        if settings:
+            r = self.renderer
+            s = resolve(self.scene.settings, {**r.user, **user_layer(settings)}).settings
+            frame = r._prepare(self.scene, self._camera, s)
+        return dataclasses.replace(frame, board=Blackboard(), **fields)  # a fresh blackboard: post passes write to it
 
     @property
     def inv_view_proj(self) -> np.ndarray:
@@ -223,38 +242,43 @@ class PassHarness:
         return self.texture(value, FORMATS[name], label=name)
 
     # -- one pass --------------------------------------------------------------------
-    def run(self, pass_obj, inputs: dict, outputs: dict | None = None) -> dict:
-        """Record ``pass_obj`` on ``inputs`` and return ``{output name: (H, W, C) numpy}``.
+    def run(self, pass_, inputs: dict, outputs: dict | None = None, settings: dict | None = None, **frame_fields) -> dict:
+        """Set up and record one pass (a Pass class or object) on ``inputs``; returns ``{output: (H, W, C) numpy}``.
 
-        ``outputs`` maps the names the pass writes to formats, or to
-        ``(format, (width, height))`` for targets not at the render size (bloom
-        levels); by default every name in ``pass_obj.writes``, in its format
-        from :data:`FORMATS`.
+        ``settings``: extra settings for this run (as ``Renderer(settings=...)``); ``frame_fields`` replace
+        fields of the frame data (``output="hdr"``, ``output_size=(w, h)``). ``outputs`` maps target names
+        to formats, or to ``(format, (width, height))``; by default every target the pass creates, in the
+        format and size its setup declares.
         """
         r = self.renderer
+        p = pass_() if isinstance(pass_, type) else pass_
+        frame = self.frame_for(settings, **frame_fields)
+        graph = FrameGraph()
+        b = PassBuilder(graph, p.name)
+        data = p.setup(b, frame)
+        if b.reason is not None:
+            raise ValueError(f"{p.name}: the pass is off for these settings ({b.reason})")
         resources = {name: self._as_texture(name, v) for name, v in inputs.items()}
-        outputs = outputs or {name: FORMATS[name] for name in pass_obj.writes}
+        if outputs is None:  # every target it writes, as declared (or, for ones other passes create, the usual format)
+            outputs = {name: (graph.desc(name).format, graph.desc(name).extent(frame.render_size)) if graph.knows(name) and name in graph._transients
+                       else FORMATS[name] for name in b.writes}
         for name, spec in outputs.items():
             fmt, size = spec if isinstance(spec, tuple) else (spec, self.size)
             resources[name] = T.create(self.device, size, fmt, U.RENDER_ATTACHMENT | U.COPY_SRC | U.TEXTURE_BINDING, label=name)
-        needs_tiles = "light_tiles" in pass_obj.reads and "light_tiles" not in resources
+        needs_tiles = "light_tiles" in b.reads and "light_tiles" not in resources
         if needs_tiles:  # filled below by the renderer's own culling pass
-            from .passes.light_tiles import FORMAT as TILE_FORMAT
-
-            lp = self.frame.lights
+            lp = frame.lights
             resources["light_tiles"] = T.create(self.device, (lp.tiles_x, lp.tiles_y), TILE_FORMAT, U.RENDER_ATTACHMENT | U.TEXTURE_BINDING, label="light_tiles")
-        missing = [n for n in pass_obj.reads if n not in resources and not n.startswith("scene_")]
+        missing = [n for n in b.reads if n not in resources and not n.startswith("scene_")]
         if missing:
-            raise ValueError(f"{pass_obj.name}: missing inputs {missing}")
-        frame_group = r.bind_groups.get(FRAME_GROUP, {"u_frame": r._frame_uniform(self.frame)})
-        enc = self.device.create_command_encoder(label=f"harness {pass_obj.name}")
-        present = frozenset(n for n in pass_obj.optional if n in resources)
+            raise ValueError(f"{p.name}: missing inputs {missing}")
+        frame_group = r.bind_groups.get(FRAME_GROUP, {"u_frame": r._frame_uniform(frame)})
+        enc = self.device.create_command_encoder(label=f"harness {p.name}")
+        present = frozenset(n for n in b.optional if n in resources)
         timer = PassTimer(self.device, False)
         if needs_tiles:
-            from .passes.light_tiles import LightTilesPass
-
-            LightTilesPass().record(PassContext(self.device, enc, resources, frame_group, self.frame, timer, "light_tiles"))
-        ctx = PassContext(self.device, enc, resources, frame_group, self.frame, timer, pass_obj.name, present)
-        pass_obj.record(ctx)
+            LightTilesPass().record(PassContext(self.device, enc, resources, frame_group, frame, timer, "light_tiles"))
+        ctx = PassContext(self.device, enc, resources, frame_group, frame, timer, p.name, present, data)
+        p.record(ctx)
         self.device.queue.submit([enc.finish()])
         return {name: T.read(self.device, resources[name]) for name in outputs}

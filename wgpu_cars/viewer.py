@@ -76,8 +76,9 @@ class Viewer:
         center = (np.asarray(lo) + np.asarray(hi)) * 0.5
         radius = max(float(np.linalg.norm(np.asarray(hi) - np.asarray(lo))) * 0.5, 1e-3)
         start = scene.camera or scene.frame_camera()
-        # toggles write into the renderer's own overrides dict, which it applies on each frame
-        self.controls = Controls(OrbitCamera(start, center, radius), lambda: renderer.settings_for(scene), renderer.overrides)
+        # toggles write into the live settings layer, handed to the renderer with each frame
+        live: dict = {}
+        self.controls = Controls(OrbitCamera(start, center, radius), lambda: renderer.resolve_settings(scene, live).settings, live)
         if not hud_on:
             self.controls.hud_level = 0
         self.screenshot_dir = Path(screenshot_dir)
@@ -159,20 +160,20 @@ class Viewer:
 
         c = self.controls
         try:
-            tex = self.renderer.render_texture(self.scene, cam, debug_view=c.debug_view, cull_camera=c.cull_camera)
+            tex = self.renderer.render_texture(self.scene, cam, debug_view=c.debug_view, cull_camera=c.cull_camera, live=c.live)
             self._note = ""
             return tex
         except (GraphError, SettingsError, ShaderError) as exc:
             if c.debug_view is not None:
                 # a view whose input this scene or these settings do not produce (no environment, SSAO off, ...)
                 self._set_note(f"debug view {c.debug_view} unavailable: {exc}")
-                return self.renderer.render_texture(self.scene, cam, cull_camera=c.cull_camera)
+                return self.renderer.render_texture(self.scene, cam, cull_camera=c.cull_camera, live=c.live)
             key = c.undo()
             if key is None:
                 raise
             self._set_note(f"{key}: refused by the renderer ({exc}); reverted")
             c.message = self._note  # stays on the HUD after this frame
-            return self.renderer.render_texture(self.scene, cam, cull_camera=c.cull_camera)
+            return self.renderer.render_texture(self.scene, cam, cull_camera=c.cull_camera, live=c.live)
 
     def _set_note(self, note: str) -> None:
         if note != self._note:  # once, not every frame; also on the HUD
@@ -193,7 +194,7 @@ class Viewer:
 
     def _update_hud(self, now: float, width_px: int) -> None:
         c = self.controls
-        key = (c.hud_level, c.debug_view, c.cull_camera is not None, c.message, self._note, tuple(sorted(c.overrides.items(), key=str)), width_px)
+        key = (c.hud_level, c.debug_view, c.cull_camera is not None, c.message, self._note, tuple(sorted(c.live.items(), key=str)), width_px)
         if now - self._hud_t < HUD_EVERY_S and key == self._hud_key:
             return
         self._hud_t, self._hud_key = now, key

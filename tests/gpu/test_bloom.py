@@ -11,15 +11,16 @@ N = 64
 
 def run_gaussian(gpu, bright, iterations=10):
     h = PassHarness((N, N), gpu=gpu)
-    out = h.run(B.GaussianBloomPass(iterations), {"bright": (bright, "rgba16float")},
-                {"bloom_ping": "rgba16float", "bloom": "rgba16float"})
+    out = h.run(B.BloomPass, {"bright": (bright, "rgba16float")}, {"bloom_ping": "rgba16float", "bloom": "rgba16float"},
+                settings={"bloom.mode": "gaussian", "bloom.iterations": iterations, "bloom.resolution": "full"})
     return out["bloom"][..., :3]
 
 
 def run_mips(gpu, hdr, levels=4, threshold=0.0):
     h = PassHarness((N, N), gpu=gpu)
     outs = {name: ("rgba16float", desc.extent((N, N))) for name, desc in B.mip_targets(levels).items()}
-    out = h.run(B.MipBloomPass(levels, threshold, 0.5, 1.0), {"hdr": (hdr, "rgba16float")}, outs)
+    out = h.run(B.BloomPass, {"hdr": (hdr, "rgba16float")}, outs, settings={
+        "bloom.mode": "mips", "bloom.levels": levels, "bloom.threshold": threshold, "bloom.knee": 0.5, "bloom.radius": 1.0})
     return out
 
 

@@ -53,3 +53,16 @@ def test_info_and_settings(capsys, gpu):
     assert rc == 0 and "adapter:" in out
     rc, out, _ = run(capsys, "settings")
     assert rc == 0 and "ssao.samples" in out and "preset" in out
+
+
+def test_set_beats_the_scene_file_even_at_the_default_value(tmp_path, capsys, gpu):
+    # issue repro: a scene's [settings] ssao.samples = 32 and --set ssao.samples=16 (the default) rendered 32
+    scene = tmp_path / "s.toml"
+    scene.write_text('[[models]]\nbuiltin = "cube"\n\n[settings]\n"ssao.samples" = 32\n"tonemap.operator" = "agx"\n')
+    stats = tmp_path / "s.json"
+    rc, out, err = run(capsys, "render", str(scene), "--size", "32x18", "--no-cache", "-o", str(tmp_path / "o.png"),
+                       "--set", "ssao.samples=16", "--stats", str(stats))
+    assert rc == 0, err
+    s = json.loads(stats.read_text())
+    assert s["settings"]["ssao.samples"] == 16 and s["settings_source"]["ssao.samples"] == "user"
+    assert s["settings"]["tonemap.operator"] == "agx" and s["settings_source"]["tonemap.operator"] == "scene"

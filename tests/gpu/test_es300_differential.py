@@ -30,7 +30,7 @@ from wgpu_cars import es300
 from wgpu_cars.gpu import textures as T
 from wgpu_cars.passes import post as post_mod
 from wgpu_cars.passes import tonemap as tonemap_mod
-from wgpu_cars.passes.bloom import GaussianBloomPass
+from wgpu_cars.passes.bloom import BloomPass
 from wgpu_cars.passes.lighting import LightingPass
 from wgpu_cars.passes.post import PostFilterPass
 from wgpu_cars.passes.ssao import SSAOBlurPass
@@ -126,7 +126,8 @@ def hdr_image(rng, n=N, specials=True) -> np.ndarray:
 def test_bloom_blur_matches(gpu, tools, iterations):
     h = PassHarness((N, N), gpu=gpu)
     src = h.texture(hdr_image(np.random.default_rng(1)), "rgba16float", label="bright")
-    out = h.run(GaussianBloomPass(iterations), {"bright": src}, {"bloom": "rgba16float", "bloom_ping": "rgba16float"})["bloom"]
+    out = h.run(BloomPass, {"bright": src}, {"bloom": "rgba16float", "bloom_ping": "rgba16float"},
+                settings={"bloom.mode": "gaussian", "bloom.iterations": iterations, "bloom.resolution": "full"})["bloom"]
     smp = h.frame.samplers["linear"]
     # the GLSL ping-pong mirrors the pass: horizontal first, the intermediate stored as rgba16float like bloom_ping
     tex = src
@@ -165,8 +166,7 @@ def test_ssao_blur_matches(gpu, tools, blur, half):
     gb_normal = np.concatenate([normals, np.ones((N, N, 1))], axis=-1).astype(np.float16).astype(np.float32)
     t_raw = texture(h.device, raw, "rg16float", "ssao_raw")
     t_n = h.texture(gb_normal, "rgba16float", label="gb_normal")
-    settings = RenderSettings().with_overrides({"ssao.blur": blur})
-    out = h.run(SSAOBlurPass(settings), {"ssao_raw": t_raw, "gb_normal": t_n}, {"ssao": ("rg16float", (n_ao, n_ao))})["ssao"]
+    out = h.run(SSAOBlurPass, {"ssao_raw": t_raw, "gb_normal": t_n}, {"ssao": ("rg16float", (n_ao, n_ao))}, settings={"ssao.blur": blur})["ssao"]
     ref = es("ssao_blur", "rgba32float").run(h.device, (n_ao, n_ao), {"useBox": blur == "box"}, {"ssaoInput": t_raw, "gNormal": t_n})[0]
     compare(f"ssao_blur {blur} {'half' if half else 'full'}", out, ref, 2)
     assert np.ptp(ref[..., 0]) > 0.1  # not a constant image
@@ -212,7 +212,7 @@ def test_tonemap_matches_before_quantisation(gpu, tools, tonemap_inputs, operato
 def test_tonemap_pass_quantises_the_reference(gpu, tools, tonemap_inputs, operator):
     # the real pass (8-bit target): within half an LSB of the GLSL value, plus the 1e-3 budget
     h, t_hdr, t_bloom = tonemap_inputs
-    out = h.run(TonemapPass(operator, "srgb", 0.7), {"hdr": t_hdr})["ldr"]
+    out = h.run(TonemapPass, {"hdr": t_hdr}, settings={"tonemap.operator": operator, "output.encoding": "srgb", "tonemap.exposure": 0.7})["ldr"]
     glsl = _tonemap_glsl(h, t_hdr, t_bloom, operator, "srgb", False, 0.7, 1.0)
     lsb = np.abs(out[..., :3].astype(np.float64) - glsl[..., :3].astype(np.float64) * 255.0)
     print(f"tonemap pass {operator}: max {lsb.max():.3f} LSB from the GLSL value")  # shown with -s
@@ -234,7 +234,7 @@ def test_post_filter_matches(gpu, tools, name):
     wgsl = run_wgsl(h, prog, {"t_ldr": t_ldr}, (N, N))
     glsl = es("post_filter", "rgba32float").run(h.device, (N, N), {"filterMode": post_mod.FILTERS[name]}, {"screenTexture": t_ldr})[0]
     compare(f"post {name} (float)", wgsl, glsl, 3, relative=False)
-    out = h.run(PostFilterPass(name, "ldr", "ldr_post"), {"ldr": t_ldr})["ldr_post"]
+    out = h.run(PostFilterPass, {"ldr": t_ldr}, settings={"post.filter": name})["ldr_post"]
     lsb = np.abs(out[..., :3].astype(np.float64) - glsl[..., :3].astype(np.float64) * 255.0)
     assert lsb.max() <= 0.5 + 255.0 * TOL
 
@@ -284,7 +284,7 @@ def gbuffer(h, rng):
 def frame_uniforms(h) -> dict:
     """The GLSL uniforms from the harness's frame: what the WGSL reads from u_frame, u_lighting and u_lights."""
     f = h.frame
-    rot, proj = f.extras["view_rot"], f.extras["proj"]
+    rot, proj = f.view_rot, f.proj
     w, hh = f.render_size
     lp = f.lights
     lights = [{"positionRange": r["position_range"], "directionKind": r["direction_kind"], "colorShadow": r["color_shadow"], "spot": r["spot"]}
@@ -307,7 +307,7 @@ def test_lighting_brdf_matches(gpu, tools, model):
     h = lighting_harness(gpu)
     inputs, depth = gbuffer(h, np.random.default_rng(6))
     wgsl_in = {k: v for k, v in inputs.items() if k != "gb_emissive"}
-    out = h.run(LightingPass(model, False), wgsl_in)["hdr"]
+    out = h.run(LightingPass, wgsl_in, settings={"lighting.model": model})["hdr"]
     glsl = glsl_lighting(h, inputs, {"lightingModel": 0 if model == "pbr" else 1})[0]
     compare(f"lighting {model}", out, glsl, 3)
     assert np.allclose(glsl[0, :5, :3], h.frame.background)  # sky pixels untouched on the GLSL side too
@@ -321,12 +321,12 @@ def test_lighting_emissive_ssao_bright_match(gpu, tools, half_ao):
     inputs, depth = gbuffer(h, rng)
     n_ao = N // 2 if half_ao else N
     # AO with the view depth of the (resampled) pixels in G, as the SSAO pass stores it
-    view_depth = -(h.positions(depth) @ h.frame.extras["view_rot"][:3, :3].T)[..., 2]
+    view_depth = -(h.positions(depth) @ h.frame.view_rot[:3, :3].T)[..., 2]
     vd = view_depth[::2, ::2] if half_ao else view_depth
     ssao = texture(h.device, np.stack([rng.uniform(0.2, 1.0, (n_ao, n_ao)), vd], -1).astype(np.float32), "rg16float", "ssao")
     threshold = 0.8
-    outs = h.run(LightingPass("pbr", True, half_ao=half_ao, bright_threshold=threshold), {**inputs, "ssao": ssao},
-                 {"hdr": "rgba16float", "bright": "rgba16float"})
+    outs = h.run(LightingPass, {**inputs, "ssao": ssao}, {"hdr": "rgba16float", "bright": "rgba16float"},
+                 settings={"ssao.resolution": "half" if half_ao else "full", "bloom.mode": "gaussian", "bloom.threshold": threshold})
     glsl = glsl_lighting(h, inputs, {"useEmissive": True, "useSSAO": True, "halfResAO": half_ao, "bloomThreshold": threshold},
                          {"ssao": ssao})
     compare(f"lighting emissive+ssao({'half' if half_ao else 'full'})", outs["hdr"], glsl[0], 3)
@@ -349,7 +349,8 @@ def test_lighting_ibl_matches(gpu, tools, model, multiscatter):
     lut = texture(dev, np.concatenate([a, rng.uniform(0.0, 1.0, (16, 16, 1)) * (1.0 - a)], -1), "rg16float", "brdf_lut")
     cube = lambda t: t.create_view(dimension="cube")  # noqa: E731
     wgsl_in = {k: v for k, v in inputs.items() if k != "gb_emissive"}
-    out = h.run(LightingPass(model, False, multiscatter=multiscatter), {**wgsl_in, "ibl_irradiance": irr, "ibl_prefilter": pre, "brdf_lut": lut})["hdr"]
+    out = h.run(LightingPass, {**wgsl_in, "ibl_irradiance": irr, "ibl_prefilter": pre, "brdf_lut": lut},
+                settings={"lighting.model": model, "ibl.multiscatter": multiscatter})["hdr"]
     smp = h.frame.samplers["linear"]
     glsl = glsl_lighting(h, inputs, {"lightingModel": 0 if model == "pbr" else 1, "useIBL": True, "multiscatter": multiscatter,
                                      "iblParams": (*h.frame.env_rotation, h.frame.env_intensity, 4.0)},
@@ -363,7 +364,7 @@ def test_lighting_ibl_matches(gpu, tools, model, multiscatter):
 
 @pytest.mark.parametrize("samples, half", [(16, True), (64, False)], ids=["16_half", "64_full"])
 def test_ssao_matches(gpu, tools, samples, half):
-    from wgpu_cars.passes.ssao import SSAOPass, SSAOResources
+    from wgpu_cars.passes.ssao import SSAOPass
 
     settings = RenderSettings().with_overrides({"ssao.samples": samples, "ssao.radius": 0.4, "ssao.resolution": "half" if half else "full"})
     h = lighting_harness(gpu, settings)
@@ -376,13 +377,13 @@ def test_ssao_matches(gpu, tools, samples, half):
     n /= np.linalg.norm(n, axis=-1, keepdims=True)
     t_depth = h.texture(depth, "depth32float", label="depth")
     t_n = h.texture(np.concatenate([n, np.ones((N, N, 1))], -1).astype(np.float32), "rgba16float", label="gb_normal")
-    res = SSAOResources(h.device)
+    res = SSAOPass()
     n_out = N // 2 if half else N
-    out = h.run(SSAOPass(settings, res), {"depth": t_depth, "gb_normal": t_n}, {"ssao_raw": ("rg16float", (n_out, n_out))})["ssao_raw"]
+    out = h.run(res, {"depth": t_depth, "gb_normal": t_n}, {"ssao_raw": ("rg16float", (n_out, n_out))})["ssao_raw"]
     f = h.frame
-    proj = f.extras["proj"]
+    proj = f.proj
     u = {"samples": res.kernel(samples)[:samples, :3], "kernelSize": samples, "radius": 0.4, "bias": settings.ssao.bias,
-         "size": (n_out, n_out, N, N), "projection": proj, "invProjection": np.linalg.inv(proj), "view": f.extras["view_rot"],
+         "size": (n_out, n_out, N, N), "projection": proj, "invProjection": np.linalg.inv(proj), "view": f.view_rot,
          "clipRange": (f.camera.near, f.camera.far)}
     glsl = es("ssao", "rgba32float").run(h.device, (n_out, n_out), u, {"gDepth": t_depth, "gNormal": t_n, "texNoise": res.noise},
                                          clear=(1.0, 0.0, 0.0, 1.0))[0]
@@ -402,7 +403,7 @@ def test_skybox_matches(gpu, tools):
     t_depth = h.texture(depth, "depth32float", label="depth")
     out = h.run(SkyboxPass(), {"depth": t_depth, "env_cube": cube})["hdr"]
     f = h.frame
-    u = {"invViewProj": np.linalg.inv(f.extras["proj"] @ f.extras["view_rot"]), "rotation": f.env_rotation, "skyboxIntensity": f.env_intensity}
+    u = {"invViewProj": np.linalg.inv(f.proj @ f.view_rot), "rotation": f.env_rotation, "skyboxIntensity": f.env_intensity}
     glsl = es("skybox", "rgba32float").run(h.device, (N, N), u, {"skybox": cube.create_view(dimension="cube")}, {"skybox": f.samplers["linear"]},
                                            depth=t_depth)[0]
     compare("skybox", out, glsl, 3)

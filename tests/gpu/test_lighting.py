@@ -138,7 +138,7 @@ def render_and_reference(renderer_factory, srgb_table, scene, model, settings=No
     hdr = r.render_hdr(scene)
     g = gbuffer_of(r, srgb_table)
     p = rel_positions(inv_view_proj(scene.camera, (SIZE, SIZE)), g["depth"])
-    ambient = np.asarray(scene.ambient) * r.settings_for(scene).lighting.ambient
+    ambient = np.asarray(scene.ambient) * r.resolve_settings(scene).settings.lighting.ambient
     ref, surf = shade_reference(model, p, g["normal"], g["albedo"], g["arm"], packed_lights(scene.lights, scene.camera.eye), ambient)
     return hdr, ref, surf, g, p
 
@@ -280,12 +280,12 @@ def test_random_gbuffer_and_highlight_peaks_match_the_mirror(gpu, srgb_table, mo
     arm8[H // 2 :, : H // 2, 1] = rng.choice([0, 13, 40], (H // 2, H // 2))  # smooth: sharp peaks
     arm8[H // 2 :, : H // 2, 2] = rng.choice([0, 255], (H // 2, H // 2))
     normal16 = n.astype(np.float16)
-    out = h.run(LightingPass(model, False), {
+    out = h.run(LightingPass, {
         "depth": depth,
         "gb_normal": rgba(normal16.astype(np.float32)),
         "gb_albedo": rgba(albedo8, 255).astype(np.uint8),
         "gb_arm": rgba(arm8, 255).astype(np.uint8),
-    })["hdr"]
+    }, settings={"lighting.model": model})["hdr"]
     ref, surf = shade_reference(model, p, normal16.astype(np.float64), srgb_table[albedo8], arm8 / 255.0,
                                 packed_lights(lights, h.camera.eye), np.asarray(h.scene.ambient))
     everywhere = np.ones((H, H), bool)
@@ -362,7 +362,7 @@ def test_lighting_never_outputs_nan_or_inf(gpu, model, emissive, formats):
         inputs["gb_arm"] = (rgba(m), "rgba16float")
     if emissive:
         inputs["gb_emissive"] = rgba(em.astype(np.float32))
-    out = h.run(LightingPass(model, emissive), inputs)["hdr"]
+    out = h.run(LightingPass, inputs, settings={"lighting.model": model})["hdr"]  # emissive: when gb_emissive is given
     assert np.all(np.isfinite(out)), f"{int((~np.isfinite(out)).sum())} non-finite values"
     assert out.min() >= 0.0 and out.max() <= 65504.0
     geo = depth > 0.0
@@ -379,7 +379,7 @@ def test_a_light_too_bright_for_float32_is_rejected_and_the_brightest_allowed_do
     depth = np.full((H, H), 0.5, np.float32)
     inputs = {"depth": depth, "gb_normal": rgba(np.tile(np.array([0.0, 0.0, 1.0], np.float32), (H, H, 1))),
               "gb_albedo": np.full((H, H, 4), 200, np.uint8), "gb_arm": np.full((H, H, 4), 128, np.uint8)}
-    alone = PassHarness((H, H), harness_scene([sun]), gpu=gpu).run(LightingPass("pbr", False), inputs)["hdr"]
-    both = PassHarness((H, H), harness_scene([sun, behind]), gpu=gpu).run(LightingPass("pbr", False), inputs)["hdr"]
+    alone = PassHarness((H, H), harness_scene([sun]), gpu=gpu).run(LightingPass, inputs)["hdr"]
+    both = PassHarness((H, H), harness_scene([sun, behind]), gpu=gpu).run(LightingPass, inputs)["hdr"]
     assert alone[..., :3].min() > 0.0
     assert np.array_equal(both, alone)

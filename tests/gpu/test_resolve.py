@@ -3,13 +3,14 @@
 import numpy as np
 import pytest
 
-from wgpu_cars.passes.post import ResolvePass
+from wgpu_cars.passes.post import ResolveHdrPass
 from wgpu_cars.testing import PassHarness
 
 
 def resolve(gpu, img, out_size):
     h = PassHarness((img.shape[1], img.shape[0]), gpu=gpu)
-    return h.run(ResolvePass("src", "dst", "rgba16float"), {"src": (img, "rgba16float")}, {"dst": ("rgba16float", out_size)})["dst"]
+    out = {"hdr_out": ("rgba16float", out_size)}
+    return h.run(ResolveHdrPass, {"hdr": (img, "rgba16float")}, out, output="hdr", output_size=out_size)["hdr_out"]
 
 
 def ramp(n):

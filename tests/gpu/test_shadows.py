@@ -125,7 +125,7 @@ def test_no_shadow_pass_and_no_shadow_sampling_when_disabled(renderer_factory):
     r = renderer_factory(SIZE)
     r.render(sc)
     assert r.last_stats["passes"]["shadow_dir"]["reason"] == "no light casts shadows"
-    lighting = r.last_graph.order[[p.name for p in r.last_graph.order].index("lighting")].obj
+    lighting = r.last_graph.order[[p.name for p in r.last_graph.order].index("lighting")]
     assert not any(k.startswith("shadow") for k in lighting.optional if k in r.last_graph.available)
 
 

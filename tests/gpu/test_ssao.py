@@ -13,7 +13,7 @@ SIZE = (96, 96)
 def render_ao(renderer_factory, sc, resolution="full", blur="bilateral", noise=None, samples=32, radius=0.5):
     r = renderer_factory(SIZE, {"ssao.resolution": resolution, "ssao.blur": blur, "ssao.samples": samples, "shadows.enabled": False, "ssao.radius": radius})
     if noise is not None:
-        r.ssao.set_noise(noise)
+        r.passes["ssao"].set_noise(noise)
     r.keep_resources = True
     r.render(sc)
     return r.read_resource("ssao_raw")[..., 0], r.read_resource("ssao")[..., 0], r.read_resource("depth")[..., 0]

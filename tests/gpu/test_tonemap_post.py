@@ -31,6 +31,10 @@ def harness(gpu):
     return PassHarness((N, N), gpu=gpu)
 
 
+def tm(operator: str, encoding: str = "srgb", exposure: float = 1.0) -> dict:
+    return {"tonemap.operator": operator, "output.encoding": encoding, "tonemap.exposure": exposure}
+
+
 def hdr_ramp() -> np.ndarray:
     """(N, N, 4): the special values, a grey ramp over the whole half-float range, then coloured pixels."""
     rng = np.random.default_rng(0)
@@ -50,7 +54,7 @@ def lsb_error(got_u8: np.ndarray, ref01: np.ndarray) -> float:
 @pytest.mark.parametrize("operator", RT.OPERATORS)
 def test_tonemap_operator_matches_the_mirror(harness, operator, encoding):
     hdr = hdr_ramp()
-    out = harness.run(TonemapPass(operator, encoding, 1.0), {"hdr": hdr})["ldr"]
+    out = harness.run(TonemapPass, {"hdr": hdr}, settings=tm(operator, encoding))["ldr"]
     ref = RT.tonemap_pass(hdr, operator, encoding, 1.0)
     err = lsb_error(out, ref)
     print(f"tonemap {operator}/{encoding}: max error {err:.3f} LSB")  # shown with -s
@@ -66,7 +70,7 @@ def test_tonemap_sanitises_non_finite_hdr(harness):
     hdr = np.zeros((N, N, 4))
     hdr[..., 3] = 1.0
     hdr[0, :4, :3] = [[np.nan, np.inf, -np.inf], [-1.0, 1e5, 0.5], [np.inf] * 3, [np.nan] * 3]
-    out = harness.run(TonemapPass("aces", "srgb", 1.0), {"hdr": hdr})["ldr"]
+    out = harness.run(TonemapPass, {"hdr": hdr}, settings=tm("aces"))["ldr"]
     with np.errstate(over="ignore"):  # 1e5 is +Inf as a half float, as the texture stores it
         ref = RT.tonemap_pass(hdr.astype(np.float16).astype(np.float64), "aces", "srgb", 1.0)
     assert lsb_error(out, ref) <= 1.0
@@ -79,11 +83,11 @@ def test_exposure_scales_the_input(harness, operator):
     hdr[..., :3] = np.minimum(hdr[..., :3], 30000.0)  # 2x stays a finite half float
     doubled = hdr.copy()
     doubled[..., :3] *= 2.0  # exact in half floats
-    a = harness.run(TonemapPass(operator, "srgb", 2.0), {"hdr": hdr})["ldr"]
-    b = harness.run(TonemapPass(operator, "srgb", 1.0), {"hdr": doubled})["ldr"]
+    a = harness.run(TonemapPass, {"hdr": hdr}, settings=tm(operator, exposure=2.0))["ldr"]
+    b = harness.run(TonemapPass, {"hdr": doubled}, settings=tm(operator))["ldr"]
     assert np.array_equal(a, b)  # x * 2 in the shader is exactly the doubled texel
     e = 0.37
-    c = harness.run(TonemapPass(operator, "srgb", e), {"hdr": hdr})["ldr"]
+    c = harness.run(TonemapPass, {"hdr": hdr}, settings=tm(operator, exposure=e))["ldr"]
     assert lsb_error(c, RT.tonemap_pass(hdr, operator, "srgb", e)) <= 1.0
     assert lsb_error(c, RT.tonemap_pass(hdr * np.array([e, e, e, 1.0]), operator, "srgb", 1.0)) <= 1.0
 
@@ -93,7 +97,7 @@ def test_post_filter_matches_the_mirror(harness, name):
     rng = np.random.default_rng(1)
     ldr = rng.integers(0, 256, (N, N, 4), dtype=np.uint8)
     ldr[0, :4, :3] = [[0, 0, 0], [255, 255, 255], [255, 0, 0], [0, 0, 255]]  # saturating corners for sharpen
-    out = harness.run(PostFilterPass(name, "ldr", "ldr_post"), {"ldr": ldr})["ldr_post"]
+    out = harness.run(PostFilterPass, {"ldr": ldr}, settings={"post.filter": name})["ldr_post"]
     ref = RF.post_filter(name, ldr / 255.0)
     err = lsb_error(out, ref)
     print(f"post {name}: max error {err:.3f} LSB")  # shown with -s

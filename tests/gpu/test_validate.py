@@ -62,9 +62,13 @@ def tools():
 def test_every_pass_module_lists_its_variants():
     labels = set(validate.pass_programs())
     expected = {"gbuffer.GBufferPass", "shadow.ShadowDirPass/ShadowLocalPass", "ssao.SSAOPass", "ssao.SSAOBlurPass", "lighting.LightingPass",
-                "skybox.SkyboxPass", "bloom.GaussianBloomPass", "bloom.MipBloomPass", "tonemap.TonemapPass", "post.PostFilterPass",
-                "post.FxaaPass", "post.ResolvePass", "debug.DebugViewPass"}
+                "skybox.SkyboxPass", "bloom.BloomPass", "tonemap.TonemapPass", "post.PostFilterPass",
+                "post.FxaaPass", "post.ResolveHdrPass/ResolvePass", "debug.DebugViewPass", "light_tiles.LightTilesPass"}
     assert expected <= labels, f"missing: {sorted(expected - labels)}"
+    from wgpu_cars.renderer import PASSES
+
+    covered = {name for label in labels for name in label.split(".", 1)[1].split("/")}
+    assert {cls.__name__ for cls in PASSES} <= covered  # every pass of the frame is validated
     empty = [k for k, v in validate.pass_programs().items() if not v]
     assert not empty, f"pass classes whose variants() is empty: {empty}"
     # lighting: every combination of the 7 flags, both models, every shadow filter

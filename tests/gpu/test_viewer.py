@@ -157,7 +157,7 @@ RESIZE_SCRIPT = textwrap.dedent("""
     v.on_frame = step
     d0 = v.controls.orbit.distance
     v.run(frames=60)
-    typed = {"overrides": v.controls.overrides, "zoom": v.controls.orbit.distance / d0,
+    typed = {"live": v.controls.live, "zoom": v.controls.orbit.distance / d0,
              "ssao_ran": renderer.last_stats["passes"]["ssao"]["ran"]}
     print(json.dumps({"log": log, "skipped": skipped, "sizes": sizes, "input": typed}))
 """)
@@ -185,7 +185,7 @@ def test_fifty_resizes_keep_texture_count_and_memory_stable(xvfb, scene_file, tm
     assert len({e["textures"] for e in after_toggle}) == 1  # live textures: constant across all 50 resizes
     assert len({e["pool"] for e in after_toggle}) == 1
     # glfw key and wheel callbacks arrive as rendercanvas events and reach the controls and the renderer
-    assert res["input"]["overrides"] == {"ssao.enabled": False} and res["input"]["ssao_ran"] is False
+    assert res["input"]["live"] == {"ssao.enabled": False} and res["input"]["ssao_ran"] is False
     assert res["input"]["zoom"] == pytest.approx(0.9)
 
 
@@ -222,7 +222,7 @@ TOGGLE_SCRIPT = textwrap.dedent("""
     v.on_frame = step
     v.run(frames=len(script) + 1)
     out["passes"] = sorted(out["passes"])
-    out["frames"], out["expected"], out["overrides"] = v.frames, len(script) + 1, c.overrides
+    out["frames"], out["expected"], out["toggles"] = v.frames, len(script) + 1, c.live
     print(json.dumps(out))
 """)
 
@@ -235,7 +235,7 @@ def test_every_toggle_and_debug_view_renders_in_the_window(xvfb, scene_file, tmp
     # a full cycle of each toggle returns every setting to its start value
     from wgpu_cars.settings import RenderSettings
 
-    assert RenderSettings().with_overrides(res["overrides"]) == RenderSettings()
+    assert RenderSettings().with_overrides(res["toggles"]) == RenderSettings()
     # the toggles reached the renderer: passes that only some values run did run
     assert {"post_filter", "debug_view", "bloom", "ssao"} <= set(res["passes"])
     # views this scene cannot feed (it has no environment) are reported, not fatal

@@ -17,7 +17,8 @@ from wgpu_cars import controls as C
 from wgpu_cars.controls import TOGGLES, Controls, OrbitCamera, setting_values
 from wgpu_cars.renderer import debug_view_names
 from wgpu_cars.scene.camera import Camera
-from wgpu_cars.settings import RenderSettings
+from wgpu_cars.presets import PRESETS
+from wgpu_cars.settings import RenderSettings, resolve, user_layer
 
 START = Camera(position=(6.0, 3.0, 8.0), target=(0.0, 0.5, 0.0), fov_y=45.0, near=0.1, far=300.0)
 RADIUS = 4.0
@@ -209,8 +210,8 @@ def test_toggle_keys_cycle_spec_values_in_order():
         seen = []
         for _ in vals:
             key(ctl, t.key)
-            seen.append(ctl.overrides[t.setting])
-            RenderSettings().with_overrides(ctl.overrides)  # always a valid combination
+            seen.append(ctl.live[t.setting])
+            RenderSettings().with_overrides(ctl.live)  # always a valid combination
         i = vals.index(start)
         assert seen == [vals[(i + k) % len(vals)] for k in range(1, len(vals) + 1)], t.setting
         assert seen[-1] == start  # a full cycle comes back
@@ -224,9 +225,9 @@ def test_shift_cycles_backwards():
     vals = setting_values("tonemap.operator", RenderSettings.spec())
     start = vals.index("aces")
     key(ctl, "5", shift=True)
-    assert ctl.overrides["tonemap.operator"] == vals[start - 1]
+    assert ctl.live["tonemap.operator"] == vals[start - 1]
     key(ctl, "5")
-    assert ctl.overrides["tonemap.operator"] == "aces"
+    assert ctl.live["tonemap.operator"] == "aces"
 
 
 def test_each_toggle_is_on_the_hud():
@@ -250,7 +251,7 @@ def test_preset_key_reads_the_spec_or_is_inert():
         vals = setting_values("preset", spec)
         for expected in vals[1:] + vals[:1]:
             key(ctl, "8")
-            assert ctl.overrides["preset"] == expected
+            assert ctl.live["preset"] == expected
     # a build without the setting: the key changes nothing and the HUD says why
     no_preset = {k: val for k, val in spec.items() if k != "preset"}
     ov = {}
@@ -262,21 +263,19 @@ def test_preset_key_reads_the_spec_or_is_inert():
 
 
 def test_preset_from_the_command_line_does_not_pin_its_values():
-    if "preset" not in RenderSettings.spec():
-        pytest.skip("this build has no preset setting")
-    # what the renderer holds for `--set preset=low --set lighting.model=blinn_phong`: a diff from the defaults
-    start = RenderSettings.from_strings(["preset=low", "lighting.model=blinn_phong"])
-    default = RenderSettings().to_dict()
-    ov = {k: val for k, val in start.to_dict().items() if default[k] != val}
-    assert ov["preset"] == "low" and len(ov) > 3
-    ctl = Controls(OrbitCamera(START), lambda: RenderSettings().with_overrides(ov), ov)
+    # `--set preset=low --set lighting.model=blinn_phong` is the user layer; the toggles are the live layer above it
+    user = user_layer(["preset=low", "lighting.model=blinn_phong"])
+    live: dict = {}
+    ctl = Controls(OrbitCamera(START), lambda: resolve(None, user, live).settings, live)
+    start = ctl._settings()
+    assert start.preset == "low" and start.render_scale == PRESETS["low"]["render_scale"]
     key(ctl, "8")
-    assert ov["preset"] == "medium"
-    got = RenderSettings().with_overrides(ov).to_dict()
+    assert live == {"preset": "medium"}
+    got = resolve(None, user, live).settings.to_dict()
     want = RenderSettings().with_overrides({"preset": "medium", "lighting.model": "blinn_phong"}).to_dict()
     assert got == want  # medium's values everywhere, the explicit lighting choice kept
     ctl.undo()
-    assert RenderSettings().with_overrides(ov).to_dict() == start.to_dict()
+    assert resolve(None, user, live).settings.to_dict() == start.to_dict()
 
 
 def test_undo_restores_the_previous_override():
@@ -332,11 +331,11 @@ def test_every_documented_key_does_something():
     for entry in C.KEYS:
         for k in entry.split():
             ctl = make()
-            before = (dict(ctl.overrides), ctl.debug_view, ctl.cull_camera, ctl.hud_level, ctl.fly, ctl.screenshot_requested,
+            before = (dict(ctl.live), ctl.debug_view, ctl.cull_camera, ctl.hud_level, ctl.fly, ctl.screenshot_requested,
                       ctl.quit_requested, ctl.message, tuple(ctl.orbit.camera().position))
             ctl.handle({"event_type": "key_down", "key": k, "modifiers": ()})
             ctl.update(0.1)
-            after = (dict(ctl.overrides), ctl.debug_view, ctl.cull_camera, ctl.hud_level, ctl.fly, ctl.screenshot_requested,
+            after = (dict(ctl.live), ctl.debug_view, ctl.cull_camera, ctl.hud_level, ctl.fly, ctl.screenshot_requested,
                      ctl.quit_requested, ctl.message, tuple(ctl.orbit.camera().position))
             assert before != after, k
 

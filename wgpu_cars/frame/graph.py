@@ -2,27 +2,35 @@
 
 ::
 
-    scene inputs (imports)            transient targets (declared)
-          |                                  |
-          v                                  v
-    add_pass(name, reads, writes, optional, enabled)  ...  output(name)
+    scene inputs (imports)     persistent textures (history)     transient targets
+          |                           |                                 |
+          v                           v                                 v
+    add(pass, frame): the pass's setup(builder, frame) declares its reads, the targets it
+                      creates, the persistent textures it renders (with a content key per
+                      part), and, when off, why (Filament's addPass(name, setup, execute))
           |
-    compile():  1. settings-disabled passes are culled with their reason
-                2. availability, to a fixed point: a pass whose required
-                   input nobody provides is culled ("missing input ...")
-                3. liveness, backwards from the outputs: a pass whose writes
-                   nobody reads is culled ("outputs not read ...")
-                4. order: topological sort (writers before readers; several
-                   writers of one resource apply in declaration order)
-                5. allocation: transient targets get physical slots; targets
-                   with equal descriptions and disjoint lifetimes share one
+    compile():  1. passes switched off in their setup are culled with their reason
+                2. a pass whose persistent outputs hold what their keys say (nothing
+                   changed since they were rendered) is culled as "up to date"; the
+                   textures stay available, as imports
+                3. availability, to a fixed point: a pass whose required input nobody
+                   provides is culled ("missing input ...")
+                4. liveness, backwards from the outputs: a pass whose writes nobody
+                   reads is culled ("outputs not read ...")
+                5. order: topological sort (writers before readers; several writers of
+                   one resource apply in declaration order)
+                6. allocation: transient targets get physical slots; targets with equal
+                   descriptions and disjoint lifetimes share one
           |
           v
-    CompiledGraph(order, culled, slots)  -> the renderer records `order`
+    CompiledGraph(order, culled, slots, persistent) -> the renderer records `order`,
+                                                       then commit() stores the keys
+                                                       of what was rendered
 
 A pass records commands; it never decides whether it runs. The graph is pure
 Python and knows nothing about wgpu, so all of this is unit-tested without a
-GPU.
+GPU. Staleness of persistent textures (shadow maps) is an input of the graph,
+kept in :class:`History`, not a plan of the pass.
 """
 
 from __future__ import annotations
@@ -32,7 +40,13 @@ from dataclasses import dataclass, field
 
 
 class GraphError(RuntimeError):
-    """A graph that cannot be compiled: a cycle, an unknown resource, an unreachable output."""
+    """A graph that cannot be compiled: a cycle, an unknown resource, an unreachable output.
+
+    ``reason``: for an output that cannot be produced, why (the culled passes' reasons)."""
+
+    def __init__(self, message: str, reason: str = ""):
+        super().__init__(message)
+        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -62,6 +76,83 @@ class PassNode:
     enabled: bool
     reason: str
     index: int
+    data: object = None  # what the pass's setup returned, for its record
+    persistent: dict = field(default_factory=dict)  # persistent resource -> (desc, keys) it renders
+    fresh_reason: str = ""  # the reason given when its persistent outputs are up to date
+
+
+class History:
+    """What each persistent texture holds: its description and one content key per part (a cascade set,
+    a cube face group, a spot map). Owned by the renderer, so it outlives frames; pure data."""
+
+    def __init__(self):
+        self._entries: dict = {}  # name -> (desc, tuple of keys)
+
+    def stale(self, name: str, desc, keys) -> list:
+        """Indices of ``keys`` whose part does not hold that content (all of them for a new description)."""
+        held = self._entries.get(name)
+        if held is None or held[0] != desc:
+            return list(range(len(keys)))
+        old = held[1]
+        return [i for i, k in enumerate(keys) if i >= len(old) or old[i] != k]
+
+    def commit(self, name: str, desc, keys) -> None:
+        self._entries[name] = (desc, tuple(keys))
+
+    def forget(self, name: str | None = None) -> None:
+        """The texture was destroyed (or everything was, for ``None``): its content is unknown."""
+        if name is None:
+            self._entries.clear()
+        else:
+            self._entries.pop(name, None)
+
+
+class PassBuilder:
+    """What a pass's ``setup`` uses to declare itself (Filament's FrameGraph::Builder)."""
+
+    def __init__(self, graph: "FrameGraph", name: str):
+        self.graph = graph
+        self.name = name
+        self.reads: list = []
+        self.optional: list = []
+        self.writes: list = []
+        self.persistent_writes: dict = {}  # name -> (desc, keys)
+        self.reason: str | None = None
+        self.fresh_reason = ""
+
+    def read(self, name: str, optional: bool = False) -> str:
+        """A resource this pass samples; ``optional``: used when present (it picks a shader variant)."""
+        (self.optional if optional else self.reads).append(name)
+        return name
+
+    def create(self, name: str, desc: TextureDesc) -> str:
+        """A transient target this pass writes first (allocated by the graph, aliased when it can be)."""
+        self.graph.declare(name, desc)
+        self.writes.append(name)
+        return name
+
+    def write(self, name: str) -> str:
+        """A resource another pass created, which this pass draws onto (load, not clear)."""
+        self.writes.append(name)
+        return name
+
+    def persistent(self, name: str, desc: TextureDesc, keys, fresh_reason: str = "up to date") -> list:
+        """A texture kept across frames that this pass renders; ``keys`` says what each part of it must hold.
+        Returns the stale parts, the ones to render this frame ([] when all are up to date)."""
+        keys = tuple(keys)
+        self.graph._persistent[name] = desc
+        self.persistent_writes[name] = (desc, keys)
+        self.writes.append(name)
+        self.fresh_reason = fresh_reason
+        return self.graph.history.stale(name, desc, keys)
+
+    def off(self, reason: str) -> None:
+        """This pass does not run this frame, because ``reason`` (shown in --stats). The first reason wins."""
+        if self.reason is None:
+            self.reason = reason
+
+    def note(self, resource: str, text: str) -> None:
+        self.graph.note(resource, text)
 
 
 @dataclass
@@ -73,6 +164,8 @@ class CompiledGraph:
     slot_descs: dict  # slot id -> TextureDesc
     notes: dict  # resource -> note (e.g. folded away)
     lifetimes: dict  # resource -> (first, last) position in order
+    persistent: dict = field(default_factory=dict)  # persistent resource available this frame -> desc
+    imports: tuple = ()  # imported resources with a handle (scene inputs)
 
     def ran(self, name: str) -> bool:
         return any(p.name == name for p in self.order)
@@ -88,7 +181,9 @@ class CompiledGraph:
 
 
 class FrameGraph:
-    def __init__(self):
+    def __init__(self, history: History | None = None):
+        self.history = history if history is not None else History()
+        self._persistent: dict[str, TextureDesc] = {}
         self._passes: list[PassNode] = []
         self._imports: dict[str, object] = {}
         self._missing: dict[str, str] = {}
@@ -113,6 +208,16 @@ class FrameGraph:
             raise GraphError(f"resource {name!r} declared twice with different descriptions")
         self._transients[name] = desc
 
+    def add(self, pass_obj, frame=None) -> PassNode:
+        """Add a pass object: its ``setup(builder, frame)`` declares it and returns what its record needs."""
+        b = PassBuilder(self, pass_obj.name)
+        data = pass_obj.setup(b, frame)
+        node = self.add_pass(pass_obj.name, pass_obj, b.reads, b.writes, b.optional, b.reason is None, b.reason or "")
+        node.data = data
+        node.persistent = b.persistent_writes
+        node.fresh_reason = b.fresh_reason
+        return node
+
     def add_pass(self, name, obj=None, reads=(), writes=(), optional=(), enabled=True, reason=""):
         if any(p.name == name for p in self._passes):
             raise GraphError(f"pass {name!r} added twice")
@@ -121,6 +226,12 @@ class FrameGraph:
         node = PassNode(name, obj, tuple(reads), tuple(writes), tuple(optional), bool(enabled), reason, len(self._passes))
         self._passes.append(node)
         return node
+
+    def commit(self, compiled: "CompiledGraph") -> None:
+        """After recording: the persistent textures of the passes that ran hold what their keys say."""
+        for p in compiled.order:
+            for name, (desc, keys) in p.persistent.items():
+                self.history.commit(name, desc, keys)
 
     def output(self, name: str) -> None:
         self._outputs.append(name)
@@ -133,10 +244,10 @@ class FrameGraph:
         """``alias=False`` gives every transient its own texture (to read them all back after the frame)."""
         passes = self._passes
         culled: dict[str, str] = {}
-        known = set(self._imports) | set(self._missing) | set(self._transients)
+        known = set(self._imports) | set(self._missing) | set(self._transients) | set(self._persistent)
         for p in passes:
             for r in p.writes:
-                if r not in self._transients and r not in self._imports and r not in self._missing:
+                if r not in self._transients and r not in self._imports and r not in self._missing and r not in self._persistent:
                     raise GraphError(f"pass {p.name!r} writes {r!r}, which is neither declared nor imported")
             for r in p.reads:  # optional reads may name resources this frame never has
                 if r not in known and not any(r in q.writes for q in passes):
@@ -144,11 +255,19 @@ class FrameGraph:
         for p in passes:
             if not p.enabled:
                 culled[p.name] = p.reason or "disabled"
-        # 2. availability to a fixed point
+        # 2. persistent outputs that already hold this frame's content
+        fresh: set = set()
+        for p in passes:
+            if p.name in culled or not p.persistent or set(p.writes) - set(p.persistent):
+                continue
+            if not any(self.history.stale(n, d, k) for n, (d, k) in p.persistent.items()):
+                culled[p.name] = p.fresh_reason
+                fresh.update(p.persistent)
+        # 3. availability to a fixed point
         changed = True
         while changed:
             changed = False
-            avail = set(self._imports)
+            avail = set(self._imports) | fresh
             for p in passes:
                 if p.name not in culled:
                     avail.update(p.writes)
@@ -168,11 +287,12 @@ class FrameGraph:
             if p.name not in culled:
                 for r in p.writes:
                     writers.setdefault(r, []).append(p)
-        available = set(self._imports) | set(writers)
+        available = set(self._imports) | fresh | set(writers)
         for out in self._outputs:
             if out not in available:
-                raise GraphError(f"output {out!r} cannot be produced: {self._missing.get(out) or self._why_unavailable(out, culled)}")
-        # 3. liveness from the outputs
+                why = self._missing.get(out) or self._why_unavailable(out, culled)
+                raise GraphError(f"output {out!r} cannot be produced: {why}", culled.get(self._writer_name(out), why))
+        # 4. liveness from the outputs
         needed: set[str] = set()
         stack = [w for out in self._outputs for w in writers.get(out, [])]
         while stack:
@@ -190,7 +310,11 @@ class FrameGraph:
         live = [p for p in passes if p.name in needed]
         order = self._toposort(live, available)
         lifetimes, slots, slot_descs = self._allocate(order, available, alias)
-        return CompiledGraph(order, culled, available, slots, slot_descs, dict(self._notes), lifetimes)
+        persistent = {n: d for n, d in self._persistent.items() if n in available}
+        return CompiledGraph(order, culled, available, slots, slot_descs, dict(self._notes), lifetimes, persistent, tuple(self._imports))
+
+    def _writer_name(self, r: str) -> str:
+        return next((p.name for p in self._passes if r in p.writes), "")
 
     def _why_unavailable(self, r: str, culled: dict) -> str:
         producers = [p.name for p in self._passes if r in p.writes]
@@ -261,8 +385,8 @@ class FrameGraph:
         return {r: tuple(v) for r, v in lifetimes.items()}, slots, slot_descs
 
     def knows(self, name: str) -> bool:
-        """Whether ``name`` is declared, imported, or declared missing."""
-        return name in self._transients or name in self._imports or name in self._missing
+        """Whether ``name`` is declared, imported, persistent, or declared missing."""
+        return name in self._transients or name in self._imports or name in self._missing or name in self._persistent
 
     def desc(self, name: str) -> TextureDesc:
         return self._transients[name]

@@ -16,16 +16,29 @@ bounds so casters outside the slice still cast into it.
 
 All matrices are world-space, float64; the renderer multiplies them by the
 camera-relative translation when it uploads them.
+
+:func:`setup` decides, per frame and without a GPU, which lights get maps,
+where the cascades go, and a content key per map part (the lights, the
+casters' identities and transforms, the fitted matrices). The keys are what
+the frame graph compares with what the persistent textures hold (its
+History): an unchanged key means the shadow pass is culled as up to date.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..scene.camera import Frustum, look_at_basis, orthographic
+
+MAX_CASCADES = 4
+MAX_POINT_SHADOWS = 8
+MAX_SPOT_SHADOWS = 8
+LOCAL_NEAR = 0.02
 
 
 @dataclass
@@ -191,3 +204,116 @@ def with_origin(vp_world: np.ndarray, origin) -> np.ndarray:
     t = np.eye(4)
     t[:3, 3] = origin
     return vp_world @ t
+
+
+# -- the per-frame setup ---------------------------------------------------------
+
+UP_TO_DATE = "up to date: no light or shadow caster changed since the last render"
+
+
+@dataclass
+class ShadowSetup:
+    """Which lights cast shadows this frame, their maps' geometry, and the content key of each map part."""
+
+    enabled: bool
+    reason: str  # why there are no shadow maps at all, when not enabled
+    dir_light: object = None
+    cascades: list = field(default_factory=list)
+    points: list = field(default_factory=list)  # Light objects with a cube slot (index = slot)
+    spots: list = field(default_factory=list)
+    slots: dict = field(default_factory=dict)  # id(light) -> slot for the Light struct
+    dir_key: object = None  # what the directional map must hold (all cascades together)
+    point_keys: list = field(default_factory=list)  # per point-light slot
+    spot_keys: list = field(default_factory=list)  # per spot-light slot
+
+    @property
+    def has_dir(self) -> bool:
+        return self.dir_light is not None and bool(self.cascades)
+
+    @property
+    def cascaded(self) -> bool:
+        return len(self.cascades) > 1
+
+
+def _caster_signature(objects) -> str:
+    h = hashlib.sha1()
+    for o in objects:
+        if o.cast_shadows:
+            h.update(f"{id(o)}:{o.model.uid}:{o.version}:{o.transforms.shape}".encode())
+            h.update(o.transforms.tobytes())
+    return h.hexdigest()
+
+
+def _light_key(light) -> tuple:
+    return (light.kind, light.position, light.direction, light.range, light.outer_angle, light.cast_shadows)
+
+
+def setup(scene, s, camera, aspect: float) -> ShadowSetup:
+    """The shadow maps this frame needs (``s``: the resolved RenderSettings)."""
+    sh = s.shadows
+    casters = [o for o in scene.objects if o.cast_shadows]
+    lights = [light for light in scene.lights if light.cast_shadows]
+    if not sh.enabled:
+        return ShadowSetup(False, "shadows.enabled=false")
+    if not lights:
+        return ShadowSetup(False, "no light casts shadows")
+    if not casters:
+        return ShadowSetup(False, "no object casts shadows")
+    out = ShadowSetup(True, "")
+    sig = _caster_signature(scene.objects)
+    boxes = [o.world_aabbs() for o in casters]
+    caster_boxes = (np.concatenate([b[0] for b in boxes]), np.concatenate([b[1] for b in boxes]))
+    dirs = [light for light in lights if light.kind == "directional"]
+    if len(dirs) > 1:
+        warnings.warn(f"{len(dirs)} directional lights cast shadows; only the first ({dirs[0].name or 'unnamed'}) gets a shadow map", stacklevel=3)
+    if dirs:
+        light = dirs[0]
+        if sh.cascades == 1:
+            c = fit_static(light.direction, caster_boxes, scene.bounds(), sh.map_size)
+            cascades = [c] if c is not None else []
+        else:
+            cascades = fit_cascades(light.direction, camera, aspect, caster_boxes, sh.map_size, sh.cascades, sh.split_lambda, sh.max_distance)
+        if cascades:
+            out.dir_light, out.cascades = light, cascades
+            out.slots[id(light)] = 0
+            out.dir_key = (sig, _light_key(light), tuple(np.round(c.view_proj, 9).tobytes() for c in cascades))
+    points = [light for light in lights if light.kind == "point"]
+    spots = [light for light in lights if light.kind == "spot"]
+    for kind, lst, cap in (("point", points, MAX_POINT_SHADOWS), ("spot", spots, MAX_SPOT_SHADOWS)):
+        if len(lst) > cap:
+            warnings.warn(f"{len(lst)} {kind} lights cast shadows; the first {cap} get shadow maps", stacklevel=3)
+    out.points, out.spots = points[:MAX_POINT_SHADOWS], spots[:MAX_SPOT_SHADOWS]
+    for slot, light in enumerate(out.points):
+        out.slots[id(light)] = slot
+        out.point_keys.append((sig, _light_key(light)))
+    for slot, light in enumerate(out.spots):
+        out.slots[id(light)] = slot
+        out.spot_keys.append((sig, _light_key(light)))
+    return out
+
+
+@dataclass
+class ShadowView:
+    """One depth render: a cascade, a cube face or a spot map, into one layer of its texture."""
+
+    kind: str  # dir | point | spot
+    layer: int
+    view_proj: np.ndarray  # world
+    light_pos: np.ndarray
+    inv_range: float
+
+
+def dir_views(sh: ShadowSetup) -> list:
+    return [ShadowView("dir", i, c.view_proj, np.zeros(3), 0.0) for i, c in enumerate(sh.cascades)]
+
+
+def point_views(sh: ShadowSetup, slot: int) -> list:
+    light = sh.points[slot]
+    return [ShadowView("point", 6 * slot + face, cube_face_view_proj(light.position, face, LOCAL_NEAR, light.range),
+                       np.asarray(light.position), 1.0 / light.range) for face in range(6)]
+
+
+def spot_view(sh: ShadowSetup, slot: int) -> ShadowView:
+    light = sh.spots[slot]
+    return ShadowView("spot", slot, spot_view_proj(light.position, light.direction, light.outer_angle, LOCAL_NEAR, light.range),
+                      np.asarray(light.position), 1.0 / light.range)

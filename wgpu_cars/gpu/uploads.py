@@ -5,6 +5,7 @@
 * :class:`StreamBuffer`: a buffer rewritten each frame (instances, lights), grown by doubling.
 * :class:`BindGroupCache`: bind groups keyed by the identity of what they bind.
 * :class:`TexturePool`: the frame graph's transient targets, reused across frames.
+* :class:`PersistentTextures`: the frame graph's persistent textures (shadow maps), one per name.
 
 Counters (``created``) let tests assert that a second identical frame creates
 nothing.
@@ -249,6 +250,39 @@ class BindGroupCache:
         self._views.clear()
 
 
+def _usage(desc) -> int:
+    usage = wgpu.TextureUsage.COPY_SRC
+    if "render" in desc.usage:
+        usage |= wgpu.TextureUsage.RENDER_ATTACHMENT
+    if "sampled" in desc.usage:
+        usage |= wgpu.TextureUsage.TEXTURE_BINDING
+    if "storage" in desc.usage:
+        usage |= wgpu.TextureUsage.STORAGE_BINDING
+    return usage
+
+
+class PersistentTextures:
+    """Textures that keep their content from frame to frame, one per resource name; a new description
+    (size, layers) replaces the texture. What they hold is the frame graph's History, not this class's."""
+
+    def __init__(self, device):
+        self.device = device
+        self._tex: dict = {}  # name -> (desc, texture)
+        self.created = 0
+
+    def get(self, name: str, desc):
+        held = self._tex.get(name)
+        if held is not None and held[0] == desc:
+            return held[1]
+        if held is not None:
+            held[1].destroy()
+        w, h = desc.extent((1, 1))
+        tex = T.create(self.device, (w, h), desc.format, _usage(desc), mips=desc.mips, layers=desc.layers, label=name)
+        self._tex[name] = (desc, tex)
+        self.created += 1
+        return tex
+
+
 class TexturePool:
     """Physical textures for the frame graph's transient slots, keyed by description and size.
 
@@ -274,14 +308,7 @@ class TexturePool:
             lst = self._free.setdefault(key, [])
             n = used.get(key, 0)
             if n >= len(lst):
-                usage = wgpu.TextureUsage.COPY_SRC
-                if "render" in desc.usage:
-                    usage |= wgpu.TextureUsage.RENDER_ATTACHMENT
-                if "sampled" in desc.usage:
-                    usage |= wgpu.TextureUsage.TEXTURE_BINDING
-                if "storage" in desc.usage:
-                    usage |= wgpu.TextureUsage.STORAGE_BINDING
-                lst.append(T.create(self.device, (w, h), desc.format, usage, mips=desc.mips, layers=desc.layers, label=f"transient{sid}:{desc.format}"))
+                lst.append(T.create(self.device, (w, h), desc.format, _usage(desc), mips=desc.mips, layers=desc.layers, label=f"transient{sid}:{desc.format}"))
                 self.created += 1
             taken[sid] = lst[n]
             used[key] = n + 1

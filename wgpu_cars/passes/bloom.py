@@ -33,6 +33,7 @@ FORMAT = "rgba16float"
 BLOOM = Struct("BloomParams", [("params", "vec4f")])  # threshold, knee, tent radius, 0
 BLUR = Struct("BlurParams", [("params", "vec4f")])  # tap spacing in source texels, 0, 0, 0
 BLUR_GROUP = B.BindGroupSpec("bloom_blur", [B.uniform("u_blur", BLUR, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
+MIPS_GROUP = B.BindGroupSpec("bloom_mips", [B.uniform("u_bloom", BLOOM, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
 
 
 def chain_levels(levels: int, render_scale: float) -> tuple[int, float]:
@@ -40,7 +41,6 @@ def chain_levels(levels: int, render_scale: float) -> tuple[int, float]:
     extra = math.log2(render_scale)
     n = max(1, levels + int(round(extra)))
     return n, 2.0 ** (extra - round(extra))
-MIPS_GROUP = B.BindGroupSpec("bloom_mips", [B.uniform("u_bloom", BLOOM, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
 
 
 def gaussian_targets(resolution: str) -> dict:
@@ -72,53 +72,77 @@ def up_program() -> RenderProgram:
                                 vs_entry="vs_fullscreen", fs_entry="fs_up")
 
 
-class GaussianBloomPass(Pass):
-    name = "bloom"
-    reads = ("bright",)
-    writes = ("bloom_ping", "bloom")
+def strength(s) -> float:
+    """What the tone mapper multiplies the bloom target by, for the settings ``s``."""
+    b = s.bloom
+    if b.mode == "gaussian":
+        return b.intensity
+    if b.mode == "mips":
+        return b.intensity / chain_levels(b.levels, s.render_scale)[0]
+    return 0.0
 
-    def __init__(self, iterations: int, spacing: float = 1.0):
-        self.iterations = iterations
-        self.spacing = spacing  # tap spacing in source texels (render scale, halved at half resolution)
+
+class BloomPass(Pass):
+    """Gaussian ping-pong from the lighting pass's bright target, or the mip chain from the HDR image."""
+
+    name = "bloom"
+    sections = ("bloom",)
+
+    def setup(self, b, f):
+        s = f.settings
+        mode = s.bloom.mode
+        if mode == "off":
+            b.off("bloom.mode=off")
+            b.read("hdr")
+            b.create("bloom", TextureDesc(FORMAT, scale=0.5))  # declared, never allocated
+            return None
+        if mode == "gaussian":
+            if f.output_mode != "lit":
+                b.off(f"debug view {f.debug_view.name}: the lighting pass writes no bright target")
+            b.read("bright")
+            for name, desc in gaussian_targets(s.bloom.resolution).items():
+                b.create(name, desc)
+            spacing = s.render_scale * (0.5 if s.bloom.resolution == "half" else 1.0)
+            return ("gaussian", s.bloom.iterations, spacing)
+        levels, radius = chain_levels(s.bloom.levels, s.render_scale)
+        b.read("hdr")
+        for name, desc in mip_targets(levels).items():
+            b.create(name, desc)
+        return ("mips", levels, (s.bloom.threshold, s.bloom.knee, s.bloom.radius * radius, 0.0))
 
     @classmethod
     def variants(cls):
-        return [blur_program(h) for h in (False, True)]
+        return [blur_program(h) for h in (False, True)] + [down_program(f) for f in (False, True)] + [up_program()]
 
     def record(self, ctx):
+        mode, count, param = ctx.data
+        if mode == "gaussian":
+            self._gaussian(ctx, count, param)
+        else:
+            self._mips(ctx, count, param)
+
+    @staticmethod
+    def _gaussian(ctx, iterations: int, spacing: float):
         smp = ctx.frame.samplers["linear"]
-        ubuf = ctx.frame.uniform("bloom_blur", BLUR.pack(params=(self.spacing, 0.0, 0.0, 0.0)))
+        ubuf = ctx.frame.uniform("bloom_blur", BLUR.pack(params=(spacing, 0.0, 0.0, 0.0)))
         ping, pong = ctx.texture("bloom_ping"), ctx.texture("bloom")
         # ping-pong so that the last pass lands in "bloom"
-        targets = [pong if (self.iterations - 1 - i) % 2 == 0 else ping for i in range(self.iterations)]
+        targets = [pong if (iterations - 1 - i) % 2 == 0 else ping for i in range(iterations)]
         src = ctx.texture("bright")
         for i, dst in enumerate(targets):
             draw_fullscreen(ctx, blur_program(i % 2 == 0), {"u_blur": ubuf, "t_src": src, "smp_linear": smp}, dst.create_view())
             src = dst
 
-
-class MipBloomPass(Pass):
-    name = "bloom"
-
-    def __init__(self, levels: int, threshold: float, knee: float, radius: float, src: str = "hdr"):
-        self.levels = levels
-        self.params = (threshold, knee, radius, 0.0)
-        self.reads = (src,)
-        self.writes = tuple(mip_targets(levels))
-
-    @classmethod
-    def variants(cls):
-        return [down_program(f) for f in (False, True)] + [up_program()]
-
-    def record(self, ctx):
+    @staticmethod
+    def _mips(ctx, levels: int, params: tuple):
         f = ctx.frame
         smp = f.samplers["linear"]
-        ubuf = f.uniform("bloom", BLOOM.pack(params=self.params))
-        src = ctx.texture(self.reads[0])
-        mips = [ctx.texture("bloom")] + [ctx.texture(f"bloom_mip_{i}") for i in range(2, self.levels + 1)]
+        ubuf = f.uniform("bloom", BLOOM.pack(params=params))
+        src = ctx.texture("hdr")
+        mips = [ctx.texture("bloom")] + [ctx.texture(f"bloom_mip_{i}") for i in range(2, levels + 1)]
         for i, dst in enumerate(mips):
             draw_fullscreen(ctx, down_program(i == 0), {"u_bloom": ubuf, "t_src": src, "smp_linear": smp}, dst.create_view())
             src = dst
         # upsample: add the tent-filtered smaller level into each level, smallest first, up to level 1
-        for i in range(self.levels - 1, 0, -1):
+        for i in range(levels - 1, 0, -1):
             draw_fullscreen(ctx, up_program(), {"u_bloom": ubuf, "t_src": mips[i], "smp_linear": smp}, mips[i - 1].create_view(), load=True)

@@ -38,12 +38,20 @@ VIEWS = {
 CUBES = {"ibl_irradiance", "ibl_prefilter"}
 
 
+# debug views that the lighting pass renders itself (its OUTPUT_MODE), shown through the display chain
+LIGHTING_MODES = {"lighting_direct": "direct", "light_count": "light_count", "shadow_factor": "shadow_factor", "cascades": "cascades"}
+
+
 @dataclass(frozen=True)
 class View:
     name: str
     index: int  # the shader's VIEW constant
     input: str | None  # resource shown
     lod: float = 0.0  # mip level, for cube maps
+
+    @property
+    def lighting_mode(self) -> str:
+        return LIGHTING_MODES.get(self.name, "lit")
 
 
 def resolve(name: str, prefilter_mips: int = 6, bloom_levels: int = 6) -> View:
@@ -91,26 +99,40 @@ def program(view_index: int, kind: str, lod: float = 0.0) -> RenderProgram:
 
 
 class DebugViewPass(Pass):
+    """One internal buffer as the image (``--debug-view NAME``), in place of the post-processed frame."""
+
     name = "debug_view"
 
-    def __init__(self, view: View, dst: str = "debug_out"):
-        self.view = view
-        self.input = view.input
-        self.reads = ("depth",) + ((self.input,) if self.input else ())
-        self.writes = (dst,)
+    def setup(self, b, f):
+        view = f.debug_view
+        if view is None:
+            b.off("no debug view requested")
+            b.create("debug_out", LDR)
+            return None
+        b.read("depth")
+        if view.name.startswith("bloom_mip_") and f.settings.bloom.mode != "mips":
+            b.off(f"bloom.mode is not mips (it is {f.settings.bloom.mode}): only the mip chain has levels")
+        elif view.input and not b.graph.knows(view.input):
+            b.off(f"no pass declares {view.input} with these settings")
+        else:
+            b.read(view.input) if view.input else None
+        b.create("debug_out", LDR)
+        f.board.ldr = "debug_out"
+        return view
 
     @classmethod
     def variants(cls):
         return [program(v.index, input_kind(v.input), v.lod) for v in (resolve(n) for n in names())]
 
     def record(self, ctx):
-        kind = input_kind(self.input)
+        view = ctx.data
+        kind = input_kind(view.input)
         res = {"t_depth": ctx.texture("depth")}
         if kind == "texture":
-            res["t_input"] = ctx.texture(self.input)
+            res["t_input"] = ctx.texture(view.input)
         elif kind == "shadow_map":
-            res["t_shadow_map"] = ctx.frame.bind_groups.view(ctx.texture(self.input), dimension="2d-array")
+            res["t_shadow_map"] = ctx.frame.bind_groups.view(ctx.texture(view.input), dimension="2d-array")
         elif kind == "cube":
-            res["t_cube"] = ctx.frame.bind_groups.view(ctx.texture(self.input), dimension="cube")
+            res["t_cube"] = ctx.frame.bind_groups.view(ctx.texture(view.input), dimension="cube")
             res["smp_linear"] = ctx.frame.samplers["linear"]
-        draw_fullscreen(ctx, program(self.view.index, kind, self.view.lod), res, ctx.view(self.writes[0]), with_frame=True)
+        draw_fullscreen(ctx, program(view.index, kind, view.lod), res, ctx.view("debug_out"), with_frame=True)

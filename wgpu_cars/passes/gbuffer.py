@@ -58,13 +58,18 @@ def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_m
 
 class GBufferPass(Pass):
     name = "gbuffer"
+    sections = ("culling", "lighting")  # face culling; lighting.specular_aa widens roughness here
 
-    def __init__(self, emissive: bool, cull: str, specular_aa: bool):
-        self.emissive = emissive
-        self.cull = cull
-        self.specular_aa = specular_aa
-        self.reads = ("scene_geometry",)
-        self.writes = ("depth", "gb_normal", "gb_albedo", "gb_arm") + (("gb_emissive",) if emissive else ())
+    def setup(self, b, f):
+        b.read("scene_geometry")
+        for name in ("depth", "gb_normal", "gb_albedo", "gb_arm"):
+            b.create(name, TARGETS[name])
+        emissive = any(bt.model.emits for bt in f.main_draws.batches) or (f.debug_view is not None and f.debug_view.name == "emissive")
+        if emissive:
+            b.create("gb_emissive", TARGETS["gb_emissive"])
+        else:
+            b.note("gb_emissive", "folded away: no emissive material in view, so the G-buffer writes no emissive target")
+        return emissive
 
     @classmethod
     def variants(cls):
@@ -77,8 +82,10 @@ class GBufferPass(Pass):
     def record(self, ctx):
         dev = ctx.device
         frame = ctx.frame
+        emissive = ctx.data
+        cull, specular_aa = frame.settings.culling.face, frame.settings.lighting.specular_aa
         colors = [color_attachment(ctx.view("gb_normal"), (0, 0, 1, 0)), color_attachment(ctx.view("gb_albedo")), color_attachment(ctx.view("gb_arm"), (1, 1, 0, 0))]
-        if self.emissive:
+        if emissive:
             colors.append(color_attachment(ctx.view("gb_emissive")))
         rp = ctx.begin_render_pass(
             color_attachments=colors,
@@ -88,7 +95,7 @@ class GBufferPass(Pass):
         # one pipeline per material permutation present; opaque ones first
         perms = sorted({f for b in frame.main_draws.batches for f in frame.models.get(b.model).material_features}, key=lambda f: (f[1], f[0]))
         for maps, alpha in perms:
-            rp.set_pipeline(program(self.emissive, self.cull, self.specular_aa, maps, alpha).pipeline(dev))
+            rp.set_pipeline(program(emissive, cull, specular_aa, maps, alpha).pipeline(dev))
             draw_batches(rp, frame.main_draws, frame.models, frame.instance_buffer, with_materials=True,
                          material_filter=lambda gm, mi, f=(maps, alpha): gm.material_features[mi] == f)
         rp.end()

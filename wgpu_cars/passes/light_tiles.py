@@ -38,8 +38,12 @@ def program(tile: int) -> RenderProgram:
 
 class LightTilesPass(Pass):
     name = "light_tiles"
-    reads = ("depth", "scene_lights")
-    writes = ("light_tiles",)
+    sections = ("lighting",)  # lighting.tile_size
+
+    def setup(self, b, f):
+        b.read("depth")
+        b.read("scene_lights")
+        b.create("light_tiles", target(f.lights.tiles_x, f.lights.tiles_y))
 
     @classmethod
     def variants(cls):

@@ -2,7 +2,8 @@
 
 Optional inputs pick the shader variant, so a frame without them compiles no
 code and declares no binding for them: ``gb_emissive`` (only when something
-visible emits), ``shadow_dir_map``, ``shadow_point_maps``, ``shadow_spot_maps``.
+visible emits), ``shadow_dir_map``, ``shadow_point_maps``, ``shadow_spot_maps``,
+``ssao`` and the IBL maps.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Struct
 from .base import FRAME_GROUP, Pass, color_attachment
 from .shadow import FILTERS as SHADOW_FILTERS
-from .shadow import SHADOW_PARAMS
+from .shadow import SHADOW_PARAMS, shadow_uniform
 
 HDR = TextureDesc("rgba16float")
 MODELS = {"pbr": 0, "blinn_phong": 1}
@@ -114,21 +115,21 @@ def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str
 
 
 class LightingPass(Pass):
-    name = "lighting"
+    """Shades every G-buffer pixel once; also the bright-pass target of Gaussian bloom and the lighting debug views."""
 
-    def __init__(self, model: str, emissive: bool, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True,
-                 multiscatter: bool = True, bright_threshold: float | None = None):
-        self.model = model
-        self.multiscatter = multiscatter
-        self.bright_threshold = bright_threshold  # set: also write the bloom bright-pass target
-        self.emissive = emissive
-        self.output_mode = output_mode
-        self.shadow_filter = shadow_filter
-        self.half_ao = half_ao
-        self.reads = ("depth", "gb_normal", "gb_albedo", "gb_arm", "scene_lights", "light_tiles")
-        self.optional = (("gb_emissive",) if emissive else ()) + ("shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ssao",
-                                                                  "ibl_irradiance", "ibl_prefilter", "brdf_lut")
-        self.writes = ("hdr",) + (("bright",) if bright_threshold is not None else ())
+    name = "lighting"
+    sections = ("lighting", "shadows", "ssao", "ibl")
+
+    def setup(self, b, f):
+        for r in ("depth", "gb_normal", "gb_albedo", "gb_arm", "scene_lights", "light_tiles"):
+            b.read(r)
+        for r in ("gb_emissive", "shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ssao", "ibl_irradiance", "ibl_prefilter", "brdf_lut"):
+            b.read(r, optional=True)
+        b.create("hdr", HDR)
+        bright = f.settings.bloom.mode == "gaussian" and f.output_mode == "lit"
+        if bright:  # Gaussian bloom's bright pass, written alongside the lit image
+            b.create("bright", HDR)
+        return bright
 
     @classmethod
     def variants(cls):
@@ -140,19 +141,22 @@ class LightingPass(Pass):
 
     def record(self, ctx):
         frame = ctx.frame
+        s = frame.settings
         have = ctx.present
-        v = Variant(self.emissive and "gb_emissive" in have, "shadow_dir_map" in have, "shadow_point_maps" in have,
-                    "shadow_spot_maps" in have, "ssao" in have and self.output_mode == "lit",
-                    "ibl_irradiance" in have and self.output_mode == "lit", self.bright_threshold is not None)
-        mode = self.output_mode if (v.dir_shadows or self.output_mode not in ("shadow_factor", "cascades")) else "lit"
-        cascaded = v.dir_shadows and len(frame.extras["shadow_plan"].cascades) > 1
-        prog = program(self.model, v, mode, self.shadow_filter, self.half_ao, self.multiscatter, cascaded)
+        bright = ctx.data
+        lit = frame.output_mode == "lit"
+        v = Variant("gb_emissive" in have, "shadow_dir_map" in have, "shadow_point_maps" in have,
+                    "shadow_spot_maps" in have, "ssao" in have and lit, "ibl_irradiance" in have and lit, bright)
+        mode = frame.output_mode if (v.dir_shadows or frame.output_mode not in ("shadow_factor", "cascades")) else "lit"
+        sh = frame.shadows
+        prog = program(s.lighting.model, v, mode, s.shadows.filter, s.ssao.resolution == "half", s.ibl.multiscatter,
+                       v.dir_shadows and sh.cascaded)
         lp = frame.lights
         ubuf = frame.uniform("lighting", LIGHTING.pack(
             counts=(len(lp.lights), lp.num_directional, lp.tiles_x, lp.tile_size),
             tiles=(lp.tiles_x, lp.tiles_y, lp.num_shadowed_local, -(-lp.num_binned // 32)),
             ambient=(*frame.ambient, 0.0),
-            bloom=(self.bright_threshold or 0.0, 0.0, 0.0, 0.0),
+            bloom=(s.bloom.threshold if bright else 0.0, 0.0, 0.0, 0.0),
         ))
         res = {
             "u_lighting": ubuf,
@@ -166,8 +170,7 @@ class LightingPass(Pass):
         if v.emissive:
             res["t_gb_emissive"] = ctx.texture("gb_emissive")
         if v.shadows:
-            sh = frame.extras["shadow_plan"]
-            res["u_shadow"] = frame.uniform("shadow", frame.extras["shadow_uniform"])
+            res["u_shadow"] = frame.uniform("shadow", shadow_uniform(sh, s, frame.origin))
             if v.dir_shadows:
                 res["t_shadow_dir"] = frame.bind_groups.view(ctx.texture("shadow_dir_map"), dimension="2d-array")
             if v.point_shadows:

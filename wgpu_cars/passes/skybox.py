@@ -21,8 +21,14 @@ def program() -> RenderProgram:
 
 class SkyboxPass(Pass):
     name = "skybox"
-    reads = ("depth", "env_cube")
-    writes = ("hdr",)
+    sections = ("environment",)
+
+    def setup(self, b, f):
+        if f.output_mode != "lit":
+            b.off(f"debug view {f.debug_view.name}")
+        b.read("depth")
+        b.read("env_cube")
+        b.write("hdr")
 
     @classmethod
     def variants(cls):

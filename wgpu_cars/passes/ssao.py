@@ -66,21 +66,23 @@ def blur_program(box: bool) -> RenderProgram:
     return RenderProgram.create("passes/ssao_blur.wgsl", [None, BLUR_GROUP], constants={"BOX": box}, targets=[SSAO_FORMAT], vs_entry="vs_fullscreen")
 
 
-class SSAOResources:
-    """The kernel uniform data and the 4x4 noise texture, made once per sample count."""
+class SSAOPass(Pass):
+    """The occlusion itself; owns the kernels (one per sample count) and the 4x4 rotation noise."""
 
-    def __init__(self, device):
-        self.device = device
-        self.noise = None
+    name = "ssao"
+    sections = ("ssao",)
+
+    def __init__(self):
+        self._noise_data = make_noise()
+        self.noise = None  # the 4x4 texture, made on first use
         self._kernels: dict = {}
-        self.set_noise(make_noise())
 
     def set_noise(self, noise: np.ndarray) -> None:
-        """Replace the 4x4 rotation noise (tests use this for degenerate cases)."""
+        """Replace the 4x4 rotation noise (tests and the stress suite use this for degenerate cases)."""
         noise = np.asarray(noise, np.float32).reshape(4, 4, -1)
         if noise.shape[2] < 4:
             noise = np.concatenate([noise, np.zeros((4, 4, 4 - noise.shape[2]), np.float32)], axis=2)
-        self.noise = T.upload(self.device, noise, "rgba16float", mips=False, label="ssao_noise")
+        self._noise_data, self.noise = noise, None
 
     def kernel(self, n: int) -> np.ndarray:
         if n not in self._kernels:
@@ -89,15 +91,13 @@ class SSAOResources:
             self._kernels[n] = k
         return self._kernels[n]
 
-
-class SSAOPass(Pass):
-    name = "ssao"
-    reads = ("depth", "gb_normal")
-    writes = ("ssao_raw",)
-
-    def __init__(self, settings, resources: SSAOResources):
-        self.s = settings.ssao
-        self.res = resources
+    def setup(self, b, f):
+        s = f.settings.ssao
+        if not s.enabled:
+            b.off("ssao.enabled=false")
+        b.read("depth")
+        b.read("gb_normal")
+        b.create("ssao_raw", target(s.resolution))
 
     @classmethod
     def variants(cls):
@@ -105,21 +105,28 @@ class SSAOPass(Pass):
 
     def record(self, ctx):
         f = ctx.frame
+        s = f.settings.ssao
+        if self.noise is None:
+            self.noise = T.upload(ctx.device, self._noise_data, "rgba16float", mips=False, label="ssao_noise")
         out = ctx.texture("ssao_raw")
         depth = ctx.texture("depth")
-        data = SSAO.pack(kernel=self.res.kernel(self.s.samples), params=(self.s.radius, self.s.bias, 0.0, 0.0),
+        data = SSAO.pack(kernel=self.kernel(s.samples), params=(s.radius, s.bias, 0.0, 0.0),
                          size=(out.width, out.height, depth.width, depth.height))
-        resources = {"u_ssao": f.uniform("ssao", data), "t_depth": depth, "t_gb_normal": ctx.texture("gb_normal"), "t_noise": self.res.noise}
-        draw_fullscreen(ctx, ssao_program(self.s.samples), resources, out.create_view(), with_frame=True, clear=(1, 0, 0, 1))
+        resources = {"u_ssao": f.uniform("ssao", data), "t_depth": depth, "t_gb_normal": ctx.texture("gb_normal"), "t_noise": self.noise}
+        draw_fullscreen(ctx, ssao_program(s.samples), resources, out.create_view(), with_frame=True, clear=(1, 0, 0, 1))
 
 
 class SSAOBlurPass(Pass):
     name = "ssao_blur"
-    reads = ("ssao_raw", "gb_normal")
-    writes = ("ssao",)
+    sections = ("ssao",)
 
-    def __init__(self, settings):
-        self.box = settings.ssao.blur == "box"
+    def setup(self, b, f):
+        s = f.settings.ssao
+        if not s.enabled:
+            b.off("ssao.enabled=false")
+        b.read("ssao_raw")
+        b.read("gb_normal")
+        b.create("ssao", target(s.resolution))
 
     @classmethod
     def variants(cls):
@@ -127,4 +134,4 @@ class SSAOBlurPass(Pass):
 
     def record(self, ctx):
         res = {"t_ssao_raw": ctx.texture("ssao_raw"), "t_gb_normal": ctx.texture("gb_normal")}
-        draw_fullscreen(ctx, blur_program(self.box), res, ctx.view("ssao"), clear=(1, 0, 0, 1))
+        draw_fullscreen(ctx, blur_program(ctx.frame.settings.ssao.blur == "box"), res, ctx.view("ssao"), clear=(1, 0, 0, 1))

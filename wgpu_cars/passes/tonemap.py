@@ -7,6 +7,7 @@ from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Struct
 from .base import Pass, draw_fullscreen
+from .bloom import strength as bloom_strength
 
 LDR = TextureDesc("rgba8unorm")
 OPERATORS = {"exposure": 0, "reinhard": 1, "aces": 2, "agx": 3, "neutral": 4}
@@ -28,25 +29,28 @@ def program(operator: str, encoding: str, bloom: bool) -> RenderProgram:
 
 
 class TonemapPass(Pass):
-    name = "tonemap"
+    """HDR (plus bloom) to the display image: exposure, operator, encoding."""
 
-    def __init__(self, operator: str, encoding: str, exposure: float, src: str = "hdr", bloom_strength: float = 1.0):
-        self.operator, self.encoding, self.exposure = operator, encoding, exposure
-        self.bloom_strength = bloom_strength
-        self.src = src
-        self.reads = (src,)
-        self.optional = ("bloom",)
-        self.writes = ("ldr",)
+    name = "tonemap"
+    sections = ("tonemap", "output")
+
+    def setup(self, b, f):
+        b.read("hdr")
+        b.read("bloom", optional=True)
+        b.create("ldr", LDR)
+        f.board.ldr = "ldr"
 
     @classmethod
     def variants(cls):
         return [program(o, e, b) for o in OPERATORS for e in ENCODINGS for b in (False, True)]
 
     def record(self, ctx):
-        bloom = "bloom" in ctx.present
-        prog = program(self.operator, self.encoding, bloom)
         f = ctx.frame
-        res = {"u_tonemap": f.uniform("tonemap", TONEMAP.pack(params=(self.exposure, self.bloom_strength, 0.0, 0.0))), "t_hdr": ctx.texture(self.src)}
+        s = f.settings
+        bloom = "bloom" in ctx.present
+        prog = program(s.tonemap.operator, s.output.encoding, bloom)
+        params = (s.tonemap.exposure, bloom_strength(s), 0.0, 0.0)
+        res = {"u_tonemap": f.uniform("tonemap", TONEMAP.pack(params=params)), "t_hdr": ctx.texture("hdr")}
         if bloom:
             res["t_bloom"] = ctx.texture("bloom")
             res["smp_linear"] = f.samplers["linear"]
