@@ -311,8 +311,8 @@ class Renderer:
         w, h = f.render_size
         data = FRAME.pack(
             view=f.view_rot, proj=f.proj, view_proj=vp, inv_view_proj=np.linalg.inv(vp), inv_proj=np.linalg.inv(f.proj), inv_view=f.view_rot.T,
-            camera_pos=(*f.origin, 1.0), viewport=(w, h, 1.0 / w, 1.0 / h),
-            clip=(f.camera.near, f.camera.far, float(self.frame_index), self._scene_radius),
+            camera_pos=f.origin, frame_index=float(self.frame_index), viewport=(w, h), inv_viewport=(1.0 / w, 1.0 / h),
+            near=f.camera.near, far=f.camera.far, scene_radius=self._scene_radius,
         )
         return self.frame_stream.write(data)
 

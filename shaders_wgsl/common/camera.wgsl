@@ -21,8 +21,8 @@ fn view_position(uv: vec2f, depth: f32) -> vec3f {
 
 // Distance along the view axis for a reversed-Z depth: n f / (d (f - n) + n).
 fn linear_depth(depth: f32) -> f32 {
-    let n = u_frame.clip.x;
-    let f = u_frame.clip.y;
+    let n = u_frame.near;
+    let f = u_frame.far;
     return n * f / (depth * (f - n) + n);
 }
 
@@ -33,5 +33,5 @@ fn view_ray(uv: vec2f) -> vec3f {
 }
 
 fn pixel_uv(px: vec2f) -> vec2f {
-    return px * u_frame.viewport.zw;
+    return px * u_frame.inv_viewport;
 }

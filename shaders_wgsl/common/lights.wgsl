@@ -1,9 +1,6 @@
 // Light attenuation, shared by the lighting pass and the numpy mirror
 // (wgpu_cars/reference/brdf.py).
 
-const LIGHT_DIRECTIONAL: u32 = 0u;
-const LIGHT_POINT: u32 = 1u;
-const LIGHT_SPOT: u32 = 2u;
 // Inverse square needs a floor on d^2: 1 cm, as Filament (physically a light has a size).
 const MIN_LIGHT_DIST2: f32 = 1e-4;
 

@@ -3,7 +3,7 @@
 // t_shadow_spot, smp_shadow (linear comparison: each tap is a bilinear 2x2
 // PCF on hardware) and smp_shadow_hard (nearest comparison).
 
-override SHADOW_FILTER: u32 = 2u; // 0 hard, 1 3x3 PCF, 2 16-tap rotated Poisson (the original's)
+override SHADOW_FILTER: u32 = SHADOW_FILTER_POISSON;
 // More than one directional cascade. A pipeline constant, not the runtime
 // count alone: lavapipe pays for the never-taken blend with the next cascade
 // (a second filtered lookup) unless the code folds away (lighting 72 -> 62 ms at 720p).
@@ -21,11 +21,11 @@ fn poisson_disk() -> array<vec2f, 16> {
 // How far (in texels) the 2D filters reach from the lookup point. Wider taps
 // see more of a sloped receiver's own depth, so the offset below grows with it.
 fn filter_reach() -> f32 {
-    if (SHADOW_FILTER == 1u) {
+    if (SHADOW_FILTER == SHADOW_FILTER_PCF) {
         return 1.0; // four bilinear comparison taps over 3x3 texels
     }
-    if (SHADOW_FILTER == 2u) {
-        return u_shadow.params.z; // the Poisson disk radius
+    if (SHADOW_FILTER == SHADOW_FILTER_POISSON) {
+        return u_shadow.poisson_radius;
     }
     return 0.0;
 }
@@ -35,16 +35,16 @@ fn filter_reach() -> f32 {
 // texels: the setting plus the filter's reach.
 fn normal_offset(n: vec3f, l: vec3f, texel: f32, reach: f32) -> vec3f {
     let n_dot_l = clamp(dot(n, l), 0.0, 1.0);
-    return n * ((u_shadow.params.y + reach) * texel * sqrt(1.0 - n_dot_l * n_dot_l));
+    return n * ((u_shadow.normal_bias + reach) * texel * sqrt(1.0 - n_dot_l * n_dot_l));
 }
 
 #if DIR_SHADOWS
 fn filter_2d_array(t: texture_depth_2d_array, uv: vec2f, layer: u32, z: f32, texel_uv: vec2f, px: vec2f) -> f32 {
-    if (SHADOW_FILTER == 0u) {
+    if (SHADOW_FILTER == SHADOW_FILTER_HARD) {
         return textureSampleCompareLevel(t, smp_shadow_hard, uv, layer, z);
     }
     var sum = 0.0;
-    if (SHADOW_FILTER == 1u) {
+    if (SHADOW_FILTER == SHADOW_FILTER_PCF) {
         // 3x3 PCF as four bilinear comparison taps half a texel off centre: together
         // they cover the 3x3 texels around the lookup with tent weights (1 2 1)^2 / 16,
         // for four texture reads instead of nine
@@ -63,7 +63,7 @@ fn filter_2d_array(t: texture_depth_2d_array, uv: vec2f, layer: u32, z: f32, tex
     let angle = rand2(px) * TWO_PI;
     let c = cos(angle);
     let s = sin(angle);
-    let radius = texel_uv * u_shadow.params.z;
+    let radius = texel_uv * u_shadow.poisson_radius;
     for (var i = 0; i < 16; i++) {
         let o = vec2f(c * disk[i].x - s * disk[i].y, s * disk[i].x + c * disk[i].y);
         sum += textureSampleCompareLevel(t, smp_shadow_hard, uv + o * radius, layer, z);
@@ -72,14 +72,14 @@ fn filter_2d_array(t: texture_depth_2d_array, uv: vec2f, layer: u32, z: f32, tex
 }
 
 fn dir_shadow_cascade(ci: u32, p: vec3f, n: vec3f, l: vec3f, px: vec2f) -> f32 {
-    let info = u_shadow.dir_info[ci]; // texel (world), depth range (world), split end, 0
-    let c = u_shadow.dir_vp[ci] * vec4f(p + normal_offset(n, l, info.x, filter_reach()), 1.0);
+    let texel = u_shadow.cascades[ci].texel;
+    let c = u_shadow.dir_vp[ci] * vec4f(p + normal_offset(n, l, texel, filter_reach()), 1.0);
     let uv = vec2f(c.x * 0.5 + 0.5, 0.5 - c.y * 0.5);
-    let z = c.z - u_shadow.params.x * info.x / info.y; // constant bias, in texels
+    let z = c.z - u_shadow.bias * texel / u_shadow.cascades[ci].depth_range; // constant bias, in texels
     if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0)) || z >= 1.0) {
         return 1.0; // outside the map: nothing was rendered there that could cast
     }
-    let texel_uv = vec2f(1.0 / f32(u_shadow.counts.z));
+    let texel_uv = vec2f(1.0 / f32(u_shadow.dir_map_size));
     return filter_2d_array(t_shadow_dir, uv, ci, max(z, 0.0), texel_uv, px);
 }
 
@@ -88,16 +88,16 @@ fn dir_shadow(p: vec3f, n: vec3f, l: vec3f, view_dist: f32, px: vec2f) -> f32 {
     if (!CASCADED) {
         return dir_shadow_cascade(0u, p, n, l, px);
     }
-    let count = u_shadow.counts.x;
+    let count = u_shadow.cascade_count;
     var ci = 0u;
-    while (ci + 1u < count && view_dist > u_shadow.dir_info[ci].z) {
+    while (ci + 1u < count && view_dist > u_shadow.cascades[ci].split_end) {
         ci++;
     }
     var vis = dir_shadow_cascade(ci, p, n, l, px);
     if (ci + 1u < count) {
-        let end = u_shadow.dir_info[ci].z;
-        let start = select(0.0, u_shadow.dir_info[max(ci, 1u) - 1u].z, ci > 0u);
-        let band = max((end - start) * u_shadow.params.w, 1e-4);
+        let end = u_shadow.cascades[ci].split_end;
+        let start = select(0.0, u_shadow.cascades[max(ci, 1u) - 1u].split_end, ci > 0u);
+        let band = max((end - start) * u_shadow.cascade_blend, 1e-4);
         let t = (view_dist - (end - band)) / band;
         if (t > 0.0) {
             vis = mix(vis, dir_shadow_cascade(ci + 1u, p, n, l, px), clamp(t, 0.0, 1.0));
@@ -112,12 +112,12 @@ fn dir_shadow(p: vec3f, n: vec3f, l: vec3f, view_dist: f32, px: vec2f) -> f32 {
 // (PCF and Poisson filters) four more taps one texel away across the face.
 fn point_shadow(slot: u32, to_frag: vec3f, inv_range: f32, n: vec3f, l: vec3f, px: vec2f) -> f32 {
     let dist = length(to_frag);
-    let texel = 2.0 * dist / f32(u_shadow.counts.w); // world size of a cube texel at this distance
-    let reach = select(0.0, 1.0, SHADOW_FILTER != 0u);
+    let texel = 2.0 * dist / f32(u_shadow.cube_size); // world size of a cube texel at this distance
+    let reach = select(0.0, 1.0, SHADOW_FILTER != SHADOW_FILTER_HARD);
     let d = to_frag + normal_offset(n, l, texel, reach);
-    let z = clamp(length(d) * inv_range - u_shadow.params.x * texel * inv_range, 0.0, 1.0);
+    let z = clamp(length(d) * inv_range - u_shadow.bias * texel * inv_range, 0.0, 1.0);
     var vis = textureSampleCompareLevel(t_shadow_point, smp_shadow, d, slot, z);
-    if (SHADOW_FILTER != 0u) {
+    if (SHADOW_FILTER != SHADOW_FILTER_HARD) {
         let up = select(vec3f(0.0, 1.0, 0.0), vec3f(1.0, 0.0, 0.0), abs(d.y) > 0.9 * length(d));
         let a = normalize(cross(d, up)) * texel;
         let b = normalize(cross(d, a)) * texel;
@@ -134,8 +134,8 @@ fn point_shadow(slot: u32, to_frag: vec3f, inv_range: f32, n: vec3f, l: vec3f, p
 #if SPOT_SHADOWS
 fn spot_shadow(slot: u32, p: vec3f, light_pos: vec3f, inv_range: f32, n: vec3f, l: vec3f, px: vec2f) -> f32 {
     let dist = length(p - light_pos);
-    let texel = 2.0 * dist * u_shadow.spot_info[slot].x / u_shadow.local.y; // 2 d tan(half fov) / size
-    let q = p + normal_offset(n, l, texel, select(0.0, 1.0, SHADOW_FILTER != 0u));
+    let texel = 2.0 * dist * u_shadow.spots[slot].tan_half_fov / f32(u_shadow.spot_size); // 2 d tan(half fov) / size
+    let q = p + normal_offset(n, l, texel, select(0.0, 1.0, SHADOW_FILTER != SHADOW_FILTER_HARD));
     let c = u_shadow.spot_vp[slot] * vec4f(q, 1.0);
     if (c.w <= 0.0) {
         return 1.0;
@@ -144,11 +144,11 @@ fn spot_shadow(slot: u32, p: vec3f, light_pos: vec3f, inv_range: f32, n: vec3f, 
     if (any(uv < vec2f(0.0)) || any(uv > vec2f(1.0))) {
         return 1.0;
     }
-    let z = clamp(length(q - light_pos) * inv_range - u_shadow.params.x * texel * inv_range, 0.0, 1.0);
-    if (SHADOW_FILTER == 0u) {
+    let z = clamp(length(q - light_pos) * inv_range - u_shadow.bias * texel * inv_range, 0.0, 1.0);
+    if (SHADOW_FILTER == SHADOW_FILTER_HARD) {
         return textureSampleCompareLevel(t_shadow_spot, smp_shadow_hard, uv, slot, z);
     }
-    let h = 0.5 / u_shadow.local.y; // four bilinear comparison taps over 3x3 texels, as the sun's PCF
+    let h = 0.5 / f32(u_shadow.spot_size); // four bilinear comparison taps over 3x3 texels, as the sun's PCF
     var sum = textureSampleCompareLevel(t_shadow_spot, smp_shadow, uv + vec2f(-h, -h), slot, z);
     sum += textureSampleCompareLevel(t_shadow_spot, smp_shadow, uv + vec2f(h, -h), slot, z);
     sum += textureSampleCompareLevel(t_shadow_spot, smp_shadow, uv + vec2f(-h, h), slot, z);

@@ -62,18 +62,13 @@ fn tonemap_neutral(c_in: vec3f) -> vec3f {
     return clamp(mix(c, vec3f(new_peak), g), vec3f(0.0), vec3f(1.0));
 }
 
-const TONEMAP_EXPOSURE: u32 = 0u;
-const TONEMAP_REINHARD: u32 = 1u;
-const TONEMAP_ACES: u32 = 2u;
-const TONEMAP_AGX: u32 = 3u;
-const TONEMAP_NEUTRAL: u32 = 4u;
-
+// op: TONEMAP_* (enum TONEMAP, declared in wgpu_cars/passes/tonemap.py)
 fn tonemap(op: u32, c: vec3f) -> vec3f {
     switch op {
-        case 0u: { return tonemap_exposure(c); }
-        case 1u: { return tonemap_reinhard(c); }
-        case 2u: { return tonemap_aces(c); }
-        case 3u: { return tonemap_agx(c); }
+        case TONEMAP_EXPOSURE: { return tonemap_exposure(c); }
+        case TONEMAP_REINHARD: { return tonemap_reinhard(c); }
+        case TONEMAP_ACES: { return tonemap_aces(c); }
+        case TONEMAP_AGX: { return tonemap_agx(c); }
         default: { return tonemap_neutral(c); }
     }
 }
@@ -92,7 +87,7 @@ fn encode_gamma22(c: vec3f) -> vec3f {
 }
 
 fn encode_display(mode: u32, c: vec3f) -> vec3f {
-    if (mode == 1u) {
+    if (mode == ENCODING_GAMMA22) {
         return encode_gamma22(c);
     }
     return encode_srgb(c);

@@ -24,11 +24,11 @@ fn tap(uv: vec2f) -> vec3f {
 
 // Soft threshold with a quadratic knee (as in Unity's and Filament's bloom prefilter).
 fn threshold(c: vec3f) -> vec3f {
-    let t = u_bloom.params.x;
+    let t = u_bloom.threshold;
     if (t <= 0.0) {
         return c;
     }
-    let knee = max(t * u_bloom.params.y, 1e-5);
+    let knee = max(t * u_bloom.knee, 1e-5);
     let br = max(c.r, max(c.g, c.b));
     var soft = clamp(br - t + knee, 0.0, 2.0 * knee);
     soft = soft * soft / (4.0 * knee);
@@ -78,7 +78,7 @@ fn fs_down(in: FullscreenOut) -> @location(0) vec4f {
 
 @fragment
 fn fs_up(in: FullscreenOut) -> @location(0) vec4f {
-    let t = u_bloom.params.z / vec2f(textureDimensions(t_src)); // tent radius in source texels
+    let t = u_bloom.radius / vec2f(textureDimensions(t_src)); // tent radius in source texels
     let uv = in.uv;
     var c = tap(uv) * 4.0;
     c += (tap(uv + vec2f(-t.x, 0.0)) + tap(uv + vec2f(t.x, 0.0)) + tap(uv + vec2f(0.0, -t.y)) + tap(uv + vec2f(0.0, t.y))) * 2.0;

@@ -60,12 +60,12 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
         }
         case 4u: { // depth: log of view distance between near and far
             let ld = linear_depth(depth);
-            let t = log(ld / u_frame.clip.x) / log(u_frame.clip.y / u_frame.clip.x);
+            let t = log(ld / u_frame.near) / log(u_frame.far / u_frame.near);
             c = select(vec3f(0.0), vec3f(1.0 - t), geometry);
         }
         case 5u: { // world position, scaled by the scene radius into [0, 1]
-            let w = rel_position(in.position.xy * u_frame.viewport.zw, depth) + u_frame.camera_pos.xyz;
-            c = select(vec3f(0.0), clamp(w / (2.0 * u_frame.clip.w) + 0.5, vec3f(0.0), vec3f(1.0)), geometry);
+            let w = rel_position(in.position.xy * u_frame.inv_viewport, depth) + u_frame.camera_pos;
+            c = select(vec3f(0.0), clamp(w / (2.0 * u_frame.scene_radius) + 0.5, vec3f(0.0), vec3f(1.0)), geometry);
         }
         case 6u: { // HDR colour, Reinhard-mapped (lighting_direct)
             c = encode_srgb(tonemap_reinhard(v.rgb));

@@ -21,13 +21,6 @@ override SPECULAR_AA: bool = true;
 // ALPHA_MODE is 0 opaque (no discard code at all), 1 mask, 2 dither.
 override MAPS: u32 = 0u;
 override ALPHA_MODE: u32 = 0u;
-const HAS_BASE_COLOR: u32 = 1u;
-const HAS_NORMAL: u32 = 2u;
-const HAS_EMISSIVE: u32 = 4u;
-const HAS_METALLIC: u32 = 8u;
-const HAS_ROUGHNESS: u32 = 16u;
-const HAS_AO: u32 = 32u;
-const PACKED_ARM: u32 = 64u; // one texture: R = AO, G = roughness, B = metallic
 override SPECULAR_AA_VARIANCE: f32 = 0.15;
 override SPECULAR_AA_THRESHOLD: f32 = 0.2;
 
@@ -70,34 +63,34 @@ struct GBufferOut {
 
 @fragment
 fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> GBufferOut {
-    let uv = in.uv * u_material.uv_transform.xy + u_material.uv_transform.zw;
+    let uv = in.uv * u_material.uv_scale + u_material.uv_offset;
     // Maps a material does not have are not sampled at all (the branches fold
     // away); every implicit-derivative tap comes before any discard.
     var base = u_material.base_color;
-    if ((MAPS & HAS_BASE_COLOR) != 0u) {
+    if ((MAPS & MAP_BASE_COLOR) != 0u) {
         base *= textureSample(t_base_color, smp_material, uv);
     }
     var tn_raw = vec3f(0.5, 0.5, 1.0);
-    if ((MAPS & HAS_NORMAL) != 0u) {
+    if ((MAPS & MAP_NORMAL) != 0u) {
         tn_raw = textureSample(t_normal, smp_material, uv).xyz;
     }
     var arm_tex = vec3f(1.0); // AO, roughness, metallic
-    if ((MAPS & PACKED_ARM) != 0u) {
+    if ((MAPS & MAP_PACKED_ARM) != 0u) {
         arm_tex = textureSample(t_ao, smp_material, uv).rgb;
     } else {
-        if ((MAPS & HAS_AO) != 0u) {
+        if ((MAPS & MAP_AO) != 0u) {
             arm_tex.x = textureSample(t_ao, smp_material, uv).r;
         }
-        if ((MAPS & HAS_ROUGHNESS) != 0u) {
+        if ((MAPS & MAP_ROUGHNESS) != 0u) {
             arm_tex.y = textureSample(t_roughness, smp_material, uv).r;
         }
-        if ((MAPS & HAS_METALLIC) != 0u) {
+        if ((MAPS & MAP_METALLIC) != 0u) {
             arm_tex.z = textureSample(t_metallic, smp_material, uv).r;
         }
     }
 #if EMISSIVE
     var emissive_tex = vec3f(1.0);
-    if ((MAPS & HAS_EMISSIVE) != 0u) {
+    if ((MAPS & MAP_EMISSIVE) != 0u) {
         emissive_tex = textureSample(t_emissive, smp_material, uv).rgb;
     }
 #endif
@@ -108,15 +101,15 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> GBufferOut {
     var t = safe_normalize(in.tangent - dot(in.tangent, ng) * ng, vec3f(1.0, 0.0, 0.0));
     let b = cross(ng, t) * in.handedness * face;
     var n = ng;
-    if ((MAPS & HAS_NORMAL) != 0u) {
+    if ((MAPS & MAP_NORMAL) != 0u) {
         var tn = tn_raw * 2.0 - 1.0;
-        tn = vec3f(tn.xy * u_material.params.w, tn.z);
+        tn = vec3f(tn.xy * u_material.normal_scale, tn.z);
         n = safe_normalize(t * tn.x + b * tn.y + ng * tn.z, ng);
     }
 
-    let ao = arm_tex.x * u_material.params.z;
-    var roughness = clamp(arm_tex.y * u_material.params.x, 0.0, 1.0);
-    let metallic = clamp(arm_tex.z * u_material.params.y, 0.0, 1.0);
+    let ao = arm_tex.x * u_material.ao;
+    var roughness = clamp(arm_tex.y * u_material.roughness, 0.0, 1.0);
+    let metallic = clamp(arm_tex.z * u_material.metallic, 0.0, 1.0);
 
     if (SPECULAR_AA) {
         // Tokuyoshi and Kaplanyan 2019, "Improved Geometric Specular Antialiasing":
@@ -129,10 +122,10 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> GBufferOut {
         roughness = sqrt(sqrt(clamp(a * a + kernel, 0.0, 1.0)));
     }
 
-    if (ALPHA_MODE == 1u && base.a < u_material.alpha.y) {
+    if (ALPHA_MODE == ALPHA_MODE_MASK && base.a < u_material.alpha_cutoff) {
         discard;
     }
-    if (ALPHA_MODE == 2u && u_material.alpha.z < bayer4(vec2u(in.position.xy))) {
+    if (ALPHA_MODE == ALPHA_MODE_DITHER && u_material.opacity < bayer4(vec2u(in.position.xy))) {
         discard;
     }
 
@@ -141,7 +134,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> GBufferOut {
     o.albedo = vec4f(clamp(base.rgb, vec3f(0.0), vec3f(1.0)), 1.0);
     o.arm = vec4f(clamp(ao, 0.0, 1.0), roughness, metallic, 1.0);
 #if EMISSIVE
-    o.emissive = vec4f(sanitize_hdr(emissive_tex * u_material.emissive.rgb), 1.0);
+    o.emissive = vec4f(sanitize_hdr(emissive_tex * u_material.emissive), 1.0);
 #endif
     return o;
 }

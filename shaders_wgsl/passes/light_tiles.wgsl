@@ -53,11 +53,10 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4u {
     let n1 = normalize(vec3f(-p00, 0.0, -x1));
     let n2 = normalize(vec3f(0.0, p11, y0));
     let n3 = normalize(vec3f(0.0, -p11, -y1));
-    let first = u_tiles.counts.y;
-    for (var i = 0u; i < u_tiles.counts.x; i++) {
-        let pr = u_lights.lights[first + i].position_range;
-        let r = 1.0 / pr.w;
-        let c = (u_frame.view * vec4f(pr.xyz, 0.0)).xyz;
+    let first = u_tiles.first;
+    for (var i = 0u; i < u_tiles.candidates; i++) {
+        let r = 1.0 / u_lights.lights[first + i].inv_range;
+        let c = (u_frame.view * vec4f(u_lights.lights[first + i].position, 0.0)).xyz;
         let inside = (-c.z + r >= znear) && (-c.z - r <= zfar) && dot(n0, c) >= -r && dot(n1, c) >= -r && dot(n2, c) >= -r && dot(n3, c) >= -r;
         if (inside) {
             mask[i >> 5u] |= 1u << (i & 31u);

@@ -27,8 +27,8 @@
 #include "common/ibl.wgsl"
 #endif
 
-override LIGHTING_MODEL: u32 = 0u; // 0 Cook-Torrance PBR, 1 Blinn-Phong
-override OUTPUT_MODE: u32 = 0u; // 0 lit, 1 direct light only, 2 tile light count, 3 sun visibility, 4 cascade index
+override LIGHTING_MODEL: u32 = LIGHTING_MODEL_PBR;
+override OUTPUT_MODE: u32 = OUTPUT_MODE_LIT; // or a lighting debug view
 
 struct Surface {
     albedo: vec3f,
@@ -38,7 +38,7 @@ struct Surface {
 };
 
 fn surface_brdf(b: BrdfSurface, l: vec3f) -> vec3f {
-    if (LIGHTING_MODEL == 1u) {
+    if (LIGHTING_MODEL == LIGHTING_MODEL_BLINN_PHONG) {
         return eval_blinn_phong(b, l);
     }
     return eval_cook_torrance(b, l);
@@ -53,27 +53,24 @@ fn surface_brdf(b: BrdfSurface, l: vec3f) -> vec3f {
 // times as much as one vec4 member. Shadow lookups are done by the caller at
 // the top level of fs_main (see frame/lights.py for why).
 fn directional_light(i: u32, b: BrdfSurface) -> vec3f {
-    return surface_brdf(b, -u_lights.lights[i].direction_kind.xyz) * u_lights.lights[i].color_shadow.rgb;
+    return surface_brdf(b, -u_lights.lights[i].direction) * u_lights.lights[i].color;
 }
 
 fn local_light(i: u32, p: vec3f, b: BrdfSurface) -> vec3f {
-    let pos_range = u_lights.lights[i].position_range;
-    let to_light = pos_range.xyz - p;
+    let to_light = u_lights.lights[i].position - p;
     let d2 = dot(to_light, to_light);
-    var atten = distance_attenuation(d2, pos_range.w);
+    var atten = distance_attenuation(d2, u_lights.lights[i].inv_range);
     if (atten <= 0.0) {
         return vec3f(0.0); // out of range: skip the BRDF
     }
     let l = to_light * inverseSqrt(max(d2, 1e-30));
-    let dir_kind = u_lights.lights[i].direction_kind;
-    if (dir_kind.w == 2.0) {
-        let spot = u_lights.lights[i].spot;
-        atten *= spot_attenuation(dot(-l, dir_kind.xyz), spot.x, spot.y);
+    if (u_lights.lights[i].kind == LIGHT_KIND_SPOT) {
+        atten *= spot_attenuation(dot(-l, u_lights.lights[i].direction), u_lights.lights[i].cos_outer, u_lights.lights[i].inv_cone);
         if (atten <= 0.0) {
             return vec3f(0.0);
         }
     }
-    return surface_brdf(b, l) * (u_lights.lights[i].color_shadow.rgb * atten);
+    return surface_brdf(b, l) * (u_lights.lights[i].color * atten);
 }
 
 #if SSAO
@@ -87,7 +84,7 @@ fn screen_ao(px: vec2f, view_depth: f32) -> f32 {
         return textureLoad(t_ssao, vec2i(px), 0).r;
     }
     let size = vec2i(textureDimensions(t_ssao));
-    let p = px * vec2f(size) / u_frame.viewport.xy - 0.5;
+    let p = px * vec2f(size) / u_frame.viewport - 0.5;
     let base = vec2i(floor(p));
     let f = p - floor(p);
     var sum = 0.0;
@@ -119,7 +116,7 @@ fn ambient_light(n: vec3f, v: vec3f, s: Surface) -> vec3f {
 #if IBL
     return ambient_ibl(n, v, s.albedo, s.roughness, s.metallic) * s.ao;
 #else
-    return u_lighting.ambient.rgb * s.albedo * s.ao;
+    return u_lighting.ambient * s.albedo * s.ao;
 #endif
 }
 
@@ -135,7 +132,7 @@ struct LightingOut {
 fn fs_main(in: FullscreenOut) -> LightingOut {
     let px = vec2i(in.position.xy);
     let depth = textureLoad(t_depth, px, 0);
-    let uv = in.position.xy * u_frame.viewport.zw;
+    let uv = in.position.xy * u_frame.inv_viewport;
     let p = rel_position(uv, depth);
     let n = safe_normalize(textureLoad(t_gb_normal, px, 0).xyz, vec3f(0.0, 1.0, 0.0));
     let v = safe_normalize(-p, n); // the camera sits at the origin of camera-relative space
@@ -155,8 +152,8 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
     // it first) and is evaluated once, times its visibility
     var first_dir = 0u;
 #if DIR_SHADOWS
-    if (u_lighting.counts.y > 0u && u_lights.lights[0].color_shadow.w >= 0.0) {
-        let sun_l = -u_lights.lights[0].direction_kind.xyz;
+    if (u_lighting.directional_count > 0u && u_lights.lights[0].shadow_slot >= 0) {
+        let sun_l = -u_lights.lights[0].direction;
         var sun = directional_light(0u, bs);
         if (dot(n, sun_l) > 0.0) {
             sun *= dir_shadow(p, n, sun_l, view_dist, fpx);
@@ -165,24 +162,25 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
         first_dir = 1u;
     }
 #endif
-    for (var i = first_dir; i < u_lighting.counts.y; i++) {
+    for (var i = first_dir; i < u_lighting.directional_count; i++) {
         direct += directional_light(i, bs);
     }
     // shadowed point and spot lights, looped over directly
-    for (var k = 0u; k < u_lighting.tiles.z; k++) {
-        let i = u_lighting.counts.y + k;
+    for (var k = 0u; k < u_lighting.shadowed_local_count; k++) {
+        let i = u_lighting.directional_count + k;
         var c = local_light(i, p, bs);
         if (any(c > vec3f(0.0))) {
-            let pos_range = u_lights.lights[i].position_range;
-            let slot = u32(u_lights.lights[i].color_shadow.w);
-            let l = safe_normalize(pos_range.xyz - p, n);
-            if (u_lights.lights[i].direction_kind.w == 1.0) {
+            let light_pos = u_lights.lights[i].position;
+            let inv_range = u_lights.lights[i].inv_range;
+            let slot = u32(u_lights.lights[i].shadow_slot);
+            let l = safe_normalize(light_pos - p, n);
+            if (u_lights.lights[i].kind == LIGHT_KIND_POINT) {
 #if POINT_SHADOWS
-                c *= point_shadow(slot, p - pos_range.xyz, pos_range.w, n, l, fpx);
+                c *= point_shadow(slot, p - light_pos, inv_range, n, l, fpx);
 #endif
             } else {
 #if SPOT_SHADOWS
-                c *= spot_shadow(slot, p, pos_range.xyz, pos_range.w, n, l, fpx);
+                c *= spot_shadow(slot, p, light_pos, inv_range, n, l, fpx);
 #endif
             }
         }
@@ -190,13 +188,13 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
     }
     // unshadowed point and spot lights: the set bits of this screen tile's mask
     // (culled per tile on the GPU, passes/light_tiles.wgsl), in index order
-    let tile = min(vec2u(fpx) / u_lighting.counts.w, u_lighting.tiles.xy - 1u);
+    let tile = min(vec2u(fpx) / u_lighting.tile_size, u_lighting.tiles - 1u);
     let mask = textureLoad(t_tile_masks, vec2i(tile), 0);
-    let first_tiled = u_lighting.counts.y + u_lighting.tiles.z;
+    let first_tiled = u_lighting.directional_count + u_lighting.shadowed_local_count;
     var tile_lights = 0u;
     // only the words that can hold a candidate: each extra (even empty) word of
     // this loop costs about 5 ms at 720p on lavapipe
-    for (var w = 0u; w < u_lighting.tiles.w; w++) {
+    for (var w = 0u; w < u_lighting.mask_words; w++) {
         var bits = mask[w];
         tile_lights += countOneBits(bits);
         while (bits != 0u) {
@@ -207,7 +205,7 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
     }
 
     var color = direct;
-    if (OUTPUT_MODE == 0u) {
+    if (OUTPUT_MODE == OUTPUT_MODE_LIT) {
 #if SSAO
         color += ambient_light(n, v, s) * screen_ao(in.position.xy, view_dist);
 #else
@@ -217,26 +215,26 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
         // emission needs no light and casts no shadow: added after lighting (the original's order)
         color += textureLoad(t_gb_emissive, px, 0).rgb;
 #endif
-    } else if (OUTPUT_MODE == 2u) {
-        color = vec3f(f32(tile_lights + u_lighting.counts.y + u_lighting.tiles.z), 0.0, 0.0);
+    } else if (OUTPUT_MODE == OUTPUT_MODE_LIGHT_COUNT) {
+        color = vec3f(f32(tile_lights + u_lighting.directional_count + u_lighting.shadowed_local_count), 0.0, 0.0);
     }
 #if DIR_SHADOWS
-    if (OUTPUT_MODE == 3u) {
+    if (OUTPUT_MODE == OUTPUT_MODE_SHADOW_FACTOR) {
         // the sun's visibility alone (1 lit, 0 shadowed), over the whole surface
-        color = vec3f(dir_shadow(p, n, -u_lights.lights[0].direction_kind.xyz, view_dist, in.position.xy));
-    } else if (OUTPUT_MODE == 4u) {
+        color = vec3f(dir_shadow(p, n, -u_lights.lights[0].direction, view_dist, in.position.xy));
+    } else if (OUTPUT_MODE == OUTPUT_MODE_CASCADES) {
         var ci = 0u;
-        while (ci + 1u < u_shadow.counts.x && view_dist > u_shadow.dir_info[ci].z) {
+        while (ci + 1u < u_shadow.cascade_count && view_dist > u_shadow.cascades[ci].split_end) {
             ci++;
         }
-        color = vec3f(f32(ci), dir_shadow(p, n, -u_lights.lights[0].direction_kind.xyz, view_dist, in.position.xy), 0.0);
+        color = vec3f(f32(ci), dir_shadow(p, n, -u_lights.lights[0].direction, view_dist, in.position.xy), 0.0);
     }
 #endif
     var o: LightingOut;
     let out_c = sanitize_hdr(color);
     o.color = vec4f(out_c, 1.0);
 #if BRIGHT
-    o.bright = select(vec4f(0.0, 0.0, 0.0, 1.0), vec4f(out_c, 1.0), luminance(out_c) > u_lighting.bloom.x);
+    o.bright = select(vec4f(0.0, 0.0, 0.0, 1.0), vec4f(out_c, 1.0), luminance(out_c) > u_lighting.bright_threshold);
 #endif
     return o;
 }

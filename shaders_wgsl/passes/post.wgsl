@@ -4,7 +4,7 @@
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"
 
-override FILTER: u32 = 1u; // 1 grayscale, 2 inverse, 3 sharpen
+override FILTER: u32 = POST_FILTER_GRAYSCALE;
 
 fn fetch(px: vec2i) -> vec3f {
     let size = vec2i(textureDimensions(t_ldr));
@@ -16,12 +16,12 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
     let px = vec2i(in.position.xy);
     let c = fetch(px);
     var o = c;
-    if (FILTER == 1u) {
+    if (FILTER == POST_FILTER_GRAYSCALE) {
         // LearnOpenGL's weighted grayscale
         o = vec3f(dot(c, vec3f(0.2126, 0.7152, 0.0722)));
-    } else if (FILTER == 2u) {
+    } else if (FILTER == POST_FILTER_INVERSE) {
         o = vec3f(1.0) - c;
-    } else if (FILTER == 3u) {
+    } else if (FILTER == POST_FILTER_SHARPEN) {
         // LearnOpenGL's sharpen kernel [-1 -1 -1; -1 9 -1; -1 -1 -1], one texel apart, edges clamped
         var sum = 9.0 * c;
         for (var y = -1; y <= 1; y++) {

@@ -22,10 +22,10 @@ fn decode_srgb(c: vec3f) -> vec3f {
 fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
     let pixel = floor(in.position.xy);
     let src = vec2f(textureDimensions(t_frame));
-    let texel = clamp(floor((pixel + 0.5) * src / u_present.target_size.xy), vec2f(0.0), src - 1.0);
+    let texel = clamp(floor((pixel + 0.5) * src / u_present.target_size), vec2f(0.0), src - 1.0);
     var c = textureLoad(t_frame, vec2i(texel), 0).rgb;
-    let q = pixel - u_present.hud_rect.xy;
-    if (all(q >= vec2f(0.0)) && all(q < u_present.hud_rect.zw)) {
+    let q = pixel - u_present.hud_pos;
+    if (all(q >= vec2f(0.0)) && all(q < u_present.hud_size)) {
         let h = textureLoad(t_hud, vec2i(q), 0);
         c = h.rgb + c * (1.0 - h.a);  // "over" with premultiplied alpha, in display space like any UI
     }

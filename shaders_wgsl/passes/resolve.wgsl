@@ -1,10 +1,10 @@
 // Resampling from the render resolution to the output resolution.
-//   MODE 0: downsample by any factor s >= 1 with a separable tent filter of
+//   RESOLVE_TENT: downsample by any factor s >= 1 with a separable tent filter of
 //           radius s source pixels (SSAA resolve; s = 2 is a [1 3 3 1]/8
 //           quadratic B-spline over 4x4 source pixels).
-//   MODE 2: downsample by exactly 2: the same [1 3 3 1]/8 filter as four
+//   RESOLVE_HALF: downsample by exactly 2: the same [1 3 3 1]/8 filter as four
 //           bilinear taps 0.75 source texels off centre (4 fetches, not 16).
-//   MODE 1: upsample (s < 1) with Catmull-Rom bicubic in five bilinear taps
+//   RESOLVE_CATMULL_ROM: upsample (s < 1) with Catmull-Rom bicubic in five bilinear taps
 //           (Jimenez 2016 / Pettineo's "Bicubic filtering in fewer taps": the
 //           separable weights folded into bilinear fetches, corners dropped).
 // Bindings (wgpu_cars/passes/post.py): u_resolve, t_src, smp_linear.
@@ -12,7 +12,7 @@
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"
 
-override MODE: u32 = 0u;
+override MODE: u32 = RESOLVE_TENT;
 
 fn load_clamped(p: vec2i) -> vec4f {
     let size = vec2i(textureDimensions(t_src));
@@ -22,17 +22,17 @@ fn load_clamped(p: vec2i) -> vec4f {
 @fragment
 fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
     let src_size = vec2f(textureDimensions(t_src));
-    let scale = u_resolve.scale.xy; // source pixels per output pixel
+    let scale = u_resolve.scale; // source pixels per output pixel
     let center = in.position.xy * scale; // output pixel centre in source pixel units
     var acc = vec4f(0.0);
     var wsum = 0.0;
-    if (MODE == 2u) {
+    if (MODE == RESOLVE_HALF) {
         let o = 0.75 / src_size;
         let uv = in.position.xy / vec2f(textureDimensions(t_src)) * scale;
         acc = textureSampleLevel(t_src, smp_linear, uv + vec2f(-o.x, -o.y), 0.0) + textureSampleLevel(t_src, smp_linear, uv + vec2f(o.x, -o.y), 0.0)
             + textureSampleLevel(t_src, smp_linear, uv + vec2f(-o.x, o.y), 0.0) + textureSampleLevel(t_src, smp_linear, uv + vec2f(o.x, o.y), 0.0);
         wsum = 4.0;
-    } else if (MODE == 0u) {
+    } else if (MODE == RESOLVE_TENT) {
         let r = max(scale, vec2f(1.0));
         let lo = vec2i(floor(center - r));
         let hi = vec2i(ceil(center + r));
@@ -69,7 +69,7 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
         wsum = w12.x * w0.y + w0.x * w12.y + w12.x * w12.y + w3.x * w12.y + w12.x * w3.y;
     }
     var o = acc / max(wsum, 1e-6);
-    if (u_resolve.scale.z > 0.5) {
+    if (u_resolve.display != 0u) {
         o = clamp(o, vec4f(0.0), vec4f(1.0)); // LDR input: Catmull-Rom overshoot stays in range
     } else {
         o = vec4f(sanitize_hdr(o.rgb), 1.0);

@@ -37,12 +37,12 @@ fn vs_main(v: ShadowVertexIn) -> ShadowVsOut {
 #if FRAGMENT
 fn alpha_test(in: ShadowVsOut) {
 #if ALPHA_TEST
-    let uv = in.uv * u_material.uv_transform.xy + u_material.uv_transform.zw;
+    let uv = in.uv * u_material.uv_scale + u_material.uv_offset;
     let alpha = textureSample(t_base_color, smp_material, uv).a * u_material.base_color.a;
-    if (u_material.alpha.x == 1.0 && alpha < u_material.alpha.y) {
+    if (u_material.alpha_mode == ALPHA_MODE_MASK && alpha < u_material.alpha_cutoff) {
         discard;
     }
-    if (u_material.alpha.x == 2.0 && u_material.alpha.z < bayer4(vec2u(in.position.xy))) {
+    if (u_material.alpha_mode == ALPHA_MODE_DITHER && u_material.opacity < bayer4(vec2u(in.position.xy))) {
         discard;
     }
 #endif
@@ -52,7 +52,7 @@ fn alpha_test(in: ShadowVsOut) {
 @fragment
 fn fs_main(in: ShadowVsOut) -> @builtin(frag_depth) f32 {
     alpha_test(in);
-    return clamp(length(in.rel_pos - u_view.light.xyz) * u_view.light.w, 0.0, 1.0);
+    return clamp(length(in.rel_pos - u_view.light_pos) * u_view.inv_range, 0.0, 1.0);
 }
 #else
 @fragment

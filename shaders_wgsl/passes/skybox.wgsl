@@ -11,7 +11,7 @@
 
 @fragment
 fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
-    let d = env_rotate(view_ray(in.uv), u_sky.rotation.xy);
-    let c = textureSampleLevel(t_env_cube, smp_linear, d, 0.0).rgb * u_sky.rotation.z;
+    let d = env_rotate(view_ray(in.uv), u_sky.rotation);
+    let c = textureSampleLevel(t_env_cube, smp_linear, d, 0.0).rgb * u_sky.intensity;
     return vec4f(sanitize_hdr(c), 1.0);
 }

@@ -30,8 +30,8 @@ fn ssao_tbn(n: vec3f, noise: vec3f) -> mat3x3f {
 
 @fragment
 fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
-    let full = u_ssao.size.zw;
-    let out_size = u_ssao.size.xy;
+    let full = u_ssao.full_size;
+    let out_size = u_ssao.out_size;
     // the full-resolution texel this output texel stands for (top-left of its 2x2 block at half resolution)
     let src = vec2i(floor(in.position.xy * full / out_size));
     let depth = textureLoad(t_depth, src, 0);
@@ -43,8 +43,8 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4f {
     let n = safe_normalize((u_frame.view * vec4f(textureLoad(t_gb_normal, src, 0).xyz, 0.0)).xyz, vec3f(0.0, 0.0, 1.0));
     let noise = textureLoad(t_noise, vec2i(in.position.xy) & vec2i(3), 0).xyz;
     let tbn = ssao_tbn(n, noise);
-    let radius = u_ssao.params.x;
-    let bias = u_ssao.params.y;
+    let radius = u_ssao.radius;
+    let bias = u_ssao.bias;
     var occlusion = 0.0;
     for (var i = 0u; i < SAMPLES; i++) {
         let sample_pos = frag + tbn * u_ssao.kernel[i].xyz * radius;

@@ -198,7 +198,7 @@ def test_tonemap_matches_before_quantisation(gpu, tools, tonemap_inputs, operato
     h, t_hdr, t_bloom = tonemap_inputs
     exposure, strength = 0.7, 0.3
     prog = dataclasses.replace(tonemap_mod.program(operator, encoding, bloom), targets=(("rgba32float", None),))
-    res = {"u_tonemap": h.device.create_buffer_with_data(data=tonemap_mod.TONEMAP.pack(params=(exposure, strength, 0.0, 0.0)),
+    res = {"u_tonemap": h.device.create_buffer_with_data(data=tonemap_mod.TONEMAP.pack(exposure=exposure, bloom_strength=strength),
                                                           usage=wgpu.BufferUsage.UNIFORM), "t_hdr": t_hdr}
     if bloom:
         res.update({"t_bloom": t_bloom, "smp_linear": h.frame.samplers["linear"]})
@@ -287,7 +287,9 @@ def frame_uniforms(h) -> dict:
     rot, proj = f.view_rot, f.proj
     w, hh = f.render_size
     lp = f.lights
-    lights = [{"positionRange": r["position_range"], "directionKind": r["direction_kind"], "colorShadow": r["color_shadow"], "spot": r["spot"]}
+    # the GLSL reference keeps the original's vec4 packing of a light
+    lights = [{"positionRange": (*r["position"], r["inv_range"]), "directionKind": (*r["direction"], float(r["kind"])),
+               "colorShadow": (*r["color"], float(r["shadow_slot"])), "spot": (r["cos_outer"], r["inv_cone"], 0.0, 0.0)}
               for r in lp.data[: len(lp.lights)]]
     return {"invViewProj": np.linalg.inv(proj @ rot), "view": rot, "viewport": (w, hh, 1.0 / w, 1.0 / hh), "ambient": f.ambient,
             "lights": lights, "lightCount": len(lp.lights), "directionalCount": lp.num_directional}

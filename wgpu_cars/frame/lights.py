@@ -19,23 +19,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..gpu.uniforms import Struct
+from ..gpu.uniforms import Enum, Struct
 from ..scene.lights import MAX_RADIANCE
 
 MAX_LIGHTS = 256  # lights per frame after view culling (uniform array: 256 x 64 B = 16 KB)
 MAX_TILED = 128  # unshadowed point/spot lights per frame: one 128-bit mask per screen tile
 
+LIGHT_KIND = Enum("LIGHT_KIND", {"directional": 0, "point": 1, "spot": 2})
+# members in WGSL struct order: each vec3 + scalar pair fills one 16-byte row; the shader reads them one at a time
 LIGHT = Struct(
     "Light",
     [
-        ("position_range", "vec4f"),  # camera-relative position, 1 / range (0: directional)
-        ("direction_kind", "vec4f"),  # unit direction the light travels, kind (0 dir, 1 point, 2 spot)
-        ("color_shadow", "vec4f"),  # rgb = colour * intensity, w = shadow slot (-1: none)
-        ("spot", "vec4f"),  # cos(outer), 1 / (cos(inner) - cos(outer)), 0, 0
+        ("position", "vec3f"),  # camera-relative
+        ("inv_range", "f32"),  # 1 / range (0: directional)
+        ("direction", "vec3f"),  # unit direction the light travels
+        ("kind", "u32"),  # LIGHT_KIND
+        ("color", "vec3f"),  # colour * intensity (radiance scale)
+        ("shadow_slot", "i32"),  # -1: none
+        ("cos_outer", "f32"),  # spot cone: cos(outer angle)
+        ("inv_cone", "f32"),  # 1 / (cos(inner) - cos(outer))
     ],
 )
 LIGHT_BLOCK = Struct("LightBlock", [("lights", f"array<Light, {MAX_LIGHTS}>")], structs={"Light": LIGHT})
-KIND_INDEX = {"directional": 0.0, "point": 1.0, "spot": 2.0}
 
 
 @dataclass
@@ -98,10 +103,9 @@ def pack(lights, origin, frustum, size, tile_size=16, shadow_slots=None) -> Pack
         span = cos_inner - cos_outer
         LIGHT.set(
             data, i,
-            position_range=(*p, inv_range),
-            direction_kind=(*l.direction, KIND_INDEX[l.kind]),
-            color_shadow=(*np.minimum(l.radiance, MAX_RADIANCE), float(shadow_slots.get(id(l), -1))),
-            spot=(cos_outer, 1.0 / span if span > 1e-6 else 1e6, 0.0, 0.0),
+            position=p, inv_range=inv_range, direction=l.direction, kind=LIGHT_KIND[l.kind],
+            color=np.minimum(l.radiance, MAX_RADIANCE), shadow_slot=shadow_slots.get(id(l), -1),
+            cos_outer=cos_outer, inv_cone=1.0 / span if span > 1e-6 else 1e6,
         )
     w, h = int(size[0]), int(size[1])
     tx = max(1, -(-w // tile_size))

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 from . import shaders
 from .bindings import BindGroupSpec, bindings_wgsl
-from .uniforms import wgsl_structs
+from .uniforms import enums_used, wgsl_enums, wgsl_structs
 
 
 class PipelineCache:
@@ -79,7 +79,13 @@ class Program:
         return wgsl_structs(*structs) + "\n" + bindings_wgsl(self.groups)
 
     def source(self) -> shaders.ShaderSource:
-        return shaders.load(self.shader, dict(self.flags), header=self.header(), header_name=f"<bindings of {self.shader}>")
+        """The module: generated header (the enums its text names, its structs, its bindings), then the WGSL."""
+        header = self.header()
+        first = shaders.load(self.shader, dict(self.flags), header=header, header_name=f"<bindings of {self.shader}>")
+        enums = enums_used(first.text)
+        if not enums:
+            return first
+        return shaders.load(self.shader, dict(self.flags), header=wgsl_enums(enums) + "\n" + header, header_name=f"<bindings of {self.shader}>")
 
     def module(self, device, cache: PipelineCache = CACHE):
         key = (self.shader, self.flags, tuple(g.key if g else None for g in self.groups))

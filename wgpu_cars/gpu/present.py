@@ -18,7 +18,7 @@ from . import textures as T
 from .pipelines import RenderProgram
 from .uniforms import Struct
 
-PRESENT = Struct("PresentParams", [("target_size", "vec4f"), ("hud_rect", "vec4f")])  # target_size: w, h, 0, 0; hud_rect: x, y, w, h (pixels)
+PRESENT = Struct("PresentParams", [("target_size", "vec2f"), ("hud_pos", "vec2f"), ("hud_size", "vec2f")])  # pixels
 GROUP = B.BindGroupSpec("present", [B.texture("t_frame"), B.texture("t_hud"), B.uniform("u_present", PRESENT, B.FS)])
 
 # Formats the blit writes as they are (display-encoded values stored as they are shown).
@@ -118,7 +118,7 @@ class Presenter:
 
     def draw(self, frame_tex, target_tex) -> None:
         tw, th = target_tex.width, target_tex.height
-        self.device.queue.write_buffer(self.uniform, 0, PRESENT.pack(target_size=(tw, th, 0.0, 0.0), hud_rect=(*self.hud_pos, *self.hud_size)))
+        self.device.queue.write_buffer(self.uniform, 0, PRESENT.pack(target_size=(tw, th), hud_pos=self.hud_pos, hud_size=self.hud_size))
         if self._bind is None or self._bind[0] is not frame_tex or self._bind[1] is not self.hud_tex:
             bg = GROUP.create(self.device, {"t_frame": frame_tex.create_view(), "t_hud": self.hud_tex.create_view(), "u_present": self.uniform})
             self._bind = (frame_tex, self.hud_tex, bg)

@@ -1,10 +1,17 @@
-"""Numpy dtypes that mirror WGSL structs, from one description.
+"""The Python <-> WGSL contracts, each declared once: structs and enums.
 
 A :class:`Struct` is declared once in Python. It produces both the numpy dtype
-used to pack the bytes (offsets follow the WGSL host-shareable layout rules) and
-the WGSL ``struct`` text that the shader loader prepends. The two can therefore
-not drift apart. Matrices are given in the usual mathematical convention
+used to pack the bytes (offsets follow the WGSL host-shareable layout rules,
+so scalars, vec2 and vec3 members pack as WGSL packs them) and the WGSL
+``struct`` text that the shader loader prepends. The two can therefore not
+drift apart. Matrices are given in the usual mathematical convention
 (``m[row, col]``) and written column-major, as WGSL reads them.
+
+An :class:`Enum` names the values of a pipeline constant or a uniform field
+(``LIGHTING_MODEL``: ``pbr`` 0, ``blinn_phong`` 1). Python indexes it by name;
+a shader module whose text names one of its members gets
+``const LIGHTING_MODEL_BLINN_PHONG: u32 = 1u;`` in its generated header (the
+loader looks for the names), so no number is written on both sides.
 """
 
 from __future__ import annotations
@@ -45,6 +52,7 @@ class _Field:
     size: int
     np_format: object
     is_matrix: bool
+    natural_align: int  # what WGSL itself aligns the type to (a nested uniform struct is aligned to 16 by @align)
 
 
 class Struct:
@@ -65,9 +73,10 @@ class Struct:
         for fname, ftype in fields:
             align, size, fmt, wgsl, is_mat = self._resolve(ftype, structs)
             offset = _round_up(align, offset)
-            laid.append(_Field(fname, wgsl, offset, align, size, fmt, is_mat))
+            laid.append(_Field(fname, wgsl, offset, align, size, fmt, is_mat, self._natural_align(ftype, structs)))
             offset += size
             max_align = max(max_align, align)
+        self.natural_align = max(f.natural_align for f in laid)
         if uniform:
             max_align = max(max_align, 16)  # structs in uniform space align to 16
         self.align = max_align
@@ -82,6 +91,14 @@ class Struct:
             }
         )
         self._deps = [t for _, t in fields if isinstance(t, Struct)] + list(structs.values())
+
+    @staticmethod
+    def _natural_align(ftype, structs) -> int:
+        if isinstance(ftype, Struct):
+            return ftype.natural_align
+        m = _ARRAY_RE.match(ftype)
+        elem = m.group(1) if m else ftype
+        return structs[elem].natural_align if elem in structs else _PRIMS[elem][0]
 
     def _resolve(self, ftype, structs):
         if isinstance(ftype, Struct):
@@ -114,7 +131,18 @@ class Struct:
 
     # -- WGSL text ---------------------------------------------------------
     def wgsl(self) -> str:
-        body = "\n".join(f"    {f.name}: {f.wgsl}," for f in self.fields)
+        # Offsets are ours; where WGSL's own rules would put a member elsewhere (a nested struct in
+        # uniform space is aligned to 16) or end the struct sooner, @align / @size say so explicitly.
+        lines, end = [], 0
+        last = self.fields[-1]
+        natural_size = _round_up(self.natural_align, last.offset + last.size)
+        for f in self.fields:
+            attrs = f"@align({f.align}) " if f.offset != _round_up(f.natural_align, end) else ""
+            if f is last and natural_size != self.size:
+                attrs += f"@size({self.size - f.offset}) "
+            lines.append(f"    {attrs}{f.name}: {f.wgsl},")
+            end = f.offset + f.size
+        body = "\n".join(lines)
         return f"struct {self.name} {{  // {self.size} bytes, mirrored by wgpu_cars.gpu.uniforms\n{body}\n}};\n"
 
     # -- packing -----------------------------------------------------------
@@ -152,3 +180,55 @@ def wgsl_structs(*structs: Struct) -> str:
     for s in structs:
         visit(s)
     return "\n".join(out)
+
+
+class Enum:
+    """Named u32 values shared by Python and WGSL. ``E["pbr"]`` is the value; iterating gives the names."""
+
+    registry: dict = {}
+
+    def __init__(self, name: str, members: dict, doc: str = ""):
+        if name in Enum.registry and Enum.registry[name].members != dict(members):
+            raise ValueError(f"enum {name} declared twice with different members")
+        self.name = name
+        self.members = dict(members)
+        self.doc = doc
+        Enum.registry[name] = self
+
+    def __getitem__(self, member: str) -> int:
+        return self.members[member]
+
+    def __iter__(self):
+        return iter(self.members)
+
+    def __contains__(self, member) -> bool:
+        return member in self.members
+
+    def __len__(self) -> int:
+        return len(self.members)
+
+    def items(self):
+        return self.members.items()
+
+    def const(self, member: str) -> str:
+        """The WGSL name of one member: ``LIGHTING_MODEL_BLINN_PHONG``."""
+        return f"{self.name}_{member.upper()}"
+
+    def wgsl(self) -> str:
+        head = f"// enum {self.name}{': ' + self.doc if self.doc else ''} (mirrored by wgpu_cars.gpu.uniforms.Enum)\n"
+        return head + "".join(f"const {self.const(m)}: u32 = {v}u;\n" for m, v in self.members.items())
+
+
+_IDENT = re.compile(r"\b[A-Z][A-Z0-9_]*\b")
+
+
+def enums_used(text: str) -> list:
+    """The declared enums one of whose member names appears in WGSL ``text``."""
+    names = set(_IDENT.findall(text))
+    return [e for e in Enum.registry.values() if any(e.const(m) in names for m in e.members)]
+
+
+def wgsl_enums(enums) -> str:
+    """WGSL consts for ``enums``, each once, in name order (the same header whatever the order given)."""
+    unique = {e.name: e for e in enums}
+    return "".join(unique[n].wgsl() for n in sorted(unique))

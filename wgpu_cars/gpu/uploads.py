@@ -21,18 +21,29 @@ import wgpu
 from . import bindings as B
 from . import textures as T
 from .pipelines import freeze
-from .uniforms import Struct
+from .uniforms import Enum, Struct
 from ..scene.material import SRGB_SLOTS, SLOTS
 
+ALPHA_MODE = Enum("ALPHA_MODE", {"opaque": 0, "mask": 1, "dither": 2})
+# bits of Material.map_flags and of the G-buffer's MAPS pipeline constant: which maps the material has
+MAP = Enum("MAP", {"base_color": 1, "normal": 2, "emissive": 4, "metallic": 8, "roughness": 16, "ao": 32,
+                   "packed_arm": 64},  # one texture: R = AO, G = roughness, B = metallic
+           doc="material map bits")
 MATERIAL = Struct(
     "Material",
     [
         ("base_color", "vec4f"),  # linear RGBA factor
-        ("emissive", "vec4f"),  # rgb = emissive * emissive_strength
-        ("params", "vec4f"),  # roughness, metallic, ao, normal_scale
-        ("alpha", "vec4f"),  # mode (0 opaque, 1 mask, 2 dither), cutoff, opacity, 0
-        ("uv_transform", "vec4f"),  # scale.xy, offset.xy
-        ("flags", "vec4u"),  # x: MAP_FLAGS bits of the maps present (also the MAPS pipeline constant), y, z, w: 0
+        ("emissive", "vec3f"),  # emissive * emissive_strength
+        ("roughness", "f32"),
+        ("metallic", "f32"),
+        ("ao", "f32"),
+        ("normal_scale", "f32"),
+        ("alpha_mode", "u32"),  # ALPHA_MODE
+        ("alpha_cutoff", "f32"),
+        ("opacity", "f32"),  # the dither threshold
+        ("uv_scale", "vec2f"),
+        ("uv_offset", "vec2f"),
+        ("map_flags", "u32"),  # MAP bits of the maps present
     ],
 )
 
@@ -63,10 +74,6 @@ INSTANCE_LAYOUT = freeze(
         "attributes": [{"format": "float32x4", "offset": 16 * i, "shader_location": 5 + i} for i in range(4)],
     }
 )
-ALPHA_MODE_INDEX = {"opaque": 0.0, "mask": 1.0, "dither": 2.0}
-# bits of Material.flags.x, mirrored by the HAS_* constants in passes/gbuffer.wgsl
-MAP_FLAGS = {"base_color": 1, "normal": 2, "emissive": 4, "metallic": 8, "roughness": 16, "ao": 32}
-PACKED_ARM = 64
 
 # neutral 1x1 defaults per slot (see scene/material.py)
 _DEFAULTS = {
@@ -154,7 +161,7 @@ class ModelCache:
         for mi, mat in enumerate(model.materials):
             group, maps = self._material_group(model, mi, mat)
             groups.append(group)
-            features.append((maps, int(ALPHA_MODE_INDEX[mat.alpha_mode])))
+            features.append((maps, ALPHA_MODE[mat.alpha_mode]))
             emits.append(mat.emits)
         return ModelGPU(vbuf, ibuf, subs, groups, features, emits)
 
@@ -168,18 +175,16 @@ class ModelCache:
                 tex = self.textures.default(slot)
             else:
                 tex = self.textures.get(ref.key, ref.image, slot in SRGB_SLOTS)
-                flags |= MAP_FLAGS[slot]
+                flags |= MAP[slot]
             views[f"t_{slot}"] = tex.create_view()
         arm = [mat.textures.get(s) for s in ("ao", "roughness", "metallic")]
         if all(arm) and [r.channel for r in arm] == [0, 1, 2] and len({r.key for r in arm}) == 1:
-            flags |= PACKED_ARM
+            flags |= MAP["packed_arm"]
         data = MATERIAL.pack(
-            base_color=mat.base_color,
-            emissive=(*(np.asarray(mat.emissive) * mat.emissive_strength), 0.0),
-            params=(mat.roughness, mat.metallic, mat.ao, mat.normal_scale),
-            alpha=(ALPHA_MODE_INDEX[mat.alpha_mode], mat.alpha_cutoff, mat.opacity, 0.0),
-            uv_transform=(*mat.uv_scale, *mat.uv_offset),
-            flags=(flags, 0, 0, 0),
+            base_color=mat.base_color, emissive=np.asarray(mat.emissive) * mat.emissive_strength,
+            roughness=mat.roughness, metallic=mat.metallic, ao=mat.ao, normal_scale=mat.normal_scale,
+            alpha_mode=ALPHA_MODE[mat.alpha_mode], alpha_cutoff=mat.alpha_cutoff, opacity=mat.opacity,
+            uv_scale=mat.uv_scale, uv_offset=mat.uv_offset, map_flags=flags,
         )
         ubuf = dev.create_buffer_with_data(label=f"{model.name}:{mat.name}", data=data, usage=wgpu.BufferUsage.UNIFORM)
         views["u_material"] = ubuf

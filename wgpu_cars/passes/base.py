@@ -35,9 +35,13 @@ FRAME = Struct(
         ("inv_view_proj", "mat4x4f"),
         ("inv_proj", "mat4x4f"),
         ("inv_view", "mat4x4f"),
-        ("camera_pos", "vec4f"),  # world position of the camera (f32; debug views only)
-        ("viewport", "vec4f"),  # render width, height, 1/width, 1/height
-        ("clip", "vec4f"),  # near, far, frame index, scene radius
+        ("camera_pos", "vec3f"),  # world position of the camera (f32; debug views only)
+        ("frame_index", "f32"),
+        ("viewport", "vec2f"),  # render width, height in pixels
+        ("inv_viewport", "vec2f"),  # 1 / width, 1 / height
+        ("near", "f32"),
+        ("far", "f32"),
+        ("scene_radius", "f32"),  # half the scene's bounding-box diagonal (the position debug view)
     ],
 )
 

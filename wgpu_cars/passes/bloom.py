@@ -30,8 +30,8 @@ from ..gpu.uniforms import Struct
 from .base import Pass, draw_fullscreen
 
 FORMAT = "rgba16float"
-BLOOM = Struct("BloomParams", [("params", "vec4f")])  # threshold, knee, tent radius, 0
-BLUR = Struct("BlurParams", [("params", "vec4f")])  # tap spacing in source texels, 0, 0, 0
+BLOOM = Struct("BloomParams", [("threshold", "f32"), ("knee", "f32"), ("radius", "f32")])  # knee: fraction of threshold; radius: tent, texels
+BLUR = Struct("BlurParams", [("spacing", "f32")])  # tap spacing in source texels
 BLUR_GROUP = B.BindGroupSpec("bloom_blur", [B.uniform("u_blur", BLUR, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
 MIPS_GROUP = B.BindGroupSpec("bloom_mips", [B.uniform("u_bloom", BLOOM, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
 
@@ -108,7 +108,7 @@ class BloomPass(Pass):
         b.read("hdr")
         for name, desc in mip_targets(levels).items():
             b.create(name, desc)
-        return ("mips", levels, (s.bloom.threshold, s.bloom.knee, s.bloom.radius * radius, 0.0))
+        return ("mips", levels, BLOOM.pack(threshold=s.bloom.threshold, knee=s.bloom.knee, radius=s.bloom.radius * radius))
 
     @classmethod
     def variants(cls):
@@ -124,7 +124,7 @@ class BloomPass(Pass):
     @staticmethod
     def _gaussian(ctx, iterations: int, spacing: float):
         smp = ctx.frame.samplers["linear"]
-        ubuf = ctx.frame.uniform("bloom_blur", BLUR.pack(params=(spacing, 0.0, 0.0, 0.0)))
+        ubuf = ctx.frame.uniform("bloom_blur", BLUR.pack(spacing=spacing))
         ping, pong = ctx.texture("bloom_ping"), ctx.texture("bloom")
         # ping-pong so that the last pass lands in "bloom"
         targets = [pong if (iterations - 1 - i) % 2 == 0 else ping for i in range(iterations)]
@@ -134,10 +134,10 @@ class BloomPass(Pass):
             src = dst
 
     @staticmethod
-    def _mips(ctx, levels: int, params: tuple):
+    def _mips(ctx, levels: int, params: bytes):
         f = ctx.frame
         smp = f.samplers["linear"]
-        ubuf = f.uniform("bloom", BLOOM.pack(params=params))
+        ubuf = f.uniform("bloom", params)
         src = ctx.texture("hdr")
         mips = [ctx.texture("bloom")] + [ctx.texture(f"bloom_mip_{i}") for i in range(2, levels + 1)]
         for i, dst in enumerate(mips):

@@ -19,7 +19,7 @@ from .base import FRAME_GROUP, Pass, draw_fullscreen
 
 FORMAT = "rgba32uint"
 MAX_TILED = 128  # bits in one rgba32uint texel
-TILES = Struct("TileParams", [("counts", "vec4u")])  # candidates, first candidate's light index, 0, 0
+TILES = Struct("TileParams", [("candidates", "u32"), ("first", "u32")])  # tiled lights, and the light index of the first
 GROUP = B.BindGroupSpec("light_tiles", [
     B.uniform("u_tiles", TILES, B.FS),
     B.texture("t_depth", sample="depth"),
@@ -52,6 +52,6 @@ class LightTilesPass(Pass):
     def record(self, ctx):
         f = ctx.frame
         lp = f.lights
-        ubuf = f.uniform("light_tiles", TILES.pack(counts=(lp.num_binned, lp.num_directional + lp.num_shadowed_local, 0, 0)))
+        ubuf = f.uniform("light_tiles", TILES.pack(candidates=lp.num_binned, first=lp.num_directional + lp.num_shadowed_local))
         res = {"u_tiles": ubuf, "t_depth": ctx.texture("depth"), "u_lights": f.light_buffer}
         draw_fullscreen(ctx, program(lp.tile_size), res, ctx.view("light_tiles"), with_frame=True)

@@ -14,24 +14,29 @@ from ..frame.graph import TextureDesc
 from ..frame.lights import LIGHT_BLOCK
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
-from ..gpu.uniforms import Struct
+from ..gpu.uniforms import Enum, Struct
 from .base import FRAME_GROUP, Pass, color_attachment
 from .shadow import FILTERS as SHADOW_FILTERS
 from .shadow import SHADOW_PARAMS, shadow_uniform
 
 HDR = TextureDesc("rgba16float")
-MODELS = {"pbr": 0, "blinn_phong": 1}
-OUTPUT_MODES = {"lit": 0, "direct": 1, "light_count": 2, "shadow_factor": 3, "cascades": 4}
+MODELS = Enum("LIGHTING_MODEL", {"pbr": 0, "blinn_phong": 1}, doc="Cook-Torrance PBR or the original's Blinn-Phong")
+OUTPUT_MODES = Enum("OUTPUT_MODE", {"lit": 0, "direct": 1, "light_count": 2, "shadow_factor": 3, "cascades": 4},
+                    doc="the lit image, or a lighting debug view")
 
 IBL_SHADE = Struct("IBLShade", [("params", "vec4f")])  # cos, sin of the environment rotation, intensity, prefilter max mip
 
 LIGHTING = Struct(
     "LightingParams",
     [
-        ("counts", "vec4u"),  # lights, directional lights, tiles in x, tile size
-        ("tiles", "vec4u"),  # tiles in x, tiles in y, shadowed point/spot lights (after the directional ones), mask words in use
-        ("ambient", "vec4f"),  # constant ambient radiance (no IBL)
-        ("bloom", "vec4f"),  # bright-pass threshold (gaussian bloom), 0, 0, 0
+        ("light_count", "u32"),
+        ("directional_count", "u32"),  # lights [0, this) are directional
+        ("shadowed_local_count", "u32"),  # then this many shadowed point/spot lights; then the tiled ones
+        ("mask_words", "u32"),  # 32-bit words of the tile masks in use
+        ("tiles", "vec2u"),  # tiles in x and y
+        ("tile_size", "u32"),  # pixels
+        ("bright_threshold", "f32"),  # Gaussian bloom's bright pass (luminance)
+        ("ambient", "vec3f"),  # constant ambient radiance (no IBL)
     ],
 )
 
@@ -153,10 +158,9 @@ class LightingPass(Pass):
                        v.dir_shadows and sh.cascaded)
         lp = frame.lights
         ubuf = frame.uniform("lighting", LIGHTING.pack(
-            counts=(len(lp.lights), lp.num_directional, lp.tiles_x, lp.tile_size),
-            tiles=(lp.tiles_x, lp.tiles_y, lp.num_shadowed_local, -(-lp.num_binned // 32)),
-            ambient=(*frame.ambient, 0.0),
-            bloom=(s.bloom.threshold if bright else 0.0, 0.0, 0.0, 0.0),
+            light_count=len(lp.lights), directional_count=lp.num_directional, shadowed_local_count=lp.num_shadowed_local,
+            mask_words=-(-lp.num_binned // 32), tiles=(lp.tiles_x, lp.tiles_y), tile_size=lp.tile_size,
+            bright_threshold=s.bloom.threshold if bright else 0.0, ambient=frame.ambient,
         ))
         res = {
             "u_lighting": ubuf,

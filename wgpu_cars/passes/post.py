@@ -4,16 +4,16 @@ from __future__ import annotations
 
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
-from ..gpu.uniforms import Struct
+from ..gpu.uniforms import Enum, Struct
 from .base import Pass, draw_fullscreen
 from ..frame.graph import TextureDesc
 from .lighting import HDR
 from .tonemap import LDR
 
-FILTERS = {"grayscale": 1, "inverse": 2, "sharpen": 3}
+FILTERS = Enum("POST_FILTER", {"grayscale": 1, "inverse": 2, "sharpen": 3}, doc="the original's screen-quad filters")
 POST_GROUP = B.BindGroupSpec("post", [B.texture("t_ldr", sample="unfilterable-float")])
 FXAA_GROUP = B.BindGroupSpec("fxaa", [B.texture("t_ldr"), B.sampler("smp_linear")])
-RESOLVE = Struct("ResolveParams", [("scale", "vec4f")])  # source px per output px (x, y), ldr flag, 0
+RESOLVE = Struct("ResolveParams", [("scale", "vec2f"), ("display", "u32")])  # source px per output px; display: an 8-bit display image
 RESOLVE_GROUP = B.BindGroupSpec("resolve", [B.uniform("u_resolve", RESOLVE, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
 
 
@@ -25,7 +25,7 @@ def fxaa_program() -> RenderProgram:
     return RenderProgram.create("passes/fxaa.wgsl", [None, FXAA_GROUP], targets=[LDR.format], vs_entry="vs_fullscreen")
 
 
-RESOLVE_MODES = {"tent": 0, "catmull_rom": 1, "half": 2}
+RESOLVE_MODES = Enum("RESOLVE", {"tent": 0, "catmull_rom": 1, "half": 2}, doc="downsample, upsample, exact 2x")
 
 
 def resolve_program(fmt: str, mode: str) -> RenderProgram:
@@ -118,7 +118,7 @@ def resolve_into(ctx, src_name: str, dst_name: str, fmt: str, label: str) -> Non
         mode = "half"
     else:
         mode = "tent"
-    ubuf = ctx.frame.uniform(f"resolve:{label}", RESOLVE.pack(scale=(sx, sy, 1.0 if fmt == "rgba8unorm" else 0.0, 0.0)))
+    ubuf = ctx.frame.uniform(f"resolve:{label}", RESOLVE.pack(scale=(sx, sy), display=int(fmt == "rgba8unorm")))
     draw_fullscreen(ctx, resolve_program(fmt, mode), {"u_resolve": ubuf, "t_src": src, "smp_linear": ctx.frame.samplers["linear"]}, dst.create_view())
 
 

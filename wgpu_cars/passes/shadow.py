@@ -28,28 +28,40 @@ from ..frame.graph import TextureDesc
 from ..frame.shadows import LOCAL_NEAR, MAX_CASCADES, MAX_SPOT_SHADOWS, UP_TO_DATE
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram, freeze
-from ..gpu.uniforms import Struct
+from ..gpu.uniforms import Enum, Struct
 from ..gpu.uploads import INSTANCE_LAYOUT, MATERIAL_GROUP, StreamBuffer
 from ..scene.camera import Frustum
 from .base import Pass
 
-FILTERS = {"hard": 0, "pcf": 1, "poisson": 2}
+FILTERS = Enum("SHADOW_FILTER", {"hard": 0, "pcf": 1, "poisson": 2}, doc="hard, 3x3 PCF, the original's rotated Poisson disk")
 
-SHADOW_VIEW = Struct("ShadowView", [("view_proj", "mat4x4f"), ("light", "vec4f")])  # light: camera-relative position, 1/range
+SHADOW_VIEW = Struct("ShadowView", [("view_proj", "mat4x4f"), ("light_pos", "vec3f"), ("inv_range", "f32")])  # light: camera-relative
 VIEW_GROUP = B.BindGroupSpec("shadow_view", [B.uniform("u_view", SHADOW_VIEW, B.VS | B.FS)])
 VIEW_STRIDE = 256  # min uniform offset alignment is 256 on most hardware
 
+CASCADE_INFO = Struct("CascadeInfo", [
+    ("texel", "f32"),  # world size of one texel
+    ("depth_range", "f32"),  # world distance covered by depth 0..1
+    ("split_end", "f32"),  # view distance where the slice ends
+])
+SPOT_INFO = Struct("SpotInfo", [("tan_half_fov", "f32")])
 SHADOW_PARAMS = Struct(
     "ShadowParams",
     [
         ("dir_vp", f"array<mat4x4f, {MAX_CASCADES}>"),  # camera-relative world -> cascade clip
-        ("dir_info", f"array<vec4f, {MAX_CASCADES}>"),  # texel (world), depth range (world), slice end (view distance), 0
+        ("cascades", f"array<CascadeInfo, {MAX_CASCADES}>"),
         ("spot_vp", f"array<mat4x4f, {MAX_SPOT_SHADOWS}>"),
-        ("spot_info", f"array<vec4f, {MAX_SPOT_SHADOWS}>"),  # tan(half fov), 0, 0, 0
-        ("params", "vec4f"),  # bias (texels), normal bias (texels), Poisson radius (texels), cascade blend
-        ("counts", "vec4u"),  # cascades, 0, directional map size, cube face size
-        ("local", "vec4f"),  # 0, spot map size, 0, 0
+        ("spots", f"array<SpotInfo, {MAX_SPOT_SHADOWS}>"),
+        ("bias", "f32"),  # constant depth bias, texels
+        ("normal_bias", "f32"),  # texels
+        ("poisson_radius", "f32"),  # texels
+        ("cascade_blend", "f32"),  # fraction of a slice blended into the next
+        ("cascade_count", "u32"),
+        ("dir_map_size", "u32"),
+        ("cube_size", "u32"),
+        ("spot_size", "u32"),
     ],
+    structs={"CascadeInfo": CASCADE_INFO, "SpotInfo": SPOT_INFO},
 )
 
 # position (location 0) and uv (location 2) of the 56-byte vertex, plus the instance matrix
@@ -89,19 +101,19 @@ def shadow_uniform(sh, s, origin) -> bytes:
     """The ShadowParams uniform of the lighting pass: camera-relative matrices of every map."""
     arr = SHADOW_PARAMS.zeros()
     dir_vp = np.tile(np.eye(4), (MAX_CASCADES, 1, 1))
-    info = np.zeros((MAX_CASCADES, 4))
+    cascades = CASCADE_INFO.zeros(MAX_CASCADES)
     for i, c in enumerate(sh.cascades):
         dir_vp[i] = geo.with_origin(c.view_proj, origin)
-        info[i] = (c.texel, c.depth_range, c.far if math.isfinite(c.far) else 1e30, 0.0)
+        CASCADE_INFO.set(cascades, i, texel=c.texel, depth_range=c.depth_range, split_end=c.far if math.isfinite(c.far) else 1e30)
     spot_vp = np.tile(np.eye(4), (MAX_SPOT_SHADOWS, 1, 1))
-    spot_info = np.zeros((MAX_SPOT_SHADOWS, 4))
+    spots = SPOT_INFO.zeros(MAX_SPOT_SHADOWS)
     for i, light in enumerate(sh.spots):
         spot_vp[i] = geo.with_origin(geo.spot_view_proj(light.position, light.direction, light.outer_angle, LOCAL_NEAR, light.range), origin)
-        spot_info[i, 0] = math.tan(math.radians(min(light.outer_angle * 1.05 + 1.0, 89.0)))
+        SPOT_INFO.set(spots, i, tan_half_fov=math.tan(math.radians(min(light.outer_angle * 1.05 + 1.0, 89.0))))
     p = s.shadows
-    SHADOW_PARAMS.set(arr, 0, dir_vp=dir_vp, dir_info=info, spot_vp=spot_vp, spot_info=spot_info,
-                      params=(p.bias, p.normal_bias, p.poisson_radius, p.cascade_blend),
-                      counts=(max(1, len(sh.cascades)), 0, p.map_size, p.cube_size), local=(0.0, float(p.spot_size), 0.0, 0.0))
+    SHADOW_PARAMS.set(arr, 0, dir_vp=dir_vp, cascades=cascades, spot_vp=spot_vp, spots=spots, bias=p.bias, normal_bias=p.normal_bias,
+                      poisson_radius=p.poisson_radius, cascade_blend=p.cascade_blend, cascade_count=max(1, len(sh.cascades)),
+                      dir_map_size=p.map_size, cube_size=p.cube_size, spot_size=p.spot_size)
     return arr.tobytes()
 
 
@@ -137,7 +149,7 @@ class _DepthPass(Pass):
         for i, (_, v) in enumerate(views):
             pos = np.asarray(v.light_pos, dtype=np.float64) - f.origin
             data[i * VIEW_STRIDE: i * VIEW_STRIDE + SHADOW_VIEW.size] = SHADOW_VIEW.pack(
-                view_proj=geo.with_origin(v.view_proj, f.origin), light=(*pos, v.inv_range))
+                view_proj=geo.with_origin(v.view_proj, f.origin), light_pos=pos, inv_range=v.inv_range)
         ubuf = f.uniform(f"shadow_views:{self.name}", bytes(data))
         for i, (res, v) in enumerate(views):
             linear = v.kind != "dir"

@@ -8,7 +8,7 @@ from ..gpu.uniforms import Struct
 from .base import FRAME_GROUP, Pass, draw_fullscreen
 from .lighting import HDR
 
-SKY = Struct("SkyParams", [("rotation", "vec4f")])  # cos, sin of the rotation about +Y, intensity, 0
+SKY = Struct("SkyParams", [("rotation", "vec2f"), ("intensity", "f32")])  # rotation: cos, sin of the angle about +Y
 SKY_GROUP = B.BindGroupSpec("skybox", [B.uniform("u_sky", SKY, B.FS), B.texture("t_env_cube", dim="cube"), B.sampler("smp_linear")])
 
 
@@ -36,7 +36,7 @@ class SkyboxPass(Pass):
 
     def record(self, ctx):
         f = ctx.frame
-        ubuf = f.uniform("sky", SKY.pack(rotation=(*f.env_rotation, f.env_intensity, 0.0)))
+        ubuf = f.uniform("sky", SKY.pack(rotation=f.env_rotation, intensity=f.env_intensity))
         res = {"u_sky": ubuf, "t_env_cube": f.bind_groups.view(ctx.texture("env_cube"), dimension="cube"), "smp_linear": f.samplers["linear"]}
         draw_fullscreen(ctx, program(), res, ctx.view("hdr"), with_frame=True, load=True,
                         depth={"view": ctx.view("depth"), "depth_read_only": True})

@@ -23,8 +23,10 @@ SSAO_FORMAT = "rg16float"  # R: AO (1 = open), G: view depth (for the bilateral 
 
 SSAO = Struct("SSAOParams", [
     ("kernel", f"array<vec4f, {MAX_SAMPLES}>"),
-    ("params", "vec4f"),  # radius, bias, 0, 0
-    ("size", "vec4f"),  # output width, height, full-resolution width, height
+    ("radius", "f32"),  # world units
+    ("bias", "f32"),  # world units
+    ("out_size", "vec2f"),  # the AO target, pixels
+    ("full_size", "vec2f"),  # the depth it reads, pixels
 ])
 SSAO_GROUP = B.BindGroupSpec("ssao", [B.uniform("u_ssao", SSAO, B.FS), B.texture("t_depth", sample="depth"),
                                       B.texture("t_gb_normal", sample="unfilterable-float"), B.texture("t_noise", sample="unfilterable-float")])
@@ -110,8 +112,8 @@ class SSAOPass(Pass):
             self.noise = T.upload(ctx.device, self._noise_data, "rgba16float", mips=False, label="ssao_noise")
         out = ctx.texture("ssao_raw")
         depth = ctx.texture("depth")
-        data = SSAO.pack(kernel=self.kernel(s.samples), params=(s.radius, s.bias, 0.0, 0.0),
-                         size=(out.width, out.height, depth.width, depth.height))
+        data = SSAO.pack(kernel=self.kernel(s.samples), radius=s.radius, bias=s.bias, out_size=(out.width, out.height),
+                         full_size=(depth.width, depth.height))
         resources = {"u_ssao": f.uniform("ssao", data), "t_depth": depth, "t_gb_normal": ctx.texture("gb_normal"), "t_noise": self.noise}
         draw_fullscreen(ctx, ssao_program(s.samples), resources, out.create_view(), with_frame=True, clear=(1, 0, 0, 1))
 

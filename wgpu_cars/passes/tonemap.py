@@ -5,14 +5,14 @@ from __future__ import annotations
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
-from ..gpu.uniforms import Struct
+from ..gpu.uniforms import Enum, Struct
 from .base import Pass, draw_fullscreen
 from .bloom import strength as bloom_strength
 
 LDR = TextureDesc("rgba8unorm")
-OPERATORS = {"exposure": 0, "reinhard": 1, "aces": 2, "agx": 3, "neutral": 4}
-ENCODINGS = {"srgb": 0, "gamma22": 1}
-TONEMAP = Struct("TonemapParams", [("params", "vec4f")])  # exposure, bloom strength, 0, 0
+OPERATORS = Enum("TONEMAP", {"exposure": 0, "reinhard": 1, "aces": 2, "agx": 3, "neutral": 4}, doc="tone-mapping operators")
+ENCODINGS = Enum("ENCODING", {"srgb": 0, "gamma22": 1}, doc="display encodings")
+TONEMAP = Struct("TonemapParams", [("exposure", "f32"), ("bloom_strength", "f32")])
 
 
 def group(bloom: bool) -> B.BindGroupSpec:
@@ -49,8 +49,8 @@ class TonemapPass(Pass):
         s = f.settings
         bloom = "bloom" in ctx.present
         prog = program(s.tonemap.operator, s.output.encoding, bloom)
-        params = (s.tonemap.exposure, bloom_strength(s), 0.0, 0.0)
-        res = {"u_tonemap": f.uniform("tonemap", TONEMAP.pack(params=params)), "t_hdr": ctx.texture("hdr")}
+        params = TONEMAP.pack(exposure=s.tonemap.exposure, bloom_strength=bloom_strength(s))
+        res = {"u_tonemap": f.uniform("tonemap", params), "t_hdr": ctx.texture("hdr")}
         if bloom:
             res["t_bloom"] = ctx.texture("bloom")
             res["smp_linear"] = f.samplers["linear"]
