@@ -497,18 +497,18 @@ def _sampler(device, spec, tex: spirv.Resource | None, unfilterable: bool):
 def programs() -> list:
     """The reference set's pipelines, with the formats and fixed-function state of the passes they mirror."""
     from .passes.gbuffer import TARGETS
-    from .passes.shadow import SHADOW_VERTEX
-    from .gpu.uploads import INSTANCE_LAYOUT, VERTEX_LAYOUT
+    from .gpu import vertex
+    from .passes.shadow import SHADOW_ATTRIBUTES
 
     fs = f"{ES_DIR}/fullscreen.vert"
     hdr, ldr, ao = "rgba16float", "rgba8unorm", "rg16float"
     gb = tuple(TARGETS[n].format for n in ("gb_normal", "gb_albedo", "gb_arm", "gb_emissive"))
     return [
         EsProgram("gbuffer", f"{ES_DIR}/gbuffer.vert", f"{ES_DIR}/gbuffer.frag", gb, "depth32float", "greater", True,
-                  (VERTEX_LAYOUT, INSTANCE_LAYOUT), "back"),
-        EsProgram("shadow_depth", f"{ES_DIR}/shadow_depth.vert", None, (), "depth32float", "less", True, (SHADOW_VERTEX, INSTANCE_LAYOUT)),
+                  vertex.layouts(), "back"),
+        EsProgram("shadow_depth", f"{ES_DIR}/shadow_depth.vert", None, (), "depth32float", "less", True, vertex.layouts(SHADOW_ATTRIBUTES)),
         EsProgram("shadow_depth_linear", f"{ES_DIR}/shadow_depth.vert", f"{ES_DIR}/shadow_depth.frag", (), "depth32float", "less", True,
-                  (SHADOW_VERTEX, INSTANCE_LAYOUT)),
+                  vertex.layouts(SHADOW_ATTRIBUTES)),
         EsProgram("ssao", fs, f"{ES_DIR}/ssao.frag", (ao,)),
         EsProgram("ssao_blur", fs, f"{ES_DIR}/ssao_blur.frag", (ao,)),
         EsProgram("lighting", fs, f"{ES_DIR}/deferred_lit.frag", (hdr, hdr), "depth32float", "less"),

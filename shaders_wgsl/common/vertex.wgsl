@@ -1,18 +1,7 @@
-// The original's vertex layout: locations 0-4 per vertex, 5-8 the instance's
-// model matrix columns (camera-relative: translation is world minus camera).
+// Helpers for mesh vertices. `struct VertexIn` (the vertex attributes at their locations, then the
+// instance's camera-relative model matrix columns m0..m3) is generated from the one declaration in
+// wgpu_cars/scene/mesh.py by wgpu_cars/gpu/vertex.py, into the header of every mesh-drawing program.
 // Every draw is instanced; a single object is a batch of one.
-
-struct VertexIn {
-    @location(0) position: vec3f,
-    @location(1) normal: vec3f,
-    @location(2) uv: vec2f,
-    @location(3) tangent: vec3f,
-    @location(4) bitangent: vec3f,
-    @location(5) m0: vec4f,
-    @location(6) m1: vec4f,
-    @location(7) m2: vec4f,
-    @location(8) m3: vec4f,
-};
 
 fn instance_matrix(v: VertexIn) -> mat4x4f {
     return mat4x4f(v.m0, v.m1, v.m2, v.m3);

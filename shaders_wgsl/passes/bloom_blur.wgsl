@@ -3,7 +3,6 @@
 // HORIZONTAL picks the direction.
 // Taps are u_blur.spacing source texels apart (the render scale), so the blur
 // has the same size in output pixels at any render scale.
-// Bindings (wgpu_cars/passes/bloom.py): u_blur, t_src, smp_linear.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

@@ -7,7 +7,6 @@
 //     1 / (1 + luma)) so single bright pixels do not flicker.
 //   fs_up: 3x3 tent (1 2 1 / 2 4 2 / 1 2 1) / 16 of the smaller level, added
 //     to the current one by the pipeline's additive blend.
-// Bindings (wgpu_cars/passes/bloom.py): u_bloom, t_src, smp_linear.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

@@ -1,6 +1,5 @@
 // Debug views: one G-buffer target, depth or HDR buffer shown as an image,
 // like the original's RenderDoc captures.
-// Bindings (wgpu_cars/passes/debug.py): u_frame; t_depth, [t_input].
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

@@ -1,6 +1,5 @@
-// Equirectangular HDR -> cubemap, one invocation per face texel (compute).
-// Bindings (wgpu_cars/passes/environment.py): t_equirect, smp_equirect
-// (repeat in u, clamp in v), st_cube (rgba16float storage, 6 layers).
+// Equirectangular HDR -> cubemap, one invocation per face texel (compute); smp_equirect
+// repeats in u and clamps in v (passes/environment.py).
 
 #include "common/math.wgsl"
 #include "common/envmap.wgsl"

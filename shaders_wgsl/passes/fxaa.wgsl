@@ -1,6 +1,5 @@
 // FXAA (Lottes 2009, "FXAA", NVIDIA white paper; the 3.11 "quality" edge search)
 // on the display-encoded image, where luma differences match what is seen.
-// Bindings (wgpu_cars/passes/fxaa.py): t_ldr, smp_linear.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

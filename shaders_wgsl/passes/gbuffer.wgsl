@@ -4,9 +4,6 @@
 // (reversed-Z depth32float), which keeps full precision at any distance from
 // the origin where an fp16 position target would not.
 //
-// Bindings (generated from wgpu_cars/passes/gbuffer.py): group 0 u_frame,
-// group 2 u_material + t_base_color, t_normal, t_emissive, t_metallic,
-// t_roughness, t_ao, smp_material.
 
 #include "common/math.wgsl"
 #include "common/vertex.wgsl"

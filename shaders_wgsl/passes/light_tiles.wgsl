@@ -10,7 +10,6 @@
 // barriers: lavapipe runs those an order of magnitude slower (measured 21 ms
 // at 1280x720 for the compute version; this one reads each depth texel once).
 // Sky-only tiles get no lights (the lighting pass does not run there anyway).
-// Bindings (wgpu_cars/passes/light_tiles.py): u_frame; u_tiles, t_depth, u_lights.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

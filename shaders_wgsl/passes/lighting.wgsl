@@ -9,10 +9,6 @@
 // (t_tile_masks, culled on the GPU by passes/light_tiles.wgsl). A uniform array reads about twice as fast as
 // a storage array on lavapipe (measured 21 vs 37 ms for 8 lights, 720p).
 //
-// Bindings (wgpu_cars/passes/lighting.py): u_frame; u_lighting, t_depth,
-// t_gb_normal, t_gb_albedo, t_gb_arm, [t_gb_emissive], u_lights, t_tile_masks,
-// [u_shadow, t_shadow_dir, t_shadow_point, t_shadow_spot, smp_shadow, smp_shadow_hard], [t_ssao],
-// [u_ibl_shade, t_irradiance, t_prefilter, t_brdf_lut, smp_ibl].
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

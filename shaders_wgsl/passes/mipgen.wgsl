@@ -1,6 +1,5 @@
 // Mip generation: each level is the 2x2 box average of the level above,
 // taken with one bilinear tap at the centre of the four source texels.
-// Bindings (gpu/textures.py): t_src, smp_linear.
 
 #include "common/fullscreen.wgsl"
 

@@ -1,5 +1,4 @@
 // The original's screen-quad filters, on the display-encoded image.
-// Bindings (wgpu_cars/passes/post.py): t_ldr.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

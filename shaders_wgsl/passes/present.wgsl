@@ -5,8 +5,7 @@
 // encoding the hardware applies on write, so the window shows the renderer's
 // values either way. The frame is read with textureLoad (no filtering): equal
 // sizes copy texel for texel; a frame of another size (one frame during a
-// resize) is scaled nearest-neighbour.
-// Bindings (gpu/present.py): t_frame, t_hud (premultiplied RGBA), u_present.
+// resize) is scaled nearest-neighbour. t_hud is premultiplied RGBA.
 
 #include "common/fullscreen.wgsl"
 

@@ -7,7 +7,6 @@
 //   RESOLVE_CATMULL_ROM: upsample (s < 1) with Catmull-Rom bicubic in five bilinear taps
 //           (Jimenez 2016 / Pettineo's "Bicubic filtering in fewer taps": the
 //           separable weights folded into bilinear fetches, corners dropped).
-// Bindings (wgpu_cars/passes/post.py): u_resolve, t_src, smp_linear.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

@@ -5,18 +5,9 @@
 //   point and spot lights (LINEAR_DEPTH): the fragment writes the distance to
 //     the light divided by the light's range, so lookups compare distances
 //     (the original's depth map plus the cube maps its author listed as missing)
-// Bindings (wgpu_cars/passes/shadow.py): u_view; [material group 2 for ALPHA_TEST].
 
 #include "common/math.wgsl"
-
-struct ShadowVertexIn {
-    @location(0) position: vec3f,
-    @location(2) uv: vec2f,
-    @location(5) m0: vec4f,
-    @location(6) m1: vec4f,
-    @location(7) m2: vec4f,
-    @location(8) m3: vec4f,
-};
+#include "common/vertex.wgsl"
 
 struct ShadowVsOut {
     @builtin(position) position: vec4f,
@@ -25,8 +16,8 @@ struct ShadowVsOut {
 };
 
 @vertex
-fn vs_main(v: ShadowVertexIn) -> ShadowVsOut {
-    let world = mat4x4f(v.m0, v.m1, v.m2, v.m3) * vec4f(v.position, 1.0);
+fn vs_main(v: VertexIn) -> ShadowVsOut {  // VertexIn: position and uv only (passes/shadow.py SHADOW_ATTRIBUTES)
+    let world = instance_matrix(v) * vec4f(v.position, 1.0);
     var o: ShadowVsOut;
     o.position = u_view.view_proj * world;
     o.rel_pos = world.xyz;

@@ -2,7 +2,6 @@
 // z = 0 (the far plane with reversed Z) is depth-tested `greater-equal` (0 >= stored, so stored == 0) against the
 // G-buffer depth, bound read-only: it lands only where no geometry was drawn,
 // which is what the original's depth blit plus GL_LEQUAL achieved.
-// Bindings (wgpu_cars/passes/skybox.py): u_frame; u_sky, t_env_cube, smp_linear.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

@@ -4,7 +4,6 @@
 // range check, then a blur (passes/ssao_blur.wgsl). Runs at full or half
 // resolution; the output keeps the pixel's view depth in G for the bilateral
 // blur and upsampling.
-// Bindings (wgpu_cars/passes/ssao.py): u_frame; u_ssao, t_depth, t_gb_normal, t_noise.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

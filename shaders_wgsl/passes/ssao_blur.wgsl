@@ -1,8 +1,7 @@
 // SSAO blur. BOX is the original's 4x4 average (offsets -2..1). Otherwise a
 // 4x4 bilateral filter: each tap is weighted by view-depth similarity and
-// normal agreement, so occlusion does not bleed across silhouettes.
-// Bindings (wgpu_cars/passes/ssao.py): t_ssao_raw, t_gb_normal (world normals:
-// their dot products are the same as in view space).
+// normal agreement, so occlusion does not bleed across silhouettes. The normals are
+// world-space: their dot products are the same as in view space.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

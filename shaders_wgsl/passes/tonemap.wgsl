@@ -1,7 +1,6 @@
 // Tone mapping and display encoding: linear HDR in, display-encoded rgba8 out.
 // The one place where display encoding happens (the target is rgba8unorm,
 // not an sRGB format, so nothing encodes twice).
-// Bindings (wgpu_cars/passes/tonemap.py): u_tonemap, t_hdr, [t_bloom, smp_linear].
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"

@@ -68,6 +68,7 @@ class Program:
     groups: tuple = ()  # BindGroupSpec or None per group index
     flags: tuple = ()  # sorted (name, value)
     constants: tuple = ()  # sorted (name, value): WGSL override constants
+    prelude: str = ""  # more generated WGSL for the header (gpu.vertex's VertexIn)
 
     @staticmethod
     def make(cls, shader, groups, flags=None, constants=None, **kw):
@@ -76,7 +77,7 @@ class Program:
     def header(self) -> str:
         specs = [g for g in self.groups if g is not None]
         structs = [s for g in specs for s in g.structs()]
-        return wgsl_structs(*structs) + "\n" + bindings_wgsl(self.groups)
+        return self.prelude + wgsl_structs(*structs) + "\n" + bindings_wgsl(self.groups)
 
     def source(self) -> shaders.ShaderSource:
         """The module: generated header (the enums its text names, its structs, its bindings), then the WGSL."""
@@ -88,7 +89,7 @@ class Program:
         return shaders.load(self.shader, dict(self.flags), header=wgsl_enums(enums) + "\n" + header, header_name=f"<bindings of {self.shader}>")
 
     def module(self, device, cache: PipelineCache = CACHE):
-        key = (self.shader, self.flags, tuple(g.key if g else None for g in self.groups))
+        key = (self.shader, self.flags, tuple(g.key if g else None for g in self.groups), self.prelude)
         return cache.module(device, key, self.source)
 
     def layout(self, device, cache: PipelineCache = CACHE):
@@ -111,7 +112,7 @@ class RenderProgram(Program):
     depth_bias: int = 0
     depth_bias_slope: float = 0.0
     cull_mode: str = "none"
-    vertex_buffers: tuple = ()  # frozen vertex buffer layouts, see gpu.vertex
+    vertex_buffers: tuple = ()  # frozen vertex buffer layouts (gpu.vertex.layouts), with the VertexIn prelude
     topology: str = "triangle-list"
 
     @classmethod

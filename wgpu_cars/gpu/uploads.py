@@ -20,7 +20,6 @@ import wgpu
 
 from . import bindings as B
 from . import textures as T
-from .pipelines import freeze
 from .uniforms import Enum, Struct
 from ..scene.material import SRGB_SLOTS, SLOTS
 
@@ -54,26 +53,6 @@ MATERIAL_GROUP = B.BindGroupSpec(
     + [B.sampler("smp_material")],
 )
 
-VERTEX_LAYOUT = freeze(
-    {
-        "array_stride": 56,
-        "step_mode": "vertex",
-        "attributes": [
-            {"format": "float32x3", "offset": 0, "shader_location": 0},
-            {"format": "float32x3", "offset": 12, "shader_location": 1},
-            {"format": "float32x2", "offset": 24, "shader_location": 2},
-            {"format": "float32x3", "offset": 32, "shader_location": 3},
-            {"format": "float32x3", "offset": 44, "shader_location": 4},
-        ],
-    }
-)
-INSTANCE_LAYOUT = freeze(
-    {
-        "array_stride": 64,
-        "step_mode": "instance",
-        "attributes": [{"format": "float32x4", "offset": 16 * i, "shader_location": 5 + i} for i in range(4)],
-    }
-)
 
 # neutral 1x1 defaults per slot (see scene/material.py)
 _DEFAULTS = {

@@ -23,7 +23,8 @@ from __future__ import annotations
 
 from ..frame.graph import TextureDesc
 from ..gpu.pipelines import RenderProgram
-from ..gpu.uploads import INSTANCE_LAYOUT, MATERIAL_GROUP, VERTEX_LAYOUT
+from ..gpu import vertex
+from ..gpu.uploads import MATERIAL_GROUP
 from .base import FRAME_GROUP, Pass, color_attachment
 
 TARGETS = {
@@ -51,7 +52,8 @@ def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_m
         depth_write=True,
         depth_compare="greater",
         cull_mode=CULL[cull],
-        vertex_buffers=(VERTEX_LAYOUT, INSTANCE_LAYOUT),
+        vertex_buffers=vertex.layouts(),
+        prelude=vertex.wgsl(),
         fs_entry="fs_main",
     )
 

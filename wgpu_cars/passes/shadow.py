@@ -27,9 +27,10 @@ from ..frame import shadows as geo
 from ..frame.graph import TextureDesc
 from ..frame.shadows import LOCAL_NEAR, MAX_CASCADES, MAX_SPOT_SHADOWS, UP_TO_DATE
 from ..gpu import bindings as B
-from ..gpu.pipelines import RenderProgram, freeze
+from ..gpu import vertex
+from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Enum, Struct
-from ..gpu.uploads import INSTANCE_LAYOUT, MATERIAL_GROUP, StreamBuffer
+from ..gpu.uploads import MATERIAL_GROUP, StreamBuffer
 from ..scene.camera import Frustum
 from .base import Pass
 
@@ -64,11 +65,8 @@ SHADOW_PARAMS = Struct(
     structs={"CascadeInfo": CASCADE_INFO, "SpotInfo": SPOT_INFO},
 )
 
-# position (location 0) and uv (location 2) of the 56-byte vertex, plus the instance matrix
-SHADOW_VERTEX = freeze({
-    "array_stride": 56, "step_mode": "vertex",
-    "attributes": [{"format": "float32x3", "offset": 0, "shader_location": 0}, {"format": "float32x2", "offset": 24, "shader_location": 2}],
-})
+# the depth passes fetch only position and uv (alpha tests) of a vertex, plus the instance matrix
+SHADOW_ATTRIBUTES = ("position", "uv")
 
 
 def depth_program(linear: bool, alpha: bool) -> RenderProgram:
@@ -78,7 +76,8 @@ def depth_program(linear: bool, alpha: bool) -> RenderProgram:
         flags={"FRAGMENT": linear or alpha, "LINEAR_DEPTH": linear, "ALPHA_TEST": alpha},
         depth_format="depth32float", depth_write=True, depth_compare="less",
         cull_mode="none",  # single-sided casters (planes, cards) still cast; cube faces are mirrored
-        vertex_buffers=(SHADOW_VERTEX, INSTANCE_LAYOUT),
+        vertex_buffers=vertex.layouts(SHADOW_ATTRIBUTES),
+        prelude=vertex.wgsl(SHADOW_ATTRIBUTES),
         fs_entry="fs_main" if (linear or alpha) else None,
     )
 

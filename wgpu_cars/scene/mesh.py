@@ -18,7 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-VERTEX_FLOATS = 14
+# The vertex layout, declared once: (attribute, float32 components), in buffer order; the shader
+# location is the index. gpu/vertex.py makes the wgpu buffer layouts and the WGSL VertexIn from it.
+VERTEX_ATTRIBUTES = (("position", 3), ("normal", 3), ("uv", 2), ("tangent", 3), ("bitangent", 3))
+VERTEX_FLOATS = sum(n for _, n in VERTEX_ATTRIBUTES)
 VERTEX_STRIDE = VERTEX_FLOATS * 4
 
 
@@ -132,7 +135,8 @@ class MeshData:
         return len(self.indices)
 
     def interleaved(self) -> np.ndarray:
-        return np.ascontiguousarray(np.concatenate([self.positions, self.normals, self.uvs, self.tangents, self.bitangents], axis=1), dtype=np.float32)
+        arrays = {"position": self.positions, "normal": self.normals, "uv": self.uvs, "tangent": self.tangents, "bitangent": self.bitangents}
+        return np.ascontiguousarray(np.concatenate([arrays[name] for name, _ in VERTEX_ATTRIBUTES], axis=1), dtype=np.float32)
 
     def aabb(self) -> tuple[np.ndarray, np.ndarray]:
         if not len(self.positions):
