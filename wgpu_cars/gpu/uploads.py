@@ -62,7 +62,8 @@ INSTANCE_LAYOUT = freeze(
         "attributes": [{"format": "float32x4", "offset": 16 * i, "shader_location": 5 + i} for i in range(4)],
     }
 )
-ALPHA_MODE_INDEX = {"opaque": 0.0, "mask": 1.0, "dither": 2.0}
+# "blend" is drawn dithered (with its constant coverage, Material.alpha_factor) until a forward transparency pass exists
+ALPHA_MODE_INDEX = {"opaque": 0.0, "mask": 1.0, "dither": 2.0, "blend": 2.0}
 # bits of Material.flags.x, mirrored by the HAS_* constants in passes/gbuffer.wgsl
 MAP_FLAGS = {"base_color": 1, "normal": 2, "emissive": 4, "metallic": 8, "roughness": 16, "ao": 32}
 PACKED_ARM = 64
@@ -176,7 +177,7 @@ class ModelCache:
             base_color=mat.base_color,
             emissive=(*(np.asarray(mat.emissive) * mat.emissive_strength), 0.0),
             params=(mat.roughness, mat.metallic, mat.ao, mat.normal_scale),
-            alpha=(ALPHA_MODE_INDEX[mat.alpha_mode], mat.alpha_cutoff, mat.opacity, 0.0),
+            alpha=(ALPHA_MODE_INDEX[mat.alpha_mode], mat.alpha_cutoff, mat.alpha_factor if mat.alpha_mode == "blend" else mat.opacity, 0.0),
             uv_transform=(*mat.uv_scale, *mat.uv_offset),
             flags=(flags, 0, 0, 0),
         )

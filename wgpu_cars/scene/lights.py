@@ -68,3 +68,17 @@ class Light:
     @property
     def radiance(self) -> np.ndarray:
         return np.asarray(self.color) * self.intensity
+
+    def transformed(self, matrix) -> "Light":
+        """A copy placed by a 4x4 model matrix: position moved, direction rotated; range, angles, intensity kept.
+
+        As KHR_lights_punctual says, scale changes neither the range nor the
+        intensity nor the cone.
+        """
+        m = np.asarray(matrix, dtype=np.float64).reshape(4, 4)
+        pos = m[:3, :3] @ np.asarray(self.position) + m[:3, 3]
+        d = m[:3, :3] @ np.asarray(self.direction)
+        if not np.isfinite(np.linalg.norm(d)) or np.linalg.norm(d) < 1e-12:
+            d = np.asarray(self.direction)
+        return Light(self.kind, self.color, self.intensity, tuple(pos), tuple(d), self.range, self.inner_angle,
+                     self.outer_angle, self.cast_shadows, self.name)

@@ -18,10 +18,36 @@ scalar uses the map as it is. When metallic, roughness and AO name the same
 file, it is read as a packed ARM texture (R = AO, G = roughness, B = metallic),
 like the original's ARM target.
 
-Alpha: ``alpha_mode`` is ``opaque``, ``mask`` (cut-outs from the base-colour
-alpha or ``map_d``, tested against ``alpha_cutoff`` in the G-buffer and shadow
-passes) or ``dither`` (scalar ``d`` < 1: screen-door transparency). True
-blended transparency is not part of the deferred path.
+Alpha: ``alpha_mode`` is ``opaque``, ``mask`` (cut-outs, tested against
+``alpha_cutoff`` in the G-buffer and shadow passes), ``blend`` (a transparent
+surface: glTF ``BLEND``, MTL ``d`` < 1 or ``Tr`` > 0) or ``dither`` (always
+screen-door transparency, the cheap option). The coverage of a fragment is
+``base_color.a x base-colour texture alpha x vertex colour alpha x opacity``
+(:attr:`Material.alpha_factor` is its constant part). Until the forward
+transparency pass exists the renderer draws ``blend`` as ``dither`` with the
+constant part (exactly today's look for glTF ``BLEND`` and MTL ``d``).
+
+Fields the GPU side does not read yet (the loaders fill them; see
+``README.md``, "Models and materials"):
+
+=====================  ==========================================================
+``double_sided``       glTF ``doubleSided``: no back-face culling for this material,
+                       the normal flipped on back faces
+``occlusion_strength`` glTF ``occlusionTexture.strength``: ao = 1 + s (tex - 1)
+``specular``           specular level of a dielectric, F0 = 0.08 x specular (0.5 is
+                       F0 = 0.04, the renderer's constant); times the ``specular``
+                       texture (R) when there is one
+``unlit``              KHR_materials_unlit / MTL ``illum 0``: the base colour is the
+                       radiance, no lighting
+``TextureRef.texcoord`` which UV set the map samples (0 = ``MeshData.uvs``,
+                       1 = ``MeshData.uvs1``)
+``TextureRef.transform`` a 2x3 UV matrix (KHR_texture_transform); see
+                       :meth:`Material.uv_matrix` for the whole mapping
+``TextureRef.sampler`` wrap u/v and filters (:class:`Sampler`, WebGPU names)
+=====================  ==========================================================
+
+``DATA_SLOTS`` adds the ``specular`` slot (linear, one channel in R) to the six
+GPU slots; it is kept in ``textures`` but not bound yet.
 """
 
 from __future__ import annotations
@@ -31,9 +57,50 @@ from pathlib import Path
 
 import numpy as np
 
-SLOTS = ("base_color", "normal", "emissive", "metallic", "roughness", "ao")
+SLOTS = ("base_color", "normal", "emissive", "metallic", "roughness", "ao")  # bound on the GPU
+DATA_SLOTS = SLOTS + ("specular",)  # loaded and kept; "specular" is not bound on the GPU yet
 SRGB_SLOTS = frozenset({"base_color", "emissive"})
-ALPHA_MODES = ("opaque", "mask", "dither")
+ALPHA_MODES = ("opaque", "mask", "dither", "blend")
+WRAP_MODES = ("repeat", "mirror-repeat", "clamp-to-edge")  # WebGPU address modes
+FILTERS = ("nearest", "linear")
+
+
+@dataclass(frozen=True)
+class Sampler:
+    """How a texture is sampled, in WebGPU's terms. The default is the renderer's one sampler today.
+
+    ``mipmaps`` False means the minification filter reads the base level only
+    (glTF ``minFilter`` NEAREST or LINEAR); ``mipmap_filter`` applies otherwise.
+    """
+
+    wrap_u: str = "repeat"
+    wrap_v: str = "repeat"
+    mag_filter: str = "linear"
+    min_filter: str = "linear"
+    mipmap_filter: str = "linear"
+    mipmaps: bool = True
+
+    def __post_init__(self):
+        for key in ("wrap_u", "wrap_v"):
+            if getattr(self, key) not in WRAP_MODES:
+                raise ValueError(f"sampler {key} must be one of {WRAP_MODES}, got {getattr(self, key)!r}")
+        for key in ("mag_filter", "min_filter", "mipmap_filter"):
+            if getattr(self, key) not in FILTERS:
+                raise ValueError(f"sampler {key} must be one of {FILTERS}, got {getattr(self, key)!r}")
+
+
+IDENTITY_UV = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+
+
+def uv_transform_matrix(offset=(0.0, 0.0), rotation: float = 0.0, scale=(1.0, 1.0)) -> tuple:
+    """KHR_texture_transform's T(offset) . R(rotation) . S(scale) as a 2x3 matrix (rows), uv' = M @ (u, v, 1).
+
+    R is the extension's ``mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1)`` (GLSL,
+    column-major): u' = cos su u - sin sv v + ou, v' = sin su u + cos sv v + ov.
+    """
+    c, s = float(np.cos(rotation)), float(np.sin(rotation))
+    sx, sy = float(scale[0]), float(scale[1])
+    return ((c * sx, -s * sy, float(offset[0])), (s * sx, c * sy, float(offset[1])))
 
 
 @dataclass
@@ -44,6 +111,9 @@ class TextureRef:
     image: np.ndarray
     channel: int = 0  # for single-channel slots: which channel holds the value
     options: dict = field(default_factory=dict)
+    texcoord: int = 0  # the UV set: 0 = MeshData.uvs, 1 = MeshData.uvs1
+    transform: tuple | None = None  # 2x3 rows, uv' = M @ (u, v, 1) in sampling space (v down); None = identity
+    sampler: Sampler = field(default_factory=Sampler)
 
     @property
     def key(self) -> str:
@@ -67,18 +137,23 @@ class Material:
     uv_offset: tuple = (0.0, 0.0)
     textures: dict = field(default_factory=dict)  # slot -> TextureRef
     source: str = ""  # "file.mtl:line" where it was defined, for messages
+    # -- read by the loaders, not by the GPU yet (module docstring) --
+    double_sided: bool = False
+    occlusion_strength: float = 1.0
+    specular: float = 0.5  # F0 = 0.08 x specular for the dielectric part; 0.5 -> 0.04, the renderer's constant
+    unlit: bool = False
 
     def __post_init__(self):
-        for key in ("roughness", "metallic", "ao", "opacity", "alpha_cutoff"):
+        for key in ("roughness", "metallic", "ao", "opacity", "alpha_cutoff", "occlusion_strength", "specular"):
             v = float(getattr(self, key))
             if not np.isfinite(v):
                 raise ValueError(f"material {self.name!r}: {key} is not finite ({v})")
             setattr(self, key, float(np.clip(v, 0.0, 1.0)))
         if self.alpha_mode not in ALPHA_MODES:
             raise ValueError(f"material {self.name!r}: alpha_mode must be one of {ALPHA_MODES}, got {self.alpha_mode!r}")
-        bad = set(self.textures) - set(SLOTS)
+        bad = set(self.textures) - set(DATA_SLOTS)
         if bad:
-            raise ValueError(f"material {self.name!r}: unknown texture slots {sorted(bad)}; slots are {SLOTS}")
+            raise ValueError(f"material {self.name!r}: unknown texture slots {sorted(bad)}; slots are {DATA_SLOTS}")
         self.emissive_strength = float(max(0.0, self.emissive_strength))
 
     @property
@@ -90,6 +165,24 @@ class Material:
 
     def texture(self, slot: str):
         return self.textures.get(slot)
+
+    @property
+    def alpha_factor(self) -> float:
+        """The constant part of the coverage: base_color alpha x opacity (textures and vertex colours multiply it)."""
+        return float(self.base_color[3]) * self.opacity
+
+    def uv_matrix(self, slot: str) -> np.ndarray:
+        """(2,3) float64: the slot's texture coordinate from its UV set, ``M @ (u, v, 1)``, in sampling space.
+
+        First the material-wide ``uv_scale``/``uv_offset`` (MTL ``-s``/``-o``;
+        what the G-buffer shader applies today), then the texture's own
+        ``transform`` (glTF KHR_texture_transform).
+        """
+        m = np.array([[self.uv_scale[0], 0.0, self.uv_offset[0]], [0.0, self.uv_scale[1], self.uv_offset[1]], [0.0, 0.0, 1.0]])
+        ref = self.textures.get(slot)
+        if ref is not None and ref.transform is not None:
+            m = np.vstack([np.asarray(ref.transform, dtype=np.float64), [0.0, 0.0, 1.0]]) @ m
+        return m[:2]
 
 
 def is_grayscale(img: np.ndarray) -> bool:

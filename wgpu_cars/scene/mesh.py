@@ -9,7 +9,18 @@ bitangent from the UV gradients, accumulated per vertex, then Gram-Schmidt
 against the normal. The bitangent keeps the handedness of the UV mapping, so
 mirrored UVs stay right. Triangles with degenerate UVs or zero area add
 nothing; a vertex left without a usable tangent gets an arbitrary orthonormal
-frame around its normal, never NaN.
+frame around its normal, never NaN. A file's own tangents (glTF ``TANGENT``,
+xyz + handedness w) replace the computed ones: bitangent = cross(n, t) w, the
+glTF rule, which points the same way as the computed bitangent (towards +v in
+the OBJ convention).
+
+Optional per-vertex data outside the GPU layout (``interleaved()`` leaves them
+out; the GPU side will add them as further vertex streams):
+
+* ``colors`` (N,4) float32 linear RGBA (glTF ``COLOR_0``; RGB files get alpha
+  1): multiplies the base colour and its alpha;
+* ``uvs1`` (N,2) float32, the second UV set (glTF ``TEXCOORD_1``), in the same
+  sampling space as ``uvs`` (v down, row 0 = top).
 """
 
 from __future__ import annotations
@@ -91,6 +102,30 @@ def compute_tangents(positions, normals, uvs, indices):
     return tangent.astype(np.float32), bitangent.astype(np.float32)
 
 
+def _file_tangents(normals: np.ndarray, tangents, computed: tuple) -> tuple:
+    """(tangent, bitangent) from (N,4) file tangents; vertices whose tangent is unusable keep the computed frame."""
+    t4 = np.asarray(tangents, dtype=np.float64).reshape(-1, 4)
+    n = normals.astype(np.float64)
+    t = t4[:, :3] - n * np.sum(n * t4[:, :3], axis=1, keepdims=True)  # Gram-Schmidt, as for computed tangents
+    length = np.linalg.norm(t, axis=1)
+    ok = np.all(np.isfinite(t4), axis=1) & (length > 1e-6)
+    w = np.where(t4[:, 3] < 0.0, -1.0, 1.0)
+    tangent = computed[0].astype(np.float64)
+    bitangent = computed[1].astype(np.float64)
+    tangent[ok] = t[ok] / length[ok][:, None]
+    bitangent[ok] = np.cross(n[ok], tangent[ok]) * w[ok][:, None]
+    return tangent.astype(np.float32), bitangent.astype(np.float32)
+
+
+def _optional(a, n: int, width: int, what: str):
+    if a is None:
+        return None
+    a = np.nan_to_num(np.asarray(a, dtype=np.float32))
+    if a.ndim != 2 or a.shape[0] != n or a.shape[1] < width:
+        raise ValueError(f"{what} must be ({n},{width}), got {a.shape}")
+    return np.ascontiguousarray(a[:, :width])
+
+
 @dataclass
 class MeshData:
     """One sub-mesh's vertices and triangle indices."""
@@ -101,9 +136,21 @@ class MeshData:
     tangents: np.ndarray
     bitangents: np.ndarray
     indices: np.ndarray  # (M,3) uint32
+    colors: np.ndarray | None = None  # (N,4) float32 linear RGBA vertex colours, or None
+    uvs1: np.ndarray | None = None  # (N,2) float32 second UV set, sampling space like uvs, or None
 
     @classmethod
-    def build(cls, positions, indices, normals=None, uvs=None) -> "MeshData":
+    def build(cls, positions, indices, normals=None, uvs=None, *, colors=None, uvs1=None, tangents=None,
+              uv_origin: str = "bottom") -> "MeshData":
+        """A mesh with normals (computed when missing) and tangent frames.
+
+        ``uv_origin`` says where v = 0 is in the given ``uvs`` and ``uvs1``:
+        ``"bottom"`` (OBJ, v up: flipped here) or ``"top"`` (glTF: already the
+        sampling space, stored as they are). ``colors`` are RGB or RGBA
+        (alpha 1 when missing); ``tangents`` (N,4) are a file's xyz + w.
+        """
+        if uv_origin not in ("bottom", "top"):
+            raise ValueError(f"uv_origin must be 'bottom' or 'top', got {uv_origin!r}")
         positions = np.ascontiguousarray(positions, dtype=np.float32).reshape(-1, 3)
         indices = np.ascontiguousarray(indices, dtype=np.uint32).reshape(-1, 3)
         if len(indices) and int(indices.max()) >= len(positions):
@@ -117,11 +164,30 @@ class MeshData:
         if uvs is None or len(uvs) != len(positions):
             uvs = np.zeros((len(positions), 2), np.float32)
         uvs = np.nan_to_num(np.asarray(uvs, dtype=np.float32)[:, :2])
+        n = len(positions)
+        if colors is not None:
+            c = np.asarray(colors, dtype=np.float32)
+            if c.ndim == 2 and c.shape[1] == 3:
+                c = np.concatenate([c, np.ones((len(c), 1), np.float32)], axis=1)
+            colors = _optional(c, n, 4, "vertex colours")
+        uvs1 = _optional(uvs1, n, 2, "second UV set")
+        if uv_origin == "top":  # glTF: store as given; tangents want the OBJ convention (v up)
+            sample_uvs = np.ascontiguousarray(uvs)
+            uvs = _flip_v(uvs)
+        else:
+            sample_uvs = None
+            if uvs1 is not None:
+                uvs1 = _flip_v(uvs1)
         # Tangents from the OBJ-convention UVs (v up), as Assimp computes them
         # before aiProcess_FlipUVs; then v is flipped for sampling, because
         # texture row 0 is the top of the image in WebGPU.
-        tangents, bitangents = compute_tangents(positions, normals, uvs, indices)
-        return cls(positions, normals, _flip_v(uvs), tangents, bitangents, indices)
+        frame = compute_tangents(positions, normals, uvs, indices)
+        if tangents is not None:
+            if len(tangents) != n:
+                raise ValueError(f"tangents must be ({n},4), got {np.shape(tangents)}")
+            frame = _file_tangents(normals, tangents, frame)
+        return cls(positions, normals, _flip_v(uvs) if sample_uvs is None else sample_uvs, frame[0], frame[1], indices,
+                   colors, uvs1)
 
     @property
     def vertex_count(self) -> int:
@@ -146,11 +212,17 @@ class MeshData:
         pos = self.positions @ m[:3, :3].T + m[:3, 3]
         nm = np.linalg.inv(m[:3, :3]).T
         idx = self.indices if np.linalg.det(m[:3, :3]) > 0 else self.indices[:, ::-1]
-        return MeshData.build(pos, idx.copy(), self.normals @ nm.T, _flip_v(self.uvs))
+        out = MeshData.build(pos, idx.copy(), self.normals @ nm.T, _flip_v(self.uvs), colors=self.colors)
+        out.uvs1 = None if self.uvs1 is None else self.uvs1.copy()  # no flip round trip: exact
+        return out
 
 
 def merge(meshes: list[MeshData]) -> MeshData:
-    """Concatenate meshes into one (same material)."""
+    """Concatenate meshes into one (same material).
+
+    When some meshes have vertex colours or a second UV set and others do
+    not, the others get white and their first UV set.
+    """
     pos, nrm, uv, idx = [], [], [], []
     base = 0
     for m in meshes:
@@ -159,4 +231,11 @@ def merge(meshes: list[MeshData]) -> MeshData:
         uv.append(_flip_v(m.uvs))
         idx.append(m.indices + base)
         base += m.vertex_count
-    return MeshData.build(np.concatenate(pos), np.concatenate(idx), np.concatenate(nrm), np.concatenate(uv))
+    colors = uvs1 = None
+    if any(m.colors is not None for m in meshes):
+        colors = np.concatenate([m.colors if m.colors is not None else np.ones((m.vertex_count, 4), np.float32) for m in meshes])
+    if any(m.uvs1 is not None for m in meshes):
+        uvs1 = np.ascontiguousarray(np.concatenate([m.uvs1 if m.uvs1 is not None else m.uvs for m in meshes]), dtype=np.float32)
+    out = MeshData.build(np.concatenate(pos), np.concatenate(idx), np.concatenate(nrm), np.concatenate(uv), colors=colors)
+    out.uvs1 = uvs1  # already in sampling space
+    return out

@@ -1,4 +1,12 @@
-"""Models: sub-meshes, each with its own material, and the model's AABB."""
+"""Models: sub-meshes, each with its own material, and the model's AABB.
+
+A model file can bring more than geometry (glTF): ``lights`` and ``cameras``
+in model space (a scene places them with the object's transform: see
+:meth:`wgpu_cars.scene.lights.Light.transformed`), and ``warnings``, one line
+for each feature of the file that is not supported (the loader has also
+issued each as an :class:`~wgpu_cars.errors.AssetWarning`); ``Scene.warnings``
+gathers them for ``--stats``.
+"""
 
 from __future__ import annotations
 
@@ -27,6 +35,9 @@ class Model:
     materials: list
     source: str = ""
     uid: int = field(default_factory=lambda: next(_ids))  # GPU upload cache key
+    lights: list = field(default_factory=list)  # Light, model space (glTF KHR_lights_punctual)
+    cameras: list = field(default_factory=list)  # Camera, model space (glTF perspective cameras), file order
+    warnings: list = field(default_factory=list)  # one line per unsupported feature: "file: what"
 
     def __post_init__(self):
         if not self.materials:

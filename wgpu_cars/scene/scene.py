@@ -108,6 +108,15 @@ class Scene:
         return Camera(position=tuple(center + d * dist), target=tuple(center), fov_y=fov_y, near=near, far=dist + radius * 3.0)
 
     @property
+    def warnings(self) -> list:
+        """Every unsupported feature the scene's model files reported, once each (``--stats`` lists them)."""
+        out: dict = {}
+        for o in self.objects:
+            for w in getattr(o.model, "warnings", ()):
+                out.setdefault(w, None)
+        return list(out)
+
+    @property
     def shadow_lights(self) -> list:
         return [l for l in self.lights if l.cast_shadows]
 
