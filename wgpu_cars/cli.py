@@ -86,8 +86,11 @@ def cmd_render(args) -> int:
         write_hdr(args.hdr, renderer.render_hdr(scene)[:, :, :3])
         print(f"wrote {args.hdr}")
     if args.stats:
+        stats = dict(renderer.last_stats)
+        if scene.warnings:  # what the model files had that is not supported (each also printed as a warning)
+            stats["notes"] = list(stats.get("notes", [])) + list(scene.warnings)
         Path(args.stats).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.stats).write_text(json.dumps(renderer.last_stats, indent=2))
+        Path(args.stats).write_text(json.dumps(stats, indent=2))
         print(f"wrote {args.stats}")
     return 0
 

@@ -13,19 +13,27 @@ from .scene import Scene, SceneObject, transform
 MODEL_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl", ".off")
 
 
-def load_model(path):
+def load_model(path, image_cache: dict | None = None, **options):
     """Load a model into a :class:`Model`; every sub-mesh keeps its material.
 
-    Wavefront OBJ (+ MTL) through our own reader; glTF 2.0, PLY, STL and OFF through trimesh.
+    Wavefront OBJ (+ MTL) through our own reader (``options`` go to
+    :func:`wgpu_cars.scene.obj.load_obj`, e.g. ``specular_map="metallic"``);
+    glTF 2.0 through our own reader (:mod:`wgpu_cars.scene.gltf`); PLY, STL and
+    OFF through trimesh. ``image_cache`` shares decoded textures between models.
     """
     from pathlib import Path
 
     from .formats import TRIMESH_SUFFIXES, load_with_trimesh
+    from .gltf import load_gltf
     from .obj import load_obj
 
     suffix = Path(path).suffix.lower()
     if suffix == ".obj":
-        return load_obj(path)
+        return load_obj(path, image_cache=image_cache, **options)
+    if options:
+        raise TypeError(f"load_model: options {sorted(options)} apply to OBJ files only")
+    if suffix in (".gltf", ".glb"):
+        return load_gltf(path, image_cache=image_cache)
     if suffix in TRIMESH_SUFFIXES:
         return load_with_trimesh(path)
     raise AssetError(f"{path}: unsupported model format {suffix or '(no suffix)'!r}; use one of {', '.join(MODEL_SUFFIXES)}")

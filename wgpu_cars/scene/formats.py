@@ -1,21 +1,24 @@
-"""Model formats beyond OBJ, through trimesh: glTF 2.0 (.glb/.gltf), PLY, STL, OFF.
+"""Model formats beyond OBJ and glTF, through trimesh: PLY, STL, OFF.
 
 OBJ/MTL has its own reader (:mod:`wgpu_cars.scene.obj`): trimesh returns
 untriangulated quads for all-quad OBJ groups, orders groups by name and knows
-none of the MTL conventions the original renderer relied on. For the other
-formats trimesh is the loader: each mesh of the file's scene graph becomes a
-sub-mesh, with its node transform baked in, and glTF metallic-roughness
-materials map onto ours:
+none of the MTL conventions the original renderer relied on. glTF 2.0 has its
+own reader too (:mod:`wgpu_cars.scene.gltf`): trimesh drops most of the glTF
+material model (vertex colours, texCoord sets, samplers, texture transforms,
+double-sided, the KHR extensions, lights and cameras). For the other formats
+trimesh is the loader: each mesh of the file's scene graph becomes a
+sub-mesh, with its node transform baked in; a colour (PLY, OFF) becomes the
+material's base colour, and a PBR material trimesh may attach maps as below:
 
 =========================  ==========================================
-glTF                       Material
+trimesh PBRMaterial        Material
 =========================  ==========================================
 baseColorFactor / Texture  base_color (sRGB texture)
 metallicRoughnessTexture   roughness (G), metallic (B), one image
 occlusionTexture           ao (R)
 normalTexture              normal
 emissiveFactor / Texture   emissive
-alphaMode MASK / BLEND     alpha_mode mask (cutoff) / dither
+alphaMode MASK / BLEND     alpha_mode mask (cutoff) / blend
 =========================  ==========================================
 """
 
@@ -30,7 +33,7 @@ from .material import Material, TextureRef
 from .mesh import MeshData
 from .model import Model, SubMesh
 
-TRIMESH_SUFFIXES = {".glb", ".gltf", ".ply", ".stl", ".off"}
+TRIMESH_SUFFIXES = {".ply", ".stl", ".off"}
 
 
 def _image(img, name: str) -> np.ndarray | None:
@@ -86,8 +89,7 @@ def _material(mat, name: str, path: Path) -> Material:
         kw["alpha_mode"] = "mask"
         kw["alpha_cutoff"] = float(getattr(mat, "alphaCutoff", 0.5) or 0.5)
     elif mode == "BLEND":
-        kw["alpha_mode"] = "dither"  # no blended transparency in the deferred path
-        kw["opacity"] = kw.get("base_color", (1, 1, 1, 1.0))[3]
+        kw["alpha_mode"] = "blend"  # coverage: base_color alpha (Material.alpha_factor)
     kw["textures"] = textures
     return Material(**kw)
 

@@ -1,7 +1,9 @@
 """Scene files (TOML) and bare models.
 
-``load_scene(path)`` takes a ``.obj`` model (framed automatically under the
-default sky and sun) or a ``.toml`` scene file. A scene file; every table and
+``load_scene(path)`` takes a model file (``.obj``, ``.gltf``, ...: framed
+automatically in the model-viewer studio, see :func:`wgpu_cars.scene.studio.scene_for_model`)
+or a ``.toml`` scene file. A glTF model's lights join the scene's lights,
+placed with the model (not for instanced entries: a warning). A scene file; every table and
 key is optional, and the example is valid TOML as it stands::
 
     name = "showroom"                 # default: the file name without .toml
@@ -104,7 +106,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import AssetError
+from ..errors import AssetError, warn
 
 try:  # Python 3.11+
     import tomllib
@@ -477,7 +479,7 @@ def _placements(pos: np.ndarray, yaw_deg: np.ndarray, scale: np.ndarray) -> np.n
 
 
 def _models(ctx: _Ctx, data: dict, scene) -> None:
-    from .obj import load_obj
+    from . import load_model
     from .scene import transform
 
     items = data.get("models", [])
@@ -500,14 +502,13 @@ def _models(ctx: _Ctx, data: dict, scene) -> None:
                     ctx.fail(f"{where}.{key}", "only applies to builtin primitives; edit the model's MTL file instead")
             p = ctx.file(t["path"], f"{where}.path")
             from . import MODEL_SUFFIXES
-            from .formats import load_with_trimesh
 
             if p.suffix.lower() not in MODEL_SUFFIXES:
                 ctx.fail(f"{where}.path", f"expected a model file ({', '.join(MODEL_SUFFIXES)}), got {p.name}")
             key = str(p.resolve())
             if key not in loaded:
                 try:
-                    loaded[key] = load_obj(p, image_cache=images) if p.suffix.lower() == ".obj" else load_with_trimesh(p)
+                    loaded[key] = load_model(p, image_cache=images)
                 except AssetError as exc:
                     ctx.fail(f"{where}.path", str(exc))
             model = loaded[key]
@@ -534,6 +535,11 @@ def _models(ctx: _Ctx, data: dict, scene) -> None:
             mats = place @ local
             mats[:, :3, 3] += position
         scene.add(name, model, mats, cast_shadows=cast)
+        if model.lights:  # a glTF's KHR_lights_punctual lights join the scene's, placed with the model
+            if place is not None and len(mats) > 1:
+                warn(f"{ctx.path}: {where}: the model's {len(model.lights)} lights are not copied for its {len(mats)} instances")
+            else:
+                scene.lights.extend(light.transformed(mats.reshape(-1, 4, 4)[0]) for light in model.lights)
 
 
 def _flatten(t: dict, prefix: str = "") -> dict:
@@ -594,7 +600,7 @@ def load_toml_scene(path):
 
 
 def load_scene(path):
-    """A :class:`Scene` from a ``.toml`` scene file, or a bare ``.obj`` framed with the default sky and sun."""
+    """A :class:`Scene` from a ``.toml`` scene file, or a bare model file framed in the studio (:mod:`.studio`)."""
     path = Path(path)
     if not path.exists():
         raise AssetError(f"{path}: file not found")
@@ -604,7 +610,7 @@ def load_scene(path):
     from . import MODEL_SUFFIXES, load_model
 
     if suffix in MODEL_SUFFIXES:
-        from .builtin import scene_for_model
+        from .studio import scene_for_model  # the model-viewer default: a neutral studio and a key light
 
         return scene_for_model(load_model(path))
     if suffix == ".toml":
