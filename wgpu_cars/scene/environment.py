@@ -129,14 +129,35 @@ def direction_to_cube(d: np.ndarray):
     return face, (sc / ma + 1) * 0.5, (tc / ma + 1) * 0.5
 
 
+GROUND_ALBEDO = (0.32, 0.30, 0.27)  # the procedural sky's default ground: dry earth / concrete
+
+
+def _upper_irradiance(img: np.ndarray) -> np.ndarray:
+    """(3,) irradiance that the upper hemisphere of an equirect image gives an upward-facing surface."""
+    h, w = img.shape[:2]
+    d = equirect_directions(h, w)
+    theta = (np.arange(h) + 0.5) / h * math.pi
+    d_omega = (math.pi / h) * (2 * math.pi / w) * np.sin(theta)[:, None]
+    weight = np.clip(d[..., 1], 0.0, None) * d_omega
+    return (img.astype(np.float64) * weight[..., None]).reshape(-1, 3).sum(axis=0)
+
+
 def procedural_sky(width: int = 512, sun_direction=(-0.45, 0.55, -0.35), sun_radiance: float = 600.0,
-                   turbidity: float = 1.0, ground=(0.09, 0.085, 0.08)) -> Environment:
+                   turbidity: float = 1.0, ground=None, ground_albedo=GROUND_ALBEDO) -> Environment:
     """A clear HDR sky with a sun, as an equirectangular image.
 
     Zenith-to-horizon gradient with a brighter horizon band, a Mie-like glow
     around the sun, a sun disc of 0.53 degrees radius with radiance
-    ``sun_radiance``, and a dark ground below the horizon. ``sun_direction``
+    ``sun_radiance``, and a ground below the horizon. ``sun_direction``
     points from the ground towards the sun.
+
+    ``ground`` is the ground's radiance (RGB). By default (None) it is the
+    ground lit by this sky: a Lambertian ground of ``ground_albedo`` under the
+    irradiance the sky gives it (the sun disc is left out: a scene's sun is a
+    directional light, and the disc's power must not change the ground), albedo x
+    luminance(E) / pi (the luminance, so the ground keeps its own colour and
+    does not turn the sky's blue), instead of a near-black lower half. The
+    built-in Cars scene passes its own asphalt colour and does not change.
 
     The disc is drawn into the texels whose centres it covers (at least the
     nearest one, so a small image never loses the sun), and their radiance is
@@ -146,6 +167,10 @@ def procedural_sky(width: int = 512, sun_direction=(-0.45, 0.55, -0.35), sun_rad
     width = int(width)
     if width < 4 or width % 2:
         raise AssetError(f"procedural sky: width must be even and at least 4, got {width}")
+    if ground is None:
+        lit = procedural_sky(width, sun_direction, 0.0, turbidity, ground=(0.0, 0.0, 0.0))  # the sky's light, not the disc's
+        e = float(_upper_irradiance(lit.image) @ np.array([0.2126, 0.7152, 0.0722]))
+        ground = np.asarray(ground_albedo, dtype=np.float64) * e / math.pi
     h = width // 2
     d = equirect_directions(h, width)
     s = np.asarray(sun_direction, dtype=np.float64)
