@@ -238,12 +238,12 @@ def test_texture_paths_spaces_backslashes_foreign_absolute_and_case(tmp_path):
 # ---------------------------------------------------------------- materials
 
 
-def mtl_model(tmp_path, mtl_text, images=None, faces_mtl=("m",)):
+def mtl_model(tmp_path, mtl_text, images=None, faces_mtl=("m",), **options):
     for name, img in (images or {}).items():
         write_png(tmp_path / name, img)
     write_text(tmp_path / "m.mtl", mtl_text)
     body = QUAD + "mtllib m.mtl\n" + "".join(f"usemtl {n}\nf 1/1/1 2/2/1 3/3/1\n" for n in faces_mtl)
-    return load_obj(obj(tmp_path, body))
+    return load_obj(obj(tmp_path, body), **options)
 
 
 def test_assimp_style_slots(tmp_path):
@@ -259,7 +259,7 @@ def test_assimp_style_slots(tmp_path):
         map_Ka ka.png
         map_Ke ke.png
         map_Bump -bm 0.7 nrm.png
-        """, imgs)
+        """, imgs, specular_map="metallic")  # the original's Assimp mapping: map_Ks is the metallic map
     mat = m.materials[0]
     assert set(mat.textures) == {"base_color", "metallic", "roughness", "ao", "emissive", "normal"}
     for slot, f in [("base_color", "kd.png"), ("metallic", "ks.png"), ("roughness", "ns.png"), ("ao", "ka.png"), ("emissive", "ke.png"), ("normal", "nrm.png")]:
@@ -386,8 +386,8 @@ def test_scalar_dissolve_dithers(tmp_path):
                   faces_mtl=("half", "tr", "solid", "halo"))
     mats = {x.name: x for x in m.materials}
     assert mats["halo"].opacity == pytest.approx(0.4)
-    assert mats["half"].alpha_mode == "dither" and mats["half"].opacity == 0.5
-    assert mats["tr"].alpha_mode == "dither" and mats["tr"].opacity == 0.75
+    assert mats["half"].alpha_mode == "blend" and mats["half"].opacity == 0.5  # drawn dithered until the forward pass
+    assert mats["tr"].alpha_mode == "blend" and mats["tr"].opacity == 0.75
     assert mats["solid"].alpha_mode == "opaque"
 
 

@@ -1,4 +1,53 @@
-"""Wavefront MTL parsing: Assimp-style keys (the original's) and the PBR extension.
+"""Wavefront MTL parsing: classic Phong-era materials, the original's Assimp-style keys and the PBR extension.
+
+Three readings, chosen per file (``parse_mtl(..., specular_map=...)``):
+
+* **PBR** -- the file has PBR-extension keys (``Pr Pm Ps Pc Pcr aniso anisor
+  map_Pr map_Pm map_Ps``): the tables below, as written for the renderer.
+* **Assimp** -- ``specular_map="metallic"`` (the setting
+  ``materials.specular_map = metallic``): the same tables for a file with no
+  PBR keys; ``map_Ks`` is the metallic map, as the original renderer read
+  it through Assimp. For files made for the original.
+* **Classic** (the default, ``specular_map="specular"``, for files with no PBR
+  keys): the conversion of a Blinn-Phong material to metallic-roughness that
+  its author meant, below.
+
+Classic conversion (a dielectric; ``metallic`` 0 unless ``map_refl`` gives a
+map, Blender's convention)::
+
+    base colour     map_Kd / Kd, as in the tables
+    specular level  Material.specular = mean(Ks), times map_Ks (its luminance,
+                    or -imfchan) in the ``specular`` slot; F0 = 0.08 x level, the
+                    convention of the Disney/Blender principled "specular"
+                    (0.5 -> F0 0.04, the usual dielectric; KHR_materials_specular's
+                    factor is 2 x this level). No Ks and no map_Ks: 0.5
+    roughness       from the Blinn-Phong exponent: Walter et al. 2007 relate it to
+                    the microfacet width by Ns = 2 / alpha^2 - 2, so
+                    alpha = sqrt(2 / (Ns + 2)) and roughness = sqrt(alpha) (our
+                    alpha = roughness^2); Ns 0 -> 1, 10 -> 0.64, 100 -> 0.37,
+                    1000 -> 0.21. No Ns: 0.5. map_Ns scales Ns per texel (the MTL
+                    spec: a map multiplies its scalar; Ns defaults to 1000 then) and
+                    is converted texel by texel into a roughness map
+    Ka              ignored: an ambient colour; the environment gives the ambient
+    illum           0 -> unlit (colour only: Material.unlit); 1 -> no specular
+                    (level 0); 2 -> Blinn-Phong highlights (as above); 3-9
+                    (reflections, ray tracing, glass) -> as 2, the dielectric's
+                    Fresnel reflection and IBL standing in for ray-traced mirrors,
+                    transparency from d; 10 (shadow matte) -> as 2, with a warning
+    d / Tr          opacity; below 1 -> alpha_mode "blend"
+
+Files exported by Blender (its ``# Blender ... MTL File`` header) come from a
+principled BSDF, and Blender's own importer inverts what its exporter wrote:
+roughness = 1 - sqrt(Ns / 1000), metallic from Ka with illum 3-8, map_Ns as the
+roughness map as it is, Ks as the specular level (Blender writes its
+"Specular" there). The classic reading uses those rules for them.
+
+A ``map_Bump`` / ``bump`` image that is neither a height map (grey) nor a
+tangent-space normal map (mean colour near (0.5, 0.5, 1): R and G within 0.2 of
+0.5, B at least 0.7) is a colour picture put in the wrong slot (a common
+Blender export slip, which Assimp-based viewers show as the colour): it
+becomes the base colour when the material has no ``map_Kd``, else it is
+ignored; a warning either way, in every reading.
 
 Texture slots (first match wins)::
 
@@ -9,7 +58,8 @@ Texture slots (first match wins)::
                 to normals, -bm scaling the slope
     emissive    map_Ke
     metallic    map_Pm, else map_refl (Blender without PBR extensions), else
-                map_Ks (the original's Assimp specular slot)
+                map_Ks (the original's Assimp specular slot; PBR and Assimp
+                readings only: the classic reading makes it the specular map)
     roughness   map_Pr, else map_Ns
     ao          map_ao, else map_Ka
     alpha       map_d: baked into the base-colour alpha, a cut-out (alpha_mode "mask")
@@ -25,7 +75,8 @@ Scalars::
     metallic    Pm, else the mean of Ka when illum is 3..8 (Blender's importer
                 rule: its exporter writes metallic into Ka); with a map, Pm
                 (default 1) multiplies the map
-    opacity     d (or 1 - Tr); below 1 -> alpha_mode "dither"
+    opacity     d (or 1 - Tr); below 1 -> alpha_mode "blend" (drawn dithered
+                until the renderer's forward transparency pass exists)
 
 Packed maps: when metallic, roughness and AO name one file it is read as ARM
 (R = AO, G = roughness, B = metallic, the renderer's packed path); when only
@@ -75,7 +126,7 @@ _MAP_KEYS = {
     "map_kd": ("base_color", 0),
     "norm": ("normal", 0), "map_kn": ("normal", 0), "map_bump": ("normal", 1), "bump": ("normal", 1),
     "map_ke": ("emissive", 0),
-    "map_pm": ("metallic", 0), "map_refl": ("metallic", 1), "map_ks": ("metallic", 2),
+    "map_pm": ("metallic", 0), "map_refl": ("metallic", 1), "map_ks": ("specular", 0),
     "map_pr": ("roughness", 0), "map_ns": ("roughness", 1),
     "map_ao": ("ao", 0), "map_ka": ("ao", 1),
     "map_d": ("alpha", 0),
@@ -84,6 +135,9 @@ _COLOR_KEYS = ("kd", "ke", "ka", "ks", "tf")
 _SCALAR_KEYS = ("pr", "pm", "d", "tr", "ns", "ni", "illum", "pc", "pcr", "ps", "aniso", "anisor", "sharpness")
 _CHANNELS = {"r": 0, "g": 1, "b": 2, "m": 3, "l": -1}
 _REFLECTIVE_ILLUM = {3, 4, 5, 6, 7, 8}  # Blender's importer: these illum models read Ka as metallic
+PBR_KEYS = frozenset({"pr", "pm", "ps", "pc", "pcr", "aniso", "anisor", "map_pr", "map_pm", "map_ps"})
+SPECULAR_MAPS = ("specular", "metallic")  # materials.specular_map: what map_Ks means in a file without PBR keys
+_BLENDER_HEADER = re.compile(r"^\s*#\s*Blender\b.*\bMTL\b", re.IGNORECASE | re.MULTILINE)
 
 
 def parse_map_line(args: str, where: str = ""):
@@ -195,8 +249,15 @@ class _Pending:
         self.maps: dict = {}  # slot -> (priority, options, name, where)
 
 
-def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = None) -> dict:
-    """``{material name: Material}`` from an MTL file, textures loaded."""
+def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = None, specular_map: str = "specular") -> dict:
+    """``{material name: Material}`` from an MTL file, textures loaded.
+
+    ``specular_map`` is ``"specular"`` (default: files without PBR keys get the
+    classic conversion) or ``"metallic"`` (their map_Ks is the metallic map, the
+    original's Assimp mapping). See the module docstring.
+    """
+    if specular_map not in SPECULAR_MAPS:
+        raise ValueError(f"specular_map must be one of {SPECULAR_MAPS}, got {specular_map!r}")
     path = Path(path)
     model_dir = Path(model_dir) if model_dir else path.parent
     try:
@@ -205,12 +266,14 @@ def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = No
         raise AssetError(f"{path}: cannot read material library ({exc.strerror})") from None
     pending: list[_Pending] = []
     cur = None
+    seen: set = set()  # every key of the file, to tell PBR files from classic ones
     for lineno, raw in enumerate(text.splitlines(), 1):
         parts = raw.strip().split(None, 1)
         if not parts or parts[0].startswith("#"):
             continue
         key = parts[0]
         key_l = key.lower()
+        seen.add(key_l)
         args = parts[1].strip() if len(parts) > 1 else ""
         if key_l not in _MAP_KEYS and "#" in args:  # file names may hold '#'; other lines may end in comments
             args = args.split("#", 1)[0].strip()
@@ -244,7 +307,9 @@ def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = No
                 cur.maps[slot] = (prio, opts, name, where)
         # other keys (sharpness, disp, decal, refl, vendor extensions) have no meaning here
     cache = image_cache if image_cache is not None else {}
-    return {p.name: _build(p, path.parent, model_dir, cache) for p in pending}
+    reading = "pbr" if seen & PBR_KEYS else ("assimp" if specular_map == "metallic" else "classic")
+    blender = _BLENDER_HEADER.search(text[:2000]) is not None
+    return {p.name: _build(p, path.parent, model_dir, cache, reading, blender) for p in pending}
 
 
 def _load(name, where, mtl_dir, model_dir, cache, slot, material):
@@ -302,9 +367,13 @@ def _uv_transform(opts: dict):
     return (su, sv), (ou, 1.0 - sv - ov)
 
 
-def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material:
+def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: str = "assimp", blender: bool = False) -> Material:
     s = p.scalars
     maps = {slot: (opts, name, where) for slot, (_, opts, name, where) in p.maps.items()}
+    classic = reading == "classic"
+    if not classic and "specular" in maps:  # PBR and Assimp readings: map_Ks is the last metallic fallback
+        spec = maps.pop("specular")
+        maps.setdefault("metallic", spec)
 
     kw: dict = {"name": p.name, "source": p.where}
     kd = s.get("kd", [0.8, 0.8, 0.8])
@@ -313,19 +382,36 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material
     ke = s.get("ke")
     if ke is not None:
         kw["emissive"] = tuple(max(0.0, v) for v in ke)
+    blender_rules = not classic or blender
     if "pr" in s:
         kw["roughness"] = s["pr"]
     elif "ns" in s:
-        # Blender's exporter writes Ns = (1 - roughness)^2 * 1000; its importer inverts that
-        kw["roughness"] = 1.0 - float(np.sqrt(np.clip(s["ns"], 0.0, 1000.0) / 1000.0))
+        if blender_rules:
+            # Blender's exporter writes Ns = (1 - roughness)^2 * 1000; its importer inverts that
+            kw["roughness"] = 1.0 - float(np.sqrt(np.clip(s["ns"], 0.0, 1000.0) / 1000.0))
+        else:
+            kw["roughness"] = phong_roughness(s["ns"])
     if "pm" in s:
         kw["metallic"] = s["pm"]
-    elif "ka" in s and int(s.get("illum", -1)) in _REFLECTIVE_ILLUM:
+    elif "ka" in s and int(s.get("illum", -1)) in _REFLECTIVE_ILLUM and blender_rules:
         kw["metallic"] = float(np.clip(np.mean(s["ka"]), 0.0, 1.0))
+    illum = int(s["illum"]) if "illum" in s else None
+    if classic or blender:
+        if "ks" in s:
+            kw["specular"] = float(np.clip(np.mean(s["ks"]), 0.0, 1.0))
+        elif "specular" in maps:
+            kw["specular"] = 1.0  # the map alone is the level
+    if classic:
+        if illum == 0:
+            kw["unlit"] = True
+        elif illum == 1:
+            kw["specular"] = 0.0
+        elif illum == 10:
+            warn(f"{p.where}: illum 10 (shadow matte) of material {p.name!r} is not supported; drawn as illum 2")
 
     images: dict = {}
     files: dict = {}
-    for slot in ("base_color", "normal", "emissive", "metallic", "roughness", "ao"):
+    for slot in ("base_color", "normal", "emissive", "metallic", "roughness", "ao", "specular"):
         if slot in maps:
             opts, name, where = maps[slot]
             img, found = _load(name, where, mtl_dir, model_dir, cache, slot, p.name)
@@ -357,11 +443,38 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material
             if ch not in (None, 0):
                 img, name = _channel(img, ch), f"{name}#channel{ch}"  # the renderer reads R
             textures[slot] = TextureRef(name, img, 0, dict(maps[slot][0]))
+    rough = textures.get("roughness")
+    if classic and not blender and rough is not None and rough.channel == 0:
+        # map_Ns scales the Blinn-Phong exponent texel by texel; each texel becomes its roughness
+        ns = float(s.get("ns", 1000.0))
+        r = phong_roughness(ns * rough.image[:, :, 0].astype(np.float64) / 255.0)
+        textures["roughness"] = TextureRef(f"{rough.name}#ns-to-roughness(Ns={ns:g})",
+                                           np.clip(np.rint(r * 255.0), 0, 255).astype(np.uint8)[:, :, None], 0, dict(rough.options))
+    if "specular" in images:
+        opts, _, where = maps["specular"]
+        img = images["specular"]
+        ch = _imfchan(opts, img, where)
+        if ch is None:
+            ch = -1 if img.shape[2] >= 3 else 0  # a colour specular map: its luminance is the level
+        textures["specular"] = TextureRef(f"{files['specular']}#specular(ch={ch})", _channel(img, ch), 0, dict(opts))
 
     if "base_color" in images:
         textures["base_color"] = TextureRef(str(files["base_color"]), images["base_color"], 0, dict(maps["base_color"][0]))
     if "emissive" in images:
         textures["emissive"] = TextureRef(str(files["emissive"]), images["emissive"], 0, dict(maps["emissive"][0]))
+    if "normal" in images and p.maps["normal"][0] == 1 and not is_grayscale(images["normal"]) \
+            and not looks_like_normal_map(images["normal"]):
+        # a colour picture in map_Bump: neither heights nor tangent-space normals
+        opts, name, where = maps.pop("normal")
+        if "base_color" not in textures:
+            warn(f"{where}: bump map {name!r} of material {p.name!r} is a colour image, neither a height map nor a "
+                 f"normal map; used as the base colour (the material has no map_Kd)")
+            textures["base_color"] = TextureRef(str(files["normal"]), images.pop("normal"), 0, dict(opts))
+            maps["base_color"] = (opts, name, where)
+        else:
+            warn(f"{where}: bump map {name!r} of material {p.name!r} is a colour image, neither a height map nor a "
+                 f"normal map; ignored")
+            images.pop("normal")
     if "normal" in images:
         opts, _, where = maps["normal"]
         img, name = images["normal"], str(files["normal"])
@@ -409,10 +522,25 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material
     if alpha_mode == "opaque" and base is not None and base.image.shape[2] in (2, 4) and int(base.image[:, :, -1].min()) < 250:
         alpha_mode = "mask"
     if alpha_mode == "opaque" and kw["opacity"] < 0.999:
-        alpha_mode = "dither"
+        alpha_mode = "blend"
     kw["alpha_mode"] = alpha_mode
     kw["textures"] = textures
     return Material(**kw)
+
+
+def phong_roughness(ns):
+    """Perceptual roughness for a Blinn-Phong exponent: alpha = sqrt(2 / (Ns + 2)) (Walter et al. 2007), roughness = sqrt(alpha)."""
+    n = np.maximum(np.asarray(ns, dtype=np.float64), 0.0)
+    r = np.power(2.0 / (n + 2.0), 0.25)
+    return float(r) if r.ndim == 0 else r
+
+
+def looks_like_normal_map(img: np.ndarray) -> bool:
+    """A tangent-space normal map's mean colour is near (0.5, 0.5, 1): R and G within 0.2 of 0.5, B at least 0.7."""
+    if img.ndim != 3 or img.shape[2] < 3:
+        return False
+    m = img[:, :, :3].reshape(-1, 3).astype(np.float64).mean(axis=0) / 255.0
+    return bool(abs(m[0] - 0.5) <= 0.2 and abs(m[1] - 0.5) <= 0.2 and m[2] >= 0.7)
 
 
 def _with_alpha(base: np.ndarray, a: np.ndarray) -> np.ndarray:

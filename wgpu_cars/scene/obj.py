@@ -285,7 +285,7 @@ def _find_mtl(folder: Path, name: str) -> Path | None:
     return None
 
 
-def _material_libraries(path: Path, mtllibs, cache: dict) -> dict:
+def _material_libraries(path: Path, mtllibs, cache: dict, specular_map: str = "specular") -> dict:
     materials: dict[str, Material] = {}
     for lib, lineno in mtllibs:
         found = [_find_mtl(path.parent, lib)] if lib else []
@@ -296,12 +296,17 @@ def _material_libraries(path: Path, mtllibs, cache: dict) -> dict:
             warn(f"{path}:{lineno}: material library {lib!r} not found next to the model; using default materials")
             found = [f for f in found if f is not None]
         for f in found:
-            materials.update(parse_mtl(f, model_dir=path.parent, image_cache=cache))
+            materials.update(parse_mtl(f, model_dir=path.parent, image_cache=cache, specular_map=specular_map))
     return materials
 
 
-def load_obj(path, image_cache: dict | None = None) -> Model:
-    """Load an OBJ and its MTL libraries into a :class:`Model`, one sub-mesh per (object, material)."""
+def load_obj(path, image_cache: dict | None = None, specular_map: str = "specular") -> Model:
+    """Load an OBJ and its MTL libraries into a :class:`Model`, one sub-mesh per (object, material).
+
+    ``specular_map`` picks how MTL files without PBR keys are read (see
+    :mod:`wgpu_cars.scene.mtl`): ``"specular"`` (the default, the classic
+    conversion) or ``"metallic"`` (the original's Assimp mapping).
+    """
     path = Path(path)
     if not path.is_file():
         raise AssetError(f"{path}: file not found")
@@ -340,7 +345,7 @@ def load_obj(path, image_cache: dict | None = None) -> Model:
     bounds = np.searchsorted(tri_group[order], np.arange(len(r.groups) + 1))
 
     cache = image_cache if image_cache is not None else {}
-    materials = _material_libraries(path, r.mtllibs, cache)
+    materials = _material_libraries(path, r.mtllibs, cache, specular_map)
     mat_list: list[Material] = []
     mat_index: dict = {}
     per_object: dict = {}
