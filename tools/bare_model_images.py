@@ -75,7 +75,8 @@ def main() -> None:
     rows = []
     for model in models:
         tiles = []
-        for text, make in (("before: procedural sky + sun", builtin.scene_for_model), ("after: studio + key light", studio.scene_for_model)):
+        looks = (("before: procedural sky + sun", builtin.scene_for_model), ("after: studio + key light", studio.scene_for_model))
+        for text, make in looks:
             tiles.append(label(Renderer(TILE, cache_dir=False).render(make(model)), f"{model.name}, {text}"))
         rows.append(np.concatenate(tiles, axis=1))
     OUT.mkdir(parents=True, exist_ok=True)

@@ -70,5 +70,6 @@ def test_gltf_warnings_reach_the_stats_notes(tmp_path, capsys, gpu):
     assert f"warning: {line}" in err and err.count("animations (1)") == 1
     assert line in json.loads(stats.read_text())["notes"]
     extra = tmp_path / "s2.json"
-    run(capsys, "render", "--size", "32x18", "--no-cache", "-o", str(tmp_path / "b.png"), "--stats", str(extra), "--set", "ssao.enabled=false")
+    run(capsys, "render", "--size", "32x18", "--no-cache", "-o", str(tmp_path / "b.png"), "--stats", str(extra),
+        "--set", "ssao.enabled=false")
     assert not any("animations" in n for n in json.loads(extra.read_text())["notes"])

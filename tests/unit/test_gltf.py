@@ -439,7 +439,8 @@ def test_sparse_accessor_with_and_without_a_base(tmp_path):
                                           "values": {"bufferView": sp_val}}
     colors = len(g.json["accessors"])
     g.json["accessors"].append({"componentType": 5126, "count": 4, "type": "VEC3",  # no bufferView: zeros
-                                "sparse": {"count": 1, "indices": {"bufferView": g.view(np.array([2], np.uint16).tobytes()), "componentType": 5123},
+                                "sparse": {"count": 1, "indices": {"bufferView": g.view(np.array([2], np.uint16).tobytes()),
+                                                                   "componentType": 5123},
                                            "values": {"bufferView": g.view(np.array([[1, 0.5, 0.25]], np.float32).tobytes())}}})
     m = g.mesh(pos, [0, 1, 2, 0, 2, 3], NORMAL=[[0, 0, 1]] * 4, COLOR_0=colors)
     g.json["meshes"][m]["primitives"][0]["attributes"]["POSITION"] = pos
@@ -471,7 +472,8 @@ def test_unsupported_scene_features_each_warn_once(tmp_path):
     with pytest.warns(AssetWarning) as rec:
         model = load_gltf(g.write(tmp_path / "a.gltf"))
     text = "\n".join(str(w.message) for w in rec)
-    for needle in ("animations (1) are not played", "skins (1) are not applied", "morph targets are not applied; the base shape is drawn (meshes[0].primitives[0])",
+    for needle in ("animations (1) are not played", "skins (1) are not applied",
+                   "morph targets are not applied; the base shape is drawn (meshes[0].primitives[0])",
                    "EXT_mesh_gpu_instancing is not supported (GPU instancing", "VENDOR_magic is not supported (ignored)",
                    "2 scenes: only scene 0 (the default) is loaded"):
         assert text.count(needle) == 1, needle
@@ -493,18 +495,22 @@ def _write(tmp_path, mutate, name="x.gltf"):
 
 
 @pytest.mark.parametrize("mutate, message", [
-    (lambda d: d["accessors"][0].update(count=12), r"x\.gltf: accessors\[0\]\.count: 12 \(x 12 bytes, stride 12, from byte 0\) exceeds bufferView 0 \(48 bytes\)"),
+    (lambda d: d["accessors"][0].update(count=12),
+     r"x\.gltf: accessors\[0\]\.count: 12 \(x 12 bytes, stride 12, from byte 0\) exceeds bufferView 0 \(48 bytes\)"),
     (lambda d: d["accessors"][0].update(byteOffset=40), r"accessors\[0\]\.count: 4 .* exceeds bufferView 0"),
-    (lambda d: d["bufferViews"][1].update(byteLength=4000), r"bufferViews\[1\]\.byteLength: byteOffset 48 \+ byteLength 4000 exceeds buffer 0"),
+    (lambda d: d["bufferViews"][1].update(byteLength=4000),
+     r"bufferViews\[1\]\.byteLength: byteOffset 48 \+ byteLength 4000 exceeds buffer 0"),
     (lambda d: d["buffers"][0].update(uri="missing.bin"), r"x\.gltf: buffers\[0\]\.uri: file not found: .*missing\.bin"),
     (lambda d: d["buffers"][0].update(uri="data:application/octet-stream;base64,@@not base64@@"), r"buffers\[0\]\.uri: bad base64 data"),
     (lambda d: d["buffers"][0].update(byteLength=10 ** 6), r"buffers\[0\]\.byteLength: 1000000, but the data has \d+ bytes"),
     (lambda d: d["buffers"].clear(), r"bufferViews\[0\]\.buffer: 0 is not an index into buffers \(0 entries\)"),
     (lambda d: d.update(extensionsRequired=["KHR_draco_mesh_compression"]),
      r"x\.gltf: extensionsRequired: KHR_draco_mesh_compression \(Draco-compressed geometry\) is not supported"),
-    (lambda d: d.update(extensionsRequired=["VENDOR_x", "KHR_texture_basisu"]), r"extensionsRequired: VENDOR_x; KHR_texture_basisu .* are not supported"),
+    (lambda d: d.update(extensionsRequired=["VENDOR_x", "KHR_texture_basisu"]),
+     r"extensionsRequired: VENDOR_x; KHR_texture_basisu .* are not supported"),
     (lambda d: d["accessors"][0].update(componentType=5124), r"accessors\[0\]\.componentType: 5124 is not a component type"),
-    (lambda d: d["accessors"][0].update(type="VEC2"), r"meshes\[0\]\.primitives\[0\]\.attributes\.POSITION: accessor 0 is VEC2, expected VEC3"),
+    (lambda d: d["accessors"][0].update(type="VEC2"),
+     r"meshes\[0\]\.primitives\[0\]\.attributes\.POSITION: accessor 0 is VEC2, expected VEC3"),
     (lambda d: d["accessors"][1].update(normalized=True), r"accessors\[1\]\.normalized: must not be true for FLOAT"),
     (lambda d: d["meshes"][0]["primitives"][0].update(mode=9), r"meshes\[0\]\.primitives\[0\]\.mode: 9 is not a primitive mode"),
     (lambda d: d["meshes"][0]["primitives"][0]["attributes"].pop("POSITION"), r"meshes\[0\]\.primitives\[0\]\.attributes: no POSITION"),

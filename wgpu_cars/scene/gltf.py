@@ -356,7 +356,8 @@ class _Reader:
             self.fail(where, f"elements of {elem} bytes do not fit bufferView {view_index}'s byteStride {stride}")
         need = off + step * (count - 1) + elem
         if need > len(data):
-            self.fail(f"{where}.count", f"{count} (x {elem} bytes, stride {step}, from byte {off}) exceeds bufferView {view_index} ({len(data)} bytes)")
+            self.fail(f"{where}.count", f"{count} (x {elem} bytes, stride {step}, from byte {off}) "
+                                        f"exceeds bufferView {view_index} ({len(data)} bytes)")
         a = np.ndarray((count, cols, rows), dtype=dtype, buffer=data, offset=off, strides=(step, col_stride, size))
         return np.ascontiguousarray(a).reshape(count, cols * rows)  # a copy: the buffer's bytes are read-only
 
@@ -484,7 +485,8 @@ class _Reader:
         """(name, grey image) of one channel of images[index] (our single-channel slots read R)."""
         k = (index, ch)
         if k not in self._channels:
-            self._channels[k] = (f"{self.path}#images[{index}]#{'RGBA'[ch]}", np.ascontiguousarray(np.repeat(img[:, :, ch: ch + 1], 3, axis=2)))
+            grey = np.ascontiguousarray(np.repeat(img[:, :, ch: ch + 1], 3, axis=2))
+            self._channels[k] = (f"{self.path}#images[{index}]#{'RGBA'[ch]}", grey)
         return self._channels[k]
 
     def sampler(self, index, where: str) -> Sampler:
