@@ -136,13 +136,13 @@ def test_missing_hdr_file(tmp_path):
         load_hdr_image(tmp_path / "absent.hdr")
 
 
-def test_exr_is_refused_clearly(tmp_path):
+def test_broken_exr_is_refused_clearly(tmp_path):
     p = tmp_path / "sky.exr"
-    p.write_bytes(b"\x76\x2f\x31\x01" + bytes(64))  # the OpenEXR magic number
+    p.write_bytes(b"\x76\x2f\x31\x01" + bytes(64))  # the OpenEXR magic number, then nothing valid
     for fn in (load_ldr, load_hdr_image):
-        with pytest.raises(AssetError, match=r"sky\.exr: OpenEXR is not supported; convert it to Radiance \.hdr"):
+        with pytest.raises(AssetError, match=r"sky\.exr: cannot read as OpenEXR"):
             fn(p)
-    with pytest.raises(AssetError, match="OpenEXR is not supported"):
+    with pytest.raises(AssetError, match=r"sky\.exr: cannot read as OpenEXR"):
         Environment.from_file(p)
 
 

@@ -2,8 +2,10 @@
 
 LDR images (PNG, JPEG, TGA, BMP) go through imageio. Radiance ``.hdr`` goes
 through our own RGBE decoder in :mod:`wgpu_cars.scene.hdr`, because imageio
-has no HDR backend of its own and silently hands ``.exr`` to a plugin that
-returns garbage; ``.exr`` is therefore refused with a clear message.
+has no HDR backend of its own; OpenEXR ``.exr`` goes through the OpenEXR
+bindings (:mod:`wgpu_cars.scene.exr`), never through imageio, which silently
+hands ``.exr`` to a plugin that returns garbage. An EXR used as a texture map
+is converted to 8 bits: sRGB-encoded for colour slots, linear for the others.
 """
 
 from __future__ import annotations
@@ -16,15 +18,22 @@ from ..errors import AssetError, AssetWarning, warn  # noqa: F401  (re-exported 
 
 LDR_SUFFIXES = {".png", ".jpg", ".jpeg", ".tga", ".bmp", ".gif", ".tif", ".tiff", ".webp"}
 HDR_SUFFIXES = {".hdr", ".pic"}
+EXR_SUFFIXES = {".exr"}
 
 
 
-def load_ldr(path) -> np.ndarray:
-    """(H,W,C) uint8, C in 1..4. 16-bit images are reduced to 8 bits."""
+def load_ldr(path, srgb: bool = True) -> np.ndarray:
+    """(H,W,C) uint8, C in 1..4. 16-bit images are reduced to 8 bits.
+
+    ``srgb`` only matters for OpenEXR, whose values are linear: True encodes
+    them with the sRGB curve (colour slots), False keeps them linear.
+    """
     path = Path(path)
     suffix = path.suffix.lower()
-    if suffix == ".exr":
-        raise AssetError(f"{path}: OpenEXR is not supported; convert it to Radiance .hdr (e.g. with `oiiotool in.exr -o out.hdr`)")
+    if suffix in EXR_SUFFIXES:
+        from .exr import exr_to_8bit, read_exr
+
+        return exr_to_8bit(read_exr(path), srgb)
     if suffix in HDR_SUFFIXES:
         raise AssetError(f"{path}: an HDR image cannot be used as an 8-bit texture map")
     if suffix not in LDR_SUFFIXES:
@@ -74,7 +83,7 @@ def _palette_with_alpha(path: Path):
 
 
 def load_hdr_image(path) -> np.ndarray:
-    """(H,W,3) float32 linear radiance from .hdr (or an LDR image, decoded from sRGB)."""
+    """(H,W,3) float32 linear radiance from .hdr or .exr (or an LDR image, decoded from sRGB)."""
     path = Path(path)
     suffix = path.suffix.lower()
     if not path.is_file():
@@ -83,6 +92,10 @@ def load_hdr_image(path) -> np.ndarray:
         from .hdr import read_hdr
 
         return read_hdr(path)
+    if suffix in EXR_SUFFIXES:
+        from .exr import read_exr
+
+        return read_exr(path)[:, :, :3]
     img = load_ldr(path)
     from .color import srgb_to_linear
 

@@ -110,7 +110,7 @@ import numpy as np
 
 from ..errors import AssetError, warn
 from .images import load_ldr
-from .material import Material, TextureRef, height_to_normal, is_grayscale
+from .material import SRGB_SLOTS, Material, TextureRef, height_to_normal, is_grayscale
 
 # option -> most numeric arguments; "-o/-s/-t" take 1 to 3 numbers
 _OPTIONS = {
@@ -319,10 +319,11 @@ def _load(name, where, mtl_dir, model_dir, cache, slot, material):
     if found is None:
         warn(f"{where}: {slot} texture {name!r} of material {material!r} not found; using a neutral default")
         return None, None
-    key = str(found.resolve())
+    srgb = slot in SRGB_SLOTS  # only OpenEXR's linear values depend on it
+    key = str(found.resolve()) + (f"#srgb={srgb}" if found.suffix.lower() == ".exr" else "")
     if key not in cache:
         try:
-            cache[key] = load_ldr(found)
+            cache[key] = load_ldr(found, srgb=srgb)
         except AssetError as exc:
             warn(f"{where}: {slot} texture of material {material!r}: {exc}; using a neutral default")
             cache[key] = None
