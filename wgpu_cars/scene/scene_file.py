@@ -20,7 +20,7 @@ key is optional, and the example is valid TOML as it stands::
     far = 300
 
     [environment]             # absent: the default procedural sky
-    hdr = "studio.hdr"        # an equirectangular image (2:1; .hdr, or an sRGB .png/.jpg)
+    hdr = "studio.hdr"        # an equirectangular image (2:1; .hdr or .exr, or an sRGB .png/.jpg)
     # or: cubemap = ["px.png", "nx.png", "py.png", "ny.png", "pz.png", "nz.png"]
     #     (right, left, top, bottom, front, back = +X, -X, +Y, -Y, +Z, -Z)
     # or: sky = "procedural", with optional sun_direction = [x, y, z] (towards the sun),
