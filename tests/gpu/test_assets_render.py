@@ -1,0 +1,59 @@
+"""What the loaders bring reaches the renderer safely: blend is drawn as the old dither until the forward pass,
+and a glTF using every loaded feature renders finite pixels (the new fields are data only for now)."""
+
+import math
+
+import numpy as np
+
+from fixtures.gltf_builder import Gltf
+from wgpu_cars.scene import Camera, Material, Model, Scene, load_scene
+from wgpu_cars.scene import primitives as P
+from wgpu_cars.scene.scene import transform
+
+SIZE = 64
+
+
+def coverage(renderer_factory, material):
+    sc = Scene()
+    sc.add("quad", Model.single("quad", P.plane((1, 1)), material), transform((0, 0, 0), (90, 0, 0)))
+    sc.camera = Camera(position=(0, 0, 3), target=(0, 0, 0), fov_y=40, near=0.1, far=100.0)
+    r = renderer_factory((SIZE, SIZE))
+    r.keep_resources = True
+    r.render(sc)
+    return r.read_resource("depth")[..., 0] > 0
+
+
+def test_blend_is_drawn_as_the_previous_dither_with_its_constant_alpha(renderer_factory):
+    # what the trimesh path made of a glTF BLEND material before: dither with opacity = base colour alpha
+    before = coverage(renderer_factory, Material(base_color=(1, 0, 0, 0.5), opacity=0.5, alpha_mode="dither"))
+    now = coverage(renderer_factory, Material(base_color=(1, 0, 0, 0.5), alpha_mode="blend"))
+    assert np.array_equal(before, now) and 0.1 < now.mean() < 0.4  # the same screen-door pixels, about half the quad
+    mtl = coverage(renderer_factory, Material(base_color=(1, 0, 0, 1.0), opacity=0.5, alpha_mode="blend"))  # MTL d 0.5
+    assert np.array_equal(before, mtl)
+
+
+def test_a_gltf_with_every_loaded_feature_renders(renderer_factory, tmp_path):
+    g = Gltf()
+    rgba = np.zeros((4, 4, 4), np.uint8)
+    rgba[..., 1], rgba[..., 3] = 200, 128
+    tex = g.texture(rgba, {"wrapS": 33071, "wrapT": 33648, "minFilter": 9728})
+    tt = {"KHR_texture_transform": {"offset": [0.1, 0.2], "rotation": 0.5, "scale": [2, 2], "texCoord": 1}}
+    orm = g.texture(np.full((2, 2, 3), (255, 128, 0), np.uint8))
+    mat = g.material(pbrMetallicRoughness={"baseColorTexture": {"index": tex, "extensions": tt},
+                                           "metallicRoughnessTexture": {"index": orm}},
+                     occlusionTexture={"index": orm, "strength": 0.5}, alphaMode="BLEND", doubleSided=True,
+                     emissiveFactor=[1, 0.5, 0], extensions={"KHR_materials_emissive_strength": {"emissiveStrength": 3.0}})
+    g.quad(mat, TEXCOORD_0=[[0, 0], [1, 0], [1, 1], [0, 1]], TEXCOORD_1=[[0, 0], [0.5, 0], [0.5, 0.5], [0, 0.5]],
+           COLOR_0=[[1, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 1], [1, 1, 1, 0.5]])
+    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "spot", "intensity": 683 * 5.0, "range": 10.0},
+                                                               {"type": "directional", "intensity": 683 * 2.0}]}}
+    h = math.sin(math.radians(-20) / 2), math.cos(math.radians(-20) / 2)
+    g.node(translation=[0.5, 0.5, 3], extensions={"KHR_lights_punctual": {"light": 0}})
+    g.node(rotation=[h[0], 0, 0, h[1]], extensions={"KHR_lights_punctual": {"light": 1}})
+    g.json["cameras"] = [{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.05}}]
+    g.node(translation=[0.5, 0.5, 2.5], camera=0)
+    sc = load_scene(g.write(tmp_path / "all.gltf"))
+    assert [l.kind for l in sc.lights] == ["spot", "directional"]
+    r = renderer_factory((SIZE, SIZE))
+    img = r.render_hdr(sc)
+    assert np.all(np.isfinite(img)) and img[..., :3].max() > 0.05
