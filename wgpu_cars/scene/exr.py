@@ -29,7 +29,7 @@ def _open(path: Path):
         raise AssetError(f"{path}: reading OpenEXR needs the OpenEXR package (pip install 'OpenEXR>=3.2')") from None
     try:
         return OpenEXR.File(str(path), separate_channels=True)
-    except Exception as exc:  # the bindings raise RuntimeError for files they cannot parse
+    except (RuntimeError, ValueError, OSError) as exc:  # the bindings raise RuntimeError for files they cannot parse
         raise AssetError(f"{path}: cannot read as OpenEXR ({type(exc).__name__}: {exc})") from None
 
 
@@ -41,7 +41,7 @@ def read_exr(path) -> np.ndarray:
     with _open(path) as f:
         try:
             channels = {name: np.asarray(ch.pixels) for name, ch in f.channels().items()}
-        except Exception as exc:
+        except (RuntimeError, ValueError, TypeError) as exc:
             raise AssetError(f"{path}: cannot read the pixels ({type(exc).__name__}: {exc})") from None
     names = sorted(channels)
     if {"R", "G", "B"} <= channels.keys():

@@ -384,7 +384,7 @@ class _Reader:
             off = self.integer(acc, "byteOffset", w, 0, lo=0)
             data = self._read(self.integer(acc, "bufferView", w, lo=0), off, count, ctype, cols, rows, w, f"{w}.bufferView")
         else:
-            if "byteOffset" in acc and acc["byteOffset"]:
+            if acc.get("byteOffset"):
                 self.fail(f"{w}.byteOffset", "given without a bufferView")
             data = np.zeros((count, cols * rows), COMPONENTS[ctype][0])
         if "sparse" in acc:
