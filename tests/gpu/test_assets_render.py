@@ -1,11 +1,13 @@
 """What the loaders bring reaches the renderer safely: blend is drawn as the old dither until the forward pass,
 and a glTF using every loaded feature renders finite pixels (the new fields are data only for now)."""
 
+import json
 import math
 
 import numpy as np
 
 from fixtures.gltf_builder import Gltf
+from wgpu_cars.cli import main
 from wgpu_cars.scene import Camera, Material, Model, Scene, load_scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.scene import transform
@@ -57,3 +59,27 @@ def test_a_gltf_with_every_loaded_feature_renders(renderer_factory, tmp_path):
     r = renderer_factory((SIZE, SIZE))
     img = r.render_hdr(sc)
     assert np.all(np.isfinite(img)) and img[..., :3].max() > 0.05
+
+
+def run(capsys, *argv):
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_gltf_warnings_reach_the_stats_notes(tmp_path, capsys, gpu):
+    g = Gltf()
+    g.quad(COLOR_0=[[1, 0, 0, 1]] * 4)
+    g.json["animations"] = [{"channels": [], "samplers": []}]
+    model = g.write(tmp_path / "anim.gltf")
+    stats = tmp_path / "s.json"
+    rc, out, err = run(capsys, "render", str(model), "--size", "32x18", "--no-cache", "-o", str(tmp_path / "o.png"), "--stats", str(stats),
+                       "--set", "ssao.enabled=false")
+    assert rc == 0
+    line = f"{model}: animations (1) are not played; the rest pose is shown"
+    assert f"warning: {line}" in err and err.count("animations (1)") == 1
+    assert line in json.loads(stats.read_text())["notes"]
+    extra = tmp_path / "s2.json"
+    run(capsys, "render", "--size", "32x18", "--no-cache", "-o", str(tmp_path / "b.png"), "--stats", str(extra),
+        "--set", "ssao.enabled=false")
+    assert not any("animations" in n for n in json.loads(extra.read_text())["notes"])

@@ -53,23 +53,3 @@ def test_info_and_settings(capsys, gpu):
     assert rc == 0 and "adapter:" in out
     rc, out, _ = run(capsys, "settings")
     assert rc == 0 and "ssao.samples" in out and "preset" in out
-
-
-def test_gltf_warnings_reach_the_stats_notes(tmp_path, capsys, gpu):
-    from fixtures.gltf_builder import Gltf
-
-    g = Gltf()
-    g.quad(COLOR_0=[[1, 0, 0, 1]] * 4)
-    g.json["animations"] = [{"channels": [], "samplers": []}]
-    model = g.write(tmp_path / "anim.gltf")
-    stats = tmp_path / "s.json"
-    rc, out, err = run(capsys, "render", str(model), "--size", "32x18", "--no-cache", "-o", str(tmp_path / "o.png"), "--stats", str(stats),
-                       "--set", "ssao.enabled=false")
-    assert rc == 0
-    line = f"{model}: animations (1) are not played; the rest pose is shown"
-    assert f"warning: {line}" in err and err.count("animations (1)") == 1
-    assert line in json.loads(stats.read_text())["notes"]
-    extra = tmp_path / "s2.json"
-    run(capsys, "render", "--size", "32x18", "--no-cache", "-o", str(tmp_path / "b.png"), "--stats", str(extra),
-        "--set", "ssao.enabled=false")
-    assert not any("animations" in n for n in json.loads(extra.read_text())["notes"])
