@@ -54,6 +54,11 @@ MATERIAL_GROUP = B.BindGroupSpec(
 )
 
 
+def _drawn_alpha_mode(mat) -> str:
+    """"blend" is drawn dithered (with its constant coverage, Material.alpha_factor) until a forward transparency pass exists."""
+    return "dither" if mat.alpha_mode == "blend" else mat.alpha_mode
+
+
 # neutral 1x1 defaults per slot (see scene/material.py)
 _DEFAULTS = {
     "base_color": (255, 255, 255, 255),
@@ -140,7 +145,7 @@ class ModelCache:
         for mi, mat in enumerate(model.materials):
             group, maps = self._material_group(model, mi, mat)
             groups.append(group)
-            features.append((maps, ALPHA_MODE[mat.alpha_mode]))
+            features.append((maps, ALPHA_MODE[_drawn_alpha_mode(mat)]))
             emits.append(mat.emits)
         return ModelGPU(vbuf, ibuf, subs, groups, features, emits)
 
@@ -162,7 +167,8 @@ class ModelCache:
         data = MATERIAL.pack(
             base_color=mat.base_color, emissive=np.asarray(mat.emissive) * mat.emissive_strength,
             roughness=mat.roughness, metallic=mat.metallic, ao=mat.ao, normal_scale=mat.normal_scale,
-            alpha_mode=ALPHA_MODE[mat.alpha_mode], alpha_cutoff=mat.alpha_cutoff, opacity=mat.opacity,
+            alpha_mode=ALPHA_MODE[_drawn_alpha_mode(mat)], alpha_cutoff=mat.alpha_cutoff,
+            opacity=mat.alpha_factor if mat.alpha_mode == "blend" else mat.opacity,
             uv_scale=mat.uv_scale, uv_offset=mat.uv_offset, map_flags=flags,
         )
         ubuf = dev.create_buffer_with_data(label=f"{model.name}:{mat.name}", data=data, usage=wgpu.BufferUsage.UNIFORM)
