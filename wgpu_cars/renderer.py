@@ -61,6 +61,7 @@ from .passes.shadow import ShadowDirPass, ShadowLocalPass
 from .passes.skybox import SkyboxPass
 from .passes.ssao import SSAOBlurPass, SSAOPass
 from .passes.tonemap import TonemapPass
+from .passes.transparent import TransparentPass
 from .scene.camera import Camera, Frustum
 from .settings import RenderSettings, ResolvedSettings, resolve, user_layer
 
@@ -74,6 +75,7 @@ PASSES = (
     SSAOBlurPass,
     LightingPass,  # G-buffer -> HDR, [bloom bright pass]
     SkyboxPass,  # the environment behind the geometry
+    TransparentPass,  # blended materials, sorted, over the lit image (transparency.mode=blend)
     BloomPass,
     TonemapPass,  # HDR + bloom -> the display image
     DebugViewPass,  # --debug-view: an internal buffer instead of the image

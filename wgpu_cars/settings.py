@@ -123,6 +123,12 @@ class BloomSettings:
 
 
 @dataclass(frozen=True)
+class TransparencySettings:
+    mode: str = opt("blend", "blended materials (glTF BLEND, MTL d < 1 / Tr > 0): blend (a forward pass after lighting, sorted back to "
+                    "front per object, premultiplied alpha) or dither (screen-door in the G-buffer: cheaper, noisy)", ("blend", "dither"))
+
+
+@dataclass(frozen=True)
 class EnvironmentSettings:
     intensity: float = opt(1.0, "radiance multiplier on the environment, for the sky and its lighting alike", lo=0.0, hi=1e6)
     rotation: float = opt(0.0, "rotation of the environment about +Y, in degrees (sky and lighting alike)", lo=-3600.0, hi=3600.0)
@@ -141,6 +147,7 @@ GROUPS = {
     "ssao": SSAOSettings,
     "ibl": IBLSettings,
     "bloom": BloomSettings,
+    "transparency": TransparencySettings,
 }
 
 
@@ -163,6 +170,7 @@ class RenderSettings:
     ssao: SSAOSettings = field(default_factory=SSAOSettings)
     ibl: IBLSettings = field(default_factory=IBLSettings)
     bloom: BloomSettings = field(default_factory=BloomSettings)
+    transparency: TransparencySettings = field(default_factory=TransparencySettings)
     # the keys set through with_overrides / from_strings, as (key, value) pairs: what this object means as a
     # layer (see user_layer); not a setting, not compared
     explicit: tuple = field(default=(), compare=False, repr=False, metadata={"internal": True})

@@ -78,9 +78,21 @@ fn Fd_Lambert(albedo: vec3f) -> vec3f {
     return albedo * INV_PI;
 }
 
-// Specular reflectance at normal incidence: 4% for dielectrics, albedo for metals (LearnOpenGL PBR)
+// F0 of the dielectric part of the surface being shaded: 0.08 x its specular level
+// (KHR_materials_specular, an MTL file's Ks); 0.04, the level 0.5, unless the shader
+// sets another with set_specular_level before shading. Module-scope private state,
+// because f0_from is also called with (albedo, metallic) only by the split-sum IBL
+// (common/ibl.wgsl), which must see the same surface.
+var<private> dielectric_f0: f32 = 0.04;
+
+fn set_specular_level(level: f32) {
+    dielectric_f0 = 0.08 * clamp(level, 0.0, 1.0);
+}
+
+// Specular reflectance at normal incidence: 0.08 x level (4% at the default level 0.5) for
+// dielectrics, albedo for metals (LearnOpenGL PBR; the level as Filament's and glTF's)
 fn f0_from(albedo: vec3f, metallic: f32) -> vec3f {
-    return mix(vec3f(0.04), albedo, metallic);
+    return mix(vec3f(dielectric_f0), albedo, metallic);
 }
 
 // Per-pixel terms that do not depend on the light, computed once before the

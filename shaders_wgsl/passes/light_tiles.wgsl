@@ -10,12 +10,16 @@
 // barriers: lavapipe runs those an order of magnitude slower (measured 21 ms
 // at 1280x720 for the compute version; this one reads each depth texel once).
 // Sky-only tiles get no lights (the lighting pass does not run there anyway).
+// FRONT (the transparent pass's masks): the lights of the tile's frustum in front
+// of its farthest opaque surface, from the near plane on, and to the far plane
+// where the tile shows sky: a blended surface can be anywhere in that range.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"
 #include "common/camera.wgsl"
 
 override TILE: u32 = 16u;
+override FRONT: bool = false;
 
 @fragment
 fn fs_main(in: FullscreenOut) -> @location(0) vec4u {
@@ -25,22 +29,25 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4u {
     let p1 = min(p0 + TILE, size);
     var dmin = 2.0;
     var dmax = 0.0;
+    var dall = 2.0; // FRONT: the farthest depth, sky (0) included
     for (var y = p0.y; y < p1.y; y++) {
         for (var x = p0.x; x < p1.x; x++) {
             let d = textureLoad(t_depth, vec2i(vec2u(x, y)), 0);
-            if (d > 0.0) {
+            if (FRONT) {
+                dall = min(dall, d);
+            } else if (d > 0.0) {
                 dmin = min(dmin, d);
                 dmax = max(dmax, d);
             }
         }
     }
     var mask = vec4u(0u);
-    if (dmax <= 0.0) {
+    if (!FRONT && dmax <= 0.0) {
         return mask; // only sky
     }
-    // reversed Z: the largest depth is the nearest point
-    let znear = linear_depth(dmax);
-    let zfar = linear_depth(dmin);
+    // reversed Z: the largest depth is the nearest point; linear_depth(0) is the far plane
+    let znear = select(linear_depth(dmax), u_frame.near, FRONT);
+    let zfar = select(linear_depth(dmin), linear_depth(dall), FRONT);
     // the tile's NDC bounds; plane normals point inwards (view space, camera at the origin, looking down -z)
     let x0 = f32(p0.x) / f32(size.x) * 2.0 - 1.0;
     let x1 = f32(p1.x) / f32(size.x) * 2.0 - 1.0;

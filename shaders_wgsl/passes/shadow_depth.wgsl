@@ -8,32 +8,53 @@
 
 #include "common/math.wgsl"
 #include "common/vertex.wgsl"
+#if ALPHA_TEST
+#include "common/map_uv.wgsl"
+#endif
 
 struct ShadowVsOut {
     @builtin(position) position: vec4f,
     @location(0) rel_pos: vec3f,
     @location(1) uv: vec2f,
+#if VERTEX_EXTRAS
+    @location(2) alpha: f32, // vertex colour alpha
+    @location(3) uv1: vec2f,
+#endif
 };
 
 @vertex
-fn vs_main(v: VertexIn) -> ShadowVsOut {  // VertexIn: position and uv only (passes/shadow.py SHADOW_ATTRIBUTES)
+fn vs_main(v: VertexIn) -> ShadowVsOut {  // VertexIn: position and uv only (passes/shadow.py SHADOW_ATTRIBUTES), [+ the extras]
     let world = instance_matrix(v) * vec4f(v.position, 1.0);
     var o: ShadowVsOut;
     o.position = u_view.view_proj * world;
     o.rel_pos = world.xyz;
     o.uv = v.uv;
+#if VERTEX_EXTRAS
+    o.alpha = v.color.a;
+    o.uv1 = v.uv1;
+#endif
     return o;
 }
 
 #if FRAGMENT
+// The G-buffer's coverage (common/material.wgsl): base colour alpha x its map (with the map's own
+// UV set, transform and sampler) x vertex alpha x opacity, against the cutoff or the dither threshold.
 fn alpha_test(in: ShadowVsOut) {
 #if ALPHA_TEST
-    let uv = in.uv * u_material.uv_scale + u_material.uv_offset;
-    let alpha = textureSample(t_base_color, smp_material, uv).a * u_material.base_color.a;
+    let t = u_material.uv_base_color;
+#if VERTEX_EXTRAS
+    let uv = transform_uv(t, uv_set(t, in.uv, in.uv1));
+#else
+    let uv = transform_uv(t, in.uv);
+#endif
+    var alpha = textureSample(t_base_color, smp_base_color, uv).a * u_material.base_color.a * u_material.opacity;
+#if VERTEX_EXTRAS
+    alpha *= in.alpha;
+#endif
     if (u_material.alpha_mode == ALPHA_MODE_MASK && alpha < u_material.alpha_cutoff) {
         discard;
     }
-    if (u_material.alpha_mode == ALPHA_MODE_DITHER && u_material.opacity < bayer4(vec2u(in.position.xy))) {
+    if (u_material.alpha_mode == ALPHA_MODE_DITHER && alpha < bayer4(vec2u(in.position.xy))) {
         discard;
     }
 #endif

@@ -1,5 +1,5 @@
-"""What the loaders bring reaches the renderer safely: blend is drawn as the old dither until the forward pass,
-and a glTF using every loaded feature renders finite pixels (the new fields are data only for now)."""
+"""What the loaders bring reaches the renderer safely: blend as dither under transparency.mode=dither, and a glTF
+using every loaded feature renders finite pixels (each feature's own test is in test_gltf_features.py)."""
 
 import json
 import math
@@ -15,23 +15,26 @@ from wgpu_cars.scene.scene import transform
 SIZE = 64
 
 
-def coverage(renderer_factory, material):
+def coverage(renderer_factory, material, settings=None):
     sc = Scene()
     sc.add("quad", Model.single("quad", P.plane((1, 1)), material), transform((0, 0, 0), (90, 0, 0)))
     sc.camera = Camera(position=(0, 0, 3), target=(0, 0, 0), fov_y=40, near=0.1, far=100.0)
-    r = renderer_factory((SIZE, SIZE))
+    r = renderer_factory((SIZE, SIZE), settings)
     r.keep_resources = True
     r.render(sc)
     return r.read_resource("depth")[..., 0] > 0
 
 
-def test_blend_is_drawn_as_the_previous_dither_with_its_constant_alpha(renderer_factory):
-    # what the trimesh path made of a glTF BLEND material before: dither with opacity = base colour alpha
-    before = coverage(renderer_factory, Material(base_color=(1, 0, 0, 0.5), opacity=0.5, alpha_mode="dither"))
-    now = coverage(renderer_factory, Material(base_color=(1, 0, 0, 0.5), alpha_mode="blend"))
+def test_blend_under_transparency_mode_dither_is_the_screen_door_of_its_coverage(renderer_factory):
+    # the cheap option draws a blended material in the G-buffer, dithered by coverage = base alpha x opacity
+    dither = {"transparency.mode": "dither"}
+    before = coverage(renderer_factory, Material(base_color=(1, 0, 0, 1.0), opacity=0.5, alpha_mode="dither"))
+    now = coverage(renderer_factory, Material(base_color=(1, 0, 0, 0.5), alpha_mode="blend"), dither)
     assert np.array_equal(before, now) and 0.1 < now.mean() < 0.4  # the same screen-door pixels, about half the quad
-    mtl = coverage(renderer_factory, Material(base_color=(1, 0, 0, 1.0), opacity=0.5, alpha_mode="blend"))  # MTL d 0.5
+    mtl = coverage(renderer_factory, Material(base_color=(1, 0, 0, 1.0), opacity=0.5, alpha_mode="blend"), dither)  # MTL d 0.5
     assert np.array_equal(before, mtl)
+    # blended (the default): not in the G-buffer at all, drawn by the transparent pass
+    assert not coverage(renderer_factory, Material(base_color=(1, 0, 0, 0.5), alpha_mode="blend")).any()
 
 
 def test_a_gltf_with_every_loaded_feature_renders(renderer_factory, tmp_path):

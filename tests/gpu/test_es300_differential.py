@@ -271,6 +271,7 @@ def gbuffer(h, rng):
     arm = rng.integers(0, 256, (N, N, 4), dtype=np.uint8)
     arm[2, :, 1] = 0  # roughness 0: clamped to 0.045
     arm[3, :, 2] = 255  # metals
+    arm[..., 3] = 127  # the specular level 0.5 (F0 0.04, the reference's constant), common/gbuffer.wgsl
     emissive = rng.uniform(0.0, 2.0, (N, N, 3)) * (rng.uniform(size=(N, N, 1)) < 0.3)
     return {
         "depth": h.texture(depth, "depth32float", label="depth"),

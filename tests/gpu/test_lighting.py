@@ -284,7 +284,7 @@ def test_random_gbuffer_and_highlight_peaks_match_the_mirror(gpu, srgb_table, mo
         "depth": depth,
         "gb_normal": rgba(normal16.astype(np.float32)),
         "gb_albedo": rgba(albedo8, 255).astype(np.uint8),
-        "gb_arm": rgba(arm8, 255).astype(np.uint8),
+        "gb_arm": rgba(arm8, 127).astype(np.uint8),  # alpha: the specular level 0.5 (F0 0.04), common/gbuffer.wgsl
     }, settings={"lighting.model": model})["hdr"]
     ref, surf = shade_reference(model, p, normal16.astype(np.float64), srgb_table[albedo8], arm8 / 255.0,
                                 packed_lights(lights, h.camera.eye), np.asarray(h.scene.ambient))

@@ -154,6 +154,27 @@ def repeat_sampler(device, anisotropy: int = 1):
     return _sampler(device, f"linear_repeat_aniso{anisotropy}", **kw)
 
 
+def material_sampler(device, smp, anisotropy: int = 1):
+    """The wgpu sampler of a material map's :class:`~wgpu_cars.scene.material.Sampler` (glTF wrap and filters),
+    one per distinct sampler and anisotropy, cached. The default Sampler is :func:`repeat_sampler`.
+
+    ``mipmaps`` False (glTF minFilter NEAREST or LINEAR) clamps the level of detail to the base level.
+    WebGPU allows anisotropy only with linear filters everywhere, so it applies to those samplers only.
+    """
+    linear = smp.mag_filter == smp.min_filter == smp.mipmap_filter == "linear" and smp.mipmaps
+    if smp.wrap_u == smp.wrap_v == "repeat" and linear:
+        return repeat_sampler(device, anisotropy)
+    kw = dict(address_mode_u=smp.wrap_u, address_mode_v=smp.wrap_v, address_mode_w="repeat", mag_filter=smp.mag_filter,
+              min_filter=smp.min_filter, mipmap_filter=smp.mipmap_filter)
+    if not smp.mipmaps:
+        kw["lod_max_clamp"] = 0.0
+    aniso = anisotropy if linear and anisotropy > 1 else 1
+    if aniso > 1:
+        kw["max_anisotropy"] = aniso
+    key = f"material_{smp.wrap_u}_{smp.wrap_v}_{smp.mag_filter}_{smp.min_filter}_{smp.mipmap_filter}_{'mips' if smp.mipmaps else 'base'}_aniso{aniso}"
+    return _sampler(device, key, **kw)
+
+
 def nearest_sampler(device):
     return _sampler(device, "nearest_clamp", mag_filter="nearest", min_filter="nearest", mipmap_filter="nearest")
 

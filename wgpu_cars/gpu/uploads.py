@@ -14,6 +14,7 @@ nothing.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import wgpu
@@ -21,13 +22,18 @@ import wgpu
 from . import bindings as B
 from . import textures as T
 from .uniforms import Enum, Struct
-from ..scene.material import SRGB_SLOTS, SLOTS
+from ..scene.material import DATA_SLOTS, SRGB_SLOTS
+from ..scene.mesh import VERTEX_FLOATS
 
 ALPHA_MODE = Enum("ALPHA_MODE", {"opaque": 0, "mask": 1, "dither": 2})
 # bits of Material.map_flags and of the G-buffer's MAPS pipeline constant: which maps the material has
 MAP = Enum("MAP", {"base_color": 1, "normal": 2, "emissive": 4, "metallic": 8, "roughness": 16, "ao": 32,
-                   "packed_arm": 64},  # one texture: R = AO, G = roughness, B = metallic
+                   "packed_arm": 64,  # one texture: R = AO, G = roughness, B = metallic
+                   "specular": 128},  # the specular level in R
            doc="material map bits")
+# Where one map samples: uv' = (dot(row0, (u, v, 1)), dot(row1, (u, v, 1))) of its UV set (texcoord 0 or 1);
+# Material.uv_matrix(slot): the material-wide uv_scale / uv_offset, then the texture's KHR_texture_transform.
+MAP_UV = Struct("MapUV", [("row0", "vec3f"), ("texcoord", "u32"), ("row1", "vec3f")])
 MATERIAL = Struct(
     "Material",
     [
@@ -36,26 +42,40 @@ MATERIAL = Struct(
         ("roughness", "f32"),
         ("metallic", "f32"),
         ("ao", "f32"),
-        ("normal_scale", "f32"),
-        ("alpha_mode", "u32"),  # ALPHA_MODE
+        ("normal_scale", "f32"),  # glTF normalTexture.scale
+        ("alpha_mode", "u32"),  # ALPHA_MODE (the shadow passes' alpha test)
         ("alpha_cutoff", "f32"),
-        ("opacity", "f32"),  # the dither threshold
-        ("uv_scale", "vec2f"),
-        ("uv_offset", "vec2f"),
+        ("opacity", "f32"),  # coverage = base colour alpha (factor x map x vertex colour) x opacity
+        ("specular", "f32"),  # specular level: F0 of the dielectric part = 0.08 x this (x the specular map's R)
+        ("occlusion_strength", "f32"),  # glTF occlusionTexture.strength: ao = 1 + s (map - 1)
+        ("unlit", "u32"),  # 1: the base colour is the radiance (KHR_materials_unlit, MTL illum 0)
         ("map_flags", "u32"),  # MAP bits of the maps present
-    ],
+    ]
+    + [(f"uv_{slot}", MAP_UV) for slot in DATA_SLOTS],
+    structs={"MapUV": MAP_UV},
 )
 
 MATERIAL_GROUP = B.BindGroupSpec(
     "material",
     [B.uniform("u_material", MATERIAL, B.FS)]
-    + [B.texture(f"t_{slot}") for slot in SLOTS]
-    + [B.sampler("smp_material")],
+    + [B.texture(f"t_{slot}") for slot in DATA_SLOTS]
+    + [B.sampler(f"smp_{slot}") for slot in DATA_SLOTS],  # each map its own sampler (glTF wrap and filters)
 )
 
 
+class MaterialFeatures(NamedTuple):
+    """What picks a material's pipeline: the G-buffer's MAPS and ALPHA_MODE constants, its culling, and
+    whether it is a blended surface (drawn by the transparent pass when ``transparency.mode=blend``)."""
+
+    maps: int
+    alpha: int  # ALPHA_MODE as drawn in the G-buffer and shadow maps (blend: dither)
+    double_sided: bool = False
+    blend: bool = False
+
+
 def _drawn_alpha_mode(mat) -> str:
-    """"blend" is drawn dithered (with its constant coverage, Material.alpha_factor) until a forward transparency pass exists."""
+    """How the G-buffer (``transparency.mode=dither``) and the shadow maps draw a material: "blend" as "dither"
+    with the full coverage; with ``transparency.mode=blend`` the transparent pass draws it instead."""
     return "dither" if mat.alpha_mode == "blend" else mat.alpha_mode
 
 
@@ -67,6 +87,7 @@ _DEFAULTS = {
     "metallic": (255, 255, 255, 255),
     "roughness": (255, 255, 255, 255),
     "ao": (255, 255, 255, 255),
+    "specular": (255, 255, 255, 255),
 }
 
 
@@ -106,8 +127,21 @@ class ModelGPU:
     index_buffer: object
     submeshes: list
     material_groups: list
-    material_features: list  # per material: (MAPS bits, ALPHA_MODE), the G-buffer pipeline constants
+    material_features: list  # per material: MaterialFeatures (pipeline constants and state)
     material_emits: list
+    extras_buffer: object = None  # the second vertex stream (colour, uv1), or None: the model has neither
+
+    @property
+    def extras(self) -> bool:
+        return self.extras_buffer is not None
+
+    def bind_vertices(self, rp, instance_buffer, first_instance: int, count: int) -> None:
+        """Set the mesh, instance ([first, first + count) of ``instance_buffer``) and extras buffers, and the index buffer."""
+        rp.set_vertex_buffer(0, self.vertex_buffer)
+        rp.set_vertex_buffer(1, instance_buffer, first_instance * 64, count * 64)
+        if self.extras_buffer is not None:
+            rp.set_vertex_buffer(2, self.extras_buffer)
+        rp.set_index_buffer(self.index_buffer, "uint32")
 
 
 class ModelCache:
@@ -137,44 +171,59 @@ class ModelCache:
             subs.append(SubMeshGPU(ibase, m.indices.size, vbase, sm.material))
             vbase += m.vertex_count
             ibase += m.indices.size
-        vdata = np.concatenate(verts) if verts else np.zeros((1, 14), np.float32)
+        vdata = np.concatenate(verts) if verts else np.zeros((1, VERTEX_FLOATS), np.float32)
         idata = np.concatenate(idx).astype(np.uint32) if idx else np.zeros(3, np.uint32)
         vbuf = dev.create_buffer_with_data(label=f"{model.name}:vertices", data=vdata.tobytes(), usage=wgpu.BufferUsage.VERTEX)
         ibuf = dev.create_buffer_with_data(label=f"{model.name}:indices", data=idata.tobytes(), usage=wgpu.BufferUsage.INDEX)
+        xbuf = None
+        if any(sm.mesh.has_extras for sm in model.submeshes):  # decided per model: one stream for all its sub-meshes
+            xdata = np.concatenate([sm.mesh.extras() for sm in model.submeshes])
+            xbuf = dev.create_buffer_with_data(label=f"{model.name}:extras", data=xdata.tobytes(), usage=wgpu.BufferUsage.VERTEX)
         groups, features, emits = [], [], []
         for mi, mat in enumerate(model.materials):
             group, maps = self._material_group(model, mi, mat)
             groups.append(group)
-            features.append((maps, ALPHA_MODE[_drawn_alpha_mode(mat)]))
+            features.append(MaterialFeatures(maps, ALPHA_MODE[_drawn_alpha_mode(mat)], bool(mat.double_sided), mat.alpha_mode == "blend"))
             emits.append(mat.emits)
-        return ModelGPU(vbuf, ibuf, subs, groups, features, emits)
+        return ModelGPU(vbuf, ibuf, subs, groups, features, emits, xbuf)
 
     def _material_group(self, model, index, mat):
         dev = self.device
         views = {}
         flags = 0
-        for slot in SLOTS:
+        uv = {}
+        for slot in DATA_SLOTS:
             ref = mat.textures.get(slot)
             if ref is None:
                 tex = self.textures.default(slot)
+                views[f"smp_{slot}"] = T.repeat_sampler(dev, anisotropy=self.anisotropy)
             else:
                 tex = self.textures.get(ref.key, ref.image, slot in SRGB_SLOTS)
                 flags |= MAP[slot]
+                views[f"smp_{slot}"] = T.material_sampler(dev, ref.sampler, self.anisotropy)
             views[f"t_{slot}"] = tex.create_view()
+            m = mat.uv_matrix(slot)
+            uv[f"uv_{slot}"] = _map_uv(m, ref.texcoord if ref is not None else 0)
         arm = [mat.textures.get(s) for s in ("ao", "roughness", "metallic")]
-        if all(arm) and [r.channel for r in arm] == [0, 1, 2] and len({r.key for r in arm}) == 1:
+        if (all(arm) and [r.channel for r in arm] == [0, 1, 2] and len({r.key for r in arm}) == 1
+                and len({(r.texcoord, r.sampler, r.transform) for r in arm}) == 1):
             flags |= MAP["packed_arm"]
         data = MATERIAL.pack(
             base_color=mat.base_color, emissive=np.asarray(mat.emissive) * mat.emissive_strength,
             roughness=mat.roughness, metallic=mat.metallic, ao=mat.ao, normal_scale=mat.normal_scale,
-            alpha_mode=ALPHA_MODE[_drawn_alpha_mode(mat)], alpha_cutoff=mat.alpha_cutoff,
-            opacity=mat.alpha_factor if mat.alpha_mode == "blend" else mat.opacity,
-            uv_scale=mat.uv_scale, uv_offset=mat.uv_offset, map_flags=flags,
+            alpha_mode=ALPHA_MODE[_drawn_alpha_mode(mat)], alpha_cutoff=mat.alpha_cutoff, opacity=mat.opacity,
+            specular=mat.specular, occlusion_strength=mat.occlusion_strength, unlit=int(mat.unlit), map_flags=flags, **uv,
         )
         ubuf = dev.create_buffer_with_data(label=f"{model.name}:{mat.name}", data=data, usage=wgpu.BufferUsage.UNIFORM)
         views["u_material"] = ubuf
-        views["smp_material"] = T.repeat_sampler(dev, anisotropy=self.anisotropy)
         return MATERIAL_GROUP.create(dev, views), flags
+
+
+def _map_uv(m: np.ndarray, texcoord: int) -> np.ndarray:
+    """One MapUV record from a (2,3) uv matrix and a UV set index."""
+    rec = MAP_UV.zeros()
+    MAP_UV.set(rec, 0, row0=m[0], row1=m[1], texcoord=int(texcoord))
+    return rec[0]
 
 
 class StreamBuffer:

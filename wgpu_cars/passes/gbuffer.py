@@ -37,30 +37,37 @@ TARGETS = {
 CULL = {"back": "back", "front": "front", "none": "none"}
 
 
-def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_mode: int = 0) -> RenderProgram:
-    """``maps`` and ``alpha_mode`` are the material permutation (pipeline constants MAPS, ALPHA_MODE)."""
+def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_mode: int = 0, extras: bool = False) -> RenderProgram:
+    """``maps`` and ``alpha_mode`` are the material permutation (pipeline constants MAPS, ALPHA_MODE); ``extras``:
+    the model has the second vertex stream (vertex colours, second UV set); ``cull``: "none" for double-sided materials."""
     targets = [TARGETS["gb_normal"].format, TARGETS["gb_albedo"].format, TARGETS["gb_arm"].format]
     if emissive:
         targets.append(TARGETS["gb_emissive"].format)
     return RenderProgram.create(
         "passes/gbuffer.wgsl",
         [FRAME_GROUP, None, MATERIAL_GROUP],
-        flags={"EMISSIVE": emissive},
+        flags={"EMISSIVE": emissive, "VERTEX_EXTRAS": extras},
         constants={"SPECULAR_AA": specular_aa, "MAPS": maps, "ALPHA_MODE": alpha_mode},
         targets=targets,
         depth_format="depth32float",
         depth_write=True,
         depth_compare="greater",
         cull_mode=CULL[cull],
-        vertex_buffers=vertex.layouts(),
-        prelude=vertex.wgsl(),
+        vertex_buffers=vertex.layouts(extras=extras),
+        prelude=vertex.wgsl(extras=extras),
         fs_entry="fs_main",
     )
 
 
+def opaque_in_gbuffer(features, transparency_mode: str) -> bool:
+    """Whether the G-buffer draws a material: all but blended ones under ``transparency.mode=blend``
+    (the transparent pass draws those)."""
+    return not (features.blend and transparency_mode == "blend")
+
+
 class GBufferPass(Pass):
     name = "gbuffer"
-    sections = ("culling", "lighting")  # face culling; lighting.specular_aa widens roughness here
+    sections = ("culling", "lighting", "transparency")  # face culling; lighting.specular_aa widens roughness here
 
     def setup(self, b, f):
         b.read("scene_geometry")
@@ -76,16 +83,19 @@ class GBufferPass(Pass):
     @classmethod
     def variants(cls):
         # every structural flag and pipeline-state combination, the material
-        # permutations at their extremes (no maps / all maps / packed ARM) per alpha mode
-        out = [program(e, c, s) for e in (False, True) for c in CULL for s in (False, True)]
-        out += [program(e, "back", True, maps, a) for e in (False, True) for maps in (0, 63, 64 | 7) for a in (0, 1, 2)]
+        # permutations at their extremes (no maps / all maps / packed ARM) per alpha mode, with and without
+        # the second vertex stream
+        out = [program(e, c, s, extras=x) for e in (False, True) for c in CULL for s in (False, True) for x in (False, True)]
+        out += [program(e, "back", True, maps, a, x) for e in (False, True) for maps in (0, 255, 128 | 64 | 7) for a in (0, 1, 2)
+                for x in (False, True)]
         return out
 
     def record(self, ctx):
         dev = ctx.device
         frame = ctx.frame
         emissive = ctx.data
-        cull, specular_aa = frame.settings.culling.face, frame.settings.lighting.specular_aa
+        s = frame.settings
+        cull, specular_aa, mode = s.culling.face, s.lighting.specular_aa, s.transparency.mode
         colors = [color_attachment(ctx.view("gb_normal"), (0, 0, 1, 0)), color_attachment(ctx.view("gb_albedo")), color_attachment(ctx.view("gb_arm"), (1, 1, 0, 0))]
         if emissive:
             colors.append(color_attachment(ctx.view("gb_emissive")))
@@ -94,28 +104,30 @@ class GBufferPass(Pass):
             depth_stencil_attachment={"view": ctx.view("depth"), "depth_clear_value": 0.0, "depth_load_op": "clear", "depth_store_op": "store"},
         )
         rp.set_bind_group(0, ctx.frame_group)
-        # one pipeline per material permutation present; opaque ones first
-        perms = sorted({f for b in frame.main_draws.batches for f in frame.models.get(b.model).material_features}, key=lambda f: (f[1], f[0]))
-        for maps, alpha in perms:
-            rp.set_pipeline(program(emissive, cull, specular_aa, maps, alpha).pipeline(dev))
+        # one pipeline per material permutation present (with the model's vertex streams); opaque ones first
+        perms = sorted({(f.maps, f.alpha, f.double_sided, frame.models.get(b.model).extras) for b in frame.main_draws.batches
+                        for f in frame.models.get(b.model).material_features if opaque_in_gbuffer(f, mode)},
+                       key=lambda p: (p[1], p[0], p[2], p[3]))
+        for maps, alpha, double_sided, extras in perms:
+            rp.set_pipeline(program(emissive, "none" if double_sided else cull, specular_aa, maps, alpha, extras).pipeline(dev))
             draw_batches(rp, frame.main_draws, frame.models, frame.instance_buffer, with_materials=True,
-                         material_filter=lambda gm, mi, f=(maps, alpha): gm.material_features[mi] == f)
+                                  material_filter=lambda gm, mi, p=(maps, alpha, double_sided, extras):
+                                  (gm.material_features[mi][:3], gm.extras) == (p[:3], p[3]) and opaque_in_gbuffer(gm.material_features[mi], mode))
         rp.end()
 
 
 def draw_batches(rp, drawlist, models, instance_buffer, with_materials: bool, base_instance_offset: int = 0, material_filter=None):
-    """Issue one draw_indexed per (batch, sub-mesh); returns the draw count."""
+    """Issue one draw_indexed per (batch, sub-mesh) that ``material_filter(model_gpu, material)`` keeps; returns the draw count."""
     draws = 0
     for b in drawlist.batches:
         if not b.instance_count:
             continue
         gm = models.get(b.model)
-        rp.set_vertex_buffer(0, gm.vertex_buffer)
-        rp.set_vertex_buffer(1, instance_buffer, (base_instance_offset + b.first_instance) * 64, b.instance_count * 64)
-        rp.set_index_buffer(gm.index_buffer, "uint32")
-        for sm in gm.submeshes:
-            if material_filter is not None and not material_filter(gm, sm.material):
-                continue
+        subs = [sm for sm in gm.submeshes if material_filter is None or material_filter(gm, sm.material)]
+        if not subs:
+            continue
+        gm.bind_vertices(rp, instance_buffer, base_instance_offset + b.first_instance, b.instance_count)
+        for sm in subs:
             if with_materials:
                 rp.set_bind_group(2, gm.material_groups[sm.material])
             rp.draw_indexed(sm.index_count, b.instance_count, sm.first_index, sm.base_vertex, 0)

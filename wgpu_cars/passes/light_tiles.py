@@ -31,8 +31,9 @@ def target(tiles_x: int, tiles_y: int) -> TextureDesc:
     return TextureDesc(FORMAT, size=(tiles_x, tiles_y))
 
 
-def program(tile: int) -> RenderProgram:
-    return RenderProgram.create("passes/light_tiles.wgsl", [FRAME_GROUP, GROUP], constants={"TILE": tile},
+def program(tile: int, front: bool = False) -> RenderProgram:
+    """``front``: masks for blended surfaces (passes/transparent.py), the tile's frustum in front of its opaque depth."""
+    return RenderProgram.create("passes/light_tiles.wgsl", [FRAME_GROUP, GROUP], constants={"TILE": tile, "FRONT": front},
                                 targets=[FORMAT], vs_entry="vs_fullscreen")
 
 
@@ -47,7 +48,7 @@ class LightTilesPass(Pass):
 
     @classmethod
     def variants(cls):
-        return [program(t) for t in (8, 16)]
+        return [program(t, front) for t in (8, 16) for front in (False, True)]
 
     def record(self, ctx):
         f = ctx.frame

@@ -79,6 +79,14 @@ def group(v: Variant) -> B.BindGroupSpec:
     if v.emissive:
         b.append(B.texture("t_gb_emissive", sample="unfilterable-float"))
     b += [B.uniform("u_lights", LIGHT_BLOCK, B.FS), B.texture("t_tile_masks", sample="uint")]
+    b += shading_bindings(v)
+    label = "lighting" + "".join(f"+{k.lower()}" for k, on in v.flags().items() if on)
+    return B.BindGroupSpec(label, b)
+
+
+def shading_bindings(v: Variant) -> list:
+    """The shadow maps and IBL maps of common/shading.wgsl (shared with the transparent pass)."""
+    b = []
     if v.shadows:
         b.append(B.uniform("u_shadow", SHADOW_PARAMS, B.FS))
         if v.dir_shadows:
@@ -93,8 +101,7 @@ def group(v: Variant) -> B.BindGroupSpec:
     if v.ibl:
         b += [B.uniform("u_ibl_shade", IBL_SHADE, B.FS), B.texture("t_irradiance", dim="cube"), B.texture("t_prefilter", dim="cube"),
               B.texture("t_brdf_lut"), B.sampler("smp_ibl")]
-    label = "lighting" + "".join(f"+{k.lower()}" for k, on in v.flags().items() if on)
-    return B.BindGroupSpec(label, b)
+    return b
 
 
 def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True,
@@ -156,12 +163,7 @@ class LightingPass(Pass):
         sh = frame.shadows
         prog = program(s.lighting.model, v, mode, s.shadows.filter, s.ssao.resolution == "half", s.ibl.multiscatter,
                        v.dir_shadows and sh.cascaded)
-        lp = frame.lights
-        ubuf = frame.uniform("lighting", LIGHTING.pack(
-            light_count=len(lp.lights), directional_count=lp.num_directional, shadowed_local_count=lp.num_shadowed_local,
-            mask_words=-(-lp.num_binned // 32), tiles=(lp.tiles_x, lp.tiles_y), tile_size=lp.tile_size,
-            bright_threshold=s.bloom.threshold if bright else 0.0, ambient=frame.ambient,
-        ))
+        ubuf = lighting_uniform(frame, "lighting", s.bloom.threshold if bright else 0.0)
         res = {
             "u_lighting": ubuf,
             "t_depth": ctx.texture("depth"),
@@ -173,25 +175,7 @@ class LightingPass(Pass):
         }
         if v.emissive:
             res["t_gb_emissive"] = ctx.texture("gb_emissive")
-        if v.shadows:
-            res["u_shadow"] = frame.uniform("shadow", shadow_uniform(sh, s, frame.origin))
-            if v.dir_shadows:
-                res["t_shadow_dir"] = frame.bind_groups.view(ctx.texture("shadow_dir_map"), dimension="2d-array")
-            if v.point_shadows:
-                res["t_shadow_point"] = frame.bind_groups.view(ctx.texture("shadow_point_maps"), dimension="cube-array", array_layer_count=6 * len(sh.points))
-            if v.spot_shadows:
-                res["t_shadow_spot"] = frame.bind_groups.view(ctx.texture("shadow_spot_maps"), dimension="2d-array")
-            res["smp_shadow"] = frame.samplers["shadow"]
-            res["smp_shadow_hard"] = frame.samplers["shadow_hard"]
-        if v.ssao:
-            res["t_ssao"] = ctx.texture("ssao")
-        if v.ibl:
-            mips = ctx.texture("ibl_prefilter").mip_level_count
-            res["u_ibl_shade"] = frame.uniform("ibl_shade", IBL_SHADE.pack(params=(*frame.env_rotation, frame.env_intensity, mips - 1)))
-            res["t_irradiance"] = frame.bind_groups.view(ctx.texture("ibl_irradiance"), dimension="cube")
-            res["t_prefilter"] = frame.bind_groups.view(ctx.texture("ibl_prefilter"), dimension="cube")
-            res["t_brdf_lut"] = ctx.texture("brdf_lut")
-            res["smp_ibl"] = frame.samplers["linear"]
+        res.update(shading_resources(ctx, v))
         bg = frame.bind_groups.get(prog.groups[1], res)
         targets = [color_attachment(ctx.view("hdr"), (*frame.background, 1.0))]
         if v.bright:
@@ -205,3 +189,42 @@ class LightingPass(Pass):
         rp.set_bind_group(1, bg)
         rp.draw(3)
         rp.end()
+
+
+def lighting_uniform(frame, name: str, bright_threshold: float = 0.0):
+    """The LightingParams uniform of this frame (the lighting and transparent passes, each its own ``name``:
+    a stream buffer holds its last write for the whole frame)."""
+    lp = frame.lights
+    return frame.uniform(name, LIGHTING.pack(
+        light_count=len(lp.lights), directional_count=lp.num_directional, shadowed_local_count=lp.num_shadowed_local,
+        mask_words=-(-lp.num_binned // 32), tiles=(lp.tiles_x, lp.tiles_y), tile_size=lp.tile_size,
+        bright_threshold=bright_threshold, ambient=frame.ambient,
+    ))
+
+
+def shading_resources(ctx, v: Variant) -> dict:
+    """The resources of :func:`shading_bindings` for this frame."""
+    frame = ctx.frame
+    s = frame.settings
+    sh = frame.shadows
+    res = {}
+    if v.shadows:
+        res["u_shadow"] = frame.uniform("shadow", shadow_uniform(sh, s, frame.origin))
+        if v.dir_shadows:
+            res["t_shadow_dir"] = frame.bind_groups.view(ctx.texture("shadow_dir_map"), dimension="2d-array")
+        if v.point_shadows:
+            res["t_shadow_point"] = frame.bind_groups.view(ctx.texture("shadow_point_maps"), dimension="cube-array", array_layer_count=6 * len(sh.points))
+        if v.spot_shadows:
+            res["t_shadow_spot"] = frame.bind_groups.view(ctx.texture("shadow_spot_maps"), dimension="2d-array")
+        res["smp_shadow"] = frame.samplers["shadow"]
+        res["smp_shadow_hard"] = frame.samplers["shadow_hard"]
+    if v.ssao:
+        res["t_ssao"] = ctx.texture("ssao")
+    if v.ibl:
+        mips = ctx.texture("ibl_prefilter").mip_level_count
+        res["u_ibl_shade"] = frame.uniform("ibl_shade", IBL_SHADE.pack(params=(*frame.env_rotation, frame.env_intensity, mips - 1)))
+        res["t_irradiance"] = frame.bind_groups.view(ctx.texture("ibl_irradiance"), dimension="cube")
+        res["t_prefilter"] = frame.bind_groups.view(ctx.texture("ibl_prefilter"), dimension="cube")
+        res["t_brdf_lut"] = ctx.texture("brdf_lut")
+        res["smp_ibl"] = frame.samplers["linear"]
+    return res

@@ -69,28 +69,37 @@ SHADOW_PARAMS = Struct(
 SHADOW_ATTRIBUTES = ("position", "uv")
 
 
-def depth_program(linear: bool, alpha: bool) -> RenderProgram:
+def depth_program(linear: bool, alpha: bool, extras: bool = False) -> RenderProgram:
+    """``alpha``: alpha-tested (mask, dither, blend) casters; ``extras``: they have the second vertex stream (vertex
+    alpha, second UV set), fetched only for the alpha test."""
+    extras = extras and alpha
     return RenderProgram.create(
         "passes/shadow_depth.wgsl",
         [VIEW_GROUP, None, MATERIAL_GROUP if alpha else None],
-        flags={"FRAGMENT": linear or alpha, "LINEAR_DEPTH": linear, "ALPHA_TEST": alpha},
+        flags={"FRAGMENT": linear or alpha, "LINEAR_DEPTH": linear, "ALPHA_TEST": alpha, "VERTEX_EXTRAS": extras},
         depth_format="depth32float", depth_write=True, depth_compare="less",
         cull_mode="none",  # single-sided casters (planes, cards) still cast; cube faces are mirrored
-        vertex_buffers=vertex.layouts(SHADOW_ATTRIBUTES),
-        prelude=vertex.wgsl(SHADOW_ATTRIBUTES),
+        vertex_buffers=vertex.layouts(SHADOW_ATTRIBUTES, extras=extras),
+        prelude=vertex.wgsl(SHADOW_ATTRIBUTES, extras=extras),
         fs_entry="fs_main" if (linear or alpha) else None,
     )
 
 
-def _draw_casters(rp, draws, f, instances, base: int, alpha: bool):
+def _draw_casters(rp, draws, f, instances, base: int, alpha: bool, extras: bool = False):
     for b in draws.batches:
         gm = f.models.get(b.model)
-        rp.set_vertex_buffer(0, gm.vertex_buffer)
-        rp.set_vertex_buffer(1, instances, (base + b.first_instance) * 64, b.instance_count * 64)
-        rp.set_index_buffer(gm.index_buffer, "uint32")
-        for sm in gm.submeshes:
-            if (gm.material_features[sm.material][1] != 0) != alpha:
-                continue
+        if alpha and gm.extras != extras:
+            continue
+        subs = [sm for sm in gm.submeshes if (gm.material_features[sm.material].alpha != 0) == alpha]
+        if not subs:
+            continue
+        if alpha:
+            gm.bind_vertices(rp, instances, base + b.first_instance, b.instance_count)
+        else:  # depth-only: the mesh and instance streams, never the extras
+            rp.set_vertex_buffer(0, gm.vertex_buffer)
+            rp.set_vertex_buffer(1, instances, (base + b.first_instance) * 64, b.instance_count * 64)
+            rp.set_index_buffer(gm.index_buffer, "uint32")
+        for sm in subs:
             if alpha:
                 rp.set_bind_group(2, gm.material_groups[sm.material])
             rp.draw_indexed(sm.index_count, b.instance_count, sm.first_index, sm.base_vertex, 0)
@@ -130,7 +139,7 @@ class _DepthPass(Pass):
 
     @classmethod
     def variants(cls):
-        return [depth_program(lin, a) for lin in (False, True) for a in (False, True)]
+        return [depth_program(lin, a, x) for lin in (False, True) for a in (False, True) for x in (False, True) if a or not x]
 
     def record(self, ctx):
         f = ctx.frame
@@ -157,9 +166,12 @@ class _DepthPass(Pass):
             rp = ctx.begin_render_pass(color_attachments=[], depth_stencil_attachment={
                 "view": view, "depth_clear_value": 1.0, "depth_load_op": "clear", "depth_store_op": "store"})
             rp.set_bind_group(0, group)
-            for alpha in (False, True):  # depth-only casters first, then alpha-tested ones
-                rp.set_pipeline(depth_program(linear, alpha).pipeline(dev))
-                _draw_casters(rp, draws[i], f, inst, int(bases[i]), alpha)
+            # depth-only casters first, then alpha-tested ones (without, then with the second vertex stream)
+            for alpha, extras in ((False, False), (True, False), (True, True)):
+                if alpha and not any(f.models.get(b.model).extras == extras for b in draws[i].batches):
+                    continue
+                rp.set_pipeline(depth_program(linear, alpha, extras).pipeline(dev))
+                _draw_casters(rp, draws[i], f, inst, int(bases[i]), alpha, extras)
             rp.end()
 
 

@@ -162,10 +162,19 @@ def Fd_Lambert(albedo) -> np.ndarray:
     return _f(albedo) * INV_PI
 
 
-def f0_from(albedo, metallic) -> np.ndarray:
-    # Specular reflectance at normal incidence: 4% for dielectrics, albedo for metals (LearnOpenGL PBR)
+DEFAULT_SPECULAR = 0.5  # the specular level whose dielectric F0 is 0.04
+
+
+def dielectric_f0(specular) -> np.ndarray:
+    """F0 of the dielectric part: 0.08 x the specular level, clamped to [0, 1] (brdf.wgsl set_specular_level)."""
+    return 0.08 * saturate(_f(specular))
+
+
+def f0_from(albedo, metallic, specular=DEFAULT_SPECULAR) -> np.ndarray:
+    # Specular reflectance at normal incidence: 0.08 x level (4% at 0.5) for dielectrics, albedo for metals (LearnOpenGL PBR)
     albedo = _f(albedo)
-    return mix(np.asarray(0.04, albedo.dtype), albedo, _f(metallic)[..., None])
+    f0 = dielectric_f0(np.asarray(specular, albedo.dtype))[..., None]
+    return mix(f0.astype(albedo.dtype), albedo, _f(metallic)[..., None])
 
 
 @dataclass
@@ -182,8 +191,8 @@ class BrdfSurface:
     shininess: np.ndarray  # Blinn-Phong exponent
 
 
-def brdf_surface(n, v, albedo, roughness_in, metallic) -> BrdfSurface:
-    """brdf.wgsl ``brdf_surface``: n and v are expected unit length (the pass normalises them)."""
+def brdf_surface(n, v, albedo, roughness_in, metallic, specular=DEFAULT_SPECULAR) -> BrdfSurface:
+    """brdf.wgsl ``brdf_surface`` (after ``set_specular_level(specular)``): n and v are expected unit length."""
     n, v, albedo = _f(n), _f(v), _f(albedo)
     roughness = clamp_roughness(roughness_in)
     metallic = _f(metallic)
@@ -194,7 +203,7 @@ def brdf_surface(n, v, albedo, roughness_in, metallic) -> BrdfSurface:
         v=v,
         n_dot_v=np.clip(dot(n, v), MIN_N_DOT_V, 1.0),
         diffuse=albedo * (1.0 - metallic)[..., None] * INV_PI,
-        f0=f0_from(albedo, metallic),
+        f0=f0_from(albedo, metallic, specular),
         alpha2=alpha2,
         k=k_direct(roughness),
         shininess=np.clip(2.0 / alpha2 - 2.0, 1.0, 8192.0),
@@ -235,12 +244,12 @@ def eval_blinn_phong(s: BrdfSurface, l) -> np.ndarray:
     return np.where((n_dot_l > 0.0)[..., None], out, 0.0).astype(out.dtype)
 
 
-def brdf_cook_torrance(n, v, l, albedo, roughness, metallic) -> np.ndarray:
-    return eval_cook_torrance(brdf_surface(n, v, albedo, roughness, metallic), l)
+def brdf_cook_torrance(n, v, l, albedo, roughness, metallic, specular=DEFAULT_SPECULAR) -> np.ndarray:
+    return eval_cook_torrance(brdf_surface(n, v, albedo, roughness, metallic, specular), l)
 
 
-def brdf_blinn_phong(n, v, l, albedo, roughness, metallic) -> np.ndarray:
-    return eval_blinn_phong(brdf_surface(n, v, albedo, roughness, metallic), l)
+def brdf_blinn_phong(n, v, l, albedo, roughness, metallic, specular=DEFAULT_SPECULAR) -> np.ndarray:
+    return eval_blinn_phong(brdf_surface(n, v, albedo, roughness, metallic, specular), l)
 
 
 MODELS = {"pbr": eval_cook_torrance, "blinn_phong": eval_blinn_phong}

@@ -142,9 +142,25 @@ def _tex_material(name: str, maps: dict, tag: str, normal: bool = True, **kw) ->
     return Material(name, roughness=kw.pop("roughness", 1.0), metallic=kw.pop("metallic", 1.0), textures=textures, **kw)
 
 
+GLASS_ALPHA = 0.6  # coverage of the tinted windows: 40% of the cabin shows through
+
+
 def _glass() -> Material:
-    # dark glossy tinted glass; opaque, because there is no interior to see through it
-    return Material("glass", base_color=(0.012, 0.016, 0.02, 1.0), roughness=0.05, metallic=0.0)
+    # dark glossy tinted glass, blended over the cabin by the transparent pass (transparency.mode=blend)
+    # (the coverage as opacity, not base-colour alpha: the OBJ export writes it as the MTL's d)
+    return Material("glass", base_color=(0.012, 0.016, 0.02, 1.0), roughness=0.05, metallic=0.0, opacity=GLASS_ALPHA, alpha_mode="blend")
+
+
+def _interior() -> Material:
+    # the cabin behind the glass: a dark lining (it also keeps the car's shadow solid)
+    return Material("interior", base_color=(0.03, 0.03, 0.032, 1.0), roughness=0.85)
+
+
+def _inside(mesh: MeshData) -> MeshData:
+    """The same surface seen from inside: winding reversed, normals flipped."""
+    uv = mesh.uvs.astype(np.float64)
+    uv[:, 1] = 1.0 - uv[:, 1]  # back to OBJ convention for build()
+    return MeshData.build(mesh.positions, mesh.indices[:, ::-1].copy(), -mesh.normals, uv)
 
 
 def _chrome() -> Material:
@@ -389,10 +405,11 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
     body = shape.body()
     gh = shape.greenhouse()
     glass_faces = _glass_mask(gh, shape)
-    parts: dict[str, list] = {k: [] for k in ("paint", "accent", "glass", "chrome", "rubber", "trim", "eye", "iris", "pupil",
+    parts: dict[str, list] = {k: [] for k in ("paint", "accent", "glass", "interior", "chrome", "rubber", "trim", "eye", "iris", "pupil",
                                              "headlight", "taillight", "neon", "beacon")}
     parts["paint"].append(body)
     parts["glass"].append(P.face_subset(gh, glass_faces))
+    parts["interior"].append(_inside(parts["glass"][0]))  # what the windows show: the far side's lining
     parts["accent" if s.accent else "paint"].append(P.face_subset(gh, ~glass_faces))
 
     # wheels: tyre + dished chrome rim, outer face flush with the body side
@@ -470,6 +487,7 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
         "paint": paint,
         "accent": Material(f"{s.name}_accent", base_color=(*(s.accent or s.paint), 1.0), roughness=0.35, metallic=0.1),
         "glass": _glass(),
+        "interior": _interior(),
         "chrome": _chrome(),
         "rubber": _tex_material("rubber", proctex.tread(tread_v=_tread_band(tyre)), "tread", normal_scale=1.0) if s.livery else _rubber(),
         "trim": _trim(),

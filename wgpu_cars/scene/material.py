@@ -23,20 +23,20 @@ Alpha: ``alpha_mode`` is ``opaque``, ``mask`` (cut-outs, tested against
 surface: glTF ``BLEND``, MTL ``d`` < 1 or ``Tr`` > 0) or ``dither`` (always
 screen-door transparency, the cheap option). The coverage of a fragment is
 ``base_color.a x base-colour texture alpha x vertex colour alpha x opacity``
-(:attr:`Material.alpha_factor` is its constant part). Until the forward
-transparency pass exists the renderer draws ``blend`` as ``dither`` with the
-constant part (exactly today's look for glTF ``BLEND`` and MTL ``d``).
+(:attr:`Material.alpha_factor` is its constant part). ``blend`` is drawn by
+the transparent forward pass (``passes/transparent.py``), sorted and blended
+over the lit image; with the setting ``transparency.mode = dither`` it is drawn
+as ``dither``. Shadow maps always take blended casters as dither (a partial
+shadow by coverage).
 
-Fields the GPU side does not read yet (the loaders fill them; see
-``README.md``, "Models and materials"):
+Per material and per map, read by the G-buffer, transparent and shadow passes:
 
 =====================  ==========================================================
 ``double_sided``       glTF ``doubleSided``: no back-face culling for this material,
                        the normal flipped on back faces
 ``occlusion_strength`` glTF ``occlusionTexture.strength``: ao = 1 + s (tex - 1)
 ``specular``           specular level of a dielectric, F0 = 0.08 x specular (0.5 is
-                       F0 = 0.04, the renderer's constant); times the ``specular``
-                       texture (R) when there is one
+                       F0 = 0.04); times the ``specular`` texture (R) when there is one
 ``unlit``              KHR_materials_unlit / MTL ``illum 0``: the base colour is the
                        radiance, no lighting
 ``TextureRef.texcoord`` which UV set the map samples (0 = ``MeshData.uvs``,
@@ -47,7 +47,7 @@ Fields the GPU side does not read yet (the loaders fill them; see
 =====================  ==========================================================
 
 ``DATA_SLOTS`` adds the ``specular`` slot (linear, one channel in R) to the six
-GPU slots; it is kept in ``textures`` but not bound yet.
+colour and PBR slots; all seven are bound on the GPU.
 """
 
 from __future__ import annotations
@@ -57,8 +57,8 @@ from pathlib import Path
 
 import numpy as np
 
-SLOTS = ("base_color", "normal", "emissive", "metallic", "roughness", "ao")  # bound on the GPU
-DATA_SLOTS = SLOTS + ("specular",)  # loaded and kept; "specular" is not bound on the GPU yet
+SLOTS = ("base_color", "normal", "emissive", "metallic", "roughness", "ao")  # the original's six slots
+DATA_SLOTS = SLOTS + ("specular",)  # every slot, all bound on the GPU
 SRGB_SLOTS = frozenset({"base_color", "emissive"})
 ALPHA_MODES = ("opaque", "mask", "dither", "blend")
 WRAP_MODES = ("repeat", "mirror-repeat", "clamp-to-edge")  # WebGPU address modes
@@ -137,10 +137,10 @@ class Material:
     uv_offset: tuple = (0.0, 0.0)
     textures: dict = field(default_factory=dict)  # slot -> TextureRef
     source: str = ""  # "file.mtl:line" where it was defined, for messages
-    # -- read by the loaders, not by the GPU yet (module docstring) --
+    # -- the glTF material model (module docstring) --
     double_sided: bool = False
     occlusion_strength: float = 1.0
-    specular: float = 0.5  # F0 = 0.08 x specular for the dielectric part; 0.5 -> 0.04, the renderer's constant
+    specular: float = 0.5  # F0 = 0.08 x specular for the dielectric part; 0.5 -> 0.04
     unlit: bool = False
 
     def __post_init__(self):

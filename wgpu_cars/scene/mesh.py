@@ -14,8 +14,11 @@ xyz + handedness w) replace the computed ones: bitangent = cross(n, t) w, the
 glTF rule, which points the same way as the computed bitangent (towards +v in
 the OBJ convention).
 
-Optional per-vertex data outside the GPU layout (``interleaved()`` leaves them
-out; the GPU side will add them as further vertex streams):
+Optional per-vertex data, outside the main layout (``interleaved()`` leaves
+them out): a model that has them gets a second vertex stream,
+:data:`EXTRA_ATTRIBUTES` interleaved by :meth:`MeshData.extras` (24 bytes a
+vertex), and pipelines that fetch it; models without them fetch and
+interpolate nothing more than before:
 
 * ``colors`` (N,4) float32 linear RGBA (glTF ``COLOR_0``; RGB files get alpha
   1): multiplies the base colour and its alpha;
@@ -34,6 +37,11 @@ import numpy as np
 VERTEX_ATTRIBUTES = (("position", 3), ("normal", 3), ("uv", 2), ("tangent", 3), ("bitangent", 3))
 VERTEX_FLOATS = sum(n for _, n in VERTEX_ATTRIBUTES)
 VERTEX_STRIDE = VERTEX_FLOATS * 4
+# The second stream, only for models with vertex colours or a second UV set (MeshData.extras()):
+# RGBA vertex colour (white where missing), the second UV set (the first where missing).
+EXTRA_ATTRIBUTES = (("color", 4), ("uv1", 2))
+EXTRA_FLOATS = sum(n for _, n in EXTRA_ATTRIBUTES)
+EXTRA_STRIDE = EXTRA_FLOATS * 4
 
 
 def _normalize_rows(v: np.ndarray, fallback) -> np.ndarray:
@@ -203,6 +211,18 @@ class MeshData:
     def interleaved(self) -> np.ndarray:
         arrays = {"position": self.positions, "normal": self.normals, "uv": self.uvs, "tangent": self.tangents, "bitangent": self.bitangents}
         return np.ascontiguousarray(np.concatenate([arrays[name] for name, _ in VERTEX_ATTRIBUTES], axis=1), dtype=np.float32)
+
+    @property
+    def has_extras(self) -> bool:
+        """Whether this mesh has vertex colours or a second UV set (the second vertex stream)."""
+        return self.colors is not None or self.uvs1 is not None
+
+    def extras(self) -> np.ndarray:
+        """(N, EXTRA_FLOATS) float32: :data:`EXTRA_ATTRIBUTES` interleaved; white and the first UV set where missing."""
+        n = len(self.positions)
+        arrays = {"color": self.colors if self.colors is not None else np.ones((n, 4), np.float32),
+                  "uv1": self.uvs1 if self.uvs1 is not None else self.uvs}
+        return np.ascontiguousarray(np.concatenate([arrays[name] for name, _ in EXTRA_ATTRIBUTES], axis=1), dtype=np.float32)
 
     def aabb(self) -> tuple[np.ndarray, np.ndarray]:
         if not len(self.positions):

@@ -1,0 +1,237 @@
+"""Blended transparency: a forward pass after deferred lighting (and the sky), before bloom.
+
+What it draws: the sub-meshes whose material is ``alpha_mode = "blend"`` (glTF
+``BLEND``, MTL ``d`` < 1 or ``Tr`` > 0), when ``transparency.mode = blend``
+(with ``dither`` the G-buffer draws them as screen-door transparency and this
+pass is off). The G-buffer leaves them out.
+
+How:
+
+* sorted back to front on the CPU, per (instance, sub-mesh): the distance from
+  the camera to the centre of the sub-mesh's box, so every instance of an
+  instanced batch sorts on its own. Consecutive entries of one sub-mesh become
+  one instanced draw (a GPU blends the instances of a draw in order). There is
+  no order-independent transparency: surfaces that intersect, or one object's
+  own overlapping triangles, can blend in the wrong order.
+* premultiplied alpha over the lit HDR image: ``(c a, a)`` with
+  ``one, one-minus-src-alpha``, the whole shaded colour times the coverage
+  (glTF's "over"), coverage = base colour alpha x map x vertex colour x opacity.
+* shaded by the lighting pass's own functions (``common/shading.wgsl``: the
+  BRDF library, the light array, the tiled light masks, the shadow maps, the
+  IBL maps) on the same material evaluation as the G-buffer
+  (``common/material.wgsl``). No SSAO (it is the opaque surface's).
+* depth-tested against the G-buffer's depth without writing it.
+* the light tiles: the opaque pass's masks hold the lights of each tile's
+  opaque depth range, which a surface in front of it can miss; this pass first
+  makes its own (``light_tiles_front``: the lights from the near plane to the
+  tile's farthest opaque depth, or the far plane where it shows sky), with the
+  same program (passes/light_tiles.wgsl, ``FRONT``).
+
+Off, with the reason in --stats, when the mode is ``dither``, in debug views,
+and when nothing transparent is in view.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cache
+
+import numpy as np
+import wgpu
+
+from ..frame.lights import LIGHT_BLOCK
+from ..gpu import bindings as B
+from ..gpu import vertex
+from ..gpu.pipelines import RenderProgram, freeze
+from ..gpu.uploads import MATERIAL_GROUP, StreamBuffer
+from . import light_tiles
+from .base import FRAME_GROUP, Pass, draw_fullscreen
+from .lighting import (
+    HDR,
+    LIGHTING,
+    MODELS,
+    Variant,
+    lighting_uniform,
+    shading_bindings,
+    shading_resources,
+)
+from .shadow import FILTERS as SHADOW_FILTERS
+
+# premultiplied alpha "over": dst = src + dst (1 - src alpha), for colour and alpha alike
+PREMULTIPLIED = freeze({"color": {"operation": "add", "src_factor": "one", "dst_factor": "one-minus-src-alpha"},
+                        "alpha": {"operation": "add", "src_factor": "one", "dst_factor": "one-minus-src-alpha"}})
+CULL = ("back", "front", "none")
+
+
+@cache
+def group(v: Variant) -> B.BindGroupSpec:
+    b = [B.uniform("u_lighting", LIGHTING, B.FS), B.uniform("u_lights", LIGHT_BLOCK, B.FS), B.texture("t_tile_masks", sample="uint")]
+    label = "transparent" + "".join(f"+{k.lower()}" for k, on in v.flags().items() if on)
+    return B.BindGroupSpec(label, b + shading_bindings(v))
+
+
+def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", extras: bool = False, shadow_filter: str = "poisson",
+            cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True) -> RenderProgram:
+    """``v``: which shadow maps and IBL maps it binds (the lighting pass's Variant, without G-buffer inputs);
+    ``maps``, ``cull`` (none for double-sided materials) and ``extras`` as for the G-buffer."""
+    constants = {"LIGHTING_MODEL": MODELS[model], "MAPS": maps, "SPECULAR_AA": specular_aa}
+    if v.shadows:
+        constants["SHADOW_FILTER"] = SHADOW_FILTERS[shadow_filter]
+        constants["CASCADED"] = cascaded and v.dir_shadows
+    if v.ibl:
+        constants["MULTISCATTER"] = multiscatter
+    return RenderProgram.create(
+        "passes/transparent.wgsl",
+        [FRAME_GROUP, group(v), MATERIAL_GROUP],
+        flags={**v.flags(), "EMISSIVE": True, "VERTEX_EXTRAS": extras},
+        constants=constants,
+        targets=[(HDR.format, PREMULTIPLIED)],
+        depth_format="depth32float",
+        depth_write=False,
+        depth_compare="greater",  # reversed Z: in front of the opaque surface
+        cull_mode=cull,
+        vertex_buffers=vertex.layouts(extras=extras),
+        prelude=vertex.wgsl(extras=extras),
+    )
+
+
+@dataclass
+class Draw:
+    batch: object  # frame.drawlist.Batch
+    submesh: int  # index into the model's sub-meshes
+    first: int  # first row of the sorted instance array
+    count: int
+
+
+@dataclass
+class TransparentDraws:
+    """What setup found: sorted draws, and their instance matrices in draw order."""
+
+    draws: list = field(default_factory=list)
+    instances: np.ndarray = field(default_factory=lambda: np.zeros((0, 16), np.float32))
+    entries: int = 0  # (instance, sub-mesh) pairs sorted
+
+
+def blended_submeshes(model, mode: str) -> list:
+    """Indices of the model's sub-meshes that this pass draws under ``transparency.mode`` ``mode``."""
+    if mode != "blend":
+        return []
+    return [i for i, sm in enumerate(model.submeshes) if model.materials[sm.material].alpha_mode == "blend"]
+
+
+def sort_back_to_front(drawlist, mode: str, centres) -> TransparentDraws:
+    """Every visible (instance, blended sub-mesh) of ``drawlist``, farthest first; runs of one sub-mesh merged.
+
+    ``centres(model)``: the model-space centres of its sub-meshes' boxes. Positions are camera-relative,
+    so the distance to the camera is the length of the transformed centre.
+    """
+    keys, rows, dist = [], [], []
+    for bi, b in enumerate(drawlist.batches):
+        subs = blended_submeshes(b.model, mode)
+        if not subs or not b.instance_count:
+            continue
+        inst = drawlist.instances[b.first_instance: b.first_instance + b.instance_count]
+        m = inst.reshape(-1, 4, 4).transpose(0, 2, 1).astype(np.float64)  # column-major rows -> (K, 4, 4) matrices
+        c = centres(b.model)
+        for si in subs:
+            p = m[:, :3, :3] @ c[si] + m[:, :3, 3]
+            dist.append(np.linalg.norm(p, axis=1))
+            keys += [(bi, si)] * len(inst)
+            rows.append(inst)
+    out = TransparentDraws()
+    if not keys:
+        return out
+    order = np.argsort(-np.concatenate(dist), kind="stable")
+    out.instances = np.ascontiguousarray(np.concatenate(rows)[order])
+    out.entries = len(order)
+    for row, k in enumerate(order):
+        key = keys[k]
+        last = out.draws[-1] if out.draws else None
+        if last is not None and (id(last.batch), last.submesh) == (id(drawlist.batches[key[0]]), key[1]):
+            last.count += 1
+        else:
+            out.draws.append(Draw(drawlist.batches[key[0]], key[1], row, 1))
+    return out
+
+
+class TransparentPass(Pass):
+    name = "transparent"
+    sections = ("transparency", "lighting", "shadows", "ibl")
+
+    def __init__(self):
+        self._instances = None
+        self._centres: dict = {}
+
+    def _model_centres(self, model) -> np.ndarray:
+        c = self._centres.get(model.uid)
+        if c is None:
+            c = np.array([np.add(*sm.mesh.aabb()) * 0.5 for sm in model.submeshes], np.float64).reshape(-1, 3)
+            self._centres[model.uid] = c
+        return c
+
+    def setup(self, b, f):
+        mode = f.settings.transparency.mode
+        if mode == "dither":
+            b.off("transparency.mode=dither: blended materials are drawn as screen-door dither in the G-buffer")
+        elif f.output_mode != "lit":
+            b.off(f"debug view {f.debug_view.name}")
+        todo = sort_back_to_front(f.main_draws, mode, self._model_centres) if mode == "blend" else TransparentDraws()
+        if not todo.draws:
+            b.off("nothing transparent in view")
+        for r in ("depth", "scene_lights"):
+            b.read(r)
+        for r in ("shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ibl_irradiance", "ibl_prefilter", "brdf_lut"):
+            b.read(r, optional=True)
+        b.create("light_tiles_front", light_tiles.target(f.lights.tiles_x, f.lights.tiles_y))
+        b.write("hdr")
+        return todo
+
+    @classmethod
+    def variants(cls):
+        out = [program(v, m) for m in MODELS for v in Variant.all() if not (v.emissive or v.ssao or v.bright)]
+        out += [program(Variant(dir_shadows=True), "pbr", shadow_filter=f, cascaded=c) for f in SHADOW_FILTERS for c in (False, True)]
+        out += [program(Variant(ibl=True), "pbr", multiscatter=False)]
+        out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, cull, x, specular_aa=aa)
+                for maps in (0, 255, 128 | 64 | 7) for cull in CULL for x in (False, True) for aa in (False, True)]
+        return out
+
+    def record(self, ctx):
+        f = ctx.frame
+        s = f.settings
+        dev = ctx.device
+        todo: TransparentDraws = ctx.data
+        have = ctx.present
+        v = Variant(False, "shadow_dir_map" in have, "shadow_point_maps" in have, "shadow_spot_maps" in have, False, "ibl_irradiance" in have)
+        lp = f.lights
+        # 1. the light masks of what lies in front of the opaque depth
+        tiles_u = f.uniform("light_tiles_front", light_tiles.TILES.pack(candidates=lp.num_binned, first=lp.num_directional + lp.num_shadowed_local))
+        draw_fullscreen(ctx, light_tiles.program(lp.tile_size, front=True), {"u_tiles": tiles_u, "t_depth": ctx.texture("depth"), "u_lights": f.light_buffer},
+                        ctx.view("light_tiles_front"), with_frame=True)
+        # 2. the sorted surfaces, blended over the HDR image
+        if self._instances is None:
+            self._instances = StreamBuffer(dev, wgpu.BufferUsage.VERTEX, f"instances:{self.name}")
+        inst = self._instances.write(todo.instances)
+        res = {"u_lighting": lighting_uniform(f, "lighting:transparent"), "u_lights": f.light_buffer,
+               "t_tile_masks": ctx.texture("light_tiles_front"), **shading_resources(ctx, v)}
+        prog0 = program(v)
+        bg = f.bind_groups.get(prog0.groups[1], res)
+        rp = ctx.begin_render_pass(color_attachments=[{"view": ctx.view("hdr"), "load_op": "load", "store_op": "store"}],
+                                   depth_stencil_attachment={"view": ctx.view("depth"), "depth_read_only": True})
+        rp.set_bind_group(0, ctx.frame_group)
+        rp.set_bind_group(1, bg)
+        current = None
+        for d in todo.draws:
+            gm = f.models.get(d.batch.model)
+            sm = gm.submeshes[d.submesh]
+            feat = gm.material_features[sm.material]
+            key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras)
+            if key != current:
+                rp.set_pipeline(program(v, s.lighting.model, *key, s.shadows.filter, v.dir_shadows and f.shadows.cascaded, s.ibl.multiscatter,
+                                        s.lighting.specular_aa).pipeline(dev))
+                current = key
+            gm.bind_vertices(rp, inst, d.first, d.count)
+            rp.set_bind_group(2, gm.material_groups[sm.material])
+            rp.draw_indexed(sm.index_count, d.count, sm.first_index, sm.base_vertex, 0)
+        rp.end()
+        ctx.stats["draws"] = len(todo.draws)
+        ctx.stats["sorted"] = todo.entries
