@@ -49,12 +49,25 @@ fn surface_vertex(v: VertexIn) -> SurfaceVsOut {
     return o;
 }
 
-// Where one map samples: its UV set through its matrix (common/map_uv.wgsl).
+// Where one map samples: its UV set through its matrix (common/map_uv.wgsl). With MAP_SHARED_UV every
+// map has the same mapping, held in uv_base_color: the same expression for every tap, so one texture
+// coordinate (and one set of implicit derivatives) serves them all.
 fn map_uv(t: MapUV, in: SurfaceVsOut) -> vec2f {
+    if ((MAPS & MAP_SHARED_UV) != 0u) {
+        return shared_uv(in);
+    }
 #if VERTEX_EXTRAS
     return transform_uv(t, uv_set(t, in.uv, in.uv1));
 #else
     return transform_uv(t, in.uv); // no second UV set on this model: texcoord 1 falls back to the first
+#endif
+}
+
+fn shared_uv(in: SurfaceVsOut) -> vec2f {
+#if VERTEX_EXTRAS
+    return transform_uv(u_material.uv_base_color, uv_set(u_material.uv_base_color, in.uv, in.uv1));
+#else
+    return transform_uv(u_material.uv_base_color, in.uv);
 #endif
 }
 

@@ -254,6 +254,19 @@ def test_the_second_uv_set_is_used_by_a_texture_that_asks_for_it(renderer_factor
     assert quarters(b) == {"tl": (1.0, 0.0, 0.0), "tr": (0.0, 1.0, 0.0), "bl": (0.0, 0.0, 1.0), "br": (1.0, 1.0, 1.0)}
 
 
+def test_two_maps_on_two_uv_sets_sample_each_their_own(renderer_factory, tmp_path):
+    # base colour on TEXCOORD_0 (the red texel only), emission on TEXCOORD_1 (the whole texture): per-map coordinates
+    g = Gltf()
+    tex = g.texture(QUADRANTS, {"magFilter": NEAREST, "minFilter": NEAREST})
+    mat = g.material(pbrMetallicRoughness={"baseColorTexture": {"index": tex, "texCoord": 0}, "metallicFactor": 0.0},
+                     emissiveTexture={"index": tex, "texCoord": 1}, emissiveFactor=[1.0, 1.0, 1.0])
+    g.quad(mat, TEXCOORD_0=[[0.25, 0.25]] * 4, TEXCOORD_1=QUAD_UV)
+    model = gltf_model(g, tmp_path)
+    img, _ = render(renderer_factory, scene_of(model, ambient=(1.0, 1.0, 1.0), camera=CLOSE))
+    # ambient x red base colour (AO 1) + the emission of each quadrant
+    assert quarters(img) == {"tl": (2.0, 0.0, 0.0), "tr": (1.0, 1.0, 0.0), "bl": (1.0, 0.0, 1.0), "br": (2.0, 1.0, 1.0)}
+
+
 def test_a_rotated_texture_transform_is_applied_to_its_map(renderer_factory, tmp_path):
     # KHR_texture_transform rotation 90 degrees: u' = -v (wrapped: 1 - v = y), v' = u (= x), so the
     # image's columns run up the quad: bottom-left of the quad samples (u', v') = (0, 0), the top-left texel

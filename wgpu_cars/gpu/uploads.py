@@ -29,7 +29,8 @@ ALPHA_MODE = Enum("ALPHA_MODE", {"opaque": 0, "mask": 1, "dither": 2})
 # bits of Material.map_flags and of the G-buffer's MAPS pipeline constant: which maps the material has
 MAP = Enum("MAP", {"base_color": 1, "normal": 2, "emissive": 4, "metallic": 8, "roughness": 16, "ao": 32,
                    "packed_arm": 64,  # one texture: R = AO, G = roughness, B = metallic
-                   "specular": 128},  # the specular level in R
+                   "specular": 128,  # the specular level in R
+                   "shared_uv": 256},  # every map samples the same UV set through the same matrix (uv_base_color)
            doc="material map bits")
 # Where one map samples: uv' = (dot(row0, (u, v, 1)), dot(row1, (u, v, 1))) of its UV set (texcoord 0 or 1);
 # Material.uv_matrix(slot): the material-wide uv_scale / uv_offset, then the texture's KHR_texture_transform.
@@ -204,6 +205,13 @@ class ModelCache:
             views[f"t_{slot}"] = tex.create_view()
             m = mat.uv_matrix(slot)
             uv[f"uv_{slot}"] = _map_uv(m, ref.texcoord if ref is not None else 0)
+        # The common case, one mapping for every map, computes one texture coordinate (one set of implicit
+        # derivatives for all taps): per-map coordinates cost lavapipe's G-buffer pass about 10% (measured).
+        present = [slot for slot in DATA_SLOTS if slot in mat.textures]
+        if len({(mat.textures[slot].texcoord, mat.textures[slot].transform) for slot in present}) <= 1:
+            flags |= MAP["shared_uv"]
+            if present:
+                uv["uv_base_color"] = uv[f"uv_{present[0]}"]
         arm = [mat.textures.get(s) for s in ("ao", "roughness", "metallic")]
         if (all(arm) and [r.channel for r in arm] == [0, 1, 2] and len({r.key for r in arm}) == 1
                 and len({(r.texcoord, r.sampler, r.transform) for r in arm}) == 1):

@@ -86,8 +86,8 @@ class GBufferPass(Pass):
         # permutations at their extremes (no maps / all maps / packed ARM) per alpha mode, with and without
         # the second vertex stream
         out = [program(e, c, s, extras=x) for e in (False, True) for c in CULL for s in (False, True) for x in (False, True)]
-        out += [program(e, "back", True, maps, a, x) for e in (False, True) for maps in (0, 255, 128 | 64 | 7) for a in (0, 1, 2)
-                for x in (False, True)]
+        out += [program(e, "back", True, maps, a, x) for e in (False, True) for maps in (0, 255, 511, 128 | 64 | 7, 256 | 64 | 7)
+                for a in (0, 1, 2) for x in (False, True)]
         return out
 
     def record(self, ctx):

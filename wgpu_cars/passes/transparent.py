@@ -192,7 +192,7 @@ class TransparentPass(Pass):
         out += [program(Variant(dir_shadows=True), "pbr", shadow_filter=f, cascaded=c) for f in SHADOW_FILTERS for c in (False, True)]
         out += [program(Variant(ibl=True), "pbr", multiscatter=False)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, cull, x, specular_aa=aa)
-                for maps in (0, 255, 128 | 64 | 7) for cull in CULL for x in (False, True) for aa in (False, True)]
+                for maps in (0, 255, 511, 256 | 64 | 7) for cull in CULL for x in (False, True) for aa in (False, True)]
         return out
 
     def record(self, ctx):
