@@ -57,7 +57,8 @@ def stage(model: Model, camera: Camera, floor: bool = True, at=None) -> Scene:
 def vertex_coloured(tmp: Path) -> Scene:
     g = Gltf()
     sph = P.sphere(0.6, 48, 24)
-    colours = np.concatenate([sph.normals * 0.5 + 0.5, np.ones((sph.vertex_count, 1))], axis=1).astype(np.float32)
+    rgb = (sph.normals * 0.5 + 0.5) ** 3  # linear RGB from the direction, saturated
+    colours = np.concatenate([rgb, np.ones((sph.vertex_count, 1))], axis=1).astype(np.float32)
     mat = g.material(pbrMetallicRoughness={"baseColorFactor": [1, 1, 1, 1], "metallicFactor": 0.0, "roughnessFactor": 0.35})
     add_mesh(g, sph, mat, COLOR_0=colours)
     model = load_model(g.write(tmp / "vertex_colours.gltf"))
@@ -79,15 +80,15 @@ def half_pipe(tmp: Path, double_sided: bool) -> Scene:
     checker = np.zeros((8, 8, 3), np.uint8)
     checker[(np.add.outer(np.arange(8), np.arange(8)) % 2) == 0] = (230, 120, 30)
     checker[(np.add.outer(np.arange(8), np.arange(8)) % 2) == 1] = (240, 230, 210)
-    uv = [[i / n, 0 if z < 0 else 1] for i in range(n + 1) for z in (0, 1)]
-    tex = g.texture(checker, {"magFilter": 9728, "minFilter": 9728})
+    uv = [[i / n, float(side)] for i in range(n + 1) for side in (0, 1)]
+    tex = g.texture(checker, {"magFilter": 9728, "minFilter": 9987})  # NEAREST, LINEAR_MIPMAP_LINEAR
     mat = g.material(pbrMetallicRoughness={"baseColorTexture": {"index": tex}, "metallicFactor": 0.0, "roughnessFactor": 0.5},
                      doubleSided=double_sided)
     m = g.mesh(np.array(pos, np.float32), np.array(idx), mat, NORMAL=np.array(nrm, np.float32), TEXCOORD_0=np.array(uv, np.float32))
     g.node(mesh=m)
     model = load_model(g.write(tmp / f"half_pipe_{int(double_sided)}.gltf"))
-    # from above one end, looking into the pipe: its inside (back faces) faces the camera
-    return stage(model, Camera(position=(0.4, 2.2, 2.2), target=(0, 0.2, 0), fov_y=40), at=transform((0, 0.0, 0), (0, 0, 180)))
+    # turned over into a trough on the floor, seen from above one end: its inside (the back faces) faces the camera
+    return stage(model, Camera(position=(0.9, 1.9, 2.1), target=(0, 0.3, 0), fov_y=40), at=transform((0, 0.75, 0), (0, 0, 180)))
 
 
 def blended(tmp: Path) -> Scene:
@@ -133,6 +134,7 @@ def two_uv_sets(tmp: Path) -> Scene:
     model = load_model(g.write(tmp / "two_uv_sets.gltf"))
     sc = stage(model, Camera(position=(0.0, 1.9, 1.6), target=(0, 0, 0), fov_y=42), floor=False, at=transform((0, 0.01, 0)))
     sc.lights = []  # ambient only: occlusion multiplies the ambient term
+    sc.settings = {"environment.intensity": 2.5}
     return sc
 
 

@@ -1,6 +1,6 @@
 """Render the README's pictures into docs/img/ (small JPEG contact sheets).
 
-    .venv/bin/python tools/readme_images.py
+    .venv/bin/python tools/readme_images.py [--demo-only]
 
 Every sheet is the built-in scene (or a sphere sweep) with one setting varied,
 labelled; together they stay well under 1 MB.
@@ -80,6 +80,8 @@ def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     Image.fromarray(big[..., :3]).save(OUT / "demo.jpg", quality=85, optimize=True)
     print(f"wrote {OUT / 'demo.jpg'}")
+    if "--demo-only" in sys.argv[1:]:  # the README's first picture alone
+        return
     sheet("tonemap", variants(sc, [(f"tonemap.operator={op}", {"tonemap.operator": op}) for op in ("exposure", "reinhard", "aces", "agx", "neutral")]), 3)
     sheet("post", variants(sc, [(f"post.filter={f}", {"post.filter": f}) for f in ("none", "grayscale", "inverse", "sharpen")]), 2)
     cam = close_camera()
