@@ -322,7 +322,7 @@ def test_exported_asset_reloads_with_the_same_parts():
     obj = ASSET / "racer.obj"
     assert obj.is_file(), "run wgpu_cars.scene.builtin.export_hero('assets/models/racer')"
     total = sum(f.stat().st_size for f in ASSET.iterdir())
-    assert total < 700 * 1024  # 608 KB since the cars have a cabin lining behind their blended windows
+    assert total < 600 * 1024
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # every texture must resolve
         m = load_model(obj)

@@ -153,7 +153,8 @@ def _glass() -> Material:
 
 def _interior() -> Material:
     # the cabin behind the glass: a dark lining (it also keeps the car's shadow solid)
-    return Material("interior", base_color=(0.03, 0.03, 0.032, 1.0), roughness=0.85)
+    # (a low specular level: a matte fabric, which would otherwise reflect the sky it cannot see)
+    return Material("interior", base_color=(0.015, 0.015, 0.017, 1.0), roughness=0.9, specular=0.1)
 
 
 def _inside(mesh: MeshData) -> MeshData:
@@ -307,17 +308,24 @@ class _CarShape:
         """Greenhouse height fraction along its length (v = 0 rear, 1 front)."""
         return _end_round(np.asarray(v) * 2.0 - 1.0, self.s.windshield, self.s.backlight)
 
-    def greenhouse(self) -> MeshData:
+    def greenhouse(self, coarse: bool = False) -> MeshData:
+        """The cabin's loft; ``coarse``: every k-th station and every 4th segment of the same loft, so its
+        vertices lie on the full one and, the loft being convex, its faces just inside it."""
         s = self.s
         z0, z1 = s.cabin
         v = np.linspace(0.0, 1.0, self.q(46, 12))
+        segments = self.q(56, 16)
+        if coarse:
+            k = next((k for k in (4, 3, 2) if (len(v) - 1) % k == 0), 1)
+            v = v[::k]
+            segments = segments // 4 if segments % 4 == 0 else segments
         z = z0 + (z1 - z0) * v
         t = v * 2.0 - 1.0
         g = self.greenhouse_profile(v)
         base = self.top(z) - 0.12
         yt = base + (s.roof - base) * g
         w = self.half_w * s.cabin_width * (1.0 - 0.12 * np.abs(t) ** 3)
-        return P.superellipse_loft(z, w, base, np.maximum(yt, base + 1e-4), 3.2, 0.22, segments=self.q(56, 16))
+        return P.superellipse_loft(z, w, base, np.maximum(yt, base + 1e-4), 3.2, 0.22, segments=segments)
 
 
 def _rod(a, b, radius: float, segments: int = 12) -> MeshData:
@@ -393,6 +401,19 @@ def _glass_mask(gh: MeshData, shape: "_CarShape") -> np.ndarray:
     return ~(roof | pillars | b)
 
 
+def _covers(coarse: MeshData, fine: MeshData, fine_mask: np.ndarray) -> np.ndarray:
+    """Faces of ``coarse`` whose (u, v) box holds the centre of any ``fine`` face in ``fine_mask`` (one loft, two grids)."""
+    def uv_boxes(m):
+        t = m.uvs[m.indices.astype(np.int64)]
+        return t.min(axis=1), t.max(axis=1)
+
+    lo, hi = uv_boxes(coarse)
+    flo, fhi = uv_boxes(fine)
+    c = ((flo + fhi) * 0.5)[fine_mask]
+    inside = (c[None, :, :] >= lo[:, None, :]) & (c[None, :, :] <= hi[:, None, :])
+    return np.all(inside, axis=2).any(axis=1)
+
+
 def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
     """One cartoon car built from lofts and lathes; one sub-mesh per material.
 
@@ -409,7 +430,10 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
                                              "headlight", "taillight", "neon", "beacon")}
     parts["paint"].append(body)
     parts["glass"].append(P.face_subset(gh, glass_faces))
-    parts["interior"].append(_inside(parts["glass"][0]))  # what the windows show: the far side's lining
+    # what the windows show: the far side's lining, the glass seen from inside, on a coarse copy of the cabin's
+    # loft (a full copy added 17% to the scene's triangles) that covers every glass face
+    cgh = shape.greenhouse(coarse=True)
+    parts["interior"].append(_inside(P.face_subset(cgh, _covers(cgh, gh, glass_faces))))
     parts["accent" if s.accent else "paint"].append(P.face_subset(gh, ~glass_faces))
 
     # wheels: tyre + dished chrome rim, outer face flush with the body side
