@@ -118,6 +118,19 @@ def test_f0_and_lambert():
     assert np.allclose(RB.Fd_Lambert(np.ones(3)) * np.pi, 1.0)
 
 
+def test_the_specular_level_sets_the_dielectric_f0():
+    albedo = np.array([0.2, 0.5, 0.9])
+    assert np.allclose(RB.f0_from(albedo, 0.0, 1.0), 0.08) and np.allclose(RB.f0_from(albedo, 0.0, 0.0), 0.0)
+    assert np.allclose(RB.f0_from(albedo, 1.0, 0.0), albedo)  # metals keep their albedo whatever the level
+    assert np.allclose(RB.f0_from(albedo, 0.0, 7.0), 0.08)  # clamped to [0, 1], as set_specular_level
+    # float32, as the shader computes it: 0.08 x 0.5 is exactly the 0.04 the renderer used before
+    assert RB.f0_from(albedo.astype(np.float32), np.float32(0.0), np.float32(0.5))[0] == np.float32(0.04)
+    n = np.array([0.0, 0.0, 1.0])
+    s = {lv: RB.brdf_surface(n, n, np.zeros(3), 0.3, 0.0, specular=lv) for lv in (0.25, 0.5, 1.0)}
+    peak = {lv: RB.eval_cook_torrance(x, n)[0] for lv, x in s.items()}  # black dielectric at normal incidence: D Vis F0
+    assert peak[1.0] / peak[0.5] == pytest.approx(2.0) and peak[0.25] / peak[0.5] == pytest.approx(0.5)
+
+
 # -- GGX NDF -------------------------------------------------------------------------
 
 
