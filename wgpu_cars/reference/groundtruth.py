@@ -14,11 +14,18 @@ not needed: the estimator is unbiased with plain D(h)(n.h) sampling) and the
 cosine lobe. Noise is reported with the estimate, as a standard error.
 
 The BRDF is the renderer's material model (``common/brdf.wgsl``: GGX D,
-Schlick F, (1 - F)(1 - metallic) Lambert diffuse) with the exact separable
-Smith masking for GGX (Walter et al. 2007), the function that Karis'
-k = alpha / 2 Schlick form and the split-sum LUT approximate. So the error of
-the split-sum IBL against this reference is the error of its approximations
-(split sum, prefiltering, LUT and cube resolution), not of a different model.
+Schlick F, (1 - F)(1 - metallic) Lambert diffuse) with a choice of Smith
+masking-shadowing (``smith``):
+
+* ``"exact"``: the exact separable Smith G for GGX (Walter et al. 2007), the
+  function that Karis' Schlick form approximates;
+* ``"schlick_ibl"``: Schlick-GGX G1 with k = r^2 / 2 (Karis 2013), the G of
+  the split-sum LUT (``passes/ibl_brdf_lut.wgsl``). With it the reference is
+  the very integral the split sum approximates, so its error against this
+  reference is the error of the approximations alone (the split sum itself,
+  prefiltering, the LUT, cube resolution), not of a different masking term.
+  This is the truth of issue 15's measurement.
+
 Single scattering only, as a path tracer's ``roughconductor``: compare with
 ``ibl.multiscatter=false``.
 """
@@ -30,6 +37,8 @@ import math
 import numpy as np
 
 from . import brdf as R
+
+SMITH = ("exact", "schlick_ibl")  # the masking-shadowing terms brdf_cos offers
 
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 
@@ -121,8 +130,10 @@ def G1_smith_ggx(n_dot_x, alpha2):
     return 2.0 * n_dot_x / np.maximum(n_dot_x + np.sqrt(alpha2 + (1.0 - alpha2) * n_dot_x * n_dot_x), 1e-30)
 
 
-def brdf_cos(n, v, l, albedo, roughness, metallic):
-    """f(l, v) (n.l) of the material model, exact Smith G; shapes (P,1,3) / (P,N,3) broadcast; (P,N,3) out."""
+def brdf_cos(n, v, l, albedo, roughness, metallic, smith: str = "exact"):
+    """f(l, v) (n.l) of the material model; shapes (P,1,3) / (P,N,3) broadcast; (P,N,3) out. ``smith``: see the module."""
+    if smith not in SMITH:
+        raise ValueError(f"smith must be one of {SMITH}, got {smith!r}")
     r = R.clamp_roughness(roughness)
     alpha2 = (r * r) ** 2
     nl = np.sum(n * l, axis=-1)
@@ -133,7 +144,10 @@ def brdf_cos(n, v, l, albedo, roughness, metallic):
     vh = np.clip(np.sum(v * h, axis=-1), 0.0, 1.0)
     d = nh * nh * (alpha2 - 1.0) + 1.0
     D = alpha2 / (math.pi * d * d)
-    G = G1_smith_ggx(nv, alpha2) * G1_smith_ggx(np.clip(nl, 0.0, 1.0), alpha2)
+    if smith == "exact":
+        G = G1_smith_ggx(nv, alpha2) * G1_smith_ggx(np.clip(nl, 0.0, 1.0), alpha2)
+    else:
+        G = R.G_Smith(nv, np.clip(nl, 0.0, 1.0), R.k_ibl(r))
     f0 = R.f0_from(albedo, metallic)
     F = f0 + (1.0 - f0) * ((1.0 - vh) ** 5)[..., None]
     spec = F * (D * G / np.maximum(4.0 * np.clip(nl, 1e-30, 1.0) * nv, 1e-30))[..., None]
@@ -142,12 +156,47 @@ def brdf_cos(n, v, l, albedo, roughness, metallic):
     return np.where((nl > 0.0)[..., None], out, 0.0)
 
 
+def radical_inverse(i: np.ndarray, base: int) -> np.ndarray:
+    """The van der Corput radical inverse of integers i in ``base`` (Halton 1960)."""
+    i = np.asarray(i, np.int64).copy()
+    out = np.zeros(i.shape)
+    f = 1.0 / base
+    while np.any(i > 0):
+        out += f * (i % base)
+        i //= base
+        f /= base
+    return out
+
+
+def hammersley_points(count: int, dim: int) -> np.ndarray:
+    """(count, dim) Hammersley points: (i + 1/2) / count, then radical inverses in bases 2, 3, 5."""
+    i = np.arange(count)
+    cols = [(i + 0.5) / count] + [radical_inverse(i, b) for b in (2, 3, 5)[: dim - 1]]
+    return np.stack(cols, axis=1)
+
+
+def _points(rng, m: int, replicates: int, per: int, dim: int, qmc: bool) -> np.ndarray:
+    """(m, replicates * per, dim) uniform numbers: independent random, or a Hammersley set moved by a random
+    toroidal shift per point and replicate (Cranley and Patterson 1976): every replicate is an unbiased estimate
+    with far less variance than independent numbers give, and the spread of the replicates is the error."""
+    if not qmc:
+        return rng.random((m, replicates * per, dim))
+    base = hammersley_points(per, dim)
+    shift = rng.random((m, replicates, 1, dim))
+    return ((base[None, None] + shift) % 1.0).reshape(m, replicates * per, dim)
+
+
 def reflected_radiance(env: EnvironmentSampler, n, v, albedo, roughness, metallic, samples: int = 1024, seed: int = 0,
-                       chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
+                       chunk: int = 64, smith: str = "exact", qmc: bool = True, replicates: int = 4) -> tuple[np.ndarray, np.ndarray]:
     """Ground-truth L_o (P,3) and its standard error (P,3) for surface points under ``env``.
 
     n, v: (P,3) unit normals and directions to the eye; albedo (P,3), roughness
     and metallic (P,). ``samples`` per strategy and point (three strategies).
+    ``smith``: the masking-shadowing term (module docstring). ``qmc``: each of
+    ``replicates`` independent estimates uses a randomly shifted Hammersley set
+    of samples / replicates points per strategy (the standard error is then
+    the spread of the replicates); otherwise independent random numbers (the
+    standard error from the samples' own variance).
     """
     rng = np.random.default_rng(seed)
     n = np.asarray(n, np.float64)
@@ -155,6 +204,9 @@ def reflected_radiance(env: EnvironmentSampler, n, v, albedo, roughness, metalli
     albedo = np.asarray(albedo, np.float64)
     roughness = np.asarray(roughness, np.float64)
     metallic = np.asarray(metallic, np.float64)
+    reps = max(2, int(replicates)) if qmc else 1
+    per_rep = max(2, -(-int(samples) // reps))
+    samples = reps * per_rep
     P = len(n)
     out = np.zeros((P, 3))
     err = np.zeros((P, 3))
@@ -166,9 +218,9 @@ def reflected_radiance(env: EnvironmentSampler, n, v, albedo, roughness, metalli
         alpha2 = ((r * r) ** 2)[:, None]
         m = len(nn)
         # strategy 1: the environment
-        l_env, _ = env.sample(rng.random((m, samples, 3)))
+        l_env, _ = env.sample(_points(rng, m, reps, per_rep, 3, qmc))
         # strategy 2: GGX half vectors, reflected about h
-        xi = rng.random((m, samples, 2))
+        xi = _points(rng, m, reps, per_rep, 2, qmc)
         cos_h = np.sqrt((1.0 - xi[..., 0]) / (1.0 + (alpha2 - 1.0) * xi[..., 0]))
         sin_h = np.sqrt(np.clip(1.0 - cos_h * cos_h, 0.0, 1.0))
         phi = 2.0 * math.pi * xi[..., 1]
@@ -176,7 +228,7 @@ def reflected_radiance(env: EnvironmentSampler, n, v, albedo, roughness, metalli
         vh = np.sum(vv[:, None] * h, axis=-1, keepdims=True)
         l_ggx = 2.0 * vh * h - vv[:, None]
         # strategy 3: the cosine lobe
-        xi = rng.random((m, samples, 2))
+        xi = _points(rng, m, reps, per_rep, 2, qmc)
         rad = np.sqrt(xi[..., 0])
         phi = 2.0 * math.pi * xi[..., 1]
         l_cos = _to_world(np.stack([rad * np.cos(phi), rad * np.sin(phi), np.sqrt(np.clip(1.0 - xi[..., 0], 0.0, 1.0))], -1), t, b, nn)
@@ -193,10 +245,15 @@ def reflected_radiance(env: EnvironmentSampler, n, v, albedo, roughness, metalli
         p_cos = np.clip(nl, 0.0, 1.0) / math.pi
         p_env = env.pdf(ls)
         denom = samples * (p_env + p_ggx + p_cos)
-        fc = brdf_cos(nn[:, None], vv[:, None], ls, albedo[sl][:, None], roughness[sl][:, None], metallic[sl][:, None])
+        fc = brdf_cos(nn[:, None], vv[:, None], ls, albedo[sl][:, None], roughness[sl][:, None], metallic[sl][:, None], smith)
         contrib = fc * env.radiance(ls) / np.maximum(denom, 1e-300)[..., None]  # (m, 3N, 3); their sum is the estimate
         out[sl] = contrib.sum(axis=1)
-        # standard error: the three strategies are independent sample sets, N each
-        per = contrib.reshape(m, 3, samples, 3) * samples
-        err[sl] = np.sqrt(np.sum(per.var(axis=2, ddof=1), axis=1) / samples)
+        if qmc:
+            # the replicates' estimates (all three strategies each) and their spread
+            est = contrib.reshape(m, 3, reps, per_rep, 3).sum(axis=(1, 3)) * reps
+            err[sl] = est.std(axis=1, ddof=1) / math.sqrt(reps)
+        else:
+            # the three strategies are independent sample sets, N each
+            per = contrib.reshape(m, 3, samples, 3) * samples
+            err[sl] = np.sqrt(np.sum(per.var(axis=2, ddof=1), axis=1) / samples)
     return out, err
