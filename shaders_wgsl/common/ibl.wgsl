@@ -3,8 +3,8 @@
 
 override MULTISCATTER: bool = true;
 
-// Split-sum ambient term (Karis 2013) with the Fresnel-with-roughness kS
-// (Lagarde 2011). With MULTISCATTER, the energy lost by single-scattering
+// Split-sum ambient term (Karis 2013), prefiltered radiance x (F0 A + B), with
+// the Fresnel-with-roughness kS (Lagarde 2011) for the diffuse share. With MULTISCATTER, the energy lost by single-scattering
 // GGX is added back (Fdez-Aguera 2019, "A Multiple-Scattering Microfacet
 // Model for Real-Time Image-based Lighting"), so rough metals do not darken.
 // Returns radiance before ambient occlusion.
@@ -18,7 +18,10 @@ fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32)
     let ab = textureSampleLevel(t_brdf_lut, smp_ibl, vec2f(n_dot_v, roughness), 0.0).rg;
     let f0 = f0_from(albedo, metallic);
     let ks = F_SchlickRoughness(n_dot_v, f0, roughness);
-    let fss_ess = ks * ab.x + ab.y;
+    // the LUT's exact directional albedo of the specular lobe, F0 A + B: a uniform environment gives
+    // exactly the truth (Fresnel-with-roughness kS in place of F0 made a dielectric up to 22 % too
+    // bright at grazing angles there, ibl_accuracy.py)
+    let fss_ess = f0 * ab.x + ab.y;
     let diffuse_color = albedo * (1.0 - metallic);
     if (MULTISCATTER) {
         let ess = ab.x + ab.y;
