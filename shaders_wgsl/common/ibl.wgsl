@@ -3,8 +3,15 @@
 
 override MULTISCATTER: bool = true;
 
-// Split-sum ambient term (Karis 2013), prefiltered radiance x (F0 A + B), with
-// the Fresnel-with-roughness kS (Lagarde 2011) for the diffuse share. With MULTISCATTER, the energy lost by single-scattering
+// Cosine-weighted mean of (1 - (1 - v.h)^5) over the hemisphere is 1 - c(n.v):
+// the diffuse lobe's share left by Schlick Fresnel is (1 - F0)(1 - c(n.v)) for
+// the material model's (1 - F(v.h)) Lambert term. c(n.v) = 0.0277 (1 - n.v)^2.52
+// fits the integral within 5e-4 (reference/ibl.py, tests/unit/test_ibl_terms.py).
+fn ibl_diffuse_fresnel(n_dot_v: f32) -> f32 {
+    return 1.0 - 0.0277 * pow(1.0 - n_dot_v, 2.52);
+}
+
+// Split-sum ambient term (Karis 2013), prefiltered radiance x (F0 A + B). With MULTISCATTER, the energy lost by single-scattering
 // GGX is added back (Fdez-Aguera 2019, "A Multiple-Scattering Microfacet
 // Model for Real-Time Image-based Lighting"), so rough metals do not darken.
 // Returns radiance before ambient occlusion.
@@ -17,7 +24,6 @@ fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32)
     let prefiltered = textureSampleLevel(t_prefilter, smp_ibl, env_rotate(r, rot), roughness * u_ibl_shade.params.w).rgb * intensity;
     let ab = textureSampleLevel(t_brdf_lut, smp_ibl, vec2f(n_dot_v, roughness), 0.0).rg;
     let f0 = f0_from(albedo, metallic);
-    let ks = F_SchlickRoughness(n_dot_v, f0, roughness);
     // the LUT's exact directional albedo of the specular lobe, F0 A + B: a uniform environment gives
     // exactly the truth (Fresnel-with-roughness kS in place of F0 made a dielectric up to 22 % too
     // bright at grazing angles there, ibl_accuracy.py)
@@ -31,7 +37,8 @@ fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32)
         let kd = diffuse_color * (1.0 - fss_ess - fms * ems);
         return fss_ess * prefiltered + (fms * ems + kd) * irradiance;
     }
-    // single scattering, as the original (without its extra (1 - roughness) factor)
-    let kd = (1.0 - ks) * (1.0 - metallic);
+    // single scattering: the material model's diffuse, (1 - F(v.h)) (1 - metallic) albedo / pi, under the
+    // irradiance (1 - kS with Fresnel-with-roughness kS took half of it away at grazing angles)
+    let kd = (1.0 - f0) * ibl_diffuse_fresnel(n_dot_v) * (1.0 - metallic);
     return kd * albedo * irradiance + fss_ess * prefiltered;
 }

@@ -40,6 +40,23 @@ def brdf_lut(size: int, samples: int = 16384, chunk: int = 4096) -> np.ndarray:
     return out
 
 
+def diffuse_fresnel(n_dot_v) -> np.ndarray:
+    """common/ibl.wgsl ``ibl_diffuse_fresnel``: 1 - c(n.v), the fit of 1 - the cosine-weighted mean of (1 - v.h)^5."""
+    return 1.0 - 0.0277 * np.power(1.0 - np.asarray(n_dot_v, np.float64), 2.52)
+
+
+def diffuse_fresnel_integral(n_dot_v: float, n: int = 1024) -> float:
+    """1 - (1/pi) integral over the hemisphere of (1 - v.h)^5 (n.l) dl, by the midpoint rule in (theta, phi)."""
+    th = (np.arange(n) + 0.5) / n * (np.pi / 2)
+    ph = (np.arange(2 * n) + 0.5) / (2 * n) * (2 * np.pi)
+    t, p = np.meshgrid(th, ph, indexing="ij")
+    l = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1)
+    v = np.array([np.sqrt(1.0 - n_dot_v * n_dot_v), 0.0, n_dot_v])
+    v_dot_h = np.sqrt(np.clip((1.0 + l @ v) / 2.0, 0.0, 1.0))  # h = (v + l) / |v + l|
+    dw = np.sin(t) * (np.pi / 2 / n) * (np.pi / n)
+    return 1.0 - float(np.sum((1.0 - v_dot_h) ** 5 * l[..., 2] * dw) / np.pi)
+
+
 def irradiance_brute_force(env, directions: np.ndarray) -> np.ndarray:
     """(1/pi) * integral L cos over every texel of an equirectangular environment, for unit directions (N,3)."""
     from ..scene.environment import equirect_directions
