@@ -86,7 +86,7 @@ class SSAOSettings:
 class IBLSettings:
     enabled: bool = opt(True, "image-based lighting from the environment (false: constant ambient, no IBL maps)")
     irradiance_size: int = opt(32, "face size of the irradiance cube", lo=4, hi=512)
-    irradiance_samples: int = opt(512, "cosine-weighted samples per irradiance texel", lo=16, hi=16384)
+    irradiance_samples: int = opt(6144, "environment texels integrated per irradiance texel (6 S^2, S the smallest power of two that reaches it)", lo=16, hi=98304)
     prefilter_size: int = opt(128, "face size of the prefiltered specular cube (mip 0)", lo=8, hi=2048)
     prefilter_samples: int = opt(256, "GGX importance samples per prefiltered texel", lo=8, hi=16384)
     lut_size: int = opt(128, "BRDF LUT size (n.v by roughness)", lo=8, hi=1024)

@@ -2,7 +2,8 @@
 
 From the environment cube (:mod:`wgpu_cars.passes.environment`):
 
-* ``generate_irradiance``: a small cube of cosine-convolved radiance (E / pi);
+* ``generate_irradiance``: a small cube of cosine-convolved radiance (E / pi),
+  a quadrature over every texel of a small mip of the environment;
 * ``generate_prefilter``: a cube whose mip m holds GGX-filtered radiance for
   roughness m / (mips - 1), importance-sampled with filtered importance sampling;
 * ``generate_brdf_lut``: the split-sum (A, B) table, rg16float.
@@ -42,8 +43,17 @@ CUBE_GROUP = B.BindGroupSpec("ibl_cube", [B.uniform("u_ibl", IBL, B.CS), B.textu
 LUT_GROUP = B.BindGroupSpec("ibl_lut", [B.storage_texture("st_lut", "rg32float")])
 
 
-def irradiance_program(samples: int) -> ComputeProgram:
-    return ComputeProgram.create("passes/ibl_irradiance.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples})
+def irradiance_program(samples: int, quadrature: int = 0) -> ComputeProgram:
+    return ComputeProgram.create("passes/ibl_irradiance.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples, "QUADRATURE": quadrature})
+
+
+def irradiance_quadrature(samples: int, env_size: int) -> int:
+    """The environment face size S the irradiance integrates over texel by texel: the smallest power of two
+    with 6 S^2 >= samples (at most the environment's own size)."""
+    s = 4
+    while 6 * s * s < samples and s < env_size:
+        s *= 2
+    return min(s, env_size)
 
 
 def prefilter_program(samples: int) -> ComputeProgram:
@@ -164,7 +174,8 @@ class IBLCache:
 
     def generate_irradiance(self, env_cube, size: int, samples: int):
         out = self._cube(size, 1, "ibl_irradiance")
-        self._dispatch_cube(irradiance_program(samples), env_cube, out, 0, 0.0, "irradiance", samples)
+        prog = irradiance_program(samples, irradiance_quadrature(samples, env_cube.width))
+        self._dispatch_cube(prog, env_cube, out, 0, 0.0, "irradiance", samples)
         return out
 
     def generate_prefilter(self, env_cube, size: int, samples: int):
