@@ -1,6 +1,10 @@
 // Prefiltered specular cubemap, one mip level per dispatch: GGX-importance-
 // sampled radiance for the level's roughness (Karis 2013, "Real Shading in
-// Unreal Engine 4", with the split-sum n = v = r assumption), weighted by n.l.
+// Unreal Engine 4", with the split-sum n = v = r assumption).
+// Weights: with v = n the sampled integrand f (n.l) / pdf(l) is F G1(n.v) G1(n.l),
+// so apart from the Fresnel term (which the LUT carries) the exact weight of a
+// sample is G1(n.l), Schlick-GGX with the LUT's k = r^2 / 2, not Karis'
+// empirical n.l: the level is then the exact lobe average at normal incidence.
 // Filtered importance sampling (Colbert and Krivanek 2007): the source mip is
 // chosen from the sample's pdf, which keeps small bright sources (the sun)
 // from turning into fireflies at low sample counts.
@@ -28,6 +32,7 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3u) {
     // never read finer than this level's own texels: at roughness 0 the level is
     // then the box-filtered environment, not an aliased point sampling of it
     let base_lod = max(log2(env_size / f32(size)), 0.0);
+    let k = k_ibl(roughness);
     var sum = vec3f(0.0);
     var weight = 0.0;
     for (var i = 0u; i < SAMPLES; i++) {
@@ -39,8 +44,9 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3u) {
             // pdf(l) = D(h) (n.h) / (4 v.h) = D / 4 when v = n
             let pdf = D_GGX(n_dot_h, alpha) * 0.25;
             let lod = clamp(max(0.5 * log2(1.0 / (f32(SAMPLES) * max(pdf, 1e-8) * texel_omega)) + 1.0, base_lod), 0.0, u_ibl.params.y);
-            sum += textureSampleLevel(t_env, smp_linear, l, lod).rgb * n_dot_l;
-            weight += n_dot_l;
+            let w = G1_SchlickGGX(n_dot_l, k);
+            sum += textureSampleLevel(t_env, smp_linear, l, lod).rgb * w;
+            weight += w;
         }
     }
     textureStore(st_out, gid.xy, gid.z, vec4f(sanitize_hdr(sum / max(weight, 1e-8)), 1.0));
