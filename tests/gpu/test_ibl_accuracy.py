@@ -47,3 +47,17 @@ def test_irradiance_under_small_windows_matches_brute_force(renderer_factory, gp
     print(f"irradiance / brute force: {ratio.min():.4f} .. {ratio.max():.4f}")
     # filtered importance sampling with 512 samples was off by -15 % .. +71 % here
     assert np.abs(ratio - 1).max() < 0.03
+
+
+@pytest.mark.parametrize("mip", [2, 3, 4, 5])
+def test_rough_prefilter_levels_under_small_windows_match_brute_force(renderer_factory, gpu, room, mip):
+    res = ibl_maps(renderer_factory, room)
+    pre = res["ibl_prefilter"]
+    faces = cube_faces(gpu.device, pre, mip).reshape(-1, 3)
+    dirs = cube_texel_dirs(int(np.sqrt(faces.shape[0] / 6))).reshape(-1, 3)
+    rough = mip / (pre.mip_level_count - 1)
+    ref = RI.prefilter_brute_force(Environment("equirect", "room/2", image=box_downsample(room.image, 2).astype(np.float32)), dirs, rough)
+    ratio = (faces @ LUMA) / (ref @ LUMA)
+    print(f"prefilter mip {mip} (roughness {rough:.1f}) / brute force: {ratio.min():.4f} .. {ratio.max():.4f}")
+    # filtered importance sampling with 256 samples was off by -20 % .. +110 % at these levels
+    assert np.abs(ratio - 1).max() < 0.04

@@ -5,7 +5,9 @@ From the environment cube (:mod:`wgpu_cars.passes.environment`):
 * ``generate_irradiance``: a small cube of cosine-convolved radiance (E / pi),
   a quadrature over every texel of a small mip of the environment;
 * ``generate_prefilter``: a cube whose mip m holds GGX-filtered radiance for
-  roughness m / (mips - 1), importance-sampled with filtered importance sampling;
+  roughness m / (mips - 1): importance-sampled with filtered importance
+  sampling for narrow lobes, a quadrature over a small environment mip for
+  wide ones (roughness >= 0.4);
 * ``generate_brdf_lut``: the split-sum (A, B) table, rg16float.
 
 The original made these offline with cmft Studio. Here they are made at load
@@ -56,8 +58,20 @@ def irradiance_quadrature(samples: int, env_size: int) -> int:
     return min(s, env_size)
 
 
-def prefilter_program(samples: int) -> ComputeProgram:
-    return ComputeProgram.create("passes/ibl_prefilter.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples})
+def prefilter_program(samples: int, quadrature: int = 0) -> ComputeProgram:
+    return ComputeProgram.create("passes/ibl_prefilter.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples, "QUADRATURE": quadrature})
+
+
+# prefilter levels of at least this roughness are integrated texel by texel over the environment's
+# QUADRATURE_SIZE^2 mip (ibl_prefilter.wgsl): wide lobes, for which a few hundred importance samples
+# hit a small bright window a handful of times. The lobe at roughness 0.4 spans about 8 texels of it.
+QUADRATURE_ROUGHNESS = 0.4
+QUADRATURE_SIZE = 32
+
+
+def prefilter_quadrature(roughness: float, env_size: int) -> int:
+    """The environment face size a prefilter level of this roughness integrates over; 0: importance sampling."""
+    return min(QUADRATURE_SIZE, env_size) if roughness >= QUADRATURE_ROUGHNESS - 1e-6 else 0
 
 
 def lut_program(samples: int) -> ComputeProgram:
@@ -181,9 +195,9 @@ class IBLCache:
     def generate_prefilter(self, env_cube, size: int, samples: int):
         mips = prefilter_mip_count(size)
         out = self._cube(size, mips, "ibl_prefilter")
-        prog = prefilter_program(samples)
         for m in range(mips):
             roughness = m / (mips - 1) if mips > 1 else 0.0
+            prog = prefilter_program(samples, prefilter_quadrature(roughness, env_cube.width))
             self._dispatch_cube(prog, env_cube, out, m, roughness, f"prefilter mip {m}", samples)
         return out
 

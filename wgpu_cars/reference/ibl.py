@@ -57,6 +57,32 @@ def diffuse_fresnel_integral(n_dot_v: float, n: int = 1024) -> float:
     return 1.0 - float(np.sum((1.0 - v_dot_h) ** 5 * l[..., 2] * dw) / np.pi)
 
 
+def prefilter_brute_force(env, directions: np.ndarray, roughness: float, chunk: int = 64) -> np.ndarray:
+    """The prefiltered radiance of ``passes/ibl_prefilter.wgsl`` at unit directions (N,3), over every texel of an
+    equirectangular environment: sum of L D(h) G1(n.l) dOmega / sum of D(h) G1(n.l) dOmega, with n = v = the direction
+    (GGX D with alpha = roughness^2, Schlick-GGX G1 with k = roughness^2 / 2)."""
+    from ..scene.environment import equirect_directions
+
+    img = env.image.astype(np.float64)
+    h, w = img.shape[:2]
+    d = equirect_directions(h, w).reshape(-1, 3)
+    theta = (np.arange(h) + 0.5) / h * np.pi
+    omega = np.repeat((np.sin(theta) * (np.pi / h) * (2 * np.pi / w))[:, None], w, axis=1).reshape(-1)
+    L = img.reshape(-1, 3)
+    r = float(R.clamp_roughness(roughness))
+    alpha = r * r
+    k = float(R.k_ibl(r))
+    out = np.zeros((len(directions), 3))
+    for s in range(0, len(directions), chunk):
+        n = np.asarray(directions[s:s + chunk], np.float64)
+        nl = n @ d.T  # (c, texels)
+        hv = n[:, None, :] + d[None]
+        n_dot_h = np.clip(np.sum(n[:, None, :] * hv, -1) / np.maximum(np.linalg.norm(hv, axis=-1), 1e-30), 0.0, 1.0)
+        wgt = np.where(nl > 0, R.D_GGX(n_dot_h, alpha) * R.G1_SchlickGGX(np.clip(nl, 0.0, 1.0), k), 0.0) * omega[None]
+        out[s:s + chunk] = (wgt @ L) / np.maximum(wgt.sum(axis=1, keepdims=True), 1e-300)
+    return out
+
+
 def irradiance_brute_force(env, directions: np.ndarray) -> np.ndarray:
     """(1/pi) * integral L cos over every texel of an equirectangular environment, for unit directions (N,3)."""
     from ..scene.environment import equirect_directions
