@@ -40,6 +40,13 @@ def brdf_lut(size: int, samples: int = 16384, chunk: int = 4096) -> np.ndarray:
     return out
 
 
+def dominant_t(n_dot_v, alpha, f0_a, b) -> np.ndarray:
+    """common/ibl.wgsl ``ibl_dominant_direction``'s t: how far the lookup leans from r towards n."""
+    n_dot_v, alpha = np.asarray(n_dot_v, np.float64), np.asarray(alpha, np.float64)
+    t_a = np.power(alpha, 0.541 + 3.669 * n_dot_v - 4.446 * n_dot_v * alpha)
+    return np.clip(t_a * f0_a / np.maximum(f0_a + b, 1e-6), 0.0, 1.0)
+
+
 def diffuse_fresnel(n_dot_v) -> np.ndarray:
     """common/ibl.wgsl ``ibl_diffuse_fresnel``: 1 - c(n.v), the fit of 1 - the cosine-weighted mean of (1 - v.h)^5."""
     return 1.0 - 0.0277 * np.power(1.0 - np.asarray(n_dot_v, np.float64), 2.52)
