@@ -20,6 +20,7 @@ separately.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import time
@@ -30,11 +31,15 @@ import numpy as np
 import wgpu
 
 from ..gpu import bindings as B
+from ..gpu import shaders
 from ..gpu import textures as T
 from ..gpu.pipelines import ComputeProgram
 from ..gpu.uniforms import Struct
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # bump when what is stored changes in a way the shader sources do not show (layout, format)
+# the shaders whose output the disk cache stores: a change to any of them (or to what they include) changes the key
+MAP_SHADERS = ("passes/equirect_to_cube.wgsl", "passes/mipgen.wgsl", "passes/ibl_irradiance.wgsl", "passes/ibl_prefilter.wgsl")
+LUT_SHADERS = ("passes/ibl_brdf_lut.wgsl",)
 CUBE_FORMAT = "rgba16float"
 LUT_FORMAT = "rg16float"
 
@@ -83,6 +88,16 @@ def prefilter_mip_count(size: int) -> int:
     return max(1, min(T.mip_count(size, size), 6))
 
 
+@functools.lru_cache(maxsize=None)
+def cache_version(names: tuple) -> str:
+    """CACHE_VERSION and a hash of the named shaders (includes resolved) and of the Python choices that shape their
+    output (the quadrature plan): the disk cache key changes whenever the computation does."""
+    h = hashlib.sha256(f"{CACHE_VERSION}:{QUADRATURE_ROUGHNESS}:{QUADRATURE_SIZE}:{irradiance_quadrature(6144, 1 << 20)}".encode())
+    for name in names:
+        h.update(shaders.load(name).text.encode())
+    return f"{CACHE_VERSION}.{h.hexdigest()[:12]}"
+
+
 def default_cache_dir() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "wgpu-cars" / "ibl"
@@ -124,13 +139,13 @@ class IBLCache:
     @staticmethod
     def env_key(env, s) -> str:
         i = s.ibl
-        h = hashlib.sha256(f"v{CACHE_VERSION}:{env.content_hash}:{s.environment.cube_size}:{i.irradiance_size}:{i.irradiance_samples}:"
+        h = hashlib.sha256(f"v{cache_version(MAP_SHADERS)}:{env.content_hash}:{s.environment.cube_size}:{i.irradiance_size}:{i.irradiance_samples}:"
                            f"{i.prefilter_size}:{i.prefilter_samples}".encode())
         return h.hexdigest()[:32]
 
     @staticmethod
     def lut_key(s) -> str:
-        return f"lut-v{CACHE_VERSION}-{s.ibl.lut_size}-{s.ibl.lut_samples}"
+        return f"lut-v{cache_version(LUT_SHADERS)}-{s.ibl.lut_size}-{s.ibl.lut_samples}"
 
     # -- entry point -------------------------------------------------------------
     def get(self, env, env_cube, s) -> IBLMaps:
