@@ -49,7 +49,9 @@ fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32)
     let f0_a = dot(f0, vec3f(0.2126, 0.7152, 0.0722)) * ab.x;
     let r = ibl_dominant_direction(n, reflect(-v, n), n_dot_v, roughness * roughness, f0_a, ab.y);
     let irradiance = textureSampleLevel(t_irradiance, smp_ibl, env_rotate(n, rot), 0.0).rgb * intensity;
-    let prefiltered = textureSampleLevel(t_prefilter, smp_ibl, env_rotate(r, rot), roughness * u_ibl_shade.params.w).rgb * intensity;
+    // level m holds roughness (m / max_mip)^1.5 (passes/ibl.py LEVEL_EXPONENT)
+    let lod = pow(roughness, 2.0 / 3.0) * u_ibl_shade.params.w;
+    let prefiltered = textureSampleLevel(t_prefilter, smp_ibl, env_rotate(r, rot), lod).rgb * intensity;
     let fss_ess = f0 * ab.x + ab.y;
     let diffuse_color = albedo * (1.0 - metallic);
     if (MULTISCATTER) {

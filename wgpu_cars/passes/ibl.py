@@ -5,7 +5,7 @@ From the environment cube (:mod:`wgpu_cars.passes.environment`):
 * ``generate_irradiance``: a small cube of cosine-convolved radiance (E / pi),
   a quadrature over every texel of a small mip of the environment;
 * ``generate_prefilter``: a cube whose mip m holds GGX-filtered radiance for
-  roughness m / (mips - 1): importance-sampled with filtered importance
+  roughness (m / (mips - 1))^1.5: importance-sampled with filtered importance
   sampling for narrow lobes, a quadrature over a small environment mip for
   wide ones (roughness >= 0.4);
 * ``generate_brdf_lut``: the split-sum (A, B) table, rg16float.
@@ -83,6 +83,16 @@ def lut_program(samples: int) -> ComputeProgram:
     return ComputeProgram.create("passes/ibl_brdf_lut.wgsl", [LUT_GROUP], constants={"SAMPLES": samples})
 
 
+# Level m of M holds roughness (m / (M - 1))^LEVEL_EXPONENT; common/ibl.wgsl reads lod = r^(1 / LEVEL_EXPONENT) (M - 1).
+# With 1.5 the levels are roughness 0, 0.09, 0.25, 0.47, 0.72, 1 (6 levels): a lobe narrows fastest at low roughness
+# (width ~ r^2), and linear levels (0, 0.2, ..) made roughness 0.1 a half-and-half blend of a mirror and r = 0.2.
+LEVEL_EXPONENT = 1.5
+
+
+def prefilter_level_roughness(m: int, mips: int) -> float:
+    return (m / (mips - 1)) ** LEVEL_EXPONENT if mips > 1 else 0.0
+
+
 def prefilter_mip_count(size: int) -> int:
     """Mips of the prefiltered cube: roughness 0, 0.2, .. 1 on 6 levels (128 -> 4 texels), fewer for tiny cubes."""
     return max(1, min(T.mip_count(size, size), 6))
@@ -92,7 +102,8 @@ def prefilter_mip_count(size: int) -> int:
 def cache_version(names: tuple) -> str:
     """CACHE_VERSION and a hash of the named shaders (includes resolved) and of the Python choices that shape their
     output (the quadrature plan): the disk cache key changes whenever the computation does."""
-    h = hashlib.sha256(f"{CACHE_VERSION}:{QUADRATURE_ROUGHNESS}:{QUADRATURE_SIZE}:{irradiance_quadrature(6144, 1 << 20)}".encode())
+    plan = f"{QUADRATURE_ROUGHNESS}:{QUADRATURE_SIZE}:{LEVEL_EXPONENT}:{irradiance_quadrature(6144, 1 << 20)}"
+    h = hashlib.sha256(f"{CACHE_VERSION}:{plan}".encode())
     for name in names:
         h.update(shaders.load(name).text.encode())
     return f"{CACHE_VERSION}.{h.hexdigest()[:12]}"
@@ -211,7 +222,7 @@ class IBLCache:
         mips = prefilter_mip_count(size)
         out = self._cube(size, mips, "ibl_prefilter")
         for m in range(mips):
-            roughness = m / (mips - 1) if mips > 1 else 0.0
+            roughness = prefilter_level_roughness(m, mips)
             prog = prefilter_program(samples, prefilter_quadrature(roughness, env_cube.width))
             self._dispatch_cube(prog, env_cube, out, m, roughness, f"prefilter mip {m}", samples)
         return out
