@@ -3,6 +3,8 @@
 // Measured against a Monte Carlo truth per N.V band: wgpu_cars/ibl_accuracy.py.
 
 override MULTISCATTER: bool = true;
+// prefilter level m of M holds roughness (m / (M - 1))^IBL_LEVEL_EXPONENT: passes/ibl.py LEVEL_EXPONENT (a test keeps them equal)
+const IBL_LEVEL_EXPONENT: f32 = 1.5;
 
 // Where the prefiltered map is read: the reflection vector bent towards the
 // normal, r' = normalize(mix(r, n, t)) (the specular dominant direction of
@@ -49,8 +51,7 @@ fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32)
     let f0_a = dot(f0, vec3f(0.2126, 0.7152, 0.0722)) * ab.x;
     let r = ibl_dominant_direction(n, reflect(-v, n), n_dot_v, roughness * roughness, f0_a, ab.y);
     let irradiance = textureSampleLevel(t_irradiance, smp_ibl, env_rotate(n, rot), 0.0).rgb * intensity;
-    // level m holds roughness (m / max_mip)^1.5 (passes/ibl.py LEVEL_EXPONENT)
-    let lod = pow(roughness, 2.0 / 3.0) * u_ibl_shade.params.w;
+    let lod = pow(roughness, 1.0 / IBL_LEVEL_EXPONENT) * u_ibl_shade.params.w;
     let prefiltered = textureSampleLevel(t_prefilter, smp_ibl, env_rotate(r, rot), lod).rgb * intensity;
     let fss_ess = f0 * ab.x + ab.y;
     let diffuse_color = albedo * (1.0 - metallic);

@@ -53,3 +53,13 @@ def test_the_quadrature_plan_is_part_of_the_key(monkeypatch, env):
 
 def test_same_inputs_same_key(env):
     assert keys(env) == keys(env)
+
+
+def test_the_shader_reads_the_levels_the_precompute_writes():
+    import re
+
+    text = shaders.load("common/ibl.wgsl").text
+    m = re.search(r"const IBL_LEVEL_EXPONENT: f32 = ([0-9.]+);", text)
+    assert m and float(m.group(1)) == ibl.LEVEL_EXPONENT
+    assert "pow(roughness, 1.0 / IBL_LEVEL_EXPONENT)" in text
+    assert [round(ibl.prefilter_level_roughness(m, 6), 3) for m in range(6)] == [0.0, 0.089, 0.253, 0.465, 0.716, 1.0]

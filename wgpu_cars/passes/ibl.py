@@ -94,7 +94,7 @@ def prefilter_level_roughness(m: int, mips: int) -> float:
 
 
 def prefilter_mip_count(size: int) -> int:
-    """Mips of the prefiltered cube: roughness 0, 0.2, .. 1 on 6 levels (128 -> 4 texels), fewer for tiny cubes."""
+    """Mips of the prefiltered cube: 6 levels (128 -> 4 texels), fewer for tiny cubes."""
     return max(1, min(T.mip_count(size, size), 6))
 
 
