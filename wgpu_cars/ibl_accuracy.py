@@ -199,6 +199,48 @@ def truth(env, rotation: float, f: Frame, samples: int, seed: int, cache: Path |
     return L, se, False
 
 
+def ideal_split_sum(env, rotation: float, f: Frame, width: int = 512) -> np.ndarray:
+    """Our shading with exact maps: (P, 3) at the frame's sphere pixels, in numpy.
+
+    The same split sum as ``common/ibl.wgsl`` (lookup direction, F0 A + B,
+    diffuse term), but every map value integrated exactly over the
+    environment's texels (box-filtered to ``width``) at the pixel's own
+    direction and roughness, and A, B with 4096 samples at the pixel's own n.v:
+    no cube resolution, mip interpolation, sampling or LUT error. Its
+    difference from the truth is the split sum's own error with this lookup.
+    """
+    from .reference import brdf as R
+    from .reference import ibl as RI
+    from .scene.environment import Environment
+
+    h0, w0 = env.image.shape[:2]
+    k = max(1, w0 // width)
+    img = env.image.astype(np.float64).reshape(h0 // k, k, w0 // k, k, 3).mean((1, 3))
+    small = Environment("equirect", "ideal", image=img.astype(np.float32))
+    c, s = math.cos(math.radians(rotation)), math.sin(math.radians(rotation))
+
+    def rot(d):  # common/envmap.wgsl env_rotate
+        return np.stack([c * d[:, 0] + s * d[:, 2], d[:, 1], -s * d[:, 0] + c * d[:, 2]], 1)
+
+    nv = np.clip(np.sum(f.n * f.v, 1), R.MIN_N_DOT_V, 1.0)
+    out = np.zeros_like(f.n)
+    irr = RI.irradiance_brute_force(small, rot(f.n))
+    for r in np.unique(f.roughness):
+        sel = f.roughness == r
+        rr = float(R.clamp_roughness(r))
+        ab = RI.split_sum_ab(nv[sel], rr)
+        f0 = R.f0_from(f.albedo[sel], f.metallic[sel])
+        f0_a = (f0 @ GT.LUMA) * ab[:, 0]
+        refl = 2 * nv[sel, None] * f.n[sel] - f.v[sel]
+        t = RI.dominant_t(nv[sel], rr * rr, f0_a, ab[:, 1])[:, None]
+        d = (1 - t) * refl + t * f.n[sel]
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        pre = RI.prefilter_brute_force(small, rot(d), rr)
+        kd = (1 - f0) * RI.diffuse_fresnel(nv[sel])[:, None] * (1 - f.metallic[sel])[:, None]
+        out[sel] = kd * f.albedo[sel] * irr[sel] + (f0 * ab[:, :1] + ab[:, 1:]) * pre
+    return out
+
+
 def _tone(img: np.ndarray, exposure: float) -> np.ndarray:
     return np.ascontiguousarray(RT.encode_srgb(RT.tonemap_exposure(np.maximum(img, 0.0) * exposure)).astype(np.float32))
 
@@ -293,6 +335,20 @@ def measure(env_name: str = "interior", settings: dict | None = None, sphere_px:
     return out
 
 
+def ideal(env_name: str = "interior", sphere_px: int = 32, views: int = 4, samples: int = 512, seed: int = 1, gpu=None,
+          cache: Path | None | bool = None, env=None, width: int = 512) -> dict:
+    """The band table of :func:`ideal_split_sum` (exact maps) against the truth: the split sum's inherent error."""
+    env = env if env is not None else environment(env_name)
+    sp = sphere_scene(env, sphere_px)
+    frames, truths, _, _ = _frames_and_truth(env, sp, {}, views, samples, seed, gpu, cache, False)
+    tests = [ideal_split_sum(env, 360.0 * k / views, f, width) for k, f in enumerate(frames)]
+    out = {"environment": env_name, "source": env.source + f" [ideal split sum, exact maps from a {width}-wide environment]",
+           "settings": {}, "sphere_px": sphere_px, "size": list(sp.size), "views": views, "samples_per_strategy": samples}
+    out.update(band_stats(sp, frames, tests, truths))
+    out["targets"] = check_targets(out)
+    return out
+
+
 def convergence(env_name: str = "interior", sphere_px: int = 48, views: int = 4, samples: int = 512, seed: int = 1, gpu=None,
                 cache: Path | None | bool = None, env=None) -> dict:
     """The truth against itself: ``samples`` per strategy against twice as many (other seeds), in the band table's terms.
@@ -358,6 +414,7 @@ def main(argv=None) -> int:
     p.add_argument("--json", metavar="OUT")
     p.add_argument("--no-cache", action="store_true", help="recompute the truth (no ground-truth disk cache)")
     p.add_argument("--convergence", action="store_true", help="also: the truth at --samples against twice as many (its noise floor)")
+    p.add_argument("--ideal", action="store_true", help="also: the split sum with exact maps, in numpy (its inherent error)")
     a = p.parse_args(argv)
     settings = {}
     for kv in a.set:
@@ -370,6 +427,10 @@ def main(argv=None) -> int:
         print(format_table(res), flush=True)
         print(f"  ({res['seconds']} s; truth {res['truth_seconds']} s{', cached' if res['truth_cached'] else ''})\n", flush=True)
         out.append(res)
+        if a.ideal:
+            res = ideal(name, a.sphere_px, a.views, a.samples, a.seed, cache=False if a.no_cache else None)
+            print(format_table(res) + "\n", flush=True)
+            out.append(res)
         if a.convergence:
             conv = convergence(name, a.sphere_px, a.views, a.samples, a.seed, cache=False if a.no_cache else None)
             print(format_table(conv) + "\n", flush=True)

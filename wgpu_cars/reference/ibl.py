@@ -40,6 +40,21 @@ def brdf_lut(size: int, samples: int = 16384, chunk: int = 4096) -> np.ndarray:
     return out
 
 
+def split_sum_ab(n_dot_v: np.ndarray, roughness: float, samples: int = 4096) -> np.ndarray:
+    """(len(n_dot_v), 2) split-sum A, B at these n.v and one roughness: :func:`brdf_lut`'s integral off the texel grid."""
+    nv = np.clip(np.asarray(n_dot_v, np.float64), R.MIN_N_DOT_V, 1.0)
+    v = np.stack([np.sqrt(1.0 - nv * nv), np.zeros_like(nv), nv], axis=1)
+    i = np.arange(samples)
+    h = R.importance_sample_GGX(R.hammersley(i, samples).astype(np.float64), np.broadcast_to([0.0, 0.0, 1.0], (samples, 3)),
+                                np.full(samples, float(roughness))).astype(np.float64)
+    vdh = np.clip(v @ h.T, 0.0, 1.0)
+    ndl = np.clip(2.0 * vdh * h[None, :, 2] - v[:, 2:3], 0.0, 1.0)
+    g = R.G_Smith(nv[:, None], ndl, float(R.k_ibl(roughness)))
+    g_vis = np.where(ndl > 0, g * vdh / np.maximum(h[None, :, 2] * nv[:, None], 1e-8), 0.0)
+    fc = (1.0 - vdh) ** 5
+    return np.stack([np.sum((1.0 - fc) * g_vis, 1), np.sum(fc * g_vis, 1)], axis=1) / samples
+
+
 def dominant_t(n_dot_v, alpha, f0_a, b) -> np.ndarray:
     """common/ibl.wgsl ``ibl_dominant_direction``'s t: how far the lookup leans from r towards n."""
     n_dot_v, alpha = np.asarray(n_dot_v, np.float64), np.asarray(alpha, np.float64)
