@@ -20,8 +20,10 @@ For a scene (the built-in one by default):
    features off against the full scene; 10,000 cones with 90 % out of view
    against only the visible 1,000; a static second frame skipping the shadow pass.
 6. **Pass accuracy**: the BRDF LUT against numpy, IBL spheres against a Monte
-   Carlo ground truth (``reference/groundtruth.py``), and position precision
-   far from the origin.
+   Carlo ground truth (``reference/groundtruth.py``), the IBL band table (ratio
+   to the truth per material, roughness and N.V band under a room lit by small
+   windows and under the sky, :mod:`wgpu_cars.ibl_accuracy`), and position
+   precision far from the origin.
 
 Output: a table on stdout, ``--json`` with everything, ``--plot`` a Pareto plot
 (matplotlib, the ``bench`` extra). ``--quick`` is a small run (640x360, few
@@ -41,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import ibl_accuracy
 from .presets import BUNDLES, CANDIDATE_SCALES, TARGETS, candidate
 
 # every knob at its most accurate value; with render_scale 2 (supersampling)
@@ -467,6 +470,17 @@ class Bench:
                                    "bias_by_sphere": per})
         return out
 
+    # -- IBL per N.V band against the Monte Carlo truth (issue 15) ----------------------------------
+    def ibl_bands(self) -> list[dict]:
+        """:func:`wgpu_cars.ibl_accuracy.measure` under the interior and the sky at the default settings.
+
+        ``--quick``: small spheres, two views, 256 samples (about 10 s uncached);
+        the truth is cached under the user cache directory either way (``self.cache_dir`` False: not).
+        """
+        kw = {"sphere_px": 24, "views": 2, "samples": 256} if self.quick else {"sphere_px": 48, "views": 4, "samples": 512}
+        cache = False if self.cache_dir is False else None
+        return [ibl_accuracy.measure(name, {}, gpu=self.gpu, cache=cache, **kw) for name in ibl_accuracy.ENVIRONMENTS]
+
     # -- BRDF LUT: samples against error -------------------------------------------------------
     def lut_table(self, size: int = 32, counts=(64, 256, 1024, 4096)) -> list[dict]:
         """GPU LUT error against a 16,384-sample numpy reference, and its compute time, per sample count."""
@@ -516,7 +530,9 @@ class Bench:
         prec = self.precision()
         lut = self.lut_table()
         gt = self.ibl_ground_truth(samples=256 if self.quick else 1024, per_sphere=40 if self.quick else 120)
-        return {"brdf_lut": lut, "ibl_ground_truth": gt, "size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
+        bands = self.ibl_bands()
+        return {"brdf_lut": lut, "ibl_ground_truth": gt, "ibl_bands": bands,
+                "size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
                 "results": rows, "savings": sav, "gbuffer_precision": prec,
                 "chosen_presets": choose_presets(rows) if do_sweep else {}}
 
@@ -626,6 +642,8 @@ def cmd_bench(args) -> int:
         worst = max(c["bias_by_sphere"].items(), key=lambda kv: abs(kv[1]))
         print(f"  {c['name']:<34} per pixel |rel err| median {c['median_abs_rel']:.4f}, p90 {c['p90_abs_rel']:.4f};"
               f"  worst sphere (median signed) {worst[0]} {worst[1]:+.3f}")
+    for res in report.get("ibl_bands", ()):
+        print("\n" + ibl_accuracy.format_table(res))
     print("\nG-buffer position error (m): depth reconstruction vs an fp16 position target")
     for p in report["gbuffer_precision"]:
         print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   fp16 {p['fp16_position_max_error_m']:.2e}")
