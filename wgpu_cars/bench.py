@@ -60,7 +60,7 @@ REFERENCE = {
     "shadows.spot_size": 2048,
     "ibl.prefilter_samples": 1024,
     "ibl.prefilter_size": 256,
-    "ibl.irradiance_samples": 4096,
+    "ibl.irradiance_samples": 24576,  # a quadrature over the environment's 64^2 mip (passes/ibl.py irradiance_quadrature)
     "ibl.lut_samples": 4096,
     "environment.cube_size": 1024,
     "bloom.mode": "mips",
