@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import output
 from .presets import BUNDLES, CANDIDATE_SCALES, TARGETS, candidate
 
 # every knob at its most accurate value; with render_scale 2 (supersampling)
@@ -575,8 +576,8 @@ def plot(report: dict, path: str) -> Path:
     ax.legend(fontsize=8)
     fig.tight_layout()
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
+    with output.atomic_write(out) as f:
+        fig.savefig(f, format=out.suffix.lower().lstrip(".") or "png")
     return out
 
 
@@ -607,7 +608,10 @@ def print_presets(report: dict) -> None:
 def cmd_bench(args) -> int:
     from .cli import _load
 
+    outs = [("--json", args.json, output.JSON), ("--plot", args.plot, output.PLOT)]
+    output.check_outputs(outs, inputs=[args.scene])
     scene = _load(args.scene)
+    paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
     frames = args.frames or (3 if args.quick else 7)
     b = Bench(scene, size, frames, args.quick, log=lambda s: print(s, flush=True))
@@ -629,12 +633,10 @@ def cmd_bench(args) -> int:
     print("\nG-buffer position error (m): depth reconstruction vs an fp16 position target")
     for p in report["gbuffer_precision"]:
         print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   fp16 {p['fp16_position_max_error_m']:.2e}")
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(report, indent=2))
-        print(f"wrote {args.json}")
-    if args.plot:
-        print(f"wrote {plot(report, args.plot)}")
+    if "--json" in paths:
+        print(f"wrote {output.write_json(paths['--json'], report)}")
+    if "--plot" in paths:
+        print(f"wrote {plot(report, paths['--plot'])}")
     return 0
 
 

@@ -6,7 +6,9 @@ import argparse
 import json
 import sys
 import warnings
-from pathlib import Path
+
+from . import output
+from .errors import OutputError, WgpuCarsError
 
 
 def _size(text: str):
@@ -72,23 +74,29 @@ def add_render_options(p, default_size=(1280, 720)) -> None:
     p.add_argument("--no-cache", action="store_true", help="do not read or write the IBL disk cache")
 
 
+def render_outputs(args) -> list:
+    """``render``'s outputs as (option, path, formats) for :func:`wgpu_cars.output.check_outputs`."""
+    return [("-o", args.output, output.IMAGE), ("--hdr", args.hdr, output.LINEAR), ("--stats", args.stats, output.JSON)]
+
+
 def cmd_render(args) -> int:
-    from .gpu.textures import save_png
-
+    outs = render_outputs(args)
+    output.check_outputs(outs, inputs=[args.scene])  # before loading anything: a bad path fails at once
+    linear = output.is_linear(args.output)
+    if linear and args.debug_view:
+        raise OutputError(f"-o {args.output}: --debug-view writes an 8-bit view; use {', '.join(output.LDR)}")
     scene = _load(args.scene)
+    paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     renderer = make_renderer(args, scene)
-    img = renderer.render(scene, debug_view=args.debug_view)
-    out = save_png(args.output, img)
-    print(f"wrote {out} ({img.shape[1]}x{img.shape[0]}, {renderer.last_stats['frame_gpu_ms']:.1f} ms GPU)")
-    if args.hdr:
-        from .scene.hdr import write_hdr
-
-        write_hdr(args.hdr, renderer.render_hdr(scene)[:, :, :3])
-        print(f"wrote {args.hdr}")
-    if args.stats:
-        Path(args.stats).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.stats).write_text(json.dumps(renderer.last_stats, indent=2))
-        print(f"wrote {args.stats}")
+    img = renderer.render_hdr(scene) if linear else renderer.render(scene, debug_view=args.debug_view)
+    stats = renderer.last_stats  # the stats of the frame -o gets, whatever --hdr renders after it
+    out = output.write_image(paths["-o"], img)
+    print(f"wrote {out} ({img.shape[1]}x{img.shape[0]}, {stats['frame_gpu_ms']:.1f} ms GPU)")
+    if "--hdr" in paths:
+        hdr = img if linear else renderer.render_hdr(scene)
+        print(f"wrote {output.write_image(paths['--hdr'], hdr)}")
+    if "--stats" in paths:
+        print(f"wrote {output.write_json(paths['--stats'], stats)}")
     return 0
 
 
@@ -120,7 +128,7 @@ def cmd_settings(args) -> int:
 
 
 # Commands that live in their own modules: each module has add_parser(subparsers).
-COMMAND_MODULES = ("wgpu_cars.validate", "wgpu_cars.viewer", "wgpu_cars.bench", "wgpu_cars.stress")
+COMMAND_MODULES = ("wgpu_cars.validate", "wgpu_cars.viewer", "wgpu_cars.bench", "wgpu_cars.stress", "wgpu_cars.cache")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -132,12 +140,14 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="wgpu-cars", description="Deferred PBR renderer on wgpu: render, inspect and measure.")
     sub = p.add_subparsers(dest="command", required=True)
 
-    r = sub.add_parser("render", help="render a scene (TOML), a model (OBJ) or the built-in scene to PNG")
+    r = sub.add_parser("render", help="render a scene (TOML), a model (OBJ) or the built-in scene to an image")
     add_render_options(r)
-    r.add_argument("-o", "--output", default="out/render.png", help="output PNG (default out/render.png)")
-    r.add_argument("--stats", metavar="FILE", help="write per-pass timing, culling and skipped passes as JSON")
+    r.add_argument("-o", "--output", default="out/render.png",
+                   help="output image, format from the extension: .png, .jpg/.jpeg (tone-mapped), .hdr, .npy (linear radiance) "
+                        "(default out/render.png)")
+    r.add_argument("--stats", metavar="FILE.json", help="write per-pass timing, culling and skipped passes of the -o frame as JSON")
     r.add_argument("--debug-view", metavar="NAME", help="write one internal buffer instead of the image: " + ", ".join(debug_view_names()))
-    r.add_argument("--hdr", metavar="FILE.hdr", help="also write the linear HDR image (Radiance .hdr)")
+    r.add_argument("--hdr", metavar="FILE.hdr", help="also write the linear HDR image (Radiance .hdr, or .npy float32)")
     r.set_defaults(func=cmd_render)
 
     i = sub.add_parser("info", help="adapter, features and limits")
@@ -154,8 +164,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from .errors import WgpuCarsError
-
     warnings.showwarning = _warning_printer
     parser = build_parser()
     args = parser.parse_args(argv)

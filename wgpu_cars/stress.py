@@ -20,14 +20,13 @@ reports:
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
+from . import output
 from .scene import Camera, Environment, Light, Material, Model, Scene, TextureRef
 from .scene import primitives as P
 from .scene.mesh import MeshData
@@ -254,13 +253,13 @@ def run(seed: int, cases: int, only: int | None = None, gpu=None, log=None) -> d
 
 
 def cmd_stress(args) -> int:
+    out_path = output.check_outputs([("--json", args.json, output.JSON)]).get("--json")
     report = run(args.seed, args.cases, args.case, log=lambda s: print(s, flush=True))
     for k, v in sorted(report["by_kind"].items()):
         print(f"  {k:<22} {v['cases']:5d} cases  {v['failures']:3d} failures")
     print(f"{report['cases']} cases, {report['failures']} failures, {report['seconds']} s (seed {report['seed']})")
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(report, indent=2))
+    if out_path is not None:
+        print(f"wrote {output.write_json(out_path, report)}")
     return 1 if report["failures"] else 0
 
 

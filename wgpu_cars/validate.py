@@ -24,11 +24,11 @@ from __future__ import annotations
 import importlib
 import inspect
 import itertools
-import json
 import pkgutil
 import time
 from dataclasses import asdict, dataclass, field, fields
-from pathlib import Path
+
+from . import output
 
 
 @dataclass
@@ -250,6 +250,7 @@ def run(args) -> int:
     from .gpu.device import get_gpu
 
     t0 = time.perf_counter()
+    out_path = output.check_outputs([("--json", args.json, output.JSON)]).get("--json")
     gpu = get_gpu()
     device = gpu.device
     print(f"adapter: {gpu.info.get('device', '?')} ({gpu.info.get('backend_type', '?')})")
@@ -287,11 +288,8 @@ def run(args) -> int:
               f"{summary['es300_pipelines']} pipelines ({summary['es300_pipelines_failed']} failed), {t_es:.1f} s")
     for label in empty:
         print(f"warning: {label} lists no variants(); its shaders are not validated")
-    if args.json:
-        out = Path(args.json)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps({"adapter": gpu.info, "summary": summary, "entries": [asdict(e) for e in entries]}, indent=2))
-        print(f"wrote {out}")
+    if out_path is not None:
+        print(f"wrote {output.write_json(out_path, {'adapter': gpu.info, 'summary': summary, 'entries': [asdict(e) for e in entries]})}")
     failed = summary["wgsl_modules_failed"] + summary["wgsl_pipelines_failed"] + summary["es300_files_failed"] + summary["es300_pipelines_failed"]
     if failed:
         print(f"FAILED: {failed} shader(s) or pipeline(s)")

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import hud
+from . import hud, output
 from .controls import Controls, OrbitCamera, help_text
 
 HEADLESS_HINT = ("`wgpu-cars render` writes the same image to a PNG without a window; "
@@ -219,7 +219,7 @@ class Viewer:
             while (self.screenshot_dir / f"screenshot-{n:03d}.png").exists():
                 n += 1
             path = self.screenshot_dir / f"screenshot-{n:03d}.png"
-        out = T.save_png(path, img)
+        out = output.write_image(path, img)
         self.controls.message = f"wrote {out}"
         print(f"wrote {out} ({img.shape[1]}x{img.shape[0]}, from the {self.last_image_source})")
         return out
@@ -245,6 +245,11 @@ class Viewer:
 
 
 def cmd_view(args) -> int:
+    shots = [("--screenshot", args.screenshot if args.frames else None, output.LDR)]
+    output.check_outputs(shots, inputs=[args.scene])
+    if args.screenshot and not args.frames and Path(args.screenshot).exists() and not Path(args.screenshot).is_dir():
+        raise output.OutputError(f"--screenshot {args.screenshot}: without --frames this is the folder the P key writes to, "
+                                 "and it is a file")
     problem = display_problem() or init_glfw()
     if problem:
         print(f"error: {problem}.\n{HEADLESS_HINT}", file=sys.stderr)
@@ -258,6 +263,7 @@ def cmd_view(args) -> int:
     from .cli import _load, make_renderer
 
     scene = _load(args.scene)
+    output.check_outputs(shots, inputs=[args.scene, *scene.input_files()])
     renderer = make_renderer(args, scene)
     viewer = Viewer(scene, renderer, size=args.size, hud_on=not args.no_hud, vsync=not args.no_vsync,
                     max_fps=args.max_fps, fastest=args.frames is not None)

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
+from .. import output
 from . import bindings as B
 from .pipelines import RenderProgram
 
@@ -189,12 +190,5 @@ def read(device, tex, mip: int = 0, layer: int = 0, aspect: str = "all") -> np.n
 
 
 def save_png(path, rgba: np.ndarray) -> Path:
-    import imageio.v3 as iio
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    a = np.asarray(rgba)
-    if a.dtype != np.uint8:
-        a = np.clip(np.rint(a * 255.0), 0, 255).astype(np.uint8)
-    iio.imwrite(path, a)
-    return path
+    """An image file, format from the extension, written atomically (:func:`wgpu_cars.output.write_image`)."""
+    return output.write_image(path, rgba)

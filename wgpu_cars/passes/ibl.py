@@ -12,13 +12,14 @@ time and stored under the user cache directory (``$XDG_CACHE_HOME`` or
 ``~/.cache``, ``wgpu-cars/ibl``), keyed by a hash of the environment's pixels
 and the settings, so a second run with the same environment skips the
 compute entirely. The LUT depends only on its own settings and is cached
-separately.
+separately. Entries are checked on load (format version, shapes, dtypes,
+checksums, finite values) and a bad one is a warning, then recomputed and
+rewritten; the folder is kept under a size cap (:mod:`wgpu_cars.cache`).
 """
 
 from __future__ import annotations
 
 import hashlib
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,12 +27,14 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
+from .. import cache as disk
+from ..cache import default_cache_dir
 from ..gpu import bindings as B
 from ..gpu import textures as T
 from ..gpu.pipelines import ComputeProgram
 from ..gpu.uniforms import Struct
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # part of every key; 2: entries carry a format record and checksums (wgpu_cars.cache)
 CUBE_FORMAT = "rgba16float"
 LUT_FORMAT = "rg16float"
 
@@ -57,11 +60,6 @@ def lut_program(samples: int) -> ComputeProgram:
 def prefilter_mip_count(size: int) -> int:
     """Mips of the prefiltered cube: roughness 0, 0.2, .. 1 on 6 levels (128 -> 4 texels), fewer for tiny cubes."""
     return max(1, min(T.mip_count(size, size), 6))
-
-
-def default_cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "wgpu-cars" / "ibl"
 
 
 @dataclass
@@ -117,7 +115,7 @@ class IBLCache:
         if hit is not None:
             irr, pre, mips = hit
             return IBLMaps(irr, pre, lut, mips, "memory", (time.perf_counter() - t0) * 1e3)
-        loaded = self._load(key)
+        loaded = self._load(key, s)
         if loaded is not None:
             irr, pre, mips = loaded
             source = "disk"
@@ -194,16 +192,14 @@ class IBLCache:
         if tex is not None:
             return tex
         data = None
-        path = self.cache_dir / f"{key}.npy" if self.cache_dir else None
-        if path is not None and path.is_file():
-            try:
-                data = np.load(path)
-            except (OSError, ValueError):
-                data = None
-        if data is None or data.shape != (s.ibl.lut_size, s.ibl.lut_size, 2):
+        path = self.cache_dir / f"{key}.npz" if self.cache_dir else None
+        if path is not None:
+            entry = disk.load_entry(path, {"lut": ((s.ibl.lut_size, s.ibl.lut_size, 2), np.float32)})
+            data = None if entry is None else entry["lut"]
+        if data is None:
             data = self.generate_brdf_lut(s.ibl.lut_size, s.ibl.lut_samples)
             if path is not None:
-                _atomic_save(path, lambda f: np.save(f, data))
+                self._save(path, {"lut": np.ascontiguousarray(data, dtype=np.float32)})
         tex = T.upload(self.device, data.astype(np.float32), LUT_FORMAT, mips=False, label="brdf_lut")
         self._luts[key] = tex
         return tex
@@ -215,21 +211,32 @@ class IBLCache:
         arrays = {"irradiance": np.stack([T.read(self.device, irr, 0, f) for f in range(6)]).astype(np.float16)}
         for m in range(pre.mip_level_count):
             arrays[f"prefilter{m}"] = np.stack([T.read(self.device, pre, m, f) for f in range(6)]).astype(np.float16)
-        _atomic_save(self.cache_dir / f"{key}.npz", lambda f: np.savez(f, **arrays))
+        self._save(self.cache_dir / f"{key}.npz", arrays)
 
-    def _load(self, key):
+    def _save(self, path: Path, arrays: dict) -> None:
+        """Write an entry (atomically), then keep the folder under its size cap."""
+        if disk.save_entry(path, arrays):
+            disk.prune(self.cache_dir, keep=[path])
+
+    @staticmethod
+    def expected_arrays(s) -> dict:
+        """``{name: (shape, dtype)}`` of an environment entry for settings ``s``: what a valid file holds."""
+        i = s.ibl
+        out = {"irradiance": ((6, i.irradiance_size, i.irradiance_size, 4), np.float16)}
+        for m in range(prefilter_mip_count(i.prefilter_size)):
+            size = max(1, i.prefilter_size >> m)
+            out[f"prefilter{m}"] = ((6, size, size, 4), np.float16)
+        return out
+
+    def _load(self, key, s):
         if self.cache_dir is None:
             return None
-        path = self.cache_dir / f"{key}.npz"
-        if not path.is_file():
-            return None
-        try:
-            with np.load(path) as z:
-                irr_data = z["irradiance"]
-                mips = sum(1 for k in z.files if k.startswith("prefilter"))
-                pre_data = [z[f"prefilter{m}"] for m in range(mips)]
-        except (OSError, ValueError, KeyError):
-            return None  # a broken cache file is recomputed, not an error
+        entry = disk.load_entry(self.cache_dir / f"{key}.npz", self.expected_arrays(s))
+        if entry is None:
+            return None  # absent, or broken (a warning said so): recomputed and rewritten
+        irr_data = entry["irradiance"]
+        mips = prefilter_mip_count(s.ibl.prefilter_size)
+        pre_data = [entry[f"prefilter{m}"] for m in range(mips)]
         irr = self._cube(irr_data.shape[1], 1, "ibl_irradiance")
         self._upload_cube(irr, [irr_data])
         pre = self._cube(pre_data[0].shape[1], mips, "ibl_prefilter")
@@ -243,14 +250,3 @@ class IBLCache:
                 self.device.queue.write_texture({"texture": tex, "mip_level": m, "origin": (0, 0, f)}, np.ascontiguousarray(faces[f].astype(np.float16)),
                                                 {"offset": 0, "bytes_per_row": size * 8, "rows_per_image": size}, (size, size, 1))
 
-
-def _atomic_save(path: Path, write) -> None:
-    """Write to a temporary file and rename, so a crash never leaves a half-written cache entry."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-        with open(tmp, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except OSError:
-        pass  # an unwritable cache directory only costs the speed-up

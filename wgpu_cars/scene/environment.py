@@ -32,6 +32,7 @@ class Environment:
     image: np.ndarray | None = None  # equirect (H,W,3) float32
     faces: list = field(default_factory=list)  # cubemap: 6 x (S,S,3) float32
     _hash: str | None = None
+    files: list = field(default_factory=list)  # the image files it was read from: Scene.input_files()
 
     def __post_init__(self):
         if self.kind == "equirect":
@@ -71,7 +72,7 @@ class Environment:
         h, w = img.shape[:2]
         if abs(w - 2 * h) > 1:
             raise AssetError(f"{path}: an equirectangular environment must be twice as wide as high, got {w}x{h}")
-        return cls("equirect", str(path), image=img)
+        return cls("equirect", str(path), image=img, files=[path])
 
     @classmethod
     def from_faces(cls, paths) -> "Environment":
@@ -79,7 +80,7 @@ class Environment:
         if len(paths) != 6:
             raise AssetError(f"a cubemap needs 6 face images ({', '.join(FACE_NAMES)}), got {len(paths)}")
         faces = [load_hdr_image(p) for p in paths]
-        return cls("cubemap", ", ".join(str(p) for p in paths), faces=faces)
+        return cls("cubemap", ", ".join(str(p) for p in paths), faces=faces, files=list(paths))
 
     def sample(self, dirs: np.ndarray) -> np.ndarray:
         """Nearest-texel radiance for (N,3) unit directions (numpy reference)."""

@@ -21,7 +21,9 @@ alphaMode MASK / BLEND     alpha_mode mask (cutoff) / dither
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from urllib.parse import unquote
 
 import numpy as np
 
@@ -127,4 +129,19 @@ def load_with_trimesh(path) -> Model:
         submeshes.append(SubMesh(str(node), mesh, mat_index[key]))
     if not submeshes:
         raise AssetError(f"{path}: no triangle meshes found")
-    return Model(name=path.stem, submeshes=submeshes, materials=materials, source=str(path))
+    return Model(name=path.stem, submeshes=submeshes, materials=materials, source=str(path), files=gltf_files(path))
+
+
+def gltf_files(path: Path) -> list:
+    """The files a model reads: itself and, for a ``.gltf``, the buffers and images its URIs name."""
+    files = [path]
+    if path.suffix.lower() == ".gltf":
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return files
+        for item in list(data.get("buffers") or []) + list(data.get("images") or []):
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and uri and not uri.startswith("data:"):
+                files.append(path.parent / unquote(uri))
+    return files

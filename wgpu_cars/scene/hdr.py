@@ -142,8 +142,17 @@ def float_to_rgbe(img: np.ndarray) -> np.ndarray:
 
 
 def write_hdr(path, img: np.ndarray, rle: bool = True) -> Path:
-    """Write (H,W,3) float as .hdr; ``rle`` uses the adaptive run-length scheme."""
+    """Write (H,W,3) float as .hdr; ``rle`` uses the adaptive run-length scheme.
+
+    A plain write; the command line writes through :func:`wgpu_cars.output.write_image`, which is atomic.
+    """
     path = Path(path)
+    path.write_bytes(encode_hdr(img, rle))
+    return path
+
+
+def encode_hdr(img: np.ndarray, rle: bool = True) -> bytes:
+    """The bytes of a .hdr file holding (H,W,3) float ``img``."""
     rgbe = float_to_rgbe(img)
     h, w = rgbe.shape[:2]
     chunks = [b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n", f"-Y {h} +X {w}\n".encode()]
@@ -155,8 +164,7 @@ def write_hdr(path, img: np.ndarray, rle: bool = True) -> Path:
         chunks.append(bytes([2, 2, w >> 8, w & 0xFF]))
         for ch in range(4):
             chunks.append(_encode_channel(row[:, ch]))
-    path.write_bytes(b"".join(chunks))
-    return path
+    return b"".join(chunks)
 
 
 def _encode_channel(v: np.ndarray) -> bytes:

@@ -27,6 +27,7 @@ class Model:
     materials: list
     source: str = ""
     uid: int = field(default_factory=lambda: next(_ids))  # GPU upload cache key
+    files: list = field(default_factory=list)  # the files it was read from (model, MTL, textures): Scene.input_files()
 
     def __post_init__(self):
         if not self.materials:

@@ -195,8 +195,8 @@ class _Pending:
         self.maps: dict = {}  # slot -> (priority, options, name, where)
 
 
-def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = None) -> dict:
-    """``{material name: Material}`` from an MTL file, textures loaded."""
+def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = None, files: list | None = None) -> dict:
+    """``{material name: Material}`` from an MTL file, textures loaded; ``files`` collects the texture files found."""
     path = Path(path)
     model_dir = Path(model_dir) if model_dir else path.parent
     try:
@@ -244,16 +244,18 @@ def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = No
                 cur.maps[slot] = (prio, opts, name, where)
         # other keys (sharpness, disp, decal, refl, vendor extensions) have no meaning here
     cache = image_cache if image_cache is not None else {}
-    return {p.name: _build(p, path.parent, model_dir, cache) for p in pending}
+    return {p.name: _build(p, path.parent, model_dir, cache, files) for p in pending}
 
 
-def _load(name, where, mtl_dir, model_dir, cache, slot, material):
+def _load(name, where, mtl_dir, model_dir, cache, slot, material, read_files=None):
     found = resolve_texture_path(name, mtl_dir, model_dir)
     if found is None and " #" in name:  # a trailing comment on the map line
         found = resolve_texture_path(name.split(" #", 1)[0].strip(), mtl_dir, model_dir)
     if found is None:
         warn(f"{where}: {slot} texture {name!r} of material {material!r} not found; using a neutral default")
         return None, None
+    if read_files is not None:
+        read_files.append(found)
     key = str(found.resolve())
     if key not in cache:
         try:
@@ -302,7 +304,7 @@ def _uv_transform(opts: dict):
     return (su, sv), (ou, 1.0 - sv - ov)
 
 
-def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material:
+def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, read_files: list | None = None) -> Material:
     s = p.scalars
     maps = {slot: (opts, name, where) for slot, (_, opts, name, where) in p.maps.items()}
 
@@ -328,7 +330,7 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material
     for slot in ("base_color", "normal", "emissive", "metallic", "roughness", "ao"):
         if slot in maps:
             opts, name, where = maps[slot]
-            img, found = _load(name, where, mtl_dir, model_dir, cache, slot, p.name)
+            img, found = _load(name, where, mtl_dir, model_dir, cache, slot, p.name, read_files)
             if img is not None:
                 images[slot], files[slot] = img, found
 
@@ -393,7 +395,7 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict) -> Material
     alpha_mode = "opaque"
     if "alpha" in maps:
         opts, name, where = maps["alpha"]
-        img, found = _load(name, where, mtl_dir, model_dir, cache, "alpha (map_d)", p.name)
+        img, found = _load(name, where, mtl_dir, model_dir, cache, "alpha (map_d)", p.name, read_files)
         if img is not None:
             ch = _imfchan(opts, img, where)
             if ch is None:

@@ -285,7 +285,7 @@ def _find_mtl(folder: Path, name: str) -> Path | None:
     return None
 
 
-def _material_libraries(path: Path, mtllibs, cache: dict) -> dict:
+def _material_libraries(path: Path, mtllibs, cache: dict, files: list | None = None) -> dict:
     materials: dict[str, Material] = {}
     for lib, lineno in mtllibs:
         found = [_find_mtl(path.parent, lib)] if lib else []
@@ -296,7 +296,9 @@ def _material_libraries(path: Path, mtllibs, cache: dict) -> dict:
             warn(f"{path}:{lineno}: material library {lib!r} not found next to the model; using default materials")
             found = [f for f in found if f is not None]
         for f in found:
-            materials.update(parse_mtl(f, model_dir=path.parent, image_cache=cache))
+            if files is not None:
+                files.append(f)
+            materials.update(parse_mtl(f, model_dir=path.parent, image_cache=cache, files=files))
     return materials
 
 
@@ -340,7 +342,8 @@ def load_obj(path, image_cache: dict | None = None) -> Model:
     bounds = np.searchsorted(tri_group[order], np.arange(len(r.groups) + 1))
 
     cache = image_cache if image_cache is not None else {}
-    materials = _material_libraries(path, r.mtllibs, cache)
+    files = [path]
+    materials = _material_libraries(path, r.mtllibs, cache, files)
     mat_list: list[Material] = []
     mat_index: dict = {}
     per_object: dict = {}
@@ -363,4 +366,4 @@ def load_obj(path, image_cache: dict | None = None) -> Model:
         mesh = _build_group(tri[sel], tri_face[sel], cv, ct, cn, smooth, V, VT, VN)
         name = obj_name if per_object[obj_name] == 1 else f"{obj_name}/{mat_name or 'default'}"
         submeshes.append(SubMesh(name=name, mesh=mesh, material=mat_index[mat_name]))
-    return Model(name=path.stem, submeshes=submeshes, materials=mat_list, source=str(path))
+    return Model(name=path.stem, submeshes=submeshes, materials=mat_list, source=str(path), files=files)

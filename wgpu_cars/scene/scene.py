@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -78,6 +79,36 @@ class Scene:
     settings: dict = field(default_factory=dict)  # dotted-key overrides, e.g. {"ssao.samples": 32}
     ambient: tuple = (0.03, 0.03, 0.03)  # constant ambient radiance when there is no environment
     background: tuple = (0.02, 0.02, 0.025)  # radiance behind everything when there is no environment
+    files: list = field(default_factory=list)  # the scene file itself, when loaded from one
+
+    def input_files(self) -> list:
+        """Every file this scene was read from: the scene file, models, MTL libraries, textures, environment images.
+
+        Outputs are checked against these (:mod:`wgpu_cars.output`) so a render never overwrites its own inputs.
+        Loaders fill ``files`` on the scene, its models and its environment; a model or environment made by another
+        loader counts its ``source`` when that names a file.
+        """
+        out: dict = {}
+
+        def add(p):
+            if p:
+                path = Path(p)
+                out.setdefault(str(path), path)
+
+        for p in self.files:
+            add(p)
+        for o in self.objects:
+            for p in o.model.files:
+                add(p)
+            if not o.model.files and o.model.source and Path(o.model.source).is_file():
+                add(o.model.source)
+        env = self.environment
+        if env is not None:
+            for p in env.files:
+                add(p)
+            if not env.files and env.kind == "equirect" and Path(env.source).is_file():
+                add(env.source)
+        return list(out.values())
 
     def add(self, name: str, model: Model, transforms=None, cast_shadows: bool = True) -> SceneObject:
         if transforms is None:

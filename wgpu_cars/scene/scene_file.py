@@ -577,7 +577,7 @@ def load_toml_scene(path):
     except OSError as exc:
         raise AssetError(f"{path}: cannot read ({exc.strerror or exc})") from None
     ctx.keys(data, _TOP_KEYS, "")
-    scene = Scene(name=ctx.string(data["name"], "name") if "name" in data else path.stem)
+    scene = Scene(name=ctx.string(data["name"], "name") if "name" in data else path.stem, files=[path])
     for key in ("ambient", "background"):
         if key in data:
             setattr(scene, key, ctx.vector(data[key], key, lo=0.0))

@@ -1,0 +1,219 @@
+"""The disk cache (IBL maps and BRDF LUTs): checked entries, atomic writes, a size cap, and ``wgpu-cars cache``.
+
+Where: ``$XDG_CACHE_HOME/wgpu-cars/ibl`` (``~/.cache/wgpu-cars/ibl`` when
+``XDG_CACHE_HOME`` is unset). What: one ``.npz`` file per entry, holding its
+arrays and a ``__meta__`` record (JSON): the cache format version, and per
+array its shape, dtype and SHA-256. An entry is used only when it opens, its
+version is this one, every array it should hold is there with the expected
+shape and dtype, every checksum matches and every value is finite. Anything
+else (a truncated or empty file, flipped bytes, NaN, a wrong shape, an older
+format) is one warning naming the file and the problem; the entry is then
+recomputed and rewritten. It is never an error: the cache only saves time.
+
+Writes go to a temporary file in the cache folder and are renamed into place,
+so a crash never leaves half an entry. The folder is kept under a size cap,
+least recently used first (a hit refreshes the entry's modification time):
+``WGPU_CARS_CACHE_MB`` megabytes, default 512 (the default IBL entry is about
+1.3 MB, a 1024-sample 256² prefilter about 5 MB).
+
+``wgpu-cars cache --info`` prints the folder, entries, size and cap;
+``wgpu-cars cache --clear`` deletes the entries (only the files this cache
+writes: ``*.npz``, ``*.npy`` from format 1, and leftover temporary files).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import output
+from .errors import OutputError, SettingsError, warn
+
+FORMAT_VERSION = 2  # 1: bare .npz / .npy files without metadata
+DEFAULT_CAP_MB = 512
+CAP_ENV = "WGPU_CARS_CACHE_MB"
+_META = "__meta__"
+_ENTRY_SUFFIXES = (".npz", ".npy")
+_STALE_TMP_S = 3600.0  # a temporary file older than this is from a writer that died
+
+
+def default_cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "wgpu-cars" / "ibl"
+
+
+def cap_bytes() -> int:
+    """The size cap, from ``WGPU_CARS_CACHE_MB`` (default 512)."""
+    raw = os.environ.get(CAP_ENV)
+    if raw is None or raw.strip() == "":
+        return DEFAULT_CAP_MB * 1024 * 1024
+    try:
+        mb = float(raw)
+    except ValueError:
+        mb = float("nan")
+    if not (mb >= 0.0 and mb < 1e9):
+        raise SettingsError(f"{CAP_ENV}={raw!r}: expected a cache size in megabytes (a number >= 0)")
+    return int(mb * 1024 * 1024)
+
+
+class _Bad(Exception):
+    """An entry that is plainly not one of ours."""
+
+
+def _digest(a: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()
+
+
+def save_entry(path, arrays: dict) -> bool:
+    """Write one entry atomically; False when the cache folder cannot be written (the cache is then skipped)."""
+    meta = {"format": FORMAT_VERSION,
+            "arrays": {k: {"shape": list(a.shape), "dtype": str(a.dtype), "sha256": _digest(a)} for k, a in arrays.items()}}
+    buf = io.BytesIO()
+    np.savez(buf, **arrays, **{_META: np.frombuffer(json.dumps(meta).encode(), np.uint8)})
+    try:
+        output.write_bytes(path, buf.getvalue())
+    except (OutputError, OSError):
+        return False
+    return True
+
+
+def load_entry(path, expect: dict) -> dict | None:
+    """The arrays of a valid entry, or None (no file, or a bad one: then a warning says why).
+
+    ``expect``: ``{name: (shape, dtype)}`` of every array the entry must hold.
+    """
+    path = Path(path)
+    if not path.is_file():
+        return None
+    problem = None
+    arrays: dict = {}
+    try:
+        data = path.read_bytes()  # entries are small; reading them whole leaves no file open when numpy gives up
+        if not data:
+            raise _Bad("the file is empty")
+        if not data.startswith(b"PK"):
+            raise _Bad("not an .npz archive (overwritten by something else?)")
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            if _META not in z.files:
+                problem = "no format record (an older cache format)"
+            else:
+                meta = json.loads(bytes(z[_META]).decode())
+                if meta.get("format") != FORMAT_VERSION:
+                    problem = f"cache format {meta.get('format')!r}, expected {FORMAT_VERSION}"
+                else:
+                    for name, (shape, dtype) in expect.items():
+                        if name not in z.files or name not in meta.get("arrays", {}):
+                            problem = f"array {name!r} is missing"
+                            break
+                        a = z[name]
+                        if a.shape != tuple(shape) or a.dtype != np.dtype(dtype):
+                            problem = f"array {name!r} is {a.dtype}{list(a.shape)}, expected {np.dtype(dtype)}{list(shape)}"
+                            break
+                        if meta["arrays"][name].get("sha256") != _digest(a):
+                            problem = f"array {name!r} fails its checksum (the file is corrupt)"
+                            break
+                        if not np.all(np.isfinite(a)):
+                            problem = f"array {name!r} holds NaN or Inf"
+                            break
+                        arrays[name] = a
+    except _Bad as exc:
+        problem = str(exc)
+    except Exception as exc:  # a broken file raises whatever its decoder meets: BadZipFile, EOFError, zlib.error, ...
+        problem = f"unreadable ({type(exc).__name__}: {str(exc)[:120]})"
+    if problem is not None:
+        warn(f"IBL cache entry {path}: {problem}; recomputing it")
+        return None
+    with contextlib.suppress(OSError):
+        os.utime(path)  # recently used: the size cap removes the oldest first
+    return arrays
+
+
+def entries(folder) -> list:
+    """(path, size, mtime) of the cache's files, oldest first."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    out = []
+    for p in folder.iterdir():
+        if p.is_file() and (p.suffix in _ENTRY_SUFFIXES or p.name.endswith(".tmp")):
+            with contextlib.suppress(OSError):
+                st = p.stat()
+                out.append((p, st.st_size, st.st_mtime))
+    return sorted(out, key=lambda e: e[2])
+
+
+def prune(folder, cap: int | None = None, keep=()) -> int:
+    """Delete the least recently used entries until the folder is under ``cap`` bytes; returns the bytes freed.
+
+    Temporary files of writers that died (older than an hour) always go; ``keep`` (paths) are never deleted.
+    """
+    cap = cap_bytes() if cap is None else cap
+    keep = {str(Path(k)) for k in keep}
+    items = entries(folder)
+    now = time.time()
+    freed = 0
+    live = []
+    for p, size, mtime in items:
+        if p.name.endswith(".tmp"):
+            if now - mtime > _STALE_TMP_S:
+                with contextlib.suppress(OSError):
+                    p.unlink()
+                    freed += size
+            continue
+        live.append((p, size))
+    total = sum(s for _, s in live)
+    for p, size in live:
+        if total <= cap:
+            break
+        if str(p) in keep:
+            continue
+        with contextlib.suppress(OSError):
+            p.unlink()
+            total -= size
+            freed += size
+    return freed
+
+
+def clear(folder) -> tuple[int, int]:
+    """Delete every cache file; returns (files, bytes)."""
+    n = size = 0
+    for p, s, _ in entries(folder):
+        with contextlib.suppress(OSError):
+            p.unlink()
+            n += 1
+            size += s
+    return n, size
+
+
+def info(folder) -> dict:
+    items = entries(folder)
+    return {"folder": str(folder), "entries": sum(1 for p, _, _ in items if not p.name.endswith(".tmp")),
+            "bytes": sum(s for _, s, _ in items), "cap_bytes": cap_bytes()}
+
+
+def cmd_cache(args) -> int:
+    folder = default_cache_dir()
+    if args.clear:
+        n, size = clear(folder)
+        print(f"removed {n} files ({size / 1e6:.1f} MB) from {folder}")
+        return 0
+    i = info(folder)
+    print(f"IBL cache: {i['folder']}{'' if Path(folder).is_dir() else ' (not created yet)'}")
+    print(f"  {i['entries']} entries, {i['bytes'] / 1e6:.1f} MB; cap {i['cap_bytes'] / 2**20:.0f} MB "
+          f"(set {CAP_ENV} to change it; the least recently used entries go first)")
+    return 0
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("cache", help="show (--info) or empty (--clear) the IBL disk cache")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--info", action="store_true", help="folder, entries, size and cap (the default)")
+    g.add_argument("--clear", action="store_true", help="delete every cache entry")
+    p.set_defaults(func=cmd_cache)

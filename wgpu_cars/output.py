@@ -1,0 +1,280 @@
+"""Every file wgpu-cars writes for a user goes through here: checked before any work, then written atomically.
+
+A render that cannot write its result should fail in the first millisecond,
+not after the whole frame, and it must never replace a file the user needs
+(the scene it reads, a texture, the PNG it just wrote). So every command
+checks all its outputs first, with the files the render reads, and writes
+each one to a temporary file in the same folder that is renamed over the
+target only once it is complete: a crash, a full disk or Ctrl-C leaves the
+old file as it was.
+
+Public API (used by the command line and by batch renderers)::
+
+    from wgpu_cars import output
+
+    outs = output.check_outputs([("-o", "out/a.png", output.IMAGE), ("--stats", "out/a.json", output.JSON)],
+                                inputs=scene.input_files())       # OutputError before any rendering
+    output.write_image(outs["-o"], rgba)                          # format from the extension
+    output.write_json(outs["--stats"], stats)
+    with output.atomic_write("out/x.bin") as f:                   # any other bytes, atomically
+        f.write(data)
+
+``check_output(path, formats, what)`` checks one path. ``is_linear(path)``
+says whether an image path wants linear (HDR) data rather than a
+display-encoded 8-bit image.
+
+Formats, chosen by the (case-insensitive) extension; nothing else is written:
+
+=============  ===========================================================
+``.png``       8-bit RGBA PNG (uint8 as it is; float is read as display values in [0, 1])
+``.jpg``       8-bit RGB JPEG, quality 95; alpha is flattened onto ``background`` (black by default)
+``.jpeg``      the same
+``.hdr``       Radiance RGBE, linear RGB (alpha dropped); needs float data
+``.npy``       NumPy array, float32 for linear data (H x W x 4)
+``.json``      JSON text (``write_json``)
+``.svg/.pdf``  plots only (``PLOT``, written by matplotlib)
+=============  ===========================================================
+
+What a check refuses, each as one :class:`OutputError` line naming the option
+and the path: a missing or unsupported extension (the message lists what is
+supported), an existing directory, a parent that is a file, a folder that
+cannot be written, a read-only file, one of the render's input files, and two
+outputs of one command that are the same file (paths are resolved through
+``..`` and symbolic links; existing files are compared with
+``os.path.samefile``, so hard links are caught too). Missing folders are
+fine: every write creates them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import OutputError
+from .scene.hdr import encode_hdr
+
+FORMATS = {
+    ".png": "PNG",
+    ".jpg": "JPEG (no alpha)",
+    ".jpeg": "JPEG (no alpha)",
+    ".hdr": "Radiance HDR (linear)",
+    ".npy": "NumPy float32 (linear)",
+    ".json": "JSON",
+    ".svg": "SVG",
+    ".pdf": "PDF",
+}
+LDR = (".png", ".jpg", ".jpeg")  # display-encoded 8-bit images
+LINEAR = (".hdr", ".npy")  # linear radiance
+IMAGE = LDR + LINEAR  # what `render -o` takes
+JSON = (".json",)
+PLOT = (".png", ".svg", ".pdf")  # matplotlib figures
+
+
+def describe(formats) -> str:
+    """``.png (PNG), .jpg (JPEG, no alpha), ...`` for messages."""
+    return ", ".join(f"{ext} ({FORMATS[ext]})" for ext in formats)
+
+
+def is_linear(path) -> bool:
+    """True when an image path takes linear float data (.hdr, .npy) rather than an 8-bit display image."""
+    return Path(path).suffix.lower() in LINEAR
+
+
+def _key(path: Path) -> str:
+    return os.path.normcase(os.path.realpath(os.path.abspath(path)))
+
+
+def _same(a: Path, b: Path) -> bool:
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+    except OSError:
+        pass
+    return _key(a) == _key(b)
+
+
+def check_output(path, formats=IMAGE, what: str = "output") -> Path:
+    """The path, checked: a supported extension, a writable place, not a directory. Raises OutputError."""
+    if path is None or str(path) == "":
+        raise OutputError(f"{what}: no output path given")
+    p = Path(os.path.expanduser(str(path)))
+    suffix = p.suffix.lower()
+    if p.is_dir():
+        raise OutputError(f"{what} {p}: is a directory; give a file name ending in one of {', '.join(formats)}")
+    if suffix not in formats:
+        got = f"extension {p.suffix!r}" if p.suffix else "no file extension"
+        raise OutputError(f"{what} {p}: {got}; supported: {describe(formats)}")
+    # the nearest folder that exists must be a folder we may write into
+    parent = Path(os.path.abspath(p)).parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{what} {p}: cannot create the folder: {parent} is a file")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{what} {p}: the folder {parent} is not writable")
+    if p.exists() and not os.access(p, os.W_OK):
+        raise OutputError(f"{what} {p}: the file exists and is read-only")
+    return p
+
+
+def check_outputs(outputs, inputs=()) -> dict:
+    """Check every output of one command before it does any work; returns ``{what: Path}``.
+
+    ``outputs``: ``(what, path, formats)`` triples (``what`` names the option
+    in messages, e.g. ``"--stats"``; a ``None`` path is skipped). ``inputs``:
+    the files the command reads (``Scene.input_files()``, the scene path).
+    Raises :class:`OutputError` for the first problem.
+    """
+    checked: dict = {}
+    seen: list = []
+    ins = [Path(os.path.expanduser(str(i))) for i in inputs if i is not None and str(i) not in ("", "builtin")]
+    for what, path, formats in outputs:
+        if path is None:
+            continue
+        p = check_output(path, formats, what)
+        for other_what, other in seen:
+            if _same(p, other):
+                raise OutputError(f"{what} {p}: is the same file as {other_what} {other}; give each output its own file")
+        for i in ins:
+            if _same(p, i):
+                raise OutputError(f"{what} {p}: is an input of this render ({i}); writing it would destroy it")
+        seen.append((what, p))
+        checked[what] = p
+    return checked
+
+
+@contextlib.contextmanager
+def atomic_write(path, mode: str = "wb"):
+    """Open a temporary file beside ``path``; on success it replaces ``path`` in one rename.
+
+    Missing folders are created. On any exception the temporary file is
+    removed and ``path`` is untouched. A symbolic link is written through (the
+    file it points to is replaced, the link stays). The new file gets the old
+    file's permissions, or the usual ones for a new file (0666 minus the umask).
+    """
+    target = Path(os.path.realpath(os.path.abspath(os.path.expanduser(str(path)))))
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise OutputError(f"{path}: cannot create the folder {target.parent}: a file is in the way") from None
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot create the folder {target.parent} ({exc.strerror or exc})") from None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write in {target.parent} ({exc.strerror or exc})") from None
+    try:
+        with os.fdopen(fd, mode) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        try:
+            perm = target.stat().st_mode & 0o7777
+        except FileNotFoundError:
+            umask = os.umask(0)
+            os.umask(umask)
+            perm = 0o666 & ~umask
+        os.chmod(tmp, perm)
+        os.replace(tmp, target)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
+        raise
+
+
+def write_bytes(path, data: bytes) -> Path:
+    with atomic_write(path) as f:
+        f.write(data)
+    return Path(path)
+
+
+def write_json(path, obj, indent: int = 2) -> Path:
+    """JSON text; NaN and Inf (not valid JSON) are written as null."""
+    text = json.dumps(_json_safe(obj), indent=indent, allow_nan=False)
+    return write_bytes(path, (text + "\n").encode("utf-8"))
+
+
+def _json_safe(o):
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {str(k): _json_safe(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_json_safe(v) for v in o]
+    if isinstance(o, np.generic):
+        return _json_safe(o.item())
+    if isinstance(o, np.ndarray):
+        return _json_safe(o.tolist())
+    if isinstance(o, Path):
+        return str(o)
+    return o
+
+
+def _to_uint8(a: np.ndarray) -> np.ndarray:
+    if a.dtype == np.uint8:
+        return a
+    if np.issubdtype(a.dtype, np.floating):
+        return np.clip(np.rint(np.nan_to_num(a, nan=0.0) * 255.0), 0, 255).astype(np.uint8)
+    raise OutputError(f"an 8-bit image needs uint8 or float data, got {a.dtype}")
+
+
+def encode_image(img, suffix: str, background=(0.0, 0.0, 0.0)) -> bytes:
+    """The bytes of ``img`` in the format of ``suffix`` (see the module docstring)."""
+    from PIL import Image  # Pillow comes with imageio
+
+    suffix = suffix.lower()
+    a = np.asarray(img)
+    if a.ndim == 2:
+        a = a[:, :, None]
+    if a.ndim != 3 or a.shape[2] not in (1, 2, 3, 4) or a.shape[0] < 1 or a.shape[1] < 1:
+        raise OutputError(f"an image must be (H, W) or (H, W, 1..4), got shape {a.shape}")
+    if suffix == ".npy":
+        buf = io.BytesIO()
+        np.save(buf, np.ascontiguousarray(a), allow_pickle=False)
+        return buf.getvalue()
+    if suffix == ".hdr":
+        if not np.issubdtype(a.dtype, np.floating):
+            raise OutputError("a .hdr file holds linear radiance: give float data (Renderer.render_hdr), not an 8-bit display image")
+        rgb = a[:, :, :3] if a.shape[2] >= 3 else np.repeat(a[:, :, :1], 3, axis=2)
+        return encode_hdr(rgb)
+    if suffix not in LDR:
+        raise OutputError(f"cannot write {suffix or 'a file without extension'} images; supported: {describe(IMAGE)}")
+    u8 = _to_uint8(a)
+    c = u8.shape[2]
+    buf = io.BytesIO()
+    if suffix == ".png":
+        mode = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}[c]
+        Image.fromarray(np.ascontiguousarray(u8 if c > 1 else u8[:, :, 0]), mode).save(buf, format="PNG")
+        return buf.getvalue()
+    # JPEG has no alpha: flatten onto the background (display values in [0, 1])
+    if c in (2, 4):
+        alpha = u8[:, :, -1:].astype(np.float32) / 255.0
+        col = u8[:, :, :-1].astype(np.float32)
+        bg = np.asarray(background, dtype=np.float32).reshape(-1)[: col.shape[2]] * 255.0
+        u8 = np.clip(np.rint(col * alpha + bg * (1.0 - alpha)), 0, 255).astype(np.uint8)
+    mode = "L" if u8.shape[2] == 1 else "RGB"
+    Image.fromarray(np.ascontiguousarray(u8 if mode == "RGB" else u8[:, :, 0]), mode).save(buf, format="JPEG", quality=95)
+    return buf.getvalue()
+
+
+def write_image(path, img, background=(0.0, 0.0, 0.0)) -> Path:
+    """Write ``img`` in the format its extension names; atomically. Returns the path.
+
+    ``img``: (H, W[, C]) uint8 display values, or float (display values in
+    [0, 1] for .png/.jpg; linear radiance for .hdr; stored as given in .npy).
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    if suffix not in IMAGE:
+        got = f"extension {p.suffix!r}" if p.suffix else "no file extension"
+        raise OutputError(f"{p}: {got}; supported: {describe(IMAGE)}")
+    return write_bytes(p, encode_image(img, suffix, background))
