@@ -28,7 +28,9 @@ Culled passes cost nothing: no pipeline, no target, no binding.
 
 from __future__ import annotations
 
+import functools
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -122,16 +124,37 @@ def _as_overrides(settings) -> dict:
     raise SettingsError(f"settings must be a RenderSettings, a dict or a list of 'key=value', got {type(settings).__name__}")
 
 
+def _one_frame_at_a_time(method):
+    """Hold the renderer's lock for the call (see :class:`Renderer`, threads)."""
+
+    @functools.wraps(method)
+    def locked(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return locked
+
+
 class Renderer:
     """Offscreen (and windowed, via the viewer) deferred renderer.
 
     ``settings`` (a :class:`RenderSettings`, a ``{key: value}`` dict or a list
     of ``"key=value"``) override the scene's own settings, which override the
     defaults.
+
+    Threads: one frame at a time. ``render``, ``render_hdr``, ``render_texture``
+    and ``read_resource`` hold a per-renderer lock (re-entrant), so calls from
+    several threads are serialised and each returns its own complete frame;
+    its read-back cannot interleave with another frame's work (the frame's
+    buffers, the instance and light streams and the pass timer are shared by
+    every frame). A texture from ``render_texture`` is valid only until the
+    next frame, so threads that want pixels call ``render``/``render_hdr``.
+    For frames in parallel, use one renderer per thread.
     """
 
     def __init__(self, size=(1280, 720), settings=None, gpu=None, cache_dir=None):
         """``cache_dir``: where IBL maps are cached (default: the user cache dir); ``False`` disables the disk cache."""
+        self._lock = threading.RLock()
         self.gpu = gpu or get_gpu()
         self.device = self.gpu.device
         self.size = self._check_size(size)
@@ -165,13 +188,17 @@ class Renderer:
     @staticmethod
     def _check_size(size) -> tuple:
         try:
-            w, h = int(size[0]), int(size[1])
-        except (TypeError, ValueError, IndexError):
-            raise SettingsError(f"size must be (width, height), got {size!r}") from None
+            w, h = size
+            if any(isinstance(v, bool) or not float(v).is_integer() for v in (w, h)):
+                raise ValueError
+            w, h = int(w), int(h)
+        except (TypeError, ValueError, OverflowError):
+            raise SettingsError(f"size must be (width, height) in whole pixels, got {size!r}") from None
         if w < 1 or h < 1 or w > 16384 or h > 16384:
             raise SettingsError(f"size must be between 1x1 and 16384x16384, got {w}x{h}")
         return (w, h)
 
+    @_one_frame_at_a_time
     def resize(self, size) -> None:
         self.size = self._check_size(size)
 
@@ -182,21 +209,25 @@ class Renderer:
         return s.with_overrides(self.overrides) if self.overrides else s
 
     # -- public API ----------------------------------------------------------
+    @_one_frame_at_a_time
     def render(self, scene, camera: Camera | None = None, debug_view: str | None = None) -> np.ndarray:
         """Render to display-encoded (H, W, 4) uint8."""
         tex = self.render_texture(scene, camera, "ldr", debug_view)
         return T.read(self.device, tex)
 
+    @_one_frame_at_a_time
     def render_hdr(self, scene, camera: Camera | None = None) -> np.ndarray:
         """Render the linear HDR image (before bloom and tone mapping), (H, W, 4) float32."""
         return T.read(self.device, self.render_texture(scene, camera, "hdr"))
 
+    @_one_frame_at_a_time
     def read_resource(self, name: str) -> np.ndarray:
         """Read back a resource of the last frame (e.g. ``gb_normal``), for tests and tools."""
         tex = self.last_resources[name]
         return T.read(self.device, tex)
 
     # -- one frame ---------------------------------------------------------
+    @_one_frame_at_a_time
     def render_texture(self, scene, camera=None, output: str = "ldr", debug_view: str | None = None, cull_camera: Camera | None = None):
         """Render one frame; returns the output texture (valid until the next frame).
 
