@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import limits
 from ..scene.camera import Frustum
 
 
@@ -91,6 +92,8 @@ def build(objects, origin, frustum: Frustum | None, only_casters: bool = False, 
         batches.append(Batch(i, obj.model, first, n))
         first += n
         tris += n * obj.model.triangle_count
+    limits.MAX_TRIANGLES.check(tris, "scene", f"{'shadow casters' if only_casters else 'the view'}: instances x triangles",
+                               "use fewer instances or simpler models")
     inst = np.concatenate(chunks) if chunks else np.zeros((0, 16), np.float32)
     return DrawList(inst, batches, total, culled, tris)
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import wgpu
 
+from .. import limits
 from . import bindings as B
 from . import textures as T
 from .pipelines import freeze
@@ -84,11 +85,17 @@ class TextureCache:
         self.max_size = max_size
         self._tex: dict = {}
         self.created = 0
+        self.megabytes = 0.0  # GPU memory of the textures made so far, mips included
 
     def get(self, key: str, image: np.ndarray, srgb: bool):
         k = (key, srgb)
         tex = self._tex.get(k)
         if tex is None:
+            s = min(1.0, self.max_size / max(image.shape[:2]))  # larger images are downscaled to the limit
+            mb = limits.texture_mb([(max(1, int(image.shape[0] * s)), max(1, int(image.shape[1] * s)))])
+            limits.MAX_TEXTURE_MB.check(int(self.megabytes + mb), f"texture {key}", "the textures of this renderer would need "
+                                        f"{self.megabytes + mb:,.0f} MB of GPU memory with mips", "use smaller textures")
+            self.megabytes += mb
             fmt = "rgba8unorm-srgb" if srgb else "rgba8unorm"
             tex = T.upload(self.device, image, fmt, mips=max(image.shape[:2]) > 1, label=key, limit=self.max_size)
             self._tex[k] = tex

@@ -17,17 +17,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import AssetError
+from ..limits import MAX_COORDINATE
 
-def _vec(v) -> np.ndarray:
-    a = np.asarray(v, dtype=np.float64).reshape(3)
+MIN_NEAR = 1e-9  # float32 keeps near / far ratios down to about 1e-24 with reversed Z
+
+
+def _vec(v, what: str = "vector", bounded: bool = True) -> np.ndarray:
+    try:
+        a = np.asarray(v, dtype=np.float64).reshape(3)
+    except (TypeError, ValueError):
+        raise AssetError(f"camera {what} must be 3 numbers, got {v!r}") from None
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"non-finite vector {v!r}")
+        raise AssetError(f"camera {what} must be finite, got {v!r}")
+    if bounded and np.abs(a).max() > MAX_COORDINATE:
+        raise AssetError(f"camera {what} must be within +-{MAX_COORDINATE:g} (float32 on the GPU), got {v!r}")
     return a
 
 
 def look_at_basis(eye, target, up=(0.0, 1.0, 0.0)):
     """(right, up, back) unit vectors of a look-at frame; safe when looking along ``up``."""
-    eye, target, up = _vec(eye), _vec(target), _vec(up)
+    eye, target, up = _vec(eye, "eye", False), _vec(target, "target", False), _vec(up, "up", False)
     f = target - eye
     n = np.linalg.norm(f)
     f = f / n if n > 1e-12 else np.array([0.0, 0.0, -1.0])
@@ -74,13 +84,13 @@ class Camera:
     far: float = 500.0
 
     def __post_init__(self):
-        self.position = tuple(float(x) for x in _vec(self.position))
-        self.target = tuple(float(x) for x in _vec(self.target))
-        self.up = tuple(float(x) for x in _vec(self.up))
+        self.position = tuple(float(x) for x in _vec(self.position, "position"))
+        self.target = tuple(float(x) for x in _vec(self.target, "target"))
+        self.up = tuple(float(x) for x in _vec(self.up, "up"))
         if not (0.1 <= self.fov_y <= 179.0):
-            raise ValueError(f"camera fov_y must be in [0.1, 179] degrees, got {self.fov_y}")
-        if not (self.near > 0 and self.far > self.near and math.isfinite(self.far)):
-            raise ValueError(f"camera needs 0 < near < far, got near={self.near}, far={self.far}")
+            raise AssetError(f"camera fov_y must be in [0.1, 179] degrees, got {self.fov_y}")
+        if not (MIN_NEAR <= self.near < self.far <= 2 * MAX_COORDINATE):
+            raise AssetError(f"camera needs {MIN_NEAR:g} <= near < far <= {2 * MAX_COORDINATE:g}, got near={self.near}, far={self.far}")
 
     @property
     def eye(self) -> np.ndarray:

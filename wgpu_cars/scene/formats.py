@@ -21,13 +21,16 @@ alphaMode MASK / BLEND     alpha_mode mask (cutoff) / dither
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 from pathlib import Path
 from urllib.parse import unquote
 
 import numpy as np
 
 from ..errors import AssetError, warn
+from ..limits import MAX_COORDINATE
 from .material import Material, TextureRef
 from .mesh import MeshData
 from .model import Model, SubMesh
@@ -101,9 +104,10 @@ def load_with_trimesh(path) -> Model:
     if not path.is_file():
         raise AssetError(f"{path}: file not found")
     try:
-        scene = trimesh.load(str(path), force="scene", process=False)
+        with _quiet_trimesh():
+            scene = trimesh.load(str(path), force="scene", process=False)
     except Exception as exc:
-        raise AssetError(f"{path}: cannot be read as {path.suffix.lower()} ({type(exc).__name__}: {exc})") from None
+        raise AssetError(f"{path}: cannot be read as {path.suffix.lower()} ({type(exc).__name__}: {str(exc)[:200]})") from None
     submeshes, materials, mat_index = [], [], {}
     for node in scene.graph.nodes_geometry:
         matrix, gname = scene.graph[node]
@@ -119,17 +123,38 @@ def load_with_trimesh(path) -> Model:
             materials.append(_material(mat, name, path) if mat is not None else Material(name="default"))
         uv = getattr(vis, "uv", None)
         m = np.asarray(matrix, dtype=np.float64)
-        verts = np.asarray(geom.vertices, dtype=np.float64) @ m[:3, :3].T + m[:3, 3]
+        with np.errstate(over="ignore", invalid="ignore"):
+            verts = np.asarray(geom.vertices, dtype=np.float64) @ m[:3, :3].T + m[:3, 3]
+        bad = ~(np.abs(verts) <= MAX_COORDINATE).all(axis=1)  # NaN and Inf fail too
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise AssetError(f"{path}: mesh {gname!r}: vertex {i} is {tuple(float(x) for x in np.asarray(geom.vertices)[i])}; "
+                             f"vertices must be finite and within +-{MAX_COORDINATE:g}")
         faces = np.asarray(geom.faces, dtype=np.int64)
+        if len(faces) and (faces.min() < 0 or faces.max() >= len(verts)):
+            raise AssetError(f"{path}: mesh {gname!r}: a face uses vertex {int(faces.max())} of {len(verts)}")
         if np.linalg.det(m[:3, :3]) < 0:
             faces = faces[:, ::-1]  # a mirroring node keeps outward faces
         # the file's normals, or trimesh's area-weighted smooth normals when it has none
-        normals = np.asarray(geom.vertex_normals, dtype=np.float64) @ np.linalg.inv(m[:3, :3])
+        with _quiet_trimesh(), np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            normals = np.asarray(geom.vertex_normals, dtype=np.float64) @ np.linalg.inv(m[:3, :3])
         mesh = MeshData.build(verts, faces, normals, None if uv is None or len(uv) != len(verts) else np.asarray(uv))
         submeshes.append(SubMesh(str(node), mesh, mat_index[key]))
     if not submeshes:
         raise AssetError(f"{path}: no triangle meshes found")
     return Model(name=path.stem, submeshes=submeshes, materials=materials, source=str(path), files=gltf_files(path))
+
+
+@contextlib.contextmanager
+def _quiet_trimesh():
+    """trimesh logs a traceback when scipy is missing (it falls back to numpy, which is fine): keep stderr to one line."""
+    log = logging.getLogger("trimesh")
+    level = log.level
+    log.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
 
 
 def gltf_files(path: Path) -> list:

@@ -12,11 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import limits
 from ..errors import AssetError, AssetWarning, warn  # noqa: F401  (re-exported for older imports)
 
 LDR_SUFFIXES = {".png", ".jpg", ".jpeg", ".tga", ".bmp", ".gif", ".tif", ".tiff", ".webp"}
 HDR_SUFFIXES = {".hdr", ".pic"}
-
+TEXTURE_LIMIT = 16384  # the largest 2D texture of lavapipe and common desktop GPUs (max-texture-dimension-2d)
 
 
 def load_ldr(path) -> np.ndarray:
@@ -31,17 +32,7 @@ def load_ldr(path) -> np.ndarray:
         raise AssetError(f"{path}: unsupported image format {suffix or '(no suffix)'}; use one of {sorted(LDR_SUFFIXES)}")
     if not path.is_file():
         raise AssetError(f"{path}: file not found")
-    import imageio.v3 as iio
-
-    try:
-        img = _palette_with_alpha(path)
-        if img is None:
-            img = iio.imread(path)
-    except Exception as exc:
-        raise AssetError(f"{path}: cannot decode image ({type(exc).__name__}: {exc})") from None
-    img = np.asarray(img)
-    if img.ndim == 4:  # animated GIF etc: first frame
-        img = img[0]
+    img = _decode(path)
     if img.ndim == 2:
         img = img[:, :, None]
     if img.ndim != 3 or img.shape[2] not in (1, 2, 3, 4) or img.shape[0] < 1 or img.shape[1] < 1:
@@ -61,16 +52,47 @@ def load_ldr(path) -> np.ndarray:
     return np.ascontiguousarray(img)
 
 
-def _palette_with_alpha(path: Path):
-    """RGBA for palette (or single-colour-key) images with transparency, which imageio reads as RGB; else None."""
-    if path.suffix.lower() not in (".png", ".gif", ".tga", ".bmp", ".webp"):
-        return None
-    from PIL import Image
+# Pillow modes -> what they become: every mode is converted explicitly, none is read as raw channels
+_AS_IS = {"L", "LA", "RGB", "RGBA", "I;16", "I;16L", "I;16B", "I;16N", "I", "F"}
+_CONVERT = {"1": "L", "P": "RGB", "PA": "RGBA", "La": "LA", "RGBa": "RGBA", "RGBX": "RGB", "CMYK": "RGB", "YCbCr": "RGB",
+            "LAB": "RGB", "HSV": "RGB"}
 
-    with Image.open(path) as im:
-        if im.mode in ("P", "PA", "L", "LA", "RGB") and "transparency" in im.info:
-            return np.asarray(im.convert("RGBA"))
-    return None
+
+def _decode(path: Path) -> np.ndarray:
+    """The first frame as an array with its colour mode made explicit (the size checked before decoding).
+
+    CMYK, YCbCr, LAB and HSV become RGB (imageio handed CMYK over as four channels, so K became alpha); palette
+    images become RGB, or RGBA when they have transparency; 1-bit becomes grey; premultiplied modes are
+    un-premultiplied; 16-bit grey stays uint16 (reduced to 8 bits by the caller). Pillow reads 16-bit RGB(A) PNGs
+    as 8-bit RGB(A) itself.
+    """
+    from PIL import Image  # Pillow comes with imageio
+
+    old = Image.MAX_IMAGE_PIXELS
+    # Pillow's decompression-bomb guard (89 MP) would drop a 16384^2 texture, which the GPU takes: our own cap
+    # (limits.MAX_IMAGE_PIXELS), checked on the header before anything is decoded, replaces it
+    Image.MAX_IMAGE_PIXELS = None
+    try:
+        with Image.open(path) as im:
+            w, h = im.size
+            limits.MAX_IMAGE_PIXELS.check(w * h, str(path), f"a {w}x{h} image",
+                                          f"downscale the file (textures above {TEXTURE_LIMIT}x{TEXTURE_LIMIT} are downscaled to it anyway)")
+            im.seek(0)  # animated GIF, multi-page TIFF: the first frame
+            mode = im.mode
+            if mode in ("L", "RGB", "P") and "transparency" in im.info:
+                im = im.convert("RGBA")  # a palette or colour-key transparency: a real alpha channel
+            elif mode not in _AS_IS:
+                im = im.convert(_CONVERT.get(mode, "RGBA"))
+            img = np.array(im)  # a copy that owns its memory
+    except AssetError:
+        raise
+    except Exception as exc:
+        raise AssetError(f"{path}: cannot decode image ({type(exc).__name__}: {str(exc)[:200]})") from None
+    finally:
+        Image.MAX_IMAGE_PIXELS = old
+    if img.dtype.byteorder not in ("=", "|"):  # big-endian 16-bit grey (I;16B)
+        img = img.astype(img.dtype.newbyteorder("="))
+    return img
 
 
 def load_hdr_image(path) -> np.ndarray:

@@ -15,8 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import AssetError
+from ..limits import MAX_COORDINATE, MAX_RADIANCE  # noqa: F401  (MAX_RADIANCE: 1e30, well inside float32, so sums stay finite)
+
 KINDS = ("directional", "point", "spot")
-MAX_RADIANCE = 1e30  # well inside float32 range, so sums of a few lights stay finite
 
 
 def _unit(v, what):
@@ -54,12 +56,12 @@ class Light:
             # beyond this, colour x intensity is +Inf in float32 on the GPU and 0 x Inf = NaN
             raise ValueError(f"light colour x intensity must be <= {MAX_RADIANCE:g}, got {max(self.color) * self.intensity:g}")
         p = np.asarray(self.position, dtype=np.float64).reshape(3)
-        if not np.all(np.isfinite(p)):
-            raise ValueError(f"light position must be finite, got {self.position!r}")
+        if not np.all(np.isfinite(p)) or np.abs(p).max() > MAX_COORDINATE:
+            raise AssetError(f"light position must be finite and within +-{MAX_COORDINATE:g}, got {self.position!r}")
         self.position = tuple(float(x) for x in p)
         if self.kind in ("directional", "spot"):
             self.direction = _unit(self.direction, "direction")
-        if self.kind in ("point", "spot") and not (math.isfinite(self.range) and self.range > 0):
+        if self.kind in ("point", "spot") and not (math.isfinite(self.range) and 0 < self.range <= MAX_COORDINATE):
             raise ValueError(f"light range must be finite and > 0, got {self.range!r}")
         if self.kind == "spot":
             if not (0 <= self.inner_angle <= self.outer_angle <= 89.0):

@@ -31,6 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import AssetError
+from ..limits import MAX_RADIANCE
+
 SLOTS = ("base_color", "normal", "emissive", "metallic", "roughness", "ao")
 SRGB_SLOTS = frozenset({"base_color", "emissive"})
 ALPHA_MODES = ("opaque", "mask", "dither")
@@ -69,16 +72,30 @@ class Material:
     source: str = ""  # "file.mtl:line" where it was defined, for messages
 
     def __post_init__(self):
-        for key in ("roughness", "metallic", "ao", "opacity", "alpha_cutoff"):
+        where = f"{self.source}: material {self.name!r}" if self.source else f"material {self.name!r}"
+        for key in ("roughness", "metallic", "ao", "opacity", "alpha_cutoff", "emissive_strength"):
             v = float(getattr(self, key))
             if not np.isfinite(v):
-                raise ValueError(f"material {self.name!r}: {key} is not finite ({v})")
-            setattr(self, key, float(np.clip(v, 0.0, 1.0)))
+                raise AssetError(f"{where}: {key} is not finite ({v})")
+            if key != "emissive_strength":
+                setattr(self, key, float(np.clip(v, 0.0, 1.0)))
+        # colours: finite; base colour and opacity in [0, 1]; emission >= 0 and, times its strength, a radiance a light may have
+        base = np.asarray(self.base_color, dtype=np.float64).reshape(-1)
+        em = np.asarray(self.emissive, dtype=np.float64).reshape(-1)
+        if base.size not in (3, 4) or not np.all(np.isfinite(base)):
+            raise AssetError(f"{where}: base_color must be 3 or 4 finite numbers, got {self.base_color!r}")
+        self.base_color = tuple(float(x) for x in np.clip(np.append(base, 1.0)[:4] if base.size == 3 else base, 0.0, 1.0))
+        if em.size != 3 or not np.all(np.isfinite(em)) or em.min() < 0:
+            raise AssetError(f"{where}: emissive must be 3 finite numbers >= 0, got {self.emissive!r}")
+        self.emissive = tuple(float(x) for x in em)
+        if em.max() * max(float(self.emissive_strength), 0.0) > MAX_RADIANCE:
+            raise AssetError(f"{where}: emissive x emissive_strength must be <= {MAX_RADIANCE:g} (as for lights), "
+                             f"got {em.max() * self.emissive_strength:g}")
         if self.alpha_mode not in ALPHA_MODES:
-            raise ValueError(f"material {self.name!r}: alpha_mode must be one of {ALPHA_MODES}, got {self.alpha_mode!r}")
+            raise AssetError(f"{where}: alpha_mode must be one of {ALPHA_MODES}, got {self.alpha_mode!r}")
         bad = set(self.textures) - set(SLOTS)
         if bad:
-            raise ValueError(f"material {self.name!r}: unknown texture slots {sorted(bad)}; slots are {SLOTS}")
+            raise AssetError(f"{where}: unknown texture slots {sorted(bad)}; slots are {SLOTS}")
         self.emissive_strength = float(max(0.0, self.emissive_strength))
 
     @property

@@ -18,12 +18,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import AssetError
+from ..limits import MAX_COORDINATE
+
 VERTEX_FLOATS = 14
 VERTEX_STRIDE = VERTEX_FLOATS * 4
 
 
 def _normalize_rows(v: np.ndarray, fallback) -> np.ndarray:
-    n = np.linalg.norm(v, axis=1, keepdims=True)
+    with np.errstate(over="ignore", invalid="ignore"):
+        n = np.linalg.norm(v, axis=1, keepdims=True)
     ok = (n[:, 0] > 1e-12) & np.all(np.isfinite(v), axis=1)
     out = np.empty_like(v)
     out[ok] = v[ok] / n[ok]
@@ -104,19 +108,23 @@ class MeshData:
 
     @classmethod
     def build(cls, positions, indices, normals=None, uvs=None) -> "MeshData":
-        positions = np.ascontiguousarray(positions, dtype=np.float32).reshape(-1, 3)
-        indices = np.ascontiguousarray(indices, dtype=np.uint32).reshape(-1, 3)
-        if len(indices) and int(indices.max()) >= len(positions):
-            raise ValueError(f"index {int(indices.max())} out of range for {len(positions)} vertices")
-        if not np.all(np.isfinite(positions)):
-            raise ValueError("vertex positions contain NaN or Inf")
+        p64 = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+        bad = ~(np.abs(p64) <= MAX_COORDINATE).all(axis=1)  # NaN fails too
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise AssetError(f"vertex {i} is {tuple(float(x) for x in p64[i])}: positions must be finite and within +-{MAX_COORDINATE:g}")
+        positions = np.ascontiguousarray(p64, dtype=np.float32)
+        idx = np.asarray(indices).reshape(-1, 3)
+        if len(idx) and (int(idx.min()) < 0 or int(idx.max()) >= len(positions)):
+            raise AssetError(f"index {int(idx.max()) if int(idx.min()) >= 0 else int(idx.min())} out of range for {len(positions)} vertices")
+        indices = np.ascontiguousarray(idx, dtype=np.uint32)
         if normals is None or len(normals) != len(positions):
             normals = vertex_normals(positions, indices)
         else:
             normals = _normalize_rows(np.asarray(normals, dtype=np.float64), (0.0, 1.0, 0.0)).astype(np.float32)
         if uvs is None or len(uvs) != len(positions):
             uvs = np.zeros((len(positions), 2), np.float32)
-        uvs = np.nan_to_num(np.asarray(uvs, dtype=np.float32)[:, :2])
+        uvs = np.clip(np.nan_to_num(np.asarray(uvs, dtype=np.float64)[:, :2]), -1e30, 1e30).astype(np.float32)
         # Tangents from the OBJ-convention UVs (v up), as Assimp computes them
         # before aiProcess_FlipUVs; then v is flipped for sampling, because
         # texture row 0 is the top of the image in WebGPU.

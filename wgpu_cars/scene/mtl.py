@@ -187,6 +187,17 @@ def _floats(args: str, n: int, where: str) -> list[float]:
     return vals
 
 
+def decode_text(data: bytes) -> str:
+    """OBJ/MTL text: UTF-8 (a BOM is dropped), else Latin-1, which older exporters write (``t\xe9x.png``).
+
+    Latin-1 decodes any bytes, so a name is never mangled into U+FFFD and then "not found".
+    """
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
 class _Pending:
     def __init__(self, name, where):
         self.name = name
@@ -200,7 +211,7 @@ def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = No
     path = Path(path)
     model_dir = Path(model_dir) if model_dir else path.parent
     try:
-        text = path.read_bytes().decode("utf-8-sig", errors="replace")
+        text = decode_text(path.read_bytes())
     except OSError as exc:
         raise AssetError(f"{path}: cannot read material library ({exc.strerror})") from None
     pending: list[_Pending] = []

@@ -42,10 +42,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import AssetError, warn
+from ..limits import MAX_COORDINATE
 from .material import Material
 from .mesh import MeshData
 from .model import Model, SubMesh
-from .mtl import parse_mtl
+from .mtl import decode_text, parse_mtl
 
 _NUMBER_RE = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
 # statements with no effect on triangle meshes: grouping, smoothing-independent
@@ -55,6 +56,7 @@ _IGNORED = {"g", "mg", "vp", "cstype", "deg", "bmat", "step", "curv", "curv2", "
             "usemap", "maplib", "l", "p"}
 _NOT_RENDERED = {"l": "line", "p": "point", "curv": "curve", "curv2": "curve", "surf": "free-form surface"}
 _FLAT_BASE = 1 << 40  # smoothing keys at or above this are per-face (flat shading)
+_MAX_INDEX = 2**32 - 1  # vertex indices are uint32 on the GPU
 
 
 def _logical_lines(text: str):
@@ -195,6 +197,8 @@ class _Reader:
                 self.error(lineno, f"unknown OBJ statement {shown!r}; is this a Wavefront OBJ file?")
 
     def _index(self, i: int, count: int, lineno: int, what: str) -> int:
+        if abs(i) > _MAX_INDEX:  # no file holds that many elements; an int64 could not hold some of these
+            self.error(lineno, f"{what} index {i if abs(i) < 10**30 else f'{i:.3g}'} is out of range")
         if i > 0:
             return i - 1  # checked against the final count afterwards (forward references are legal)
         if i == 0:
@@ -222,6 +226,11 @@ def _floats(tokens: list, k: int, lines: list, path: Path, what: str) -> np.ndar
     if bad.any():
         r = int(np.argmax(bad))
         raise AssetError(f"{path}:{lines[r]}: {what} has a non-finite value ({' '.join(tokens[r * k:(r + 1) * k])})")
+    big = ~(np.abs(a) <= MAX_COORDINATE).all(axis=1)
+    if big.any():
+        r = int(np.argmax(big))
+        raise AssetError(f"{path}:{lines[r]}: {what} has a value beyond +-{MAX_COORDINATE:g} ({' '.join(tokens[r * k:(r + 1) * k])}); "
+                         "float32 on the GPU cannot hold it")
     return a
 
 
@@ -310,7 +319,7 @@ def load_obj(path, image_cache: dict | None = None) -> Model:
     data = path.read_bytes()
     if b"\x00" in data[:4096]:
         raise AssetError(f"{path}: binary data; this is not a Wavefront OBJ text file")
-    text = data.decode("utf-8-sig", errors="replace")  # -sig: a BOM is not part of the first statement
+    text = decode_text(data)  # UTF-8 (a BOM is not part of the first statement), else Latin-1
     r = _Reader(path)
     r.read(text)
     nv, nf = len(r.v_line), len(r.f_size)

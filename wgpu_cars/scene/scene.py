@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import AssetError
+from ..limits import MAX_COORDINATE
 from .camera import Camera
 from .environment import Environment
 from .lights import Light
@@ -41,32 +43,50 @@ class SceneObject:
     version: int = 0  # bump when transforms change, so shadow caches see it
 
     def __post_init__(self):
-        t = np.asarray(self.transforms, dtype=np.float64)
+        self.transforms = self._checked(self.transforms)
+
+    def _checked(self, transforms) -> np.ndarray:
+        """(K,4,4) float64, finite, and placing the model within +-MAX_COORDINATE (checked after the product)."""
+        try:
+            t = np.asarray(transforms, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise AssetError(f"object {self.name!r}: transforms must be numbers") from None
         if t.shape == (4, 4):
             t = t[None]
         if t.ndim != 3 or t.shape[1:] != (4, 4):
-            raise ValueError(f"object {self.name!r}: transforms must be (K,4,4), got {t.shape}")
+            raise AssetError(f"object {self.name!r}: transforms must be (K,4,4), got {t.shape}")
         if not np.all(np.isfinite(t)):
-            raise ValueError(f"object {self.name!r}: transforms contain NaN or Inf")
-        self.transforms = np.ascontiguousarray(t)
+            raise AssetError(f"object {self.name!r}: transforms contain NaN or Inf")
+        if isinstance(self.model, Model) and len(t):
+            with np.errstate(over="ignore", invalid="ignore"):
+                lo, hi = _world_aabbs(self.model.aabb, t)
+                reach = max(float(np.abs(lo).max()), float(np.abs(hi).max()))
+            if not reach <= MAX_COORDINATE:  # also NaN
+                i = int(np.argmax(~(np.maximum(np.abs(lo), np.abs(hi)) <= MAX_COORDINATE).all(axis=1)))
+                raise AssetError(f"object {self.name!r}: instance {i} places the model at {reach:.3g}, beyond +-{MAX_COORDINATE:g} "
+                                 f"(position, scale and the model's size multiply; float32 on the GPU needs less)")
+        return np.ascontiguousarray(t)
 
     @property
     def instanced(self) -> bool:
         return len(self.transforms) > 1
 
     def set_transforms(self, transforms) -> None:
-        self.transforms = np.ascontiguousarray(np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4))
+        self.transforms = self._checked(np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4))
         self.version += 1
 
     def world_aabbs(self) -> tuple[np.ndarray, np.ndarray]:
         """(K,3) min and max of each instance's transformed model AABB."""
-        lo, hi = self.model.aabb
-        c = (lo + hi) * 0.5
-        e = (hi - lo) * 0.5
-        m = self.transforms
-        centers = m[:, :3, :3] @ c + m[:, :3, 3]
-        ext = np.abs(m[:, :3, :3]) @ e
-        return centers - ext, centers + ext
+        return _world_aabbs(self.model.aabb, self.transforms)
+
+
+def _world_aabbs(aabb, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    lo, hi = aabb
+    c = (lo + hi) * 0.5
+    e = (hi - lo) * 0.5
+    centers = m[:, :3, :3] @ c + m[:, :3, 3]
+    ext = np.abs(m[:, :3, :3]) @ e
+    return centers - ext, centers + ext
 
 
 @dataclass
@@ -145,7 +165,7 @@ class Scene:
     def validate(self) -> None:
         for o in self.objects:
             if not isinstance(o.model, Model):
-                raise ValueError(f"object {o.name!r} has no model")
+                raise AssetError(f"object {o.name!r} has no model")
         for l in self.lights:
             if not isinstance(l, Light):
-                raise ValueError(f"scene {self.name!r}: lights must be Light objects")
+                raise AssetError(f"scene {self.name!r}: lights must be Light objects")

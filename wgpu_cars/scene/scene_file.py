@@ -104,7 +104,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import limits
 from ..errors import AssetError
+from ..limits import MAX_COORDINATE
 
 try:  # Python 3.11+
     import tomllib
@@ -175,6 +177,8 @@ class _Ctx:
             self.fail(where, f"expected a number, got {_show(v)}")
         if not math.isfinite(v):
             self.fail(where, f"expected a finite number, got {v}")
+        if abs(v) > MAX_COORDINATE and (hi is None or hi > MAX_COORDINATE) and (lo is None or lo < -MAX_COORDINATE or v > 0):
+            self.fail(where, f"must be within +-{MAX_COORDINATE:g} (larger numbers overflow float32 on the GPU), got {v:g}")
         if lo is not None and v < lo or hi is not None and v > hi:
             rng = f">= {lo}" if hi is None else (f"<= {hi}" if lo is None else f"in [{lo}, {hi}]")
             self.fail(where, f"must be {rng}, got {v}")
@@ -247,7 +251,10 @@ def _camera(ctx: _Ctx, t, scene):
     far = ctx.number(t["far"], "camera.far", lo=0.0) if "far" in t else far
     if not 0.0 < near < far:
         ctx.fail("camera", f"needs 0 < near < far, got near = {near}, far = {far}")
-    return Camera(position=position, target=target, up=up, fov_y=fov, near=near, far=far)
+    try:
+        return Camera(position=position, target=target, up=up, fov_y=fov, near=near, far=far)
+    except AssetError as exc:  # the framed defaults can still fail for a scene at the edge of the range
+        ctx.fail("camera", str(exc))
 
 
 def _environment(ctx: _Ctx, data: dict):
@@ -385,7 +392,10 @@ def _primitive(ctx: _Ctx, t: dict, where: str):
         kw["emissive"] = ctx.vector(m["emissive"], f"{mw}.emissive", lo=0.0)
     if "emissive_strength" in m:
         kw["emissive_strength"] = ctx.number(m["emissive_strength"], f"{mw}.emissive_strength", lo=0.0)
-    return Model.single(name, mesh, Material(**kw))
+    try:
+        return Model.single(name, mesh, Material(**kw))
+    except AssetError as exc:
+        ctx.fail(mw, str(exc))
 
 
 def _instances(ctx: _Ctx, t: dict, where: str) -> np.ndarray | None:
@@ -409,9 +419,9 @@ def _instances(ctx: _Ctx, t: dict, where: str) -> np.ndarray | None:
             if not (isinstance(it, list) and len(it) in (3, 5) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)):
                 ctx.fail(f"{w}[{i}]", f"expected [x, y, z] or [x, y, z, yaw_degrees, scale], got {_show(it)}")
             rows[i, : len(it)] = it
-        if not np.all(np.isfinite(rows)):
-            i = int(np.argmax(~np.all(np.isfinite(rows), axis=1)))
-            ctx.fail(f"{w}[{i}]", f"values must be finite, got {_show(items[i])}")
+        if not np.all(np.abs(rows) <= MAX_COORDINATE):
+            i = int(np.argmax(~np.all(np.abs(rows) <= MAX_COORDINATE, axis=1)))
+            ctx.fail(f"{w}[{i}]", f"values must be finite and within +-{MAX_COORDINATE:g}, got {_show(items[i])}")
         if np.any(np.abs(rows[:, 4]) < 1e-12):
             i = int(np.argmax(np.abs(rows[:, 4]) < 1e-12))
             ctx.fail(f"{w}[{i}]", "a scale of 0 flattens the model and breaks its normals")
@@ -533,7 +543,60 @@ def _models(ctx: _Ctx, data: dict, scene) -> None:
             local = transform((0.0, 0.0, 0.0), rotation, scale)
             mats = place @ local
             mats[:, :3, 3] += position
-        scene.add(name, model, mats, cast_shadows=cast)
+        form = next((f".{k}" for k in ("instances", "scatter", "grid") if k in t), "")
+        _check_work(ctx, f"{where}{form}", model, mats)
+        try:
+            scene.add(name, model, mats, cast_shadows=cast)
+        except AssetError as exc:  # the product of position, scale, placement and model size left the safe range
+            ctx.fail(f"{where}{form}" if form else where, str(exc))
+
+
+def max_overlap(aabb, mats: np.ndarray) -> tuple[int, float]:
+    """(the most copies whose centres share one cell the size of a copy, that size): copies drawn over each other."""
+    lo, hi = aabb
+    c = (np.asarray(lo) + np.asarray(hi)) * 0.5
+    centers = mats[:, :3, :3] @ c + mats[:, :3, 3]
+    ext = np.abs(mats[:, :3, :3]) @ ((np.asarray(hi) - np.asarray(lo)) * 0.5)
+    size = float(np.median(ext.max(axis=1))) * 2.0
+    cell = max(size, 1e-9, float(np.abs(centers).max()) * 1e-12)  # a point-sized model still gets a cell
+    q = np.floor((centers - centers.min(axis=0)) / cell)
+    span = q.max(axis=0) + 1
+    if float(np.prod(span)) < 2.0 ** 62:  # one int64 key per copy: a 1-D unique is fast
+        key = ((q[:, 0] * span[1] + q[:, 1]) * span[2] + q[:, 2]).astype(np.int64)
+        _, counts = np.unique(key, return_counts=True)
+    else:
+        _, counts = np.unique(q, axis=0, return_counts=True)
+    return int(counts.max()), size
+
+
+def _check_work(ctx: _Ctx, where: str, model, mats: np.ndarray) -> None:
+    """Caps on one entry: instances x triangles, and copies stacked in one place (limits.py)."""
+    k = len(mats)
+    limits.MAX_TRIANGLES.check(k * model.triangle_count, f"{ctx.path}: {where}", f"{k:,} copies x {model.triangle_count:,} triangles each",
+                               f"use fewer copies ({where}.count) or a simpler model")
+    if k > limits.MAX_OVERLAP.value:
+        with np.errstate(over="ignore", invalid="ignore"):
+            if not np.all(np.isfinite(mats)):
+                return  # scene.add says what is wrong with these
+            n, size = max_overlap(model.aabb, mats)
+        fix = (f"spread them out ({where}.spacing)" if where.endswith(".grid") else
+               f"spread them out ({where}.size)" if where.endswith(".scatter") else "spread them out")
+        limits.MAX_OVERLAP.check(n, f"{ctx.path}: {where}", f"copies of {model.name!r} ({size:.3g} across) in one place, "
+                                 "each pixel they cover drawn once per copy", fix)
+
+
+def _check_scene(where: str, scene) -> None:
+    """Caps on the whole scene: triangles of every instance, GPU memory of every texture."""
+    tris = sum(len(o.transforms) * o.model.triangle_count for o in scene.objects)
+    limits.MAX_TRIANGLES.check(tris, where, "the scene's instances x triangles", "use fewer copies or simpler models")
+    images = {}
+    for o in scene.objects:
+        for m in o.model.materials:
+            for ref in m.textures.values():
+                images.setdefault(ref.key, ref.image)
+    mb = limits.texture_mb(a.shape[:2] for a in images.values())
+    limits.MAX_TEXTURE_MB.check(int(mb), where, f"the scene's {len(images)} textures need {mb:,.0f} MB of GPU memory with mips",
+                                "use smaller textures")
 
 
 def _flatten(t: dict, prefix: str = "") -> dict:
@@ -590,6 +653,7 @@ def load_toml_scene(path):
 
         scene.ambient = sky_ambient(scene.environment)  # as for a bare model: the sky's diffuse light, until IBL
     scene.camera = _camera(ctx, data.get("camera"), scene)
+    _check_scene(str(path), scene)
     return scene
 
 
@@ -606,7 +670,9 @@ def load_scene(path):
     if suffix in MODEL_SUFFIXES:
         from .builtin import scene_for_model
 
-        return scene_for_model(load_model(path))
+        scene = scene_for_model(load_model(path))
+        _check_scene(str(path), scene)
+        return scene
     if suffix == ".toml":
         return load_toml_scene(path)
     raise AssetError(f"{path}: unsupported scene format {suffix or '(no suffix)'!r}; use a .toml scene or a model ({', '.join(MODEL_SUFFIXES)})")

@@ -1,0 +1,81 @@
+"""Ranges and caps: where numbers stop being safe, and work that would explode.
+
+Ranges (fixed): coordinates, sizes and the camera's far plane stay within
+``MAX_COORDINATE`` (1e15) of the origin. The GPU computes in float32 relative
+to the camera, and squares distances: 1e15 keeps (2e15)^2 = 4e30 far below
+float32's 3.4e38, where 1e20 would not. A scene of 1e15 m is 6,700 times the
+distance to the sun. Radiance (light colour x intensity, emission x strength)
+stays at or below ``MAX_RADIANCE`` (1e30, :mod:`wgpu_cars.scene.lights`).
+
+Caps (defaults, each raised by an environment variable; the error says which):
+
+=====================  ============================  ==========================================
+cap                    default                       what it bounds
+=====================  ============================  ==========================================
+``MAX_TRIANGLES``      50,000,000                    instances x triangles of a scene or view
+                       (``WGPU_CARS_MAX_TRIANGLES``)  (lavapipe draws about 7 M per second)
+``MAX_OVERLAP``        256                           copies of one model in one place: each
+                       (``WGPU_CARS_MAX_OVERLAP``)    pixel they cover is drawn that many times
+``MAX_TEXTURE_MB``     4096                          GPU memory of a scene's textures, mips
+                       (``WGPU_CARS_MAX_TEXTURE_MB``) included
+``MAX_IMAGE_PIXELS``   268,435,456 = 16384^2         pixels of one image file read (larger
+                       (``WGPU_CARS_MAX_IMAGE_PIXELS``) ones are refused before decoding)
+=====================  ============================  ==========================================
+
+A grid of 1,000,000 cubes with a spacing of 1e-300 ran past 120 s before
+``MAX_OVERLAP``: every one of them covered the whole shadow map and the whole
+view. The same grid at a spacing of 1.5 renders in 17 s at 32x32 on lavapipe.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from .errors import AssetError, SettingsError
+
+MAX_COORDINATE = 1e15
+MAX_RADIANCE = 1e30
+
+
+@dataclass(frozen=True)
+class Cap:
+    env: str
+    default: int
+    unit: str
+
+    @property
+    def value(self) -> int:
+        raw = os.environ.get(self.env)
+        if raw is None or raw.strip() == "":
+            return self.default
+        try:
+            v = float(raw)
+        except ValueError:
+            v = float("nan")
+        if not (v >= 1 and v < 1e18):
+            raise SettingsError(f"{self.env}={raw!r}: expected a number of {self.unit} (at least 1)")
+        return int(v)
+
+    def check(self, amount, where: str, what: str, fix: str = "") -> None:
+        """Raise AssetError when ``amount`` exceeds the cap: ``where: what: amount, more than the cap of N; fix, or set ENV``."""
+        cap = self.value
+        if amount > cap:
+            hint = f"{fix}, or set" if fix else "set"
+            raise AssetError(f"{where}: {what}: {_n(amount)} {self.unit}, more than the cap of {_n(cap)}; "
+                             f"{hint} {self.env} to raise the cap")
+
+
+def _n(x) -> str:
+    return f"{int(x):,}" if x < 1e18 else f"{x:.3g}"
+
+
+MAX_TRIANGLES = Cap("WGPU_CARS_MAX_TRIANGLES", 50_000_000, "triangles")
+MAX_OVERLAP = Cap("WGPU_CARS_MAX_OVERLAP", 256, "copies")
+MAX_TEXTURE_MB = Cap("WGPU_CARS_MAX_TEXTURE_MB", 4096, "MB")
+MAX_IMAGE_PIXELS = Cap("WGPU_CARS_MAX_IMAGE_PIXELS", 16384 * 16384, "pixels")
+
+
+def texture_mb(sizes) -> float:
+    """GPU memory of RGBA8 textures of ``sizes`` ((height, width) pairs), a third more for mips."""
+    return sum(int(h) * int(w) * 4 * 4 / 3 for h, w in sizes) / 2**20
