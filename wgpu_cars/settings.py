@@ -11,6 +11,7 @@ Unknown keys and bad values raise :class:`SettingsError`, listing what is valid.
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, field, fields, replace
 
 from .errors import SettingsError  # noqa: F401  (part of this module's API)
@@ -184,7 +185,10 @@ class RenderSettings:
         values = {}
         for key, raw in flat.items():
             if key not in spec:
-                raise SettingsError(f"{where}unknown setting {key!r}. Valid settings:\n{describe()}")
+                near = difflib.get_close_matches(str(key), list(spec), n=1)
+                hint = f" (did you mean {near[0]!r}?)" if near else ""
+                raise SettingsError(f"{where}unknown setting {key!r}{hint}; valid settings: {', '.join(spec)} "
+                                    "(`wgpu-cars settings` describes each)")
             typ, _, meta = spec[key]
             values[key] = _coerce(key, raw, typ, meta, where)
         new = self

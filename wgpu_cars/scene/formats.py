@@ -136,7 +136,7 @@ def load_with_trimesh(path) -> Model:
         if np.linalg.det(m[:3, :3]) < 0:
             faces = faces[:, ::-1]  # a mirroring node keeps outward faces
         # the file's normals, or trimesh's area-weighted smooth normals when it has none
-        with _quiet_trimesh(), np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        with _quiet_trimesh():
             normals = np.asarray(geom.vertex_normals, dtype=np.float64) @ np.linalg.inv(m[:3, :3])
         mesh = MeshData.build(verts, faces, normals, None if uv is None or len(uv) != len(verts) else np.asarray(uv))
         submeshes.append(SubMesh(str(node), mesh, mat_index[key]))
@@ -147,12 +147,16 @@ def load_with_trimesh(path) -> Model:
 
 @contextlib.contextmanager
 def _quiet_trimesh():
-    """trimesh logs a traceback when scipy is missing (it falls back to numpy, which is fine): keep stderr to one line."""
+    """trimesh logs a traceback when scipy is missing (it falls back to numpy, which is fine): keep stderr to one line.
+
+    Its numpy warnings (NaN vertices make NaN face normals) are silenced too: the vertices are checked after loading.
+    """
     log = logging.getLogger("trimesh")
     level = log.level
     log.setLevel(logging.CRITICAL)
     try:
-        yield
+        with np.errstate(all="ignore"):
+            yield
     finally:
         log.setLevel(level)
 

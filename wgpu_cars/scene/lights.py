@@ -21,11 +21,21 @@ from ..limits import MAX_COORDINATE, MAX_RADIANCE  # noqa: F401  (MAX_RADIANCE: 
 KINDS = ("directional", "point", "spot")
 
 
+def _three(v, what) -> np.ndarray:
+    try:
+        return np.asarray(v, dtype=np.float64).reshape(3)
+    except (TypeError, ValueError):
+        raise AssetError(f"light {what} must be 3 numbers, got {v!r}") from None
+
+
 def _unit(v, what):
-    a = np.asarray(v, dtype=np.float64).reshape(3)
-    n = np.linalg.norm(a)
+    a = _three(v, what)
+    with np.errstate(over="ignore", invalid="ignore"):
+        n = np.linalg.norm(a)
     if not np.isfinite(n) or n < 1e-12:
-        raise ValueError(f"light {what} must be a non-zero finite vector, got {v!r}")
+        if np.all(np.isfinite(a)) and np.abs(a).max() >= 1e-12:  # finite but its length overflows: only the direction matters
+            return _unit(a / np.abs(a).max(), what)
+        raise AssetError(f"light {what} must be a non-zero finite vector, got {v!r}")
     return tuple(float(x) for x in a / n)
 
 
@@ -44,28 +54,28 @@ class Light:
 
     def __post_init__(self):
         if self.kind not in KINDS:
-            raise ValueError(f"light kind must be one of {KINDS}, got {self.kind!r}")
-        c = np.asarray(self.color, dtype=np.float64).reshape(3)
+            raise AssetError(f"light kind must be one of {KINDS}, got {self.kind!r}")
+        c = _three(self.color, "colour")
         if not np.all(np.isfinite(c)) or np.any(c < 0):
-            raise ValueError(f"light colour must be finite and >= 0, got {self.color!r}")
+            raise AssetError(f"light colour must be finite and >= 0, got {self.color!r}")
         self.color = tuple(float(x) for x in c)
-        if not (math.isfinite(self.intensity) and self.intensity >= 0):
-            raise ValueError(f"light intensity must be finite and >= 0, got {self.intensity!r}")
+        if not (isinstance(self.intensity, (int, float, np.number)) and math.isfinite(self.intensity) and self.intensity >= 0):
+            raise AssetError(f"light intensity must be finite and >= 0, got {self.intensity!r}")
         self.intensity = float(self.intensity)
         if max(self.color) * self.intensity > MAX_RADIANCE:
             # beyond this, colour x intensity is +Inf in float32 on the GPU and 0 x Inf = NaN
-            raise ValueError(f"light colour x intensity must be <= {MAX_RADIANCE:g}, got {max(self.color) * self.intensity:g}")
-        p = np.asarray(self.position, dtype=np.float64).reshape(3)
+            raise AssetError(f"light colour x intensity must be <= {MAX_RADIANCE:g}, got {max(self.color) * self.intensity:g}")
+        p = _three(self.position, "position")
         if not np.all(np.isfinite(p)) or np.abs(p).max() > MAX_COORDINATE:
             raise AssetError(f"light position must be finite and within +-{MAX_COORDINATE:g}, got {self.position!r}")
         self.position = tuple(float(x) for x in p)
         if self.kind in ("directional", "spot"):
             self.direction = _unit(self.direction, "direction")
         if self.kind in ("point", "spot") and not (math.isfinite(self.range) and 0 < self.range <= MAX_COORDINATE):
-            raise ValueError(f"light range must be finite and > 0, got {self.range!r}")
+            raise AssetError(f"light range must be finite, > 0 and <= {MAX_COORDINATE:g}, got {self.range!r}")
         if self.kind == "spot":
             if not (0 <= self.inner_angle <= self.outer_angle <= 89.0):
-                raise ValueError(f"spot angles need 0 <= inner <= outer <= 89 degrees, got {self.inner_angle}, {self.outer_angle}")
+                raise AssetError(f"spot angles need 0 <= inner <= outer <= 89 degrees, got {self.inner_angle}, {self.outer_angle}")
 
     @property
     def radiance(self) -> np.ndarray:
