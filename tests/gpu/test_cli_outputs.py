@@ -94,3 +94,10 @@ def test_every_format_and_the_stats_of_the_written_frame(project, capsys):
     assert img.shape == (24, 32, 3) and np.isfinite(img).all() and img.max() > 0
     assert np.allclose(img, lin[..., :3], rtol=0.02, atol=1e-3)  # -o x.hdr is the linear frame, the same as --hdr
     assert not list(project.rglob("*.tmp"))
+
+
+def test_stats_describe_the_png_frame_not_the_hdr_render_after_it(project, capsys):
+    rc, _, err = run(capsys, "render", project / "s.toml", *FAST, "-o", project / "a.png", "--hdr", project / "b.hdr", "--stats", project / "s.json")
+    assert rc == 0, err
+    stats = json.loads((project / "s.json").read_text())
+    assert stats["passes"]["tonemap"]["ran"], stats["passes"]["tonemap"]  # on main: "outputs not read: ldr" (the HDR frame)

@@ -140,3 +140,23 @@ def test_formats_follow_the_extension(tmp_path):
     with pytest.raises(OutputError, match="supported"):
         output.write_image(tmp_path / "y.exr", hdr)
     assert not (tmp_path / "y.hdr").exists()
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["view", "--frames", "1", "--screenshot", "{d}/shot.txt"], "--screenshot {d}/shot.txt: extension '.txt'; supported: .png (PNG)"),
+    (["view", "--screenshot", "{d}/afile"], "--screenshot {d}/afile: without --frames this is the folder"),
+    (["bench", "--quick", "--json", "{d}/r.txt"], "--json {d}/r.txt: extension '.txt'; supported: .json (JSON)"),
+    (["bench", "--quick", "--plot", "{d}/p.gif"], "--plot {d}/p.gif: extension '.gif'; supported: .png (PNG), .svg (SVG), .pdf (PDF)"),
+    (["bench", "{d}/s.toml", "--quick", "--json", "{d}/s.toml"], "--json {d}/s.toml: extension '.toml'"),
+    (["stress", "--cases", "1", "--json", "{d}"], "--json {d}: is a directory"),
+    (["validate", "--json", "{d}/afile/v.json"], "cannot create the folder: {d}/afile is a file"),
+])
+def test_every_command_checks_its_outputs_before_any_work(tmp_path, capsys, argv, fragment):
+    from wgpu_cars.cli import main
+
+    (tmp_path / "afile").write_text("x")
+    (tmp_path / "s.toml").write_text("")
+    d = str(tmp_path)
+    rc = main([a.format(d=d) for a in argv])  # each would take seconds to minutes (or a display) before failing to write
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("error:") == 1 and fragment.format(d=d) in err, err
