@@ -253,3 +253,11 @@ def test_latin1_mtl_finds_its_texture(tmp_path):
     assert tmp_path / "t\u00e9x.png" in m.files and tmp_path / "m.mtl" in m.files
     (tmp_path / "u.mtl").write_text("newmtl caf\u00e9\nmap_Kd t\u00e9x.png\n", encoding="utf-8")  # UTF-8 still reads as UTF-8
     assert "base_color" in parse_mtl(tmp_path / "u.mtl")["caf\u00e9"].textures
+
+
+def test_fuzz_findings_stay_fixed(tmp_path):
+    # seed 3, cases 63 and 885 of tests/fuzz: numpy overflow warnings where one error (or a clamp) belongs
+    with pytest.raises(AssetError, match="emissive x emissive_strength must be <= 1e"):
+        Material(emissive=(1.0, 1.0, 1.7976931348623157e308), emissive_strength=2.0)
+    Image.fromarray(np.full((4, 4), 3e38, np.float32), "F").save(tmp_path / "f.tif")
+    assert load_ldr(tmp_path / "f.tif").max() == 255

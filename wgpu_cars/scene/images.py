@@ -43,7 +43,7 @@ def load_ldr(path) -> np.ndarray:
         img = img.astype(np.uint8) * 255
     elif img.dtype != np.uint8:
         if np.issubdtype(img.dtype, np.floating):
-            img = np.clip(np.nan_to_num(img) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+            img = (np.clip(np.nan_to_num(img.astype(np.float64), nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
         else:
             # 32-bit integer images (Pillow's mode "I") usually hold 16-bit data: scale, do not clip
             top = int(img.max()) if img.size else 0

@@ -88,9 +88,9 @@ class Material:
         if em.size != 3 or not np.all(np.isfinite(em)) or em.min() < 0:
             raise AssetError(f"{where}: emissive must be 3 finite numbers >= 0, got {self.emissive!r}")
         self.emissive = tuple(float(x) for x in em)
-        if em.max() * max(float(self.emissive_strength), 0.0) > MAX_RADIANCE:
-            raise AssetError(f"{where}: emissive x emissive_strength must be <= {MAX_RADIANCE:g} (as for lights), "
-                             f"got {em.max() * self.emissive_strength:g}")
+        peak = float(em.max()) * max(float(self.emissive_strength), 0.0)  # Python floats: inf, never a numpy overflow warning
+        if peak > MAX_RADIANCE:
+            raise AssetError(f"{where}: emissive x emissive_strength must be <= {MAX_RADIANCE:g} (as for lights), got {peak:g}")
         if self.alpha_mode not in ALPHA_MODES:
             raise AssetError(f"{where}: alpha_mode must be one of {ALPHA_MODES}, got {self.alpha_mode!r}")
         bad = set(self.textures) - set(SLOTS)
