@@ -46,7 +46,8 @@ CHEAP_SET = [a for k, v in CHEAP.items() for a in ("--set", f"{k}={v}")]
 # settings whose large values cost seconds: fuzzed with small valid values (and any invalid ones)
 EXPENSIVE = {"ibl.prefilter_size": (8, 16), "ibl.irradiance_size": (4, 8), "ibl.lut_size": (8, 16), "ibl.prefilter_samples": (8, 16),
              "ibl.irradiance_samples": (16, 32), "ibl.lut_samples": (16, 32), "environment.cube_size": (16, 32),
-             "shadows.map_size": (128, 256), "shadows.cube_size": (32, 64), "shadows.spot_size": (32, 64), "render_scale": (0.25, 0.5, 1.0, 2.0),
+             "shadows.map_size": (128, 256), "shadows.cube_size": (32, 64), "shadows.spot_size": (32, 64),
+             "render_scale": (0.25, 0.5, 1.0, 2.0),
              "ssao.samples": (4, 8), "bloom.iterations": (1, 2), "textures.anisotropy": (1, 2), "preset": ("none", "low")}
 RENDER_MAX_INSTANCES = 2000
 RENDER_MAX_TRIANGLES = 200_000
@@ -687,7 +688,8 @@ def make_cli_case(rng, case: Case):
     files = case.files
     files["tex.png"] = png_bytes(rng.integers(0, 255, (4, 4, 3), dtype=np.uint8))
     files["mat.mtl"] = b"newmtl a\nmap_Kd tex.png\n"
-    files["model.obj"] = b"mtllib mat.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\nusemtl a\nf 1/1 2/2 4/4 3/3\n"
+    files["model.obj"] = (b"mtllib mat.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\n"
+                          b"usemtl a\nf 1/1 2/2 4/4 3/3\n")
     files["sky.hdr"] = hdr_bytes(np.full((4, 8, 3), 0.7, np.float32))
     files["file.txt"] = b"a file in the way\n"
     files["dir/keep.txt"] = b"keep\n"
@@ -733,8 +735,8 @@ def make_cli_case(rng, case: Case):
         for _ in range(int(rng.integers(0, 4))):
             argv += ["--set", setting_item(rng)]
         if rng.random() < 0.15:
-            view = pick(rng, ["normal", "albedo", "depth", "shadow_map", "ssao", "irradiance", "prefilter_mip9", "bloom_mip_3", "colour", "",
-                              "brdf_lut", "light_count", "cascades"])
+            view = pick(rng, ["normal", "albedo", "depth", "shadow_map", "ssao", "irradiance", "prefilter_mip9", "bloom_mip_3",
+                              "colour", "", "brdf_lut", "light_count", "cascades"])
             need = None if DEBUG_VIEWS_OF_OFF_FEATURES else _feature_of(view)
             if need == "env" and "environment = false" in env:
                 view = "normal"  # see DEBUG_VIEWS_OF_OFF_FEATURES
@@ -878,8 +880,8 @@ def make_api_case(rng, case: Case):
 
         try:
             if what == "camera":
-                kw = {k: (v3() if k in ("position", "target", "up") else num()) for k in ("position", "target", "up", "fov_y", "near", "far")
-                      if rng.random() < 0.5}
+                kw = {k: (v3() if k in ("position", "target", "up") else num())
+                      for k in ("position", "target", "up", "fov_y", "near", "far") if rng.random() < 0.5}
                 case.summary = f"Camera({kw})"[:160]
                 cam = Camera(**kw)
                 sc = Scene()

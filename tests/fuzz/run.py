@@ -29,8 +29,11 @@ def main(argv=None) -> int:
     if args.case is not None:
         c = fuzzcases.make_case(args.seed, args.case)
         print(f"case {args.case} ({c.kind}): {c.summary}")
+        images = (".png", ".jpg", ".hdr", ".bmp", ".tga", ".gif", ".tif", ".webp")
         for name, data in sorted(c.files.items()):
-            print(f"  {name}: {len(data)} bytes" + (f"\n    " + data.decode("utf-8", "replace").replace("\n", "\n    ") if len(data) < 1500 and b"\0" not in data[:200] and not name.endswith((".png", ".jpg", ".hdr", ".bmp", ".tga", ".gif", ".tif", ".webp")) else ""))
+            text = len(data) < 1500 and b"\0" not in data[:200] and not name.endswith(images)
+            shown = "\n    " + data.decode("utf-8", "replace").replace("\n", "\n    ") if text else ""
+            print(f"  {name}: {len(data)} bytes{shown}")
     rep = fuzzcases.run(args.seed, args.cases, args.case, root=Path(args.keep) if args.keep else None, log=print, timeout=args.timeout,
                          verbose=print if args.verbose else None)
     print(fuzzcases.report_text(rep))

@@ -80,7 +80,8 @@ def test_the_scene_file_is_never_overwritten(project, capsys, monkeypatch):
 
 def test_every_format_and_the_stats_of_the_written_frame(project, capsys):
     out = project / "new" / "deeper"
-    rc, o, err = run(capsys, "render", project / "s.toml", *FAST, "-o", out / "a.jpg", "--hdr", out / "b.npy", "--stats", out / "c" / "s.json")
+    rc, o, err = run(capsys, "render", project / "s.toml", *FAST, "-o", out / "a.jpg", "--hdr", out / "b.npy",
+                     "--stats", out / "c" / "s.json")
     assert rc == 0, err
     with Image.open(out / "a.jpg") as im:
         assert im.format == "JPEG" and im.mode == "RGB" and im.size == (32, 24)
@@ -97,7 +98,8 @@ def test_every_format_and_the_stats_of_the_written_frame(project, capsys):
 
 
 def test_stats_describe_the_png_frame_not_the_hdr_render_after_it(project, capsys):
-    rc, _, err = run(capsys, "render", project / "s.toml", *FAST, "-o", project / "a.png", "--hdr", project / "b.hdr", "--stats", project / "s.json")
+    rc, _, err = run(capsys, "render", project / "s.toml", *FAST, "-o", project / "a.png", "--hdr", project / "b.hdr",
+                     "--stats", project / "s.json")
     assert rc == 0, err
     stats = json.loads((project / "s.json").read_text())
     assert stats["passes"]["tonemap"]["ran"], stats["passes"]["tonemap"]  # on main: "outputs not read: ldr" (the HDR frame)

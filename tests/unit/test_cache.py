@@ -29,7 +29,8 @@ def test_a_valid_entry_loads_silently(tmp_path, recwarn):
     (lambda p: p.write_bytes(p.read_bytes()[:40]), "unreadable (BadZipFile"),
     (lambda p: p.write_bytes(b"\x93NUMPY" + b"\0" * 50), "not an .npz archive"),
     (lambda p: disk.save_entry(p, {"a": np.full((4, 4), np.nan, np.float16), "b": np.zeros(2, np.float32)}), "array 'a' holds NaN or Inf"),
-    (lambda p: disk.save_entry(p, {"a": np.ones((4, 4), np.float32), "b": np.zeros(2, np.float32)}), "array 'a' is float32[4, 4], expected float16[4, 4]"),
+    (lambda p: disk.save_entry(p, {"a": np.ones((4, 4), np.float32), "b": np.zeros(2, np.float32)}),
+     "array 'a' is float32[4, 4], expected float16[4, 4]"),
     (lambda p: disk.save_entry(p, {"a": np.ones((4, 4), np.float16)}), "array 'b' is missing"),
 ])
 def test_a_bad_entry_is_one_warning_naming_file_and_problem(tmp_path, damage, fragment):

@@ -75,8 +75,8 @@ def _decode(path: Path) -> np.ndarray:
     try:
         with Image.open(path) as im:
             w, h = im.size
-            limits.MAX_IMAGE_PIXELS.check(w * h, str(path), f"a {w}x{h} image",
-                                          f"downscale the file (textures above {TEXTURE_LIMIT}x{TEXTURE_LIMIT} are downscaled to it anyway)")
+            limits.MAX_IMAGE_PIXELS.check(w * h, str(path), f"a {w}x{h} image", f"downscale the file (textures above "
+                                          f"{TEXTURE_LIMIT}x{TEXTURE_LIMIT} are downscaled to it anyway)")
             im.seek(0)  # animated GIF, multi-page TIFF: the first frame
             mode = im.mode
             if mode in ("L", "RGB", "P") and "transparency" in im.info:

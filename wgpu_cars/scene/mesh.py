@@ -116,7 +116,8 @@ class MeshData:
         positions = np.ascontiguousarray(p64, dtype=np.float32)
         idx = np.asarray(indices).reshape(-1, 3)
         if len(idx) and (int(idx.min()) < 0 or int(idx.max()) >= len(positions)):
-            raise AssetError(f"index {int(idx.max()) if int(idx.min()) >= 0 else int(idx.min())} out of range for {len(positions)} vertices")
+            bad = int(idx.max()) if int(idx.min()) >= 0 else int(idx.min())
+            raise AssetError(f"index {bad} out of range for {len(positions)} vertices")
         indices = np.ascontiguousarray(idx, dtype=np.uint32)
         if normals is None or len(normals) != len(positions):
             normals = vertex_normals(positions, indices)
