@@ -8,6 +8,7 @@ small and has no environment (no IBL precompute), so a run takes ~3 s.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fixtures.groups import skip
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -46,7 +48,7 @@ instances = [[2, 0, 0], [-2, 0, 1], [1, 0, -2]]
 def xvfb(gpu):
     exe = shutil.which("Xvfb")
     if exe is None:
-        pytest.skip("Xvfb is not installed (Debian: apt-get install xvfb)")
+        skip("xvfb", "Xvfb is not installed")
     r, w = os.pipe()
     proc = subprocess.Popen([exe, "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
                             pass_fds=(w,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -55,7 +57,7 @@ def xvfb(gpu):
         with os.fdopen(r) as f:  # Xvfb writes the display number once it accepts connections
             number = f.readline().strip()
         if not number.isdigit():
-            pytest.skip(f"Xvfb did not start (exit code {proc.poll()})")
+            skip("xvfb", f"Xvfb did not start (exit code {proc.poll()})")
         yield f":{number}"
     finally:
         proc.terminate()
@@ -155,7 +157,7 @@ RESIZE_SCRIPT = textwrap.dedent("""
     v.on_frame = step
     d0 = v.controls.orbit.distance
     v.run(frames=60)
-    typed = {"overrides": v.controls.overrides, "zoom": v.controls.orbit.distance / d0,
+    typed = {"live": v.controls.live, "zoom": v.controls.orbit.distance / d0,
              "ssao_ran": renderer.last_stats["passes"]["ssao"]["ran"]}
     print(json.dumps({"log": log, "skipped": skipped, "sizes": sizes, "input": typed}))
 """)
@@ -183,7 +185,7 @@ def test_fifty_resizes_keep_texture_count_and_memory_stable(xvfb, scene_file, tm
     assert len({e["textures"] for e in after_toggle}) == 1  # live textures: constant across all 50 resizes
     assert len({e["pool"] for e in after_toggle}) == 1
     # glfw key and wheel callbacks arrive as rendercanvas events and reach the controls and the renderer
-    assert res["input"]["overrides"] == {"ssao.enabled": False} and res["input"]["ssao_ran"] is False
+    assert res["input"]["live"] == {"ssao.enabled": False} and res["input"]["ssao_ran"] is False
     assert res["input"]["zoom"] == pytest.approx(0.9)
 
 
@@ -220,7 +222,7 @@ TOGGLE_SCRIPT = textwrap.dedent("""
     v.on_frame = step
     v.run(frames=len(script) + 1)
     out["passes"] = sorted(out["passes"])
-    out["frames"], out["expected"], out["overrides"] = v.frames, len(script) + 1, c.overrides
+    out["frames"], out["expected"], out["toggles"] = v.frames, len(script) + 1, c.live
     print(json.dumps(out))
 """)
 
@@ -233,7 +235,7 @@ def test_every_toggle_and_debug_view_renders_in_the_window(xvfb, scene_file, tmp
     # a full cycle of each toggle returns every setting to its start value
     from wgpu_cars.settings import RenderSettings
 
-    assert RenderSettings().with_overrides(res["overrides"]) == RenderSettings()
+    assert RenderSettings().with_overrides(res["toggles"]) == RenderSettings()
     # the toggles reached the renderer: passes that only some values run did run
     assert {"post_filter", "debug_view", "bloom", "ssao"} <= set(res["passes"])
     # views this scene cannot feed (it has no environment) are reported, not fatal
@@ -243,7 +245,7 @@ def test_every_toggle_and_debug_view_renders_in_the_window(xvfb, scene_file, tmp
     assert res["live"]["instances_culled"] < res["frozen"]["instances_culled"]
 
 
-def test_view_without_display_points_to_render(monkeypatch, capsys):
+def test_view_without_display_points_to_render(gpu, monkeypatch, capsys):
     if not sys.platform.startswith("linux"):
         pytest.skip("the DISPLAY check is for Linux")
     from wgpu_cars.cli import main
@@ -255,8 +257,9 @@ def test_view_without_display_points_to_render(monkeypatch, capsys):
     assert "DISPLAY" in err and "wgpu-cars render" in err and "xvfb-run" in err
 
 
-def test_view_with_unreachable_display_does_not_abort(tmp_path):
-    pytest.importorskip("glfw")
+def test_view_with_unreachable_display_does_not_abort(gpu, tmp_path):
+    if importlib.util.find_spec("glfw") is None:
+        skip("window", "glfw is not installed")
     # a display number nobody serves: glfw.init() fails, and the command says so instead of aborting in glfw
     p = subprocess.run([sys.executable, "-m", "wgpu_cars", "view", "--frames", "1"], cwd=ROOT, env=_env(":4093"),
                        capture_output=True, text=True, timeout=60)
