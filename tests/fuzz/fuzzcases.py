@@ -959,9 +959,9 @@ def make_api_case(rng, case: Case):
 
 
 # Debug views of a feature that is off (shadow_map without shadows, ssao without SSAO, irradiance without an
-# environment, bloom with bloom.mode=off) still end in a GraphError: issue 13's part (a), left to the renderer
-# refactor. Until it lands the API cases turn on what a view shows; set this to True to fuzz those too.
-DEBUG_VIEWS_OF_OFF_FEATURES = False
+# environment, bloom with bloom.mode=off) ended in a GraphError traceback before the renderer refactor (issue 13,
+# part a); now they are one line. False: the cases turn on what a view shows (to fuzz code without that fix).
+DEBUG_VIEWS_OF_OFF_FEATURES = True
 
 
 def _feature_of(view: str):

@@ -2,6 +2,7 @@
 
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -37,21 +38,23 @@ def test_directories_and_files_in_the_way(tmp_path):
     assert not (tmp_path / "new").exists()  # ... and are only made when something is written
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
-def test_unwritable_places(tmp_path):
+def test_unwritable_places(tmp_path, monkeypatch):
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o500)
-    try:
-        with pytest.raises(OutputError, match="is not writable"):
-            output.check_output(ro / "o.png")
-    finally:
-        ro.chmod(0o700)
     f = tmp_path / "locked.png"
     f.write_bytes(b"x")
     f.chmod(0o400)
-    with pytest.raises(OutputError, match="read-only"):
-        output.check_output(f)
+    if os.geteuid() == 0:  # root may write anywhere: ask os.access what an ordinary user would be told
+        real = os.access
+        monkeypatch.setattr(output.os, "access", lambda p, mode: False if Path(p) in (ro, f) else real(p, mode))
+    try:
+        with pytest.raises(OutputError, match="is not writable"):
+            output.check_output(ro / "o.png")
+        with pytest.raises(OutputError, match="read-only"):
+            output.check_output(f)
+    finally:
+        ro.chmod(0o700)
 
 
 def test_an_output_that_is_an_input_or_another_output_is_refused(tmp_path):
