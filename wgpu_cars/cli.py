@@ -89,7 +89,9 @@ def cmd_render(args) -> int:
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     renderer = make_renderer(args, scene)
     img = renderer.render_hdr(scene) if linear else renderer.render(scene, debug_view=args.debug_view)
-    stats = renderer.last_stats  # the stats of the frame -o gets, whatever --hdr renders after it
+    stats = dict(renderer.last_stats)  # the stats of the frame -o gets, whatever --hdr renders after it
+    if scene.warnings:  # what the model files had that is not supported (each also printed as a warning)
+        stats["notes"] = list(stats.get("notes", [])) + list(scene.warnings)
     out = output.write_image(paths["-o"], img)
     print(f"wrote {out} ({img.shape[1]}x{img.shape[0]}, {stats['frame_gpu_ms']:.1f} ms GPU)")
     if "--hdr" in paths:

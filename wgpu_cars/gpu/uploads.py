@@ -21,7 +21,6 @@ import wgpu
 from .. import limits
 from . import bindings as B
 from . import textures as T
-from .pipelines import freeze
 from .uniforms import Enum, Struct
 from ..scene.material import SRGB_SLOTS, SLOTS
 
@@ -55,26 +54,11 @@ MATERIAL_GROUP = B.BindGroupSpec(
     + [B.sampler("smp_material")],
 )
 
-VERTEX_LAYOUT = freeze(
-    {
-        "array_stride": 56,
-        "step_mode": "vertex",
-        "attributes": [
-            {"format": "float32x3", "offset": 0, "shader_location": 0},
-            {"format": "float32x3", "offset": 12, "shader_location": 1},
-            {"format": "float32x2", "offset": 24, "shader_location": 2},
-            {"format": "float32x3", "offset": 32, "shader_location": 3},
-            {"format": "float32x3", "offset": 44, "shader_location": 4},
-        ],
-    }
-)
-INSTANCE_LAYOUT = freeze(
-    {
-        "array_stride": 64,
-        "step_mode": "instance",
-        "attributes": [{"format": "float32x4", "offset": 16 * i, "shader_location": 5 + i} for i in range(4)],
-    }
-)
+
+def _drawn_alpha_mode(mat) -> str:
+    """"blend" is drawn dithered (with its constant coverage, Material.alpha_factor) until a forward transparency pass exists."""
+    return "dither" if mat.alpha_mode == "blend" else mat.alpha_mode
+
 
 # neutral 1x1 defaults per slot (see scene/material.py)
 _DEFAULTS = {
@@ -168,7 +152,7 @@ class ModelCache:
         for mi, mat in enumerate(model.materials):
             group, maps = self._material_group(model, mi, mat)
             groups.append(group)
-            features.append((maps, ALPHA_MODE[mat.alpha_mode]))
+            features.append((maps, ALPHA_MODE[_drawn_alpha_mode(mat)]))
             emits.append(mat.emits)
         return ModelGPU(vbuf, ibuf, subs, groups, features, emits)
 
@@ -190,7 +174,8 @@ class ModelCache:
         data = MATERIAL.pack(
             base_color=mat.base_color, emissive=np.asarray(mat.emissive) * mat.emissive_strength,
             roughness=mat.roughness, metallic=mat.metallic, ao=mat.ao, normal_scale=mat.normal_scale,
-            alpha_mode=ALPHA_MODE[mat.alpha_mode], alpha_cutoff=mat.alpha_cutoff, opacity=mat.opacity,
+            alpha_mode=ALPHA_MODE[_drawn_alpha_mode(mat)], alpha_cutoff=mat.alpha_cutoff,
+            opacity=mat.alpha_factor if mat.alpha_mode == "blend" else mat.opacity,
             uv_scale=mat.uv_scale, uv_offset=mat.uv_offset, map_flags=flags,
         )
         ubuf = dev.create_buffer_with_data(label=f"{model.name}:{mat.name}", data=data, usage=wgpu.BufferUsage.UNIFORM)

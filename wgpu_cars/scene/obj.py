@@ -294,7 +294,7 @@ def _find_mtl(folder: Path, name: str) -> Path | None:
     return None
 
 
-def _material_libraries(path: Path, mtllibs, cache: dict, files: list | None = None) -> dict:
+def _material_libraries(path: Path, mtllibs, cache: dict, specular_map: str = "specular", files: list | None = None) -> dict:
     materials: dict[str, Material] = {}
     for lib, lineno in mtllibs:
         found = [_find_mtl(path.parent, lib)] if lib else []
@@ -307,12 +307,17 @@ def _material_libraries(path: Path, mtllibs, cache: dict, files: list | None = N
         for f in found:
             if files is not None:
                 files.append(f)
-            materials.update(parse_mtl(f, model_dir=path.parent, image_cache=cache, files=files))
+            materials.update(parse_mtl(f, model_dir=path.parent, image_cache=cache, specular_map=specular_map, files=files))
     return materials
 
 
-def load_obj(path, image_cache: dict | None = None) -> Model:
-    """Load an OBJ and its MTL libraries into a :class:`Model`, one sub-mesh per (object, material)."""
+def load_obj(path, image_cache: dict | None = None, specular_map: str = "specular") -> Model:
+    """Load an OBJ and its MTL libraries into a :class:`Model`, one sub-mesh per (object, material).
+
+    ``specular_map`` picks how MTL files without PBR keys are read (see
+    :mod:`wgpu_cars.scene.mtl`): ``"specular"`` (the default, the classic
+    conversion) or ``"metallic"`` (the original's Assimp mapping).
+    """
     path = Path(path)
     if not path.is_file():
         raise AssetError(f"{path}: file not found")
@@ -352,7 +357,7 @@ def load_obj(path, image_cache: dict | None = None) -> Model:
 
     cache = image_cache if image_cache is not None else {}
     files = [path]
-    materials = _material_libraries(path, r.mtllibs, cache, files)
+    materials = _material_libraries(path, r.mtllibs, cache, specular_map, files)
     mat_list: list[Material] = []
     mat_index: dict = {}
     per_object: dict = {}
