@@ -1,4 +1,4 @@
-"""Seeded fuzz cases: malformed scene files, OBJ/MTL/OFF/PLY text, images, CLI argument lists and API calls.
+"""Seeded fuzz cases: malformed scene files, OBJ/MTL/OFF/PLY/STL text and glTF, images, CLI argument lists and API calls.
 
 A case is made from ``(seed, index)`` alone, so ``--seed S --case K`` (or ``WGPU_CARS_FUZZ_SEED`` and
 ``WGPU_CARS_FUZZ_CASE``) rebuilds it exactly. Each case writes its input files into a folder of its own, runs
@@ -162,6 +162,26 @@ def png16_bytes(a: np.ndarray) -> bytes:
 
     ihdr = struct.pack(">IIBBBBB", w, h, 16, {1: 0, 2: 4, 3: 2, 4: 6}[c], 0, 0, 0)
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b"")
+
+
+def exr_bytes(rng) -> bytes:
+    """A small OpenEXR file (float or half; RGB, RGBA or Y; sometimes NaN/Inf/huge values), through the bindings."""
+    import tempfile
+
+    import OpenEXR
+
+    h, w = int(rng.integers(1, 12)), int(rng.integers(1, 24))
+    a = np.abs(rng.normal(1, 3, (h, w, 4))).astype(pick(rng, [np.float32, np.float16]))
+    if rng.random() < 0.3:
+        a.reshape(-1)[int(rng.integers(0, a.size))] = pick(rng, [np.nan, np.inf, -np.inf, 6e4, -1.0])
+    layout = pick(rng, ["RGB", "RGBA", "Y"])
+    chans = {"RGB": a[..., :3]} if layout == "RGB" else ({"R": a[..., 0], "G": a[..., 1], "B": a[..., 2], "A": a[..., 3]}
+                                                         if layout == "RGBA" else {"Y": a[..., 0]})
+    chans = {k: np.ascontiguousarray(v) for k, v in chans.items()}
+    with tempfile.TemporaryDirectory() as d:
+        with OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}, chans) as f:
+            f.write(str(Path(d) / "x.exr"))
+        return (Path(d) / "x.exr").read_bytes()
 
 
 def hdr_bytes(img: np.ndarray) -> bytes:
@@ -488,6 +508,56 @@ def ply_text(rng, valid: bool) -> str:
     return text if valid else mutate_tokens(rng, text)
 
 
+def gltf_doc(rng) -> dict:
+    """A small valid glTF 2.0: one triangle (positions, normals, UVs, indices) in a data-URI buffer, a material."""
+    import base64
+
+    pos = rng.normal(0, 1, (3, 3)).astype(np.float32)
+    nrm = np.tile(np.array([0, 0, 1], np.float32), (3, 1))
+    uv = rng.random((3, 2)).astype(np.float32)
+    idx = np.array([0, 1, 2], np.uint16)
+    blob = pos.tobytes() + nrm.tobytes() + uv.tobytes() + idx.tobytes() + b"\0\0"
+    views = [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 36},
+             {"buffer": 0, "byteOffset": 72, "byteLength": 24}, {"buffer": 0, "byteOffset": 96, "byteLength": 6}]
+    acc = [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+            "min": [float(x) for x in pos.min(0)], "max": [float(x) for x in pos.max(0)]},
+           {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC3"},
+           {"bufferView": 2, "componentType": 5126, "count": 3, "type": "VEC2"},
+           {"bufferView": 3, "componentType": 5123, "count": 3, "type": "SCALAR"}]
+    return {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+            "nodes": [{"mesh": 0, "translation": vec(rng), "scale": [1.0, 1.0, 1.0]}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2}, "indices": 3, "material": 0}]}],
+            "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.8, 0.2, 0.2, 1.0], "metallicFactor": 0.0,
+                                                    "roughnessFactor": 0.5}, "emissiveFactor": [0.0, 0.0, 0.0]}],
+            "accessors": acc, "bufferViews": views,
+            "buffers": [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}]}
+
+
+def mutate_json(rng, doc: dict) -> dict:
+    """Replace a few leaves (numbers, indices, strings) with hostile values; sometimes delete one."""
+    def leaves(o, path=()):
+        if isinstance(o, dict):
+            for k, v in o.items():
+                yield from leaves(v, path + (k,))
+        elif isinstance(o, list) and o and not all(isinstance(x, (int, float)) for x in o):
+            for i, v in enumerate(o):
+                yield from leaves(v, path + (i,))
+        else:
+            yield path
+    for _ in range(int(rng.integers(1, 4))):
+        ps = [p for p in leaves(doc) if p and p[-1] != "uri"]
+        p = ps[int(rng.integers(0, len(ps)))]
+        cur = doc
+        for k in p[:-1]:
+            cur = cur[k]
+        if rng.random() < 0.15:
+            del cur[p[-1]]
+        else:
+            v = hostile_value(rng)
+            cur[p[-1]] = v if not (isinstance(v, float) and not math.isfinite(v)) else 1e308  # JSON has no NaN
+    return doc
+
+
 # -- images -------------------------------------------------------------------------------------------
 
 def image_bytes(rng, ext: str, valid: bool = True) -> bytes:
@@ -592,7 +662,7 @@ def make_scene_case(rng, case: Case):
 
 
 def make_model_case(rng, case: Case):
-    fmt = pick(rng, [".obj", ".obj", ".obj", ".off", ".ply", ".stl"])
+    fmt = pick(rng, [".obj", ".obj", ".obj", ".off", ".ply", ".stl", ".gltf", ".gltf"])
     valid = rng.random() < 0.3
     if fmt == ".obj":
         text, extra = obj_text(rng, valid, mtl="m.mtl")
@@ -602,6 +672,9 @@ def make_model_case(rng, case: Case):
         data = off_text(rng, valid).encode()
     elif fmt == ".ply":
         data = ply_text(rng, valid).encode()
+    elif fmt == ".gltf":
+        doc = gltf_doc(rng)
+        data = json.dumps(doc if valid else mutate_json(rng, doc)).encode()
     else:
         data = (b"solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid x\n")
         if not valid:
@@ -631,9 +704,12 @@ def make_model_case(rng, case: Case):
 
 
 def make_image_case(rng, case: Case):
-    ext = pick(rng, LDR_EXT + [".hdr"])
+    ext = pick(rng, LDR_EXT + [".hdr", ".exr"])
     valid = rng.random() < 0.5
-    if ext == ".hdr":
+    if ext == ".exr":
+        data = exr_bytes(rng)
+        data = data if valid else corrupt(rng, data)
+    elif ext == ".hdr":
         data = hdr_bytes(np.abs(rng.normal(1, 2, (int(rng.integers(1, 12)), int(rng.integers(8, 40)), 3))).astype(np.float32))
         data = data if valid else corrupt(rng, data)
     else:
@@ -642,7 +718,7 @@ def make_image_case(rng, case: Case):
         ext = pick(rng, LDR_EXT)
     name = "img" + ext
     case.files[name] = data
-    as_texture = ext != ".hdr" and rng.random() < 0.3
+    as_texture = ext not in (".hdr", ".exr") and rng.random() < 0.3 or ext == ".exr" and rng.random() < 0.5
     case.summary = f"{ext} {'valid' if valid else 'corrupt'}{' as a texture' if as_texture else ''}"
     if as_texture:
         slot = pick(rng, ["map_Kd", "map_Bump", "map_d", "map_Pr", "map_Ke"])
@@ -662,10 +738,10 @@ def make_image_case(rng, case: Case):
 
                 scene = scene_for_model(load_model(folder / "m.obj"))
                 return ("rendered" if RENDER else "ok"), render_check(scene)
-            if ext == ".hdr":
-                from wgpu_cars.scene.hdr import read_hdr
+            if ext in (".hdr", ".exr"):
+                from wgpu_cars.scene.images import load_hdr_image
 
-                img = read_hdr(folder / name)
+                img = load_hdr_image(folder / name)
                 ok = img.dtype == np.float32 and img.ndim == 3 and img.shape[2] == 3 and np.isfinite(img).all()
                 if ok and img.shape[1] == 2 * img.shape[0]:
                     Environment.from_file(folder / name)
@@ -988,10 +1064,12 @@ def render_check_camera(scene, cam) -> list:
 KINDS = {
     "scene_toml": (make_scene_case, 30, "TOML scene files: wrong types, hostile numbers (1e308, NaN, Inf, 2^63), unknown or missing keys, "
                                         "syntax errors, truncation, BOM/CRLF, degenerate grids, missing or broken referenced files"),
-    "model_text": (make_model_case, 25, "OBJ/MTL/OFF/PLY/STL text: bad numbers and indices (0, relative, 10^22, non-integer), mixed face "
-                                        "formats, unknown statements, NUL bytes, truncation, Latin-1 MTL, bad texture options"),
+    "model_text": (make_model_case, 25, "OBJ/MTL/OFF/PLY/STL text and glTF JSON: bad numbers and indices (0, relative, 10^22, "
+                                        "non-integer, lists where numbers belong), mixed face formats, unknown statements, NUL bytes, "
+                                        "truncation, Latin-1 MTL, bad texture options"),
     "image": (make_image_case, 20, "images: every Pillow mode (CMYK, P, PA, LA, I;16, 1, I, F, YCbCr), 16-bit PNG, every LDR format, "
-                                   "truncated/flipped/empty/garbage bytes, wrong extensions, .hdr corruption, images used as textures"),
+                                   "truncated/flipped/empty/garbage bytes, wrong extensions, .hdr and .exr (NaN, Inf, half, Y/RGB/RGBA) "
+                                   "corruption, images used as textures"),
     "cli": (make_cli_case, 20, "command lines: sizes, --set keys and values, outputs (formats, directories, files in the way, inputs, "
                                "duplicates), debug views, bad options, scene paths that are not scenes"),
     "api": (make_api_case, 12, "API calls: Camera, Light, Material, MeshData, transforms, Renderer sizes and settings, debug views "

@@ -369,7 +369,7 @@ class _Reader:
         if ctype not in COMPONENTS:
             self.fail(f"{w}.componentType", f"{ctype} is not a component type ({', '.join(map(str, COMPONENTS))})")
         atype = acc.get("type")
-        if atype not in TYPES:
+        if not isinstance(atype, str) or atype not in TYPES:  # a list or object is not hashable
             self.fail(f"{w}.type", f"{json.dumps(atype)[:30]} is not an accessor type ({', '.join(TYPES)})")
         if kinds is not None and atype not in kinds:
             self.fail(where, f"accessor {index} is {atype}, expected {' or '.join(kinds)}")
@@ -972,6 +972,8 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
     index: dict = {}
 
     def material_for(mi, where):
+        if not isinstance(mi, str):
+            r.item("materials", mi, f"{where}.material")  # checked before it is a dict key (a list is not hashable)
         if mi not in index:
             if mi == "default":
                 # the spec's default material: every property at its default (white, metallic 1, roughness 1)
