@@ -741,11 +741,12 @@ def make_image_case(rng, case: Case):
             if ext in (".hdr", ".exr"):
                 from wgpu_cars.scene.images import load_hdr_image
 
-                img = load_hdr_image(folder / name)
-                ok = img.dtype == np.float32 and img.ndim == 3 and img.shape[2] == 3 and np.isfinite(img).all()
+                img = load_hdr_image(folder / name)  # an EXR may hold NaN and Inf: what uses it must not see them
+                env = Environment("equirect", name, image=img).image
+                ok = img.dtype == np.float32 and img.ndim == 3 and img.shape[2] == 3 and np.isfinite(env).all()
                 if ok and img.shape[1] == 2 * img.shape[0]:
                     Environment.from_file(folder / name)
-                return "ok", [] if ok else [f"HDR read as {img.dtype}{img.shape}, finite={np.isfinite(img).all()}"]
+                return "ok", [] if ok else [f"HDR read as {img.dtype}{img.shape}, environment finite={np.isfinite(env).all()}"]
             img = load_ldr(folder / name)
         except WgpuCarsError as exc:
             return "error", _one_line_naming(exc, names), str(exc)
