@@ -607,6 +607,8 @@ def print_presets(report: dict) -> None:
 def cmd_bench(args) -> int:
     from .cli import _load
 
+    if args.peer:
+        return cmd_peer(args)
     scene = _load(args.scene)
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
     frames = args.frames or (3 if args.quick else 7)
@@ -638,6 +640,21 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_peer(args) -> int:
+    """bench --peer: the peer scene in wgpu-cars and pygfx, alternated (wgpu_cars/peer.py)."""
+    from . import peer
+
+    report = peer.run(args.size or (1280, 720), frames=args.frames or 10, log=lambda s: print(s, flush=True))
+    print(f"\npeer scene, {report['size'][0]}x{report['size'][1]}, median of {report['frames'] * report['rounds']} frames per side:")
+    for c, r in report["configs"].items():
+        print(f"  {c:<12} wgpu-cars {r['wgpu_cars_ms']:7.1f} ms   pygfx {r['pygfx_ms']:7.1f} ms   ratio {r['ratio']:.2f}")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(report, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
 def add_parser(sub) -> None:
     from .cli import _size
 
@@ -649,4 +666,5 @@ def add_parser(sub) -> None:
     p.add_argument("--json", metavar="OUT", help="write the full report as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
     p.add_argument("--quick", action="store_true", help="small and fast (640x360, 3 frames, reduced sweep): a CI smoke run")
+    p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
     p.set_defaults(func=cmd_bench)
