@@ -27,6 +27,7 @@ the scene: layers hold what was set, not differences from the defaults.
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, field, fields, replace
 
 from .errors import SettingsError  # noqa: F401  (part of this module's API)
@@ -244,8 +245,11 @@ def normalize(overrides: dict, source: str = "") -> dict:
     where = f"{source}: " if source else ""
     out = {}
     for key, raw in _flatten(overrides).items():
-        if key not in spec:
-            raise SettingsError(f"{where}unknown setting {key!r}. Valid settings:\n{describe()}")
+        if key not in spec:  # one line: the closest key, then all of them
+            near = difflib.get_close_matches(str(key), list(spec), n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            raise SettingsError(f"{where}unknown setting {key!r}{hint}; valid settings: {', '.join(spec)} "
+                                "(`wgpu-cars settings` describes each)")
         typ, _, meta = spec[key]
         out[key] = _coerce(key, raw, typ, meta, where)
     return out

@@ -23,7 +23,7 @@ def load_model(path, image_cache: dict | None = None, **options):
     """
     from pathlib import Path
 
-    from .formats import TRIMESH_SUFFIXES, load_with_trimesh
+    from .formats import TRIMESH_SUFFIXES, gltf_files, load_with_trimesh
     from .gltf import load_gltf
     from .obj import load_obj
 
@@ -33,7 +33,9 @@ def load_model(path, image_cache: dict | None = None, **options):
     if options:
         raise TypeError(f"load_model: options {sorted(options)} apply to OBJ files only")
     if suffix in (".gltf", ".glb"):
-        return load_gltf(path, image_cache=image_cache)
+        model = load_gltf(path, image_cache=image_cache)
+        model.files = model.files or gltf_files(Path(path))  # its buffers and images: outputs must not replace them
+        return model
     if suffix in TRIMESH_SUFFIXES:
         return load_with_trimesh(path)
     raise AssetError(f"{path}: unsupported model format {suffix or '(no suffix)'!r}; use one of {', '.join(MODEL_SUFFIXES)}")

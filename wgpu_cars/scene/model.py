@@ -38,6 +38,7 @@ class Model:
     lights: list = field(default_factory=list)  # Light, model space (glTF KHR_lights_punctual)
     cameras: list = field(default_factory=list)  # Camera, model space (glTF perspective cameras), file order
     warnings: list = field(default_factory=list)  # one line per unsupported feature: "file: what"
+    files: list = field(default_factory=list)  # the files it was read from (model, MTL, textures): Scene.input_files()
 
     def __post_init__(self):
         if not self.materials:
