@@ -37,6 +37,13 @@ from .errors import AssetError, SettingsError
 MAX_COORDINATE = 1e15
 MAX_RADIANCE = 1e30
 
+# Sizes of the passes' fixed arrays and variants, which the settings' ranges come from (one constant each).
+SSAO_MAX_SAMPLES = 64  # passes/ssao.py: the kernel uniform array; settings ssao.samples <= this
+MAX_CASCADES = 4  # passes/shadow.py ShadowParams arrays; settings shadows.cascades <= this
+MAX_POINT_SHADOWS = 8  # cube shadow maps (the first 8 shadowed point lights)
+MAX_SPOT_SHADOWS = 8  # spot shadow maps, ShadowParams arrays
+TILE_SIZES = (8, 16)  # light-culling tile sizes with a compiled variant; settings lighting.tile_size is one of these
+
 
 @dataclass(frozen=True)
 class Cap:

@@ -31,6 +31,7 @@ import difflib
 from dataclasses import dataclass, field, fields, replace
 
 from .errors import SettingsError  # noqa: F401  (part of this module's API)
+from .limits import MAX_CASCADES, SSAO_MAX_SAMPLES, TILE_SIZES
 from .presets import PRESETS  # chosen by wgpu-cars bench --sweep (presets.py)
 
 
@@ -53,7 +54,7 @@ class TextureSettings:
 class LightingSettings:
     model: str = opt("pbr", "lighting model: Cook-Torrance PBR or the original's first Blinn-Phong", ("pbr", "blinn_phong"))
     ambient: float = opt(1.0, "multiplier on the scene's constant ambient (used when there is no IBL)", lo=0.0, hi=100.0)
-    tile_size: int = opt(16, "screen tile size in pixels for GPU light culling (one workgroup per tile)", (8, 16))
+    tile_size: int = opt(16, "screen tile size in pixels for GPU light culling (one workgroup per tile)", TILE_SIZES)
     specular_aa: bool = opt(True, "widen roughness from normal variance (Tokuyoshi and Kaplanyan) against specular aliasing")
 
 
@@ -78,7 +79,7 @@ class ShadowSettings:
     enabled: bool = opt(True, "render shadow maps for lights with cast_shadows (false: no shadow pass, no shadow sampling)")
     filter: str = opt("poisson", "hard, 3x3 PCF (four bilinear comparison taps), or the original's 16-tap Poisson disk rotated per pixel", ("hard", "pcf", "poisson"))
     map_size: int = opt(2048, "directional shadow map size in texels (per cascade)", lo=128, hi=8192)
-    cascades: int = opt(1, "directional cascades: 1 = one camera-independent map (cached while static), 2-4 = CSM following the camera", lo=1, hi=4)
+    cascades: int = opt(1, "directional cascades: 1 = one camera-independent map (cached while static), 2-4 = CSM following the camera", lo=1, hi=MAX_CASCADES)
     split_lambda: float = opt(0.75, "cascade splits: 0 uniform .. 1 logarithmic (practical split scheme)", lo=0.0, hi=1.0)
     max_distance: float = opt(80.0, "view distance covered by cascades", lo=0.1, hi=1e6)
     cascade_blend: float = opt(0.1, "fraction of each cascade blended into the next", lo=0.0, hi=0.5)
@@ -92,7 +93,7 @@ class ShadowSettings:
 @dataclass(frozen=True)
 class SSAOSettings:
     enabled: bool = opt(True, "screen-space ambient occlusion (multiplies the ambient/indirect term only)")
-    samples: int = opt(16, "hemisphere kernel samples (the original: 64)", lo=4, hi=64)
+    samples: int = opt(16, "hemisphere kernel samples (the original: 64)", lo=4, hi=SSAO_MAX_SAMPLES)
     radius: float = opt(1.0, "kernel radius in world units (1 m: contact shadows under car bodies)", lo=1e-3, hi=100.0)
     bias: float = opt(0.025, "depth bias against self-occlusion, world units", lo=0.0, hi=10.0)
     resolution: str = opt("half", "full, or half (a quarter of the cost; bilateral upsampling keeps edges)", ("full", "half"))

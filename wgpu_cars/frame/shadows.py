@@ -35,9 +35,7 @@ import numpy as np
 
 from ..scene.camera import Frustum, look_at_basis, orthographic
 
-MAX_CASCADES = 4
-MAX_POINT_SHADOWS = 8
-MAX_SPOT_SHADOWS = 8
+from ..limits import MAX_CASCADES, MAX_POINT_SHADOWS, MAX_SPOT_SHADOWS  # noqa: F401  (re-exported for the passes)
 LOCAL_NEAR = 0.02
 
 

@@ -15,6 +15,7 @@ from ..frame.lights import LIGHT_BLOCK
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Struct
+from ..limits import TILE_SIZES
 from .base import FRAME_GROUP, Pass, draw_fullscreen
 
 FORMAT = "rgba32uint"
@@ -47,7 +48,7 @@ class LightTilesPass(Pass):
 
     @classmethod
     def variants(cls):
-        return [program(t) for t in (8, 16)]
+        return [program(t) for t in TILE_SIZES]
 
     def record(self, ctx):
         f = ctx.frame

@@ -16,9 +16,10 @@ from ..gpu import bindings as B
 from ..gpu import textures as T
 from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Struct
+from ..limits import SSAO_MAX_SAMPLES
 from .base import FRAME_GROUP, Pass, draw_fullscreen
 
-MAX_SAMPLES = 64
+MAX_SAMPLES = SSAO_MAX_SAMPLES
 SSAO_FORMAT = "rg16float"  # R: AO (1 = open), G: view depth (for the bilateral filters)
 
 SSAO = Struct("SSAOParams", [
