@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ibl_accuracy
+from . import ibl_accuracy, output
 from .presets import BUNDLES, CANDIDATE_SCALES, TARGETS, candidate
 
 # every knob at its most accurate value; with render_scale 2 (supersampling)
@@ -228,7 +228,7 @@ class Bench:
         r = self.renderer(dict(overrides, render_scale=1.0))
         r.keep_resources = True
         out = {}
-        s = r.settings_for(self.scene)
+        s = r.resolve_settings(self.scene).settings
         if "ao" in keys and s.ssao.enabled:
             r.render(self.scene, debug_view="ssao")
             out["ao"] = r.read_resource("ssao")[..., 0]
@@ -591,8 +591,8 @@ def plot(report: dict, path: str) -> Path:
     ax.legend(fontsize=8)
     fig.tight_layout()
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
+    with output.atomic_write(out) as f:
+        fig.savefig(f, format=out.suffix.lower().lstrip(".") or "png")
     return out
 
 
@@ -623,7 +623,12 @@ def print_presets(report: dict) -> None:
 def cmd_bench(args) -> int:
     from .cli import _load
 
+    outs = [("--json", args.json, output.JSON), ("--plot", args.plot, output.PLOT)]
+    output.check_outputs(outs, inputs=[args.scene])  # before any work
+    if args.peer:
+        return cmd_peer(args)
     scene = _load(args.scene)
+    paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
     frames = args.frames or (3 if args.quick else 7)
     b = Bench(scene, size, frames, args.quick, log=lambda s: print(s, flush=True))
@@ -647,12 +652,23 @@ def cmd_bench(args) -> int:
     print("\nG-buffer position error (m): depth reconstruction vs an fp16 position target")
     for p in report["gbuffer_precision"]:
         print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   fp16 {p['fp16_position_max_error_m']:.2e}")
+    if "--json" in paths:
+        print(f"wrote {output.write_json(paths['--json'], report)}")
+    if "--plot" in paths:
+        print(f"wrote {plot(report, paths['--plot'])}")
+    return 0
+
+
+def cmd_peer(args) -> int:
+    """bench --peer: the peer scene in wgpu-cars and pygfx, alternated (wgpu_cars/peer.py)."""
+    from . import peer
+
+    report = peer.run(args.size or (1280, 720), frames=args.frames or 10, log=lambda s: print(s, flush=True))
+    print(f"\npeer scene, {report['size'][0]}x{report['size'][1]}, median of {report['frames'] * report['rounds']} frames per side:")
+    for c, r in report["configs"].items():
+        print(f"  {c:<12} wgpu-cars {r['wgpu_cars_ms']:7.1f} ms   pygfx {r['pygfx_ms']:7.1f} ms   ratio {r['ratio']:.2f}")
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(report, indent=2))
-        print(f"wrote {args.json}")
-    if args.plot:
-        print(f"wrote {plot(report, args.plot)}")
+        print(f"wrote {output.write_json(args.json, report)}")
     return 0
 
 
@@ -667,4 +683,5 @@ def add_parser(sub) -> None:
     p.add_argument("--json", metavar="OUT", help="write the full report as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
     p.add_argument("--quick", action="store_true", help="small and fast (640x360, 3 frames, reduced sweep): a CI smoke run")
+    p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
     p.set_defaults(func=cmd_bench)

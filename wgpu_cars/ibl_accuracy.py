@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import cache as disk
 from .reference import groundtruth as GT
 from .reference import tonemap as RT
 from .scene.color import srgb_to_linear
@@ -58,7 +59,7 @@ ENVIRONMENTS = ("interior", "sky")
 # IBL only, single scattering; every other setting as given (the defaults unless told)
 BASE = {"render_scale": 1.0, "aa": "none", "ssao.enabled": False, "bloom.mode": "off", "shadows.enabled": False,
         "lighting.specular_aa": False, "ibl.multiscatter": False}
-TRUTH_VERSION = 2  # bump when reflected_radiance changes what it computes or how it samples
+TRUTH_VERSION = 3  # bump when reflected_radiance changes what it computes or how it samples
 RADIUS = 0.45
 CELL = 1.1  # world units between sphere centres
 
@@ -172,30 +173,27 @@ def render(sp: Spheres, settings: dict, rotation: float, gpu=None, cache_dir=Fal
 
 
 def truth_cache_dir() -> Path:
-    from .passes.ibl import default_cache_dir
-
-    return default_cache_dir().parent / "groundtruth"
+    """Beside the IBL cache: ``wgpu-cars/groundtruth`` under the user cache directory."""
+    return disk.default_cache_dir().parent / "groundtruth"
 
 
 def truth(env, rotation: float, f: Frame, samples: int, seed: int, cache: Path | None | bool = None):
-    """Ground truth (P, 3) and its standard error at the frame's sphere pixels, cached by its inputs."""
+    """Ground truth (P, 3) and its standard error at the frame's sphere pixels, cached by its inputs.
+
+    Entries are ``wgpu_cars.cache`` entries (format record, checksums, atomic writes): a bad one is recomputed.
+    """
     h = hashlib.sha256(f"v{TRUTH_VERSION}:{env.content_hash}:{rotation}:{samples}:{seed}:schlick_ibl".encode())
     for a in (f.n, f.v, f.albedo, f.roughness, f.metallic):
         h.update(np.ascontiguousarray(a, np.float64).tobytes())
     path = None if cache is False else (Path(cache) if cache else truth_cache_dir()) / f"{h.hexdigest()[:32]}.npz"
-    if path is not None and path.is_file():
-        try:
-            with np.load(path) as z:
-                if z["L"].shape == f.n.shape:
-                    return z["L"], z["se"], True
-        except (OSError, ValueError, KeyError):
-            pass
+    if path is not None:
+        hit = disk.load_entry(path, {"L": (f.n.shape, "float64"), "se": (f.n.shape, "float64")})
+        if hit is not None:
+            return hit["L"], hit["se"], True
     sampler = GT.EnvironmentSampler(env.image, rotation_deg=rotation)
     L, se = GT.reflected_radiance(sampler, f.n, f.v, f.albedo, f.roughness, f.metallic, samples=samples, seed=seed, smith="schlick_ibl")
     if path is not None:
-        from .passes.ibl import _atomic_save
-
-        _atomic_save(path, lambda fh: np.savez(fh, L=L, se=se))
+        disk.save_entry(path, {"L": L, "se": se})
     return L, se, False
 
 

@@ -10,7 +10,6 @@
 // barriers: lavapipe runs those an order of magnitude slower (measured 21 ms
 // at 1280x720 for the compute version; this one reads each depth texel once).
 // Sky-only tiles get no lights (the lighting pass does not run there anyway).
-// Bindings (wgpu_cars/passes/light_tiles.py): u_frame; u_tiles, t_depth, u_lights.
 
 #include "common/math.wgsl"
 #include "common/fullscreen.wgsl"
@@ -53,11 +52,10 @@ fn fs_main(in: FullscreenOut) -> @location(0) vec4u {
     let n1 = normalize(vec3f(-p00, 0.0, -x1));
     let n2 = normalize(vec3f(0.0, p11, y0));
     let n3 = normalize(vec3f(0.0, -p11, -y1));
-    let first = u_tiles.counts.y;
-    for (var i = 0u; i < u_tiles.counts.x; i++) {
-        let pr = u_lights.lights[first + i].position_range;
-        let r = 1.0 / pr.w;
-        let c = (u_frame.view * vec4f(pr.xyz, 0.0)).xyz;
+    let first = u_tiles.first;
+    for (var i = 0u; i < u_tiles.candidates; i++) {
+        let r = 1.0 / u_lights.lights[first + i].inv_range;
+        let c = (u_frame.view * vec4f(u_lights.lights[first + i].position, 0.0)).xyz;
         let inside = (-c.z + r >= znear) && (-c.z - r <= zfar) && dot(n0, c) >= -r && dot(n1, c) >= -r && dot(n2, c) >= -r && dot(n3, c) >= -r;
         if (inside) {
             mask[i >> 5u] |= 1u << (i & 31u);

@@ -5,18 +5,9 @@
 //   point and spot lights (LINEAR_DEPTH): the fragment writes the distance to
 //     the light divided by the light's range, so lookups compare distances
 //     (the original's depth map plus the cube maps its author listed as missing)
-// Bindings (wgpu_cars/passes/shadow.py): u_view; [material group 2 for ALPHA_TEST].
 
 #include "common/math.wgsl"
-
-struct ShadowVertexIn {
-    @location(0) position: vec3f,
-    @location(2) uv: vec2f,
-    @location(5) m0: vec4f,
-    @location(6) m1: vec4f,
-    @location(7) m2: vec4f,
-    @location(8) m3: vec4f,
-};
+#include "common/vertex.wgsl"
 
 struct ShadowVsOut {
     @builtin(position) position: vec4f,
@@ -25,8 +16,8 @@ struct ShadowVsOut {
 };
 
 @vertex
-fn vs_main(v: ShadowVertexIn) -> ShadowVsOut {
-    let world = mat4x4f(v.m0, v.m1, v.m2, v.m3) * vec4f(v.position, 1.0);
+fn vs_main(v: VertexIn) -> ShadowVsOut {  // VertexIn: position and uv only (passes/shadow.py SHADOW_ATTRIBUTES)
+    let world = instance_matrix(v) * vec4f(v.position, 1.0);
     var o: ShadowVsOut;
     o.position = u_view.view_proj * world;
     o.rel_pos = world.xyz;
@@ -37,12 +28,12 @@ fn vs_main(v: ShadowVertexIn) -> ShadowVsOut {
 #if FRAGMENT
 fn alpha_test(in: ShadowVsOut) {
 #if ALPHA_TEST
-    let uv = in.uv * u_material.uv_transform.xy + u_material.uv_transform.zw;
+    let uv = in.uv * u_material.uv_scale + u_material.uv_offset;
     let alpha = textureSample(t_base_color, smp_material, uv).a * u_material.base_color.a;
-    if (u_material.alpha.x == 1.0 && alpha < u_material.alpha.y) {
+    if (u_material.alpha_mode == ALPHA_MODE_MASK && alpha < u_material.alpha_cutoff) {
         discard;
     }
-    if (u_material.alpha.x == 2.0 && u_material.alpha.z < bayer4(vec2u(in.position.xy))) {
+    if (u_material.alpha_mode == ALPHA_MODE_DITHER && u_material.opacity < bayer4(vec2u(in.position.xy))) {
         discard;
     }
 #endif
@@ -52,7 +43,7 @@ fn alpha_test(in: ShadowVsOut) {
 @fragment
 fn fs_main(in: ShadowVsOut) -> @builtin(frag_depth) f32 {
     alpha_test(in);
-    return clamp(length(in.rel_pos - u_view.light.xyz) * u_view.light.w, 0.0, 1.0);
+    return clamp(length(in.rel_pos - u_view.light_pos) * u_view.inv_range, 0.0, 1.0);
 }
 #else
 @fragment

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 from . import shaders
 from .bindings import BindGroupSpec, bindings_wgsl
-from .uniforms import wgsl_structs
+from .uniforms import enums_used, wgsl_enums, wgsl_structs
 
 
 class PipelineCache:
@@ -68,6 +68,7 @@ class Program:
     groups: tuple = ()  # BindGroupSpec or None per group index
     flags: tuple = ()  # sorted (name, value)
     constants: tuple = ()  # sorted (name, value): WGSL override constants
+    prelude: str = ""  # more generated WGSL for the header (gpu.vertex's VertexIn)
 
     @staticmethod
     def make(cls, shader, groups, flags=None, constants=None, **kw):
@@ -76,13 +77,19 @@ class Program:
     def header(self) -> str:
         specs = [g for g in self.groups if g is not None]
         structs = [s for g in specs for s in g.structs()]
-        return wgsl_structs(*structs) + "\n" + bindings_wgsl(self.groups)
+        return self.prelude + wgsl_structs(*structs) + "\n" + bindings_wgsl(self.groups)
 
     def source(self) -> shaders.ShaderSource:
-        return shaders.load(self.shader, dict(self.flags), header=self.header(), header_name=f"<bindings of {self.shader}>")
+        """The module: generated header (the enums its text names, its structs, its bindings), then the WGSL."""
+        header = self.header()
+        first = shaders.load(self.shader, dict(self.flags), header=header, header_name=f"<bindings of {self.shader}>")
+        enums = enums_used(first.text)
+        if not enums:
+            return first
+        return shaders.load(self.shader, dict(self.flags), header=wgsl_enums(enums) + "\n" + header, header_name=f"<bindings of {self.shader}>")
 
     def module(self, device, cache: PipelineCache = CACHE):
-        key = (self.shader, self.flags, tuple(g.key if g else None for g in self.groups))
+        key = (self.shader, self.flags, tuple(g.key if g else None for g in self.groups), self.prelude)
         return cache.module(device, key, self.source)
 
     def layout(self, device, cache: PipelineCache = CACHE):
@@ -105,7 +112,7 @@ class RenderProgram(Program):
     depth_bias: int = 0
     depth_bias_slope: float = 0.0
     cull_mode: str = "none"
-    vertex_buffers: tuple = ()  # frozen vertex buffer layouts, see gpu.vertex
+    vertex_buffers: tuple = ()  # frozen vertex buffer layouts (gpu.vertex.layouts), with the VertexIn prelude
     topology: str = "triangle-list"
 
     @classmethod

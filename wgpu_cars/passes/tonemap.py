@@ -5,13 +5,14 @@ from __future__ import annotations
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
-from ..gpu.uniforms import Struct
+from ..gpu.uniforms import Enum, Struct
 from .base import Pass, draw_fullscreen
+from .bloom import strength as bloom_strength
 
 LDR = TextureDesc("rgba8unorm")
-OPERATORS = {"exposure": 0, "reinhard": 1, "aces": 2, "agx": 3, "neutral": 4}
-ENCODINGS = {"srgb": 0, "gamma22": 1}
-TONEMAP = Struct("TonemapParams", [("params", "vec4f")])  # exposure, bloom strength, 0, 0
+OPERATORS = Enum("TONEMAP", {"exposure": 0, "reinhard": 1, "aces": 2, "agx": 3, "neutral": 4}, doc="tone-mapping operators")
+ENCODINGS = Enum("ENCODING", {"srgb": 0, "gamma22": 1}, doc="display encodings")
+TONEMAP = Struct("TonemapParams", [("exposure", "f32"), ("bloom_strength", "f32")])
 
 
 def group(bloom: bool) -> B.BindGroupSpec:
@@ -28,25 +29,28 @@ def program(operator: str, encoding: str, bloom: bool) -> RenderProgram:
 
 
 class TonemapPass(Pass):
-    name = "tonemap"
+    """HDR (plus bloom) to the display image: exposure, operator, encoding."""
 
-    def __init__(self, operator: str, encoding: str, exposure: float, src: str = "hdr", bloom_strength: float = 1.0):
-        self.operator, self.encoding, self.exposure = operator, encoding, exposure
-        self.bloom_strength = bloom_strength
-        self.src = src
-        self.reads = (src,)
-        self.optional = ("bloom",)
-        self.writes = ("ldr",)
+    name = "tonemap"
+    sections = ("tonemap", "output")
+
+    def setup(self, b, f):
+        b.read("hdr")
+        b.read("bloom", optional=True)
+        b.create("ldr", LDR)
+        f.board.ldr = "ldr"
 
     @classmethod
     def variants(cls):
         return [program(o, e, b) for o in OPERATORS for e in ENCODINGS for b in (False, True)]
 
     def record(self, ctx):
-        bloom = "bloom" in ctx.present
-        prog = program(self.operator, self.encoding, bloom)
         f = ctx.frame
-        res = {"u_tonemap": f.uniform("tonemap", TONEMAP.pack(params=(self.exposure, self.bloom_strength, 0.0, 0.0))), "t_hdr": ctx.texture(self.src)}
+        s = f.settings
+        bloom = "bloom" in ctx.present
+        prog = program(s.tonemap.operator, s.output.encoding, bloom)
+        params = TONEMAP.pack(exposure=s.tonemap.exposure, bloom_strength=bloom_strength(s))
+        res = {"u_tonemap": f.uniform("tonemap", params), "t_hdr": ctx.texture("hdr")}
         if bloom:
             res["t_bloom"] = ctx.texture("bloom")
             res["smp_linear"] = f.samplers["linear"]
