@@ -374,19 +374,24 @@ vec3 envRotate(vec3 d, vec2 cs) {
     return vec3(cs.x * d.x + cs.y * d.z, d.y, -cs.y * d.x + cs.x * d.z);
 }
 
-// Split-sum IBL (Karis 2013) with the Fresnel-with-roughness kS (Lagarde 2011); multiscatter:
-// Fdez-Aguera 2019. The original's extra (1 - roughness) factor on the specular is not kept.
+// Split-sum IBL as common/ibl.wgsl (issue 15): specular prefiltered x (F0 A + B), read in a specular
+// dominant direction (our fit, t = alpha^(0.541 + 3.669 n.v - 4.446 n.v alpha) for the F0 A share), at
+// lod = r^(1 / 1.5) x max mip; diffuse (1 - F0)(1 - 0.0277 (1 - n.v)^2.52)(1 - metallic) albedo x irradiance;
+// multiscatter: Fdez-Aguera 2019. The original's extra (1 - roughness) factor on the specular is not kept.
 vec3 ambientIBL(vec3 n, vec3 v, vec3 albedo, float roughness, float metallic) {
     float NdotV = clamp(dot(n, v), MIN_N_DOT_V, 1.0);
     vec2 rot = iblParams.xy;
     float intensity = iblParams.z;
-    vec3 R = reflect(-v, n);
-    vec3 irradiance = textureLod(irradianceMap, envRotate(n, rot), 0.0).rgb * intensity;
-    vec3 prefiltered = textureLod(prefilterMap, envRotate(R, rot), roughness * iblParams.w).rgb * intensity;
     vec2 ab = textureLod(brdfLUT, vec2(NdotV, roughness), 0.0).rg;
     vec3 F0 = mix(vec3(0.04), albedo, metallic);
-    vec3 kS = fresnelSchlickRoughness(NdotV, F0, roughness);
-    vec3 FssEss = kS * ab.x + ab.y;
+    float alpha = roughness * roughness;
+    float F0A = dot(F0, vec3(0.2126, 0.7152, 0.0722)) * ab.x;
+    float tA = pow(alpha, 0.541 + 3.669 * NdotV - 4.446 * NdotV * alpha);
+    float t = clamp(tA * F0A / max(F0A + ab.y, 1e-6), 0.0, 1.0);
+    vec3 R = normalize(mix(reflect(-v, n), n, t));
+    vec3 irradiance = textureLod(irradianceMap, envRotate(n, rot), 0.0).rgb * intensity;
+    vec3 prefiltered = textureLod(prefilterMap, envRotate(R, rot), pow(roughness, 1.0 / 1.5) * iblParams.w).rgb * intensity;
+    vec3 FssEss = F0 * ab.x + ab.y;
     vec3 diffuseColor = albedo * (1.0 - metallic);
     if (multiscatter) {
         float Ess = ab.x + ab.y;
@@ -396,7 +401,7 @@ vec3 ambientIBL(vec3 n, vec3 v, vec3 albedo, float roughness, float metallic) {
         vec3 kD = diffuseColor * (1.0 - FssEss - Fms * Ems);
         return FssEss * prefiltered + (Fms * Ems + kD) * irradiance;
     }
-    vec3 kD = (1.0 - kS) * (1.0 - metallic);
+    vec3 kD = (1.0 - F0) * (1.0 - 0.0277 * pow(1.0 - NdotV, 2.52)) * (1.0 - metallic);
     return kD * albedo * irradiance + FssEss * prefiltered;
 }
 
