@@ -2,9 +2,12 @@
 
 From the environment cube (:mod:`wgpu_cars.passes.environment`):
 
-* ``generate_irradiance``: a small cube of cosine-convolved radiance (E / pi);
+* ``generate_irradiance``: a small cube of cosine-convolved radiance (E / pi),
+  a quadrature over every texel of a small mip of the environment;
 * ``generate_prefilter``: a cube whose mip m holds GGX-filtered radiance for
-  roughness m / (mips - 1), importance-sampled with filtered importance sampling;
+  roughness (m / (mips - 1))^1.5: importance-sampled with filtered importance
+  sampling for narrow lobes, a quadrature over a small environment mip for
+  wide ones (roughness >= 0.4);
 * ``generate_brdf_lut``: the split-sum (A, B) table, rg16float.
 
 The original made these offline with cmft Studio. Here they are made at load
@@ -19,6 +22,7 @@ rewritten; the folder is kept under a size cap (:mod:`wgpu_cars.cache`).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import time
 from dataclasses import dataclass
@@ -30,11 +34,17 @@ import wgpu
 from .. import cache as disk
 from ..cache import default_cache_dir
 from ..gpu import bindings as B
+from ..gpu import shaders
 from ..gpu import textures as T
 from ..gpu.pipelines import ComputeProgram
 from ..gpu.uniforms import Struct
 
-CACHE_VERSION = 2  # part of every key; 2: entries carry a format record and checksums (wgpu_cars.cache)
+# part of every key; 2: entries carry a format record and checksums (wgpu_cars.cache); 3: the keys also hash the IBL
+# shaders and the quadrature plan (cache_version)
+CACHE_VERSION = 3
+# the shaders whose output the disk cache stores: a change to any of them (or to what they include) changes the key
+MAP_SHADERS = ("passes/equirect_to_cube.wgsl", "passes/mipgen.wgsl", "passes/ibl_irradiance.wgsl", "passes/ibl_prefilter.wgsl")
+LUT_SHADERS = ("passes/ibl_brdf_lut.wgsl",)
 CUBE_FORMAT = "rgba16float"
 LUT_FORMAT = "rg16float"
 
@@ -45,21 +55,63 @@ CUBE_GROUP = B.BindGroupSpec("ibl_cube", [B.uniform("u_ibl", IBL, B.CS), B.textu
 LUT_GROUP = B.BindGroupSpec("ibl_lut", [B.storage_texture("st_lut", "rg32float")])
 
 
-def irradiance_program(samples: int) -> ComputeProgram:
-    return ComputeProgram.create("passes/ibl_irradiance.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples})
+def irradiance_program(samples: int, quadrature: int = 0) -> ComputeProgram:
+    return ComputeProgram.create("passes/ibl_irradiance.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples, "QUADRATURE": quadrature})
 
 
-def prefilter_program(samples: int) -> ComputeProgram:
-    return ComputeProgram.create("passes/ibl_prefilter.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples})
+def irradiance_quadrature(samples: int, env_size: int) -> int:
+    """The environment face size S the irradiance integrates over texel by texel: the smallest power of two
+    with 6 S^2 >= samples (at most the environment's own size)."""
+    s = 4
+    while 6 * s * s < samples and s < env_size:
+        s *= 2
+    return min(s, env_size)
+
+
+def prefilter_program(samples: int, quadrature: int = 0) -> ComputeProgram:
+    return ComputeProgram.create("passes/ibl_prefilter.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples, "QUADRATURE": quadrature})
+
+
+# prefilter levels of at least this roughness are integrated texel by texel over the environment's
+# QUADRATURE_SIZE^2 mip (ibl_prefilter.wgsl): wide lobes, for which a few hundred importance samples
+# hit a small bright window a handful of times. The lobe at roughness 0.4 spans about 8 texels of it.
+QUADRATURE_ROUGHNESS = 0.4
+QUADRATURE_SIZE = 32
+
+
+def prefilter_quadrature(roughness: float, env_size: int) -> int:
+    """The environment face size a prefilter level of this roughness integrates over; 0: importance sampling."""
+    return min(QUADRATURE_SIZE, env_size) if roughness >= QUADRATURE_ROUGHNESS - 1e-6 else 0
 
 
 def lut_program(samples: int) -> ComputeProgram:
     return ComputeProgram.create("passes/ibl_brdf_lut.wgsl", [LUT_GROUP], constants={"SAMPLES": samples})
 
 
+# Level m of M holds roughness (m / (M - 1))^LEVEL_EXPONENT; common/ibl.wgsl reads lod = r^(1 / LEVEL_EXPONENT) (M - 1).
+# With 1.5 the levels are roughness 0, 0.09, 0.25, 0.47, 0.72, 1 (6 levels): a lobe narrows fastest at low roughness
+# (width ~ r^2), and linear levels (0, 0.2, ..) made roughness 0.1 a half-and-half blend of a mirror and r = 0.2.
+LEVEL_EXPONENT = 1.5
+
+
+def prefilter_level_roughness(m: int, mips: int) -> float:
+    return (m / (mips - 1)) ** LEVEL_EXPONENT if mips > 1 else 0.0
+
+
 def prefilter_mip_count(size: int) -> int:
-    """Mips of the prefiltered cube: roughness 0, 0.2, .. 1 on 6 levels (128 -> 4 texels), fewer for tiny cubes."""
+    """Mips of the prefiltered cube: 6 levels (128 -> 4 texels), fewer for tiny cubes."""
     return max(1, min(T.mip_count(size, size), 6))
+
+
+@functools.lru_cache(maxsize=None)
+def cache_version(names: tuple) -> str:
+    """CACHE_VERSION and a hash of the named shaders (includes resolved) and of the Python choices that shape their
+    output (the quadrature plan): the disk cache key changes whenever the computation does."""
+    plan = f"{QUADRATURE_ROUGHNESS}:{QUADRATURE_SIZE}:{LEVEL_EXPONENT}:{irradiance_quadrature(6144, 1 << 20)}"
+    h = hashlib.sha256(f"{CACHE_VERSION}:{plan}".encode())
+    for name in names:
+        h.update(shaders.load(name).text.encode())
+    return f"{CACHE_VERSION}.{h.hexdigest()[:12]}"
 
 
 @dataclass
@@ -98,13 +150,13 @@ class IBLCache:
     @staticmethod
     def env_key(env, s) -> str:
         i = s.ibl
-        h = hashlib.sha256(f"v{CACHE_VERSION}:{env.content_hash}:{s.environment.cube_size}:{i.irradiance_size}:{i.irradiance_samples}:"
+        h = hashlib.sha256(f"v{cache_version(MAP_SHADERS)}:{env.content_hash}:{s.environment.cube_size}:{i.irradiance_size}:{i.irradiance_samples}:"
                            f"{i.prefilter_size}:{i.prefilter_samples}".encode())
         return h.hexdigest()[:32]
 
     @staticmethod
     def lut_key(s) -> str:
-        return f"lut-v{CACHE_VERSION}-{s.ibl.lut_size}-{s.ibl.lut_samples}"
+        return f"lut-v{cache_version(LUT_SHADERS)}-{s.ibl.lut_size}-{s.ibl.lut_samples}"
 
     # -- entry point -------------------------------------------------------------
     def get(self, env, env_cube, s) -> IBLMaps:
@@ -162,15 +214,16 @@ class IBLCache:
 
     def generate_irradiance(self, env_cube, size: int, samples: int):
         out = self._cube(size, 1, "ibl_irradiance")
-        self._dispatch_cube(irradiance_program(samples), env_cube, out, 0, 0.0, "irradiance", samples)
+        prog = irradiance_program(samples, irradiance_quadrature(samples, env_cube.width))
+        self._dispatch_cube(prog, env_cube, out, 0, 0.0, "irradiance", samples)
         return out
 
     def generate_prefilter(self, env_cube, size: int, samples: int):
         mips = prefilter_mip_count(size)
         out = self._cube(size, mips, "ibl_prefilter")
-        prog = prefilter_program(samples)
         for m in range(mips):
-            roughness = m / (mips - 1) if mips > 1 else 0.0
+            roughness = prefilter_level_roughness(m, mips)
+            prog = prefilter_program(samples, prefilter_quadrature(roughness, env_cube.width))
             self._dispatch_cube(prog, env_cube, out, m, roughness, f"prefilter mip {m}", samples)
         return out
 
