@@ -3,8 +3,9 @@
 // Measured against a Monte Carlo truth per N.V band: wgpu_cars/ibl_accuracy.py.
 
 override MULTISCATTER: bool = true;
-// prefilter level m of M holds roughness (m / (M - 1))^IBL_LEVEL_EXPONENT: passes/ibl.py LEVEL_EXPONENT (a test keeps them equal)
-const IBL_LEVEL_EXPONENT: f32 = 1.5;
+// prefilter level m of M holds roughness (m / (M - 1))^e: read at lod = r^(1 / e) (M - 1); 1 / e is set per
+// pipeline from passes/ibl.py LEVEL_EXPONENT, the one declaration (no default here, so it cannot drift)
+override IBL_LOD_EXPONENT: f32;
 
 // Where the prefiltered map is read: the reflection vector bent towards the
 // normal, r' = normalize(mix(r, n, t)) (the specular dominant direction of
@@ -44,14 +45,14 @@ fn ibl_diffuse_fresnel(n_dot_v: f32) -> f32 {
 // Returns radiance before ambient occlusion.
 fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32) -> vec3f {
     let n_dot_v = clamp(dot(n, v), MIN_N_DOT_V, 1.0);
-    let rot = u_ibl_shade.params.xy;
-    let intensity = u_ibl_shade.params.z;
+    let rot = u_ibl_shade.rotation;
+    let intensity = u_ibl_shade.intensity;
     let ab = textureSampleLevel(t_brdf_lut, smp_ibl, vec2f(n_dot_v, roughness), 0.0).rg;
     let f0 = f0_from(albedo, metallic);
     let f0_a = dot(f0, vec3f(0.2126, 0.7152, 0.0722)) * ab.x;
     let r = ibl_dominant_direction(n, reflect(-v, n), n_dot_v, roughness * roughness, f0_a, ab.y);
     let irradiance = textureSampleLevel(t_irradiance, smp_ibl, env_rotate(n, rot), 0.0).rgb * intensity;
-    let lod = pow(roughness, 1.0 / IBL_LEVEL_EXPONENT) * u_ibl_shade.params.w;
+    let lod = pow(roughness, IBL_LOD_EXPONENT) * u_ibl_shade.max_lod;
     let prefiltered = textureSampleLevel(t_prefilter, smp_ibl, env_rotate(r, rot), lod).rgb * intensity;
     let fss_ess = f0 * ab.x + ab.y;
     let diffuse_color = albedo * (1.0 - metallic);

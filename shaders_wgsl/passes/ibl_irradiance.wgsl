@@ -26,7 +26,7 @@ fn irradiance_sampled(n: vec3f) -> vec3f {
     let up = select(vec3f(1.0, 0.0, 0.0), vec3f(0.0, 0.0, 1.0), abs(n.z) < 0.999);
     let tx = normalize(cross(up, n));
     let ty = cross(n, tx);
-    let env_size = u_ibl.params.x; // face size of mip 0
+    let env_size = u_ibl.env_size; // face size of mip 0
     let texel_omega = 4.0 * PI / (6.0 * env_size * env_size);
     var sum = vec3f(0.0);
     for (var i = 0u; i < SAMPLES; i++) {
@@ -36,15 +36,15 @@ fn irradiance_sampled(n: vec3f) -> vec3f {
         let sin_t = sqrt(xi.y);
         let l = tx * (cos(phi) * sin_t) + ty * (sin(phi) * sin_t) + n * cos_t;
         let pdf = max(cos_t, 1e-4) * INV_PI;
-        let lod = clamp(0.5 * log2(1.0 / (f32(SAMPLES) * pdf * texel_omega)) + 1.0, 0.0, u_ibl.params.y);
+        let lod = clamp(0.5 * log2(1.0 / (f32(SAMPLES) * pdf * texel_omega)) + 1.0, 0.0, u_ibl.env_max_mip);
         sum += textureSampleLevel(t_env, smp_linear, l, lod).rgb;
     }
     return sum / f32(SAMPLES);
 }
 
 fn irradiance_quadrature(n: vec3f) -> vec3f {
-    let src = min(QUADRATURE, u32(u_ibl.params.x));
-    let lod = clamp(log2(u_ibl.params.x / f32(src)), 0.0, u_ibl.params.y);
+    let src = min(QUADRATURE, u32(u_ibl.env_size));
+    let lod = clamp(log2(u_ibl.env_size / f32(src)), 0.0, u_ibl.env_max_mip);
     let inv = 1.0 / f32(src);
     var sum = vec3f(0.0);
     var weight = 0.0;
@@ -76,7 +76,7 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3u) {
     if (gid.x >= size || gid.y >= size) {
         return;
     }
-    let face = gid.z + u32(u_ibl.params.z);
+    let face = gid.z + u_ibl.first_face;
     let n = cube_direction(face, (vec2f(gid.xy) + 0.5) / f32(size));
     var c: vec3f;
     if (QUADRATURE > 0u) {

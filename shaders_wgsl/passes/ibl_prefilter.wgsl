@@ -32,7 +32,7 @@ override QUADRATURE: u32 = 0u; // face size of the environment mip integrated te
 fn prefilter_sampled(n: vec3f, roughness: f32, size: u32) -> vec3f {
     let alpha = roughness * roughness;
     let k = k_ibl(roughness);
-    let env_size = u_ibl.params.x;
+    let env_size = u_ibl.env_size;
     let texel_omega = 4.0 * PI / (6.0 * env_size * env_size);
     // never read finer than this level's own texels: at roughness 0 the level is
     // then the box-filtered environment, not an aliased point sampling of it
@@ -47,7 +47,7 @@ fn prefilter_sampled(n: vec3f, roughness: f32, size: u32) -> vec3f {
         if (n_dot_l > 0.0) {
             // pdf(l) = D(h) (n.h) / (4 v.h) = D / 4 when v = n
             let pdf = D_GGX(n_dot_h, alpha) * 0.25;
-            let lod = clamp(max(0.5 * log2(1.0 / (f32(SAMPLES) * max(pdf, 1e-8) * texel_omega)) + 1.0, base_lod), 0.0, u_ibl.params.y);
+            let lod = clamp(max(0.5 * log2(1.0 / (f32(SAMPLES) * max(pdf, 1e-8) * texel_omega)) + 1.0, base_lod), 0.0, u_ibl.env_max_mip);
             let w = G1_SchlickGGX(n_dot_l, k);
             sum += textureSampleLevel(t_env, smp_linear, l, lod).rgb * w;
             weight += w;
@@ -59,8 +59,8 @@ fn prefilter_sampled(n: vec3f, roughness: f32, size: u32) -> vec3f {
 fn prefilter_quadrature(n: vec3f, roughness: f32) -> vec3f {
     let alpha = roughness * roughness;
     let k = k_ibl(roughness);
-    let src = min(QUADRATURE, u32(u_ibl.params.x));
-    let lod = clamp(log2(u_ibl.params.x / f32(src)), 0.0, u_ibl.params.y);
+    let src = min(QUADRATURE, u32(u_ibl.env_size));
+    let lod = clamp(log2(u_ibl.env_size / f32(src)), 0.0, u_ibl.env_max_mip);
     let inv = 1.0 / f32(src);
     var sum = vec3f(0.0);
     var weight = 0.0;
@@ -94,10 +94,10 @@ fn cs_main(@builtin(global_invocation_id) gid: vec3u) {
     if (gid.x >= size || gid.y >= size) {
         return;
     }
-    let face = gid.z + u32(u_ibl.params.z);
+    let face = gid.z + u_ibl.first_face;
     let n = cube_direction(face, (vec2f(gid.xy) + 0.5) / f32(size));
     // the shading clamps roughness to MIN_ROUGHNESS too; at exactly 0 the GGX pdf would be 0 / 0
-    let roughness = clamp_roughness(u_ibl.params.w);
+    let roughness = clamp_roughness(u_ibl.roughness);
     var c: vec3f;
     if (QUADRATURE > 0u) {
         c = prefilter_quadrature(n, roughness);

@@ -58,8 +58,11 @@ def test_same_inputs_same_key(env):
 def test_the_shader_reads_the_levels_the_precompute_writes():
     import re
 
+    from wgpu_cars.passes import lighting
+
     text = shaders.load("common/ibl.wgsl").text
-    m = re.search(r"const IBL_LEVEL_EXPONENT: f32 = ([0-9.]+);", text)
-    assert m and float(m.group(1)) == ibl.LEVEL_EXPONENT
-    assert "pow(roughness, 1.0 / IBL_LEVEL_EXPONENT)" in text
+    assert re.search(r"override IBL_LOD_EXPONENT: f32;", text)  # no default: only the pipeline sets it
+    assert "pow(roughness, IBL_LOD_EXPONENT)" in text
+    prog = lighting.program("pbr", lighting.Variant(ibl=True))
+    assert dict(prog.constants)["IBL_LOD_EXPONENT"] == 1.0 / ibl.LEVEL_EXPONENT
     assert [round(ibl.prefilter_level_roughness(m, 6), 3) for m in range(6)] == [0.0, 0.089, 0.253, 0.465, 0.716, 1.0]

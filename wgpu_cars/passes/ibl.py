@@ -48,7 +48,7 @@ LUT_SHADERS = ("passes/ibl_brdf_lut.wgsl",)
 CUBE_FORMAT = "rgba16float"
 LUT_FORMAT = "rg16float"
 
-IBL = Struct("IBLParams", [("params", "vec4f")])  # env face size, env max mip, first face, roughness
+IBL = Struct("IBLParams", [("env_size", "f32"), ("env_max_mip", "f32"), ("first_face", "u32"), ("roughness", "f32")])  # env_size: face size of mip 0
 
 CUBE_GROUP = B.BindGroupSpec("ibl_cube", [B.uniform("u_ibl", IBL, B.CS), B.texture("t_env", dim="cube", visibility=B.CS),
                                           B.sampler("smp_linear", visibility=B.CS), B.storage_texture("st_out", CUBE_FORMAT, "2d-array")])
@@ -202,7 +202,7 @@ class IBLCache:
         smp = T.linear_sampler(dev)
         env_view = env_cube.create_view(dimension="cube")
         for face in range(6):  # one face per submit: keeps each submission short and lets progress advance
-            ubuf = dev.create_buffer_with_data(data=IBL.pack(params=(env_size, env_cube.mip_level_count - 1, face, roughness)), usage=wgpu.BufferUsage.UNIFORM)
+            ubuf = dev.create_buffer_with_data(data=IBL.pack(env_size=env_size, env_max_mip=env_cube.mip_level_count - 1, first_face=face, roughness=roughness), usage=wgpu.BufferUsage.UNIFORM)
             bg = CUBE_GROUP.create(dev, {"u_ibl": ubuf, "t_env": env_view, "smp_linear": smp,
                                          "st_out": out.create_view(dimension="2d-array", base_mip_level=mip, mip_level_count=1, base_array_layer=face, array_layer_count=1)})
             n = (size + 7) // 8  # 8x8 workgroups

@@ -16,6 +16,7 @@ from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Enum, Struct
 from .base import FRAME_GROUP, Pass, color_attachment
+from .ibl import LEVEL_EXPONENT
 from .shadow import FILTERS as SHADOW_FILTERS
 from .shadow import SHADOW_PARAMS, shadow_uniform
 
@@ -24,7 +25,7 @@ MODELS = Enum("LIGHTING_MODEL", {"pbr": 0, "blinn_phong": 1}, doc="Cook-Torrance
 OUTPUT_MODES = Enum("OUTPUT_MODE", {"lit": 0, "direct": 1, "light_count": 2, "shadow_factor": 3, "cascades": 4},
                     doc="the lit image, or a lighting debug view")
 
-IBL_SHADE = Struct("IBLShade", [("params", "vec4f")])  # cos, sin of the environment rotation, intensity, prefilter max mip
+IBL_SHADE = Struct("IBLShade", [("rotation", "vec2f"), ("intensity", "f32"), ("max_lod", "f32")])  # rotation: cos, sin about +Y
 
 LIGHTING = Struct(
     "LightingParams",
@@ -107,6 +108,7 @@ def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str
         constants["HALF_RES_AO"] = half_ao
     if v.ibl:
         constants["MULTISCATTER"] = multiscatter
+        constants["IBL_LOD_EXPONENT"] = 1.0 / LEVEL_EXPONENT
     return RenderProgram.create(
         "passes/lighting.wgsl",
         [FRAME_GROUP, group(v)],
@@ -187,7 +189,7 @@ class LightingPass(Pass):
             res["t_ssao"] = ctx.texture("ssao")
         if v.ibl:
             mips = ctx.texture("ibl_prefilter").mip_level_count
-            res["u_ibl_shade"] = frame.uniform("ibl_shade", IBL_SHADE.pack(params=(*frame.env_rotation, frame.env_intensity, mips - 1)))
+            res["u_ibl_shade"] = frame.uniform("ibl_shade", IBL_SHADE.pack(rotation=frame.env_rotation, intensity=frame.env_intensity, max_lod=mips - 1))
             res["t_irradiance"] = frame.bind_groups.view(ctx.texture("ibl_irradiance"), dimension="cube")
             res["t_prefilter"] = frame.bind_groups.view(ctx.texture("ibl_prefilter"), dimension="cube")
             res["t_brdf_lut"] = ctx.texture("brdf_lut")
