@@ -150,15 +150,19 @@ class Renderer:
     @staticmethod
     def _check_size(size) -> tuple:
         try:
-            w, h = int(size[0]), int(size[1])
-        except (TypeError, ValueError, IndexError):
-            raise SettingsError(f"size must be (width, height), got {size!r}") from None
+            w, h = size
+            if any(isinstance(v, bool) or not float(v).is_integer() for v in (w, h)):
+                raise ValueError  # (2.7, 3.9) is refused, not truncated
+            w, h = int(w), int(h)
+        except (TypeError, ValueError, OverflowError):
+            raise SettingsError(f"size must be (width, height) in whole pixels, got {size!r}") from None
         if w < 1 or h < 1 or w > 16384 or h > 16384:
             raise SettingsError(f"size must be between 1x1 and 16384x16384, got {w}x{h}")
         return (w, h)
 
     def resize(self, size) -> None:
-        self.size = self._check_size(size)
+        with self._lock:  # not between a frame and its read-back
+            self.size = self._check_size(size)
 
     def resolve_settings(self, scene=None, live: dict | None = None) -> ResolvedSettings:
         """This renderer's settings for ``scene``: the layers merged, with the layer that set each key."""

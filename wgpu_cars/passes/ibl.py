@@ -2,9 +2,12 @@
 
 From the environment cube (:mod:`wgpu_cars.passes.environment`):
 
-* ``generate_irradiance``: a small cube of cosine-convolved radiance (E / pi);
+* ``generate_irradiance``: a small cube of cosine-convolved radiance (E / pi),
+  a quadrature over every texel of a small mip of the environment;
 * ``generate_prefilter``: a cube whose mip m holds GGX-filtered radiance for
-  roughness m / (mips - 1), importance-sampled with filtered importance sampling;
+  roughness (m / (mips - 1))^1.5: importance-sampled with filtered importance
+  sampling for narrow lobes, a quadrature over a small environment mip for
+  wide ones (roughness >= 0.4);
 * ``generate_brdf_lut``: the split-sum (A, B) table, rg16float.
 
 The original made these offline with cmft Studio. Here they are made at load
@@ -12,13 +15,15 @@ time and stored under the user cache directory (``$XDG_CACHE_HOME`` or
 ``~/.cache``, ``wgpu-cars/ibl``), keyed by a hash of the environment's pixels
 and the settings, so a second run with the same environment skips the
 compute entirely. The LUT depends only on its own settings and is cached
-separately.
+separately. Entries are checked on load (format version, shapes, dtypes,
+checksums, finite values) and a bad one is a warning, then recomputed and
+rewritten; the folder is kept under a size cap (:mod:`wgpu_cars.cache`).
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,42 +31,87 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
+from .. import cache as disk
+from ..cache import default_cache_dir
 from ..gpu import bindings as B
+from ..gpu import shaders
 from ..gpu import textures as T
 from ..gpu.pipelines import ComputeProgram
 from ..gpu.uniforms import Struct
 
-CACHE_VERSION = 1
+# part of every key; 2: entries carry a format record and checksums (wgpu_cars.cache); 3: the keys also hash the IBL
+# shaders and the quadrature plan (cache_version)
+CACHE_VERSION = 3
+# the shaders whose output the disk cache stores: a change to any of them (or to what they include) changes the key
+MAP_SHADERS = ("passes/equirect_to_cube.wgsl", "passes/mipgen.wgsl", "passes/ibl_irradiance.wgsl", "passes/ibl_prefilter.wgsl")
+LUT_SHADERS = ("passes/ibl_brdf_lut.wgsl",)
 CUBE_FORMAT = "rgba16float"
 LUT_FORMAT = "rg16float"
 
-IBL = Struct("IBLParams", [("params", "vec4f")])  # env face size, env max mip, first face, roughness
+IBL = Struct("IBLParams", [("env_size", "f32"), ("env_max_mip", "f32"), ("first_face", "u32"), ("roughness", "f32")])  # env_size: face size of mip 0
 
 CUBE_GROUP = B.BindGroupSpec("ibl_cube", [B.uniform("u_ibl", IBL, B.CS), B.texture("t_env", dim="cube", visibility=B.CS),
                                           B.sampler("smp_linear", visibility=B.CS), B.storage_texture("st_out", CUBE_FORMAT, "2d-array")])
 LUT_GROUP = B.BindGroupSpec("ibl_lut", [B.storage_texture("st_lut", "rg32float")])
 
 
-def irradiance_program(samples: int) -> ComputeProgram:
-    return ComputeProgram.create("passes/ibl_irradiance.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples})
+def irradiance_program(samples: int, quadrature: int = 0) -> ComputeProgram:
+    return ComputeProgram.create("passes/ibl_irradiance.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples, "QUADRATURE": quadrature})
 
 
-def prefilter_program(samples: int) -> ComputeProgram:
-    return ComputeProgram.create("passes/ibl_prefilter.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples})
+def irradiance_quadrature(samples: int, env_size: int) -> int:
+    """The environment face size S the irradiance integrates over texel by texel: the smallest power of two
+    with 6 S^2 >= samples (at most the environment's own size)."""
+    s = 4
+    while 6 * s * s < samples and s < env_size:
+        s *= 2
+    return min(s, env_size)
+
+
+def prefilter_program(samples: int, quadrature: int = 0) -> ComputeProgram:
+    return ComputeProgram.create("passes/ibl_prefilter.wgsl", [CUBE_GROUP], constants={"SAMPLES": samples, "QUADRATURE": quadrature})
+
+
+# prefilter levels of at least this roughness are integrated texel by texel over the environment's
+# QUADRATURE_SIZE^2 mip (ibl_prefilter.wgsl): wide lobes, for which a few hundred importance samples
+# hit a small bright window a handful of times. The lobe at roughness 0.4 spans about 8 texels of it.
+QUADRATURE_ROUGHNESS = 0.4
+QUADRATURE_SIZE = 32
+
+
+def prefilter_quadrature(roughness: float, env_size: int) -> int:
+    """The environment face size a prefilter level of this roughness integrates over; 0: importance sampling."""
+    return min(QUADRATURE_SIZE, env_size) if roughness >= QUADRATURE_ROUGHNESS - 1e-6 else 0
 
 
 def lut_program(samples: int) -> ComputeProgram:
     return ComputeProgram.create("passes/ibl_brdf_lut.wgsl", [LUT_GROUP], constants={"SAMPLES": samples})
 
 
+# Level m of M holds roughness (m / (M - 1))^LEVEL_EXPONENT; common/ibl.wgsl reads lod = r^(1 / LEVEL_EXPONENT) (M - 1).
+# With 1.5 the levels are roughness 0, 0.09, 0.25, 0.47, 0.72, 1 (6 levels): a lobe narrows fastest at low roughness
+# (width ~ r^2), and linear levels (0, 0.2, ..) made roughness 0.1 a half-and-half blend of a mirror and r = 0.2.
+LEVEL_EXPONENT = 1.5
+
+
+def prefilter_level_roughness(m: int, mips: int) -> float:
+    return (m / (mips - 1)) ** LEVEL_EXPONENT if mips > 1 else 0.0
+
+
 def prefilter_mip_count(size: int) -> int:
-    """Mips of the prefiltered cube: roughness 0, 0.2, .. 1 on 6 levels (128 -> 4 texels), fewer for tiny cubes."""
+    """Mips of the prefiltered cube: 6 levels (128 -> 4 texels), fewer for tiny cubes."""
     return max(1, min(T.mip_count(size, size), 6))
 
 
-def default_cache_dir() -> Path:
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "wgpu-cars" / "ibl"
+@functools.lru_cache(maxsize=None)
+def cache_version(names: tuple) -> str:
+    """CACHE_VERSION and a hash of the named shaders (includes resolved) and of the Python choices that shape their
+    output (the quadrature plan): the disk cache key changes whenever the computation does."""
+    plan = f"{QUADRATURE_ROUGHNESS}:{QUADRATURE_SIZE}:{LEVEL_EXPONENT}:{irradiance_quadrature(6144, 1 << 20)}"
+    h = hashlib.sha256(f"{CACHE_VERSION}:{plan}".encode())
+    for name in names:
+        h.update(shaders.load(name).text.encode())
+    return f"{CACHE_VERSION}.{h.hexdigest()[:12]}"
 
 
 @dataclass
@@ -100,13 +150,13 @@ class IBLCache:
     @staticmethod
     def env_key(env, s) -> str:
         i = s.ibl
-        h = hashlib.sha256(f"v{CACHE_VERSION}:{env.content_hash}:{s.environment.cube_size}:{i.irradiance_size}:{i.irradiance_samples}:"
+        h = hashlib.sha256(f"v{cache_version(MAP_SHADERS)}:{env.content_hash}:{s.environment.cube_size}:{i.irradiance_size}:{i.irradiance_samples}:"
                            f"{i.prefilter_size}:{i.prefilter_samples}".encode())
         return h.hexdigest()[:32]
 
     @staticmethod
     def lut_key(s) -> str:
-        return f"lut-v{CACHE_VERSION}-{s.ibl.lut_size}-{s.ibl.lut_samples}"
+        return f"lut-v{cache_version(LUT_SHADERS)}-{s.ibl.lut_size}-{s.ibl.lut_samples}"
 
     # -- entry point -------------------------------------------------------------
     def get(self, env, env_cube, s) -> IBLMaps:
@@ -117,7 +167,7 @@ class IBLCache:
         if hit is not None:
             irr, pre, mips = hit
             return IBLMaps(irr, pre, lut, mips, "memory", (time.perf_counter() - t0) * 1e3)
-        loaded = self._load(key)
+        loaded = self._load(key, s)
         if loaded is not None:
             irr, pre, mips = loaded
             source = "disk"
@@ -152,7 +202,7 @@ class IBLCache:
         smp = T.linear_sampler(dev)
         env_view = env_cube.create_view(dimension="cube")
         for face in range(6):  # one face per submit: keeps each submission short and lets progress advance
-            ubuf = dev.create_buffer_with_data(data=IBL.pack(params=(env_size, env_cube.mip_level_count - 1, face, roughness)), usage=wgpu.BufferUsage.UNIFORM)
+            ubuf = dev.create_buffer_with_data(data=IBL.pack(env_size=env_size, env_max_mip=env_cube.mip_level_count - 1, first_face=face, roughness=roughness), usage=wgpu.BufferUsage.UNIFORM)
             bg = CUBE_GROUP.create(dev, {"u_ibl": ubuf, "t_env": env_view, "smp_linear": smp,
                                          "st_out": out.create_view(dimension="2d-array", base_mip_level=mip, mip_level_count=1, base_array_layer=face, array_layer_count=1)})
             n = (size + 7) // 8  # 8x8 workgroups
@@ -164,15 +214,16 @@ class IBLCache:
 
     def generate_irradiance(self, env_cube, size: int, samples: int):
         out = self._cube(size, 1, "ibl_irradiance")
-        self._dispatch_cube(irradiance_program(samples), env_cube, out, 0, 0.0, "irradiance", samples)
+        prog = irradiance_program(samples, irradiance_quadrature(samples, env_cube.width))
+        self._dispatch_cube(prog, env_cube, out, 0, 0.0, "irradiance", samples)
         return out
 
     def generate_prefilter(self, env_cube, size: int, samples: int):
         mips = prefilter_mip_count(size)
         out = self._cube(size, mips, "ibl_prefilter")
-        prog = prefilter_program(samples)
         for m in range(mips):
-            roughness = m / (mips - 1) if mips > 1 else 0.0
+            roughness = prefilter_level_roughness(m, mips)
+            prog = prefilter_program(samples, prefilter_quadrature(roughness, env_cube.width))
             self._dispatch_cube(prog, env_cube, out, m, roughness, f"prefilter mip {m}", samples)
         return out
 
@@ -194,16 +245,14 @@ class IBLCache:
         if tex is not None:
             return tex
         data = None
-        path = self.cache_dir / f"{key}.npy" if self.cache_dir else None
-        if path is not None and path.is_file():
-            try:
-                data = np.load(path)
-            except (OSError, ValueError):
-                data = None
-        if data is None or data.shape != (s.ibl.lut_size, s.ibl.lut_size, 2):
+        path = self.cache_dir / f"{key}.npz" if self.cache_dir else None
+        if path is not None:
+            entry = disk.load_entry(path, {"lut": ((s.ibl.lut_size, s.ibl.lut_size, 2), np.float32)})
+            data = None if entry is None else entry["lut"]
+        if data is None:
             data = self.generate_brdf_lut(s.ibl.lut_size, s.ibl.lut_samples)
             if path is not None:
-                _atomic_save(path, lambda f: np.save(f, data))
+                self._save(path, {"lut": np.ascontiguousarray(data, dtype=np.float32)})
         tex = T.upload(self.device, data.astype(np.float32), LUT_FORMAT, mips=False, label="brdf_lut")
         self._luts[key] = tex
         return tex
@@ -215,21 +264,32 @@ class IBLCache:
         arrays = {"irradiance": np.stack([T.read(self.device, irr, 0, f) for f in range(6)]).astype(np.float16)}
         for m in range(pre.mip_level_count):
             arrays[f"prefilter{m}"] = np.stack([T.read(self.device, pre, m, f) for f in range(6)]).astype(np.float16)
-        _atomic_save(self.cache_dir / f"{key}.npz", lambda f: np.savez(f, **arrays))
+        self._save(self.cache_dir / f"{key}.npz", arrays)
 
-    def _load(self, key):
+    def _save(self, path: Path, arrays: dict) -> None:
+        """Write an entry (atomically), then keep the folder under its size cap."""
+        if disk.save_entry(path, arrays):
+            disk.prune(self.cache_dir, keep=[path])
+
+    @staticmethod
+    def expected_arrays(s) -> dict:
+        """``{name: (shape, dtype)}`` of an environment entry for settings ``s``: what a valid file holds."""
+        i = s.ibl
+        out = {"irradiance": ((6, i.irradiance_size, i.irradiance_size, 4), np.float16)}
+        for m in range(prefilter_mip_count(i.prefilter_size)):
+            size = max(1, i.prefilter_size >> m)
+            out[f"prefilter{m}"] = ((6, size, size, 4), np.float16)
+        return out
+
+    def _load(self, key, s):
         if self.cache_dir is None:
             return None
-        path = self.cache_dir / f"{key}.npz"
-        if not path.is_file():
-            return None
-        try:
-            with np.load(path) as z:
-                irr_data = z["irradiance"]
-                mips = sum(1 for k in z.files if k.startswith("prefilter"))
-                pre_data = [z[f"prefilter{m}"] for m in range(mips)]
-        except (OSError, ValueError, KeyError):
-            return None  # a broken cache file is recomputed, not an error
+        entry = disk.load_entry(self.cache_dir / f"{key}.npz", self.expected_arrays(s))
+        if entry is None:
+            return None  # absent, or broken (a warning said so): recomputed and rewritten
+        irr_data = entry["irradiance"]
+        mips = prefilter_mip_count(s.ibl.prefilter_size)
+        pre_data = [entry[f"prefilter{m}"] for m in range(mips)]
         irr = self._cube(irr_data.shape[1], 1, "ibl_irradiance")
         self._upload_cube(irr, [irr_data])
         pre = self._cube(pre_data[0].shape[1], mips, "ibl_prefilter")
@@ -243,14 +303,3 @@ class IBLCache:
                 self.device.queue.write_texture({"texture": tex, "mip_level": m, "origin": (0, 0, f)}, np.ascontiguousarray(faces[f].astype(np.float16)),
                                                 {"offset": 0, "bytes_per_row": size * 8, "rows_per_image": size}, (size, size, 1))
 
-
-def _atomic_save(path: Path, write) -> None:
-    """Write to a temporary file and rename, so a crash never leaves a half-written cache entry."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + f".{os.getpid()}.tmp")
-        with open(tmp, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except OSError:
-        pass  # an unwritable cache directory only costs the speed-up

@@ -46,6 +46,7 @@ from ..gpu.pipelines import RenderProgram, freeze
 from ..gpu.uploads import MATERIAL_GROUP, StreamBuffer
 from . import light_tiles
 from .base import FRAME_GROUP, Pass, draw_fullscreen
+from .ibl import LEVEL_EXPONENT
 from .lighting import (
     HDR,
     LIGHTING,
@@ -80,6 +81,7 @@ def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", e
         constants["CASCADED"] = cascaded and v.dir_shadows
     if v.ibl:
         constants["MULTISCATTER"] = multiscatter
+        constants["IBL_LOD_EXPONENT"] = 1.0 / LEVEL_EXPONENT
     return RenderProgram.create(
         "passes/transparent.wgsl",
         [FRAME_GROUP, group(v), MATERIAL_GROUP],

@@ -241,6 +241,17 @@ def _floats(args: str, n: int, where: str) -> list[float]:
     return vals
 
 
+def decode_text(data: bytes) -> str:
+    """OBJ/MTL text: UTF-8 (a BOM is dropped), else Latin-1, which older exporters write (``t\xe9x.png``).
+
+    Latin-1 decodes any bytes, so a name is never mangled into U+FFFD and then "not found".
+    """
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
 class _Pending:
     def __init__(self, name, where):
         self.name = name
@@ -249,8 +260,9 @@ class _Pending:
         self.maps: dict = {}  # slot -> (priority, options, name, where)
 
 
-def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = None, specular_map: str = "specular") -> dict:
-    """``{material name: Material}`` from an MTL file, textures loaded.
+def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = None, specular_map: str = "specular",
+              files: list | None = None) -> dict:
+    """``{material name: Material}`` from an MTL file, textures loaded; ``files`` collects the texture files found.
 
     ``specular_map`` is ``"specular"`` (default: files without PBR keys get the
     classic conversion) or ``"metallic"`` (their map_Ks is the metallic map, the
@@ -261,7 +273,7 @@ def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = No
     path = Path(path)
     model_dir = Path(model_dir) if model_dir else path.parent
     try:
-        text = path.read_bytes().decode("utf-8-sig", errors="replace")
+        text = decode_text(path.read_bytes())
     except OSError as exc:
         raise AssetError(f"{path}: cannot read material library ({exc.strerror})") from None
     pending: list[_Pending] = []
@@ -309,16 +321,18 @@ def parse_mtl(path, model_dir: Path | None = None, image_cache: dict | None = No
     cache = image_cache if image_cache is not None else {}
     reading = "pbr" if seen & PBR_KEYS else ("assimp" if specular_map == "metallic" else "classic")
     blender = _BLENDER_HEADER.search(text[:2000]) is not None
-    return {p.name: _build(p, path.parent, model_dir, cache, reading, blender) for p in pending}
+    return {p.name: _build(p, path.parent, model_dir, cache, reading, blender, files) for p in pending}
 
 
-def _load(name, where, mtl_dir, model_dir, cache, slot, material):
+def _load(name, where, mtl_dir, model_dir, cache, slot, material, read_files=None):
     found = resolve_texture_path(name, mtl_dir, model_dir)
     if found is None and " #" in name:  # a trailing comment on the map line
         found = resolve_texture_path(name.split(" #", 1)[0].strip(), mtl_dir, model_dir)
     if found is None:
         warn(f"{where}: {slot} texture {name!r} of material {material!r} not found; using a neutral default")
         return None, None
+    if read_files is not None:
+        read_files.append(found)
     srgb = slot in SRGB_SLOTS  # only OpenEXR's linear values depend on it
     key = str(found.resolve()) + (f"#srgb={srgb}" if found.suffix.lower() == ".exr" else "")
     if key not in cache:
@@ -368,7 +382,8 @@ def _uv_transform(opts: dict):
     return (su, sv), (ou, 1.0 - sv - ov)
 
 
-def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: str = "assimp", blender: bool = False) -> Material:
+def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: str = "assimp", blender: bool = False,
+           read_files: list | None = None) -> Material:
     s = p.scalars
     maps = {slot: (opts, name, where) for slot, (_, opts, name, where) in p.maps.items()}
     classic = reading == "classic"
@@ -415,7 +430,7 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: st
     for slot in ("base_color", "normal", "emissive", "metallic", "roughness", "ao", "specular"):
         if slot in maps:
             opts, name, where = maps[slot]
-            img, found = _load(name, where, mtl_dir, model_dir, cache, slot, p.name)
+            img, found = _load(name, where, mtl_dir, model_dir, cache, slot, p.name, read_files)
             if img is not None:
                 images[slot], files[slot] = img, found
 
@@ -507,7 +522,7 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: st
     alpha_mode = "opaque"
     if "alpha" in maps:
         opts, name, where = maps["alpha"]
-        img, found = _load(name, where, mtl_dir, model_dir, cache, "alpha (map_d)", p.name)
+        img, found = _load(name, where, mtl_dir, model_dir, cache, "alpha (map_d)", p.name, read_files)
         if img is not None:
             ch = _imfchan(opts, img, where)
             if ch is None:
