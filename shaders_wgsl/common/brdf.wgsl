@@ -78,21 +78,14 @@ fn Fd_Lambert(albedo: vec3f) -> vec3f {
     return albedo * INV_PI;
 }
 
-// F0 of the dielectric part of the surface being shaded: 0.08 x its specular level
-// (KHR_materials_specular, an MTL file's Ks); 0.04, the level 0.5, unless the shader
-// sets another with set_specular_level before shading. Module-scope private state,
-// because f0_from is also called with (albedo, metallic) only by the split-sum IBL
-// (common/ibl.wgsl), which must see the same surface.
-var<private> dielectric_f0: f32 = 0.04;
+// The specular level of a surface that names none: F0 = 0.08 x 0.5 = 0.04 (LearnOpenGL's dielectric)
+const DEFAULT_SPECULAR: f32 = 0.5;
 
-fn set_specular_level(level: f32) {
-    dielectric_f0 = 0.08 * clamp(level, 0.0, 1.0);
-}
-
-// Specular reflectance at normal incidence: 0.08 x level (4% at the default level 0.5) for
-// dielectrics, albedo for metals (LearnOpenGL PBR; the level as Filament's and glTF's)
-fn f0_from(albedo: vec3f, metallic: f32) -> vec3f {
-    return mix(vec3f(dielectric_f0), albedo, metallic);
+// Specular reflectance at normal incidence: 0.08 x the specular level (KHR_materials_specular, an
+// MTL file's Ks; 4% at the default 0.5) for dielectrics, albedo for metals (LearnOpenGL PBR; the
+// level as Filament's and glTF's)
+fn f0_from(albedo: vec3f, metallic: f32, specular: f32) -> vec3f {
+    return mix(vec3f(0.08 * clamp(specular, 0.0, 1.0)), albedo, metallic);
 }
 
 // Per-pixel terms that do not depend on the light, computed once before the
@@ -108,7 +101,7 @@ struct BrdfSurface {
     shininess: f32, // Blinn-Phong exponent
 };
 
-fn brdf_surface(n: vec3f, v: vec3f, albedo: vec3f, roughness_in: f32, metallic: f32) -> BrdfSurface {
+fn brdf_surface(n: vec3f, v: vec3f, albedo: vec3f, roughness_in: f32, metallic: f32, specular: f32) -> BrdfSurface {
     let roughness = clamp_roughness(roughness_in);
     let alpha = roughness * roughness;
     var s: BrdfSurface;
@@ -116,7 +109,7 @@ fn brdf_surface(n: vec3f, v: vec3f, albedo: vec3f, roughness_in: f32, metallic: 
     s.v = v;
     s.n_dot_v = clamp(dot(n, v), MIN_N_DOT_V, 1.0);
     s.diffuse = albedo * (1.0 - metallic) * INV_PI;
-    s.f0 = f0_from(albedo, metallic);
+    s.f0 = f0_from(albedo, metallic, specular);
     s.alpha2 = alpha * alpha;
     s.k = k_direct(roughness);
     s.shininess = clamp(2.0 / s.alpha2 - 2.0, 1.0, 8192.0);
@@ -160,11 +153,11 @@ fn eval_blinn_phong(s: BrdfSurface, l: vec3f) -> vec3f {
 }
 
 fn brdf_cook_torrance(n: vec3f, v: vec3f, l: vec3f, albedo: vec3f, roughness: f32, metallic: f32) -> vec3f {
-    return eval_cook_torrance(brdf_surface(n, v, albedo, roughness, metallic), l);
+    return eval_cook_torrance(brdf_surface(n, v, albedo, roughness, metallic, DEFAULT_SPECULAR), l);
 }
 
 fn brdf_blinn_phong(n: vec3f, v: vec3f, l: vec3f, albedo: vec3f, roughness: f32, metallic: f32) -> vec3f {
-    return eval_blinn_phong(brdf_surface(n, v, albedo, roughness, metallic), l);
+    return eval_blinn_phong(brdf_surface(n, v, albedo, roughness, metallic, DEFAULT_SPECULAR), l);
 }
 
 // Karis 2013 (after Colbert and Krivanek 2007): a GGX-distributed half vector around n for sample xi.

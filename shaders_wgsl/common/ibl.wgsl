@@ -43,12 +43,12 @@ fn ibl_diffuse_fresnel(n_dot_v: f32) -> f32 {
 // (Fdez-Aguera 2019, "A Multiple-Scattering Microfacet Model for Real-Time
 // Image-based Lighting"), so rough metals do not darken.
 // Returns radiance before ambient occlusion.
-fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32) -> vec3f {
+fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32, specular: f32) -> vec3f {
     let n_dot_v = clamp(dot(n, v), MIN_N_DOT_V, 1.0);
     let rot = u_ibl_shade.rotation;
     let intensity = u_ibl_shade.intensity;
     let ab = textureSampleLevel(t_brdf_lut, smp_ibl, vec2f(n_dot_v, roughness), 0.0).rg;
-    let f0 = f0_from(albedo, metallic);
+    let f0 = f0_from(albedo, metallic, specular);
     let f0_a = dot(f0, vec3f(0.2126, 0.7152, 0.0722)) * ab.x;
     let r = ibl_dominant_direction(n, reflect(-v, n), n_dot_v, roughness * roughness, f0_a, ab.y);
     let irradiance = textureSampleLevel(t_irradiance, smp_ibl, env_rotate(n, rot), 0.0).rgb * intensity;

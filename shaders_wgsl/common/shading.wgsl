@@ -21,11 +21,9 @@ struct Surface {
     specular: f32, // specular level: F0 of the dielectric part = 0.08 x this
 };
 
-// The light-independent BRDF terms of a surface, with its specular level set for every
-// F0 that follows (the direct lights' and the split-sum IBL's).
+// The light-independent BRDF terms of a surface.
 fn shading_surface(n: vec3f, v: vec3f, s: Surface) -> BrdfSurface {
-    set_specular_level(s.specular);
-    return brdf_surface(n, v, s.albedo, s.roughness, s.metallic);
+    return brdf_surface(n, v, s.albedo, s.roughness, s.metallic, s.specular);
 }
 
 fn surface_brdf(b: BrdfSurface, l: vec3f) -> vec3f {
@@ -68,7 +66,7 @@ fn local_light(i: u32, p: vec3f, b: BrdfSurface) -> vec3f {
 // or the constant ambient when the scene has none.
 fn ambient_light(n: vec3f, v: vec3f, s: Surface) -> vec3f {
 #if IBL
-    return ambient_ibl(n, v, s.albedo, s.roughness, s.metallic) * s.ao;
+    return ambient_ibl(n, v, s.albedo, s.roughness, s.metallic, s.specular) * s.ao;
 #else
     return u_lighting.ambient * s.albedo * s.ao;
 #endif

@@ -122,7 +122,7 @@ def test_the_specular_level_sets_the_dielectric_f0():
     albedo = np.array([0.2, 0.5, 0.9])
     assert np.allclose(RB.f0_from(albedo, 0.0, 1.0), 0.08) and np.allclose(RB.f0_from(albedo, 0.0, 0.0), 0.0)
     assert np.allclose(RB.f0_from(albedo, 1.0, 0.0), albedo)  # metals keep their albedo whatever the level
-    assert np.allclose(RB.f0_from(albedo, 0.0, 7.0), 0.08)  # clamped to [0, 1], as set_specular_level
+    assert np.allclose(RB.f0_from(albedo, 0.0, 7.0), 0.08)  # clamped to [0, 1], as brdf.wgsl f0_from
     # float32, as the shader computes it: 0.08 x 0.5 is exactly the 0.04 the renderer used before
     assert RB.f0_from(albedo.astype(np.float32), np.float32(0.0), np.float32(0.5))[0] == np.float32(0.04)
     n = np.array([0.0, 0.0, 1.0])

@@ -166,7 +166,7 @@ DEFAULT_SPECULAR = 0.5  # the specular level whose dielectric F0 is 0.04
 
 
 def dielectric_f0(specular) -> np.ndarray:
-    """F0 of the dielectric part: 0.08 x the specular level, clamped to [0, 1] (brdf.wgsl set_specular_level)."""
+    """F0 of the dielectric part: 0.08 x the specular level, clamped to [0, 1] (brdf.wgsl f0_from)."""
     return 0.08 * saturate(_f(specular))
 
 
@@ -192,7 +192,7 @@ class BrdfSurface:
 
 
 def brdf_surface(n, v, albedo, roughness_in, metallic, specular=DEFAULT_SPECULAR) -> BrdfSurface:
-    """brdf.wgsl ``brdf_surface`` (after ``set_specular_level(specular)``): n and v are expected unit length."""
+    """brdf.wgsl ``brdf_surface``: n and v are expected unit length."""
     n, v, albedo = _f(n), _f(v), _f(albedo)
     roughness = clamp_roughness(roughness_in)
     metallic = _f(metallic)
