@@ -203,6 +203,8 @@ class Bench:
         self.log = log
         self.ref = None
         self.cache_dir = None  # the renderer's default IBL disk cache; False: none (tests)
+        self.engine = None  # an engine (wgpu_cars.engines) for the error renders; None: all here
+        self.bar = None  # a progress bar over the configurations (the CLI's)
 
     def renderer(self, overrides: dict):
         return self.Renderer(size=self.size, settings=overrides, gpu=self.gpu)
@@ -243,14 +245,24 @@ class Bench:
         return out
 
     # -- one configuration ---------------------------------------------------------------
-    def measure(self, name: str, knob: str, value, overrides: dict, per_pass: str | None = None) -> Result:
+    def measure(self, name: str, knob: str, value, overrides: dict, per_pass: str | None = None, errors: dict | None = None) -> Result:
+        """Time a configuration here; its errors are ``errors`` (measured by a worker) or measured now."""
         r = self.renderer(overrides)
         frame_ms, gpu_ms, per = time_frames(r, self.scene, self.frames)
         res = Result(name, knob, str(value), overrides, round(frame_ms, 2), round(gpu_ms, 2), per)
+        e = errors if errors is not None else self.errors(overrides, per_pass, r)
+        res.flip, res.flip_p99, res.hdr_rmse, res.pass_error = e["flip"], e["flip_p99"], e["hdr_rmse"], dict(e["pass_error"])
+        self.tick()
+        return res
+
+    def errors(self, overrides: dict, per_pass: str | None = None, r=None) -> dict:
+        """A configuration's errors against the reference, from its own renders; any worker can run this (SweepWorker)."""
+        r = r or self.renderer(overrides)
+        out = {"pass_error": {}}
         ldr = _ldr01(r.render(self.scene))
-        res.flip, res.flip_p99 = flip_error(self.ref["ldr"], ldr)
+        out["flip"], out["flip_p99"] = flip_error(self.ref["ldr"], ldr)
         hdr = r.render_hdr(self.scene)[..., :3]
-        res.hdr_rmse = float(np.sqrt(np.mean((hdr - self.ref["hdr"]) ** 2)))
+        out["hdr_rmse"] = float(np.sqrt(np.mean((hdr - self.ref["hdr"]) ** 2)))
         if per_pass:
             key = {"ssao": "ao", "shadows": "shadow"}.get(per_pass, "ambient")
             bufs = self.pass_buffers(overrides, keys=(key,))
@@ -258,8 +270,48 @@ class Bench:
                 a, b = bufs[key], self.ref[key]
                 if a.shape[:2] != b.shape[:2]:
                     a = _resample(a, b.shape[:2])
-                res.pass_error[key] = float(np.sqrt(np.mean((a - b) ** 2)))
-        return res
+                out["pass_error"][key] = float(np.sqrt(np.mean((a - b) ** 2)))
+        return out
+
+    def configs(self, do_sweep: bool) -> list[tuple]:
+        """``(name, knob, value, overrides, per_pass)`` of every configuration, in the order they are measured."""
+        from .settings import PRESETS
+
+        out = [("defaults", "defaults", "", {}, None)] + [(f"preset {p}", "preset", p, {"preset": p}, None) for p in PRESETS]
+        if do_sweep:
+            for knob, value, ov in sweep(self.quick):
+                group = knob.split(".")[0].split("/")[0]
+                out.append((f"{knob}={value}", knob, value, ov, group if group in ("ssao", "shadows", "ibl") else None))
+            out += [(f"candidate {label}", "candidate", label, ov, None) for label, ov in candidates(self.quick)]
+        return out
+
+    def spread_errors(self, configs: list) -> dict:
+        """The error renders of ``configs`` on ``self.engine``'s workers, before any timing: ``{name: errors}``.
+
+        Only the error renders go to the workers (each a SweepWorker: the same :meth:`errors` code, given
+        the scene and the reference once); the timing rounds stay in this process, on a machine the
+        workers have left quiet.
+        """
+        from .engines import WorkerSpec
+
+        spec = WorkerSpec("wgpu_cars.bench:SweepWorker", {"size": tuple(self.size), "quick": self.quick})
+        tasks = [{"name": c[0], "overrides": c[3], "per_pass": c[4]} for c in configs]
+        out, failed = {}, []
+        for i, ok, value in self.engine.run(spec, tasks, {"scene": self.scene, "ref": self.ref}, needs=lambda t: ("scene", "ref")):
+            if ok:
+                out[tasks[i]["name"]] = value
+            else:
+                failed.append(f"{tasks[i]['name']}: {value}")
+            self.tick()
+        if failed:
+            from .errors import WgpuCarsError
+
+            raise WgpuCarsError(f"bench: {len(failed)} error render(s) failed on the workers; the first: {failed[0]}")
+        return out
+
+    def tick(self) -> None:
+        if self.bar is not None:
+            self.bar.update(1)
 
     def retime(self, results: list, rounds: int = 3) -> None:
         """Time these configurations ``rounds - 1`` more times, in order, and keep the fastest median.
@@ -277,6 +329,7 @@ class Bench:
                 if frame_ms < res.frame_ms:
                     res.frame_ms, res.gpu_ms, res.pass_ms = round(frame_ms, 2), round(gpu_ms, 2), per
                 self.log(_row(res))
+                self.tick()
 
     # -- what skipping saves -------------------------------------------------------------
     def paired(self, a, b) -> tuple[float, float]:
@@ -491,23 +544,20 @@ class Bench:
 
     # -- everything ----------------------------------------------------------------------
     def run(self, do_sweep: bool) -> dict:
-        from .settings import PRESETS
-
         self.log(f"reference: {REFERENCE}")
         ref = self.reference()
         self.log(f"  rendered in {ref['seconds']:.1f} s")
-        results = [self.measure("defaults", "defaults", "", {})]
-        for p in PRESETS:
-            results.append(self.measure(f"preset {p}", "preset", p, {"preset": p}))
-            self.log(_row(results[-1]))
+        configs = self.configs(do_sweep)
+        timed_again = sum(c[1] in ("preset", "candidate") for c in configs) * 2 if do_sweep else 0
+        if self.bar is not None:
+            self.bar.reset(total=len(configs) * (2 if self.engine is not None else 1) + timed_again)
+        errors = self.spread_errors(configs) if self.engine is not None else {}
+        results = []
+        for name, knob, value, ov, per_pass in configs:
+            results.append(self.measure(name, knob, value, ov, per_pass, errors.get(name)))
+            if knob != "defaults":
+                self.log(_row(results[-1]))
         if do_sweep:
-            for knob, value, ov in sweep(self.quick):
-                group = knob.split(".")[0].split("/")[0]
-                results.append(self.measure(f"{knob}={value}", knob, value, ov, per_pass=group if group in ("ssao", "shadows", "ibl") else None))
-                self.log(_row(results[-1]))
-            for label, ov in candidates(self.quick):
-                results.append(self.measure(f"candidate {label}", "candidate", label, ov))
-                self.log(_row(results[-1]))
             self.retime([r for r in results if r.knob in ("preset", "candidate")])
         rows = [asdict(r) for r in results]
         front = set(pareto([(r["frame_ms"], r["flip"]) for r in rows]))
@@ -520,6 +570,22 @@ class Bench:
         return {"brdf_lut": lut, "ibl_ground_truth": gt, "size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
                 "results": rows, "savings": sav, "gbuffer_precision": prec,
                 "chosen_presets": choose_presets(rows) if do_sweep else {}}
+
+
+class SweepWorker:
+    """A worker of ``bench --engine``: the error renders of one configuration (:meth:`Bench.errors`).
+
+    It is given the scene and the reference once (``shared``); each task is ``{name, overrides, per_pass}``.
+    """
+
+    def __init__(self, size, quick: bool = False):
+        self.size = tuple(size)
+        self.quick = quick
+
+    def run(self, task: dict, shared: dict) -> dict:
+        b = Bench(shared["scene"], self.size, 0, self.quick, log=lambda s: None)
+        b.ref = shared["ref"]
+        return b.errors(task["overrides"], task["per_pass"])
 
 
 def _row(r: Result) -> str:
@@ -616,8 +682,24 @@ def cmd_bench(args) -> int:
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
     frames = args.frames or (3 if args.quick else 7)
-    b = Bench(scene, size, frames, args.quick, log=lambda s: print(s, flush=True))
-    report = b.run(args.sweep or args.quick)
+    from . import progress
+    from .engines import make_engine
+    from .errors import SettingsError
+
+    if not args.engine and (args.workers is not None or args.address):
+        raise SettingsError("--workers and --address go with --engine local|ray (the error renders on workers)")
+    engine = make_engine(args.engine, args.workers, args.address) if args.engine else None
+    bar = progress.bar(None, "bench configurations", unit="config")
+    b = Bench(scene, size, frames, args.quick, log=progress.printer(bar))
+    b.engine, b.bar = engine, bar
+    if engine is not None:
+        b.log(f"error renders on {engine.describe()}; timing here, one configuration at a time")
+    try:
+        report = b.run(args.sweep or args.quick)
+    finally:
+        bar.close()
+        if engine is not None:
+            engine.close()
     print_presets(report)
     print("\nsavings:")
     for k, v in report["savings"].items():
@@ -667,4 +749,8 @@ def add_parser(sub) -> None:
     p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
     p.add_argument("--quick", action="store_true", help="small and fast (640x360, 3 frames, reduced sweep): a CI smoke run")
     p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
+    p.add_argument("--engine", choices=("local", "ray"), default=None,
+                   help="spread the error renders over workers (local processes, or Ray: the cluster extra); timing stays here")
+    p.add_argument("--workers", type=int, default=None, metavar="K", help="--engine workers (default: GPUs, else CPU cores)")
+    p.add_argument("--address", default=None, help="--engine ray: the cluster (default: start Ray on this machine)")
     p.set_defaults(func=cmd_bench)

@@ -32,28 +32,11 @@ def _warning_printer(message, category, filename, lineno, file=None, line=None):
     print(f"warning: {message}", file=sys.stderr)
 
 
-class ProgressBar:
-    """A one-line progress bar on stderr for work longer than about a second (the library stays quiet)."""
+def ProgressBar():
+    """The IBL precompute's progress bar on stderr (tqdm; only on a terminal, after a second: the library stays quiet)."""
+    from .progress import FractionBar
 
-    def __init__(self, delay: float = 1.0, width: int = 30):
-        import time
-
-        self.t0 = time.perf_counter()
-        self.delay = delay
-        self.width = width
-        self.shown = False
-
-    def __call__(self, fraction: float, label: str) -> None:
-        import time
-
-        if not self.shown and time.perf_counter() - self.t0 < self.delay and fraction < 1.0:
-            return
-        self.shown = True
-        n = int(round(self.width * min(max(fraction, 0.0), 1.0)))
-        sys.stderr.write(f"\r  IBL precompute [{'#' * n}{'.' * (self.width - n)}] {fraction * 100:5.1f}%  {label:<24}")
-        if fraction >= 1.0:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
+    return FractionBar("IBL precompute")
 
 
 def make_renderer(args, scene):
@@ -136,7 +119,7 @@ def cmd_settings(args) -> int:
 
 
 # Commands that live in their own modules: each module has add_parser(subparsers).
-COMMAND_MODULES = ("wgpu_cars.validate", "wgpu_cars.viewer", "wgpu_cars.bench", "wgpu_cars.stress", "wgpu_cars.cache")
+COMMAND_MODULES = ("wgpu_cars.validate", "wgpu_cars.viewer", "wgpu_cars.bench", "wgpu_cars.stress", "wgpu_cars.cache", "wgpu_cars.batch")
 
 
 def build_parser() -> argparse.ArgumentParser:

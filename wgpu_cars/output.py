@@ -69,12 +69,17 @@ FORMATS = {
     ".json": "JSON",
     ".svg": "SVG",
     ".pdf": "PDF",
+    ".jsonl": "JSON lines",
+    ".mp4": "MP4 video, H.264 (the video extra)",
+    ".gif": "GIF animation",
 }
 LDR = (".png", ".jpg", ".jpeg")  # display-encoded 8-bit images
 LINEAR = (".hdr", ".npy")  # linear radiance
 IMAGE = LDR + LINEAR  # what `render -o` takes
 JSON = (".json",)
 PLOT = (".png", ".svg", ".pdf")  # matplotlib figures
+JSONL = (".jsonl",)  # batch manifests (appended line by line, not through atomic_write)
+VIDEO = (".mp4", ".gif")  # batch --video
 
 
 def describe(formats) -> str:
@@ -189,6 +194,23 @@ def atomic_write(path, mode: str = "wb"):
         if isinstance(exc, OSError):
             raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
         raise
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """A temporary path beside ``path``, with the same extension, for writers that want a file name (ffmpeg);
+    on success it replaces ``path`` in one rename, on any exception it is removed and ``path`` is untouched."""
+    target = Path(os.path.realpath(os.path.abspath(os.path.expanduser(str(path)))))
+    with atomic_write(path) as f:  # the same folder checks, permissions and clean-up
+        tmp = target.parent / f".{target.name}.{os.getpid()}.w{target.suffix}"
+        try:
+            yield tmp
+            with open(tmp, "rb") as src:
+                while chunk := src.read(1 << 20):
+                    f.write(chunk)
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
 
 
 def write_bytes(path, data: bytes) -> Path:

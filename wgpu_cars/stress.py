@@ -228,7 +228,8 @@ def run_case(case: Case, gpu=None) -> Finding:
     return Finding(case.index, case.kind, problems, stats)
 
 
-def run(seed: int, cases: int, only: int | None = None, gpu=None, log=None) -> dict:
+def run(seed: int, cases: int, only: int | None = None, gpu=None, log=None, progress=None) -> dict:
+    """``progress()`` is called after each case (the CLI's bar); ``log(line)`` for each failing case."""
     t0 = time.perf_counter()
     findings = []
     indices = [only] if only is not None else range(cases)
@@ -241,6 +242,8 @@ def run(seed: int, cases: int, only: int | None = None, gpu=None, log=None) -> d
         findings.append(f)
         if log and f.problems:
             log(f"case {i} ({f.kind}): " + "; ".join(f.problems) + f"  -> reproduce: wgpu-cars stress --seed {seed} --case {i}")
+        if progress is not None:
+            progress()
     failed = [f for f in findings if f.problems]
     by_kind = {}
     for f in findings:
@@ -254,7 +257,13 @@ def run(seed: int, cases: int, only: int | None = None, gpu=None, log=None) -> d
 
 def cmd_stress(args) -> int:
     out_path = output.check_outputs([("--json", args.json, output.JSON)]).get("--json")
-    report = run(args.seed, args.cases, args.case, log=lambda s: print(s, flush=True))
+    from . import progress
+
+    bar = progress.bar(1 if args.case is not None else args.cases, "stress cases", unit="case")
+    try:
+        report = run(args.seed, args.cases, args.case, log=progress.printer(bar), progress=lambda: bar.update(1))
+    finally:
+        bar.close()
     for k, v in sorted(report["by_kind"].items()):
         print(f"  {k:<22} {v['cases']:5d} cases  {v['failures']:3d} failures")
     print(f"{report['cases']} cases, {report['failures']} failures, {report['seconds']} s (seed {report['seed']})")

@@ -51,6 +51,10 @@ FULL_BACKENDS = ("Vulkan", "Metal", "D3D12")
 # high-performance preference: a real GPU before a software one
 _TYPE_RANK = {"DiscreteGPU": 0, "IntegratedGPU": 1, "VirtualGPU": 2, "Unknown": 3, "CPU": 4}
 
+# WGPU_CARS_ADAPTER=N: use the N-th hardware GPU (hardware_adapters(), modulo their count) instead of the best one;
+# ignored where there is none (software Vulkan). Batch workers set it, one GPU each.
+ADAPTER_ENV = "WGPU_CARS_ADAPTER"
+
 INSTALL_FIX = ("install a Vulkan driver (Debian/Ubuntu: apt-get install mesa-vulkan-drivers, which is lavapipe, "
                "software Vulkan; Fedora: dnf install mesa-vulkan-drivers; Arch: pacman -S vulkan-swrast), "
                "or on macOS/Windows a GPU driver with Metal or D3D12; then run `wgpu-cars info`")
@@ -120,9 +124,34 @@ def _fix() -> str:
     return INSTALL_FIX
 
 
+def hardware_adapters(found=None) -> list:
+    """The usable hardware GPUs, as ``(adapter, info)`` in the order the driver lists them, each counted once.
+
+    A GPU can appear once per backend (Vulkan and D3D12 on Windows): the backend that lists the most is kept.
+    CPU (software) adapters are not counted.
+    """
+    by_backend: dict = {}
+    for a, i in adapters() if found is None else found:
+        if usable(i)[0] and str(i.get("adapter_type", "")) in ("DiscreteGPU", "IntegratedGPU", "VirtualGPU"):
+            by_backend.setdefault(str(i.get("backend_type")), []).append((a, i))
+    return max(by_backend.values(), key=len) if by_backend else []
+
+
+def gpu_count() -> int:
+    """How many hardware GPUs wgpu-cars can use here (0 on a software-only machine): one batch worker each."""
+    return len(hardware_adapters())
+
+
 def _request_adapter():
     found = adapters()
     good = [(a, i) for a, i in found if usable(i)[0]]
+    index = os.environ.get(ADAPTER_ENV, "").strip()
+    if index:  # a batch worker's own GPU (wgpu_cars/engines.py sets this per worker)
+        hw = hardware_adapters(found)
+        if not index.isdigit():
+            raise NoAdapterError(f"{ADAPTER_ENV}={index!r}: expected a GPU index (0, 1, ...)")
+        if hw:
+            return hw[int(index) % len(hw)][0]
     if good:
         return min(good, key=lambda ai: _TYPE_RANK.get(str(ai[1].get("adapter_type")), 3))[0]
     if not found:

@@ -1,0 +1,489 @@
+"""Batch jobs: scenes x cameras x settings variants, expanded into frames with stable ids. Pure data, no wgpu.
+
+A job file (TOML; ``assets/jobs/example.toml`` is a complete example)::
+
+    size = [640, 360]            # every frame's size (default 1280x720; `--size` beats it)
+    format = "png"               # png | jpg | hdr | npy (default png; `--format` beats it)
+
+    [settings]                   # the whole job's settings (dotted keys or tables, as in a scene file);
+    "ssao.samples" = 16          # a variant's beat them, `--set` beats both; the scene's own are below all
+
+    [[scenes]]
+    builtin = "cars"             # the built-in scene; or path = "showroom.toml" / "car.glb" (relative to this file)
+    name = "cars"                # default: the file stem, or the builtin's name
+
+    [[cameras]]
+    type = "turntable"           # once around the scene's target (its camera's, or the centre of its bounds)
+    name = "orbit"               # default: the type
+    frames = 24
+    elevation = 15               # degrees above the target; default: the scene camera's
+    distance = 20                # default: the scene camera's distance to its target
+    start = 0                    # azimuth of the first frame, degrees about +Y; default: the scene camera's
+    target = [0, 0.5, 0]         # default: the scene camera's target
+    fov = 30                     # default: the scene camera's
+
+    [[cameras]]
+    type = "keyframes"           # a path through keys, `frames` frames from the first key to the last
+    name = "flyby"
+    frames = 48
+    interpolation = "smooth"     # smooth (Catmull-Rom through every key) | linear
+    keys = [                     # position and target required; up, fov, near, far and time optional
+      { position = [20, 4, 12], target = [0, 0.5, 0], fov = 30 },
+      { position = [6, 2, 14],  target = [-4, 0.5, 0], time = 1.5 },
+    ]
+
+    [[cameras]]
+    type = "list"                # these views, one frame each
+    name = "stills"
+    views = [ { position = [15, 3.4, 11], target = [-4.6, 0.45, -0.6], fov = 30 } ]
+
+    [[variants]]                 # default: one variant "default" with no settings
+    name = "default"
+    [[variants]]
+    name = "low"
+    settings = { preset = "low" }
+
+Every frame is one scene, one camera of one camera path, one variant. Its id
+is ``{scene}-{camera}-{variant}-{index:04d}`` (names are letters, digits and
+``_``), the same whatever else the job holds, and its file is the id plus the
+format's extension.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .errors import AssetError, SettingsError
+from .scene.camera import Camera
+from .scene.scene_file import _Ctx, _show, tomllib
+
+FORMATS = ("png", "jpg", "hdr", "npy")
+CAMERA_TYPES = ("turntable", "keyframes", "list")
+_TOP_KEYS = ("size", "format", "settings", "scenes", "cameras", "variants")
+_SCENE_KEYS = ("name", "path", "builtin")
+_CAMERA_KEYS = {
+    "turntable": ("type", "name", "frames", "elevation", "distance", "start", "target", "fov"),
+    "keyframes": ("type", "name", "frames", "interpolation", "keys"),
+    "list": ("type", "name", "views"),
+}
+_VIEW_KEYS = ("position", "target", "up", "fov", "near", "far")
+_KEY_KEYS = _VIEW_KEYS + ("time",)
+_VARIANT_KEYS = ("name", "settings")
+BUILTIN_SCENES = ("cars",)
+_NAME = re.compile(r"^[A-Za-z0-9_]+$")
+MAX_FRAMES = 1_000_000
+
+
+def safe_name(text: str) -> str:
+    """A default name made from a file stem: every run of other characters becomes ``_``."""
+    return re.sub(r"[^A-Za-z0-9_]+", "_", text).strip("_") or "scene"
+
+
+# -- the parts of a job ---------------------------------------------------------------------------------------------
+
+@dataclass
+class SceneEntry:
+    """One scene of a job: ``source`` is ``"builtin:cars"`` or a file path; ``scene`` a Scene given in code."""
+
+    name: str
+    source: str = "builtin:cars"
+    scene: object = None
+
+    def load(self):
+        if self.scene is not None:
+            return self.scene
+        if self.source.startswith("builtin:"):
+            from .scene.builtin import cars_scene
+
+            return cars_scene()
+        from .scene import load_scene
+
+        return load_scene(self.source)
+
+
+@dataclass
+class Turntable:
+    frames: int
+    name: str = "turntable"
+    elevation: float | None = None
+    distance: float | None = None
+    start: float | None = None
+    target: tuple | None = None
+    fov: float | None = None
+    kind = "turntable"
+
+    def cameras(self, scene) -> list[Camera]:
+        """``frames`` cameras evenly around the target (the first at ``start``; no repeated last frame)."""
+        base = scene.camera or scene.frame_camera()
+        target = np.asarray(self.target if self.target is not None else base.target, np.float64)
+        off = base.eye - target
+        base_dist = float(np.linalg.norm(off))
+        if base_dist < 1e-9:  # the scene camera sits on its target: frame the bounds instead
+            base = scene.frame_camera()
+            off = base.eye - target
+            base_dist = float(np.linalg.norm(off)) or 1.0
+        dist = self.distance if self.distance is not None else base_dist
+        elev = self.elevation if self.elevation is not None else math.degrees(math.asin(max(-1.0, min(1.0, off[1] / base_dist))))
+        start = self.start if self.start is not None else math.degrees(math.atan2(off[0], off[2]))
+        lo, hi = scene.bounds()
+        radius = float(np.linalg.norm(hi - lo)) * 0.5
+        # the scene camera's clip planes, unless the orbit is farther or nearer than it
+        far = base.far if self.distance is None else max(base.far, dist + 2.0 * radius)
+        near = base.near if self.distance is None else min(base.near, dist * 0.5)
+        out = []
+        el = math.radians(elev)
+        for k in range(self.frames):
+            az = math.radians(start + 360.0 * k / self.frames)
+            d = np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])
+            out.append(Camera(position=tuple(target + dist * d), target=tuple(target), up=(0.0, 1.0, 0.0),
+                              fov_y=self.fov if self.fov is not None else base.fov_y, near=near, far=far))
+        return out
+
+
+@dataclass
+class Keyframes:
+    frames: int
+    keys: list  # dicts: position, target, [up, fov, near, far, time]
+    name: str = "keyframes"
+    interpolation: str = "smooth"
+    kind = "keyframes"
+
+    def cameras(self, scene) -> list[Camera]:
+        """``frames`` cameras from the first key to the last, evenly in time (keys at ``time``, default 0, 1, 2 ...)."""
+        base = scene.camera or scene.frame_camera()
+        keys = self.keys
+        times = np.array([k.get("time", i) for i, k in enumerate(keys)], np.float64)
+        pos = np.array([k["position"] for k in keys], np.float64)
+        tgt = np.array([k["target"] for k in keys], np.float64)
+        up = np.array([k.get("up", (0.0, 1.0, 0.0)) for k in keys], np.float64)
+        fov = np.array([k.get("fov", base.fov_y) for k in keys], np.float64)
+        near = np.array([k.get("near", base.near) for k in keys], np.float64)
+        far = np.array([k.get("far", base.far) for k in keys], np.float64)
+        out = []
+        for f in range(self.frames):
+            t = times[0] if self.frames == 1 else times[0] + (times[-1] - times[0]) * f / (self.frames - 1)
+            i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, max(len(keys) - 2, 0)))
+            if len(keys) == 1:
+                i, u = 0, 0.0
+            else:
+                u = float(np.clip((t - times[i]) / (times[i + 1] - times[i]), 0.0, 1.0))
+            j = min(i + 1, len(keys) - 1)
+            if self.interpolation == "smooth" and len(keys) > 1:
+                p, q = _catmull_rom(pos, i, u), _catmull_rom(tgt, i, u)
+            else:
+                p, q = _lerp(pos, i, j, u), _lerp(tgt, i, j, u)
+            out.append(Camera(position=tuple(p), target=tuple(q), up=tuple(_lerp(up, i, j, u)), fov_y=float(_lerp(fov, i, j, u)),
+                              near=float(min(near[i], near[j])), far=float(max(far[i], far[j]))))
+        return out
+
+
+def _lerp(a: np.ndarray, i: int, j: int, u: float):
+    return a[i] + (a[j] - a[i]) * u
+
+
+def _catmull_rom(p: np.ndarray, i: int, u: float) -> np.ndarray:
+    """The uniform Catmull-Rom spline through the points ``p`` on segment i -> i+1 at ``u``; ends mirrored."""
+    p1, p2 = p[i], p[i + 1]
+    p0 = p[i - 1] if i > 0 else 2 * p1 - p2
+    p3 = p[i + 2] if i + 2 < len(p) else 2 * p2 - p1
+    return 0.5 * (2 * p1 + (p2 - p0) * u + (2 * p0 - 5 * p1 + 4 * p2 - p3) * u * u + (3 * p1 - p0 - 3 * p2 + p3) * u ** 3)
+
+
+@dataclass
+class Views:
+    views: list  # dicts: position, target, [up, fov, near, far]
+    name: str = "views"
+    kind = "list"
+
+    def cameras(self, scene) -> list[Camera]:
+        base = scene.camera or scene.frame_camera()
+        return [Camera(position=tuple(v["position"]), target=tuple(v["target"]), up=tuple(v.get("up", (0.0, 1.0, 0.0))),
+                       fov_y=float(v.get("fov", base.fov_y)), near=float(v.get("near", base.near)), far=float(v.get("far", base.far)))
+                for v in self.views]
+
+
+@dataclass
+class Variant:
+    name: str = "default"
+    settings: dict = field(default_factory=dict)
+
+
+@dataclass
+class Job:
+    """What to render. ``settings``: the job's settings (a variant's beat them); ``overrides``: ``--set`` (beats all)."""
+
+    scenes: list
+    cameras: list
+    variants: list = field(default_factory=lambda: [Variant()])
+    size: tuple = (1280, 720)
+    format: str = "png"
+    settings: dict = field(default_factory=dict)
+    overrides: dict = field(default_factory=dict)
+    path: Path | None = None  # the job file, when there is one
+
+    def sequences(self) -> int:
+        return len(self.scenes) * len(self.cameras) * len(self.variants)
+
+
+@dataclass
+class Frame:
+    id: str
+    file: str
+    scene: str  # the SceneEntry's name
+    camera_path: str
+    camera_kind: str
+    index: int
+    camera: Camera
+    variant: str
+    settings: dict  # the frame's user settings: job < variant < --set
+    spec: str = ""  # sha256 of everything the image depends on (resume compares it)
+
+    def camera_dict(self) -> dict:
+        c = self.camera
+        return {"path": self.camera_path, "type": self.camera_kind, "index": self.index, "position": list(c.position),
+                "target": list(c.target), "up": list(c.up), "fov_y": c.fov_y, "near": c.near, "far": c.far}
+
+
+def scene_fingerprint(scene) -> str:
+    """sha256 of the scene's data (every mesh, texture, light, the environment): a frame is redone when it changes.
+
+    It is the data only: not the models' upload-cache ids (``Model.uid``, from a process-wide counter) nor
+    what is cached lazily (attributes starting with ``_``), so the same scene built again hashes the same.
+    """
+    h = hashlib.sha256()
+    _digest(scene, h, {})
+    return h.hexdigest()
+
+
+def _digest(o, h, seen: dict) -> None:
+    if o is None or isinstance(o, (bool, int, float, str, bytes, complex)):
+        h.update(f"{type(o).__name__}:{o!r};".encode())
+        return
+    if isinstance(o, Path):
+        h.update(f"path:{o};".encode())
+        return
+    if isinstance(o, np.generic):
+        h.update(f"{o.dtype}:{o.item()!r};".encode())
+        return
+    key = id(o)
+    if key in seen:  # shared data (one model in several objects, one texture in several slots): hashed once
+        h.update(f"ref:{seen[key][0]};".encode())
+        return
+    seen[key] = (len(seen), o)  # holding o keeps its id from being reused by a later temporary
+    if isinstance(o, np.ndarray):
+        h.update(f"nd:{o.dtype.str}:{o.shape};".encode())
+        h.update(np.ascontiguousarray(o).tobytes())
+    elif isinstance(o, dict):
+        h.update(f"dict:{len(o)};".encode())
+        for k, v in o.items():
+            _digest(k, h, seen)
+            _digest(v, h, seen)
+    elif isinstance(o, (list, tuple, set, frozenset)):
+        items = sorted(o, key=repr) if isinstance(o, (set, frozenset)) else o
+        h.update(f"{type(o).__name__}:{len(items)};".encode())
+        for v in items:
+            _digest(v, h, seen)
+    else:
+        attrs = {k: v for k, v in vars(o).items() if not k.startswith("_") and k != "uid"} if hasattr(o, "__dict__") else {"repr": repr(o)}
+        h.update(f"obj:{type(o).__module__}.{type(o).__qualname__}:{len(attrs)};".encode())
+        for k, v in attrs.items():
+            _digest(k, h, seen)
+            _digest(v, h, seen)
+
+
+def expand(job: Job, scenes: dict) -> list[Frame]:
+    """Every frame of the job, scene by scene, camera path by path, variant by variant, in camera order.
+
+    ``scenes``: name -> loaded Scene (the turntable needs the scene's camera and bounds).
+    """
+    frames = []
+    ext = "jpg" if job.format == "jpeg" else job.format
+    for entry in job.scenes:
+        scene = scenes[entry.name]
+        fp = scene_fingerprint(scene)
+        for path in job.cameras:
+            cams = path.cameras(scene)
+            width = max(4, len(str(len(cams) - 1)))
+            for var in job.variants:
+                settings = {**job.settings, **var.settings, **job.overrides}
+                for k, cam in enumerate(cams):
+                    fid = f"{entry.name}-{path.name}-{var.name}-{k:0{width}d}"
+                    f = Frame(fid, f"{fid}.{ext}", entry.name, path.name, path.kind, k, cam, var.name, settings)
+                    f.spec = hashlib.sha256(json.dumps({"scene": fp, "camera": f.camera_dict(), "settings": settings,
+                                                        "size": list(job.size), "format": ext, "version": __version__},
+                                                       sort_keys=True, default=str).encode()).hexdigest()
+                    frames.append(f)
+    if len(frames) > MAX_FRAMES:
+        raise SettingsError(f"the job has {len(frames):,} frames; at most {MAX_FRAMES:,} (split it into several jobs)")
+    return frames
+
+
+# -- job files --------------------------------------------------------------------------------------------------------
+
+def is_job_file(path) -> bool:
+    """A ``.toml`` with ``scenes`` or ``cameras`` at the top is a job; a scene file has neither."""
+    p = Path(path)
+    if p.suffix.lower() != ".toml" or not p.is_file():
+        return False
+    try:
+        with open(p, "rb") as f:
+            data = tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError):
+        return False  # the scene loader will say what is wrong with it
+    return "scenes" in data or "cameras" in data
+
+
+def _names(ctx: _Ctx, items: list, what: str) -> None:
+    seen: dict = {}
+    for i, it in enumerate(items):
+        if not _NAME.match(it.name):
+            ctx.fail(f"{what}[{i}].name", f"{it.name!r}: use letters, digits and _ only (it is part of every frame's file name)")
+        if it.name in seen:
+            ctx.fail(f"{what}[{i}].name", f"{it.name!r} is also the name of {what}[{seen[it.name]}]; give each its own name")
+        seen[it.name] = i
+
+
+def _frames(ctx: _Ctx, t: dict, where: str) -> int:
+    if "frames" not in t:
+        ctx.fail(where, "needs frames = N")
+    return ctx.number(t["frames"], f"{where}.frames", lo=1, hi=MAX_FRAMES, integer=True)
+
+
+def _view(ctx: _Ctx, v, where: str, allowed) -> dict:
+    ctx.keys(v, allowed, where)
+    out = {}
+    for key in ("position", "target"):
+        if key not in v:
+            ctx.fail(where, f"needs {key} = [x, y, z]")
+    for key in ("position", "target", "up"):
+        if key in v:
+            out[key] = ctx.vector(v[key], f"{where}.{key}")
+    if "fov" in v:
+        out["fov"] = ctx.number(v["fov"], f"{where}.fov", lo=0.1, hi=179.0)
+    for key in ("near", "far", "time"):
+        if key in v:
+            out[key] = ctx.number(v[key], f"{where}.{key}", lo=0.0 if key == "time" else 1e-9)
+    try:
+        Camera(position=out["position"], target=out["target"], up=out.get("up", (0.0, 1.0, 0.0)), fov_y=out.get("fov", 45.0),
+               near=out.get("near", 0.1), far=out.get("far", max(out.get("near", 0.1) * 10, 500.0)))
+    except AssetError as exc:
+        ctx.fail(where, str(exc))
+    return out
+
+
+def _camera_path(ctx: _Ctx, t, where: str):
+    if not isinstance(t, dict):
+        ctx.fail(where, f"expected a table, got {_show(t)}")
+    kind = ctx.string(t.get("type"), f"{where}.type", CAMERA_TYPES) if "type" in t else ctx.fail(where, f"needs type = one of {', '.join(CAMERA_TYPES)}")
+    ctx.keys(t, _CAMERA_KEYS[kind], where)
+    name = ctx.string(t["name"], f"{where}.name") if "name" in t else kind
+    if kind == "turntable":
+        kw = {}
+        if "elevation" in t:
+            kw["elevation"] = ctx.number(t["elevation"], f"{where}.elevation", lo=-89.9, hi=89.9)
+        if "distance" in t:
+            kw["distance"] = ctx.number(t["distance"], f"{where}.distance", lo=1e-6)
+        if "start" in t:
+            kw["start"] = ctx.number(t["start"], f"{where}.start")
+        if "target" in t:
+            kw["target"] = ctx.vector(t["target"], f"{where}.target")
+        if "fov" in t:
+            kw["fov"] = ctx.number(t["fov"], f"{where}.fov", lo=0.1, hi=179.0)
+        return Turntable(_frames(ctx, t, where), name, **kw)
+    if kind == "keyframes":
+        keys = t.get("keys")
+        if not isinstance(keys, list) or not keys:
+            ctx.fail(f"{where}.keys", f"expected a list of keys (tables with position and target), got {_show(keys)}")
+        keys = [_view(ctx, k, f"{where}.keys[{i}]", _KEY_KEYS) for i, k in enumerate(keys)]
+        if any("time" in k for k in keys):
+            if not all("time" in k for k in keys):
+                ctx.fail(f"{where}.keys", "give every key a time, or none (then they are 0, 1, 2, ...)")
+            for i in range(1, len(keys)):
+                if keys[i]["time"] <= keys[i - 1]["time"]:
+                    ctx.fail(f"{where}.keys[{i}].time", f"{keys[i]['time']:g} must be after the previous key's {keys[i - 1]['time']:g}")
+        interp = ctx.string(t["interpolation"], f"{where}.interpolation", ("smooth", "linear")) if "interpolation" in t else "smooth"
+        return Keyframes(_frames(ctx, t, where), keys, name, interp)
+    views = t.get("views")
+    if not isinstance(views, list) or not views:
+        ctx.fail(f"{where}.views", f"expected a list of views (tables with position and target), got {_show(views)}")
+    return Views([_view(ctx, v, f"{where}.views[{i}]", _VIEW_KEYS) for i, v in enumerate(views)], name)
+
+
+def _settings_table(ctx: _Ctx, t, where: str) -> dict:
+    from .scene.scene_file import _flatten
+    from .settings import user_layer
+
+    if not isinstance(t, dict):
+        ctx.fail(where, f"expected a table of settings, got {_show(t)}")
+    try:
+        return user_layer(_flatten(t), source=f"{ctx.path}: {where}")
+    except SettingsError as exc:
+        raise SettingsError(str(exc)) from None
+
+
+def load_job(path) -> Job:
+    """A :class:`Job` from a job file (the format is in this module's docstring); one-line errors naming the key."""
+    path = Path(path)
+    ctx = _Ctx(path)
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except tomllib.TOMLDecodeError as exc:
+        raise AssetError(f"{path}: TOML syntax error: {exc}") from None
+    except UnicodeDecodeError as exc:
+        raise AssetError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise AssetError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    ctx.keys(data, _TOP_KEYS, "")
+    job = Job(scenes=[], cameras=[], path=path)
+    if "size" in data:
+        w, h = ctx.vector(data["size"], "size", n=2, lo=1, hi=16384)
+        if not (float(w).is_integer() and float(h).is_integer()):
+            ctx.fail("size", f"expected whole pixels, got {_show(data['size'])}")
+        job.size = (int(w), int(h))
+    if "format" in data:
+        job.format = ctx.string(data["format"], "format", FORMATS)
+    if "settings" in data:
+        job.settings = _settings_table(ctx, data["settings"], "settings")
+    scenes = data.get("scenes")
+    if not isinstance(scenes, list) or not scenes:
+        ctx.fail("scenes", f"expected [[scenes]] tables (builtin = \"cars\" or path = \"...\"), got {_show(scenes)}")
+    for i, t in enumerate(scenes):
+        where = f"scenes[{i}]"
+        ctx.keys(t, _SCENE_KEYS, where)
+        if ("path" in t) == ("builtin" in t):
+            ctx.fail(where, "needs either path = \"scene.toml or model\" or builtin = \"cars\"")
+        if "builtin" in t:
+            b = ctx.string(t["builtin"], f"{where}.builtin", BUILTIN_SCENES)
+            entry = SceneEntry(b, f"builtin:{b}")
+        else:
+            p = ctx.file(t["path"], f"{where}.path")
+            entry = SceneEntry(safe_name(p.stem), str(p))
+        if "name" in t:
+            entry.name = ctx.string(t["name"], f"{where}.name")
+        job.scenes.append(entry)
+    cams = data.get("cameras")
+    if not isinstance(cams, list) or not cams:
+        ctx.fail("cameras", f"expected [[cameras]] tables (type = turntable, keyframes or list), got {_show(cams)}")
+    job.cameras = [_camera_path(ctx, t, f"cameras[{i}]") for i, t in enumerate(cams)]
+    if "variants" in data:
+        vs = data["variants"]
+        if not isinstance(vs, list) or not vs:
+            ctx.fail("variants", f"expected [[variants]] tables (name, settings), got {_show(vs)}")
+        job.variants = []
+        for i, t in enumerate(vs):
+            ctx.keys(t, _VARIANT_KEYS, f"variants[{i}]")
+            name = ctx.string(t["name"], f"variants[{i}].name") if "name" in t else f"v{i}"
+            job.variants.append(Variant(name, _settings_table(ctx, t.get("settings", {}), f"variants[{i}].settings")))
+    _names(ctx, job.scenes, "scenes")
+    _names(ctx, job.cameras, "cameras")
+    _names(ctx, job.variants, "variants")
+    return job
