@@ -22,7 +22,8 @@ def enabled() -> bool | None:
 def bar(total: int | None, desc: str, unit: str = "it", initial: int = 0, delay: float = 0.0) -> tqdm:
     """A bar on stderr with the count, the rate (``unit``/s) and the time left; off where stderr is no terminal."""
     return tqdm(total=total, desc=desc, unit=unit, initial=initial, delay=delay, file=sys.stderr, disable=enabled(),
-                dynamic_ncols=True, smoothing=0.1, leave=True)
+                dynamic_ncols=True, smoothing=0.1, leave=True,  # the rate always as units per second, even below 1
+                bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}, {rate_noinv_fmt}]")
 
 
 def printer(b: tqdm):

@@ -138,6 +138,23 @@ def test_two_workers_give_the_same_bytes_as_one_and_as_single_renders(gpu, job_d
     assert not np.array_equal(a, iio.imread(one_worker / "tiny-turntable-blinn-0000.png"))
 
 
+def test_a_frame_does_not_depend_on_what_its_worker_rendered_before(gpu, tmp_path):
+    """The built-in scene at 640x360: rendered in sequence by one Renderer, frames 1 and 5 of a 6-frame turntable
+    differed from fresh renders (a cached shadow map is in the camera-relative float32 of the frame that drew it)."""
+    from wgpu_cars.renderer import Renderer
+    from wgpu_cars.scene.builtin import cars_scene
+
+    settings = {"ssao.enabled": False, "bloom.mode": "off", "ibl.enabled": False}
+    job = Job(scenes=[SceneEntry("cars")], cameras=[Turntable(6)], size=(640, 360), settings=settings)
+    report = render_batch(job, tmp_path, engine="inline", cache_dir=False)  # one worker, frames 0..5 in order
+    assert report.ok and report.rendered == 6
+    scene = cars_scene()
+    for k, cam in enumerate(Turntable(6).cameras(scene)):
+        if k in (1, 5):
+            img = Renderer(size=(640, 360), settings=settings, gpu=gpu, cache_dir=False).render(scene, cam)
+            assert np.array_equal(iio.imread(tmp_path / f"cars-turntable-default-000{k}.png"), img), k
+
+
 def test_manifest_has_one_line_per_frame_with_what_made_it(gpu, job_dir, one_worker):
     lines = [json.loads(line) for line in (one_worker / MANIFEST).read_text().splitlines()]
     assert len(lines) == 8 and len({r["frame"] for r in lines}) == 8
