@@ -458,9 +458,21 @@ def cmd_batch(args) -> int:
             progress.printer(bar)(f"failed: {rec['frame']}: {rec['error']}")
         bar.update(1)
 
+    finished = [0]
+
+    def counted(rec):
+        finished[0] += 1
+        frame(rec)
+
     try:
         report = render_batch(job, args.output, engine=args.engine, workers=args.workers, address=args.address,
-                              cache_dir=False if args.no_cache else None, video=args.video, fps=args.fps, on_frame=frame, on_start=start)
+                              cache_dir=False if args.no_cache else None, video=args.video, fps=args.fps, on_frame=counted, on_start=start)
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close()
+            bar = None
+        print(f"interrupted after {finished[0]} frame(s) of this run; the same command resumes", file=sys.stderr)
+        return 130
     finally:
         if bar is not None:
             bar.close()

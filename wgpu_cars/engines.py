@@ -28,12 +28,15 @@ state does not survive ``fork``). ``--workers K`` defaults to the number of
 GPUs when wgpu sees hardware GPUs (each worker gets its own, through
 ``WGPU_CARS_ADAPTER``), else the number of CPU cores.
 
+``inline`` (API only): the same Host and worker in the calling process, for debugging and for jobs too small
+to pay for starting processes.
+
 ``ray``: ``pip install 'wgpu-cars[cluster]'``. With an ``address`` it
 connects to that cluster; without one, and when Ray is not initialised
-already, it starts Ray on this machine for the run (bound to 127.0.0.1) and
-stops it afterwards. An actor asks for ``num_gpus=1`` when the cluster has
-GPUs (a fraction when more workers than GPUs are asked for) and selects the
-GPU Ray gave it; else ``num_cpus=1``. The default worker count is the
+already, it starts Ray on this machine for the run (listening and talking on
+127.0.0.1 only) and stops it afterwards. An actor asks for ``num_gpus=1`` when
+the cluster has GPUs (a fraction when more workers than GPUs are asked for)
+and selects the GPU Ray gave it; else ``num_cpus=1``. The default worker count is the
 cluster's GPU count, else its CPU count.
 """
 
@@ -311,12 +314,21 @@ def require_ray():
     return ray
 
 
+def local_ray_on_loopback() -> None:
+    """A Ray started here for one run talks over 127.0.0.1 only. Ray replaces 127.0.0.1 by the machine's
+    network address unless it runs in its single-machine mode, which this variable selects (read when ray is
+    first imported; ignored by ``ray.init(address=...)``, which joins a real cluster)."""
+    os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+
+
 class RayEngine:
     """Ray actors, one worker each; ``address``: a running cluster (default: start Ray here for the run)."""
 
     name = "ray"
 
     def __init__(self, workers: int | None = None, address: str | None = None):
+        if not address:
+            local_ray_on_loopback()
         ray = require_ray()
         self.ray = ray
         self.started = False
@@ -327,7 +339,7 @@ class RayEngine:
                 if address:
                     ray.init(address=address, **kw)
                 else:
-                    ray.init(num_cpus=workers or cpu_count(), _node_ip_address="127.0.0.1", **kw)
+                    ray.init(num_cpus=workers or cpu_count(), **kw)
             except Exception as exc:  # a wrong address, a cluster of another Ray version
                 where = f"the Ray cluster at {address}" if address else "a local Ray instance"
                 raise WgpuCarsError(f"--engine ray: could not connect to {where}: {type(exc).__name__}: "
@@ -337,7 +349,7 @@ class RayEngine:
         self.gpus = int(res.get("GPU", 0))
         self.cpus = max(1, int(res.get("CPU", 1)))
         self.workers = workers or self.gpus or self.cpus
-        self.actor_pids: list = []
+        self._remote = None
 
     def describe(self) -> str:
         on = f"{self.gpus} GPU{'s' if self.gpus != 1 else ''}" if self.gpus else f"{self.cpus} CPUs"
@@ -345,12 +357,13 @@ class RayEngine:
         return f"{self.workers} Ray actor{'s' if self.workers != 1 else ''} on {where} ({on})"
 
     def _actor(self, spec):
-        ray = self.ray
-        if self.gpus:  # one GPU each, or an equal share when more workers than GPUs were asked for
-            opts = {"num_gpus": min(1.0, self.gpus / self.workers), "num_cpus": 0}
-        else:
-            opts = {"num_cpus": min(1.0, self.cpus / self.workers)}
-        return ray.remote(max_restarts=0, **opts)(_RayHost).remote(spec)
+        if self._remote is None:
+            if self.gpus:  # one GPU each, or an equal share when more workers than GPUs were asked for
+                opts = {"num_gpus": min(1.0, self.gpus / self.workers), "num_cpus": 0}
+            else:
+                opts = {"num_cpus": min(1.0, self.cpus / self.workers)}
+            self._remote = self.ray.remote(max_restarts=0, **opts)(_RayHost)
+        return self._remote.remote(spec)
 
     def run(self, spec: WorkerSpec, tasks: list, shared: dict | None = None, needs=lambda task: ()):
         ray = self.ray
@@ -413,9 +426,6 @@ class _RayHost(Host):
 
         ids = ray.get_gpu_ids()
         super().__init__(spec, int(ids[0]) if ids else None, "ray")
-
-    def pid(self) -> int:
-        return os.getpid()
 
 
 def _check_workers(workers):
