@@ -175,7 +175,8 @@ class Manifest:
             pass
         except OSError:
             os.close(self.fd)
-            raise OutputError(f"{path.parent}: another wgpu-cars batch is writing into this folder; wait for it or use another -o") from None
+            raise OutputError(f"{path.parent}: another wgpu-cars batch is writing into this folder; "
+                              "wait for it or use another -o") from None
         size = os.fstat(self.fd).st_size
         if size:
             with open(path, "rb") as f:
@@ -329,7 +330,8 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
     manifest = Manifest(out / MANIFEST)
     report = BatchReport(out, len(frames))
     try:
-        _remove_leftovers(out, {f.file for f in frames} | ({video_path.name} if video_path is not None and video_path.parent == out else set()))
+        ours = {f.file for f in frames} | ({video_path.name} if video_path is not None and video_path.parent == out else set())
+        _remove_leftovers(out, ours)
         done, report.damaged_lines = read_manifest(out / MANIFEST)
         todo = []
         for f in frames:

@@ -382,7 +382,9 @@ def _view(ctx: _Ctx, v, where: str, allowed) -> dict:
 def _camera_path(ctx: _Ctx, t, where: str):
     if not isinstance(t, dict):
         ctx.fail(where, f"expected a table, got {_show(t)}")
-    kind = ctx.string(t.get("type"), f"{where}.type", CAMERA_TYPES) if "type" in t else ctx.fail(where, f"needs type = one of {', '.join(CAMERA_TYPES)}")
+    if "type" not in t:
+        ctx.fail(where, f"needs type = one of {', '.join(CAMERA_TYPES)}")
+    kind = ctx.string(t["type"], f"{where}.type", CAMERA_TYPES)
     ctx.keys(t, _CAMERA_KEYS[kind], where)
     name = ctx.string(t["name"], f"{where}.name") if "name" in t else kind
     if kind == "turntable":

@@ -163,7 +163,8 @@ def test_manifest_has_one_line_per_frame_with_what_made_it(gpu, job_dir, one_wor
         assert r["file"] == r["frame"] + ".png" and r["size"] == [48, 32] and r["ms"] > 0
         assert hashlib.sha256((one_worker / r["file"]).read_bytes()).hexdigest() == r["sha256"]
         assert r["scene"] == {"name": "tiny", "source": str(job_dir.parent / "tiny.toml")}
-        assert r["settings"] == ({} if r["variant"] == "base" else {"lighting.model": "blinn_phong", "bloom.mode": "off", "ssao.enabled": False})
+        blinn = {"lighting.model": "blinn_phong", "bloom.mode": "off", "ssao.enabled": False}
+        assert r["settings"] == ({} if r["variant"] == "base" else blinn)
         cam = r["camera"]
         assert cam["path"] in ("turntable", "stills") and len(cam["position"]) == 3
         if cam["path"] == "stills":
@@ -345,7 +346,8 @@ def test_bad_outputs_and_missing_extras_are_one_line(gpu, tmp_path, monkeypatch)
     with pytest.raises(OutputError, match="is a directory"):
         render_batch(job, tmp_path / "frames", engine=LocalEngine(1))
     with pytest.raises(OutputError, match="a video needs exactly one"):
-        render_batch(Job(scenes=job.scenes, cameras=job.cameras, variants=[Variant("a"), Variant("b")]), tmp_path / "v", video=tmp_path / "x.mp4")
+        two = Job(scenes=job.scenes, cameras=job.cameras, variants=[Variant("a"), Variant("b")])
+        render_batch(two, tmp_path / "v", video=tmp_path / "x.mp4")
     monkeypatch.setitem(sys.modules, "ray", None)  # as if the cluster extra were not installed
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
     with pytest.raises(WgpuCarsError, match=r"--engine ray needs Ray, which is not installed: pip install 'wgpu-cars\[cluster\]'"):

@@ -104,28 +104,31 @@ def test_keyframes_pass_through_every_key_at_its_time():
 
 def test_views_are_taken_as_given():
     sc = small_scene(Camera(fov_y=45.0, near=0.3, far=30.0))
-    cams = Views([{"position": (1.0, 2.0, 3.0), "target": (0.0, 0.0, 0.0)}, {"position": (0.0, 9.0, 1.0), "target": (0.0, 0.0, 0.0), "fov": 20.0}]).cameras(sc)
+    views = [{"position": (1.0, 2.0, 3.0), "target": (0.0, 0.0, 0.0)}, {"position": (0.0, 9.0, 1.0), "target": (0.0, 0.0, 0.0), "fov": 20.0}]
+    cams = Views(views).cameras(sc)
     assert cams[0] == Camera(position=(1.0, 2.0, 3.0), target=(0.0, 0.0, 0.0), fov_y=45.0, near=0.3, far=30.0)
     assert cams[1].fov_y == 20.0
 
 
+CARS = '[[scenes]]\nbuiltin = "cars"\n'
+TURN = '[[cameras]]\ntype = "turntable"\n'
 BAD_JOBS = [
-    ('size = [64, 32]\n[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "turntable"\nframez = 3\n', "cameras[0].framez: unknown key"),
-    ('[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "turntable"\n', "cameras[0]: needs frames"),
-    ('[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "orbit"\nframes = 3\n', "cameras[0].type: expected one of turntable, keyframes, list"),
-    ('[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "turntable"\nframes = 0\n', "cameras[0].frames: must be in [1,"),
-    ('[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "turntable"\nframes = 2\nelevation = 90\n', "cameras[0].elevation: must be in [-89.9, 89.9]"),
-    ('[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "turntable"\nframes = 2\n[[cameras]]\ntype = "turntable"\nframes = 3\n',
+    ('size = [64, 32]\n' + CARS + TURN + 'framez = 3\n', "cameras[0].framez: unknown key"),
+    (CARS + TURN, "cameras[0]: needs frames"),
+    (CARS + '[[cameras]]\ntype = "orbit"\nframes = 3\n', "cameras[0].type: expected one of turntable, keyframes, list"),
+    (CARS + TURN + 'frames = 0\n', "cameras[0].frames: must be in [1,"),
+    (CARS + TURN + 'frames = 2\nelevation = 90\n', "cameras[0].elevation: must be in [-89.9, 89.9]"),
+    (CARS + TURN + 'frames = 2\n[[cameras]]\ntype = "turntable"\nframes = 3\n',
      "cameras[1].name: 'turntable' is also the name of cameras[0]"),
-    ('[[scenes]]\nbuiltin = "cars"\nname = "my scene"\n[[cameras]]\ntype = "turntable"\nframes = 2\n', "scenes[0].name: 'my scene': use letters"),
+    (CARS + 'name = "my scene"\n[[cameras]]\ntype = "turntable"\nframes = 2\n', "scenes[0].name: 'my scene': use letters"),
     ('[[scenes]]\npath = "missing.toml"\n[[cameras]]\ntype = "turntable"\nframes = 2\n', "scenes[0].path: file not found"),
-    (('[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "keyframes"\nframes = 4\nkeys = [{position = [0, 1, 2], target = [0, 0, 0], time = 1},'
+    ((CARS + '[[cameras]]\ntype = "keyframes"\nframes = 4\nkeys = [{position = [0, 1, 2], target = [0, 0, 0], time = 1},'
       ' {position = [1, 1, 2], target = [0, 0, 0], time = 1}]\n'), "cameras[0].keys[1].time: 1 must be after the previous key's 1"),
-    ('[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "list"\nviews = [{position = [0, 1, 2]}]\n', "cameras[0].views[0]: needs target"),
-    ('[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "turntable"\nframes = 2\n[[variants]]\nname = "x"\nsettings = { "ssao.sampels" = 4 }\n',
+    (CARS + '[[cameras]]\ntype = "list"\nviews = [{position = [0, 1, 2]}]\n', "cameras[0].views[0]: needs target"),
+    (CARS + TURN + 'frames = 2\n[[variants]]\nname = "x"\nsettings = { "ssao.sampels" = 4 }\n',
      "variants[0].settings"),
-    ('[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "turntable"\nframes = 2\nformat = "tiff"\n', "cameras[0].format: unknown key"),
-    ('format = "tiff"\n[[scenes]]\nbuiltin = "cars"\n[[cameras]]\ntype = "turntable"\nframes = 2\n', "format: expected one of png, jpg, hdr, npy"),
+    (CARS + TURN + 'frames = 2\nformat = "tiff"\n', "cameras[0].format: unknown key"),
+    ('format = "tiff"\n' + CARS + TURN + 'frames = 2\n', "format: expected one of png, jpg, hdr, npy"),
 ]
 
 
