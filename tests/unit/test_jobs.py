@@ -104,7 +104,8 @@ def test_keyframes_pass_through_every_key_at_its_time():
 
 def test_views_are_taken_as_given():
     sc = small_scene(Camera(fov_y=45.0, near=0.3, far=30.0))
-    views = [{"position": (1.0, 2.0, 3.0), "target": (0.0, 0.0, 0.0)}, {"position": (0.0, 9.0, 1.0), "target": (0.0, 0.0, 0.0), "fov": 20.0}]
+    views = [{"position": (1.0, 2.0, 3.0), "target": (0.0, 0.0, 0.0)},
+             {"position": (0.0, 9.0, 1.0), "target": (0.0, 0.0, 0.0), "fov": 20.0}]
     cams = Views(views).cameras(sc)
     assert cams[0] == Camera(position=(1.0, 2.0, 3.0), target=(0.0, 0.0, 0.0), fov_y=45.0, near=0.3, far=30.0)
     assert cams[1].fov_y == 20.0
