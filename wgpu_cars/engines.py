@@ -104,7 +104,10 @@ class Host:
         if self.payload == "ray":
             import ray
 
-            return ray.get(value[0])
+            # Ray hands numpy arrays out of its object store read-only (zero-copy); a copy, once per worker, makes
+            # them what a local worker gets (flip-evaluator, for one, refuses read-only arrays). Protocol 4: a
+            # protocol-5 round trip keeps an array read-only.
+            return pickle.loads(pickle.dumps(ray.get(value[0]), protocol=4))
         return pickle.loads(value)
 
     def run(self, task, new_shared: dict):

@@ -25,7 +25,7 @@ from fixtures.groups import skip
 
 from wgpu_cars import output
 from wgpu_cars.batch import MANIFEST, read_manifest, render_batch
-from wgpu_cars.engines import InlineEngine, LocalEngine
+from wgpu_cars.engines import InlineEngine, LocalEngine, RayEngine
 from wgpu_cars.errors import OutputError, WgpuCarsError
 from wgpu_cars.jobs import Job, SceneEntry, Turntable, Variant, expand, load_job
 
@@ -189,14 +189,18 @@ def test_ray_engine_gives_the_same_bytes(gpu, job_dir, one_worker, tmp_path):
     ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING)
     try:
         report = render_batch(job_dir, tmp_path, engine="ray", workers=2, cache_dir=False)
+        assert report.ok and report.rendered == 8, report.failed
+        assert "2 Ray actors" in report.engine
+        assert hashes(tmp_path) == hashes(one_worker)
+        lines = [json.loads(line) for line in (tmp_path / MANIFEST).read_text().splitlines()]
+        assert len({r["worker"] for r in lines}) == 2  # both actors rendered
+        assert sum(r["ibl"] == "computed" for r in lines) == 2  # once per actor
+        # bench --engine ray: the error renders on actors (the reference goes through Ray's object store)
+        b, configs = bench_case(gpu, tmp_path)
+        b.engine = RayEngine(2)
+        assert b.spread_errors(configs) == {c[0]: b.errors(c[3], c[4]) for c in configs}
     finally:
         ray.shutdown()
-    assert report.ok and report.rendered == 8, report.failed
-    assert "2 Ray actors" in report.engine
-    assert hashes(tmp_path) == hashes(one_worker)
-    lines = [json.loads(line) for line in (tmp_path / MANIFEST).read_text().splitlines()]
-    assert len({r["worker"] for r in lines}) == 2  # both actors rendered
-    assert sum(r["ibl"] == "computed" for r in lines) == 2  # once per actor
 
 
 def test_a_failing_frame_is_recorded_and_the_job_goes_on(gpu, tmp_path, monkeypatch):
@@ -360,21 +364,27 @@ def test_bad_outputs_and_missing_extras_are_one_line(gpu, tmp_path, monkeypatch)
     assert main(["batch", scene, "--turntable", "2", "-o", str(tmp_path / "c"), "--set", "ssao.sampels=3"]) == 2
 
 
-def test_bench_error_renders_on_workers_match_the_serial_ones(gpu, tmp_path):
+def bench_case(gpu, folder: Path):
+    """A Bench on the tiny scene without its sky, with a cheap stand-in for the reference, and three configurations."""
     from wgpu_cars.bench import Bench, _ldr01
     from wgpu_cars.renderer import Renderer
     from wgpu_cars.scene import load_scene
 
-    (tmp_path / "tiny.toml").write_text("environment = false\n" + SCENE.replace('[environment]\nsky = "procedural"\nwidth = 64', ""))
-    scene = load_scene(tmp_path / "tiny.toml")
+    (folder / "nosky.toml").write_text("environment = false\n" + SCENE.replace('[environment]\nsky = "procedural"\nwidth = 64', ""))
+    scene = load_scene(folder / "nosky.toml")
     b = Bench(scene, (48, 32), 1, True, gpu=gpu, log=lambda s: None)
-    r = Renderer(size=(48, 32), settings={"ssao.samples": 64}, gpu=gpu, cache_dir=False)  # a cheap stand-in for the reference
+    r = Renderer(size=(48, 32), settings={"ssao.samples": 64}, gpu=gpu, cache_dir=False)
     r.keep_resources = True
     r.render(scene, debug_view="ssao")
     b.ref = {"ldr": _ldr01(r.render(scene)), "hdr": r.render_hdr(scene)[..., :3], "ao": r.read_resource("ssao")[..., 0]}
     configs = [("ssao=16", "ssao", "16", {"ssao.samples": 16}, "ssao"), ("bloom=off", "bloom", "off", {"bloom.mode": "off"}, None),
                ("reinhard", "tonemap", "reinhard", {"tonemap.operator": "reinhard"}, None)]
-    b.engine = InlineEngine()  # the worker code and the pickling; LocalEngine's processes are tested above
+    return b, configs
+
+
+def test_bench_error_renders_on_workers_match_the_serial_ones(gpu, tmp_path):
+    b, configs = bench_case(gpu, tmp_path)
+    b.engine = InlineEngine()  # the worker code and the pickling; the processes and Ray's actors: the tests above
     spread = b.spread_errors(configs)
     serial = {c[0]: b.errors(c[3], c[4]) for c in configs}
     assert spread == serial
