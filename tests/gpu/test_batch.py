@@ -325,7 +325,10 @@ def test_a_changed_or_damaged_frame_is_rendered_again(gpu, job_dir, one_worker, 
 
 
 def test_video_of_a_turntable(gpu, tmp_path):
-    pytest.importorskip("imageio_ffmpeg", reason="the video extra")
+    try:
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        skip("video", "imageio-ffmpeg is not installed (the video extra)")
     (tmp_path / "tiny.toml").write_text(SCENE)
     job = Job(scenes=[SceneEntry("tiny", str(tmp_path / "tiny.toml"))], cameras=[Turntable(4)], size=(48, 32))
     report = render_batch(job, tmp_path / "frames", engine="inline", cache_dir=False, video=tmp_path / "spin.mp4")
