@@ -100,11 +100,9 @@ class FrameWorker:
                 _own_models(scene)
                 self.scenes.add(id(scene))
             cam = Camera(**task["camera"])
-            # Each frame renders its own shadow maps: a cached map holds the depths of the frame that drew it,
-            # in that frame's camera-relative float32, so reusing it made a pixel depend on which frames this
-            # worker had rendered before (up to 4 levels on 1 pixel in 640x360). A frame is now a function of its
-            # scene, camera and settings alone, the same on any worker, engine or order (tests/gpu/test_batch.py).
-            r.history.forget()
+            # A frame is a function of its scene, camera and settings alone, the same on any worker, engine or
+            # order (tests/gpu/test_batch.py): cached shadow maps are drawn relative to their own origin, not to
+            # the camera of the frame that drew them (frame/shadows.ShadowView).
             if output.is_linear(task["suffix"]):
                 img = r.render_hdr(scene, cam, live=task["settings"])
             else:

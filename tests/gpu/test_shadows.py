@@ -137,3 +137,20 @@ def test_a_frame_that_culls_the_shadow_pass_does_not_mark_the_map_fresh(renderer
     assert r.last_stats["passes"]["shadow_dir"]["reason"].startswith("outputs not read")
     r.render(sc)
     assert r.last_stats["passes"]["shadow_dir"]["ran"]
+
+
+def test_a_cached_map_gives_the_image_a_fresh_render_gives(renderer_factory):
+    # the static map is drawn relative to its own origin, so reusing it from a frame with another camera
+    # position changes nothing: the frame equals a fresh renderer's (issue 17 found 4-level differences)
+    from wgpu_cars.scene import Camera
+
+    sc = box_scene(Light("directional", intensity=3.0, direction=(-0.5, -1, -0.3), cast_shadows=True))
+    # the first camera far away: a map drawn relative to it would hold depths rounded at 4 km (0.5 mm steps)
+    cams = [Camera(position=(2400.0, 1800.0, 3000.0), target=(0.0, 0.3, 0.0), fov_y=0.2, far=1e4),
+            Camera(position=(-3.7, 2.2, 4.1), target=(0.2, 0.0, -0.1))]
+    r = renderer_factory(SIZE, {"ssao.enabled": False})
+    r.render(sc, cams[0])
+    reused = r.render(sc, cams[1])
+    assert r.last_stats["passes"]["shadow_dir"]["reason"].startswith("up to date")
+    fresh = renderer_factory(SIZE, {"ssao.enabled": False}).render(sc, cams[1])
+    assert np.array_equal(reused, fresh)

@@ -292,26 +292,39 @@ def setup(scene, s, camera, aspect: float) -> ShadowSetup:
 
 @dataclass
 class ShadowView:
-    """One depth render: a cascade, a cube face or a spot map, into one layer of its texture."""
+    """One depth render: a cascade, a cube face or a spot map, into one layer of its texture.
+
+    ``origin`` is the world point the depth pass renders relative to (float32 on the GPU): the centre of
+    the cascade's box, or the light. It belongs to the map, not to the camera, so a cached map holds the
+    same depths whichever camera position the frame that drew it had.
+    """
 
     kind: str  # dir | point | spot
     layer: int
     view_proj: np.ndarray  # world
     light_pos: np.ndarray
     inv_range: float
+    origin: np.ndarray
+
+
+def _box_centre(view_proj: np.ndarray) -> np.ndarray:
+    h = np.linalg.inv(view_proj) @ np.array([0.0, 0.0, 0.5, 1.0])
+    return h[:3] / h[3]
 
 
 def dir_views(sh: ShadowSetup) -> list:
-    return [ShadowView("dir", i, c.view_proj, np.zeros(3), 0.0) for i, c in enumerate(sh.cascades)]
+    return [ShadowView("dir", i, c.view_proj, np.zeros(3), 0.0, _box_centre(c.view_proj)) for i, c in enumerate(sh.cascades)]
 
 
 def point_views(sh: ShadowSetup, slot: int) -> list:
     light = sh.points[slot]
+    pos = np.asarray(light.position, dtype=np.float64)
     return [ShadowView("point", 6 * slot + face, cube_face_view_proj(light.position, face, LOCAL_NEAR, light.range),
-                       np.asarray(light.position), 1.0 / light.range) for face in range(6)]
+                       pos, 1.0 / light.range, pos) for face in range(6)]
 
 
 def spot_view(sh: ShadowSetup, slot: int) -> ShadowView:
     light = sh.spots[slot]
+    pos = np.asarray(light.position, dtype=np.float64)
     return ShadowView("spot", slot, spot_view_proj(light.position, light.direction, light.outer_angle, LOCAL_NEAR, light.range),
-                      np.asarray(light.position), 1.0 / light.range)
+                      pos, 1.0 / light.range, pos)

@@ -145,7 +145,8 @@ class _DepthPass(Pass):
         f = ctx.frame
         dev = ctx.device
         views = ctx.data  # [(resource, ShadowView)] to render this frame
-        draws = [drawlist.build(f.scene.objects, f.origin, Frustum.from_matrix(geo.with_origin(v.view_proj, f.origin)), only_casters=True)
+        # each view renders relative to its own origin (the map's, not the camera's: see frame/shadows.ShadowView)
+        draws = [drawlist.build(f.scene.objects, v.origin, Frustum.from_matrix(geo.with_origin(v.view_proj, v.origin)), only_casters=True)
                  for _, v in views]
         ctx.stats["casters"] = [d.stats() for d in draws]
         if self._instances is None:
@@ -155,9 +156,9 @@ class _DepthPass(Pass):
         inst = self._instances.write(np.concatenate(chunks) if bases[-1] else np.zeros((1, 16), np.float32))
         data = bytearray(VIEW_STRIDE * max(1, len(views)))
         for i, (_, v) in enumerate(views):
-            pos = np.asarray(v.light_pos, dtype=np.float64) - f.origin
+            pos = np.asarray(v.light_pos, dtype=np.float64) - v.origin
             data[i * VIEW_STRIDE: i * VIEW_STRIDE + SHADOW_VIEW.size] = SHADOW_VIEW.pack(
-                view_proj=geo.with_origin(v.view_proj, f.origin), light_pos=pos, inv_range=v.inv_range)
+                view_proj=geo.with_origin(v.view_proj, v.origin), light_pos=pos, inv_range=v.inv_range)
         ubuf = f.uniform(f"shadow_views:{self.name}", bytes(data))
         for i, (res, v) in enumerate(views):
             linear = v.kind != "dir"
