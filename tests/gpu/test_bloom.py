@@ -108,3 +108,19 @@ def test_bloom_level_debug_view_without_the_mip_chain_is_a_clear_error(renderer_
     r = renderer_factory((16, 16), {"bloom.mode": "off"})
     with pytest.raises(SettingsError, match="bloom_mip_1.*bloom.mode is not mips"):
         r.render(sc, debug_view="bloom_mip_1")
+
+
+@pytest.mark.parametrize("view", ["lighting_direct", "light_count"])
+def test_lighting_debug_views_render_with_gaussian_bloom(renderer_factory, view):
+    # found by the stress run's direct-light check: with bloom.mode=gaussian the (culled) bloom pass read `bright`,
+    # which no pass declares in a lighting debug view, and the graph refused the frame
+    from wgpu_cars.scene import Camera, Light, Material, Model, Scene
+    from wgpu_cars.scene import primitives as P
+
+    sc = Scene()
+    sc.add("ball", Model.single("ball", P.sphere(0.5, 16, 8), Material()))
+    sc.lights = [Light("directional", intensity=2.0, direction=(0.0, -1.0, -1.0))]
+    sc.camera = Camera(position=(0, 0, 3), target=(0, 0, 0))
+    r = renderer_factory((16, 16), {"bloom.mode": "gaussian"})
+    img = r.render(sc, debug_view=view)
+    assert r.last_stats["passes"]["bloom"]["ran"] is False and img[8, 8, :3].max() > 0

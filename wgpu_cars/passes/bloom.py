@@ -99,7 +99,8 @@ class BloomPass(Pass):
         if mode == "gaussian":
             if f.output_mode != "lit":
                 b.off(f"debug view {f.debug_view.name}: the lighting pass writes no bright target")
-            b.read("bright")
+            # in a lighting debug view nobody declares `bright`: reading it made the graph refuse the frame
+            b.read("bright" if f.output_mode == "lit" else "hdr")
             for name, desc in gaussian_targets(s.bloom.resolution).items():
                 b.create(name, desc)
             spacing = s.render_scale * (0.5 if s.bloom.resolution == "half" else 1.0)
