@@ -1,4 +1,4 @@
-"""``wgpu-cars stress``: randomised edge-case scenes, checked in linear HDR.
+"""``wgpu-cars stress``: randomised edge-case scenes, checked value by value.
 
 Each case is generated from ``(seed, index)`` alone, so ``--seed S --case K``
 reproduces case K exactly. A case picks one of the :data:`KINDS` (material
@@ -6,51 +6,63 @@ extremes, grazing and below-surface normal maps, degenerate triangles,
 intensities from 1e-6 to 1e7 and lights inside geometry, extreme near/far,
 the scene 1e5 from the origin, a camera looking straight up or down, SSAO
 noise parallel to the normal, a 1x1 viewport, a very wide aspect ratio) plus
-random settings, renders it at a small size, reads back the HDR buffer and
-reports:
+random settings, and renders it at a small size with the STRICT_HDR shader
+variants (:func:`wgpu_cars.gpu.shaders.strict_hdr`): ``sanitize_hdr`` and
+``safe_normalize`` let NaN, Inf and negative values through instead of
+replacing them, so a fault anywhere in the chain reaches a target. The
+production shaders are not changed and do not pay for it: the variant is
+compiled only inside the stress run. A case fails on:
 
-* any non-finite pixel;
-* any negative radiance;
-* any pixel brighter than physically possible for the lights present: the
-  sum over lights of their largest irradiance (directional: its radiance;
-  point/spot: radiance over the 1 cm distance floor) times the largest value
-  the BRDF can take (GGX at the minimum roughness), plus emission, the
-  brightest environment texel and the ambient. fp16 storage clamps at 65504.
+* **non-finite values in any float target of the frame**, every layer and
+  mip: the G-buffer, SSAO, HDR, bloom, the shadow maps, the environment cube
+  and the IBL maps (:func:`scan_resources`, counted per resource with the pass
+  that wrote it). 8-bit targets (albedo, ARM, the display image) cannot hold
+  NaN: the format turns it into 0 before anything can read it;
+* negative values in a target that holds radiance;
+* **direct light that differs from the numpy mirror**: the frame is rendered
+  again as the ``lighting_direct`` debug view (the lighting pass's own output
+  mode: direct light only, no ambient, IBL, AO or emission) with
+  ``shadows.enabled=false`` (the mirror has no shadow maps), and up to
+  :data:`DIRECT_SAMPLES` random geometry pixels are shaded again from that
+  frame's G-buffer by :mod:`wgpu_cars.reference.lighting` and compared:
+  one fp16 storage step + 1e-3 relative + the fp16 floor 2^-24;
+* **a pixel brighter than the lights present allow it**, per pixel: the sum over
+  lights of their irradiance at that pixel times the largest value of that
+  pixel's BRDF (:func:`wgpu_cars.reference.lighting.radiance_bound`), plus
+  its emission and the ambient or IBL term; sky pixels by the brightest
+  environment texel. fp16 storage saturates at 65504;
+* an exception, or an LDR image of the wrong shape.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import wgpu
 
 from . import output
-from .scene import Camera, Environment, Light, Material, Model, Scene, TextureRef
+from .gpu import shaders
+from .gpu import textures as T
+from .reference import lighting as RL
+from .renderer import Renderer
+from .scene import Camera, Light, Material, Model, Scene, TextureRef
 from .scene import primitives as P
+from .scene.environment import procedural_sky
 from .scene.mesh import MeshData
 from .scene.scene import transform
+from .testing import PassHarness, inv_view_proj, rel_positions
 
 KINDS = (
     "materials", "grazing_normal_maps", "degenerate_triangles", "light_extremes", "near_far",
     "far_from_origin", "look_up_down", "ssao_parallel_noise", "tiny_viewport", "wide_aspect",
 )
 HALF_MAX = 65504.0
-MIN_ROUGHNESS = 0.045
-MIN_LIGHT_DIST2 = 1e-4
-
-
-def brdf_max(model: str) -> float:
-    """The largest f_r * n.l the lighting pass can produce (GGX at the minimum roughness, n.h = 1)."""
-    a = MIN_ROUGHNESS ** 2
-    d_max = 1.0 / (math.pi * a * a)
-    k = (MIN_ROUGHNESS + 1.0) ** 2 / 8.0
-    v_max = 0.25 / (k * k)
-    ct = d_max * v_max + 1.0 / math.pi
-    s = 8192.0
-    bp = (s + 8.0) / (8.0 * math.pi) + 1.0 / math.pi
-    return ct if model == "pbr" else bp
+DIRECT_SAMPLES = 400  # geometry pixels per case compared with the direct-light mirror
+BOUND_SLACK = 2e-3  # relative: fp32 shading and fp16 storage on top of the bound
+# resources that hold radiance (or its integrals): a negative value there is a fault
+RADIANCE = ("hdr", "bright", "bloom", "gb_emissive", "env_cube", "ibl_", "brdf_lut")
 
 
 @dataclass
@@ -79,8 +91,6 @@ def _base_scene(rng, kind) -> Scene:
     sc.lights = [Light("directional", intensity=float(rng.uniform(0.5, 5)), direction=tuple(rng.normal(size=3) * [1, 0, 1] + [0, -1, 0]),
                        cast_shadows=bool(rng.integers(0, 2)))]
     if rng.random() < 0.5:
-        from .scene.environment import procedural_sky
-
         sc.environment = procedural_sky(64, sun_radiance=float(rng.choice([10.0, 600.0])))
     sc.camera = Camera(position=(2.5, 2.0, 3.5), target=(0, 0.4, 0), near=0.05, far=60.0)
     return sc
@@ -172,23 +182,6 @@ def make_case(seed: int, index: int) -> Case:
     return case
 
 
-def physical_bound(case: Case) -> float:
-    s = case.settings
-    model = s.get("lighting.model", "pbr")
-    fmax = brdf_max(model)
-    total = 0.0
-    for l in case.scene.lights:
-        peak = float(np.max(l.radiance))
-        total += peak * fmax if l.kind == "directional" else peak / MIN_LIGHT_DIST2 * fmax
-    emit = max((max(m.emissive) * m.emissive_strength for o in case.scene.objects for m in o.model.materials), default=0.0)
-    env = 0.0
-    if case.scene.environment is not None:
-        e = case.scene.environment
-        env = float(np.max(e.image if e.kind == "equirect" else np.max(e.faces))) * 2.0  # sky + reflection (F + diffuse <= 2)
-    ambient = float(max(case.scene.ambient)) * 2.0
-    return total + emit + env + ambient
-
-
 @dataclass
 class Finding:
     index: int
@@ -197,7 +190,8 @@ class Finding:
     stats: dict
 
 
-def check(hdr: np.ndarray, bound: float) -> tuple[list, dict]:
+def check(hdr: np.ndarray, bound) -> tuple[list, dict]:
+    """Non-finite, negative and too-bright values of an HDR image; ``bound`` is a number or one per pixel."""
     rgb = hdr[..., :3]
     problems = []
     nonfinite = int((~np.isfinite(rgb)).sum())
@@ -207,24 +201,176 @@ def check(hdr: np.ndarray, bound: float) -> tuple[list, dict]:
     neg = int((finite < 0).sum())
     if neg:
         problems.append(f"{neg} negative values (min {float(finite.min()):.3g})")
-    limit = min(bound * 1.05 + 1e-6, HALF_MAX)
-    over = int((finite > limit).sum())
-    if over:
-        problems.append(f"{over} values above the physical bound {limit:.3g} (max {float(finite.max()):.3g})")
-    return problems, {"max": float(finite.max()) if finite.size else 0.0, "bound": bound}
+    b = np.broadcast_to(np.asarray(bound, np.float64), rgb.shape[:2])[..., None]
+    limit = b * (1.0 + BOUND_SLACK) + RL.FP16_FLOOR
+    over = (finite > limit) & ~((finite == HALF_MAX) & (b >= HALF_MAX * (1.0 - BOUND_SLACK)))  # saturated storage
+    if over.any():
+        y, x, c = np.unravel_index(np.argmax(np.where(over, finite / np.maximum(limit, 1e-30), 0.0)), over.shape)
+        problems.append(f"{int(over.any(axis=-1).sum())} pixels above the bound of the lights present (worst: pixel ({x}, {y}) "
+                        f"{float(finite[y, x, c]):.4g} > {float(b[y, x, 0]):.4g})")
+    ratio = finite / np.maximum(b, 1e-30)
+    return problems, {"max": float(finite.max()) if finite.size else 0.0, "max_over_bound": float(ratio.max()) if ratio.size else 0.0}
+
+
+# -- every float target of the frame ----------------------------------------------------------
+
+
+def writers(renderer) -> dict:
+    """Resource -> the passes that wrote it this frame (imports: what made them at load time)."""
+    out: dict = {}
+    for node in renderer.last_graph.order:
+        for r in node.writes:
+            out.setdefault(r, []).append(node.name)
+    for name in renderer.last_graph.imports:
+        out.setdefault(name, ["environment cube" if name == "env_cube" else "IBL precompute" if name.startswith(("ibl_", "brdf")) else "scene"])
+    return out
+
+
+def read_all(gpu, tex):
+    """Every layer and mip of a texture: [(layer, mip, (H, W, C) array)].
+
+    A texture without COPY_SRC (the BRDF LUT, uploaded once) is read through a shader's textureLoad instead.
+    """
+    if not tex.usage & wgpu.TextureUsage.COPY_SRC:
+        return [(0, 0, _harness(gpu).loaded(tex))]
+    layers = tex.size[2] if tex.dimension == "2d" else 1
+    return [(layer, mip, T.read(gpu.device, tex, mip=mip, layer=layer)) for layer in range(layers) for mip in range(tex.mip_level_count)]
+
+
+def scan_resources(renderer) -> dict:
+    """``{resource: {"writers", "nonfinite", "negative"}}`` over every float target of the last frame (keep_resources)."""
+    who = writers(renderer)
+    out = {}
+    for name, tex in renderer.last_resources.items():
+        if not hasattr(tex, "format") or "float" not in tex.format:
+            continue  # scene data, 8-bit and integer targets
+        nonfinite = negative = 0
+        for _, _, a in read_all(renderer.gpu, tex):
+            nonfinite += int((~np.isfinite(a)).sum())
+            if name.startswith(RADIANCE):
+                negative += int((np.where(np.isfinite(a), a, 0.0) < 0).sum())
+        out[name] = {"writers": who.get(name, ["?"]), "nonfinite": nonfinite, "negative": negative}
+    return out
+
+
+def scan_problems(scan: dict) -> list:
+    """One line per faulty resource, in the order the frame made them (the first one names the source)."""
+    out = []
+    for name, v in scan.items():
+        if v["nonfinite"]:
+            out.append(f"{v['nonfinite']} non-finite values in {name} (written by {', '.join(v['writers'])})")
+        if v["negative"]:
+            out.append(f"{v['negative']} negative values in {name} (written by {', '.join(v['writers'])})")
+    return out
+
+
+# -- the G-buffer and the mirror ------------------------------------------------------------------
+
+_HARNESS: dict = {}
+_SRGB: dict = {}
+
+
+def _harness(gpu) -> PassHarness:
+    key = id(gpu.device)
+    if key not in _HARNESS:
+        _HARNESS[key] = PassHarness((16, 16), gpu=gpu)
+    return _HARNESS[key]
+
+
+def srgb_table(gpu) -> np.ndarray:
+    """What a shader reads for each rgba8unorm-srgb code on this device (lavapipe's decode is not the formula)."""
+    key = id(gpu.device)
+    if key not in _SRGB:
+        _SRGB[key] = _harness(gpu).srgb8_decode_table().astype(np.float64)
+    return _SRGB[key]
+
+
+def gbuffer(renderer, table) -> dict:
+    """The last frame's G-buffer as the lighting pass reads it, and the camera-relative position of every pixel."""
+    depth = renderer.read_resource("depth")[..., 0]
+    cam = renderer.last_frame.camera
+    g = {
+        "depth": depth,
+        "p": rel_positions(inv_view_proj(cam, renderer.last_frame.render_size), depth),
+        "normal": renderer.read_resource("gb_normal")[..., :3].astype(np.float64),
+        "albedo": table[renderer.read_resource("gb_albedo")[..., :3]],
+        "arm": renderer.read_resource("gb_arm")[..., :3] / 255.0,
+        "emissive": None,
+    }
+    if "gb_emissive" in renderer.last_resources:
+        g["emissive"] = renderer.read_resource("gb_emissive")[..., :3].astype(np.float64)
+    return g
+
+
+def env_peak(scene, settings) -> float:
+    """The brightest environment radiance the frame can see or be lit by (times ``environment.intensity``)."""
+    e = scene.environment
+    if e is None:
+        return 0.0
+    img = e.image if e.kind == "equirect" else np.stack(e.faces)
+    return float(np.max(np.clip(img, 0.0, HALF_MAX))) * (1.0 + RL.FP16_ULP) * settings.environment.intensity
+
+
+def pixel_bound(renderer, case: Case, g: dict) -> np.ndarray:
+    """(H, W): the radiance bound of every pixel of the lit frame (see :func:`wgpu_cars.reference.lighting.radiance_bound`)."""
+    f = renderer.last_frame
+    s = f.settings
+    lights = RL.packed_lights(case.scene.lights, f.origin)
+    ibl = "ibl_irradiance" in renderer.last_graph.available
+    peak = env_peak(case.scene, s)
+    bound = RL.radiance_bound(s.lighting.model, g["p"], g["normal"], g["albedo"], g["arm"], lights, g["emissive"],
+                              ambient_peak=0.0 if ibl else float(max(f.ambient)), env_peak=peak if ibl else 0.0)
+    sky = peak if case.scene.environment is not None else float(max(f.background))
+    return np.where(g["depth"] > 0.0, bound, sky)
+
+
+def direct_check(renderer, case: Case, table, rng) -> tuple[list, dict]:
+    """Render the ``lighting_direct`` view without shadows; compare sampled pixels with the mirror."""
+    renderer.render(case.scene, debug_view="lighting_direct", live={"shadows.enabled": False})
+    got = renderer.read_resource("hdr")
+    g = gbuffer(renderer, table)
+    geo = np.flatnonzero(g["depth"].reshape(-1) > 0.0)
+    if geo.size == 0:
+        return [], {"direct_pixels": 0}
+    pick = rng.choice(geo, size=min(DIRECT_SAMPLES, geo.size), replace=False)
+    take = lambda a: a.reshape(-1, a.shape[-1])[pick]  # noqa: E731
+    f = renderer.last_frame
+    lights = RL.packed_lights(case.scene.lights, f.origin)
+    with np.errstate(invalid="ignore", over="ignore"):
+        ref, surf = RL.shade(f.settings.lighting.model, take(g["p"]), take(g["normal"]), take(g["albedo"]), take(g["arm"]), lights, sanitize=False)
+    gv = take(got)[:, :3].astype(np.float64)
+    problems = []
+    if not np.all(np.isfinite(ref)):
+        problems.append(f"the direct-light mirror itself is not finite at {int((~np.isfinite(ref)).any(-1).sum())} pixels")
+    err, tol = RL.direct_errors(gv, ref, f.settings.lighting.model, surf)
+    bad = ~(err <= tol)  # NaN on either side is bad
+    stats = {"direct_pixels": int(pick.size), "direct_err_over_tol": float(np.max(np.nan_to_num(err / tol, nan=np.inf)))}
+    if bad.any():
+        i, c = np.unravel_index(np.argmax(np.where(bad, np.nan_to_num(err / tol, nan=np.inf), 0.0)), bad.shape)
+        w = f.render_size[0]
+        problems.append(f"{int(bad.any(axis=-1).sum())} of {pick.size} pixels differ from the direct-light mirror (worst: pixel "
+                        f"({pick[i] % w}, {pick[i] // w}) channel {c}: got {gv[i, c]:.6g}, mirror {ref[i, c]:.6g}, tolerance {tol[i, c]:.3g})")
+    return problems, stats
 
 
 def run_case(case: Case, gpu=None) -> Finding:
-    from .renderer import Renderer
-
-    r = Renderer(size=case.size, settings=case.settings, gpu=gpu, cache_dir=False)
-    if case.noise is not None:
-        r.passes["ssao"].set_noise(case.noise)
-    hdr = r.render_hdr(case.scene)
-    ldr = r.render(case.scene)
-    problems, stats = check(hdr, physical_bound(case))
-    if ldr.dtype != np.uint8 or ldr.shape[:2] != (case.size[1], case.size[0]):
-        problems.append(f"LDR output has shape {ldr.shape} dtype {ldr.dtype}")
+    with shaders.strict_hdr():
+        r = Renderer(size=case.size, settings=case.settings, gpu=gpu, cache_dir=False)
+        r.keep_resources = True  # every target its own texture: each is read back as its pass left it
+        if case.noise is not None:
+            r.passes["ssao"].set_noise(case.noise)
+        ldr = r.render(case.scene)
+        table = srgb_table(r.gpu)
+        scan = scan_resources(r)
+        problems = scan_problems(scan)
+        g = gbuffer(r, table)
+        hdr_problems, stats = check(r.read_resource("hdr"), pixel_bound(r, case, g))
+        problems += [p for p in hdr_problems if "non-finite" not in p and "negative" not in p]  # the scan counted those
+        if ldr.dtype != np.uint8 or ldr.shape[:2] != (case.size[1], case.size[0]):
+            problems.append(f"LDR output has shape {ldr.shape} dtype {ldr.dtype}")
+        direct, dstats = direct_check(r, case, table, np.random.default_rng([case.index, 99]))
+        problems += direct
+        stats.update(dstats)
     return Finding(case.index, case.kind, problems, stats)
 
 
@@ -247,7 +393,9 @@ def run(seed: int, cases: int, only: int | None = None, gpu=None, log=None) -> d
         by_kind.setdefault(f.kind, [0, 0])
         by_kind[f.kind][0] += 1
         by_kind[f.kind][1] += bool(f.problems)
+    checked = sum(f.stats.get("direct_pixels", 0) for f in findings)
     return {"seed": seed, "cases": len(findings), "failures": len(failed), "seconds": round(time.perf_counter() - t0, 1),
+            "direct_pixels_checked": checked,
             "by_kind": {k: {"cases": v[0], "failures": v[1]} for k, v in by_kind.items()},
             "failed": [{"case": f.index, "kind": f.kind, "problems": f.problems, "stats": f.stats} for f in failed]}
 
@@ -257,14 +405,16 @@ def cmd_stress(args) -> int:
     report = run(args.seed, args.cases, args.case, log=lambda s: print(s, flush=True))
     for k, v in sorted(report["by_kind"].items()):
         print(f"  {k:<22} {v['cases']:5d} cases  {v['failures']:3d} failures")
-    print(f"{report['cases']} cases, {report['failures']} failures, {report['seconds']} s (seed {report['seed']})")
+    print(f"{report['cases']} cases, {report['failures']} failures, {report['direct_pixels_checked']} pixels against the direct-light mirror, "
+          f"{report['seconds']} s (seed {report['seed']})")
     if out_path is not None:
         print(f"wrote {output.write_json(out_path, report)}")
     return 1 if report["failures"] else 0
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("stress", help="render randomised edge cases and check the HDR buffer for NaN/Inf, negative or impossible values")
+    p = sub.add_parser("stress", help="render randomised edge cases with strict (non-sanitizing) shaders; check every target for NaN/Inf, the direct "
+                                      "light against the numpy mirror and every pixel against the bound of the lights present")
     p.add_argument("--cases", type=int, default=100)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--case", type=int, default=None, help="run only this case index (reproduce a failure)")

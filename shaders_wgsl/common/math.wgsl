@@ -17,7 +17,19 @@ fn finite_or(x: f32, fallback: f32) -> f32 {
 }
 
 // HDR radiance made safe to store: NaN -> 0, negative -> 0, > HALF_MAX -> HALF_MAX.
+// STRICT_HDR (the stress run's variant, never compiled for production frames): NaN, Inf and
+// negative values pass through, so the read-back of every target counts them; only finite
+// values above the fp16 range are clamped (the target's saturation, not a hidden fault).
 fn sanitize_hdr(c: vec3f) -> vec3f {
+#if STRICT_HDR
+    var s = c;
+    for (var i = 0; i < 3; i++) {
+        if (is_finite(c[i])) {
+            s[i] = min(c[i], HALF_MAX);
+        }
+    }
+    return s;
+#else
     var o = vec3f(0.0);
     for (var i = 0; i < 3; i++) {
         let x = c[i];
@@ -28,10 +40,17 @@ fn sanitize_hdr(c: vec3f) -> vec3f {
         }
     }
     return o;
+#endif
 }
 
 // normalize() of a zero (or NaN) vector is NaN; return `fallback` instead.
 fn safe_normalize(v: vec3f, fallback: vec3f) -> vec3f {
+#if STRICT_HDR
+    // the stress run's variant: a non-finite vector is a fault upstream, passed on to be counted
+    if (!(is_finite(v.x) && is_finite(v.y) && is_finite(v.z))) {
+        return v;
+    }
+#endif
     let l2 = dot(v, v);
     if (l2 > 1e-24 && is_finite(l2)) {
         return v * inverseSqrt(l2);

@@ -25,6 +25,7 @@ import pytest
 
 from wgpu_cars.passes.lighting import LightingPass
 from wgpu_cars.reference import brdf as RB
+from wgpu_cars.reference import lighting as RL
 from wgpu_cars.scene import Camera, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.lights import Light
@@ -41,56 +42,10 @@ def srgb_table(gpu):
     return PassHarness((16, 16), gpu=gpu).srgb8_decode_table().astype(np.float64)
 
 
-# -- the mirror of passes/lighting.wgsl fs_main ----------------------------------------------
+# -- the mirror of passes/lighting.wgsl fs_main: wgpu_cars/reference/lighting.py (also the stress run's oracle) --------
 
-
-def packed_lights(lights, origin):
-    """The values the shader reads from u_lights, rounded to float32 as the uniform holds them."""
-    f32 = lambda x: np.asarray(x, np.float32).astype(np.float64)  # noqa: E731
-    out = []
-    for l in lights:
-        span = math.cos(math.radians(l.inner_angle)) - math.cos(math.radians(l.outer_angle))
-        with np.errstate(over="ignore"):
-            out.append({
-                "kind": l.kind,
-                "position": f32(np.asarray(l.position) - origin),
-                "inv_range": f32(1.0 / l.range) if l.kind != "directional" else 0.0,
-                "direction": f32(l.direction),
-                "radiance": f32(l.radiance),
-                "cos_outer": f32(math.cos(math.radians(l.outer_angle))),
-                "inv_span": f32(1.0 / span if span > 1e-6 else 1e6),
-            })
-    return out
-
-
-def shade_reference(model, p, n_raw, albedo, arm, lights, ambient=(0.0, 0.0, 0.0), emissive=None):
-    """passes/lighting.wgsl fs_main in float64: (H, W, 3) HDR radiance for the given G-buffer texels."""
-    n = RB.safe_normalize(n_raw, np.array([0.0, 1.0, 0.0]))
-    v = RB.safe_normalize(-p, n)
-    albedo = np.clip(albedo, 0.0, 1.0)
-    ao = np.clip(RB.finite_or(arm[..., 0], 1.0), 0.0, 1.0)
-    rough = RB.clamp_roughness(arm[..., 1])
-    metal = np.clip(RB.finite_or(arm[..., 2], 0.0), 0.0, 1.0)
-    s = RB.brdf_surface(n, v, albedo, rough, metal)
-    brdf = RB.MODELS[model]
-    direct = np.zeros(p.shape)
-    for L in lights:
-        if L["kind"] == "directional":
-            direct += brdf(s, -L["direction"]) * L["radiance"]
-            continue
-        to_light = L["position"] - p
-        d2 = RB.dot(to_light, to_light)
-        atten = RB.distance_attenuation(d2, L["inv_range"])
-        l = to_light / np.sqrt(np.maximum(d2, 1e-30))[..., None]
-        if L["kind"] == "spot":
-            atten = atten * RB.spot_attenuation(RB.dot(-l, L["direction"]), L["cos_outer"], L["inv_span"])
-        with np.errstate(invalid="ignore", over="ignore"):
-            c = brdf(s, l) * (L["radiance"] * atten[..., None])
-        direct += np.where((atten > 0.0)[..., None], c, 0.0)
-    color = direct + np.asarray(ambient) * albedo * ao[..., None]
-    if emissive is not None:
-        color = color + emissive
-    return RB.sanitize_hdr(color), s
+packed_lights = RL.packed_lights
+shade_reference = RL.shade
 
 
 def tolerance(ref, model, s):

@@ -89,7 +89,7 @@ class Program:
         return shaders.load(self.shader, dict(self.flags), header=wgsl_enums(enums) + "\n" + header, header_name=f"<bindings of {self.shader}>")
 
     def module(self, device, cache: PipelineCache = CACHE):
-        key = (self.shader, self.flags, tuple(g.key if g else None for g in self.groups), self.prelude)
+        key = (self.shader, self.flags, tuple(g.key if g else None for g in self.groups), self.prelude, shaders.variant_key())
         return cache.module(device, key, self.source)
 
     def layout(self, device, cache: PipelineCache = CACHE):
@@ -158,7 +158,7 @@ class RenderProgram(Program):
             except Exception as exc:
                 raise shaders.ShaderError(f"{self.shader}: render pipeline creation failed: {exc}") from None
 
-        return cache.pipeline(("render", self), build)
+        return cache.pipeline(("render", self, shaders.variant_key()), build)
 
 
 @dataclass(frozen=True)
@@ -179,7 +179,7 @@ class ComputeProgram(Program):
             except Exception as exc:
                 raise shaders.ShaderError(f"{self.shader}: compute pipeline creation failed: {exc}") from None
 
-        return cache.pipeline(("compute", self), build)
+        return cache.pipeline(("compute", self, shaders.variant_key()), build)
 
     def run(self, device, bind_group, workgroups: tuple, label: str = "") -> None:
         """Record and submit one dispatch of this program on its own encoder (load-time work: IBL maps, the environment cube)."""

@@ -10,12 +10,21 @@ The loader understands a few line directives, each alone on its line:
     bindings (a shadow map, IBL maps); numeric tunables are WGSL ``override``
     constants set per pipeline instead.
 
+One flag is built in: ``STRICT_HDR``, false except inside :func:`strict_hdr`
+(``wgpu-cars stress``). ``common/math.wgsl`` then lets non-finite and
+negative values through ``sanitize_hdr`` and ``safe_normalize`` instead of
+replacing them, so a NaN made anywhere in the chain reaches a target where a
+read-back counts it. Production pipelines never compile that variant: the
+flag is part of every module and pipeline cache key (:func:`variant_key`).
+
 Every output line remembers its file and line, so a naga error such as
 ``wgsl:212:9`` is reported as ``passes/lighting.wgsl:48:9`` with that line.
 """
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import os
 import re
 from dataclasses import dataclass, field
@@ -35,6 +44,37 @@ _FRAME_ROW = re.compile(r"^\s*(\d+) │ (.*)$")
 _FRAME_MARK = re.compile(r"^\s*│ (.*\S.*)$")
 _FRAME_BLANK = re.compile(r"^\s*│()\s*$")
 _FRAME_NOTE = re.compile(r"^\s+= (.*)$")
+
+
+# True inside strict_hdr(): a per-thread (per-context) switch, so one thread's stress run does not change another's frames
+_STRICT_HDR = contextvars.ContextVar("wgpu_cars_strict_hdr", default=False)
+BUILTIN_FLAGS = ("STRICT_HDR",)
+
+
+@contextlib.contextmanager
+def strict_hdr(on: bool = True):
+    """Compile and use the STRICT_HDR variants of every shader inside this block (this thread only).
+
+    Sanitizing becomes visible: ``sanitize_hdr`` passes NaN, Inf and negative values through (it
+    still clamps finite values above the fp16 range, which is the storage's saturation, not a bug)
+    and ``safe_normalize`` returns a non-finite input as it is. Pipelines built inside the block
+    are cached apart from the production ones. Textures made inside (IBL maps, the environment
+    cube) hold strict results: use a renderer made for the strict run.
+    """
+    token = _STRICT_HDR.set(bool(on))
+    try:
+        yield
+    finally:
+        _STRICT_HDR.reset(token)
+
+
+def strict_hdr_active() -> bool:
+    return _STRICT_HDR.get()
+
+
+def variant_key() -> tuple:
+    """What, beyond a program's own flags, changes the module built from it: the shader root and the built-in flags."""
+    return (str(shader_root()), _STRICT_HDR.get())
 
 
 def shader_root() -> Path:
@@ -132,8 +172,8 @@ class _Builder:
 
 
 def load(entry: str, flags: dict | None = None, header: str = "", header_name: str = "<generated header>") -> ShaderSource:
-    """Resolve ``entry`` (relative to the shader root) with includes and flags."""
-    b = _Builder(shader_root(), dict(flags or {}))
+    """Resolve ``entry`` (relative to the shader root) with includes and flags (and the built-in ``STRICT_HDR``)."""
+    b = _Builder(shader_root(), {"STRICT_HDR": _STRICT_HDR.get(), **(flags or {})})
     if header:
         b.add_text(header_name, header)
     b.add_file(entry)
