@@ -141,19 +141,41 @@ def light_irradiance(p, lights) -> np.ndarray:
     return np.stack(out, axis=-1) if out else np.zeros(np.shape(p)[:-1] + (0,))
 
 
-def brdf_peak(model, s) -> np.ndarray:
-    """(...): the largest channel of ``max_l f_r(v, l) n.l`` for each pixel's material and view.
+def _ggx_fresnel_peak(s, intervals: int = 64) -> np.ndarray:
+    """(...): an upper bound of ``max_h D(n.h) F(h.v)`` (largest channel), rigorous, per pixel.
 
-    Cook-Torrance: ``(1 - F) c_diff n.l <= c_diff``; ``D Vis F n.l <= D(n.h = 1) * 0.25 / (n.v (1 - k) + k)``
-    (``n.l / (n.l (1 - k) + k) <= 1``, F <= 1, D at most ``1 / (pi alpha^2)``). Blinn-Phong: ``c_diff +
-    F0 (s + 8) / (8 pi)``. Both are reached or nearly reached at the mirror direction.
+    On the sphere ``angle(h, v) <= angle(h, n) + angle(n, v)``, so with ``t = angle(n, h)``
+    ``h.v >= cos(t + t_v)``; D falls and F rises with t. Over each interval ``[t_j, t_j+1]`` of
+    ``[0, pi/2]`` the product is at most ``D(cos t_j) F(cos(min(t_j+1 + t_v, pi/2)))``; the bound is
+    the largest of those. (F <= 1 alone would be 1/F0 = 25x loose for a glossy dielectric.)
+    """
+    t = np.linspace(0.0, 0.5 * np.pi, intervals + 1)
+    tv = np.arccos(np.clip(s.n_dot_v, 0.0, 1.0))[..., None]
+    a2 = s.alpha2[..., None]
+    c, sn = np.cos(t[:-1]), np.sin(t[:-1])
+    d = RB.D_GGX_lagrange(c, sn * sn, a2)  # (..., intervals)
+    cos_hv = np.cos(np.minimum(t[1:] + tv, 0.5 * np.pi))
+    m = np.clip(1.0 - cos_hv, 0.0, 1.0)
+    m5 = (m * m) * (m * m) * m
+    f_max = np.max(s.f0, axis=-1)[..., None]
+    f = f_max + (1.0 - f_max) * m5  # F_Schlick's largest channel (F rises with F0 for every m)
+    return np.max(d * f, axis=-1)
+
+
+def brdf_peak(model, s) -> np.ndarray:
+    """(...): an upper bound of ``max_l f_r(v, l) n.l`` (largest channel) for each pixel's material and view.
+
+    Cook-Torrance: ``(1 - F) c_diff n.l <= c_diff``; ``D Vis F n.l <= max_h(D F) * 0.25 / (n.v (1 - k) + k)``
+    (``n.l / (n.l (1 - k) + k) <= 1``; ``max_h(D F)`` from :func:`_ggx_fresnel_peak`). Blinn-Phong:
+    ``c_diff + F0 (s + 8) / (8 pi)``. Both are nearly reached at the mirror direction; a smooth lobe's
+    peak is huge (``1 / (pi alpha^2)``), and so is the bound there, by design: a lobe that sharp turns
+    fp32 direction errors into large value errors, which the exact mirror comparison must not see.
     """
     diffuse = np.max(s.diffuse, axis=-1)
     if model == "blinn_phong":
         return diffuse + np.max(s.f0, axis=-1) * (s.shininess + 8.0) / (8.0 * np.pi)
-    d_max = 1.0 / (np.pi * s.alpha2)
     vis_max = 0.25 / (s.n_dot_v * (1.0 - s.k) + s.k)
-    return diffuse + d_max * vis_max
+    return diffuse + _ggx_fresnel_peak(s) * vis_max
 
 
 def radiance_bound(model, p, n_raw, albedo, arm, lights, emissive=None, ambient_peak: float = 0.0, env_peak: float = 0.0) -> np.ndarray:
