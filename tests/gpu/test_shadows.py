@@ -1,4 +1,5 @@
-"""Shadows against a CPU ray test: a box on a plane under directional and point lights."""
+"""Shadows against a CPU ray test: boxes on a plane under a directional light (one map or 2-4 cascades), a point
+light (cube map) and a spot light; and the cascade choice against the split distances."""
 
 import numpy as np
 import pytest
@@ -9,6 +10,8 @@ from wgpu_cars.scene.scene import transform
 
 SIZE = (128, 96)
 BOX_LO, BOX_HI = np.array([-0.5, 0.0, -0.5]), np.array([0.5, 1.0, 0.5])
+# boxes spread in depth for the cascades (axis-aligned, unit size): near the camera, at the origin, far away
+SPREAD = [(1.6, 1.8), (0.0, 0.0), (-2.5, -4.0), (1.5, -9.0)]
 
 
 def box_scene(light):
@@ -21,15 +24,18 @@ def box_scene(light):
     return sc
 
 
-def ray_hits_box(origins, dirs, max_t):
-    """Slab test of rays against the box; dirs need not be unit."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / dirs
-        t0 = (BOX_LO - origins) * inv
-        t1 = (BOX_HI - origins) * inv
-    tmin = np.nanmax(np.minimum(t0, t1), axis=1)
-    tmax = np.nanmin(np.maximum(t0, t1), axis=1)
-    return (tmax >= np.maximum(tmin, 1e-4)) & (tmin < max_t)
+def ray_hits_box(origins, dirs, max_t, boxes=((BOX_LO, BOX_HI),)):
+    """Slab test of rays against the boxes; dirs need not be unit."""
+    hit = np.zeros(len(origins), bool)
+    for lo, hi in boxes:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / dirs
+            t0 = (lo - origins) * inv
+            t1 = (hi - origins) * inv
+        tmin = np.nanmax(np.minimum(t0, t1), axis=1)
+        tmax = np.nanmin(np.maximum(t0, t1), axis=1)
+        hit |= (tmax >= np.maximum(tmin, 1e-4)) & (tmin < max_t)
+    return hit
 
 
 def ground_positions(r, sc):
@@ -47,13 +53,14 @@ def ground_positions(r, sc):
     return p, on_ground
 
 
-def expected_shadow(p, mask, to_light, max_t, band=0.08):
+def expected_shadow(p, mask, to_light, max_t, band=0.08, boxes=((BOX_LO, BOX_HI),)):
     """(shadowed, certain): certain excludes a band around the shadow edge (penumbra of the filter)."""
     pts = p[mask]
     hits = []
-    for dx, dz in ((0, 0), (band, 0), (-band, 0), (0, band), (0, -band)):
-        q = pts + np.array([dx, 0.0, dz])
-        hits.append(ray_hits_box(q, to_light(q), max_t(q)))
+    band = np.broadcast_to(band, (len(pts),))[:, None]  # a number, or one per pixel
+    for dx, dz in ((0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)):
+        q = pts + band * np.array([dx, 0.0, dz])
+        hits.append(ray_hits_box(q, to_light(q), max_t(q), boxes))
     hits = np.array(hits)
     return hits[0], np.all(hits == hits[0], axis=0)
 
@@ -91,6 +98,126 @@ def test_point_light_cube_shadow_matches_ray_test(renderer_factory):
     wrong = (ratio[certain] < 0.5) != shadowed[certain]
     assert wrong.mean() < 0.003, f"{wrong.sum()} of {certain.sum()} pixels disagree"
     assert np.mean(ratio[certain & ~shadowed] > 0.999) >= 0.999  # no acne
+
+
+def spread_scene(light):
+    sc = box_scene(light)
+    sc.objects[1].set_transforms(np.stack([transform((x, 0.5, z)) for x, z in SPREAD]))
+    sc.camera = Camera(position=(3.0, 3.5, 5.5), target=(0.0, 0.0, -2.0), fov_y=55, near=0.1, far=30)
+    return sc
+
+
+SPREAD_BOXES = [(BOX_LO + np.array([x, 0.0, z]), BOX_HI + np.array([x, 0.0, z])) for x, z in SPREAD]
+
+
+@pytest.mark.parametrize("cascades", [2, 4])
+@pytest.mark.parametrize("filt", ["hard", "pcf"])
+def test_cascaded_directional_shadow_matches_ray_test(renderer_factory, filt, cascades):
+    direction = np.array([0.6, -1.0, 0.35])
+    direction /= np.linalg.norm(direction)
+    sc = spread_scene(Light("directional", intensity=3.0, direction=tuple(direction), cast_shadows=True))
+    r = renderer_factory(SIZE, {"shadows.filter": filt, "shadows.map_size": 1024, "shadows.cascades": cascades, "ssao.enabled": False})
+    r.keep_resources = True
+    vis = r.render(sc, debug_view="shadow_factor")[:, :, 0].astype(float) / 255.0
+    layer = r.render(sc, debug_view="cascades")[:, :, 0]  # the cascade index, as the view encodes it (red)
+    p, ground = ground_positions(r, sc)
+    sh = r.last_frame.shadows
+    assert len(sh.cascades) == cascades
+    # the penumbra grows with the cascade's texel: the band is 3 texels of the coarsest cascade a pixel may use
+    d = np.linalg.norm(p - np.asarray(sc.camera.eye), axis=-1)[ground]
+    ends = np.array([c.far for c in sh.cascades])
+    ci = np.minimum(np.searchsorted(ends, d), cascades - 1)
+    texel = np.array([c.texel for c in sh.cascades])[np.minimum(ci + 1, cascades - 1)]
+    shadowed, certain = expected_shadow(p, ground, lambda q: np.tile(-direction, (len(q), 1)), lambda q: np.full(len(q), 1e9),
+                                        band=np.maximum(0.08, 3.0 * texel), boxes=SPREAD_BOXES)
+    v = vis[ground]
+    assert shadowed.sum() > 200 and (~shadowed).sum() > 1000
+    assert len(np.unique(layer[ground][shadowed])) >= 2  # shadows fall in more than one cascade
+    wrong = (v[certain] < 0.5) != shadowed[certain]
+    assert wrong.mean() < 0.002, f"{wrong.sum()} of {certain.sum()} pixels disagree with the ray test"
+    lit = certain & ~shadowed
+    assert np.mean(v[lit] == 1.0) >= 0.999  # no acne in any cascade
+
+
+def test_spot_light_shadow_matches_ray_test(renderer_factory):
+    lp = np.array([-1.4, 2.6, -1.2])
+    aim = np.array([0.0, 0.0, 0.3]) - lp
+    light = Light("spot", intensity=60.0, position=tuple(lp), direction=tuple(aim / np.linalg.norm(aim)), range=20.0,
+                  inner_angle=35.0, outer_angle=45.0, cast_shadows=True)
+    sc = box_scene(light)
+    r = renderer_factory(SIZE, {"ssao.enabled": False, "shadows.spot_size": 512})
+    r.keep_resources = True
+    lit_img = r.render_hdr(sc)[:, :, :3].sum(axis=2)
+    ref = renderer_factory(SIZE, {"ssao.enabled": False, "shadows.enabled": False}).render_hdr(sc)[:, :, :3].sum(axis=2)
+    p, ground = ground_positions(r, sc)
+    in_cone = ground & (ref > 1e-3 * ref.max())  # outside the cone both are 0: no ratio to take
+    shadowed, certain = expected_shadow(p, in_cone, lambda q: lp - q, lambda q: np.ones(len(q)), band=0.06)
+    ratio = lit_img[in_cone] / np.maximum(ref[in_cone], 1e-9)
+    assert shadowed.sum() > 100 and (~shadowed).sum() > 1000
+    wrong = (ratio[certain] < 0.5) != shadowed[certain]
+    assert wrong.mean() < 0.003, f"{wrong.sum()} of {certain.sum()} pixels disagree"
+    assert np.mean(ratio[certain & ~shadowed] > 0.999) >= 0.999  # no acne
+
+
+def test_cascade_choice_follows_the_split_distances(gpu):
+    """Cascade layers of constant depth (0: all in shadow, 1: all lit) make the sun's visibility show which cascade a
+    pixel samples: it must be the first whose split end is beyond the pixel's view distance, blended into the next
+    over the last ``shadows.cascade_blend`` of each slice (common/shadow.wgsl dir_shadow)."""
+    import wgpu
+
+    from wgpu_cars.gpu import textures as Tx
+    from wgpu_cars.passes import debug
+    from wgpu_cars.passes.lighting import LightingPass
+    from wgpu_cars.testing import PassHarness
+
+    sc = spread_scene(Light("directional", intensity=3.0, direction=(0.6, -1.0, 0.35), cast_shadows=True))
+    settings = {"shadows.cascades": 4, "shadows.filter": "hard", "shadows.cascade_blend": 0.2}
+    h = PassHarness(SIZE, sc, settings=settings, gpu=gpu)
+    sh = h.frame.shadows
+    ends = np.array([c.far for c in sh.cascades])
+    w, hh = SIZE
+    # the ground plane y = 0 seen through the harness camera: its depth, ray by ray
+    cam = h.camera
+    inv = np.linalg.inv(cam.projection(w / hh) @ cam.rotation())
+    ys, xs = np.mgrid[0:hh, 0:w]
+    ndc = np.stack([(xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / hh * 2], -1)
+    near_pt = np.concatenate([ndc, np.ones((hh, w, 1)), np.ones((hh, w, 1))], -1) @ inv.T
+    far_pt = np.concatenate([ndc, np.full((hh, w, 1), 1e-6), np.ones((hh, w, 1))], -1) @ inv.T
+    a, b = near_pt[..., :3] / near_pt[..., 3:], far_pt[..., :3] / far_pt[..., 3:]
+    eye_y = cam.eye[1]
+    t = (0.0 - eye_y - a[..., 1]) / (b[..., 1] - a[..., 1])  # camera-relative: the plane y = 0 is at y = -eye_y
+    hit = (t > 0) & (t < 1)
+    q = a + t[..., None] * (b - a)
+    clip = np.concatenate([q, np.ones((hh, w, 1))], -1) @ (cam.projection(w / hh) @ cam.rotation()).T
+    depth = np.where(hit, clip[..., 2] / clip[..., 3], 0.0).astype(np.float32)
+    n = np.tile(np.array([0.0, 1.0, 0.0, 1.0], np.float32), (hh, w, 1))
+    layers = [0.0, 1.0, 0.0, 1.0]  # cleared depth per cascade: 0 shadows everything, 1 nothing
+    size = h.settings.shadows.map_size
+    tex = Tx.create(h.device, (size, size), "depth32float", wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT, layers=4)
+    enc = h.device.create_command_encoder()
+    for i, value in enumerate(layers):
+        rp = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={
+            "view": tex.create_view(dimension="2d", base_array_layer=i, array_layer_count=1), "depth_clear_value": value,
+            "depth_load_op": "clear", "depth_store_op": "store"})
+        rp.end()
+    h.device.queue.submit([enc.finish()])
+    out = h.run(LightingPass, {"depth": depth, "gb_normal": n, "gb_albedo": np.full((hh, w, 4), 200, np.uint8),
+                               "gb_arm": np.full((hh, w, 4), 200, np.uint8), "shadow_dir_map": tex},
+                debug_view=debug.resolve("shadow_factor"))["hdr"][..., 0]
+    pos = h.positions(depth)
+    vd = -(pos @ h.frame.view_rot[:3, :3].T)[..., 2]
+    ci = np.minimum(np.searchsorted(ends, vd), len(ends) - 1)  # first slice whose end is >= the distance
+    lv = np.array(layers)
+    expect = lv[ci]
+    start = np.where(ci > 0, ends[np.maximum(ci - 1, 0)], 0.0)
+    band = np.maximum((ends[ci] - start) * 0.2, 1e-4)
+    tb = np.clip((vd - (ends[ci] - band)) / band, 0.0, 1.0)
+    blend = (ci + 1 < len(ends)) & (tb > 0)
+    expect = np.where(blend, lv[ci] * (1 - tb) + lv[np.minimum(ci + 1, len(ends) - 1)] * tb, expect)
+    m = hit & (np.abs(vd[..., None] - ends[None, None, :]).min(axis=-1) > 1e-3 * vd)
+    assert len(np.unique(ci[m])) >= 3  # the view crosses at least three slices
+    print(f"cascade choice: slices {np.unique(ci[m])}, max error {np.abs(out[m] - expect[m]).max():.2g}")  # shown with -s
+    assert np.abs(out[m] - expect[m]).max() < 2e-3, f"cascade choice off at {int((np.abs(out[m] - expect[m]) > 2e-3).sum())} pixels"
 
 
 def test_static_shadow_is_cached_and_camera_motion_does_not_invalidate(renderer_factory):
