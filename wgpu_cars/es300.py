@@ -32,7 +32,7 @@ import subprocess
 import sys
 import sysconfig
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -390,15 +390,17 @@ class EsProgram:
         return pipe, lays
 
     def run(self, device, size, uniforms: dict | None = None, textures: dict | None = None, samplers: dict | None = None,
-            depth=None, clear=(0.0, 0.0, 0.0, 0.0)) -> list:
-        """Draw the full-screen triangle into fresh targets of ``size``; returns one (H, W, C) array per target.
+            depth=None, clear=(0.0, 0.0, 0.0, 0.0), draws: list | None = None, depth_clear: float = 0.0) -> list:
+        """Draw into fresh targets of ``size``; returns one (H, W, C) array per target.
 
-        ``textures`` maps GLSL sampler names to GPU textures (or views); samplers
-        default to linear clamp-to-edge (comparison for shadow samplers), or give
-        ``"nearest"`` / ``"linear"`` / a GPUSampler per name. Samplers not given a
-        texture get a 1x1 zero texture. ``depth``: a depth texture attached
-        read-only for the program's depth test. ``clear``: one RGBA for every
-        target, or one per target.
+        Without ``draws``: the full-screen triangle. With ``draws`` (a list of :class:`EsDraw`): each
+        indexed, instanced mesh draw in order, in one render pass, its own uniforms and textures over
+        the common ones. ``textures`` maps GLSL sampler names to GPU textures (or views); samplers
+        default to linear clamp-to-edge (comparison for shadow samplers), or give ``"nearest"`` /
+        ``"linear"`` / a GPUSampler per name. Samplers not given a texture get a 1x1 zero texture.
+        ``depth``: a depth texture attached read-only for the program's depth test; a program that
+        writes depth without one gets a fresh depth target cleared to ``depth_clear``, read back as
+        the last array returned. ``clear``: one RGBA for every target, or one per target.
         """
         import wgpu
 
@@ -406,40 +408,48 @@ class EsProgram:
 
         textures, samplers, uniforms = dict(textures or {}), dict(samplers or {}), dict(uniforms or {})
         tex_res = self._texture_by_name()
-        unknown = [n for n in list(textures) + list(samplers) if n not in tex_res]
-        if unknown:
-            raise KeyError(f"{self.name}: no sampler uniform named {unknown}; the program has {sorted(tex_res)}")
         names = {m.name for _, r in self.resources() if r.kind == "uniform" for m in r.members}
-        bad = [k for k in uniforms if k not in names]
-        if bad:
-            raise KeyError(f"{self.name}: no uniform named {bad}; the program has {sorted(names)}")
+        for d in [None] + list(draws or []):
+            tx = textures if d is None else d.textures
+            un = uniforms if d is None else d.uniforms
+            unknown = [n for n in list(tx) + ([] if d is not None else list(samplers)) if n not in tex_res]
+            if unknown:
+                raise KeyError(f"{self.name}: no sampler uniform named {unknown}; the program has {sorted(tex_res)}")
+            bad = [k for k in un if k not in names]
+            if bad:
+                raise KeyError(f"{self.name}: no uniform named {bad}; the program has {sorted(names)}")
         filterable32 = "float32-filterable" in device.features  # else 32-bit float textures bind as unfilterable
         unfilterable = set()
-        for n, t in textures.items():
-            fmt = getattr(getattr(t, "texture", t), "format", "")
-            if "depth" in str(fmt) and not tex_res[n].depth:
-                unfilterable.add(n)  # a depth texture read as plain floats
-            elif str(fmt) in _FLOAT32_FORMATS and not filterable32:
-                unfilterable.add(n)
+        for d in [None] + list(draws or []):
+            for n, t in (textures if d is None else {**textures, **d.textures}).items():
+                fmt = getattr(getattr(t, "texture", t), "format", "")
+                if "depth" in str(fmt) and not tex_res[n].depth:
+                    unfilterable.add(n)  # a depth texture read as plain floats
+                elif str(fmt) in _FLOAT32_FORMATS and not filterable32:
+                    unfilterable.add(n)
         pipe, lays = self.pipeline(device, frozenset(unfilterable))
-        groups = []
-        for gi, entries in enumerate(self.layout_entries(frozenset(unfilterable))):
-            bound = []
-            for stage, r in self.resources():
-                if r.set != gi:
-                    continue
-                if r.kind == "uniform":
-                    data = pack_uniforms(r, uniforms)
-                    buf = device.create_buffer_with_data(data=data, usage=wgpu.BufferUsage.UNIFORM)
-                    bound.append({"binding": r.binding, "resource": {"buffer": buf, "offset": 0, "size": len(data)}})
-                elif r.kind == "texture":
-                    t = textures.get(r.glsl_name) or _dummy(device, r)
-                    view = t if isinstance(t, wgpu.GPUTextureView) else t.create_view(dimension=r.dim + ("-array" if r.arrayed else ""))
-                    bound.append({"binding": r.binding, "resource": view})
-                elif r.kind == "sampler":
-                    bound.append({"binding": r.binding, "resource": _sampler(device, samplers.get(r.glsl_name), tex_res.get(r.glsl_name),
-                                                                             r.glsl_name in unfilterable)})
-            groups.append(device.create_bind_group(layout=lays[gi], entries=sorted(bound, key=lambda e: e["binding"])))
+
+        def bind_groups(un: dict, tx: dict) -> list:
+            groups = []
+            for gi, _ in enumerate(self.layout_entries(frozenset(unfilterable))):
+                bound = []
+                for _stage, r in self.resources():
+                    if r.set != gi:
+                        continue
+                    if r.kind == "uniform":
+                        data = pack_uniforms(r, un)
+                        buf = device.create_buffer_with_data(data=data, usage=wgpu.BufferUsage.UNIFORM)
+                        bound.append({"binding": r.binding, "resource": {"buffer": buf, "offset": 0, "size": len(data)}})
+                    elif r.kind == "texture":
+                        t = tx.get(r.glsl_name) or _dummy(device, r)
+                        view = t if isinstance(t, wgpu.GPUTextureView) else t.create_view(dimension=r.dim + ("-array" if r.arrayed else ""))
+                        bound.append({"binding": r.binding, "resource": view})
+                    elif r.kind == "sampler":
+                        bound.append({"binding": r.binding, "resource": _sampler(device, samplers.get(r.glsl_name), tex_res.get(r.glsl_name),
+                                                                                 r.glsl_name in unfilterable)})
+                groups.append(device.create_bind_group(layout=lays[gi], entries=sorted(bound, key=lambda e: e["binding"])))
+            return groups
+
         w, h = size
         outs = [T.create(device, (w, h), f, wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC, label=f"{self.name}:{i}")
                 for i, f in enumerate(self.targets)]
@@ -447,18 +457,47 @@ class EsProgram:
         clears = list(clear) if clear and isinstance(clear[0], (tuple, list)) else [clear] * len(outs)
         kw = {"color_attachments": [{"view": o.create_view(), "load_op": "clear", "store_op": "store", "clear_value": tuple(c)}
                                     for o, c in zip(outs, clears)]}
+        own_depth = None
         if self.depth_format:
-            if depth is None:
+            if depth is None and self.depth_write:
+                own_depth = T.create(device, (w, h), self.depth_format, wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC,
+                                     label=f"{self.name}:depth")
+                kw["depth_stencil_attachment"] = {"view": own_depth.create_view(), "depth_clear_value": depth_clear,
+                                                  "depth_load_op": "clear", "depth_store_op": "store"}
+            elif depth is None:
                 raise ValueError(f"{self.name}: the program depth-tests; pass the depth texture")
-            kw["depth_stencil_attachment"] = {"view": depth.create_view(), "depth_read_only": True}
+            else:
+                kw["depth_stencil_attachment"] = {"view": depth.create_view(), "depth_read_only": True}
         rp = enc.begin_render_pass(**kw)
         rp.set_pipeline(pipe)
-        for gi, g in enumerate(groups):
-            rp.set_bind_group(gi, g)
-        rp.draw(3)
+        if draws is None:
+            for gi, g in enumerate(bind_groups(uniforms, textures)):
+                rp.set_bind_group(gi, g)
+            rp.draw(3)
+        for d in draws or []:
+            for gi, g in enumerate(bind_groups({**uniforms, **d.uniforms}, {**textures, **d.textures})):
+                rp.set_bind_group(gi, g)
+            for slot, vb in enumerate(d.vertex_buffers):
+                rp.set_vertex_buffer(slot, *(vb if isinstance(vb, tuple) else (vb,)))
+            rp.set_index_buffer(d.index_buffer, "uint32")
+            rp.draw_indexed(d.index_count, d.instance_count, d.first_index, d.base_vertex, 0)
         rp.end()
         device.queue.submit([enc.finish()])
-        return [T.read(device, o) for o in outs]
+        return [T.read(device, o) for o in outs] + ([T.read(device, own_depth)] if own_depth is not None else [])
+
+
+@dataclass
+class EsDraw:
+    """One indexed, instanced mesh draw of :meth:`EsProgram.run` (uniforms and textures over the run's own)."""
+
+    vertex_buffers: list  # per slot: a GPUBuffer or (buffer, offset, size)
+    index_buffer: object  # uint32 indices
+    index_count: int
+    instance_count: int = 1
+    first_index: int = 0
+    base_vertex: int = 0
+    uniforms: dict = field(default_factory=dict)
+    textures: dict = field(default_factory=dict)
 
 
 _PIPELINES: dict = {}
@@ -516,4 +555,7 @@ def programs() -> list:
         EsProgram("bloom_blur", fs, f"{ES_DIR}/bloom_blur.frag", (hdr,)),
         EsProgram("tonemap", fs, f"{ES_DIR}/post_process.frag", (ldr,)),
         EsProgram("post_filter", fs, f"{ES_DIR}/screen.frag", (ldr,)),
+        EsProgram("fxaa", fs, f"{ES_DIR}/fxaa.frag", (ldr,)),
+        EsProgram("bloom_mips", fs, f"{ES_DIR}/bloom_mips.frag", (hdr,)),
+        EsProgram("resolve", fs, f"{ES_DIR}/resolve.frag", (hdr,)),
     ]

@@ -16,6 +16,24 @@ tone map and the post filters, whose pass writes rgba8unorm, the WGSL program
 is also run with its target swapped to rgba32float (same module, same
 constants, same bind group) and compared absolutely before quantisation;
 the pass itself is then checked at 8 bits.
+
+Coverage, per pass (the README's testing section has the same table):
+
+* gbuffer (vertex and fragment: TBN, mirrored instances, every map, packed ARM, mask and dither, specular AA),
+  shadow depth (cascades, point cube faces, spot, alpha-tested casters), lighting (both BRDFs, emission, SSAO at
+  full and half resolution, the bright target, IBL single and multiple scattering, and the sun's shadow lookup:
+  hard / PCF / Poisson, one map and 3 cascades), ssao, ssao_blur, skybox, bloom_blur (Gaussian), bloom_mips
+  (first and later downsamples, tent upsample), tonemap (every operator and encoding), post filters, FXAA, resolve
+  (tent, exact half, Catmull-Rom; display and HDR): here.
+* Point and spot shadow lookups: not here (they need cube-map arrays, which GLSL ES 3.00 lacks); their maps are
+  compared here (shadow depth), their lookups by the ray-traced tests (tests/gpu/test_shadows.py).
+* The IBL precompute (equirect_to_cube, ibl_irradiance, ibl_prefilter, ibl_brdf_lut): compute shaders, and
+  GLSL ES 3.00 has no compute stage (it came with ES 3.10), so no ES 3.00 reference can exist. Their independent
+  checks: the BRDF LUT against a 16k-sample numpy integration, irradiance of a uniform and of a half-bright
+  environment against the cosine integral, the split sum against a Monte Carlo ground truth (tests/gpu/test_ibl.py),
+  and the environment cube against the GPU's own cube sampling (tests/gpu/test_environment.py).
+* light_tiles (the GPU light culling) and mipgen: no counterpart in the original; the tile masks are checked against
+  a CPU test of every light (tests/gpu/test_light_tiles.py).
 """
 
 from __future__ import annotations
@@ -32,6 +50,7 @@ from wgpu_cars.passes import post as post_mod
 from wgpu_cars.passes import tonemap as tonemap_mod
 from wgpu_cars.passes.bloom import BloomPass
 from wgpu_cars.passes.lighting import LightingPass
+from wgpu_cars.passes.shadow import FILTERS as SHADOW_FILTERS
 from wgpu_cars.passes.post import PostFilterPass
 from wgpu_cars.passes.ssao import SSAOBlurPass
 from wgpu_cars.passes.tonemap import TonemapPass
@@ -410,3 +429,311 @@ def test_skybox_matches(gpu, tools):
                                            depth=t_depth)[0]
     compare("skybox", out, glsl, 3)
     assert np.all(glsl[N // 2:, N // 2:, :3] == 0.0) and glsl[: N // 2, :, :3].min() > 0.0
+
+
+# -- FXAA, mip bloom, resolve (passes the original did not have; ES 3.00 references written from the algorithms) --------
+
+
+def _uniform(h, data: bytes):
+    return h.device.create_buffer_with_data(data=data, usage=wgpu.BufferUsage.UNIFORM)
+
+
+def edge_image(rng, n=N) -> np.ndarray:
+    """An 8-bit display image with hard (aliased) edges: discs and slanted bars of random colours on a gradient."""
+    y, x = np.mgrid[0:n, 0:n] + 0.5
+    img = np.stack([x / n, y / n, np.full_like(x, 0.3)], -1) * 0.5
+    for _ in range(6):
+        cx, cy, r = rng.uniform(0, n, 2).tolist() + [rng.uniform(3, n / 3)]
+        img[(x - cx) ** 2 + (y - cy) ** 2 < r * r] = rng.uniform(0, 1, 3)
+    for _ in range(3):
+        a, b, c = rng.normal(), rng.normal(), rng.uniform(-n, n)
+        img[np.abs(a * x + b * y + c) < 2.0] = rng.uniform(0, 1, 3)
+    out = np.concatenate([img, np.ones((n, n, 1))], -1)
+    return np.clip(out * 255 + 0.5, 0, 255).astype(np.uint8)
+
+
+def test_fxaa_matches(gpu, tools):
+    from wgpu_cars.passes.post import FxaaPass, fxaa_program
+
+    h = PassHarness((N, N), gpu=gpu)
+    img = edge_image(np.random.default_rng(11))
+    t_ldr = h.texture(img, "rgba8unorm", label="ldr")
+    smp = h.frame.samplers["linear"]
+    prog = dataclasses.replace(fxaa_program(), targets=(("rgba32float", None),))
+    wgsl = run_wgsl(h, prog, {"t_ldr": t_ldr, "smp_linear": smp}, (N, N))
+    glsl = es("fxaa", "rgba32float").run(h.device, (N, N), {}, {"screenTexture": t_ldr}, {"screenTexture": smp})[0]
+    compare("fxaa (float)", wgsl, glsl, 3, relative=False)
+    changed = np.abs(glsl[..., :3] - img[..., :3] / 255.0).max(axis=-1) > 1.5 / 255.0
+    assert 0.05 < changed.mean() < 0.6  # edges were found and blended, flat areas left alone
+    out = h.run(FxaaPass, {"ldr": t_ldr}, settings={"aa": "fxaa"})["ldr_aa"]
+    lsb = np.abs(out[..., :3].astype(np.float64) - glsl[..., :3].astype(np.float64) * 255.0)
+    assert lsb.max() <= 0.5 + 255.0 * TOL
+
+
+@pytest.mark.parametrize("stage", ["down_first", "down", "up"])
+def test_bloom_mips_matches(gpu, tools, stage):
+    from wgpu_cars.passes.bloom import BLOOM, down_program, up_program
+
+    h = PassHarness((N, N), gpu=gpu)
+    rng = np.random.default_rng(12)
+    src_n = N // 2 if stage == "up" else N  # the upsample reads the smaller level
+    out_n = N if stage == "up" else N // 2
+    data = hdr_image(rng, src_n, specials=stage == "down_first")
+    t_src = texture(h.device, data, "rgba16float", "bloom src")
+    threshold, knee, radius = 1.0, 0.5, 1.3
+    ubuf = _uniform(h, BLOOM.pack(threshold=threshold, knee=knee, radius=radius))
+    prog = up_program() if stage == "up" else down_program(stage == "down_first")
+    prog = dataclasses.replace(prog, targets=(("rgba32float", None),))  # the up pass's additive blend is pipeline state
+    smp = h.frame.samplers["linear"]
+    wgsl = run_wgsl(h, prog, {"u_bloom": ubuf, "t_src": t_src, "smp_linear": smp}, (out_n, out_n))
+    glsl = es("bloom_mips", "rgba32float").run(h.device, (out_n, out_n), {"stage": {"down": 0, "down_first": 1, "up": 2}[stage],
+                                                                            "threshold": threshold, "knee": knee, "radius": radius},
+                                               {"source": t_src}, {"source": smp})[0]
+    if stage == "down_first":
+        compare(f"bloom_mips {stage}", wgsl, glsl, 3)
+    else:
+        # without the first level's sanitising, a NaN or Inf texel may pass; these inputs have none
+        assert np.all(np.isfinite(data))
+        compare(f"bloom_mips {stage}", wgsl, glsl, 3)
+    assert glsl[..., :3].max() > 1.0
+
+
+@pytest.mark.parametrize("mode, src_n, display", [("tent", 48, True), ("tent", 48, False), ("half", 64, False), ("half", 64, True),
+                                                   ("catmull_rom", 20, True), ("catmull_rom", 20, False)])
+def test_resolve_matches(gpu, tools, mode, src_n, display):
+    from wgpu_cars.passes.post import RESOLVE, RESOLVE_MODES, resolve_program
+
+    h = PassHarness((N, N), gpu=gpu)
+    rng = np.random.default_rng(13)
+    if display:
+        t_src = texture(h.device, edge_image(rng, src_n), "rgba8unorm", "ldr src")
+    else:
+        t_src = texture(h.device, hdr_image(rng, src_n), "rgba16float", "hdr src")
+    scale = (src_n / N, src_n / N)
+    ubuf = _uniform(h, RESOLVE.pack(scale=scale, display=int(display)))
+    prog = dataclasses.replace(resolve_program("rgba8unorm" if display else "rgba16float", mode), targets=(("rgba32float", None),))
+    smp = h.frame.samplers["linear"]
+    wgsl = run_wgsl(h, prog, {"u_resolve": ubuf, "t_src": t_src, "smp_linear": smp}, (N, N))
+    glsl = es("resolve", "rgba32float").run(h.device, (N, N), {"mode": RESOLVE_MODES[mode], "scale": scale, "display": display},
+                                            {"source": t_src}, {"source": smp})[0]
+    compare(f"resolve {mode} {'display' if display else 'hdr'}", wgsl, glsl, 4 if display else 3, relative=not display)
+
+
+# -- the G-buffer and the shadow maps: meshes drawn by both sides from the renderer's own buffers --------------------
+#
+# The WGSL side is a real frame (Renderer with keep_resources); the GLSL side draws the same vertex, index and
+# instance buffers (the frame's draw list, batch by batch) with uniforms from the same Material and matrices, and
+# the same GPU textures. Written against the G-buffer interface as it is (MAPS bits, ALPHA_MODE opaque / mask /
+# dither, Material uniform fields): a change there needs the same change in es300/gbuffer.frag and in _material below.
+
+GB_SIZE = (48, 40)
+
+
+def gbuffer_scene():
+    from wgpu_cars.scene import Material, Model, TextureRef
+    from wgpu_cars.scene import primitives as P
+    from wgpu_cars.scene.scene import transform
+
+    rng = np.random.default_rng(14)
+    sc = Scene(name="gbuffer-differential")
+    img = lambda c=4: rng.integers(0, 256, (16, 16, c), dtype=np.uint8)  # noqa: E731
+    normal = img()
+    normal[..., 2] = 200  # tangent-space normals tilted every way, z > 0
+    alpha = img()
+    alpha[..., 3] = np.where(rng.uniform(size=(16, 16)) < 0.5, 40, 230)
+    mats = {
+        "plain": Material(base_color=(0.8, 0.3, 0.2, 1.0), roughness=0.4, metallic=1.0, ao=0.6),
+        "maps": Material(base_color=(0.9, 0.9, 0.7, 1.0), roughness=0.8, metallic=0.5, emissive=(1.5, 0.5, 0.2), normal_scale=1.7,
+                         textures={"base_color": TextureRef("d-albedo", img()), "normal": TextureRef("d-normal", normal),
+                                   "emissive": TextureRef("d-emissive", img()), "roughness": TextureRef("d-rough", img(), channel=0),
+                                   "metallic": TextureRef("d-metal", img(), channel=0), "ao": TextureRef("d-ao", img(), channel=0)},
+                         uv_scale=(2.0, 1.5), uv_offset=(0.25, -0.1)),
+        "packed": Material(roughness=0.9, metallic=1.0, textures={"ao": TextureRef("d-arm", img(), 0), "roughness": TextureRef("d-arm", img(), 1)}),
+        "mask": Material(base_color=(0.5, 0.8, 0.4, 1.0), alpha_mode="mask", alpha_cutoff=0.5, textures={"base_color": TextureRef("d-alpha", alpha)}),
+        "dither": Material(base_color=(0.3, 0.4, 0.9, 1.0), alpha_mode="dither", opacity=0.45),
+    }
+    arm = mats["packed"].textures["ao"].image
+    mats["packed"].textures = {"ao": TextureRef("d-arm", arm, 0), "roughness": TextureRef("d-arm", arm, 1), "metallic": TextureRef("d-arm", arm, 2)}
+    sc.add("plain", Model.single("plain", P.sphere(0.5, 24, 12), mats["plain"]),
+           np.stack([transform((-0.9, 0.5, 0.0)), transform((0.9, 0.5, -0.4), scale=(-1.0, 1.0, 1.0))]))  # one mirrored instance
+    sc.add("maps", Model.single("maps", P.box((0.8, 0.8, 0.8)), mats["maps"]),  # a mirrored instance: the tangent frame's handedness
+           np.stack([transform((0.0, 0.4, 0.8), (20, 35, 0)), transform((-1.3, 0.9, -0.5), (10, -30, 0), scale=(-1.0, 1.0, 1.0))]))
+    sc.add("packed", Model.single("packed", P.torus(0.4, 0.15, 24, 12), mats["packed"]), transform((0.0, 1.2, -0.6), (60, 0, 0)))
+    sc.add("mask", Model.single("mask", P.plane((1.2, 1.2)), mats["mask"]), transform((-0.8, 0.01, 0.9)))
+    sc.add("dither", Model.single("dither", P.box((0.6, 0.6, 0.6)), mats["dither"]), transform((1.0, 0.3, 0.9), (0, 10, 0)))
+    sc.camera = Camera(position=(0.5, 2.2, 3.0), target=(0.0, 0.4, 0.0), fov_y=50.0, near=0.1, far=20.0)
+    return sc
+
+
+def _material(r, mat, specular_aa: bool):
+    """The GLSL uniforms and textures of a Material, as passes/gbuffer.wgsl reads u_material and the MAPS bits."""
+    from wgpu_cars.gpu.uploads import ALPHA_MODE
+    from wgpu_cars.scene.material import SRGB_SLOTS
+
+    tex = {slot: mat.textures.get(slot) for slot in ("base_color", "normal", "emissive", "metallic", "roughness", "ao")}
+    arm = [tex["ao"], tex["roughness"], tex["metallic"]]
+    packed = all(arm) and [t.channel for t in arm] == [0, 1, 2] and len({t.key for t in arm}) == 1
+    names = {"base_color": "diffuseMap", "normal": "normalMap", "emissive": "emissiveMap", "metallic": "metallicMap",
+             "roughness": "roughnessMap", "ao": "aoMap"}
+    textures = {names[slot]: r.textures.get(t.key, t.image, slot in SRGB_SLOTS) for slot, t in tex.items() if t is not None}
+    u = {"baseColorFactor": mat.base_color, "emissiveFactor": np.asarray(mat.emissive) * mat.emissive_strength,
+         "roughnessFactor": mat.roughness, "metallicFactor": mat.metallic, "aoFactor": mat.ao, "normalScale": mat.normal_scale,
+         "uvTransform": (*mat.uv_scale, *mat.uv_offset), "alphaMode": ALPHA_MODE[mat.alpha_mode], "alphaCutoff": mat.alpha_cutoff,
+         "opacity": mat.opacity, "useSpecularAA": specular_aa, "specularAAVariance": 0.15, "specularAAThreshold": 0.2,
+         "useDiffuseMap": tex["base_color"] is not None, "useNormalMap": tex["normal"] is not None, "useEmissiveMap": tex["emissive"] is not None,
+         "usePackedARM": packed, "useAOMap": tex["ao"] is not None, "useRoughnessMap": tex["roughness"] is not None,
+         "useMetallicMap": tex["metallic"] is not None}
+    return u, textures
+
+
+def _frame_draws(r, draws, instance_buffer, uniforms_of):
+    """EsDraws for every (batch, sub-mesh) of a draw list, from the renderer's GPU buffers."""
+    out = []
+    for b in draws.batches:
+        if not b.instance_count:
+            continue
+        gm = r.models.get(b.model)
+        inst = (instance_buffer, b.first_instance * 64, b.instance_count * 64)
+        for sm in gm.submeshes:
+            u, t = uniforms_of(b.model.materials[sm.material])
+            out.append(es300.EsDraw([gm.vertex_buffer, inst], gm.index_buffer, sm.index_count, b.instance_count, sm.first_index,
+                                    sm.base_vertex, u, t))
+    return out
+
+
+@pytest.mark.parametrize("specular_aa", [False, True], ids=["plain", "specular_aa"])
+def test_gbuffer_matches(renderer_factory, tools, specular_aa):
+    from wgpu_cars.gpu import textures as Tx
+
+    sc = gbuffer_scene()
+    r = renderer_factory(GB_SIZE, {"lighting.specular_aa": specular_aa, "ssao.enabled": False, "shadows.enabled": False})
+    r.keep_resources = True
+    r.render(sc, debug_view="normal")  # the G-buffer pass and nothing that needs more
+    f = r.last_frame
+    wgsl = {n: r.read_resource(n) for n in ("gb_normal", "gb_albedo", "gb_arm", "gb_emissive", "depth")}
+    smp = Tx.repeat_sampler(r.device)
+    samplers = {n: smp for n in ("diffuseMap", "normalMap", "emissiveMap", "metallicMap", "roughnessMap", "aoMap")}
+    draws = _frame_draws(r, f.main_draws, f.instance_buffer, lambda m: _material(r, m, specular_aa))
+    common = {"viewProj": (f.proj @ f.view_rot).astype(np.float32), "useInstancing": True}
+    glsl = es("gbuffer").run(r.device, GB_SIZE, common, {}, samplers, draws=draws, clear=[(0, 0, 1, 0), (0, 0, 0, 0), (1, 1, 0, 0), (0, 0, 0, 0)])
+    depth_w, depth_g = wgsl["depth"][..., 0], glsl[4][..., 0]
+    geo = depth_w > 0
+    assert geo.mean() > 0.3 and np.array_equal(geo, depth_g > 0), "coverage differs"
+    assert np.abs(depth_w - depth_g).max() <= 1e-7
+    compare("gbuffer normal", wgsl["gb_normal"], glsl[0], 3, relative=False)
+    compare("gbuffer emissive", wgsl["gb_emissive"], glsl[3], 3)
+    for name, g in (("gb_albedo", glsl[1]), ("gb_arm", glsl[2])):
+        d = np.abs(wgsl[name][..., :3].astype(int) - g[..., :3].astype(int))
+        print(f"gbuffer {name}: max {d.max()} LSB")  # shown with -s
+        assert d.max() <= 1, f"{name}: {d.max()} LSB apart"
+    # the permutations were exercised: maps, mirrored instance, mask and dither holes, widened roughness
+    assert (wgsl["gb_emissive"][..., :3].max(axis=-1) > 0).sum() > 20
+    holes = (~geo[GB_SIZE[1] // 2:]).mean()
+    assert holes > 0.01
+    if specular_aa:
+        assert wgsl["gb_arm"][..., 1][geo].min() > 0  # roughness widened everywhere it is drawn
+
+
+@pytest.mark.parametrize("kind", ["directional", "cascades", "point", "spot", "alpha"])
+def test_shadow_depth_matches(renderer_factory, tools, kind):
+    from wgpu_cars.frame import shadows as geo
+    from wgpu_cars.gpu import textures as Tx
+
+    sc = gbuffer_scene()
+    alpha = ("mask", "dither")  # alpha-tested casters: the fragment stage discards as the G-buffer does
+    sc.objects = [o for o in sc.objects if (o.name in alpha) == (kind == "alpha")]
+    sun = Light("directional", intensity=2.0, direction=(-0.4, -1.0, -0.3), cast_shadows=True)
+    light = {"directional": sun, "cascades": sun, "alpha": sun,
+             "point": Light("point", intensity=20.0, position=(0.3, 2.5, 0.4), range=8.0, cast_shadows=True),
+             "spot": Light("spot", intensity=20.0, position=(1.5, 2.5, 1.5), direction=(-0.5, -1.0, -0.5), range=8.0,
+                           outer_angle=40.0, inner_angle=20.0, cast_shadows=True)}[kind]
+    sc.lights = [light]
+    size = 128
+    r = renderer_factory(GB_SIZE, {"ssao.enabled": False, "shadows.map_size": size, "shadows.cube_size": size, "shadows.spot_size": size,
+                                   "shadows.cascades": 3 if kind == "cascades" else 1})
+    r.keep_resources = True
+    r.render(sc)
+    f = r.last_frame
+    sh = f.shadows
+    res = {"point": "shadow_point_maps", "spot": "shadow_spot_maps"}.get(kind, "shadow_dir_map")
+    tex = r.last_resources[res]
+    views = geo.point_views(sh, 0) if kind == "point" else [geo.spot_view(sh, 0)] if kind == "spot" else geo.dir_views(sh)
+    # every caster instance, unculled: what a correct per-view culling leaves out cannot reach the map
+    from wgpu_cars.frame import drawlist
+
+    casters = drawlist.build(sc.objects, f.origin, None, only_casters=True)
+    inst = r.device.create_buffer_with_data(data=np.ascontiguousarray(casters.instances, np.float32).tobytes(), usage=wgpu.BufferUsage.VERTEX)
+    from wgpu_cars.gpu.uploads import ALPHA_MODE
+
+    def alpha_uniforms(m):
+        if kind != "alpha":
+            return {}, {}
+        t = m.textures.get("base_color")
+        tex = {"diffuseMap": r.textures.get(t.key, t.image, True)} if t is not None else {"diffuseMap": r.textures.default("base_color")}
+        return {"baseColorFactor": m.base_color, "uvTransform": (*m.uv_scale, *m.uv_offset), "alphaMode": ALPHA_MODE[m.alpha_mode],
+                "alphaCutoff": m.alpha_cutoff, "opacity": m.opacity}, tex
+
+    draws = _frame_draws(r, casters, inst, alpha_uniforms)
+    prog = es("shadow_depth_linear" if kind in ("point", "spot", "alpha") else "shadow_depth")
+    worst, coverage = 0.0, 0.0
+    for v in views:
+        u = {"lightSpaceMatrix": geo.with_origin(v.view_proj, f.origin).astype(np.float32)}
+        if kind != "directional" and kind != "cascades":  # the fragment stage: distance to the light over its range, or alpha tests
+            u.update({"linearDepth": kind != "alpha", "light": (*(np.asarray(v.light_pos, np.float64) - f.origin), v.inv_range),
+                      "alphaTest": kind == "alpha"})
+        smp = {"diffuseMap": Tx.repeat_sampler(r.device)} if prog.frag else {}
+        glsl = prog.run(r.device, (size, size), u, {}, smp, draws=draws, depth_clear=1.0)[-1][..., 0]
+        wgsl = T.read(r.device, tex, layer=v.layer)[..., 0]
+        covered = wgsl < 1.0
+        assert np.array_equal(covered, glsl < 1.0), f"{kind} layer {v.layer}: coverage differs"
+        worst = max(worst, float(np.abs(wgsl - glsl).max()))
+        coverage += covered.mean() / len(views)
+    print(f"shadow depth {kind}: {len(views)} views, {coverage:.1%} covered, max difference {worst:.3g}")  # shown with -s
+    assert worst <= 1e-6 and coverage > 0.02
+
+
+@pytest.mark.parametrize("cascades", [1, 3])
+@pytest.mark.parametrize("filt", ["hard", "pcf", "poisson"])
+def test_lighting_directional_shadow_lookup_matches(renderer_factory, tools, filt, cascades):
+    """The sun's shadow lookup (common/shadow.wgsl: cascade choice and blend, normal offset, bias, the three filters)
+    against deferred_lit.frag's, on a real frame's G-buffer and shadow map."""
+    import math
+
+    from wgpu_cars.frame import shadows as geo
+    from wgpu_cars.scene import Material, Model
+    from wgpu_cars.scene import primitives as P
+    from wgpu_cars.scene.scene import transform
+
+    sc = Scene(name="shadow-lookup", ambient=(0.02, 0.02, 0.02))
+    sc.add("ground", Model.single("ground", P.plane((14, 14)), Material(base_color=(0.7, 0.7, 0.7, 1), roughness=0.8)))
+    sc.add("box", Model.single("box", P.box((1, 1, 1)), Material(base_color=(0.7, 0.3, 0.2, 1))),
+           # boxes in every cascade (the one nearest the camera casts across the first split)
+           np.stack([transform((x, 0.5, z), (0, 30 * x, 0)) for x, z in ((1.3, 1.6), (0, 0), (2.5, -3), (-2, -6))]))
+    sc.add("ball", Model.single("ball", P.sphere(0.4, 16, 8), Material(roughness=0.3, metallic=1.0)), transform((1.2, 1.4, 0.8)))
+    sc.lights = [Light("directional", intensity=3.0, direction=(0.6, -1.0, 0.35), cast_shadows=True),
+                 Light("point", color=(0.5, 0.6, 1.0), intensity=4.0, position=(-1.5, 1.5, 1.0), range=6.0)]
+    sc.camera = Camera(position=(3.0, 3.0, 5.0), target=(0.0, 0.0, -1.5), fov_y=55.0, near=0.1, far=40.0)
+    settings = {"shadows.filter": filt, "shadows.cascades": cascades, "shadows.map_size": 512, "ssao.enabled": False}
+    r = renderer_factory((48, 40), settings)
+    r.keep_resources = True
+    r.render(sc, debug_view="lighting_direct")
+    res = {k: r.last_resources[k] for k in ("depth", "gb_normal", "gb_albedo", "gb_arm", "shadow_dir_map")}
+    h = PassHarness((48, 40), sc, settings=settings, gpu=r.gpu)
+    sh = h.frame.shadows
+    assert len(sh.cascades) == cascades
+    out = h.run(LightingPass, res)["hdr"]
+    s = h.settings.shadows
+    mats = [geo.with_origin(c.view_proj, h.frame.origin) for c in sh.cascades] + [np.eye(4)] * (4 - cascades)
+    info = [(c.texel, c.depth_range, c.far if math.isfinite(c.far) else 1e30, 0.0) for c in sh.cascades] + [(0, 1, 0, 0)] * (4 - cascades)
+    u = {**frame_uniforms(h), "useShadows": True, "shadowFilter": SHADOW_FILTERS[filt], "cascadeMatrices": mats, "cascadeInfo": info,
+         "shadowParams": (s.bias, s.normal_bias, s.poisson_radius, s.cascade_blend), "cascadeCount": cascades, "shadowMapSize": float(s.map_size)}
+    smap = res["shadow_dir_map"].create_view(dimension="2d-array")
+    tex = {"gDepth": res["depth"], "gNormal": res["gb_normal"], "gAlbedo": res["gb_albedo"], "gARM": res["gb_arm"],
+           "shadowMap": smap, "shadowMapHard": smap}
+    glsl = es("lighting", "rgba32float", "rgba32float").run(h.device, (48, 40), u, tex, {"shadowMap": h.frame.samplers["shadow"],
+                                                                                     "shadowMapHard": h.frame.samplers["shadow_hard"]},
+                                                           depth=res["depth"], clear=[(*h.frame.background, 1.0), (0, 0, 0, 1)])[0]
+    compare(f"lighting shadow lookup {filt} x{cascades}", out, glsl, 3)
+    # the comparison covered shadow: the sun's visibility differs across the lit ground
+    vis = r.render(sc, debug_view="shadow_factor")[..., 0]
+    assert (vis < 40).mean() > 0.03 and (vis > 215).mean() > 0.3
