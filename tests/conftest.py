@@ -1,13 +1,14 @@
 """Shared fixtures: a GPU fixture that skips cleanly, and reference-image checks.
 
-Reference images live in tests/refs/. A mismatch writes the rendered image and
-a diff image to tests/_failures/. Regenerate references with
-``pytest --regen-refs`` (then look at them before committing).
+Reference images (the regression goldens of tests/gpu/test_golden.py) live in
+tests/refs/. A mismatch writes the rendered image, the reference and a diff
+image to tests/_failures/. A missing reference fails. Regenerate them with
+``pytest tests/gpu/test_golden.py --regen-refs`` (then look at them before
+committing).
 """
 
 from __future__ import annotations
 
-import os
 import re
 from pathlib import Path
 
@@ -92,27 +93,37 @@ def _save(path: Path, img: np.ndarray):
 
 @pytest.fixture
 def reference_image(regen):
-    """``check(name, img_uint8, max_mean=..., max_pixel=...)`` against tests/refs/name.png."""
+    """``check(name, img_uint8, ...)`` against tests/refs/name.png (RGB, 8 bits).
+
+    Passes when at most ``max_pixel_fraction`` of the pixels differ by more than ``pixel_tol`` levels in any
+    channel and the mean absolute difference is at most ``max_mean`` levels. On failure it writes
+    tests/_failures/name.png (what was rendered), name.ref.png and name.diff.png (the difference x 8, pixels
+    beyond ``pixel_tol`` in red).
+    """
     import imageio.v3 as iio
 
     def check(name: str, img: np.ndarray, max_mean: float = 1.5, max_pixel_fraction: float = 0.01, pixel_tol: int = 24):
         ref_path = REFS / f"{name}.png"
-        if regen or not ref_path.exists():
-            if not regen and os.environ.get("CI"):
-                pytest.fail(f"missing reference image {ref_path}; run pytest --regen-refs and commit it")
+        if regen:
             _save(ref_path, img[:, :, :3])
             return
+        if not ref_path.exists():
+            pytest.fail(f"missing reference image {ref_path}; make it with `pytest tests/gpu/test_golden.py --regen-refs`, look at it, commit it")
         ref = iio.imread(ref_path)[:, :, :3].astype(np.int16)
         got = img[:, :, :3].astype(np.int16)
-        assert ref.shape == got.shape, f"{name}: shape {got.shape} != reference {ref.shape}"
+        assert ref.shape == got.shape, f"{name}: shape {got.shape} != reference {ref.shape}; regenerate with --regen-refs if intended"
         diff = np.abs(ref - got)
         mean = float(diff.mean())
-        frac = float((diff.max(axis=2) > pixel_tol).mean())
+        off = diff.max(axis=2) > pixel_tol
+        frac = float(off.mean())
         if mean > max_mean or frac > max_pixel_fraction:
             _save(FAILURES / f"{name}.png", img[:, :, :3])
-            _save(FAILURES / f"{name}.diff.png", np.clip(diff * 4, 0, 255).astype(np.uint8))
-            pytest.fail(f"{name}: mean abs diff {mean:.2f} (max {max_mean}), {frac:.3%} pixels off by > {pixel_tol} "
-                        f"(max {max_pixel_fraction:.1%}); see {FAILURES}/{name}.png and .diff.png; "
+            _save(FAILURES / f"{name}.ref.png", ref.astype(np.uint8))
+            vis = np.clip(diff * 8, 0, 255).astype(np.uint8)
+            vis[off] = (255, 0, 0)
+            _save(FAILURES / f"{name}.diff.png", vis)
+            pytest.fail(f"{name}: mean abs diff {mean:.2f} levels (max {max_mean}), {frac:.3%} pixels off by > {pixel_tol} "
+                        f"(max {max_pixel_fraction:.2%}; worst {int(diff.max())}); see {FAILURES}/{name}.png, .ref.png and .diff.png; "
                         f"if the change is intended, rerun with --regen-refs")
 
     return check
