@@ -78,6 +78,7 @@ def test_directional_shadow_matches_ray_test(renderer_factory, filt):
     v = vis[ground]
     assert shadowed.sum() > 100 and (~shadowed).sum() > 1000  # the scene has both
     wrong = (v[certain] < 0.5) != shadowed[certain]
+    print(f"directional {filt}: {wrong.mean():.3%} on the wrong side, {np.mean(v[certain & ~shadowed] < 1.0):.3%} acne")  # shown with -s
     assert wrong.mean() < 0.002, f"{wrong.sum()} of {certain.sum()} pixels disagree with the ray test"
     # no acne: on the certainly-lit plane the shadow factor is exactly 0 (visibility 1) for >= 99.9% of pixels
     lit = certain & ~shadowed
@@ -96,6 +97,7 @@ def test_point_light_cube_shadow_matches_ray_test(renderer_factory):
     ratio = lit_img[ground] / np.maximum(ref[ground], 1e-6)  # 1 lit, 0 shadowed
     assert shadowed.sum() > 100
     wrong = (ratio[certain] < 0.5) != shadowed[certain]
+    print(f"point: {wrong.mean():.3%} on the wrong side, {np.mean(ratio[certain & ~shadowed] <= 0.999):.3%} acne")  # shown with -s
     assert wrong.mean() < 0.003, f"{wrong.sum()} of {certain.sum()} pixels disagree"
     assert np.mean(ratio[certain & ~shadowed] > 0.999) >= 0.999  # no acne
 
@@ -134,8 +136,10 @@ def test_cascaded_directional_shadow_matches_ray_test(renderer_factory, filt, ca
     assert shadowed.sum() > 200 and (~shadowed).sum() > 1000
     assert len(np.unique(layer[ground][shadowed])) >= 2  # shadows fall in more than one cascade
     wrong = (v[certain] < 0.5) != shadowed[certain]
-    assert wrong.mean() < 0.002, f"{wrong.sum()} of {certain.sum()} pixels disagree with the ray test"
     lit = certain & ~shadowed
+    print(f"{cascades} cascades {filt}: {wrong.mean():.3%} of {certain.mean():.0%} of the ground on the wrong side, "
+          f"{np.mean(v[lit] < 1.0):.3%} acne")  # shown with -s
+    assert wrong.mean() < 0.002, f"{wrong.sum()} of {certain.sum()} pixels disagree with the ray test"
     assert np.mean(v[lit] == 1.0) >= 0.999  # no acne in any cascade
 
 
@@ -155,6 +159,7 @@ def test_spot_light_shadow_matches_ray_test(renderer_factory):
     ratio = lit_img[in_cone] / np.maximum(ref[in_cone], 1e-9)
     assert shadowed.sum() > 100 and (~shadowed).sum() > 1000
     wrong = (ratio[certain] < 0.5) != shadowed[certain]
+    print(f"spot: {wrong.mean():.3%} on the wrong side, {np.mean(ratio[certain & ~shadowed] <= 0.999):.3%} acne")  # shown with -s
     assert wrong.mean() < 0.003, f"{wrong.sum()} of {certain.sum()} pixels disagree"
     assert np.mean(ratio[certain & ~shadowed] > 0.999) >= 0.999  # no acne
 
