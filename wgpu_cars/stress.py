@@ -240,8 +240,10 @@ def read_all(gpu, tex):
 def scan_resources(renderer) -> dict:
     """``{resource: {"writers", "nonfinite", "negative"}}`` over every float target of the last frame (keep_resources)."""
     who = writers(renderer)
+    order = {n.name: i for i, n in enumerate(renderer.last_graph.order)}
+    first = lambda name: min((order.get(w, -1) for w in who.get(name, [])), default=-1)  # noqa: E731  (imports: load time, first)
     out = {}
-    for name, tex in renderer.last_resources.items():
+    for name, tex in sorted(renderer.last_resources.items(), key=lambda kv: first(kv[0])):
         if not hasattr(tex, "format") or "float" not in tex.format:
             continue  # scene data, 8-bit and integer targets
         nonfinite = negative = 0
