@@ -662,8 +662,6 @@ def test_shadow_depth_matches(renderer_factory, tools, kind):
     # every caster instance, unculled: what a correct per-view culling leaves out cannot reach the map
     from wgpu_cars.frame import drawlist
 
-    casters = drawlist.build(sc.objects, f.origin, None, only_casters=True)
-    inst = r.device.create_buffer_with_data(data=np.ascontiguousarray(casters.instances, np.float32).tobytes(), usage=wgpu.BufferUsage.VERTEX)
     from wgpu_cars.gpu.uploads import ALPHA_MODE
 
     def alpha_uniforms(m):
@@ -674,13 +672,16 @@ def test_shadow_depth_matches(renderer_factory, tools, kind):
         return {"baseColorFactor": m.base_color, "uvTransform": (*m.uv_scale, *m.uv_offset), "alphaMode": ALPHA_MODE[m.alpha_mode],
                 "alphaCutoff": m.alpha_cutoff, "opacity": m.opacity}, tex
 
-    draws = _frame_draws(r, casters, inst, alpha_uniforms)
     prog = es("shadow_depth_linear" if kind in ("point", "spot", "alpha") else "shadow_depth")
     worst, coverage = 0.0, 0.0
     for v in views:
-        u = {"lightSpaceMatrix": geo.with_origin(v.view_proj, f.origin).astype(np.float32)}
+        # relative to the view's own origin, as the depth pass draws it (frame/shadows.ShadowView)
+        casters = drawlist.build(sc.objects, v.origin, None, only_casters=True)
+        inst = r.device.create_buffer_with_data(data=np.ascontiguousarray(casters.instances, np.float32).tobytes(), usage=wgpu.BufferUsage.VERTEX)
+        draws = _frame_draws(r, casters, inst, alpha_uniforms)
+        u = {"lightSpaceMatrix": geo.with_origin(v.view_proj, v.origin).astype(np.float32)}
         if kind != "directional" and kind != "cascades":  # the fragment stage: distance to the light over its range, or alpha tests
-            u.update({"linearDepth": kind != "alpha", "light": (*(np.asarray(v.light_pos, np.float64) - f.origin), v.inv_range),
+            u.update({"linearDepth": kind != "alpha", "light": (*(np.asarray(v.light_pos, np.float64) - v.origin), v.inv_range),
                       "alphaTest": kind == "alpha"})
         smp = {"diffuseMap": Tx.repeat_sampler(r.device)} if prog.frag else {}
         glsl = prog.run(r.device, (size, size), u, {}, smp, draws=draws, depth_clear=1.0)[-1][..., 0]

@@ -8,7 +8,7 @@ of post passes).
 
 The scene (96x64) has every feature: a directional light with 2 cascades, a point light and a spot
 light, all three casting shadows; a textured, normal-mapped floor; a metal sphere, a rough box and an
-emissive cube; SSAO, IBL from a small procedural sky, bloom, and a post filter. Three configurations:
+emissive cube, a blended glass pane; SSAO, IBL from a small procedural sky, bloom, and a post filter. Three configurations:
 
 * ``full``: mip bloom, the sharpen filter, FXAA and render scale 0.75 (so resolve and, for the HDR
   image, resolve_hdr run): the display image and the linear image (Reinhard-encoded to 8 bits);
@@ -75,6 +75,8 @@ def golden_scene() -> Scene:
            transform((1.4, 0.5, -0.6), (0, 25, 0)))
     sc.add("lamp", Model.single("lamp", P.box((0.25, 0.25, 0.25)), Material(base_color=(0.1, 0.1, 0.1, 1.0), emissive=(4.0, 2.5, 1.0))),
            transform((-1.3, 0.2, 0.8)))
+    glass = Material(base_color=(0.3, 0.6, 0.9, 0.45), roughness=0.1, alpha_mode="blend")  # the transparent pass
+    sc.add("pane", Model.single("pane", P.box((0.9, 0.9, 0.05)), glass), transform((0.6, 0.45, 1.1), (0, -20, 0)))
     sc.lights = [
         Light("directional", color=(1.0, 0.95, 0.85), intensity=2.5, direction=(-0.8, -0.7, -0.3), cast_shadows=True),
         Light("point", color=(0.4, 0.7, 1.0), intensity=12.0, position=(-1.4, 1.2, -1.0), range=7.0, cast_shadows=True),
