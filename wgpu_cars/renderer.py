@@ -326,7 +326,8 @@ class Renderer:
         key = (env.content_hash, settings.environment.cube_size)
         cube = self._env_cache.get(key)
         if cube is None:
-            cube = envmaps.build_cube(self.device, env, settings.environment.cube_size, self.gpu.limits.get("max-texture-dimension-2d", 8192))
+            cube = envmaps.load_or_build(self.device, env, settings.environment.cube_size, self.gpu.limits.get("max-texture-dimension-2d", 8192),
+                                         self.ibl.cache_dir)
             self._env_cache[key] = cube
         return cube
 

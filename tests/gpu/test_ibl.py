@@ -190,3 +190,26 @@ def test_split_sum_ibl_is_close_to_the_monte_carlo_ground_truth(gpu):
     for name, bias in c["bias_by_sphere"].items():
         assert abs(bias) < (0.06 if name.startswith("dielectric") else 0.12), (name, bias)
     assert c["median_abs_rel"] < 0.08
+
+
+def test_the_environment_cube_comes_from_the_disk_cache_on_a_second_start(gpu, tmp_path, monkeypatch):
+    # a warm start compiles neither the equirect conversion nor the mip chain: the cube is read back
+    from wgpu_cars.passes import environment as envmaps
+    from wgpu_cars.renderer import Renderer
+    from wgpu_cars.scene.environment import procedural_sky
+
+    sc = Scene(environment=procedural_sky(128))
+    sc.add("ball", Model.single("ball", P.sphere(0.4, 16, 8), Material(metallic=1.0, roughness=0.2)))
+    a = Renderer((32, 24), gpu=gpu, cache_dir=tmp_path)
+    first = a.render(sc)
+    assert list(tmp_path.glob("envcube-*.npz"))
+
+    def no_build(*args, **kw):
+        raise AssertionError("the cube was built again")
+
+    monkeypatch.setattr(envmaps, "build_cube", no_build)
+    b = Renderer((32, 24), gpu=gpu, cache_dir=tmp_path)
+    assert np.array_equal(b.render(sc), first)
+    cube_a, cube_b = a.last_resources["env_cube"], b.last_resources["env_cube"]
+    for m in range(cube_a.mip_level_count):
+        assert np.array_equal(T.read(gpu.device, cube_a, m, 3), T.read(gpu.device, cube_b, m, 3))

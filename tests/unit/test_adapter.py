@@ -32,7 +32,9 @@ def test_only_full_backends_are_usable():
 
 
 def test_an_opengl_only_machine_is_refused_with_the_adapter_and_the_fix(monkeypatch):
-    monkeypatch.setattr(device, "adapters", lambda: [("gl", GL)])
+    # this process opens only the full backends; the OpenGL adapter is what the probe of the others finds
+    monkeypatch.setattr(device, "adapters", lambda: [])
+    monkeypatch.setattr(device, "other_adapters", lambda: [GL])
     monkeypatch.delenv("WGPU_BACKEND_TYPE", raising=False)
     with pytest.raises(NoAdapterError) as exc:
         device._request_adapter()
@@ -43,6 +45,7 @@ def test_an_opengl_only_machine_is_refused_with_the_adapter_and_the_fix(monkeypa
 
 def test_no_adapter_at_all_names_the_fix(monkeypatch):
     monkeypatch.setattr(device, "adapters", lambda: [])
+    monkeypatch.setattr(device, "other_adapters", lambda: [])
     monkeypatch.delenv("WGPU_BACKEND_TYPE", raising=False)
     with pytest.raises(NoAdapterError, match="no GPU adapter found.*mesa-vulkan-drivers"):
         device._request_adapter()
@@ -93,3 +96,22 @@ def test_the_python_api_raises_the_one_line_error():
     p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=dict(os.environ, WGPU_BACKEND_TYPE="OpenGL"),
                        capture_output=True, text=True, timeout=120)
     assert p.stdout.strip() == "refused False", (p.stdout, p.stderr)
+
+
+def test_the_probe_lists_the_backends_this_process_does_not_open():
+    # without a forced backend only Vulkan/Metal/D3D12 are opened here (0.3 s less at every start); the
+    # OpenGL adapter, where the machine has one, is still named: by a subprocess that opens every backend
+    others = device.other_adapters()
+    assert all(i["backend_type"] not in device.FULL_BACKENDS for i in others)
+    assert all(i["backend_type"] in device.FULL_BACKENDS for _, i in device.adapters())
+
+
+def test_a_machine_with_only_opengl_is_told_what_it_has(tmp_path):
+    # no Vulkan driver (the loader finds no ICD): the one line names the OpenGL adapter the probe found
+    p = _run(["render", "-o", str(tmp_path / "x.png")], VK_ICD_FILENAMES=str(tmp_path / "none.json"))
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: no "), p.stderr
+    probe = subprocess.run([sys.executable, "-c", device._PROBE], capture_output=True, text=True, timeout=60)
+    if "OpenGL" in probe.stdout:  # Mesa's OpenGL, as here
+        assert "OpenGL" in lines[0] and "mesa-vulkan-drivers" in lines[0]

@@ -9,8 +9,10 @@ before wgpu loads its native library.
 
 from __future__ import annotations
 
+import json
 import os
 import stat
+import subprocess
 import sys
 import tempfile
 from dataclasses import dataclass, field
@@ -33,8 +35,24 @@ def _quiet_runtime_dir() -> None:
 _quiet_runtime_dir()
 
 import wgpu  # noqa: E402  (must come after the environment fix above)
+from wgpu.backends.wgpu_native.extras import set_instance_extras  # noqa: E402
 
 from ..errors import NoAdapterError  # noqa: E402,F401  (part of this module's API)
+
+
+def _primary_backends_only() -> None:
+    """Open only the full backends (Vulkan, Metal, D3D12): opening OpenGL as well costs 0.3 s of every start
+    here, for an adapter wgpu-cars cannot use. Other backends are listed, when needed, by
+    :func:`other_adapters`. A forced backend (``WGPU_BACKEND_TYPE``) keeps all, so it is found and named."""
+    if os.environ.get("WGPU_BACKEND_TYPE", "").strip():
+        return
+    try:
+        set_instance_extras(backends=["Primary"])
+    except Exception:  # an instance exists already (something created it before us): it keeps its backends
+        pass
+
+
+_primary_backends_only()
 
 # Features we use when the adapter has them. Each one has a fallback path.
 WANTED_FEATURES = (
@@ -142,6 +160,27 @@ def gpu_count() -> int:
     return len(hardware_adapters())
 
 
+_PROBE = """
+import json, wgpu
+print(json.dumps([{k: a.info.get(k) for k in ("device", "vendor", "description", "adapter_type", "backend_type")}
+                  for a in wgpu.gpu.enumerate_adapters_sync()]))
+"""
+
+
+def other_adapters() -> list:
+    """The adapters of the backends this process does not open (OpenGL), as info dicts: listed by a short
+    subprocess with every backend, so that an OpenGL-only machine is told what it has. [] when forced or none."""
+    if os.environ.get("WGPU_BACKEND_TYPE", "").strip():
+        return []
+    env = dict(os.environ)
+    try:
+        p = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=60, env=env)
+        infos = json.loads(p.stdout.strip().splitlines()[-1]) if p.returncode == 0 and p.stdout.strip() else []
+    except (OSError, subprocess.SubprocessError, ValueError, IndexError):
+        return []
+    return [i for i in infos if str(i.get("backend_type")) not in FULL_BACKENDS]
+
+
 def _request_adapter():
     found = adapters()
     good = [(a, i) for a, i in found if usable(i)[0]]
@@ -154,9 +193,10 @@ def _request_adapter():
             return hw[int(index) % len(hw)][0]
     if good:
         return min(good, key=lambda ai: _TYPE_RANK.get(str(ai[1].get("adapter_type")), 3))[0]
-    if not found:
+    infos = [i for _, i in found] + other_adapters()
+    if not infos:
         raise NoAdapterError(f"no GPU adapter found: wgpu sees no Vulkan, Metal or D3D12 device; {_fix()}")
-    names = "; ".join(f"{describe_adapter(i)}: {usable(i)[1]}" for _, i in found)
+    names = "; ".join(f"{describe_adapter(i)}: {usable(i)[1]}" for i in infos)
     raise NoAdapterError(f"no usable GPU adapter: found {names}; {_fix()}")
 
 
@@ -196,7 +236,7 @@ def report() -> dict:
     and limits (for `wgpu-cars info`). ``usable`` is False (and ``error`` says why) when none can be used."""
     out = {"wgpu_py": wgpu.__version__, "python": sys.version.split()[0], "forced_backend": os.environ.get("WGPU_BACKEND_TYPE"),
            "adapters": [{**{k: i.get(k) for k in ("device", "vendor", "description", "adapter_type", "backend_type")},
-                         "usable": usable(i)[0], "why_not": usable(i)[1]} for _, i in adapters()]}
+                         "usable": usable(i)[0], "why_not": usable(i)[1]} for i in [i for _, i in adapters()] + other_adapters()]}
     try:
         gpu = get_gpu()
     except NoAdapterError as exc:
