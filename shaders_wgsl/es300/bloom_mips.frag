@@ -3,7 +3,8 @@
 // Duty: Advanced Warfare", slides 150-165): the 13-tap downsample as five
 // overlapping 2x2 boxes (centre box 0.5, corner boxes 0.125 each), on the
 // first level each box soft-thresholded (quadratic knee) and weighted by
-// 1 / (1 + luma) (Karis average); the 3x3 tent upsample (1 2 1 / 2 4 2 / 1 2 1) / 16.
+// 1 / (1 + luma) (Karis average); the upsample: four bilinear taps at (+-r, +-r) / sqrt(2), the
+// variance of Jimenez's 3x3 tent (1 2 1 / 2 4 2 / 1 2 1) / 16 of radius r in 4 taps instead of 9.
 // GLSL ES 3.00 reference for passes/bloom_mips.wgsl fs_down (FIRST) and fs_up
 // (the original renderer had only the Gaussian ping-pong). The upsample's
 // additive blend onto the level above is pipeline state, not shader code.
@@ -96,14 +97,8 @@ vec3 downsample(vec2 uv, vec2 t) {
 }
 
 vec3 upsample(vec2 uv, vec2 t) {
-    vec3 sum = vec3(0.0);
-    for (int y = -1; y <= 1; ++y) {
-        for (int x = -1; x <= 1; ++x) {
-            float w = float((2 - abs(x)) * (2 - abs(y))); // 1 2 1 / 2 4 2 / 1 2 1
-            sum += tap(uv + t * vec2(float(x), float(y))) * w;
-        }
-    }
-    return sum / 16.0;
+    vec2 h = 0.70710678 * t;
+    return (tap(uv + vec2(-h.x, -h.y)) + tap(uv + vec2(h.x, -h.y)) + tap(uv + vec2(-h.x, h.y)) + tap(uv + vec2(h.x, h.y))) * 0.25;
 }
 
 void main() {
