@@ -32,6 +32,8 @@ SSAO = Struct("SSAOParams", [
 SSAO_GROUP = B.BindGroupSpec("ssao", [B.uniform("u_ssao", SSAO, B.FS), B.texture("t_depth", sample="depth"),
                                       B.texture("t_gb_normal", sample="unfilterable-float"), B.texture("t_noise", sample="unfilterable-float")])
 BLUR_GROUP = B.BindGroupSpec("ssao_blur", [B.texture("t_ssao_raw", sample="unfilterable-float"), B.texture("t_gb_normal", sample="unfilterable-float")])
+# the box blur reads 2x2 texels per bilinear tap: four taps for the 4x4 box, no normals
+BOX_GROUP = B.BindGroupSpec("ssao_blur_box", [B.texture("t_ssao_raw"), B.sampler("smp_linear")])
 
 
 def target(resolution: str) -> TextureDesc:
@@ -66,7 +68,8 @@ def ssao_program(samples: int) -> RenderProgram:
 
 
 def blur_program(box: bool) -> RenderProgram:
-    return RenderProgram.create("passes/ssao_blur.wgsl", [None, BLUR_GROUP], constants={"BOX": box}, targets=[SSAO_FORMAT], vs_entry="vs_fullscreen")
+    return RenderProgram.create("passes/ssao_blur.wgsl", [None, BOX_GROUP if box else BLUR_GROUP], flags={"BOX": box}, targets=[SSAO_FORMAT],
+                                vs_entry="vs_fullscreen")
 
 
 class SSAOPass(Pass):
@@ -136,5 +139,7 @@ class SSAOBlurPass(Pass):
         return [blur_program(b) for b in (False, True)]
 
     def record(self, ctx):
-        res = {"t_ssao_raw": ctx.texture("ssao_raw"), "t_gb_normal": ctx.texture("gb_normal")}
-        draw_fullscreen(ctx, blur_program(ctx.frame.settings.ssao.blur == "box"), res, ctx.view("ssao"), clear=(1, 0, 0, 1))
+        box = ctx.frame.settings.ssao.blur == "box"
+        res = {"t_ssao_raw": ctx.texture("ssao_raw")}
+        res.update({"smp_linear": ctx.frame.samplers["linear"]} if box else {"t_gb_normal": ctx.texture("gb_normal")})
+        draw_fullscreen(ctx, blur_program(box), res, ctx.view("ssao"), clear=(1, 0, 0, 1))
