@@ -8,7 +8,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test validate bench lint setup vulkan xvfb clean help
+.PHONY: demo test validate bench lint mutate setup vulkan xvfb clean help
 
 help:
 	@echo "make demo      set up .venv and render the built-in scene to out/demo.png"
@@ -16,6 +16,7 @@ help:
 	@echo "make validate  compile every shader and variant (WGSL and the GLSL ES reference set)"
 	@echo "make bench     run the quick benchmark (wgpu-cars bench --quick)"
 	@echo "make lint      ruff check"
+	@echo "make mutate    mutation testing: plant one-line bugs one at a time, report how many the tests catch"
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV) || { echo "'$(PYTHON) -m venv' failed; on Debian/Ubuntu: apt-get install python3-venv"; exit 1; }
@@ -52,6 +53,13 @@ bench: $(STAMP)
 
 lint: $(STAMP)
 	$(PY) -m ruff check wgpu_cars tests tools
+
+# Mutation testing (tools/mutate.py): each mutant is a realistic one-line bug, run against the tests meant to
+# catch it; fails below a 90% kill rate. Minutes, not seconds: not part of `make test` or CI.
+# MUTATE_ARGS passes options, e.g. MUTATE_ARGS="--jobs 2 --markdown" or "--only ssao_kernel_scale --full".
+mutate: $(STAMP)
+	@sh tools/ensure-system.sh $(PY) vulkan
+	$(PY) tools/mutate.py $(MUTATE_ARGS)
 
 clean:
 	rm -rf out build dist *.egg-info .pytest_cache tests/_failures
