@@ -122,7 +122,7 @@ MUTANTS = [
     Mutant("ssao_kernel_scale", "wgpu_cars/passes/ssao.py",
            "v *= 0.1 + (1.0 - 0.1) * t * t", "v *= 0.1 + (1.0 - 0.1) * t",
            "SSAO kernel scaled by lerp(0.1, 1, i/n) instead of (i/n)^2: samples no longer cluster near the centre",
-           (G + "test_ssao.py",)),
+           (U + "test_ssao_kernel.py", G + "test_ssao.py")),
     Mutant("bloom_weights", "shaders_wgsl/passes/bloom_blur.wgsl",
            "array<f32, 5>(0.227027, 0.1945946, 0.1216216, 0.054054, 0.016216)",
            "array<f32, 5>(0.227027, 0.1945946, 0.1216216, 0.54054, 0.016216)",
