@@ -37,6 +37,21 @@ def test_practical_splits_are_monotonic_and_cover_the_range():
             assert np.all(np.diff(s) > 0)
 
 
+def test_practical_splits_are_the_published_scheme():
+    # Zhang et al. 2006 (parallel-split shadow maps; GPU Gems 3, ch. 10): C_i = lam C_log + (1 - lam) C_uni with
+    # C_log = n (f / n)^(i / m) and C_uni = n + (f - n) i / m; shadows.split_lambda: 0 uniform .. 1 logarithmic
+    assert geo.practical_splits(1.0, 100.0, 2, 1.0) == pytest.approx([1.0, 10.0, 100.0])
+    assert geo.practical_splits(1.0, 100.0, 2, 0.0) == pytest.approx([1.0, 50.5, 100.0])
+    assert geo.practical_splits(1.0, 1000.0, 3, 1.0) == pytest.approx([1.0, 10.0, 100.0, 1000.0])
+    assert geo.practical_splits(1.0, 1000.0, 3, 0.75) == pytest.approx([1.0, 0.75 * 10 + 0.25 * 334, 0.75 * 100 + 0.25 * 667, 1000.0])
+    # and fit_cascades cuts the view at those distances
+    cam = Camera(position=(0, 5, 10), target=(0, 0, 0), fov_y=50, near=0.5, far=100)
+    cascades = geo.fit_cascades((-0.3, -1.0, -0.2), cam, 1.5, random_boxes(10), 1024, 4, 0.9, 60.0)
+    ends = [c.far for c in cascades]
+    uni, log = 0.5 + 59.5 * np.arange(1, 5) / 4, 0.5 * 120.0 ** (np.arange(1, 5) / 4)
+    assert ends == pytest.approx(0.9 * log + 0.1 * uni)
+
+
 @pytest.mark.parametrize("direction", [(-0.4, -1.0, -0.3), (0.0, -1.0, 0.0), (1.0, -0.2, 0.0)])
 def test_static_fit_contains_every_caster(direction):
     lo, hi = random_boxes(60)
