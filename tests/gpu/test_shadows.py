@@ -225,6 +225,33 @@ def test_cascade_choice_follows_the_split_distances(gpu):
     assert np.abs(out[m] - expect[m]).max() < 2e-3, f"cascade choice off at {int((np.abs(out[m] - expect[m]) > 2e-3).sum())} pixels"
 
 
+def test_an_unshadowed_directional_light_listed_first_adds_its_light_and_keeps_the_suns_shadow(renderer_factory):
+    # light is additive: with no ambient, the HDR image of (fill, sun) is the image of the fill plus the image of the
+    # sun, pixel by pixel, whatever order the scene lists them in; and the sun's shadow is where the ray test puts it
+    direction = np.array([0.6, -1.0, 0.35])
+    direction /= np.linalg.norm(direction)
+    sun = Light("directional", intensity=3.0, direction=tuple(direction), cast_shadows=True)
+    fill = Light("directional", intensity=0.5, direction=(-0.3, -1.0, -0.6), cast_shadows=False)
+    r = renderer_factory(SIZE, {"shadows.filter": "hard", "shadows.map_size": 1024, "ssao.enabled": False, "bloom.mode": "off"})
+    r.keep_resources = True
+    images = {}
+    for name, lights in (("both", [fill, sun]), ("sun", [sun]), ("fill", [fill])):
+        sc = box_scene(sun)
+        sc.lights = lights
+        images[name] = r.render_hdr(sc)[..., :3].astype(np.float64)
+    p, ground = ground_positions(r, sc)
+    shadowed, certain = expected_shadow(p, ground, lambda q: np.tile(-direction, (len(q), 1)), lambda q: np.full(len(q), 1e9))
+    assert shadowed[certain].sum() > 50
+    geo = r.read_resource("depth")[..., 0] > 0  # the background is not light: it is in every image once
+    sum_ = (images["sun"] + images["fill"])[geo]
+    err = np.abs(images["both"][geo] - sum_) / np.maximum(sum_, 0.05)
+    assert err.max() < 0.01, f"(fill, sun) differs from fill + sun by up to {err.max():.3f} at {int((err > 0.01).sum())} pixel channels"
+    # in the sun's certain shadow only the fill lights the ground
+    sel = np.zeros(ground.shape, bool)
+    sel[ground] = certain & shadowed
+    assert np.allclose(images["both"][sel], images["fill"][sel], rtol=0.01, atol=1e-4)
+
+
 def test_static_shadow_is_cached_and_camera_motion_does_not_invalidate(renderer_factory):
     sc = box_scene(Light("directional", intensity=3.0, direction=(-0.5, -1, -0.3), cast_shadows=True))
     r = renderer_factory(SIZE, {"ssao.enabled": False})
