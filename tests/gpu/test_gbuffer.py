@@ -68,6 +68,46 @@ def test_normal_map_rotates_normal_towards_tangent(renderer_factory):
     assert np.allclose(n, [0.5, 0.0, 0.866], atol=6e-3)
 
 
+def mirrored_normals(renderer_factory, double_sided):
+    """Mean G-buffer normal of the quad and of its mirror image (scale x by -1), under a normal map tilted towards
+    both the tangent and the bitangent; and whether the mirrored quad was drawn."""
+    tn = np.array([0.5 * np.sqrt(0.5), 0.5 * np.sqrt(0.5), np.sqrt(0.75)])
+    px = np.rint((tn * 0.5 + 0.5) * 255).astype(np.uint8)
+    img = np.broadcast_to(np.concatenate([px, [255]]).astype(np.uint8), (4, 4, 4)).copy()
+    mat = Material(base_color=(0.5, 0.5, 0.5, 1.0), double_sided=double_sided, textures={"normal": TextureRef("tilted", img)})
+    r = renderer_factory((SIZE, SIZE), {"lighting.specular_aa": False})
+    r.keep_resources = True
+    normals, drawn = [], []
+    for scale in ((1.0, 1.0, 1.0), (-1.0, 1.0, 1.0)):
+        sc = Scene()
+        sc.add("quad", Model.single("quad", P.plane((1, 1)), mat), transform((0, 0, 0), (90, 0, 0), scale))
+        sc.camera = Camera(position=(0, 0, 3), target=(0, 0, 0), fov_y=40, near=NEAR, far=FAR)
+        r.render(sc)
+        drawn.append(bool(np.all(inside(r.read_resource("depth"))[..., 0] > 0)))
+        normals.append(inside(r.read_resource("gb_normal"))[..., :3].reshape(-1, 3).mean(axis=0))
+    assert drawn[0] and abs(normals[0][0]) > 0.3 and abs(normals[0][1]) > 0.3  # tilted in both directions
+    return normals[0], normals[1], drawn[1]
+
+
+def test_a_mirrored_instance_mirrors_the_normal_maps_tangent_frame(renderer_factory):
+    # the mirror image of the quad must shade as the mirror image: normal (-nx, ny, nz). The tangent follows the
+    # transform by itself; the bitangent only through the handedness, which must include the sign of the
+    # transform's determinant (else the normal map's y is inverted on every mirrored copy). Only the tangent-plane
+    # components are checked here: for nz see the xfail below
+    plain, mirrored, drawn = mirrored_normals(renderer_factory, double_sided=True)
+    assert drawn
+    assert np.allclose(mirrored[:2], plain[:2] * [-1, 1], atol=6e-3), (plain, mirrored)
+
+
+@pytest.mark.xfail(strict=True, reason="mirrored instances: the G-buffer pipelines keep front_face ccw for a transform with a "
+                                       "negative determinant, so a single-sided mirrored copy is culled as a back face (and a "
+                                       "double-sided one gets the back face's flipped normal)")
+def test_a_mirrored_single_sided_instance_is_drawn_as_the_mirror_image(renderer_factory):
+    plain, mirrored, drawn = mirrored_normals(renderer_factory, double_sided=False)
+    assert drawn, "the mirrored quad was culled"
+    assert np.allclose(mirrored, plain * [-1, 1, 1], atol=6e-3), (plain, mirrored)
+
+
 def test_alpha_mask_cuts_out_and_dither_thins_out(renderer_factory):
     img = np.full((8, 8, 4), 255, np.uint8)
     img[:, :4, 3] = 0  # left half transparent
