@@ -693,6 +693,8 @@ def cmd_bench(args) -> int:
     output.check_outputs(outs, inputs=[args.scene])  # before any work
     if args.peer:
         return cmd_peer(args)
+    if args.startup:
+        return cmd_startup(args)
     scene = _load(args.scene)
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
@@ -754,6 +756,17 @@ def cmd_peer(args) -> int:
     return 0
 
 
+def cmd_startup(args) -> int:
+    """bench --startup: cold starts of `wgpu-cars render` as new processes (wgpu_cars/startup.py)."""
+    from . import startup
+
+    report = startup.run(args.scene, args.size or (1280, 720), runs=args.frames or 5, log=lambda s: print(s, flush=True))
+    print("\n" + startup.format_report(report))
+    if args.json:
+        print(f"wrote {output.write_json(args.json, report)}")
+    return 0
+
+
 def add_parser(sub) -> None:
     from .cli import _size
 
@@ -766,6 +779,8 @@ def add_parser(sub) -> None:
     p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
     p.add_argument("--quick", action="store_true", help="small and fast (640x360, 3 frames, reduced sweep): a CI smoke run")
     p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
+    p.add_argument("--startup", action="store_true",
+                   help="cold starts: `wgpu-cars render` as new processes, command to PNG, with the phases (--frames: runs, default 5)")
     p.add_argument("--engine", choices=("local", "ray"), default=None,
                    help="spread the error renders over workers (local processes, or Ray: the cluster extra); timing stays here")
     p.add_argument("--workers", type=int, default=None, metavar="K", help="--engine workers (default: GPUs, else CPU cores)")

@@ -91,10 +91,12 @@ CORRUPT = {
 
 @pytest.mark.parametrize("how", sorted(CORRUPT))
 def test_a_bad_cache_entry_is_a_warning_then_recomputed_and_rewritten(gpu, tmp_path, reference, how):
-    img, r = render(gpu, tmp_path)  # fills the cache: one environment entry, one LUT entry
+    img, r = render(gpu, tmp_path)  # fills the cache: the environment cube, its IBL maps, the LUT
     assert r.ibl.precompute_runs == 1 and np.array_equal(img, reference)
     files = sorted(tmp_path.glob("*.npz"))
-    assert len(files) == 2, files
+    s = RenderSettings().with_overrides(SMALL)
+    assert len(files) == 3 and tmp_path / f"{r.ibl.env_key(scene().environment, s)}.npz" in files, files
+    assert sum(f.name.startswith("envcube-") for f in files) == 1 and sum(f.name.startswith("lut-") for f in files) == 1, files
     for f in files:
         CORRUPT[how](f)
     with pytest.warns(AssetWarning) as caught:

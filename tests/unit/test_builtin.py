@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from pathlib import Path
 
@@ -301,11 +300,14 @@ def test_textures_regenerate_identically():
         np.testing.assert_array_equal(before[k], after[k])
 
 
-def test_repeated_generation_is_fast():
-    B.cars_scene()  # textures memoised
-    t = time.perf_counter()
+def test_repeated_generation_reuses_the_textures():
+    # the procedural textures are most of the scene's build time: a second scene must not make them again
     B.cars_scene()
-    assert time.perf_counter() - t < 1.5
+    makers = [proctex.asphalt, proctex.road, proctex.livery, proctex.tread, proctex.lens, proctex.cone_bands, proctex.strata]
+    misses = [m.cache_info().misses for m in makers]
+    B.cars_scene()
+    assert [m.cache_info().misses for m in makers] == misses
+    assert sum(m.cache_info().hits for m in makers) > 0
 
 
 def test_bare_model_scene_uses_the_defaults():

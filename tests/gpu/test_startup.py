@@ -1,0 +1,13 @@
+"""bench --startup runs real processes and reports every phase of a start (its figures are the benchmark's)."""
+
+from wgpu_cars import startup
+
+
+def test_startup_reports_each_phase_of_a_real_start(gpu, tmp_path):
+    assert gpu is not None
+    lines = []
+    r = startup.run("assets/scenes/peer.toml", (64, 36), runs=1, log=lines.append)
+    assert r["runs"] == 1 and len(r["warm_starts_s"]) == 1 and r["median_s"] > 0
+    assert list(r["phases_ms"]) == ["import", "adapter_and_device", "scene_build", "renderer", "first_frame", "png_write"]
+    assert all(v >= 0 for v in r["phases_ms"].values())
+    assert r["first_frame_gpu_ms"] > 0 and "target <= 3 s" in startup.format_report(r)

@@ -1,0 +1,93 @@
+"""Cold start: ``wgpu-cars render`` as a new process, from the command to the PNG (``wgpu-cars bench --startup``).
+
+Each run is a fresh Python process, so nothing is warm but the disk: the IBL disk cache (environment cube,
+IBL maps, BRDF LUT) and the operating system's file cache. The first run fills the IBL cache and is
+reported on its own ("cold cache"); the median of the others is the figure ("warm cache"). A second kind
+of process runs the same steps through the Python API and times each phase (import, adapter and device,
+scene build, renderer, first frame with its pipelines, PNG write), so the total can be read by phase.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+# the phases of a start, timed inside one fresh process through the public API
+_PHASES = r"""
+import json, sys, time
+t0 = time.perf_counter(); marks = {}
+def mark(name):
+    marks[name] = round((time.perf_counter() - t0) * 1000.0, 1)
+from wgpu_cars.renderer import Renderer
+from wgpu_cars.gpu.device import get_gpu
+from wgpu_cars import output
+from wgpu_cars.cli import _load
+mark("import")
+gpu = get_gpu(); mark("adapter_and_device")
+scene = _load(sys.argv[1] or None); mark("scene_build")
+r = Renderer(size=(int(sys.argv[2]), int(sys.argv[3])), gpu=gpu); r.resolve_settings(scene); mark("renderer")
+img = r.render(scene); mark("first_frame")
+output.write_image(sys.argv[4], img); mark("png_write")
+print(json.dumps({"marks": marks, "frame_gpu_ms": r.last_stats["frame_gpu_ms"],
+                  "cpu_prepare_ms": r.last_stats["cpu_prepare_ms"], "cpu_record_submit_ms": r.last_stats["cpu_record_submit_ms"]}))
+"""
+
+TARGET_S = 3.0  # issue 16: the built-in scene with a warm IBL cache, command to PNG
+
+
+def _wall(cmd: list[str], env: dict) -> tuple[float, str]:
+    t = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+    wall = time.perf_counter() - t
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} exited {p.returncode}: {(p.stderr or p.stdout).strip().splitlines()[-1:]}")
+    return wall, p.stdout
+
+
+def run(scene: str | None, size: tuple[int, int], runs: int = 5, log=print) -> dict:
+    """``runs`` warm-cache starts of ``wgpu-cars render`` (after one that fills the cache), and the phases."""
+    env = dict(os.environ)
+    with tempfile.TemporaryDirectory(prefix="wgpu-cars-startup-") as d:
+        png = str(Path(d) / "start.png")
+        cmd = [sys.executable, "-m", "wgpu_cars", "render", *([scene] if scene else []), "--size", f"{size[0]}x{size[1]}", "-o", png]
+        first, _ = _wall(cmd, env)
+        log(f"first start (fills the IBL disk cache if it was empty): {first:.2f} s")
+        walls, phases = [], []
+        for i in range(runs):  # alternate the CLI and the phase-timing process, so slow spells hit both
+            w, _ = _wall(cmd, env)
+            walls.append(w)
+            _, out = _wall([sys.executable, "-c", _PHASES, scene or "", str(size[0]), str(size[1]), png], env)
+            phases.append(json.loads(out.strip().splitlines()[-1]))
+            log(f"  start {i + 1}/{runs}: {w:.2f} s   phases: {phases[-1]['marks']}")
+    names = list(phases[0]["marks"])
+    cumulative = {k: statistics.median(p["marks"][k] for p in phases) for k in names}
+    prev, each = 0.0, {}
+    for k in names:  # the median mark of each phase minus the previous one's
+        each[k] = round(cumulative[k] - prev, 1)
+        prev = cumulative[k]
+    return {
+        "scene": scene or "built-in Cars scene", "size": list(size), "runs": runs,
+        "first_start_s": round(first, 3), "warm_starts_s": [round(w, 3) for w in walls],
+        "median_s": round(statistics.median(walls), 3), "target_s": TARGET_S,
+        "phases_ms": each,
+        "first_frame_cpu_prepare_ms": statistics.median(p["cpu_prepare_ms"] for p in phases),
+        "first_frame_cpu_record_submit_ms": statistics.median(p["cpu_record_submit_ms"] for p in phases),
+        "first_frame_gpu_ms": statistics.median(p["frame_gpu_ms"] for p in phases),
+    }
+
+
+def format_report(r: dict) -> str:
+    lines = [f"cold start, {r['scene']} at {r['size'][0]}x{r['size'][1]}: `wgpu-cars render` as a new process, command to PNG",
+             f"  warm IBL cache: median {r['median_s']:.2f} s of {r['runs']} ({', '.join(f'{w:.2f}' for w in r['warm_starts_s'])});"
+             f" target <= {r['target_s']:g} s: {'met' if r['median_s'] <= r['target_s'] else 'not met'}",
+             f"  first start: {r['first_start_s']:.2f} s",
+             "  phases (median, API process): " + ", ".join(f"{k} {v:.0f} ms" for k, v in r["phases_ms"].items()),
+             f"  first frame: prepare {r['first_frame_cpu_prepare_ms']:.0f} ms (pipelines included), record + submit"
+             f" {r['first_frame_cpu_record_submit_ms']:.0f} ms, GPU {r['first_frame_gpu_ms']:.0f} ms"]
+    return "\n".join(lines)
