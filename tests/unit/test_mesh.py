@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from wgpu_cars.scene import primitives as P
-from wgpu_cars.scene.mesh import MeshData, compute_tangents
+from wgpu_cars.scene.mesh import MeshData, _corner_sum, compute_tangents
 
 
 def frame_ok(m: MeshData):
@@ -68,3 +68,13 @@ def test_primitives_have_valid_frames_and_outward_faces(make):
     big = np.linalg.norm(face_n, axis=1) > 1e-8
     # counter-clockwise winding agrees with the stored normals (back-face culling relies on it)
     assert np.mean(np.sum(face_n[big] * vert_n[big], axis=1) > 0) > 0.99
+
+
+def test_corner_sums_are_the_additions_of_np_add_at_bit_for_bit():
+    rng = np.random.default_rng(7)
+    tri = rng.integers(0, 500, (3000, 3))
+    vals = rng.normal(size=(3000, 3)) * 10.0 ** rng.integers(-8, 8, (3000, 1))  # magnitudes where order matters
+    ref = np.zeros((600, 3))  # vertices 500..599 are used by no face: zero
+    for k in range(3):
+        np.add.at(ref, tri[:, k], vals)
+    assert np.array_equal(_corner_sum(600, tri, vals), ref)

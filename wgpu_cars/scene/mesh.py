@@ -71,14 +71,21 @@ def orthonormal_tangent(n: np.ndarray) -> np.ndarray:
     return np.stack([1.0 + sign * n[:, 0] ** 2 * a, sign * b, -sign * n[:, 0]], axis=1)
 
 
+def _corner_sum(n: int, tri: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(n, 3) sums over each vertex of the face values of every face that uses it: ``np.add.at`` over the three
+    corners in turn, as one ``np.bincount`` per column (the same additions in the same order, so the same bits,
+    about 10x faster)."""
+    idx = tri.T.reshape(-1)  # corner 0 of every face, then corner 1, then corner 2
+    w = np.concatenate([values, values, values])
+    return np.stack([np.bincount(idx, weights=w[:, c], minlength=n) for c in range(values.shape[1])], axis=1)
+
+
 def vertex_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
     """Area-weighted smooth normals; vertices on zero-area faces only get +Y."""
     p = positions.astype(np.float64)
     tri = indices.astype(np.int64)
     fn = np.cross(p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]])  # length = 2 * area
-    acc = np.zeros_like(p)
-    for k in range(3):
-        np.add.at(acc, tri[:, k], fn)
+    acc = _corner_sum(len(p), tri, fn)
     return _normalize_rows(acc, (0.0, 1.0, 0.0)).astype(np.float32)
 
 
@@ -99,11 +106,8 @@ def compute_tangents(positions, normals, uvs, indices):
     b = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * inv
     t[~ok] = 0.0
     b[~ok] = 0.0
-    t_acc = np.zeros_like(p)
-    b_acc = np.zeros_like(p)
-    for k in range(3):
-        np.add.at(t_acc, tri[:, k], t)
-        np.add.at(b_acc, tri[:, k], b)
+    t_acc = _corner_sum(len(p), tri, t)
+    b_acc = _corner_sum(len(p), tri, b)
     # Gram-Schmidt, as the original's vertex shader does
     t_orth = t_acc - n * np.sum(n * t_acc, axis=1, keepdims=True)
     length = np.linalg.norm(t_orth, axis=1)
