@@ -12,8 +12,13 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
+from fixtures.groups import GROUPS, skip
+
+from wgpu_cars.gpu.device import NoAdapterError, get_gpu
+from wgpu_cars.renderer import Renderer
 
 REFS = Path(__file__).parent / "refs"
 FAILURES = Path(__file__).parent / "_failures"
@@ -32,8 +37,6 @@ def pytest_collection_modifyitems(items):
 
 def pytest_terminal_summary(terminalreporter):
     """Which groups were skipped, how many tests each, and the one command that enables each."""
-    from fixtures.groups import GROUPS
-
     counts: dict = {}
     other: dict = {}
     for rep in terminalreporter.stats.get("skipped", []):
@@ -59,9 +62,6 @@ def pytest_terminal_summary(terminalreporter):
 
 @pytest.fixture(scope="session")
 def gpu():
-    from fixtures.groups import skip
-    from wgpu_cars.gpu.device import NoAdapterError, get_gpu
-
     try:
         return get_gpu()
     except NoAdapterError as exc:
@@ -70,8 +70,6 @@ def gpu():
 
 @pytest.fixture
 def renderer_factory(gpu):
-    from wgpu_cars.renderer import Renderer
-
     def make(size=(64, 64), settings=None):
         return Renderer(size=size, settings=settings, gpu=gpu, cache_dir=False)  # no disk cache: tests stay independent of ~/.cache
 
@@ -84,8 +82,6 @@ def regen(request):
 
 
 def _save(path: Path, img: np.ndarray):
-    import imageio.v3 as iio
-
     path.parent.mkdir(parents=True, exist_ok=True)
     a = img if img.dtype == np.uint8 else np.clip(img * 255 + 0.5, 0, 255).astype(np.uint8)
     iio.imwrite(path, a)
@@ -100,8 +96,6 @@ def reference_image(regen):
     tests/_failures/name.png (what was rendered), name.ref.png and name.diff.png (the difference x 8, pixels
     beyond ``pixel_tol`` in red).
     """
-    import imageio.v3 as iio
-
     def check(name: str, img: np.ndarray, max_mean: float = 1.5, max_pixel_fraction: float = 0.01, pixel_tol: int = 24):
         ref_path = REFS / f"{name}.png"
         if regen:

@@ -27,7 +27,7 @@ from fixtures.gltf_builder import Gltf  # noqa: E402
 from readme_images import label, sheet  # noqa: E402
 
 from wgpu_cars.renderer import Renderer  # noqa: E402
-from wgpu_cars.scene import Camera, Light, Material, Model, Scene, load_model, procedural_sky  # noqa: E402
+from wgpu_cars.scene import Camera, Light, Material, Model, Scene, TextureRef, load_model, procedural_sky  # noqa: E402
 from wgpu_cars.scene import primitives as P  # noqa: E402
 from wgpu_cars.scene.scene import transform  # noqa: E402
 
@@ -104,8 +104,6 @@ def blended(tmp: Path) -> Scene:
     check[..., 3] = 255
     check[0, 0, :3] = check[1, 1, :3] = 230
     check[0, 1, :3] = check[1, 0, :3] = 40
-    from wgpu_cars.scene import TextureRef
-
     wall = Material(base_color=(1, 1, 1, 1), roughness=0.8, textures={"base_color": TextureRef("checker", np.repeat(np.repeat(check, 4, 0), 4, 1))},
                     uv_scale=(4.0, 4.0))
     sc.add("wall", Model.single("wall", P.plane((4, 4)), wall), transform((0, 1.0, -1.3), (90, 0, 0)), cast_shadows=False)

@@ -9,7 +9,7 @@ __version__ = "0.1.0"
 def __getattr__(name):
     # The renderer imports wgpu; keep `import wgpu_cars` light for pure-data use.
     if name == "Renderer":
-        from .renderer import Renderer
+        from .renderer import Renderer  # noqa: PLC0415  start-up: wgpu and its native library cost 1.3 s (measured)
 
         return Renderer
     raise AttributeError(name)

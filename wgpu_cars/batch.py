@@ -52,9 +52,18 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import engines, output
+import imageio.v2 as imageio
+import imageio.v3 as iio
+import numpy as np
+
+from . import engines, output, progress
+from .cli import _size
 from .errors import OutputError, SettingsError, WgpuCarsError
 from .jobs import Job, SceneEntry, Turntable, expand, is_job_file, load_job, safe_name
+from .renderer import Renderer
+from .scene import model as model_module
+from .scene.camera import Camera
+from .settings import resolve, user_layer
 
 MANIFEST = "manifest.jsonl"
 VIDEO_EXTRA = "pip install 'wgpu-cars[video]'"
@@ -81,13 +90,9 @@ class FrameWorker:
         self.where = f"{os.uname().nodename}:{os.getpid()}"
 
     def _renderer(self):
-        from .renderer import Renderer
-
         return Renderer(size=self.size, cache_dir=self.cache_dir)
 
     def run(self, task: dict, shared: dict) -> dict:
-        from .scene.camera import Camera
-
         t0 = time.perf_counter()
         self.frames += 1
         info = {"worker": self.where, "worker_frame": self.frames - 1}
@@ -121,8 +126,6 @@ class FrameWorker:
 def _own_models(scene) -> None:
     """New upload-cache ids (``Model.uid``) from this process's counter for a scene made in another process,
     so they cannot meet a model this process makes itself."""
-    from .scene import model as model_module
-
     done: set = set()
     for o in scene.objects:
         if id(o.model) not in done:
@@ -166,7 +169,7 @@ class Manifest:
         except OSError as exc:
             raise OutputError(f"{path}: cannot open the manifest ({exc.strerror or exc})") from None
         try:
-            import fcntl
+            import fcntl  # noqa: PLC0415  optional: fcntl (POSIX only)
 
             fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except ImportError:  # pragma: no cover - not POSIX
@@ -256,7 +259,7 @@ def _video_check(path, job: Job) -> Path:
         raise OutputError(f"--video {p}: the job has {job.sequences()} sequences (scenes x cameras x variants); a video needs exactly one")
     if p.suffix.lower() == ".mp4":
         try:
-            import imageio_ffmpeg  # noqa: F401
+            import imageio_ffmpeg  # noqa: F401, PLC0415  optional: imageio_ffmpeg (the video extra)
         except ImportError:
             raise OutputError(f"--video {p}: MP4 needs imageio-ffmpeg (it ships ffmpeg): {VIDEO_EXTRA}") from None
     return p
@@ -264,10 +267,6 @@ def _video_check(path, job: Job) -> Path:
 
 def write_video(path: Path, files: list, fps: float) -> Path:
     """The frames, in order, as an MP4 (H.264 through imageio's ffmpeg plugin) or a GIF (Pillow); atomically."""
-    import imageio.v2 as imageio
-    import imageio.v3 as iio
-    import numpy as np
-
     frames = (np.asarray(iio.imread(f))[..., :3] for f in files)
     with output.atomic_path(path) as tmp:
         if path.suffix.lower() == ".gif":
@@ -363,8 +362,6 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
 
 def _check_settings(job: Job, scenes: dict) -> None:
     """Every frame's settings, resolved once per scene and variant before any work: a bad key fails now."""
-    from .settings import resolve, user_layer
-
     for var in job.variants:
         merged = {**job.settings, **var.settings, **job.overrides}
         for name, scene in scenes.items():
@@ -405,8 +402,6 @@ def _run(eng, job: Job, todo: list, scenes: dict, out: Path, manifest: Manifest,
 
 def job_from_args(args) -> Job:
     """The job a command line asks for: a job file, or a turntable of a scene, a model or the built-in scene."""
-    from .settings import user_layer
-
     src = args.input
     overrides = user_layer(list(args.set))
     if src is not None and src != "builtin" and is_job_file(src):
@@ -439,8 +434,6 @@ def job_from_args(args) -> Job:
 
 
 def cmd_batch(args) -> int:
-    from . import progress
-
     job = job_from_args(args)
     bar = None
 
@@ -495,8 +488,6 @@ def cmd_batch(args) -> int:
 
 
 def add_parser(sub) -> None:
-    from .cli import _size
-
     p = sub.add_parser("batch", help="render many frames: a turntable, or a job of scenes x cameras x settings variants, "
                                      "on local worker processes or a Ray cluster; resumable")
     p.add_argument("input", nargs="?", help="a job .toml (scenes x cameras x variants), or a scene .toml or model for --turntable; "

@@ -43,8 +43,20 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ibl_accuracy, output
+from . import ibl_accuracy, output, peer, progress
+from .cli import _load, _size
+from .engines import WorkerSpec, make_engine
+from .errors import SettingsError, WgpuCarsError
+from .gpu.device import get_gpu
+from .passes.ibl import IBLCache
 from .presets import BUNDLES, CANDIDATE_SCALES, TARGETS, candidate
+from .reference import groundtruth as GT
+from .reference.ibl import brdf_lut
+from .renderer import Renderer
+from .scene import Camera, Material, Model, Scene, transform
+from .scene import primitives as P
+from .scene.builtin import cone_model, default_environment
+from .settings import PRESETS
 
 # every knob at its most accurate value; with render_scale 2 (supersampling)
 REFERENCE = {
@@ -163,7 +175,7 @@ def _ldr01(img: np.ndarray) -> np.ndarray:
 
 def flip_error(ref: np.ndarray, test: np.ndarray) -> tuple[float, float]:
     """Mean FLIP and the 99th percentile of the FLIP map (LDR, sRGB-encoded inputs)."""
-    import flip_evaluator as fe
+    import flip_evaluator as fe  # noqa: PLC0415  optional: flip_evaluator (the bench extra)
 
     fmap, mean, _ = fe.evaluate(ref, test, "LDR", inputsRGB=True, applyMagma=False)
     return float(mean), float(np.percentile(fmap, 99))
@@ -194,8 +206,6 @@ def _resample(a: np.ndarray, shape) -> np.ndarray:
 
 class Bench:
     def __init__(self, scene, size, frames: int, quick: bool, gpu=None, log=print):
-        from .renderer import Renderer
-
         self.Renderer = Renderer
         self.scene = scene
         self.size = size
@@ -277,8 +287,6 @@ class Bench:
 
     def configs(self, do_sweep: bool) -> list[tuple]:
         """``(name, knob, value, overrides, per_pass)`` of every configuration, in the order they are measured."""
-        from .settings import PRESETS
-
         out = [("defaults", "defaults", "", {}, None)] + [(f"preset {p}", "preset", p, {"preset": p}, None) for p in PRESETS]
         if do_sweep:
             for knob, value, ov in sweep(self.quick):
@@ -294,8 +302,6 @@ class Bench:
         the scene and the reference once); the timing rounds stay in this process, on a machine the
         workers have left quiet.
         """
-        from .engines import WorkerSpec
-
         spec = WorkerSpec("wgpu_cars.bench:SweepWorker", {"size": tuple(self.size), "quick": self.quick})
         tasks = [{"name": c[0], "overrides": c[3], "per_pass": c[4]} for c in configs]
         out, failed = {}, []
@@ -306,8 +312,6 @@ class Bench:
                 failed.append(f"{tasks[i]['name']}: {value}")
             self.tick()
         if failed:
-            from .errors import WgpuCarsError
-
             raise WgpuCarsError(f"bench: {len(failed)} error render(s) failed on the workers; the first: {failed[0]}")
         return out
 
@@ -343,10 +347,6 @@ class Bench:
         return min(ta), min(tb)
 
     def savings(self) -> dict:
-        from .scene.builtin import cone_model
-        from .scene.camera import Camera
-        from .scene.scene import Scene, transform
-
         out = {}
         full = self.renderer({})
         lean = self.renderer({"shadows.enabled": False, "ssao.enabled": False, "bloom.mode": "off", "ibl.enabled": False})
@@ -389,10 +389,6 @@ class Bench:
         float64 camera position. fp16: the original's rgba16f world-position
         target, simulated by rounding the exact positions to float16.
         """
-        from .scene import Camera, Material, Model, Scene
-        from .scene import primitives as P
-        from .scene.scene import transform
-
         out = []
         w, h = 256, 144
         for off in offsets:
@@ -436,12 +432,6 @@ class Bench:
         which adds back energy the single-scattering integral does not have).
         ``only``: the names of the configurations to run (all by default).
         """
-        from .reference import groundtruth as GT
-        from .scene import Camera, Material, Model, Scene
-        from .scene import primitives as P
-        from .scene.builtin import default_environment
-        from .scene.scene import transform
-
         env = default_environment(512)
         roughs = (0.05, 0.25, 0.5, 0.75, 1.0)
         kinds = (("metal", (1.0, 0.78, 0.34), 1.0), ("dielectric", (0.8, 0.12, 0.1), 0.0))
@@ -537,10 +527,6 @@ class Bench:
     # -- BRDF LUT: samples against error -------------------------------------------------------
     def lut_table(self, size: int = 32, counts=(64, 256, 1024, 4096)) -> list[dict]:
         """GPU LUT error against a 16,384-sample numpy reference, and its compute time, per sample count."""
-        from .gpu.device import get_gpu
-        from .passes.ibl import IBLCache
-        from .reference.ibl import brdf_lut
-
         ref = brdf_lut(size, 16384)
         cache = IBLCache((self.gpu or get_gpu()).device, cache_dir=False)
         nv = (np.arange(size) + 0.5) / size
@@ -621,10 +607,10 @@ def pareto(points: list[tuple[float, float]]) -> list[int]:
 
 def plot(report: dict, path: str) -> Path:
     try:
-        import matplotlib
+        import matplotlib  # noqa: PLC0415  optional: matplotlib (the bench extra)
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # noqa: PLC0415  optional: matplotlib (the bench extra)
     except ImportError:
         raise SystemExit("--plot needs matplotlib: pip install 'wgpu-cars[bench]'") from None
     res = report["results"]
@@ -663,8 +649,6 @@ def plot(report: dict, path: str) -> Path:
 
 
 def print_presets(report: dict) -> None:
-    from .settings import PRESETS
-
     print("\npresets against the targets (frame ms, mean FLIP):")
     for r in report["results"]:
         if r["knob"] != "preset":
@@ -687,8 +671,6 @@ def print_presets(report: dict) -> None:
 
 
 def cmd_bench(args) -> int:
-    from .cli import _load
-
     outs = [("--json", args.json, output.JSON), ("--plot", args.plot, output.PLOT)]
     output.check_outputs(outs, inputs=[args.scene])  # before any work
     if args.peer:
@@ -697,10 +679,6 @@ def cmd_bench(args) -> int:
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
     frames = args.frames or (3 if args.quick else 7)
-    from . import progress
-    from .engines import make_engine
-    from .errors import SettingsError
-
     if not args.engine and (args.workers is not None or args.address):
         raise SettingsError("--workers and --address go with --engine local|ray (the error renders on workers)")
     engine = make_engine(args.engine, args.workers, args.address) if args.engine else None
@@ -743,8 +721,6 @@ def cmd_bench(args) -> int:
 
 def cmd_peer(args) -> int:
     """bench --peer: the peer scene in wgpu-cars and pygfx, alternated (wgpu_cars/peer.py)."""
-    from . import peer
-
     report = peer.run(args.size or (1280, 720), frames=args.frames or 10, log=lambda s: print(s, flush=True))
     print(f"\npeer scene, {report['size'][0]}x{report['size'][1]}, median of {report['frames'] * report['rounds']} frames per side:")
     for c, r in report["configs"].items():
@@ -755,8 +731,6 @@ def cmd_peer(args) -> int:
 
 
 def add_parser(sub) -> None:
-    from .cli import _size
-
     p = sub.add_parser("bench", help="benchmark run time against error (reference, sweep, presets, savings)")
     p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
     p.add_argument("--size", type=_size, default=None, help="WxH (default 1280x720; 640x360 with --quick)")

@@ -3,12 +3,20 @@
 from __future__ import annotations
 
 import argparse
+import importlib
+import importlib.util
 import json
 import sys
 import warnings
 
 from . import output
 from .errors import OutputError, WgpuCarsError
+from .gpu.device import describe_adapter, get_gpu, report
+from .progress import FractionBar
+from .renderer import Renderer, debug_view_names
+from .scene import load_scene
+from .scene.builtin import cars_scene
+from .settings import describe
 
 
 def _size(text: str):
@@ -20,9 +28,6 @@ def _size(text: str):
 
 
 def _load(path: str | None):
-    from .scene import load_scene
-    from .scene.builtin import cars_scene
-
     if path is None or path == "builtin":
         return cars_scene()
     return load_scene(path)
@@ -34,16 +39,12 @@ def _warning_printer(message, category, filename, lineno, file=None, line=None):
 
 def ProgressBar():
     """The IBL precompute's progress bar on stderr (tqdm; only on a terminal, after a second: the library stays quiet)."""
-    from .progress import FractionBar
-
     return FractionBar("IBL precompute")
 
 
 def make_renderer(args, scene):
     """The renderer for a command: --set is the user layer (the scene's [settings] stay the scene layer),
     with the CLI's cache choice and progress bar."""
-    from .renderer import Renderer
-
     renderer = Renderer(size=args.size, settings=list(args.set), cache_dir=False if getattr(args, "no_cache", False) else None)
     renderer.resolve_settings(scene)  # a bad --set or scene setting fails here, before any GPU work
     renderer.ibl.progress = ProgressBar()
@@ -87,8 +88,6 @@ def cmd_render(args) -> int:
 
 def cmd_info(args) -> int:
     """Every adapter wgpu finds, its backend and whether wgpu-cars can use it; exit 1 when none is usable."""
-    from .gpu.device import describe_adapter, report
-
     info = report()
     if args.json:
         print(json.dumps(info, indent=2))
@@ -112,8 +111,6 @@ def cmd_info(args) -> int:
 
 
 def cmd_settings(args) -> int:
-    from .settings import describe
-
     print(describe())
     return 0
 
@@ -123,11 +120,6 @@ COMMAND_MODULES = ("wgpu_cars.validate", "wgpu_cars.viewer", "wgpu_cars.bench", 
 
 
 def build_parser() -> argparse.ArgumentParser:
-    import importlib
-    import importlib.util
-
-    from .renderer import debug_view_names
-
     p = argparse.ArgumentParser(prog="wgpu-cars", description="Deferred PBR renderer on wgpu: render, inspect and measure.")
     sub = p.add_subparsers(dest="command", required=True)
 
@@ -160,8 +152,6 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         if getattr(args, "needs_gpu", True):
-            from .gpu.device import get_gpu
-
             get_gpu()  # no usable adapter: one line naming what was found and the fix, before any other work
         return args.func(args)
     except (WgpuCarsError, FileNotFoundError) as exc:

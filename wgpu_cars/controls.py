@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 
 from pyglm import glm
 
+from .renderer import debug_view_names
 from .scene.camera import Camera
 from .settings import RenderSettings
 
@@ -404,8 +405,6 @@ def _wrap(head: str, items: list, width: float, measure=len) -> list:
 
 
 def _default_debug_views(settings) -> list:
-    from .renderer import debug_view_names
-
     return debug_view_names(settings)
 
 

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import importlib
 import logging
+import multiprocessing
 import os
 import pickle
 import signal
@@ -52,8 +53,10 @@ import sys
 import traceback
 import warnings
 from dataclasses import dataclass, field
+from multiprocessing.connection import wait
 
 from .errors import WgpuCarsError
+from .gpu import device
 
 ENGINES = ("local", "ray")
 CLUSTER_EXTRA = "pip install 'wgpu-cars[cluster]'"
@@ -82,10 +85,8 @@ class Host:
     """
 
     def __init__(self, spec: WorkerSpec, gpu_index: int | None = None, payload: str = "pickle", quiet: bool = True):
-        from .gpu.device import ADAPTER_ENV
-
         if gpu_index is not None:
-            os.environ[ADAPTER_ENV] = str(gpu_index)
+            os.environ[device.ADAPTER_ENV] = str(gpu_index)
         if quiet:
             warnings.simplefilter("ignore")  # the driver loaded the same data and showed its warnings once
         self.payload = payload
@@ -102,7 +103,7 @@ class Host:
 
     def _resolve(self, value):
         if self.payload == "ray":
-            import ray
+            import ray  # noqa: PLC0415  optional: ray (the cluster extra)
 
             # Ray hands numpy arrays out of its object store read-only (zero-copy); a copy, once per worker, makes
             # them what a local worker gets (flip-evaluator, for one, refuses read-only arrays). Protocol 4: a
@@ -196,9 +197,7 @@ class LocalEngine:
     name = "local"
 
     def __init__(self, workers: int | None = None):
-        from .gpu.device import gpu_count
-
-        self.gpus = gpu_count()
+        self.gpus = device.gpu_count()
         self.workers = _check_workers(workers) or self.gpus or cpu_count()
         self.pids: list = []  # the live worker processes (tests kill one)
 
@@ -211,9 +210,6 @@ class LocalEngine:
 
     def run(self, spec: WorkerSpec, tasks: list, shared: dict | None = None, needs=lambda task: ()):
         """Yield ``(index, ok, value)`` per task as each finishes; ``value`` is the result or the error line."""
-        import multiprocessing
-        from multiprocessing.connection import wait
-
         shared = shared or {}
         blobs = {k: pickle.dumps(v, protocol=pickle.HIGHEST_PROTOCOL) for k, v in shared.items()}
         ctx = multiprocessing.get_context("spawn")
@@ -311,7 +307,7 @@ class InlineEngine:
 
 def require_ray():
     try:
-        import ray
+        import ray  # noqa: PLC0415  optional: ray (the cluster extra)
     except ImportError:
         raise WgpuCarsError(f"--engine ray needs Ray, which is not installed: {CLUSTER_EXTRA}") from None
     return ray
@@ -370,7 +366,7 @@ class RayEngine:
 
     def run(self, spec: WorkerSpec, tasks: list, shared: dict | None = None, needs=lambda task: ()):
         ray = self.ray
-        from ray.exceptions import RayActorError, RayTaskError
+        from ray.exceptions import RayActorError, RayTaskError  # noqa: PLC0415  optional: ray (the cluster extra)
 
         refs = {k: ray.put(v) for k, v in (shared or {}).items()}
         todo = list(range(len(tasks)))[::-1]
@@ -425,7 +421,7 @@ class _RayHost(Host):
     """The Ray actor: a :class:`Host` on the GPU Ray assigned (its physical index on the node)."""
 
     def __init__(self, spec: WorkerSpec):
-        import ray
+        import ray  # noqa: PLC0415  optional: ray (the cluster extra)
 
         ids = ray.get_gpu_ids()
         super().__init__(spec, int(ids[0]) if ids else None, "ray")

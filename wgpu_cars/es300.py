@@ -36,9 +36,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import wgpu
 
-from .gpu import spirv
+from .gpu import spirv, vertex
+from .gpu import textures as T
+from .gpu.pipelines import _unfreeze
 from .gpu.shaders import ShaderError, shader_root
+from .passes.gbuffer import TARGETS
+from .passes.shadow import SHADOW_ATTRIBUTES
 
 ES_DIR = "es300"
 STAGES = {".vert": "vert", ".frag": "frag"}
@@ -333,8 +338,6 @@ class EsProgram:
 
     def layout_entries(self, unfilterable=frozenset()) -> list:
         """Per bind group (set) the layout entries; textures named in ``unfilterable`` are bound as unfilterable-float."""
-        import wgpu
-
         vis = {"vert": wgpu.ShaderStage.VERTEX, "frag": wgpu.ShaderStage.FRAGMENT}
         textures = self._texture_by_name()
         groups: dict = {}
@@ -364,8 +367,6 @@ class EsProgram:
 
     def pipeline(self, device, unfilterable=frozenset()):
         """naga modules and a real render pipeline with the explicit layout (cached per device and layout)."""
-        from .gpu.pipelines import _unfreeze
-
         key = (id(device), self, frozenset(unfilterable))
         if key in _PIPELINES:
             return _PIPELINES[key]
@@ -402,10 +403,6 @@ class EsProgram:
         writes depth without one gets a fresh depth target cleared to ``depth_clear``, read back as
         the last array returned. ``clear``: one RGBA for every target, or one per target.
         """
-        import wgpu
-
-        from .gpu import textures as T
-
         textures, samplers, uniforms = dict(textures or {}), dict(samplers or {}), dict(uniforms or {})
         tex_res = self._texture_by_name()
         names = {m.name for _, r in self.resources() if r.kind == "uniform" for m in r.members}
@@ -506,10 +503,6 @@ _DUMMIES: dict = {}
 
 def _dummy(device, r: spirv.Resource):
     """A 1x1 zero texture of the resource's dimension, for samplers a run does not use."""
-    import wgpu
-
-    from .gpu import textures as T
-
     key = (id(device), r.dim, r.arrayed, r.depth)
     if key not in _DUMMIES:
         layers = 6 if r.dim == "cube" else 1
@@ -520,8 +513,6 @@ def _dummy(device, r: spirv.Resource):
 
 
 def _sampler(device, spec, tex: spirv.Resource | None, unfilterable: bool):
-    import wgpu
-
     if isinstance(spec, wgpu.GPUSampler):
         return spec
     if tex is not None and tex.depth:
@@ -535,10 +526,6 @@ def _sampler(device, spec, tex: spirv.Resource | None, unfilterable: bool):
 
 def programs() -> list:
     """The reference set's pipelines, with the formats and fixed-function state of the passes they mirror."""
-    from .passes.gbuffer import TARGETS
-    from .gpu import vertex
-    from .passes.shadow import SHADOW_ATTRIBUTES
-
     fs = f"{ES_DIR}/fullscreen.vert"
     hdr, ldr, ao = "rgba16float", "rgba8unorm", "rg16float"
     gb = tuple(TARGETS[n].format for n in ("gb_normal", "gb_albedo", "gb_arm", "gb_emissive"))

@@ -12,6 +12,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from PIL import Image, ImageDraw, ImageFont
 
 PAD = 4
 BOX_ALPHA = 0.55
@@ -19,8 +20,6 @@ BOX_ALPHA = 0.55
 
 @lru_cache(maxsize=4)
 def font(size: int = 12):
-    from PIL import ImageFont
-
     try:
         return ImageFont.load_default(size=size)
     except TypeError:  # Pillow < 10.1: the fixed-size bitmap font
@@ -40,8 +39,6 @@ def line_height(size: int = 12) -> int:
 
 def render(lines: list[str], size: int = 12, max_width: int | None = None) -> np.ndarray | None:
     """Premultiplied RGBA uint8 (H, W, 4), or None for no lines; at most ``max_width`` pixels wide."""
-    from PIL import Image, ImageDraw
-
     lines = [ln for ln in lines if ln is not None]
     if not lines:
         return None

@@ -37,7 +37,9 @@ directory (``wgpu-cars/groundtruth``), keyed by a hash of all its inputs.
 
 from __future__ import annotations
 
+import argparse
 import hashlib
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -46,9 +48,19 @@ from pathlib import Path
 import numpy as np
 
 from . import cache as disk
+from .gpu.textures import save_png
+from .reference import brdf as R
 from .reference import groundtruth as GT
+from .reference import ibl as RI
 from .reference import tonemap as RT
+from .renderer import Renderer
+from .scene import Camera, Material, Model, Scene
+from .scene import primitives as P
+from .scene.builtin import default_environment
 from .scene.color import srgb_to_linear
+from .scene.environment import Environment
+from .scene.interior import interior_room
+from .scene.scene import transform
 
 ROUGHNESS = (0.1, 0.3, 0.5, 0.8, 1.0)
 MATERIALS = (("gold", (1.0, 0.78, 0.34), 1.0), ("red plastic", (0.8, 0.1, 0.08), 0.0))
@@ -67,12 +79,8 @@ CELL = 1.1  # world units between sphere centres
 def environment(name: str):
     """The named measurement environment: ``interior`` (1024 x 512, seed 7) or ``sky`` (the default sky, 512 wide)."""
     if name == "interior":
-        from .scene.interior import interior_room
-
         return interior_room(1024, seed=7)
     if name == "sky":
-        from .scene.builtin import default_environment
-
         return default_environment(512)
     raise ValueError(f"unknown environment {name!r}; valid: {', '.join(ENVIRONMENTS)}")
 
@@ -90,10 +98,6 @@ class Spheres:
 
 def sphere_scene(env, sphere_px: int) -> Spheres:
     """Ten spheres in two rows (gold, red plastic) by roughness, each about ``sphere_px`` pixels across."""
-    from .scene import Camera, Material, Model, Scene
-    from .scene import primitives as P
-    from .scene.scene import transform
-
     mesh = P.sphere(RADIUS, 192, 96)
     sc = Scene(name="ibl-bands")
     sc.lights = []
@@ -142,8 +146,6 @@ class Frame:
 
 
 def render(sp: Spheres, settings: dict, rotation: float, gpu=None, cache_dir=False) -> Frame:
-    from .renderer import Renderer
-
     sp.scene.settings = {"environment.rotation": float(rotation)}
     r = Renderer(size=sp.size, settings={**settings, **BASE}, gpu=gpu, cache_dir=cache_dir)
     r.keep_resources = True
@@ -207,10 +209,6 @@ def ideal_split_sum(env, rotation: float, f: Frame, width: int = 512) -> np.ndar
     no cube resolution, mip interpolation, sampling or LUT error. Its
     difference from the truth is the split sum's own error with this lookup.
     """
-    from .reference import brdf as R
-    from .reference import ibl as RI
-    from .scene.environment import Environment
-
     h0, w0 = env.image.shape[:2]
     k = max(1, w0 // width)
     img = env.image.astype(np.float64).reshape(h0 // k, k, w0 // k, k, 3).mean((1, 3))
@@ -259,7 +257,7 @@ def _frames_and_truth(env, sp, settings, views, samples, seed, gpu, cache, ibl_c
 
 def band_stats(sp: Spheres, frames: list, tests: list, truths: list, env_name: str = "", images: Path | None = None) -> dict:
     """Per-sphere band ratios, worst band and FLIP of ``tests`` (P, 3 per frame) against ``truths`` ((L, se) per frame)."""
-    import flip_evaluator as fe
+    import flip_evaluator as fe  # noqa: PLC0415  optional: flip_evaluator (the bench extra)
 
     luma = GT.LUMA
     all_truth = np.concatenate([L @ luma for L, _ in truths])
@@ -276,8 +274,6 @@ def band_stats(sp: Spheres, frames: list, tests: list, truths: list, env_name: s
         fmap = np.asarray(fmap).reshape(f.mask.shape)
         flip_all.append(fmap[f.mask])
         if images is not None:
-            from .gpu.textures import save_png
-
             images = Path(images)
             one = np.ones(a.shape[:2] + (1,), np.float32)
             save_png(images / f"{env_name}-view{k}-ours.png", np.concatenate([b, one], -1))
@@ -398,9 +394,6 @@ def format_table(res: dict) -> str:
 
 def main(argv=None) -> int:
     """``python -m wgpu_cars.ibl_accuracy``: print the band tables (the measurement command of the README)."""
-    import argparse
-    import json
-
     p = argparse.ArgumentParser(prog="python -m wgpu_cars.ibl_accuracy", description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=ENVIRONMENTS + ("both",), default="both")
     p.add_argument("--sphere-px", type=int, default=48)

@@ -62,8 +62,11 @@ import numpy as np
 
 from . import __version__
 from .errors import AssetError, SettingsError
+from .scene import load_scene
+from .scene.builtin import cars_scene
 from .scene.camera import Camera
-from .scene.scene_file import _Ctx, _show, tomllib
+from .scene.scene_file import _Ctx, _flatten, _show, tomllib
+from .settings import user_layer
 
 FORMATS = ("png", "jpg", "hdr", "npy")
 CAMERA_TYPES = ("turntable", "keyframes", "list")
@@ -101,11 +104,7 @@ class SceneEntry:
         if self.scene is not None:
             return self.scene
         if self.source.startswith("builtin:"):
-            from .scene.builtin import cars_scene
-
             return cars_scene()
-        from .scene import load_scene
-
         return load_scene(self.source)
 
 
@@ -420,9 +419,6 @@ def _camera_path(ctx: _Ctx, t, where: str):
 
 
 def _settings_table(ctx: _Ctx, t, where: str) -> dict:
-    from .scene.scene_file import _flatten
-    from .settings import user_layer
-
     if not isinstance(t, dict):
         ctx.fail(where, f"expected a table of settings, got {_show(t)}")
     try:

@@ -56,6 +56,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from PIL import Image  # Pillow comes with imageio
 
 from .errors import OutputError
 from .scene.hdr import encode_hdr
@@ -251,8 +252,6 @@ def _to_uint8(a: np.ndarray) -> np.ndarray:
 
 def encode_image(img, suffix: str, background=(0.0, 0.0, 0.0)) -> bytes:
     """The bytes of ``img`` in the format of ``suffix`` (see the module docstring)."""
-    from PIL import Image  # Pillow comes with imageio
-
     suffix = suffix.lower()
     a = np.asarray(img)
     if a.ndim == 2:

@@ -22,7 +22,12 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
+from rendercanvas.offscreen import RenderCanvas
+
+from .renderer import Renderer
+from .scene import load_scene
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets" / "scenes"
 SCENE = ASSETS / "peer.toml"
@@ -56,8 +61,6 @@ def gradient_faces(size: int = FACE_SIZE) -> np.ndarray:
 
 def write_faces(folder: Path = ASSETS / "peer") -> list[Path]:
     """Write the six faces as PNGs (the scene file's environment); returns their paths."""
-    import imageio.v3 as iio
-
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for name, face in zip(FACES, gradient_faces()):
@@ -71,10 +74,8 @@ class PygfxPeer:
     """The peer scene in pygfx, built from the same numbers as peer.toml."""
 
     def __init__(self, size=(1280, 720)):
-        import pygfx as gfx  # the peer extra: optional
-        import pylinalg as la
-        from rendercanvas.offscreen import RenderCanvas
-
+        import pygfx as gfx  # noqa: PLC0415  optional: pygfx (the peer extra)
+        import pylinalg as la  # noqa: PLC0415  optional: pylinalg (comes with pygfx, the peer extra)
         self.canvas = RenderCanvas(size=tuple(size), pixel_ratio=1)
         self.renderer = gfx.WgpuRenderer(self.canvas, pixel_scale=1, ppaa="none")
         scene = gfx.Scene()
@@ -107,7 +108,7 @@ class PygfxPeer:
 def available() -> str | None:
     """None when pygfx can be imported, else why not (one line)."""
     try:
-        import pygfx  # noqa: F401
+        import pygfx  # noqa: F401, PLC0415  optional: pygfx (the peer extra)
     except ImportError as exc:
         return f"pygfx is not installed ({exc}); install the peer extra: pip install 'wgpu-cars[peer]'"
     return None
@@ -143,9 +144,6 @@ CONFIGS = {
 
 def run(size=(1280, 720), frames: int = 10, warmup: int = 3, rounds: int = 2, configs=None, log=print) -> dict:
     """Alternated rounds of the peer and of each wgpu-cars configuration; medians of ``frames`` frames."""
-    from .renderer import Renderer
-    from .scene import load_scene
-
     scene = load_scene(SCENE)
     why = available()
     peer = PygfxPeer(size) if why is None else None

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import wgpu
 
-from . import output
+from . import output, progress
 from .gpu import shaders
 from .gpu import textures as T
 from .reference import lighting as RL
@@ -407,8 +407,6 @@ def run(seed: int, cases: int, only: int | None = None, gpu=None, log=None, prog
 
 def cmd_stress(args) -> int:
     out_path = output.check_outputs([("--json", args.json, output.JSON)]).get("--json")
-    from . import progress
-
     bar = progress.bar(1 if args.case is not None else args.cases, "stress cases", unit="case")
     try:
         report = run(args.seed, args.cases, args.case, log=progress.printer(bar), progress=lambda: bar.update(1))

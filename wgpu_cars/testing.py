@@ -34,9 +34,9 @@ from .frame.graph import FrameGraph, PassBuilder
 from .gpu import textures as T
 from .gpu.timing import PassTimer
 from .passes.base import FRAME_GROUP, Blackboard, PassContext
+from .passes.gbuffer import TARGETS as GB_TARGETS
 from .passes.light_tiles import FORMAT as TILE_FORMAT
 from .passes.light_tiles import LightTilesPass
-from .passes.gbuffer import TARGETS as GB_TARGETS
 from .passes.lighting import HDR
 from .passes.tonemap import LDR
 from .renderer import Renderer

@@ -28,7 +28,14 @@ import pkgutil
 import time
 from dataclasses import asdict, dataclass, field, fields
 
-from . import output
+from . import es300, output, passes
+from .gpu import shaders, textures
+from .gpu.device import get_gpu
+from .gpu.pipelines import PipelineCache
+from .gpu.present import Presenter
+from .passes import environment, ibl
+from .passes.base import Pass
+from .settings import IBLSettings
 
 
 @dataclass
@@ -46,9 +53,6 @@ class Entry:
 
 def pass_programs() -> dict:
     """``{label: [programs]}`` from every Pass subclass in wgpu_cars/passes (classes sharing ``variants()`` once)."""
-    from . import passes
-    from .passes.base import Pass
-
     by_definer: dict = {}
     for info in sorted(pkgutil.iter_modules(passes.__path__), key=lambda i: i.name):
         mod = importlib.import_module(f"{passes.__name__}.{info.name}")
@@ -67,11 +71,6 @@ def pass_programs() -> dict:
 
 def compute_programs() -> dict:
     """The module-level programs that are not pass variants: environment, IBL, mip generation, the viewer's blit."""
-    from .gpu import textures
-    from .gpu.present import Presenter
-    from .passes import environment, ibl
-    from .settings import IBLSettings
-
     meta = {f.name: f for f in fields(IBLSettings)}
 
     def counts(name):
@@ -153,9 +152,6 @@ def _timed(fn):
 
 def check_wgsl(device, groups: dict, mode: str = "all") -> tuple:
     """Entries for every distinct module and every (or the covering set of) pipeline; and the program count."""
-    from .gpu import shaders
-    from .gpu.pipelines import PipelineCache
-
     cache = PipelineCache()  # a fresh cache: everything is really created here
     programs, origin = [], {}
     for label, progs in groups.items():
@@ -206,8 +202,6 @@ def check_wgsl(device, groups: dict, mode: str = "all") -> tuple:
 
 
 def check_es300(device) -> list:
-    from . import es300
-
     entries = []
     missing = {k: v for k, v in es300.tools().items() if k.endswith(".missing")}
     files = es300.es_files()
@@ -247,8 +241,6 @@ def _print_entry(e: Entry, verbose: bool) -> None:
 
 
 def run(args) -> int:
-    from .gpu.device import get_gpu
-
     t0 = time.perf_counter()
     out_path = output.check_outputs([("--json", args.json, output.JSON)]).get("--json")
     gpu = get_gpu()

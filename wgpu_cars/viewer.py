@@ -13,15 +13,24 @@ and ``glfw.init()`` first, and points at ``wgpu-cars render`` instead.
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
+import wgpu
 
 from . import hud, output
+from .cli import _load, add_render_options, make_renderer
 from .controls import Controls, OrbitCamera, help_text
+from .frame.graph import GraphError
+from .gpu import textures as T
+from .gpu.present import Presenter, choose_surface, surface_capabilities
+from .gpu.shaders import ShaderError
+from .settings import SettingsError
 
 HEADLESS_HINT = ("`wgpu-cars render` writes the same image to a PNG without a window; "
                  "or run the viewer under a virtual X server: `xvfb-run -a wgpu-cars view ...`")
@@ -39,11 +48,9 @@ def display_problem() -> str | None:
 def init_glfw() -> str | None:
     """Import and initialise glfw; the reason it failed, or None."""
     try:
-        import glfw
+        import glfw  # noqa: PLC0415  optional: glfw (the window extra)
     except ImportError as exc:
         return f"the window backend is not installed ({exc}); install it with `pip install 'wgpu-cars[window]'` (glfw)"
-    import warnings
-
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         ok = glfw.init()
@@ -58,9 +65,7 @@ class Viewer:
 
     def __init__(self, scene, renderer, size=(1280, 720), hud_on: bool = True, vsync: bool = True, max_fps: float = 60.0,
                  fastest: bool = False, screenshot_dir: str | Path = "out"):
-        from rendercanvas.glfw import RenderCanvas, loop
-
-        from .gpu.present import Presenter, choose_surface, surface_capabilities
+        from rendercanvas.glfw import RenderCanvas, loop  # noqa: PLC0415  optional: glfw (the window extra)
 
         self.scene = scene
         self.renderer = renderer
@@ -101,8 +106,6 @@ class Viewer:
         self.controls.handle(ev)
 
     def _draw_callback(self) -> None:
-        import wgpu
-
         if self.error is not None:
             raise wgpu.DrawCancelled("stopped after an error")
         try:
@@ -154,10 +157,6 @@ class Viewer:
         return True
 
     def _render(self, cam):
-        from .frame.graph import GraphError
-        from .gpu.shaders import ShaderError
-        from .settings import SettingsError
-
         c = self.controls
         try:
             tex = self.renderer.render_texture(self.scene, cam, debug_view=c.debug_view, cull_camera=c.cull_camera, live=c.live)
@@ -208,8 +207,6 @@ class Viewer:
         self.canvas.set_title(f"wgpu-cars: {self.scene.name} | {c.summary(stats, ms)}")
 
     def _screenshot(self, target, tex, path: Path | None) -> Path:
-        from .gpu import textures as T
-
         if self.surface.readable:
             img, self.last_image_source = self.presenter.read(target), "window"
         else:  # the surface cannot be read back: the renderer's frame (no HUD)
@@ -261,8 +258,6 @@ def cmd_view(args) -> int:
     if not args.max_fps >= 1.0:
         print("error: --max-fps must be at least 1", file=sys.stderr)
         return 2
-    from .cli import _load, make_renderer
-
     scene = _load(args.scene)
     output.check_outputs(shots, inputs=[args.scene, *scene.input_files()])
     renderer = make_renderer(args, scene)
@@ -278,11 +273,9 @@ def cmd_view(args) -> int:
 
 
 def add_parser(subparsers) -> None:
-    from .cli import add_render_options
-
     p = subparsers.add_parser("view", help="open a window: orbit/fly camera, live toggles, HUD, screenshots (needs a display)",
                               description="Render continuously in a window. Keys:\n" + help_text(),
-                              formatter_class=__import__("argparse").RawDescriptionHelpFormatter)
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     add_render_options(p, default_size=(1280, 720))
     p.add_argument("--frames", type=int, metavar="N", help="render N frames as fast as possible, then exit (scripted use)")
     p.add_argument("--screenshot", metavar="PATH", help="with --frames: save the last frame to PATH; otherwise the folder the P key writes to (default out/)")

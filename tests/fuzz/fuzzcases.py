@@ -20,16 +20,19 @@ loaded and checked but not rendered, so a run stays bounded. The IBL disk cache 
 
 from __future__ import annotations
 
+import base64
 import contextlib
 import hashlib
 import io
 import json
 import math
 import os
+import shutil
 import signal
 import struct
 import subprocess
 import sys
+import tempfile
 import time
 import traceback
 import warnings
@@ -38,6 +41,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import OpenEXR
+from PIL import Image
+
+from wgpu_cars import cli
+from wgpu_cars.errors import WgpuCarsError
+from wgpu_cars.renderer import Renderer, debug_view_names
+from wgpu_cars.scene import Camera, Light, Material, Scene, load_model, load_scene
+from wgpu_cars.scene import hdr as hdr_format
+from wgpu_cars.scene import primitives as P
+from wgpu_cars.scene.builtin import default_environment, default_lights, scene_for_model
+from wgpu_cars.scene.environment import Environment
+from wgpu_cars.scene.hdr import read_hdr
+from wgpu_cars.scene.images import load_hdr_image, load_ldr
+from wgpu_cars.scene.mesh import MeshData
+from wgpu_cars.scene.model import Model
+from wgpu_cars.settings import RenderSettings
 
 NAN, INF = float("nan"), float("inf")
 CHEAP = {"ibl.prefilter_size": 8, "ibl.irradiance_size": 4, "ibl.lut_size": 8, "ibl.prefilter_samples": 8, "ibl.irradiance_samples": 16,
@@ -142,8 +161,6 @@ def to_toml(doc: dict) -> str:
 
 
 def png_bytes(img: np.ndarray, ext: str = ".png", mode: str | None = None) -> bytes:
-    from PIL import Image
-
     buf = io.BytesIO()
     im = Image.fromarray(img) if mode is None else Image.fromarray(img).convert(mode)
     fmt = {".png": "PNG", ".jpg": "JPEG", ".bmp": "BMP", ".tga": "TGA", ".gif": "GIF", ".tif": "TIFF", ".webp": "WEBP"}[ext]
@@ -166,10 +183,6 @@ def png16_bytes(a: np.ndarray) -> bytes:
 
 def exr_bytes(rng) -> bytes:
     """A small OpenEXR file (float or half; RGB, RGBA or Y; sometimes NaN/Inf/huge values), through the bindings."""
-    import tempfile
-
-    import OpenEXR
-
     h, w = int(rng.integers(1, 12)), int(rng.integers(1, 24))
     a = np.abs(rng.normal(1, 3, (h, w, 4))).astype(pick(rng, [np.float32, np.float16]))
     if rng.random() < 0.3:
@@ -185,14 +198,10 @@ def exr_bytes(rng) -> bytes:
 
 
 def hdr_bytes(img: np.ndarray) -> bytes:
-    from wgpu_cars.scene import hdr
-
-    if hasattr(hdr, "encode_hdr"):
-        return hdr.encode_hdr(img)
-    import tempfile  # older wgpu-cars (to run these cases against it): only write_hdr
-
-    with tempfile.TemporaryDirectory() as d:
-        return hdr.write_hdr(Path(d) / "x.hdr", img).read_bytes()
+    if hasattr(hdr_format, "encode_hdr"):
+        return hdr_format.encode_hdr(img)
+    with tempfile.TemporaryDirectory() as d:  # older wgpu-cars (to run these cases against it): only write_hdr
+        return hdr_format.write_hdr(Path(d) / "x.hdr", img).read_bytes()
 
 
 def corrupt(rng, data: bytes) -> bytes:
@@ -510,8 +519,6 @@ def ply_text(rng, valid: bool) -> str:
 
 def gltf_doc(rng) -> dict:
     """A small valid glTF 2.0: one triangle (positions, normals, UVs, indices) in a data-URI buffer, a material."""
-    import base64
-
     pos = rng.normal(0, 1, (3, 3)).astype(np.float32)
     nrm = np.tile(np.array([0, 0, 1], np.float32), (3, 1))
     uv = rng.random((3, 2)).astype(np.float32)
@@ -621,8 +628,6 @@ def renderable(scene) -> bool:
 def render_check(scene, size=(16, 16), settings=None) -> list:
     if not RENDER:
         return []
-    from wgpu_cars.renderer import Renderer
-
     r = Renderer(size=size, settings={**CHEAP, "ssao.samples": 4, **(settings or {})}, cache_dir=False)
     img = r.render(scene)
     hdr = r.render_hdr(scene)
@@ -638,9 +643,6 @@ def render_check(scene, size=(16, 16), settings=None) -> list:
 
 def _load_scene_action(main: str, rng_render: bool):
     def act(folder: Path):
-        from wgpu_cars.errors import WgpuCarsError
-        from wgpu_cars.scene import load_scene
-
         try:
             scene = load_scene(folder / main)
         except WgpuCarsError as exc:
@@ -686,10 +688,6 @@ def make_model_case(rng, case: Case):
     render = rng.random() < 0.2
 
     def act(folder: Path):
-        from wgpu_cars.errors import WgpuCarsError
-        from wgpu_cars.scene import load_model
-        from wgpu_cars.scene.builtin import scene_for_model
-
         try:
             model = load_model(folder / ("model" + fmt))
         except WgpuCarsError as exc:
@@ -726,21 +724,12 @@ def make_image_case(rng, case: Case):
         case.files["m.obj"] = b"mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl a\nf 1/1 2/2 3/3\n"
 
     def act(folder: Path):
-        from wgpu_cars.errors import WgpuCarsError
-        from wgpu_cars.scene.environment import Environment
-        from wgpu_cars.scene.images import load_ldr
-
         names = [name]
         try:
             if as_texture:
-                from wgpu_cars.scene import load_model
-                from wgpu_cars.scene.builtin import scene_for_model
-
                 scene = scene_for_model(load_model(folder / "m.obj"))
                 return ("rendered" if RENDER else "ok"), render_check(scene)
             if ext in (".hdr", ".exr"):
-                from wgpu_cars.scene.images import load_hdr_image
-
                 img = load_hdr_image(folder / name)  # an EXR may hold NaN and Inf: what uses it must not see them
                 env = Environment("equirect", name, image=img).image
                 ok = img.dtype == np.float32 and img.ndim == 3 and img.shape[2] == 3 and np.isfinite(env).all()
@@ -833,8 +822,6 @@ def make_cli_case(rng, case: Case):
 
 
 def setting_item(rng) -> str:
-    from wgpu_cars.settings import RenderSettings
-
     spec = RenderSettings.spec()
     keys = list(spec)
     r = rng.random()
@@ -855,8 +842,6 @@ def setting_item(rng) -> str:
 
 def cli_action(argv, outputs, as_subprocess):
     def act(folder: Path):
-        from wgpu_cars import cli
-
         old_cwd = os.getcwd()
         os.chdir(folder)  # relative paths, and the default -o, land in the case folder
         try:
@@ -894,10 +879,6 @@ def cli_action(argv, outputs, as_subprocess):
 
 
 def check_render_outputs(folder: Path, argv) -> list:
-    from PIL import Image
-
-    from wgpu_cars.scene.hdr import read_hdr
-
     def opt(name, default=None):
         return argv[len(argv) - 1 - argv[::-1].index(name) + 1] if name in argv else default
 
@@ -936,11 +917,6 @@ def check_render_outputs(folder: Path, argv) -> list:
 
 
 def make_api_case(rng, case: Case):
-    from wgpu_cars.scene import Camera, Light, Material, Scene
-    from wgpu_cars.scene import primitives as P
-    from wgpu_cars.scene.mesh import MeshData
-    from wgpu_cars.scene.model import Model
-
     def num():
         return pick(rng, HOSTILE_FLOATS) if rng.random() < 0.6 else float(rng.normal(0, 3))
 
@@ -952,9 +928,6 @@ def make_api_case(rng, case: Case):
     case.summary = what
 
     def act(folder: Path):
-        from wgpu_cars.errors import WgpuCarsError
-        from wgpu_cars.renderer import Renderer
-
         try:
             if what == "camera":
                 kw = {k: (v3() if k in ("position", "target", "up") else num())
@@ -1008,8 +981,6 @@ def make_api_case(rng, case: Case):
                 Renderer(size=(16, 16), settings=s, cache_dir=False)
                 return "ok", []
             if what in ("debug_view", "render"):
-                from wgpu_cars.renderer import debug_view_names
-
                 view = pick(rng, debug_view_names() + ["nope", "", "prefilter_mip99", "bloom_mip_0"])
                 s = {pick(rng, ["shadows.enabled", "ssao.enabled", "ibl.enabled"]): bool(rng.integers(0, 2)),
                      "bloom.mode": pick(rng, ["off", "mips", "gaussian"])}
@@ -1021,8 +992,6 @@ def make_api_case(rng, case: Case):
                     elif need:
                         s[need] = "mips" if need == "bloom.mode" else True
                 case.summary = f"render(debug_view={view!r}, settings={s}, environment={env})"
-                from wgpu_cars.scene.builtin import default_environment, default_lights
-
                 sc = Scene(lights=default_lights(), environment=default_environment() if env else None)
                 sc.add("c", Model.single("c", P.box((1, 1, 1)), Material()))
                 r = Renderer(size=(16, 16), settings={**CHEAP, **s}, cache_dir=False)
@@ -1054,8 +1023,6 @@ def _feature_of(view: str):
 
 
 def render_check_camera(scene, cam) -> list:
-    from wgpu_cars.renderer import Renderer
-
     r = Renderer(size=(16, 16), settings=CHEAP, cache_dir=False)
     hdr = r.render_hdr(scene, cam)
     return [] if np.isfinite(hdr).all() else ["non-finite HDR pixels"]
@@ -1151,8 +1118,6 @@ def run_case(case: Case, root: Path, timeout: float = 60.0) -> Result:
 
 def run(seed: int, cases: int, only: int | None = None, root: Path | None = None, log=None, timeout: float = 60.0,
         verbose=None) -> dict:
-    import tempfile
-
     own = root is None
     root = Path(tempfile.mkdtemp(prefix="wgpu-cars-fuzz-")) if own else Path(root)
     old_cache = os.environ.get("XDG_CACHE_HOME")
@@ -1175,8 +1140,6 @@ def run(seed: int, cases: int, only: int | None = None, root: Path | None = None
         else:
             os.environ["XDG_CACHE_HOME"] = old_cache
         if own:
-            import shutil
-
             shutil.rmtree(root, ignore_errors=True)
     by_kind: dict = {}
     for r in results:

@@ -9,15 +9,15 @@ import os
 
 import fuzzcases
 
+from wgpu_cars.errors import NoAdapterError
+from wgpu_cars.gpu.device import get_gpu
+
 SEED = int(os.environ.get("WGPU_CARS_FUZZ_SEED", "0"))
 CASES = int(os.environ.get("WGPU_CARS_FUZZ_CASES", "300"))
 ONLY = os.environ.get("WGPU_CARS_FUZZ_CASE")
 
 
 def test_fuzz(tmp_path, capsys, monkeypatch):
-    from wgpu_cars.errors import NoAdapterError
-    from wgpu_cars.gpu.device import get_gpu
-
     try:
         get_gpu()
     except NoAdapterError:

@@ -12,6 +12,7 @@ import hashlib
 import json
 import logging
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -25,9 +26,16 @@ from fixtures.groups import skip
 
 from wgpu_cars import output
 from wgpu_cars.batch import MANIFEST, read_manifest, render_batch
-from wgpu_cars.engines import InlineEngine, LocalEngine, RayEngine
+from wgpu_cars.bench import Bench, _ldr01
+from wgpu_cars.cli import main
+from wgpu_cars.engines import InlineEngine, LocalEngine, RayEngine, local_ray_on_loopback
 from wgpu_cars.errors import OutputError, WgpuCarsError
 from wgpu_cars.jobs import Job, SceneEntry, Turntable, Variant, expand, load_job
+from wgpu_cars.renderer import Renderer
+from wgpu_cars.scene import Camera, Light, Material, Model, Scene, load_scene
+from wgpu_cars.scene import primitives as P
+from wgpu_cars.scene.builtin import cars_scene
+from wgpu_cars.scene.scene import transform
 
 SCENE = """
 name = "tiny"
@@ -115,9 +123,6 @@ def one_worker(gpu, job_dir, tmp_path_factory):
 
 
 def test_two_workers_give_the_same_bytes_as_one_and_as_single_renders(gpu, job_dir, one_worker, tmp_path):
-    from wgpu_cars.renderer import Renderer
-    from wgpu_cars.scene import load_scene
-
     report = render_batch(job_dir, tmp_path, engine=LocalEngine(2), cache_dir=False)
     assert report.ok and report.rendered == 8 and report.skipped == 0
     ref = hashes(one_worker)
@@ -141,9 +146,6 @@ def test_two_workers_give_the_same_bytes_as_one_and_as_single_renders(gpu, job_d
 def test_a_frame_does_not_depend_on_what_its_worker_rendered_before(gpu, tmp_path):
     """The built-in scene at 640x360: rendered in sequence by one Renderer, frames 1 and 5 of a 6-frame turntable
     differed from fresh renders (a cached shadow map is in the camera-relative float32 of the frame that drew it)."""
-    from wgpu_cars.renderer import Renderer
-    from wgpu_cars.scene.builtin import cars_scene
-
     settings = {"ssao.enabled": False, "bloom.mode": "off", "ibl.enabled": False}
     job = Job(scenes=[SceneEntry("cars")], cameras=[Turntable(6)], size=(640, 360), settings=settings)
     report = render_batch(job, tmp_path, engine="inline", cache_dir=False)  # one worker, frames 0..5 in order
@@ -179,11 +181,9 @@ def test_manifest_has_one_line_per_frame_with_what_made_it(gpu, job_dir, one_wor
 
 
 def test_ray_engine_gives_the_same_bytes(gpu, job_dir, one_worker, tmp_path):
-    from wgpu_cars.engines import local_ray_on_loopback
-
     local_ray_on_loopback()  # before ray is imported: a Ray on this machine alone, on 127.0.0.1
     try:
-        import ray
+        import ray  # noqa: PLC0415  optional: ray (the cluster extra); imported after local_ray_on_loopback()
     except ImportError:
         skip("ray", "Ray is not installed (the cluster extra)")
     ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING)
@@ -204,10 +204,6 @@ def test_ray_engine_gives_the_same_bytes(gpu, job_dir, one_worker, tmp_path):
 
 
 def test_a_failing_frame_is_recorded_and_the_job_goes_on(gpu, tmp_path, monkeypatch):
-    from wgpu_cars.scene import Camera, Light, Material, Model, Scene
-    from wgpu_cars.scene import primitives as P
-    from wgpu_cars.scene.scene import transform
-
     # 60 spheres of 256 triangles at x = 8..9, outside the orbit (radius 6): only the view from -X, with all of them
     # ahead, exceeds a triangle cap of 4000; from +X they are behind the camera, from +Z and -Z outside the view
     sc = Scene(name="cap", lights=[Light("directional", direction=(0, -1, -0.2), intensity=2)],
@@ -313,8 +309,6 @@ def test_resume_after_sigkill_of_the_run_and_of_a_worker(gpu, tmp_path, one_work
 
 
 def test_a_changed_or_damaged_frame_is_rendered_again(gpu, job_dir, one_worker, tmp_path):
-    import shutil
-
     out = tmp_path / "copy"
     shutil.copytree(one_worker, out)
     (out / "tiny-turntable-base-0001.png").write_bytes(b"not a png")  # a file that does not match its sha256
@@ -326,7 +320,7 @@ def test_a_changed_or_damaged_frame_is_rendered_again(gpu, job_dir, one_worker, 
 
 def test_video_of_a_turntable(gpu, tmp_path):
     try:
-        import imageio_ffmpeg  # noqa: F401
+        import imageio_ffmpeg  # noqa: F401, PLC0415  optional: imageio_ffmpeg (the video extra)
     except ImportError:
         skip("video", "imageio-ffmpeg is not installed (the video extra)")
     (tmp_path / "tiny.toml").write_text(SCENE)
@@ -341,8 +335,6 @@ def test_video_of_a_turntable(gpu, tmp_path):
 
 
 def test_bad_outputs_and_missing_extras_are_one_line(gpu, tmp_path, monkeypatch):
-    from wgpu_cars.cli import main
-
     (tmp_path / "tiny.toml").write_text(SCENE)
     scene = str(tmp_path / "tiny.toml")
     job = Job(scenes=[SceneEntry("tiny", scene)], cameras=[Turntable(2)], size=(48, 32))
@@ -369,10 +361,6 @@ def test_bad_outputs_and_missing_extras_are_one_line(gpu, tmp_path, monkeypatch)
 
 def bench_case(gpu, folder: Path):
     """A Bench on the tiny scene without its sky, with a cheap stand-in for the reference, and three configurations."""
-    from wgpu_cars.bench import Bench, _ldr01
-    from wgpu_cars.renderer import Renderer
-    from wgpu_cars.scene import load_scene
-
     (folder / "nosky.toml").write_text("environment = false\n" + SCENE.replace('[environment]\nsky = "procedural"\nwidth = 64', ""))
     scene = load_scene(folder / "nosky.toml")
     b = Bench(scene, (48, 32), 1, True, gpu=gpu, log=lambda s: None)

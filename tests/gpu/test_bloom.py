@@ -4,6 +4,9 @@ import numpy as np
 import pytest
 
 from wgpu_cars.passes import bloom as B
+from wgpu_cars.scene import Camera, Light, Material, Model, Scene
+from wgpu_cars.scene import primitives as P
+from wgpu_cars.settings import SettingsError
 from wgpu_cars.testing import PassHarness
 
 N = 64
@@ -81,9 +84,6 @@ def test_a_nan_or_inf_pixel_does_not_spread(gpu, bad):
 
 
 def test_bloom_off_runs_nothing_and_allocates_nothing(renderer_factory):
-    from wgpu_cars.scene import Camera, Material, Model, Scene
-    from wgpu_cars.scene import primitives as P
-
     sc = Scene()
     sc.add("hot", Model.single("hot", P.sphere(0.5, 16, 8), Material(emissive=(10, 10, 10))))
     sc.camera = Camera(position=(0, 0, 3), target=(0, 0, 0))
@@ -98,10 +98,6 @@ def test_bloom_off_runs_nothing_and_allocates_nothing(renderer_factory):
 
 
 def test_bloom_level_debug_view_without_the_mip_chain_is_a_clear_error(renderer_factory):
-    from wgpu_cars.scene import Camera, Material, Model, Scene
-    from wgpu_cars.scene import primitives as P
-    from wgpu_cars.settings import SettingsError
-
     sc = Scene()
     sc.add("ball", Model.single("ball", P.sphere(0.5, 16, 8), Material()))
     sc.camera = Camera(position=(0, 0, 3), target=(0, 0, 0))
@@ -114,9 +110,6 @@ def test_bloom_level_debug_view_without_the_mip_chain_is_a_clear_error(renderer_
 def test_lighting_debug_views_render_with_gaussian_bloom(renderer_factory, view):
     # found by the stress run's direct-light check: with bloom.mode=gaussian the (culled) bloom pass read `bright`,
     # which no pass declares in a lighting debug view, and the graph refused the frame
-    from wgpu_cars.scene import Camera, Light, Material, Model, Scene
-    from wgpu_cars.scene import primitives as P
-
     sc = Scene()
     sc.add("ball", Model.single("ball", P.sphere(0.5, 16, 8), Material()))
     sc.lights = [Light("directional", intensity=2.0, direction=(0.0, -1.0, -1.0))]

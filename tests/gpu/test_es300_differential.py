@@ -39,26 +39,35 @@ Coverage, per pass (the README's testing section has the same table):
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 import wgpu
+from fixtures.groups import skip
 
 from wgpu_cars import es300
+from wgpu_cars.frame import drawlist
+from wgpu_cars.frame import shadows as geo
 from wgpu_cars.gpu import textures as T
+from wgpu_cars.gpu import textures as Tx
+from wgpu_cars.gpu.uploads import ALPHA_MODE
 from wgpu_cars.passes import post as post_mod
 from wgpu_cars.passes import tonemap as tonemap_mod
-from wgpu_cars.passes.bloom import BloomPass
+from wgpu_cars.passes.bloom import BLOOM, BloomPass, down_program, up_program
 from wgpu_cars.passes.lighting import LightingPass
+from wgpu_cars.passes.post import RESOLVE, RESOLVE_MODES, FxaaPass, PostFilterPass, fxaa_program, resolve_program
 from wgpu_cars.passes.shadow import FILTERS as SHADOW_FILTERS
-from wgpu_cars.passes.post import PostFilterPass
-from wgpu_cars.passes.ssao import SSAOBlurPass
+from wgpu_cars.passes.skybox import SkyboxPass
+from wgpu_cars.passes.ssao import SSAOBlurPass, SSAOPass
 from wgpu_cars.passes.tonemap import TonemapPass
-from wgpu_cars.scene import Camera, Scene
+from wgpu_cars.scene import Camera, Material, Model, Scene, TextureRef
+from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.lights import Light
+from wgpu_cars.scene.material import SRGB_SLOTS
+from wgpu_cars.scene.scene import transform
 from wgpu_cars.settings import RenderSettings
 from wgpu_cars.testing import PassHarness
-from fixtures.groups import skip
 
 N = 32
 TOL = 1e-3
@@ -386,8 +395,6 @@ def test_lighting_ibl_matches(gpu, tools, model, multiscatter):
 
 @pytest.mark.parametrize("samples, half", [(16, True), (64, False)], ids=["16_half", "64_full"])
 def test_ssao_matches(gpu, tools, samples, half):
-    from wgpu_cars.passes.ssao import SSAOPass
-
     settings = RenderSettings().with_overrides({"ssao.samples": samples, "ssao.radius": 0.4, "ssao.resolution": "half" if half else "full"})
     h = lighting_harness(gpu, settings)
     rng = np.random.default_rng(9)
@@ -414,8 +421,6 @@ def test_ssao_matches(gpu, tools, samples, half):
 
 
 def test_skybox_matches(gpu, tools):
-    from wgpu_cars.passes.skybox import SkyboxPass
-
     settings = RenderSettings().with_overrides({"environment.rotation": -50.0, "environment.intensity": 2.5})
     h = lighting_harness(gpu, settings)
     rng = np.random.default_rng(10)
@@ -454,8 +459,6 @@ def edge_image(rng, n=N) -> np.ndarray:
 
 
 def test_fxaa_matches(gpu, tools):
-    from wgpu_cars.passes.post import FxaaPass, fxaa_program
-
     h = PassHarness((N, N), gpu=gpu)
     img = edge_image(np.random.default_rng(11))
     t_ldr = h.texture(img, "rgba8unorm", label="ldr")
@@ -473,8 +476,6 @@ def test_fxaa_matches(gpu, tools):
 
 @pytest.mark.parametrize("stage", ["down_first", "down", "up"])
 def test_bloom_mips_matches(gpu, tools, stage):
-    from wgpu_cars.passes.bloom import BLOOM, down_program, up_program
-
     h = PassHarness((N, N), gpu=gpu)
     rng = np.random.default_rng(12)
     src_n = N // 2 if stage == "up" else N  # the upsample reads the smaller level
@@ -502,8 +503,6 @@ def test_bloom_mips_matches(gpu, tools, stage):
 @pytest.mark.parametrize("mode, src_n, display", [("tent", 48, True), ("tent", 48, False), ("half", 64, False), ("half", 64, True),
                                                    ("catmull_rom", 20, True), ("catmull_rom", 20, False)])
 def test_resolve_matches(gpu, tools, mode, src_n, display):
-    from wgpu_cars.passes.post import RESOLVE, RESOLVE_MODES, resolve_program
-
     h = PassHarness((N, N), gpu=gpu)
     rng = np.random.default_rng(13)
     if display:
@@ -531,10 +530,6 @@ GB_SIZE = (48, 40)
 
 
 def gbuffer_scene():
-    from wgpu_cars.scene import Material, Model, TextureRef
-    from wgpu_cars.scene import primitives as P
-    from wgpu_cars.scene.scene import transform
-
     rng = np.random.default_rng(14)
     sc = Scene(name="gbuffer-differential")
     img = lambda c=4: rng.integers(0, 256, (16, 16, c), dtype=np.uint8)  # noqa: E731
@@ -568,9 +563,6 @@ def gbuffer_scene():
 
 def _material(r, mat, specular_aa: bool):
     """The GLSL uniforms and textures of a Material, as passes/gbuffer.wgsl reads u_material and the MAPS bits."""
-    from wgpu_cars.gpu.uploads import ALPHA_MODE
-    from wgpu_cars.scene.material import SRGB_SLOTS
-
     tex = {slot: mat.textures.get(slot) for slot in ("base_color", "normal", "emissive", "metallic", "roughness", "ao")}
     arm = [tex["ao"], tex["roughness"], tex["metallic"]]
     packed = all(arm) and [t.channel for t in arm] == [0, 1, 2] and len({t.key for t in arm}) == 1
@@ -604,8 +596,6 @@ def _frame_draws(r, draws, instance_buffer, uniforms_of):
 
 @pytest.mark.parametrize("specular_aa", [False, True], ids=["plain", "specular_aa"])
 def test_gbuffer_matches(renderer_factory, tools, specular_aa):
-    from wgpu_cars.gpu import textures as Tx
-
     sc = gbuffer_scene()
     r = renderer_factory(GB_SIZE, {"lighting.specular_aa": specular_aa, "ssao.enabled": False, "shadows.enabled": False})
     r.keep_resources = True
@@ -618,8 +608,8 @@ def test_gbuffer_matches(renderer_factory, tools, specular_aa):
     common = {"viewProj": (f.proj @ f.view_rot).astype(np.float32), "useInstancing": True}
     glsl = es("gbuffer").run(r.device, GB_SIZE, common, {}, samplers, draws=draws, clear=[(0, 0, 1, 0), (0, 0, 0, 0), (1, 1, 0, 0), (0, 0, 0, 0)])
     depth_w, depth_g = wgsl["depth"][..., 0], glsl[4][..., 0]
-    geo = depth_w > 0
-    assert geo.mean() > 0.3 and np.array_equal(geo, depth_g > 0), "coverage differs"
+    drawn = depth_w > 0
+    assert drawn.mean() > 0.3 and np.array_equal(drawn, depth_g > 0), "coverage differs"
     assert np.abs(depth_w - depth_g).max() <= 1e-7
     compare("gbuffer normal", wgsl["gb_normal"], glsl[0], 3, relative=False)
     compare("gbuffer emissive", wgsl["gb_emissive"], glsl[3], 3)
@@ -629,17 +619,14 @@ def test_gbuffer_matches(renderer_factory, tools, specular_aa):
         assert d.max() <= 1, f"{name}: {d.max()} LSB apart"
     # the permutations were exercised: maps, mirrored instance, mask and dither holes, widened roughness
     assert (wgsl["gb_emissive"][..., :3].max(axis=-1) > 0).sum() > 20
-    holes = (~geo[GB_SIZE[1] // 2:]).mean()
+    holes = (~drawn[GB_SIZE[1] // 2:]).mean()
     assert holes > 0.01
     if specular_aa:
-        assert wgsl["gb_arm"][..., 1][geo].min() > 0  # roughness widened everywhere it is drawn
+        assert wgsl["gb_arm"][..., 1][drawn].min() > 0  # roughness widened everywhere it is drawn
 
 
 @pytest.mark.parametrize("kind", ["directional", "cascades", "point", "spot", "alpha"])
 def test_shadow_depth_matches(renderer_factory, tools, kind):
-    from wgpu_cars.frame import shadows as geo
-    from wgpu_cars.gpu import textures as Tx
-
     sc = gbuffer_scene()
     alpha = ("mask", "dither")  # alpha-tested casters: the fragment stage discards as the G-buffer does
     sc.objects = [o for o in sc.objects if (o.name in alpha) == (kind == "alpha")]
@@ -660,10 +647,6 @@ def test_shadow_depth_matches(renderer_factory, tools, kind):
     tex = r.last_resources[res]
     views = geo.point_views(sh, 0) if kind == "point" else [geo.spot_view(sh, 0)] if kind == "spot" else geo.dir_views(sh)
     # every caster instance, unculled: what a correct per-view culling leaves out cannot reach the map
-    from wgpu_cars.frame import drawlist
-
-    from wgpu_cars.gpu.uploads import ALPHA_MODE
-
     def alpha_uniforms(m):
         if kind != "alpha":
             return {}, {}
@@ -699,13 +682,6 @@ def test_shadow_depth_matches(renderer_factory, tools, kind):
 def test_lighting_directional_shadow_lookup_matches(renderer_factory, tools, filt, cascades):
     """The sun's shadow lookup (common/shadow.wgsl: cascade choice and blend, normal offset, bias, the three filters)
     against deferred_lit.frag's, on a real frame's G-buffer and shadow map."""
-    import math
-
-    from wgpu_cars.frame import shadows as geo
-    from wgpu_cars.scene import Material, Model
-    from wgpu_cars.scene import primitives as P
-    from wgpu_cars.scene.scene import transform
-
     sc = Scene(name="shadow-lookup", ambient=(0.02, 0.02, 0.02))
     sc.add("ground", Model.single("ground", P.plane((14, 14)), Material(base_color=(0.7, 0.7, 0.7, 1), roughness=0.8)))
     sc.add("box", Model.single("box", P.box((1, 1, 1)), Material(base_color=(0.7, 0.3, 0.2, 1))),

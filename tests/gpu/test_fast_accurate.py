@@ -6,6 +6,7 @@ import pytest
 
 from wgpu_cars.scene.builtin import cars_scene
 from wgpu_cars.scene.camera import Camera
+from wgpu_cars.stress import KINDS, check, make_case, run
 
 SIZE = (320, 180)
 
@@ -40,7 +41,7 @@ def translated(scene, offset):
 
 
 def test_scene_translated_by_1e4_renders_the_same(renderer_factory):
-    import flip_evaluator as fe
+    import flip_evaluator as fe  # noqa: PLC0415  optional: flip_evaluator (the dev and bench extras)
 
     a = renderer_factory(SIZE).render(cars_scene())
     b = renderer_factory(SIZE).render(translated(cars_scene(), (1e4, 0.0, -1e4)))
@@ -77,16 +78,12 @@ def test_skipped_passes_cost_nothing(renderer_factory, scene):
 
 
 def test_stress_suite_small_fixed_seed(gpu):
-    from wgpu_cars.stress import KINDS, run
-
     report = run(seed=7, cases=len(KINDS) * 2)
     assert report["failures"] == 0, report["failed"]
     assert set(report["by_kind"]) == set(KINDS)
 
 
 def test_stress_checker_flags_bad_buffers():
-    from wgpu_cars.stress import check
-
     good = np.zeros((4, 4, 4), np.float32)
     assert check(good, 1.0)[0] == []
     bad = good.copy()
@@ -98,8 +95,6 @@ def test_stress_checker_flags_bad_buffers():
 
 
 def test_stress_cases_are_reproducible_from_the_seed():
-    from wgpu_cars.stress import make_case
-
     a, b = make_case(3, 17), make_case(3, 17)
     assert a.kind == b.kind and a.settings == b.settings and a.size == b.size
     for oa, ob in zip(a.scene.objects, b.scene.objects):

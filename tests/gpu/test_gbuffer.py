@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from wgpu_cars.bench import Bench
 from wgpu_cars.scene import Camera, Material, Model, Scene, TextureRef
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.color import linear_to_srgb
@@ -82,8 +83,6 @@ def test_alpha_mask_cuts_out_and_dither_thins_out(renderer_factory):
 
 
 def test_position_from_depth_keeps_precision_far_from_the_origin(gpu):
-    from wgpu_cars.bench import Bench
-
     res = Bench(None, (64, 36), 1, True, gpu=gpu).precision(offsets=(0.0, 1e4, 1e5))
     for r in res:
         assert r["depth_reconstruction_max_error_m"] < 1e-4, r  # a wall 10 m away: sub-0.1 mm at any offset

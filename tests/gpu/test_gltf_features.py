@@ -13,11 +13,12 @@ import math
 import numpy as np
 import pytest
 from fixtures.gltf_builder import Gltf
+from PIL import Image
 
 from wgpu_cars.frame import drawlist
 from wgpu_cars.passes.transparent import sort_back_to_front
 from wgpu_cars.reference import brdf as RB
-from wgpu_cars.scene import Camera, Light, Material, Model, Scene, load_model
+from wgpu_cars.scene import Camera, Light, Material, Model, Scene, load_model, procedural_sky
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.scene import transform
 
@@ -366,8 +367,6 @@ def specular_scene(specular: float, ibl: bool = False) -> Scene:
     mat = Material(base_color=(0.0, 0.0, 0.0, 1.0), roughness=0.3, metallic=0.0, specular=specular)
     sc = scene_of(Model.single("q", P.plane((1, 1)), mat), at=transform((0, 0, 0), (90, 0, 0)))
     if ibl:
-        from wgpu_cars.scene import procedural_sky
-
         sc.environment = procedural_sky(64)
     else:
         sc.lights = [Light("directional", intensity=2.0, direction=(0.0, 0.0, -1.0))]  # from the camera: the peak
@@ -456,8 +455,6 @@ def write_obj(tmp_path, mtl_body: str, name="m", image=None) -> Model:
         f"mtllib {name}.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n"
         "usemtl mat\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n")
     if image is not None:
-        from PIL import Image
-
         Image.fromarray(image).save(tmp_path / "photo.png")
     return load_model(tmp_path / f"{name}.obj")
 

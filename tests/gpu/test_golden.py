@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wgpu_cars.renderer import PASSES, debug_view_names
+from wgpu_cars.renderer import PASSES, Renderer, debug_view_names
 from wgpu_cars.scene import Camera, Light, Material, Model, Scene, TextureRef
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.environment import procedural_sky
@@ -101,8 +101,6 @@ def scene():
 
 @pytest.fixture(scope="module")
 def renderers(gpu):
-    from wgpu_cars.renderer import Renderer
-
     return {name: Renderer(size=SIZE, settings=s, gpu=gpu, cache_dir=False) for name, s in CONFIGS.items()}
 
 
@@ -137,8 +135,6 @@ def test_golden_debug_view(renderers, scene, reference_image, view):
 
 def test_the_goldens_cover_every_pass(gpu, scene):
     # the frames the goldens above render, on fresh renderers (shadow maps are made in a renderer's first frame)
-    from wgpu_cars.renderer import Renderer
-
     ran = set()
     for name, settings in CONFIGS.items():
         r = Renderer(size=SIZE, settings=settings, gpu=gpu, cache_dir=False)

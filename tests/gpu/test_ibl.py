@@ -3,11 +3,16 @@
 import numpy as np
 import pytest
 
+from wgpu_cars.bench import Bench
+from wgpu_cars.frame.shadows import CUBE_FACES
 from wgpu_cars.gpu import textures as T
+from wgpu_cars.passes import environment as envmaps
+from wgpu_cars.passes.ibl import IBLCache
 from wgpu_cars.reference import ibl as RI
+from wgpu_cars.renderer import Renderer
 from wgpu_cars.scene import Camera, Environment, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
-from wgpu_cars.scene.environment import direction_to_cube, equirect_directions
+from wgpu_cars.scene.environment import equirect_directions, procedural_sky
 
 
 @pytest.fixture(scope="module")
@@ -16,8 +21,6 @@ def lut_reference():
 
 
 def gpu_lut(gpu, size, samples):
-    from wgpu_cars.passes.ibl import IBLCache
-
     return IBLCache(gpu.device, cache_dir=False).generate_brdf_lut(size, samples)
 
 
@@ -85,8 +88,6 @@ def cube_faces(device, tex, mip=0):
 
 
 def cube_texel_dirs(size):
-    from wgpu_cars.frame.shadows import CUBE_FACES
-
     out = np.zeros((6, size, size, 3))
     st = (np.arange(size) + 0.5) / size * 2 - 1
     for f, (F, S, T_) in enumerate(CUBE_FACES):
@@ -136,8 +137,6 @@ def test_prefiltered_mip0_reproduces_the_environment(renderer_factory, gpu):
 
 
 def test_prefilter_levels_get_blurrier(renderer_factory, gpu):
-    from wgpu_cars.scene.environment import procedural_sky
-
     r, res = ibl_maps(renderer_factory, procedural_sky(256))
     pre = res["ibl_prefilter"]
     contrast = [float(cube_faces(gpu.device, pre, m).max()) for m in range(pre.mip_level_count)]
@@ -145,9 +144,6 @@ def test_prefilter_levels_get_blurrier(renderer_factory, gpu):
 
 
 def test_second_run_with_the_same_environment_skips_the_precompute(gpu, tmp_path):
-    from wgpu_cars.renderer import Renderer
-    from wgpu_cars.scene.environment import procedural_sky
-
     sc = Scene(environment=procedural_sky(128))
     sc.add("dot", Model.single("dot", P.sphere(0.1, 8, 4), Material()))
     a = Renderer((8, 8), gpu=gpu, cache_dir=tmp_path)
@@ -180,8 +176,6 @@ def test_split_sum_ibl_is_close_to_the_monte_carlo_ground_truth(gpu):
     # spheres under the default sky, IBL only, against the reflected-radiance integral of the
     # same material model (reference/groundtruth.py). The split sum with the Schlick-GGX LUT
     # is an approximation: dielectrics land within a few percent, metals within about 10%.
-    from wgpu_cars.bench import Bench
-
     b = Bench(None, (320, 144), 1, True, gpu=gpu)
     b.cache_dir = False
     res = b.ibl_ground_truth(size=(320, 144), per_sphere=25, samples=256, only=("default IBL, single scattering",))
@@ -194,10 +188,6 @@ def test_split_sum_ibl_is_close_to_the_monte_carlo_ground_truth(gpu):
 
 def test_the_environment_cube_comes_from_the_disk_cache_on_a_second_start(gpu, tmp_path, monkeypatch):
     # a warm start compiles neither the equirect conversion nor the mip chain: the cube is read back
-    from wgpu_cars.passes import environment as envmaps
-    from wgpu_cars.renderer import Renderer
-    from wgpu_cars.scene.environment import procedural_sky
-
     sc = Scene(environment=procedural_sky(128))
     sc.add("ball", Model.single("ball", P.sphere(0.4, 16, 8), Material(metallic=1.0, roughness=0.2)))
     a = Renderer((32, 24), gpu=gpu, cache_dir=tmp_path)

@@ -9,14 +9,14 @@ Monte Carlo truth per N.V band (wgpu_cars/ibl_accuracy.py).
 
 import numpy as np
 import pytest
+from test_ibl import cube_faces, cube_texel_dirs  # tests/gpu is on sys.path (pytest prepend import mode)
 
+from wgpu_cars import ibl_accuracy as IA
 from wgpu_cars.passes.ibl import QUADRATURE_ROUGHNESS, prefilter_level_roughness
 from wgpu_cars.reference import ibl as RI
 from wgpu_cars.scene import Environment, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.interior import LUMA, interior_room
-
-from test_ibl import cube_faces, cube_texel_dirs  # tests/gpu is on sys.path (pytest prepend import mode)
 
 
 @pytest.fixture(scope="module")
@@ -66,14 +66,10 @@ def test_rough_prefilter_levels_under_small_windows_match_brute_force(renderer_f
 
 def band_measure(gpu, env, sphere_px, views, samples):
     """The band table at the default settings (single scattering), no disk caches."""
-    from wgpu_cars import ibl_accuracy as IA
-
     return IA.measure("test", {}, sphere_px=sphere_px, views=views, samples=samples, gpu=gpu, cache=False, env=env)
 
 
 def band_report(res):
-    from wgpu_cars import ibl_accuracy as IA
-
     print("\n" + IA.format_table(res))
     return {r["sphere"]: r for r in res["rows"]}
 

@@ -1,5 +1,7 @@
 """The IBL disk cache never breaks a render: a bad entry is a warning, the same image, and a rewritten file."""
 
+import json
+import warnings
 import zipfile
 
 import numpy as np
@@ -105,8 +107,6 @@ def test_a_bad_cache_entry_is_a_warning_then_recomputed_and_rewritten(gpu, tmp_p
     assert r2.ibl.precompute_runs == 1 and r2.ibl.lut_runs == 1  # both recomputed
     assert np.array_equal(img2, reference)  # the right image, not a silently wrong one
     # rewritten: a third renderer loads both entries from disk without a word
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         img3, r3 = render(gpu, tmp_path)
@@ -124,8 +124,6 @@ def test_entries_carry_version_shapes_and_checksums(gpu, tmp_path):
     entry = disk.load_entry(env_file, r.ibl.expected_arrays(s))
     assert entry is not None and set(entry) == {"irradiance", *(f"prefilter{m}" for m in range(len(entry) - 1))}
     assert entry["irradiance"].shape == (6, 8, 8, 4) and entry["irradiance"].dtype == np.float16
-    import json
-
     with np.load(env_file) as z:
         meta = json.loads(bytes(z["__meta__"]).decode())
     assert meta["format"] == disk.FORMAT_VERSION

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_non_editable_install_renders(tmp_path, gpu):
     try:
-        import setuptools
+        import setuptools  # noqa: PLC0415  optional: setuptools (the test skips without it)
     except ImportError:
         skip("build", "setuptools is not installed")
     if int(setuptools.__version__.split(".")[0]) < 77:

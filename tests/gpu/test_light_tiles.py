@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from wgpu_cars.gpu import textures as T
+from wgpu_cars.renderer import Renderer
 from wgpu_cars.scene.builtin import cars_scene
 
 SIZE = (320, 180)
@@ -28,8 +29,6 @@ def view_positions(r, sc):
 
 @pytest.fixture(scope="module")
 def rendered(gpu):
-    from wgpu_cars.renderer import Renderer
-
     sc = cars_scene()
     r = Renderer(SIZE, gpu=gpu, cache_dir=False)
     r.keep_resources = True

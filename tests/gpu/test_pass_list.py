@@ -16,6 +16,7 @@ from wgpu_cars.passes.tonemap import LDR
 from wgpu_cars.renderer import PASSES, Renderer
 from wgpu_cars.scene import Camera, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
+from wgpu_cars.scene.builtin import cars_scene
 
 INVERT_GROUP = B.BindGroupSpec("invert", [B.texture("t_ldr", sample="unfilterable-float")])
 
@@ -76,8 +77,6 @@ def test_a_new_pass_is_one_line_in_the_list(gpu):
 
 def test_the_default_list_reads_as_the_frame_runs(gpu):
     r = Renderer((32, 18), gpu=gpu, cache_dir=False, settings={"post.filter": "grayscale", "aa": "fxaa", "render_scale": 0.5})
-    from wgpu_cars.scene.builtin import cars_scene
-
     r.render(cars_scene())
     ran = [p.name for p in r.last_graph.order]
     listed = [p.name for p in PASSES if p.name in ran]

@@ -3,10 +3,15 @@ light (cube map) and a spot light; and the cascade choice against the split dist
 
 import numpy as np
 import pytest
+import wgpu
 
+from wgpu_cars.gpu import textures as Tx
+from wgpu_cars.passes import debug
+from wgpu_cars.passes.lighting import LightingPass
 from wgpu_cars.scene import Camera, Light, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.scene import transform
+from wgpu_cars.testing import PassHarness
 
 SIZE = (128, 96)
 BOX_LO, BOX_HI = np.array([-0.5, 0.0, -0.5]), np.array([0.5, 1.0, 0.5])
@@ -168,13 +173,6 @@ def test_cascade_choice_follows_the_split_distances(gpu):
     """Cascade layers of constant depth (0: all in shadow, 1: all lit) make the sun's visibility show which cascade a
     pixel samples: it must be the first whose split end is beyond the pixel's view distance, blended into the next
     over the last ``shadows.cascade_blend`` of each slice (common/shadow.wgsl dir_shadow)."""
-    import wgpu
-
-    from wgpu_cars.gpu import textures as Tx
-    from wgpu_cars.passes import debug
-    from wgpu_cars.passes.lighting import LightingPass
-    from wgpu_cars.testing import PassHarness
-
     sc = spread_scene(Light("directional", intensity=3.0, direction=(0.6, -1.0, 0.35), cast_shadows=True))
     settings = {"shadows.cascades": 4, "shadows.filter": "hard", "shadows.cascade_blend": 0.2}
     h = PassHarness(SIZE, sc, settings=settings, gpu=gpu)
@@ -274,8 +272,6 @@ def test_a_frame_that_culls_the_shadow_pass_does_not_mark_the_map_fresh(renderer
 def test_a_cached_map_gives_the_image_a_fresh_render_gives(renderer_factory):
     # the static map is drawn relative to its own origin, so reusing it from a frame with another camera
     # position changes nothing: the frame equals a fresh renderer's (issue 17 found 4-level differences)
-    from wgpu_cars.scene import Camera
-
     sc = box_scene(Light("directional", intensity=3.0, direction=(-0.5, -1, -0.3), cast_shadows=True))
     # the first camera far away: a map drawn relative to it would hold depths rounded at 4 km (0.5 mm steps)
     cams = [Camera(position=(2400.0, 1800.0, 3000.0), target=(0.0, 0.3, 0.0), fov_y=0.2, far=1e4),

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from wgpu_cars.scene import Camera, Material, Model, Scene
+from wgpu_cars.scene import Camera, Light, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.scene import transform
 
@@ -79,8 +79,6 @@ def test_every_normal_orientation_and_random_noise_is_finite(renderer_factory):
 
 
 def test_ao_only_darkens_ambient(renderer_factory):
-    from wgpu_cars.scene import Light
-
     sc = corner()
     sc.lights = [Light("directional", intensity=2.0, direction=(0, -1, -0.2))]
     sc.ambient = (0.0, 0.0, 0.0)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from wgpu_cars.errors import SettingsError
+from wgpu_cars.renderer import Renderer
 
 SCRIPT = textwrap.dedent("""
     import sys, threading
@@ -67,13 +68,9 @@ def test_one_renderer_from_four_threads(gpu):
 
 @pytest.mark.parametrize("size", [(2.7, 3.9), (64.5, 64), (True, 4), ("wide", 3), (64,), (float("nan"), 4), (0, 8), (20000, 8)])
 def test_renderer_refuses_sizes_that_are_not_whole_pixels(gpu, size):
-    from wgpu_cars.renderer import Renderer
-
     with pytest.raises(SettingsError, match="size must be"):
         Renderer(size=size, gpu=gpu, cache_dir=False)
 
 
 def test_renderer_takes_integral_sizes(gpu):
-    from wgpu_cars.renderer import Renderer
-
     assert Renderer(size=(np.int64(8), 6.0), gpu=gpu, cache_dir=False).size == (8, 6)

@@ -19,12 +19,19 @@ from fnmatch import fnmatch
 from pathlib import Path
 
 import pytest
+from fixtures.groups import skip
 
 from wgpu_cars import es300, validate
+from wgpu_cars.cli import build_parser
 from wgpu_cars.gpu import bindings as B
 from wgpu_cars.gpu import shaders
 from wgpu_cars.gpu.pipelines import PipelineCache, RenderProgram
-from fixtures.groups import skip
+from wgpu_cars.renderer import PASSES
+
+try:  # Python 3.11+
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
 
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures" / "shaders"
 WGSL_ROOT = FIXTURES / "wgsl"
@@ -65,8 +72,6 @@ def test_every_pass_module_lists_its_variants():
                 "skybox.SkyboxPass", "bloom.BloomPass", "tonemap.TonemapPass", "post.PostFilterPass",
                 "post.FxaaPass", "post.ResolveHdrPass/ResolvePass", "debug.DebugViewPass", "light_tiles.LightTilesPass"}
     assert expected <= labels, f"missing: {sorted(expected - labels)}"
-    from wgpu_cars.renderer import PASSES
-
     covered = {name for label in labels for name in label.split(".", 1)[1].split("/")}
     assert {cls.__name__ for cls in PASSES} <= covered  # every pass of the frame is validated
     empty = [k for k, v in validate.pass_programs().items() if not v]
@@ -111,11 +116,6 @@ MINIMUM_SET = ["gbuffer.vert", "gbuffer.frag", "shadow_depth.vert", "shadow_dept
 
 
 def test_the_reference_set_is_complete_original_style_and_shipped():
-    try:
-        import tomllib
-    except ImportError:  # Python 3.10
-        import tomli as tomllib
-
     files = es300.es_files()
     assert {f"es300/{n}" for n in MINIMUM_SET} <= set(files)
     package_data = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
@@ -216,8 +216,6 @@ def test_validate_command_reports_failures_and_exits_non_zero(gpu, fixture_root,
 
 
 def test_validate_command_is_registered():
-    from wgpu_cars.cli import build_parser
-
     args = build_parser().parse_args(["validate", "--json", "out.json", "--pipelines", "covering", "--wgsl-only"])
     assert args.func is validate.run and args.pipelines == "covering"
 

@@ -17,9 +17,16 @@ import sys
 import textwrap
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
+import wgpu
 from fixtures.groups import skip
+
+from wgpu_cars.cli import main
+from wgpu_cars.gpu import textures as T
+from wgpu_cars.gpu.present import Presenter, SurfaceChoice
+from wgpu_cars.settings import RenderSettings
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -92,8 +99,6 @@ def _run(args, display, timeout=120):
 
 
 def _png(path):
-    import imageio.v3 as iio
-
     return iio.imread(path)[:, :, :3].astype(np.int16)
 
 
@@ -233,8 +238,6 @@ def test_every_toggle_and_debug_view_renders_in_the_window(xvfb, scene_file, tmp
     res = json.loads(_run([str(script), str(scene_file)], xvfb).stdout.strip().splitlines()[-1])
     assert res["frames"] == res["expected"]
     # a full cycle of each toggle returns every setting to its start value
-    from wgpu_cars.settings import RenderSettings
-
     assert RenderSettings().with_overrides(res["toggles"]) == RenderSettings()
     # the toggles reached the renderer: passes that only some values run did run
     assert {"post_filter", "debug_view", "bloom", "ssao"} <= set(res["passes"])
@@ -248,8 +251,6 @@ def test_every_toggle_and_debug_view_renders_in_the_window(xvfb, scene_file, tmp
 def test_view_without_display_points_to_render(gpu, monkeypatch, capsys):
     if not sys.platform.startswith("linux"):
         pytest.skip("the DISPLAY check is for Linux")
-    from wgpu_cars.cli import main
-
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["view", "--frames", "1"]) == 2
@@ -268,8 +269,6 @@ def test_view_with_unreachable_display_does_not_abort(gpu, tmp_path):
 
 
 def test_present_blit_variants_compile(gpu):
-    from wgpu_cars.gpu.present import Presenter
-
     for prog in Presenter.variants():
         assert prog.pipeline(gpu.device) is not None
 
@@ -277,11 +276,6 @@ def test_present_blit_variants_compile(gpu):
 @pytest.mark.parametrize("fmt,decode", [("bgra8unorm", False), ("rgba8unorm", False), ("bgra8unorm-srgb", True), ("rgba8unorm-srgb", True)])
 def test_blit_copies_display_values_and_composites_the_hud(gpu, fmt, decode):
     """Offscreen: every byte survives the blit on straight and sRGB targets; the HUD is 'over', premultiplied."""
-    import wgpu
-
-    from wgpu_cars.gpu import textures as T
-    from wgpu_cars.gpu.present import Presenter, SurfaceChoice
-
     rng = np.random.default_rng(3)
     frame = rng.integers(0, 256, (24, 40, 4), dtype=np.uint8)
     frame[..., 3] = 255

@@ -7,13 +7,14 @@ import time
 import warnings
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from wgpu_cars.frame import lights as L
 from wgpu_cars.scene import builtin as B
-from wgpu_cars.scene import load_model
+from wgpu_cars.scene import load_model, proctex
 from wgpu_cars.scene import primitives as P
-from wgpu_cars.scene import proctex
 from wgpu_cars.scene.camera import Frustum
 from wgpu_cars.scene.environment import equirect_directions
 from wgpu_cars.scene.material import height_to_normal
@@ -267,8 +268,6 @@ def test_default_camera_frames_the_cars(scene):
 def test_lights_in_view_stay_few_at_720p(scene):
     # the tile-level count is measured on the GPU (tests/gpu/test_light_tiles.py); here: frustum culling keeps
     # the point/spot lights that can reach the default view, a fraction of the scene's
-    from wgpu_cars.frame import lights as L
-
     cam = scene.camera
     size = (1280, 720)
     packed = L.pack(scene.lights, cam.eye, Frustum.from_matrix(cam.projection(size[0] / size[1]) @ cam.rotation()), size, 16)
@@ -339,8 +338,6 @@ def test_exported_asset_reloads_with_the_same_parts():
     assert "emissive" in head.textures and max(head.emissive) * head.emissive_strength >= 4.0
     assert mats["chrome"].metallic == pytest.approx(1.0) and mats["chrome"].roughness == pytest.approx(0.08)
     for png in ASSET.glob("*.png"):
-        import imageio.v3 as iio
-
         assert iio.imread(png).shape[:2] == (256, 256)
 
 

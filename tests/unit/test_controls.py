@@ -9,16 +9,22 @@ raster, the display check.
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 import pytest
+import wgpu
 
 from wgpu_cars import controls as C
+from wgpu_cars import hud
 from wgpu_cars.controls import TOGGLES, Controls, OrbitCamera, setting_values
-from wgpu_cars.renderer import debug_view_names
-from wgpu_cars.scene.camera import Camera
+from wgpu_cars.gpu.present import choose_surface
 from wgpu_cars.presets import PRESETS
+from wgpu_cars.renderer import debug_view_names
+from wgpu_cars.scene.builtin import cars_scene
+from wgpu_cars.scene.camera import Camera
 from wgpu_cars.settings import RenderSettings, resolve, user_layer
+from wgpu_cars.viewer import display_problem
 
 START = Camera(position=(6.0, 3.0, 8.0), target=(0.0, 0.5, 0.0), fov_y=45.0, near=0.1, far=300.0)
 RADIUS = 4.0
@@ -59,8 +65,6 @@ def test_start_camera_is_reproduced():
 
 
 def test_frame_camera_planes_are_kept():
-    from wgpu_cars.scene.builtin import cars_scene
-
     scene = cars_scene()
     start = scene.frame_camera()
     lo, hi = scene.bounds()
@@ -379,10 +383,6 @@ def test_hud_lines_wrap_to_the_width():
 
 
 def test_surface_choice_prefers_a_straight_format():
-    import wgpu
-
-    from wgpu_cars.gpu.present import choose_surface
-
     copy = int(wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_SRC)
     c = choose_surface({"formats": ["bgra8unorm-srgb", "bgra8unorm"], "usages": copy})
     assert (c.format, c.decode, c.readable) == ("bgra8unorm", False, True)
@@ -396,8 +396,6 @@ def test_surface_choice_prefers_a_straight_format():
 
 
 def test_hud_raster_is_premultiplied_and_bounded():
-    from wgpu_cars import hud
-
     img = hud.render(["12.0 ms (83.3 fps)", "[1] lighting pbr"])
     assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 4
     assert np.all(img[:, :, :3] <= img[:, :, 3:4])  # premultiplied: colour never exceeds alpha
@@ -407,10 +405,6 @@ def test_hud_raster_is_premultiplied_and_bounded():
 
 
 def test_display_problem(monkeypatch):
-    import sys
-
-    from wgpu_cars.viewer import display_problem
-
     monkeypatch.setenv("DISPLAY", ":0")
     assert display_problem() is None
     monkeypatch.delenv("DISPLAY")

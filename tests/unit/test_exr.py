@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import imageio.v3 as iio
 import numpy as np
 import OpenEXR
 import pytest
-
 from fixtures import write_text
+
 from wgpu_cars.errors import AssetError
 from wgpu_cars.scene import Environment
 from wgpu_cars.scene.color import linear_to_srgb
@@ -70,8 +71,6 @@ def test_exr_texture_is_srgb_encoded_for_colour_and_linear_for_data(tmp_path):
 
 
 def test_exr_never_goes_through_imageio(tmp_path, monkeypatch):
-    import imageio.v3 as iio
-
     def refuse(*a, **k):
         raise AssertionError("an .exr reached imageio")
 

@@ -3,13 +3,12 @@
 import numpy as np
 import pytest
 import trimesh
+from PIL import Image
 
 from wgpu_cars.scene import AssetError, load_model, load_scene
 
 
 def textured_box_glb(tmp_path):
-    from PIL import Image
-
     box = trimesh.creation.box((1.0, 2.0, 3.0))
     tex = Image.fromarray(np.tile(np.array([[[255, 0, 0, 255], [0, 255, 0, 255]]], np.uint8), (4, 2, 1)))
     mr = Image.fromarray(np.dstack([np.zeros((4, 4), np.uint8), np.full((4, 4), 200, np.uint8), np.full((4, 4), 50, np.uint8), np.full((4, 4), 255, np.uint8)]))

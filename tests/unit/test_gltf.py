@@ -9,12 +9,13 @@ import warnings
 
 import numpy as np
 import pytest
-
+from fixtures import write_png
 from fixtures.gltf_builder import Gltf
+
 from wgpu_cars.errors import AssetError, AssetWarning
 from wgpu_cars.scene import load_model, load_scene
 from wgpu_cars.scene.gltf import LUMENS_PER_WATT, RANGE_IRRADIANCE, fan_triangles, load_gltf, strip_triangles
-from wgpu_cars.scene.mesh import MeshData
+from wgpu_cars.scene.mesh import MeshData, merge
 
 
 def quiet(path):
@@ -551,8 +552,6 @@ def test_missing_texture_file_warns_and_keeps_a_neutral_default(tmp_path):
 
 
 def test_external_image_file_with_a_percent_encoded_name(tmp_path):
-    from fixtures import write_png
-
     write_png(tmp_path / "my tex.png", np.full((2, 2, 3), (9, 8, 7), np.uint8))
     g = Gltf()
     g.json["images"] = [{"uri": "my%20tex.png"}]
@@ -563,8 +562,6 @@ def test_external_image_file_with_a_percent_encoded_name(tmp_path):
 
 
 def test_meshdata_new_fields_survive_transform_and_merge():
-    from wgpu_cars.scene.mesh import merge
-
     a = MeshData.build([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]], uvs=[[0, 0], [1, 0], [0, 1]],
                        colors=[[1, 0, 0], [0, 1, 0], [0, 0, 1]], uvs1=[[0.1, 0.2], [0.3, 0.4], [0.5, 0.6]], uv_origin="top")
     assert np.array_equal(a.uvs1, np.float32([[0.1, 0.2], [0.3, 0.4], [0.5, 0.6]]))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from wgpu_cars.reference import groundtruth as GT
+from wgpu_cars.reference import ibl as RI
 from wgpu_cars.scene.environment import equirect_directions
 
 
@@ -95,8 +96,6 @@ def uniform(h=32, w=64, value=1.0):
 def test_uniform_environment_gives_the_luts_directional_albedo(rough):
     # a white metal (F0 = 1) under L = 1 reflects exactly A + B of the split-sum LUT, whose G is the
     # Schlick-GGX k = r^2 / 2 of smith="schlick_ibl": an independent integral (Hammersley half vectors)
-    from wgpu_cars.reference import ibl as RI
-
     size = 8
     lut = RI.brdf_lut(size, 8192)
     j = int(rough * size - 0.5) if rough < 1.0 else size - 1

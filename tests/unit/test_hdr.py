@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
-
 from fixtures import solid, write_png
+
 from wgpu_cars.scene import AssetError, Environment, procedural_sky
 from wgpu_cars.scene.environment import SUN_RADIUS_DEG
 from wgpu_cars.scene.hdr import float_to_rgbe, read_hdr, write_hdr

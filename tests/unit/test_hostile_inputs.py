@@ -3,14 +3,18 @@
 Every test here runs with warnings as errors, so an overflow that numpy only warns about fails too.
 """
 
+import logging
+import struct
 import time
 import warnings
+import zlib
 
 import numpy as np
 import pytest
 from PIL import Image
 
 from wgpu_cars.errors import AssetError, AssetWarning
+from wgpu_cars.frame import drawlist
 from wgpu_cars.scene import Camera, Light, Material, Model, Scene, load_model, load_scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.images import load_ldr
@@ -90,8 +94,6 @@ def test_trimesh_formats_with_bad_vertices_name_the_file_and_vertex(tmp_path, su
 
 
 def test_a_good_off_file_loads_without_noise(tmp_path, caplog):
-    import logging
-
     caplog.set_level(logging.DEBUG, logger="trimesh")
     p = tmp_path / "q.off"
     p.write_text("OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n")
@@ -154,8 +156,6 @@ def test_instances_times_triangles_is_capped(tmp_path, monkeypatch):
     assert "models[0].grid: 1,000,000 copies x 262,144 triangles each: 262,144,000,000 triangles, more than the cap of 50,000,000" in msg
     assert "WGPU_CARS_MAX_TRIANGLES" in msg
     monkeypatch.setenv("WGPU_CARS_MAX_TRIANGLES", "1000")
-    from wgpu_cars.frame import drawlist
-
     sc = Scene()
     sc.add("s", Model.single("s", P.sphere(0.5, 48, 24), Material()))  # 2,304 triangles: over the lowered cap
     with pytest.raises(AssetError, match="the view: instances x triangles: 2,304 triangles, more than the cap of 1,000"):
@@ -180,9 +180,6 @@ def test_texture_memory_is_capped(tmp_path, monkeypatch):
 
 def _png16(path, a):
     """A 16-bit PNG by hand (Pillow cannot write 16-bit RGB)."""
-    import struct
-    import zlib
-
     a = np.asarray(a, dtype=">u2")
     h, w = a.shape[:2]
     c = 1 if a.ndim == 2 else a.shape[2]

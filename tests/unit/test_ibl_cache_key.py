@@ -1,10 +1,12 @@
 """The IBL disk cache key follows the computation: a change to an IBL shader (or its includes) makes a new key."""
 
+import re
+
 import numpy as np
 import pytest
 
 from wgpu_cars.gpu import shaders
-from wgpu_cars.passes import ibl
+from wgpu_cars.passes import ibl, lighting
 from wgpu_cars.scene import Environment
 from wgpu_cars.settings import RenderSettings
 
@@ -56,10 +58,6 @@ def test_same_inputs_same_key(env):
 
 
 def test_the_shader_reads_the_levels_the_precompute_writes():
-    import re
-
-    from wgpu_cars.passes import lighting
-
     text = shaders.load("common/ibl.wgsl").text
     assert re.search(r"override IBL_LOD_EXPONENT: f32;", text)  # no default: only the pipeline sets it
     assert "pow(roughness, IBL_LOD_EXPONENT)" in text

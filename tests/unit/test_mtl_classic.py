@@ -6,8 +6,8 @@ import warnings
 
 import numpy as np
 import pytest
-
 from fixtures import gradient, solid, write_png, write_text
+
 from wgpu_cars.errors import AssetWarning
 from wgpu_cars.scene.mtl import looks_like_normal_map, parse_mtl, phong_roughness
 

@@ -7,8 +7,9 @@ import warnings
 
 import numpy as np
 import pytest
-
 from fixtures import blender_cube, gradient, height_bump, solid, write_png, write_text
+from PIL import Image
+
 from wgpu_cars.scene import AssetError, AssetWarning
 from wgpu_cars.scene.mtl import parse_map_line, parse_mtl, resolve_texture_path
 from wgpu_cars.scene.obj import load_obj
@@ -462,8 +463,6 @@ def test_bad_mtl_number_names_line(tmp_path):
 
 
 def test_palette_png_keeps_transparency(tmp_path):
-    from PIL import Image
-
     im = Image.new("P", (4, 4), 0)
     im.putpalette([255, 0, 0, 0, 255, 0] + [0] * 762)
     im.putpixel((1, 1), 1)

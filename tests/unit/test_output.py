@@ -9,6 +9,7 @@ import pytest
 from PIL import Image
 
 from wgpu_cars import output
+from wgpu_cars.cli import main
 from wgpu_cars.errors import OutputError
 from wgpu_cars.scene.hdr import read_hdr
 
@@ -155,8 +156,6 @@ def test_formats_follow_the_extension(tmp_path):
     (["validate", "--json", "{d}/afile/v.json"], "cannot create the folder: {d}/afile is a file"),
 ])
 def test_every_command_checks_its_outputs_before_any_work(tmp_path, capsys, argv, fragment):
-    from wgpu_cars.cli import main
-
     (tmp_path / "afile").write_text("x")
     (tmp_path / "s.toml").write_text("")
     d = str(tmp_path)

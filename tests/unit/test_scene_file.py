@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from fixtures import blender_cube, solid, write_png, write_text
-from wgpu_cars.scene import AssetError, load_scene
-from wgpu_cars.scene import builtin
+
+from wgpu_cars.scene import AssetError, builtin, load_scene, scene_file
 from wgpu_cars.scene.hdr import write_hdr
 from wgpu_cars.scene.scene import transform
 
@@ -184,8 +184,6 @@ def test_relative_paths_resolve_against_the_scene_file(tmp_path):
         [[models]]
         path = "../../assets/models/cube.obj"
     """)
-    import os
-
     cwd = os.getcwd()
     os.chdir(tmp_path / "assets")  # the working directory must not matter
     try:
@@ -365,8 +363,6 @@ def test_environment_image_errors_keep_the_image_name(tmp_path):
 
 def test_the_documented_example_loads(tmp_path):
     # the module docstring (copied into the README) must stay a working scene file
-    from wgpu_cars.scene import scene_file
-
     block = scene_file.__doc__.split("::\n\n", 1)[1].split("\n\nBuilt-in", 1)[0]
     write_text(tmp_path / "example.toml", "\n".join(line[4:] for line in block.splitlines()))
     write_hdr(tmp_path / "studio.hdr", np.ones((8, 16, 3), np.float32))

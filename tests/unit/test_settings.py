@@ -2,7 +2,7 @@
 
 import pytest
 
-from wgpu_cars.settings import RenderSettings, SettingsError
+from wgpu_cars.settings import PRESETS, RenderSettings, SettingsError
 
 
 def test_from_strings_coerces_types():
@@ -48,8 +48,6 @@ def test_settings_are_frozen_and_round_trip():
 
 
 def test_preset_applies_first_and_explicit_keys_win():
-    from wgpu_cars.settings import PRESETS
-
     s = RenderSettings.from_strings(["preset=ultra"])
     assert s.preset == "ultra" and s.ssao.samples == 64 and s.ssao.blur == "box" and s.bloom.mode == "gaussian" and s.bloom.iterations == 10
     assert s.shadows.filter == "poisson" and s.ssao.resolution == "full"

@@ -5,6 +5,7 @@ import pytest
 
 from wgpu_cars.frame import shadows as geo
 from wgpu_cars.scene import Camera
+from wgpu_cars.scene.environment import direction_to_cube
 
 rng = np.random.default_rng(5)
 
@@ -88,8 +89,6 @@ def test_cascades_are_texel_snapped_in_world_space():
 
 
 def test_cube_faces_match_the_cube_sampling_convention():
-    from wgpu_cars.scene.environment import direction_to_cube
-
     pos = np.array([1.0, 2.0, 3.0])
     for face in range(6):
         vp = geo.cube_face_view_proj(pos, face, 0.1, 10.0)

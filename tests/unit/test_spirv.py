@@ -14,9 +14,10 @@ import struct
 import subprocess
 
 import pytest
-
-from wgpu_cars.gpu import spirv as S
 from fixtures.groups import skip
+
+from wgpu_cars import es300
+from wgpu_cars.gpu import spirv as S
 
 # a few opcodes the hand-built module needs beyond those spirv.py names
 OP_CAPABILITY, OP_MEMORY_MODEL, OP_EXECUTION_MODE, OP_TYPE_FUNCTION = 17, 14, 16, 33
@@ -166,8 +167,6 @@ def test_prepare_for_naga_reports_what_it_changed():
 
 
 def _tool(name):
-    from wgpu_cars import es300
-
     try:
         return es300.glslang_path() if name == "glslang" else es300.spirv_opt_path()
     except es300.ToolMissing as exc:

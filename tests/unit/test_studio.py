@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
-
 from fixtures import write_text
+
 from wgpu_cars.scene import builtin, load_scene
 from wgpu_cars.scene import studio as S
 from wgpu_cars.scene.camera import Camera

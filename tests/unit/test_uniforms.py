@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
+from wgpu_cars.frame.lights import LIGHT, LIGHT_BLOCK, MAX_LIGHTS
 from wgpu_cars.gpu.uniforms import Struct, wgsl_structs
+from wgpu_cars.passes.base import FRAME
 
 
 def test_vec3_aligns_to_16_and_scalar_packs_after_it():
@@ -51,9 +53,6 @@ def test_unknown_field_is_named():
 
 
 def test_frame_and_light_structs_have_gpu_compatible_sizes():
-    from wgpu_cars.frame.lights import LIGHT, LIGHT_BLOCK, MAX_LIGHTS
-    from wgpu_cars.passes.base import FRAME
-
     assert FRAME.size % 16 == 0
     assert LIGHT.size == 64
     assert LIGHT_BLOCK.size == 64 * MAX_LIGHTS <= 65536

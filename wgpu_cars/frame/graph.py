@@ -110,7 +110,7 @@ class History:
 class PassBuilder:
     """What a pass's ``setup`` uses to declare itself (Filament's FrameGraph::Builder)."""
 
-    def __init__(self, graph: "FrameGraph", name: str):
+    def __init__(self, graph: FrameGraph, name: str):
         self.graph = graph
         self.name = name
         self.reads: list = []

@@ -15,6 +15,7 @@ taps at 720p).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,15 +83,11 @@ def pack(lights, origin, frustum, size, tile_size=16, shadow_slots=None) -> Pack
     shadowed = [l for l in keep if id(l) in shadow_slots]
     unshadowed = [l for l in keep if id(l) not in shadow_slots]
     if len(unshadowed) > MAX_TILED:
-        import warnings
-
         warnings.warn(f"{len(unshadowed)} point/spot lights in view; only the {MAX_TILED} nearest the camera are used", stacklevel=2)
         unshadowed = sorted(unshadowed, key=lambda l: float(np.linalg.norm(np.asarray(l.position) - origin)))[:MAX_TILED]
     keep = shadowed + unshadowed
     ordered = directional + keep
     if len(ordered) > MAX_LIGHTS:
-        import warnings
-
         warnings.warn(f"{len(ordered)} lights in view; only the first {MAX_LIGHTS} are used", stacklevel=2)
         keep = keep[: MAX_LIGHTS - len(directional)]
         ordered = (directional + keep)[:MAX_LIGHTS]

@@ -33,9 +33,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..limits import MAX_CASCADES, MAX_POINT_SHADOWS, MAX_SPOT_SHADOWS  # noqa: F401  (re-exported for the passes)
 from ..scene.camera import Frustum, look_at_basis, orthographic
 
-from ..limits import MAX_CASCADES, MAX_POINT_SHADOWS, MAX_SPOT_SHADOWS  # noqa: F401  (re-exported for the passes)
 LOCAL_NEAR = 0.02
 
 

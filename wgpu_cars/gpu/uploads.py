@@ -20,11 +20,11 @@ import numpy as np
 import wgpu
 
 from .. import limits
+from ..scene.material import DATA_SLOTS, SRGB_SLOTS
+from ..scene.mesh import VERTEX_FLOATS
 from . import bindings as B
 from . import textures as T
 from .uniforms import Enum, Struct
-from ..scene.material import DATA_SLOTS, SRGB_SLOTS
-from ..scene.mesh import VERTEX_FLOATS
 
 ALPHA_MODE = Enum("ALPHA_MODE", {"opaque": 0, "mask": 1, "dither": 2})
 # bits of Material.map_flags and of the G-buffer's MAPS pipeline constant: which maps the material has

@@ -17,8 +17,8 @@ Buffer slots: 0 the mesh, 1 the instances, 2 the extras.
 
 from __future__ import annotations
 
-from .pipelines import freeze
 from ..scene.mesh import EXTRA_ATTRIBUTES, EXTRA_STRIDE, VERTEX_ATTRIBUTES, VERTEX_STRIDE
+from .pipelines import freeze
 
 ALL = tuple(name for name, _ in VERTEX_ATTRIBUTES)
 INSTANCE_LOCATION = len(VERTEX_ATTRIBUTES)  # the model matrix's first column

@@ -22,8 +22,8 @@ origin (see README, "G-buffer").
 from __future__ import annotations
 
 from ..frame.graph import TextureDesc
-from ..gpu.pipelines import RenderProgram
 from ..gpu import vertex
+from ..gpu.pipelines import RenderProgram
 from ..gpu.uploads import MATERIAL_GROUP
 from .base import FRAME_GROUP, Pass, color_attachment
 

@@ -8,6 +8,7 @@ visible emits), ``shadow_dir_map``, ``shadow_point_maps``, ``shadow_spot_maps``,
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 from ..frame.graph import TextureDesc
@@ -64,8 +65,6 @@ class Variant:
 
     @classmethod
     def all(cls):
-        import itertools
-
         return [cls(*bits) for bits in itertools.product((False, True), repeat=7)]
 
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Enum, Struct
 from .base import Pass, draw_fullscreen
-from ..frame.graph import TextureDesc
 from .lighting import HDR
 from .tonemap import LDR
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..scene.environment import equirect_directions
 from . import brdf as R
 
 
@@ -83,8 +84,6 @@ def prefilter_brute_force(env, directions: np.ndarray, roughness: float, chunk: 
     """The prefiltered radiance of ``passes/ibl_prefilter.wgsl`` at unit directions (N,3), over every texel of an
     equirectangular environment: sum of L D(h) G1(n.l) dOmega / sum of D(h) G1(n.l) dOmega, with n = v = the direction
     (GGX D with alpha = roughness^2, Schlick-GGX G1 with k = roughness^2 / 2)."""
-    from ..scene.environment import equirect_directions
-
     img = env.image.astype(np.float64)
     h, w = img.shape[:2]
     d = equirect_directions(h, w).reshape(-1, 3)
@@ -107,8 +106,6 @@ def prefilter_brute_force(env, directions: np.ndarray, roughness: float, chunk: 
 
 def irradiance_brute_force(env, directions: np.ndarray) -> np.ndarray:
     """(1/pi) * integral L cos over every texel of an equirectangular environment, for unit directions (N,3)."""
-    from ..scene.environment import equirect_directions
-
     img = env.image.astype(np.float64)
     h, w = img.shape[:2]
     d = equirect_directions(h, w).reshape(-1, 3)

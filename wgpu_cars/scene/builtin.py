@@ -39,6 +39,7 @@ from .lights import Light
 from .material import Material, TextureRef
 from .mesh import MeshData, merge
 from .model import Model, SubMesh
+from .obj_export import export_obj
 from .scene import Scene, transform
 
 # Towards the sun: ahead of the cars (+X), behind the default camera's right shoulder, 25 degrees up
@@ -369,7 +370,7 @@ def _surface_point(mesh: MeshData, x: float, y: float, facing: int):
     return p[i], n[i]
 
 
-def _glass_mask(gh: MeshData, shape: "_CarShape") -> np.ndarray:
+def _glass_mask(gh: MeshData, shape: _CarShape) -> np.ndarray:
     """Which greenhouse faces are glass; the rest (roof, pillars) is paint.
 
     Decided in the loft's (u, v) parameter space, not by normals, so every
@@ -742,6 +743,4 @@ def export_hero(folder, detail: float = 0.5):
     This made ``assets/models/racer/``: ``python -c "from wgpu_cars.scene.builtin import export_hero;
     export_hero('assets/models/racer')"``.
     """
-    from .obj_export import export_obj
-
     return export_obj(car_model(CARS[0], detail=detail), folder, name=CARS[0].name)

@@ -24,7 +24,7 @@ from .color import linear_to_srgb
 
 def _open(path: Path):
     try:
-        import OpenEXR
+        import OpenEXR  # noqa: PLC0415  optional: OpenEXR (a dependency; an install without it still reads every other format)
     except ImportError:  # a dependency of the package; only a broken install lacks it
         raise AssetError(f"{path}: reading OpenEXR needs the OpenEXR package (pip install 'OpenEXR>=3.2')") from None
     try:

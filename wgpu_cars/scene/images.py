@@ -13,9 +13,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from PIL import Image  # Pillow comes with imageio
 
 from .. import limits
 from ..errors import AssetError, AssetWarning, warn  # noqa: F401  (re-exported for older imports)
+from .color import srgb_to_linear
+from .exr import exr_to_8bit, read_exr
+from .hdr import read_hdr
 
 LDR_SUFFIXES = {".png", ".jpg", ".jpeg", ".tga", ".bmp", ".gif", ".tif", ".tiff", ".webp"}
 HDR_SUFFIXES = {".hdr", ".pic"}
@@ -32,8 +36,6 @@ def load_ldr(path, srgb: bool = True) -> np.ndarray:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix in EXR_SUFFIXES:
-        from .exr import exr_to_8bit, read_exr
-
         return exr_to_8bit(read_exr(path), srgb)
     if suffix in HDR_SUFFIXES:
         raise AssetError(f"{path}: an HDR image cannot be used as an 8-bit texture map")
@@ -75,8 +77,6 @@ def _decode(path: Path) -> np.ndarray:
     un-premultiplied; 16-bit grey stays uint16 (reduced to 8 bits by the caller). Pillow reads 16-bit RGB(A) PNGs
     as 8-bit RGB(A) itself.
     """
-    from PIL import Image  # Pillow comes with imageio
-
     old = Image.MAX_IMAGE_PIXELS
     # Pillow's decompression-bomb guard (89 MP) would drop a 16384^2 texture, which the GPU takes: our own cap
     # (limits.MAX_IMAGE_PIXELS), checked on the header before anything is decoded, replaces it
@@ -111,15 +111,9 @@ def load_hdr_image(path) -> np.ndarray:
     if not path.is_file():
         raise AssetError(f"{path}: file not found")
     if suffix in HDR_SUFFIXES:
-        from .hdr import read_hdr
-
         return read_hdr(path)
     if suffix in EXR_SUFFIXES:
-        from .exr import read_exr
-
         return read_exr(path)[:, :, :3]
     img = load_ldr(path)
-    from .color import srgb_to_linear
-
     rgb = img[:, :, :3] if img.shape[2] >= 3 else np.repeat(img[:, :, :1], 3, axis=2)
     return srgb_to_linear(rgb.astype(np.float32) / 255.0)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 
 from .material import Material
@@ -60,7 +61,6 @@ class _TextureWriter:
         key = (id(image), channel)
         if key in self.files:
             return self.files[key]
-        import imageio.v3 as iio
 
         img = image if channel is None else image[:, :, channel : channel + 1]
         img = _resize(np.ascontiguousarray(img), self.size)

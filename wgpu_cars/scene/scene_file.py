@@ -109,6 +109,20 @@ import numpy as np
 from .. import limits
 from ..errors import AssetError, warn
 from ..limits import MAX_COORDINATE
+from ..settings import RenderSettings, SettingsError
+from . import builtin
+from . import primitives as P
+from .builtin import SUN_DIRECTION, default_environment, default_lights, sky_ambient
+from .camera import Camera
+from .environment import Environment, procedural_sky
+from .formats import TRIMESH_SUFFIXES, gltf_files, load_with_trimesh
+from .gltf import load_gltf
+from .lights import Light
+from .material import Material
+from .model import Model
+from .obj import load_obj
+from .scene import Scene, transform
+from .studio import scene_for_model  # the model-viewer default: a neutral studio and a key light
 
 try:  # Python 3.11+
     import tomllib
@@ -116,6 +130,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 MAX_INSTANCES = 1_000_000
+MODEL_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl", ".off")
 
 _TOP_KEYS = ("name", "camera", "environment", "ambient", "background", "lights", "models", "settings")
 _CAMERA_KEYS = ("position", "target", "up", "fov", "near", "far")
@@ -227,8 +242,6 @@ class _Ctx:
 # -- sections -------------------------------------------------------------------
 
 def _camera(ctx: _Ctx, t, scene):
-    from .camera import Camera
-
     if t is None:
         return scene.frame_camera()
     ctx.keys(t, _CAMERA_KEYS, "camera")
@@ -260,9 +273,6 @@ def _camera(ctx: _Ctx, t, scene):
 
 
 def _environment(ctx: _Ctx, data: dict):
-    from .builtin import default_environment
-    from .environment import Environment, procedural_sky
-
     if "environment" not in data:
         return default_environment()
     t = data["environment"]
@@ -282,7 +292,7 @@ def _environment(ctx: _Ctx, data: dict):
         if src == "none":
             if ctx.boolean(t["none"], "environment.none"):
                 return None
-            return default_environment() if not extra else _sky(ctx, t, procedural_sky)
+            return default_environment() if not extra else _sky(ctx, t)
         if src == "hdr":
             return Environment.from_file(ctx.file(t["hdr"], "environment.hdr"))
         if src == "cubemap":
@@ -290,16 +300,14 @@ def _environment(ctx: _Ctx, data: dict):
             if not (isinstance(faces, list) and len(faces) == 6):
                 ctx.fail("environment.cubemap", f"expected 6 file names (right, left, top, bottom, front, back), got {_show(faces)}")
             return Environment.from_faces([ctx.file(f, f"environment.cubemap[{i}]") for i, f in enumerate(faces)])
-        return _sky(ctx, t, procedural_sky)
+        return _sky(ctx, t)
     except _SceneError:
         raise
     except AssetError as exc:  # from the image reader: keep its own file name after the key path
         ctx.fail(f"environment.{src}", str(exc))
 
 
-def _sky(ctx: _Ctx, t: dict, procedural_sky):
-    from .builtin import SUN_DIRECTION
-
+def _sky(ctx: _Ctx, t: dict):
     if "sky" in t:
         ctx.string(t["sky"], "environment.sky", choices=("procedural",))
     kw = {}
@@ -317,9 +325,6 @@ def _sky(ctx: _Ctx, t: dict, procedural_sky):
 
 
 def _lights(ctx: _Ctx, data: dict):
-    from .builtin import default_lights
-    from .lights import Light
-
     if "lights" not in data:
         return default_lights()
     items = data["lights"]
@@ -358,11 +363,6 @@ def _lights(ctx: _Ctx, data: dict):
 
 
 def _primitive(ctx: _Ctx, t: dict, where: str):
-    from . import builtin
-    from . import primitives as P
-    from .material import Material
-    from .model import Model
-
     name = t["builtin"]
     if "segments" in t and name not in _SEGMENTED:
         ctx.fail(f"{where}.segments", f"only applies to builtin {', '.join(_SEGMENTED)}, not {name}")
@@ -489,9 +489,6 @@ def _placements(pos: np.ndarray, yaw_deg: np.ndarray, scale: np.ndarray) -> np.n
 
 
 def _models(ctx: _Ctx, data: dict, scene) -> None:
-    from . import load_model
-    from .scene import transform
-
     items = data.get("models", [])
     if not isinstance(items, list):
         ctx.fail("models", f"expected an array of tables ([[models]]), got {_show(items)}")
@@ -511,8 +508,6 @@ def _models(ctx: _Ctx, data: dict, scene) -> None:
                 if key in t:
                     ctx.fail(f"{where}.{key}", "only applies to builtin primitives; edit the model's MTL file instead")
             p = ctx.file(t["path"], f"{where}.path")
-            from . import MODEL_SUFFIXES
-
             if p.suffix.lower() not in MODEL_SUFFIXES:
                 ctx.fail(f"{where}.path", f"expected a model file ({', '.join(MODEL_SUFFIXES)}), got {p.name}")
             key = str(p.resolve())
@@ -617,8 +612,6 @@ def _flatten(t: dict, prefix: str = "") -> dict:
 
 def _settings(ctx: _Ctx, data: dict) -> dict:
     """Dotted-key overrides, checked now so a typo names this file (SettingsError becomes AssetError)."""
-    from ..settings import RenderSettings, SettingsError
-
     t = data.get("settings", {})
     if not isinstance(t, dict):
         ctx.fail("settings", f"expected a table, got {_show(t)}")
@@ -632,8 +625,6 @@ def _settings(ctx: _Ctx, data: dict) -> dict:
 
 def load_toml_scene(path):
     """A :class:`Scene` from a TOML scene file (format in the module docstring)."""
-    from .scene import Scene
-
     path = Path(path)
     ctx = _Ctx(path)
     try:
@@ -655,12 +646,32 @@ def load_toml_scene(path):
     _models(ctx, data, scene)
     scene.environment = _environment(ctx, data)
     if "ambient" not in data and scene.environment is not None:
-        from .builtin import sky_ambient
-
         scene.ambient = sky_ambient(scene.environment)  # as for a bare model: the sky's diffuse light, until IBL
     scene.camera = _camera(ctx, data.get("camera"), scene)
     _check_scene(str(path), scene)
     return scene
+
+
+def load_model(path, image_cache: dict | None = None, **options):
+    """Load a model into a :class:`Model`; every sub-mesh keeps its material.
+
+    Wavefront OBJ (+ MTL) through our own reader (``options`` go to
+    :func:`wgpu_cars.scene.obj.load_obj`, e.g. ``specular_map="metallic"``);
+    glTF 2.0 through our own reader (:mod:`wgpu_cars.scene.gltf`); PLY, STL and
+    OFF through trimesh. ``image_cache`` shares decoded textures between models.
+    """
+    suffix = Path(path).suffix.lower()
+    if suffix == ".obj":
+        return load_obj(path, image_cache=image_cache, **options)
+    if options:
+        raise TypeError(f"load_model: options {sorted(options)} apply to OBJ files only")
+    if suffix in (".gltf", ".glb"):
+        model = load_gltf(path, image_cache=image_cache)
+        model.files = model.files or gltf_files(Path(path))  # its buffers and images: outputs must not replace them
+        return model
+    if suffix in TRIMESH_SUFFIXES:
+        return load_with_trimesh(path)
+    raise AssetError(f"{path}: unsupported model format {suffix or '(no suffix)'!r}; use one of {', '.join(MODEL_SUFFIXES)}")
 
 
 def load_scene(path):
@@ -671,11 +682,7 @@ def load_scene(path):
     if path.is_dir():
         raise AssetError(f"{path}: is a directory; give a .toml scene or an .obj model")
     suffix = path.suffix.lower()
-    from . import MODEL_SUFFIXES, load_model
-
     if suffix in MODEL_SUFFIXES:
-        from .studio import scene_for_model  # the model-viewer default: a neutral studio and a key light
-
         scene = scene_for_model(load_model(path))
         _check_scene(str(path), scene)
         return scene
