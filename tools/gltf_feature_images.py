@@ -70,7 +70,7 @@ def half_pipe(tmp: Path, double_sided: bool) -> Scene:
     n = 24
     a = np.linspace(0, math.pi, n + 1)
     pos, nrm, idx = [], [], []
-    for i, t in enumerate(a):
+    for t in a:
         for z in (-0.7, 0.7):
             pos.append([math.cos(t) * 0.7, math.sin(t) * 0.7, z])
             nrm.append([math.cos(t), math.sin(t), 0.0])  # outward: the inside is the back

@@ -32,11 +32,9 @@ frames, a reduced sweep) for CI smoke use; it is not a timed test.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import statistics
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path

@@ -42,6 +42,7 @@ cluster's GPU count, else its CPU count.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import logging
 import multiprocessing
@@ -180,10 +181,8 @@ class _Proc:
         self.task: int | None = None
 
     def stop(self, timeout: float = 5.0) -> None:
-        try:
+        with contextlib.suppress(OSError, ValueError):
             self.conn.send(None)
-        except (OSError, ValueError):
-            pass
         self.process.join(timeout)
         if self.process.is_alive():
             self.process.kill()
@@ -227,10 +226,8 @@ class LocalEngine:
                     if p.task is None and todo:
                         i = todo.pop()
                         new = {k: blobs[k] for k in needs(tasks[i]) if k not in p.keys}
-                        try:
+                        with contextlib.suppress(OSError, ValueError):  # it died: the wait below sees it
                             p.conn.send((tasks[i], new))
-                        except (OSError, ValueError):
-                            pass  # it died: the wait below sees it
                         p.keys.update(new)
                         p.task = i
                 self.pids = [p.process.pid for p in procs]
@@ -406,10 +403,8 @@ class RayEngine:
                 yield i, status == "ok", value
         finally:
             for a in actors:
-                try:
+                with contextlib.suppress(Exception):
                     ray.kill(a[0])
-                except Exception:
-                    pass
 
     def close(self) -> None:
         if self.started and self.ray.is_initialized():

@@ -30,7 +30,7 @@ from __future__ import annotations
 import difflib
 from dataclasses import dataclass, field, fields, replace
 
-from .errors import SettingsError  # noqa: F401  (part of this module's API)
+from .errors import SettingsError  # part of this module's API
 from .limits import MAX_CASCADES, SSAO_MAX_SAMPLES, TILE_SIZES
 from .presets import PRESETS  # chosen by wgpu-cars bench --sweep (presets.py)
 
@@ -206,7 +206,7 @@ class RenderSettings:
         return {k: v for k, v in self.to_dict().items() if k.startswith(name + ".")}
 
     # -- overrides ---------------------------------------------------------
-    def with_overrides(self, overrides: dict, source: str = "") -> "RenderSettings":
+    def with_overrides(self, overrides: dict, source: str = "") -> RenderSettings:
         """These settings with ``overrides`` applied; a ``preset`` among them is expanded first, and the
         keys given alongside it win. Validated: a bad key or value raises SettingsError naming ``source``."""
         flat = normalize(overrides, source)
@@ -214,7 +214,7 @@ class RenderSettings:
         expanded = {**PRESETS[preset], **flat} if preset not in (None, "none") else flat
         return self._apply(expanded, explicit=tuple({**dict(self.explicit), **flat}.items()))
 
-    def _apply(self, values: dict, explicit: tuple | None = None) -> "RenderSettings":
+    def _apply(self, values: dict, explicit: tuple | None = None) -> RenderSettings:
         """A copy with validated ``{dotted key: value}`` set (no preset expansion)."""
         groups: dict = {}
         top: dict = {}
@@ -231,7 +231,7 @@ class RenderSettings:
         return replace(self, **top)
 
     @classmethod
-    def from_strings(cls, items, base: "RenderSettings | None" = None) -> "RenderSettings":
+    def from_strings(cls, items, base: RenderSettings | None = None) -> RenderSettings:
         return (base or cls()).with_overrides(parse_strings(items), source="--set")
 
 

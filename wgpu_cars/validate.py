@@ -173,7 +173,7 @@ def check_wgsl(device, groups: dict, mode: str = "all") -> tuple:
         if text in load_error:
             status, err, ms = "error", load_error[text], 0.0
         else:
-            status, err, ms = _timed(lambda: shaders.compile_module(device, p.source()))
+            status, err, ms = _timed(lambda p=p: shaders.compile_module(device, p.source()))
         flags = [k for k, v in p.flags if v]
         name = p.shader + (" [" + " ".join(flags) + "]" if flags else "")
         labels = sorted({origin[q] for q in progs})

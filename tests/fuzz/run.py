@@ -13,7 +13,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-import fuzzcases  # noqa: E402
+import fuzzcases
 
 
 def main(argv=None) -> int:

@@ -7,6 +7,7 @@ from wgpu_cars.bench import Bench
 from wgpu_cars.frame.shadows import CUBE_FACES
 from wgpu_cars.gpu import textures as T
 from wgpu_cars.passes import environment as envmaps
+from wgpu_cars.passes import lighting
 from wgpu_cars.passes.ibl import IBLCache
 from wgpu_cars.reference import ibl as RI
 from wgpu_cars.renderer import Renderer
@@ -166,8 +167,8 @@ def test_no_environment_means_no_ibl_bindings(renderer_factory):
     r = renderer_factory((8, 8))
     r.render(sc)
     assert "ibl_irradiance" not in r.last_graph.available and r.last_stats["ibl"]["source"] == "none"
-    lighting = next(p for p in r.last_graph.order if p.name == "lighting").obj
-    prog_groups = [g.label for g in __import__("wgpu_cars.passes.lighting", fromlist=["x"]).program("pbr", __import__("wgpu_cars.passes.lighting", fromlist=["x"]).Variant()).groups if g]
+    assert any(p.name == "lighting" for p in r.last_graph.order)
+    prog_groups = [g.label for g in lighting.program("pbr", lighting.Variant()).groups if g]
     assert not any("ibl" in label for label in prog_groups)
     assert r.last_stats["passes"]["skybox"]["reason"] == "missing input env_cube: scene has no environment"
 

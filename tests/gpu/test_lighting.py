@@ -18,7 +18,6 @@ the 2e-3 the brief allows.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 import pytest

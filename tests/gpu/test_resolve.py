@@ -1,7 +1,6 @@
 """Resolve (render scale): the 2x downsample is the [1 3 3 1]/8 filter, Catmull-Rom upsampling reproduces ramps."""
 
 import numpy as np
-import pytest
 
 from wgpu_cars.passes.post import ResolveHdrPass
 from wgpu_cars.testing import PassHarness

@@ -342,9 +342,9 @@ def test_undecodable_texture_warns(tmp_path):
 
 
 def test_missing_mtl_warns_and_uses_default_material(tmp_path):
-    with pytest.warns(AssetWarning, match=r"m\.obj:\d+: material library 'absent\.mtl' not found"):
-        with pytest.warns(AssetWarning, match="material 'red' is used but not defined"):
-            m = load_obj(obj(tmp_path, QUAD + "mtllib absent.mtl\nusemtl red\nf 1 2 3\n"))
+    with (pytest.warns(AssetWarning, match=r"m\.obj:\d+: material library 'absent\.mtl' not found"),
+          pytest.warns(AssetWarning, match="material 'red' is used but not defined")):
+        m = load_obj(obj(tmp_path, QUAD + "mtllib absent.mtl\nusemtl red\nf 1 2 3\n"))
     assert m.materials[0].name == "red" and not m.materials[0].textures
 
 

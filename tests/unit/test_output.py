@@ -86,10 +86,9 @@ def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
     p = tmp_path / "keep.json"
     p.write_text('{"old": true}')
     p.chmod(0o640)
-    with pytest.raises(RuntimeError):
-        with output.atomic_write(p) as f:
-            f.write(b'{"new": ')
-            raise RuntimeError("disk full, say")
+    with pytest.raises(RuntimeError), output.atomic_write(p) as f:
+        f.write(b'{"new": ')
+        raise RuntimeError("disk full, say")
     assert p.read_text() == '{"old": true}'
     assert sorted(x.name for x in tmp_path.iterdir()) == ["keep.json"]  # no temporary file left
     output.write_json(p, {"new": [1.5, float("nan")]})

@@ -1,5 +1,7 @@
 """Settings: dotted keys, coercion, validation messages."""
 
+import dataclasses
+
 import pytest
 
 from wgpu_cars.settings import PRESETS, RenderSettings, SettingsError
@@ -41,7 +43,7 @@ def test_nested_dict_overrides_from_scene_files():
 
 def test_settings_are_frozen_and_round_trip():
     s = RenderSettings()
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         s.aa = "fxaa"
     d = s.to_dict()
     assert RenderSettings().with_overrides(d) == s

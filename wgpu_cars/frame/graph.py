@@ -227,7 +227,7 @@ class FrameGraph:
         self._passes.append(node)
         return node
 
-    def commit(self, compiled: "CompiledGraph") -> None:
+    def commit(self, compiled: CompiledGraph) -> None:
         """After recording: the persistent textures of the passes that ran hold what their keys say."""
         for p in compiled.order:
             for name, (desc, keys) in p.persistent.items():

@@ -9,6 +9,7 @@ before wgpu loads its native library.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import stat
@@ -37,7 +38,7 @@ _quiet_runtime_dir()
 import wgpu  # noqa: E402  (must come after the environment fix above)
 from wgpu.backends.wgpu_native.extras import set_instance_extras  # noqa: E402
 
-from ..errors import NoAdapterError  # noqa: E402,F401  (part of this module's API)
+from ..errors import NoAdapterError  # noqa: E402  (part of this module's API)
 
 
 def _primary_backends_only() -> None:
@@ -46,10 +47,8 @@ def _primary_backends_only() -> None:
     :func:`other_adapters`. A forced backend (``WGPU_BACKEND_TYPE``) keeps all, so it is found and named."""
     if os.environ.get("WGPU_BACKEND_TYPE", "").strip():
         return
-    try:
+    with contextlib.suppress(Exception):  # an instance exists already (something created it before us): it keeps its backends
         set_instance_extras(backends=["Primary"])
-    except Exception:  # an instance exists already (something created it before us): it keeps its backends
-        pass
 
 
 _primary_backends_only()

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import wgpu
 
-from ..errors import ShaderError  # noqa: F401  (part of this module's API)
+from ..errors import ShaderError  # part of this module's API
 
 _INCLUDE = re.compile(r'^\s*#include\s+"([^"]+)"\s*$')
 _IF = re.compile(r"^\s*#(if|elif)\s+(!?)\s*([A-Za-z_][A-Za-z0-9_]*)\s*$")

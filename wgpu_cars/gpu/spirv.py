@@ -143,9 +143,8 @@ def strip_decoration(module: Module, decoration: int = RELAXED_PRECISION) -> int
     """Remove every OpDecorate / OpMemberDecorate of ``decoration``; returns how many."""
     keep, removed = [], 0
     for inst in module.instructions:
-        if inst.opcode == OP_DECORATE and inst.operands[1] == decoration:
-            removed += 1
-        elif inst.opcode == OP_MEMBER_DECORATE and inst.operands[2] == decoration:
+        if ((inst.opcode == OP_DECORATE and inst.operands[1] == decoration)
+                or (inst.opcode == OP_MEMBER_DECORATE and inst.operands[2] == decoration)):
             removed += 1
         else:
             keep.append(inst)

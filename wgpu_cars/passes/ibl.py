@@ -103,7 +103,7 @@ def prefilter_mip_count(size: int) -> int:
     return max(1, min(T.mip_count(size, size), 6))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def cache_version(names: tuple) -> str:
     """CACHE_VERSION and a hash of the named shaders (includes resolved) and of the Python choices that shape their
     output (the quadrature plan): the disk cache key changes whenever the computation does."""

@@ -475,7 +475,6 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
         parts["neon"].append(tube)
 
     if s.bumpers:
-        half = s.length / 2
         for facing in (1, -1):
             p, n = _surface_point(body, 0.0, s.sill + 0.08, facing)
             bar = P.capsule(0.045, shape.half_w * 1.55, 14, 3).transformed(transform((0, p[1], p[2] + facing * 0.02), (0, 0, 90)))

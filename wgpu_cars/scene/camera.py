@@ -128,7 +128,7 @@ class Frustum:
         self.planes = np.asarray(planes, dtype=np.float64)
 
     @classmethod
-    def from_matrix(cls, vp: np.ndarray) -> "Frustum":
+    def from_matrix(cls, vp: np.ndarray) -> Frustum:
         m = np.asarray(vp, dtype=np.float64)
         r0, r1, r2, r3 = m[0], m[1], m[2], m[3]
         planes = np.array([r3 + r0, r3 - r0, r3 + r1, r3 - r1, r2, r3 - r2])

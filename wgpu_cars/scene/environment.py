@@ -66,7 +66,7 @@ class Environment:
         return self._hash
 
     @classmethod
-    def from_file(cls, path) -> "Environment":
+    def from_file(cls, path) -> Environment:
         path = Path(path)
         img = load_hdr_image(path)
         h, w = img.shape[:2]
@@ -75,7 +75,7 @@ class Environment:
         return cls("equirect", str(path), image=img, files=[path])
 
     @classmethod
-    def from_faces(cls, paths) -> "Environment":
+    def from_faces(cls, paths) -> Environment:
         paths = [Path(p) for p in paths]
         if len(paths) != 6:
             raise AssetError(f"a cubemap needs 6 face images ({', '.join(FACE_NAMES)}), got {len(paths)}")

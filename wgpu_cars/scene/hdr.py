@@ -8,6 +8,7 @@ required; other orientations are flipped into it.
 
 from __future__ import annotations
 
+import contextlib
 import re
 from pathlib import Path
 
@@ -77,10 +78,8 @@ def read_hdr(path) -> np.ndarray:
                 raise AssetError(f"{path}: unsupported pixel format {line[7:].decode(errors='replace')!r} (only 32-bit_rle_rgbe)")
             fmt_ok = True
         elif line.startswith(b"EXPOSURE="):
-            try:
+            with contextlib.suppress(ValueError):
                 exposure *= float(line[9:])
-            except ValueError:
-                pass
         elif line == b"":
             break
     end = data.find(b"\n", pos)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import AssetError
-from ..limits import MAX_COORDINATE, MAX_RADIANCE  # noqa: F401  (MAX_RADIANCE: 1e30, well inside float32, so sums stay finite)
+from ..limits import MAX_COORDINATE, MAX_RADIANCE  # MAX_RADIANCE: 1e30, well inside float32, so sums stay finite
 
 KINDS = ("directional", "point", "spot")
 
@@ -73,15 +73,14 @@ class Light:
             self.direction = _unit(self.direction, "direction")
         if self.kind in ("point", "spot") and not (math.isfinite(self.range) and 0 < self.range <= MAX_COORDINATE):
             raise AssetError(f"light range must be finite, > 0 and <= {MAX_COORDINATE:g}, got {self.range!r}")
-        if self.kind == "spot":
-            if not (0 <= self.inner_angle <= self.outer_angle <= 89.0):
-                raise AssetError(f"spot angles need 0 <= inner <= outer <= 89 degrees, got {self.inner_angle}, {self.outer_angle}")
+        if self.kind == "spot" and not (0 <= self.inner_angle <= self.outer_angle <= 89.0):
+            raise AssetError(f"spot angles need 0 <= inner <= outer <= 89 degrees, got {self.inner_angle}, {self.outer_angle}")
 
     @property
     def radiance(self) -> np.ndarray:
         return np.asarray(self.color) * self.intensity
 
-    def transformed(self, matrix) -> "Light":
+    def transformed(self, matrix) -> Light:
         """A copy placed by a 4x4 model matrix: position moved, direction rotated; range, angles, intensity kept.
 
         As KHR_lights_punctual says, scale changes neither the range nor the

@@ -156,7 +156,7 @@ class MeshData:
 
     @classmethod
     def build(cls, positions, indices, normals=None, uvs=None, *, colors=None, uvs1=None, tangents=None,
-              uv_origin: str = "bottom") -> "MeshData":
+              uv_origin: str = "bottom") -> MeshData:
         """A mesh with normals (computed when missing) and tangent frames.
 
         ``uv_origin`` says where v = 0 is in the given ``uvs`` and ``uvs1``:
@@ -240,7 +240,7 @@ class MeshData:
             return z, z
         return self.positions.min(axis=0).astype(np.float64), self.positions.max(axis=0).astype(np.float64)
 
-    def transformed(self, matrix: np.ndarray) -> "MeshData":
+    def transformed(self, matrix: np.ndarray) -> MeshData:
         """A copy with positions transformed by ``matrix`` and frames by its inverse transpose."""
         m = np.asarray(matrix, dtype=np.float64)
         pos = self.positions @ m[:3, :3].T + m[:3, 3]

@@ -68,5 +68,5 @@ class Model:
         return any(self.materials[sm.material].emits for sm in self.submeshes)
 
     @classmethod
-    def single(cls, name: str, mesh: MeshData, material: Material) -> "Model":
+    def single(cls, name: str, mesh: MeshData, material: Material) -> Model:
         return cls(name=name, submeshes=[SubMesh(name, mesh, 0)], materials=[material])

@@ -561,10 +561,7 @@ def looks_like_normal_map(img: np.ndarray) -> bool:
 
 def _with_alpha(base: np.ndarray, a: np.ndarray) -> np.ndarray:
     """RGBA: the base colour's RGB with ``a`` (H',W') as alpha, resized nearest-neighbour to the base's size."""
-    if base.shape[2] >= 3:
-        rgb = base[:, :, :3]
-    else:
-        rgb = np.repeat(base[:, :, :1], 3, axis=2)
+    rgb = base[:, :, :3] if base.shape[2] >= 3 else np.repeat(base[:, :, :1], 3, axis=2)
     if a.shape != rgb.shape[:2]:
         ys = (np.arange(rgb.shape[0]) * a.shape[0]) // rgb.shape[0]
         xs = (np.arange(rgb.shape[1]) * a.shape[1]) // rgb.shape[1]

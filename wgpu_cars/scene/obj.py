@@ -361,7 +361,7 @@ def load_obj(path, image_cache: dict | None = None, specular_map: str = "specula
     mat_list: list[Material] = []
     mat_index: dict = {}
     per_object: dict = {}
-    for obj_name, mat_name in r.groups:
+    for obj_name, _ in r.groups:
         per_object[obj_name] = per_object.get(obj_name, 0) + 1
     submeshes = []
     for g, (obj_name, mat_name) in enumerate(r.groups):
