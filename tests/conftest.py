@@ -102,7 +102,8 @@ def reference_image(regen):
             _save(ref_path, img[:, :, :3])
             return
         if not ref_path.exists():
-            pytest.fail(f"missing reference image {ref_path}; make it with `pytest tests/gpu/test_golden.py --regen-refs`, look at it, commit it")
+            pytest.fail(f"missing reference image {ref_path}; make it with `pytest tests/gpu/test_golden.py --regen-refs`, "
+                        "look at it, commit it")
         ref = iio.imread(ref_path)[:, :, :3].astype(np.int16)
         got = img[:, :, :3].astype(np.int16)
         assert ref.shape == got.shape, f"{name}: shape {got.shape} != reference {ref.shape}; regenerate with --regen-refs if intended"

@@ -104,7 +104,8 @@ def blended(tmp: Path) -> Scene:
     check[..., 3] = 255
     check[0, 0, :3] = check[1, 1, :3] = 230
     check[0, 1, :3] = check[1, 0, :3] = 40
-    wall = Material(base_color=(1, 1, 1, 1), roughness=0.8, textures={"base_color": TextureRef("checker", np.repeat(np.repeat(check, 4, 0), 4, 1))},
+    wall = Material(base_color=(1, 1, 1, 1), roughness=0.8,
+                    textures={"base_color": TextureRef("checker", np.repeat(np.repeat(check, 4, 0), 4, 1))},
                     uv_scale=(4.0, 4.0))
     sc.add("wall", Model.single("wall", P.plane((4, 4)), wall), transform((0, 1.0, -1.3), (90, 0, 0)), cast_shadows=False)
     return sc
@@ -151,7 +152,8 @@ def wrap_modes(tmp: Path) -> Scene:
         if rot:
             info["extensions"] = {"KHR_texture_transform": {"rotation": rot, "scale": [1.0, 3.0]}}
         mat = g.material(pbrMetallicRoughness={"baseColorTexture": info, "metallicFactor": 0.0}, extensions={"KHR_materials_unlit": {}})
-        m = g.mesh(strip.positions + [0, 0, -1.05 + 0.7 * i], strip.indices.reshape(-1), mat, NORMAL=strip.normals, TEXCOORD_0=uv.astype(np.float32))
+        m = g.mesh(strip.positions + [0, 0, -1.05 + 0.7 * i], strip.indices.reshape(-1), mat, NORMAL=strip.normals,
+                   TEXCOORD_0=uv.astype(np.float32))
         g.node(mesh=m)
     model = load_model(g.write(tmp / "wrap_modes.gltf"))
     return stage(model, Camera(position=(0.0, 3.6, 0.6), target=(0, 0, 0.05), fov_y=42), floor=False)

@@ -82,7 +82,8 @@ def main() -> None:
     print(f"wrote {OUT / 'demo.jpg'}")
     if "--demo-only" in sys.argv[1:]:  # the README's first picture alone
         return
-    sheet("tonemap", variants(sc, [(f"tonemap.operator={op}", {"tonemap.operator": op}) for op in ("exposure", "reinhard", "aces", "agx", "neutral")]), 3)
+    sheet("tonemap", variants(sc, [(f"tonemap.operator={op}", {"tonemap.operator": op})
+                                   for op in ("exposure", "reinhard", "aces", "agx", "neutral")]), 3)
     sheet("post", variants(sc, [(f"post.filter={f}", {"post.filter": f}) for f in ("none", "grayscale", "inverse", "sharpen")]), 2)
     cam = close_camera()
     sheet("shadows", variants(sc, [(f"shadows.filter={f}", {"shadows.filter": f}) for f in ("hard", "pcf", "poisson")], camera=cam), 3)

@@ -58,11 +58,13 @@ def main() -> None:
     after = iio.imread(a.after)[..., :3].astype(int)
     mask = window_mask((before.shape[1], before.shape[0]))
     d = np.abs(before - after).max(axis=2)
-    print(f"window pixels: {int(mask.sum())}; pixels that differ: {int((d > 0).sum())}, of them inside the windows: {int((d[mask] > 0).sum())}")
+    print(f"window pixels: {int(mask.sum())}; pixels that differ: {int((d > 0).sum())}, "
+          f"of them inside the windows: {int((d[mask] > 0).sum())}")
     print(f"largest difference inside the windows: {int(d[mask].max()) if mask.any() else 0}")
     print(f"largest difference outside the windows: {int(d[~mask].max())} (pixels > 2 levels: {int((d[~mask] > 2).sum())})")
     big = grow(mask, a.dilate)
-    print(f"largest difference more than {a.dilate} px from the windows: {int(d[~big].max())} (pixels > 2 levels: {int((d[~big] > 2).sum())})")
+    print(f"largest difference more than {a.dilate} px from the windows: {int(d[~big].max())} "
+          f"(pixels > 2 levels: {int((d[~big] > 2).sum())})")
 
 
 if __name__ == "__main__":

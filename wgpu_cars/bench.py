@@ -129,7 +129,8 @@ def sweep(quick: bool) -> list[tuple[str, object, dict]]:
     for size in sizes:
         for filt in (("hard", "poisson") if quick else ("hard", "pcf", "poisson")):
             for cascades in ((1,) if quick else (1, 2, 4)):
-                out.append(("shadows", f"{size}/{filt}/c{cascades}", {"shadows.map_size": size, "shadows.filter": filt, "shadows.cascades": cascades}))
+                out.append(("shadows", f"{size}/{filt}/c{cascades}",
+                            {"shadows.map_size": size, "shadows.filter": filt, "shadows.cascades": cascades}))
     out.append(("shadows", "off", {"shadows.enabled": False}))
     for n in ((32, 256) if quick else (32, 64, 128, 256, 512, 1024)):
         out.append(("ibl.prefilter_samples", n, {"ibl.prefilter_samples": n}))
@@ -349,13 +350,15 @@ class Bench:
         full = self.renderer({})
         lean = self.renderer({"shadows.enabled": False, "ssao.enabled": False, "bloom.mode": "off", "ibl.enabled": False})
         f_ms, l_ms = self.paired((full, self.scene), (lean, self.scene))
-        out["features_off_over_full"] = {"full_ms": round(f_ms, 2), "lean_ms": round(l_ms, 2), "ratio": round(l_ms / f_ms, 3), "target": 0.40}
+        out["features_off_over_full"] = {"full_ms": round(f_ms, 2), "lean_ms": round(l_ms, 2), "ratio": round(l_ms / f_ms, 3),
+                                         "target": 0.40}
         # 10,000 cones, 90% of them outside the view, against only the 1,000 visible ones
         cone = cone_model()
         rng = np.random.default_rng(11)
         cam = Camera(position=(0.0, 12.0, 30.0), target=(0.0, 0.0, 0.0), fov_y=40.0, near=0.5, far=400.0)
         inside = [transform((x, 0, z), (0, rng.uniform(0, 360), 0)) for x, z in rng.uniform(-8, 8, (1000, 2))]
-        outside = [transform((x, 0, z), (0, rng.uniform(0, 360), 0)) for x, z in np.c_[rng.uniform(-150, 150, 9000), rng.uniform(60, 200, 9000)]]
+        outside = [transform((x, 0, z), (0, rng.uniform(0, 360), 0))
+                   for x, z in np.c_[rng.uniform(-150, 150, 9000), rng.uniform(60, 200, 9000)]]
 
         def cones(mats):
             sc = Scene(name="cones", camera=cam, lights=self.scene.lights[:1], environment=self.scene.environment)
@@ -405,7 +408,8 @@ class Bench:
             rel = (hp[..., :3] / hp[..., 3:4]).astype(np.float64)
             world = rel + cam.eye
             # exact: the ray through each pixel centre meets the wall z = -10
-            d = (np.stack([(xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / h * 2, np.full_like(depth, 0.5), np.ones_like(depth)], -1) @ np.linalg.inv(cam.projection(w / h) @ cam.rotation()).T)
+            d = (np.stack([(xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / h * 2, np.full_like(depth, 0.5), np.ones_like(depth)], -1)
+                 @ np.linalg.inv(cam.projection(w / h) @ cam.rotation()).T)
             d = d[..., :3] / d[..., 3:4]
             exact = cam.eye + d * (-10.0 / d[..., 2:3])
             m = depth > 0
@@ -443,7 +447,8 @@ class Bench:
             for i, r in enumerate(roughs):
                 c = np.array([i - 2.0, 0.55 - 1.1 * j, 0.0])
                 name = f"{label} r={r:g}"
-                sc.add(name, Model.single(name, mesh, Material(name=name, base_color=(*albedo, 1.0), roughness=r, metallic=metal)), transform(tuple(c)))
+                sc.add(name, Model.single(name, mesh, Material(name=name, base_color=(*albedo, 1.0), roughness=r, metallic=metal)),
+                       transform(tuple(c)))
                 spheres.append((name, c, np.array(albedo), r, metal))
         cam = Camera(position=(0.0, 0.8, 7.5), target=(0.0, 0.0, 0.0), fov_y=32.0, near=0.1, far=50.0)
         sc.camera = cam
@@ -589,7 +594,8 @@ class SweepWorker:
 
 def _row(r: Result) -> str:
     pe = " ".join(f"{k}={v:.4f}" for k, v in r.pass_error.items())
-    return f"{r.name:<40} {r.frame_ms:8.1f} ms  gpu {r.gpu_ms:7.1f}  FLIP {r.flip:.4f}  p99 {r.flip_p99:.3f}  HDR-RMSE {r.hdr_rmse:.4f}  {pe}"
+    return (f"{r.name:<40} {r.frame_ms:8.1f} ms  gpu {r.gpu_ms:7.1f}  FLIP {r.flip:.4f}  p99 {r.flip_p99:.3f}  "
+            f"HDR-RMSE {r.hdr_rmse:.4f}  {pe}")
 
 
 def pareto(points: list[tuple[float, float]]) -> list[int]:
@@ -697,7 +703,8 @@ def cmd_bench(args) -> int:
         print(f"  {k}: {v}")
     print("\nBRDF LUT (32x32) against a 16k-sample numpy reference")
     for row in report["brdf_lut"]:
-        print(f"  {row['samples']:5d} samples: max |err| {row['max_err']:.4f} (n.v >= 0.05: {row['max_err_nv_ge_0.05']:.4f}), mean {row['mean_err']:.5f}, {row['ms_32x32']} ms")
+        print(f"  {row['samples']:5d} samples: max |err| {row['max_err']:.4f} (n.v >= 0.05: {row['max_err_nv_ge_0.05']:.4f}), "
+              f"mean {row['mean_err']:.5f}, {row['ms_32x32']} ms")
     gt = report["ibl_ground_truth"]
     print(f"\nIBL spheres against a Monte Carlo ground truth ({gt['points']} pixels, {gt['samples_per_strategy']} samples x 3 strategies;"
           f" its own noise: median {gt['noise_rel_median']:.4f} relative)")
@@ -709,7 +716,8 @@ def cmd_bench(args) -> int:
         print("\n" + ibl_accuracy.format_table(res))
     print("\nG-buffer position error (m): depth reconstruction vs an fp16 position target")
     for p in report["gbuffer_precision"]:
-        print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   fp16 {p['fp16_position_max_error_m']:.2e}")
+        print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   "
+              f"fp16 {p['fp16_position_max_error_m']:.2e}")
     if "--json" in paths:
         print(f"wrote {output.write_json(paths['--json'], report)}")
     if "--plot" in paths:

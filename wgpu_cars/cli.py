@@ -54,7 +54,8 @@ def make_renderer(args, scene):
 def add_render_options(p, default_size=(1280, 720)) -> None:
     p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
     p.add_argument("--size", type=_size, default=default_size, help=f"WxH (default {default_size[0]}x{default_size[1]})")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting (repeatable); see `wgpu-cars settings`")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a setting (repeatable); see `wgpu-cars settings`")
     p.add_argument("--no-cache", action="store_true", help="do not read or write the IBL disk cache")
 
 
@@ -92,7 +93,8 @@ def cmd_info(args) -> int:
     if args.json:
         print(json.dumps(info, indent=2))
         return 0 if info["usable"] else 1
-    print(f"wgpu-py:  {info['wgpu_py']}   python {info['python']}" + (f"   WGPU_BACKEND_TYPE={info['forced_backend']}" if info["forced_backend"] else ""))
+    print(f"wgpu-py:  {info['wgpu_py']}   python {info['python']}"
+          + (f"   WGPU_BACKEND_TYPE={info['forced_backend']}" if info["forced_backend"] else ""))
     for a in info["adapters"]:
         print(f"found:    {describe_adapter(a)}  {'usable' if a['usable'] else 'not usable: ' + a['why_not']}")
     if not info["usable"]:

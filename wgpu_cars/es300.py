@@ -224,7 +224,8 @@ def compile_es(path) -> EsModule:
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
         if r.returncode != 0:
             raise ShaderError("SPIR-V compile: " + _glslang_errors(r.stdout + r.stderr, name, source.decode()))
-        r = subprocess.run([spirv_opt_path(), "--split-combined-image-sampler", str(raw), "-o", str(split)], capture_output=True, text=True, timeout=60)
+        r = subprocess.run([spirv_opt_path(), "--split-combined-image-sampler", str(raw), "-o", str(split)],
+                           capture_output=True, text=True, timeout=60)
         if r.returncode != 0:
             raise ShaderError(f"{name}: spirv-opt --split-combined-image-sampler failed: {(r.stdout + r.stderr).strip()}")
         data, res, report = spirv.prepare_for_naga(split.read_bytes())
@@ -372,7 +373,8 @@ class EsProgram:
             return _PIPELINES[key]
         mods = self.modules()
         gpu_mods = [naga_module(device, m) for m in mods]
-        lays = [device.create_bind_group_layout(label=f"{self.name}:{i}", entries=e) for i, e in enumerate(self.layout_entries(unfilterable))]
+        lays = [device.create_bind_group_layout(label=f"{self.name}:{i}", entries=e)
+                for i, e in enumerate(self.layout_entries(unfilterable))]
         desc = {
             "label": self.name,
             "layout": device.create_pipeline_layout(label=self.name, bind_group_layouts=lays),
@@ -382,11 +384,13 @@ class EsProgram:
         if self.frag:
             desc["fragment"] = {"module": gpu_mods[1], "entry_point": "main", "targets": [{"format": f} for f in self.targets]}
         if self.depth_format:
-            desc["depth_stencil"] = {"format": self.depth_format, "depth_write_enabled": self.depth_write, "depth_compare": self.depth_compare}
+            desc["depth_stencil"] = {"format": self.depth_format, "depth_write_enabled": self.depth_write,
+                                     "depth_compare": self.depth_compare}
         try:
             pipe = device.create_render_pipeline(**desc)
         except Exception as exc:
-            raise ShaderError(f"{self.name} ({self.vert} + {self.frag}): render pipeline creation failed:\n" + _naga_text(str(exc))) from None
+            raise ShaderError(f"{self.name} ({self.vert} + {self.frag}): render pipeline creation failed:\n"
+                              + _naga_text(str(exc))) from None
         _PIPELINES[key] = (pipe, lays)
         return pipe, lays
 
@@ -442,8 +446,9 @@ class EsProgram:
                         view = t if isinstance(t, wgpu.GPUTextureView) else t.create_view(dimension=r.dim + ("-array" if r.arrayed else ""))
                         bound.append({"binding": r.binding, "resource": view})
                     elif r.kind == "sampler":
-                        bound.append({"binding": r.binding, "resource": _sampler(device, samplers.get(r.glsl_name), tex_res.get(r.glsl_name),
-                                                                                 r.glsl_name in unfilterable)})
+                        bound.append({"binding": r.binding,
+                                      "resource": _sampler(device, samplers.get(r.glsl_name), tex_res.get(r.glsl_name),
+                                                           r.glsl_name in unfilterable)})
                 groups.append(device.create_bind_group(layout=lays[gi], entries=sorted(bound, key=lambda e: e["binding"])))
             return groups
 

@@ -206,7 +206,8 @@ class Renderer:
         view = None
         if debug_view is not None:
             try:
-                view = debug_views.resolve(debug_view, _prefilter_mips(settings), bloom_passes.chain_levels(settings.bloom.levels, settings.render_scale)[0])
+                view = debug_views.resolve(debug_view, _prefilter_mips(settings),
+                                           bloom_passes.chain_levels(settings.bloom.levels, settings.render_scale)[0])
             except KeyError:
                 raise SettingsError(f"unknown debug view {debug_view!r}; valid: {', '.join(debug_view_names(settings))}") from None
         frame = self._prepare(scene, camera, settings, cull_camera, view, output)
@@ -221,7 +222,8 @@ class Renderer:
             if view is None:
                 raise
             # the view's pass was culled: its input is not made with these settings for this scene
-            raise SettingsError(f"debug view {debug_view!r} shows {view.input or 'the depth'}, which this render does not produce: {exc.reason}") from None
+            raise SettingsError(f"debug view {debug_view!r} shows {view.input or 'the depth'}, "
+                                f"which this render does not produce: {exc.reason}") from None
         created_before = (CACHE.pipelines_created, self.bind_groups.created, self.pool.created)
         slot_tex = self.pool.acquire(compiled.slot_descs, frame.render_size)
         resources = {name: slot_tex[sid] for name, sid in compiled.slots.items()}
@@ -316,7 +318,8 @@ class Renderer:
         vp = f.proj @ f.view_rot
         w, h = f.render_size
         data = FRAME.pack(
-            view=f.view_rot, proj=f.proj, view_proj=vp, inv_view_proj=np.linalg.inv(vp), inv_proj=np.linalg.inv(f.proj), inv_view=f.view_rot.T,
+            view=f.view_rot, proj=f.proj, view_proj=vp, inv_view_proj=np.linalg.inv(vp), inv_proj=np.linalg.inv(f.proj),
+            inv_view=f.view_rot.T,
             camera_pos=f.origin, frame_index=float(self.frame_index), viewport=(w, h), inv_viewport=(1.0 / w, 1.0 / h),
             near=f.camera.near, far=f.camera.far, scene_radius=self._scene_radius,
         )
@@ -326,7 +329,8 @@ class Renderer:
         key = (env.content_hash, settings.environment.cube_size)
         cube = self._env_cache.get(key)
         if cube is None:
-            cube = envmaps.load_or_build(self.device, env, settings.environment.cube_size, self.gpu.limits.get("max-texture-dimension-2d", 8192),
+            cube = envmaps.load_or_build(self.device, env, settings.environment.cube_size,
+                                         self.gpu.limits.get("max-texture-dimension-2d", 8192),
                                          self.ibl.cache_dir)
             self._env_cache[key] = cube
         return cube

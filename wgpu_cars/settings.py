@@ -47,7 +47,8 @@ class CullingSettings:
 
 @dataclass(frozen=True)
 class TextureSettings:
-    anisotropy: int = opt(1, "anisotropic filtering of material maps (1 = off; each step costs fill rate on software rasterisers)", lo=1, hi=16)
+    anisotropy: int = opt(1, "anisotropic filtering of material maps (1 = off; each step costs fill rate on software rasterisers)",
+                          lo=1, hi=16)
 
 
 @dataclass(frozen=True)
@@ -77,9 +78,11 @@ class PostSettings:
 @dataclass(frozen=True)
 class ShadowSettings:
     enabled: bool = opt(True, "render shadow maps for lights with cast_shadows (false: no shadow pass, no shadow sampling)")
-    filter: str = opt("poisson", "hard, 3x3 PCF (four bilinear comparison taps), or the original's 16-tap Poisson disk rotated per pixel", ("hard", "pcf", "poisson"))
+    filter: str = opt("poisson", "hard, 3x3 PCF (four bilinear comparison taps), or the original's 16-tap Poisson disk rotated per pixel",
+                      ("hard", "pcf", "poisson"))
     map_size: int = opt(2048, "directional shadow map size in texels (per cascade)", lo=128, hi=8192)
-    cascades: int = opt(1, "directional cascades: 1 = one camera-independent map (cached while static), 2-4 = CSM following the camera", lo=1, hi=MAX_CASCADES)
+    cascades: int = opt(1, "directional cascades: 1 = one camera-independent map (cached while static), 2-4 = CSM following the camera",
+                        lo=1, hi=MAX_CASCADES)
     split_lambda: float = opt(0.75, "cascade splits: 0 uniform .. 1 logarithmic (practical split scheme)", lo=0.0, hi=1.0)
     max_distance: float = opt(80.0, "view distance covered by cascades", lo=0.1, hi=1e6)
     cascade_blend: float = opt(0.1, "fraction of each cascade blended into the next", lo=0.0, hi=0.5)
@@ -104,7 +107,9 @@ class SSAOSettings:
 class IBLSettings:
     enabled: bool = opt(True, "image-based lighting from the environment (false: constant ambient, no IBL maps)")
     irradiance_size: int = opt(32, "face size of the irradiance cube", lo=4, hi=512)
-    irradiance_samples: int = opt(6144, "environment texels integrated per irradiance texel (6 S^2, S the smallest power of two that reaches it)", lo=16, hi=98304)
+    irradiance_samples: int = opt(6144,
+                                  "environment texels integrated per irradiance texel (6 S^2, S the smallest power of two that reaches it)",
+                                  lo=16, hi=98304)
     prefilter_size: int = opt(128, "face size of the prefiltered specular cube (mip 0)", lo=8, hi=2048)
     prefilter_samples: int = opt(256, "GGX importance samples per prefiltered texel", lo=8, hi=16384)
     lut_size: int = opt(128, "BRDF LUT size (n.v by roughness)", lo=8, hi=1024)
@@ -114,10 +119,13 @@ class IBLSettings:
 
 @dataclass(frozen=True)
 class BloomSettings:
-    mode: str = opt("mips", "off, gaussian (the original: bright-pass + ping-pong blur) or mips (Jimenez 2014 mip chain)", ("off", "gaussian", "mips"))
-    threshold: float = opt(1.0, "gaussian: luminance above which a pixel blooms (the original: 1.0); mips: soft threshold, 0 = none", lo=0.0, hi=1e6)
+    mode: str = opt("mips", "off, gaussian (the original: bright-pass + ping-pong blur) or mips (Jimenez 2014 mip chain)",
+                    ("off", "gaussian", "mips"))
+    threshold: float = opt(1.0, "gaussian: luminance above which a pixel blooms (the original: 1.0); mips: soft threshold, 0 = none",
+                           lo=0.0, hi=1e6)
     knee: float = opt(0.5, "mips: soft-threshold knee as a fraction of the threshold", lo=0.0, hi=1.0)
-    intensity: float = opt(0.6, "bloom added to the HDR image (gaussian: times this; mips: times this over the level count)", lo=0.0, hi=100.0)
+    intensity: float = opt(0.6, "bloom added to the HDR image (gaussian: times this; mips: times this over the level count)",
+                           lo=0.0, hi=100.0)
     iterations: int = opt(10, "gaussian: blur passes, alternating horizontal and vertical (the original: 10)", lo=1, hi=64)
     resolution: str = opt("full", "gaussian: blur resolution (the original: full)", ("full", "half"))
     levels: int = opt(6, "mips: downsample levels", lo=1, hi=10)

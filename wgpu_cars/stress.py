@@ -222,7 +222,8 @@ def writers(renderer) -> dict:
         for r in node.writes:
             out.setdefault(r, []).append(node.name)
     for name in renderer.last_graph.imports:
-        out.setdefault(name, ["environment cube" if name == "env_cube" else "IBL precompute" if name.startswith(("ibl_", "brdf")) else "scene"])
+        out.setdefault(name, ["environment cube" if name == "env_cube"
+                              else "IBL precompute" if name.startswith(("ibl_", "brdf")) else "scene"])
     return out
 
 
@@ -339,7 +340,8 @@ def direct_check(renderer, case: Case, table, rng) -> tuple[list, dict]:
     f = renderer.last_frame
     lights = RL.packed_lights(case.scene.lights, f.origin)
     with np.errstate(invalid="ignore", over="ignore"):
-        ref, surf = RL.shade(f.settings.lighting.model, take(g["p"]), take(g["normal"]), take(g["albedo"]), take(g["arm"]), lights, sanitize=False)
+        ref, surf = RL.shade(f.settings.lighting.model, take(g["p"]), take(g["normal"]), take(g["albedo"]), take(g["arm"]), lights,
+                             sanitize=False)
     gv = take(got)[:, :3].astype(np.float64)
     problems = []
     if not np.all(np.isfinite(ref)):
@@ -351,7 +353,8 @@ def direct_check(renderer, case: Case, table, rng) -> tuple[list, dict]:
         i, c = np.unravel_index(np.argmax(np.where(bad, np.nan_to_num(err / tol, nan=np.inf), 0.0)), bad.shape)
         w = f.render_size[0]
         problems.append(f"{int(bad.any(axis=-1).sum())} of {pick.size} pixels differ from the direct-light mirror (worst: pixel "
-                        f"({pick[i] % w}, {pick[i] // w}) channel {c}: got {gv[i, c]:.6g}, mirror {ref[i, c]:.6g}, tolerance {tol[i, c]:.3g})")
+                        f"({pick[i] % w}, {pick[i] // w}) channel {c}: got {gv[i, c]:.6g}, mirror {ref[i, c]:.6g}, "
+                        f"tolerance {tol[i, c]:.3g})")
     return problems, stats
 
 
@@ -414,16 +417,17 @@ def cmd_stress(args) -> int:
         bar.close()
     for k, v in sorted(report["by_kind"].items()):
         print(f"  {k:<22} {v['cases']:5d} cases  {v['failures']:3d} failures")
-    print(f"{report['cases']} cases, {report['failures']} failures, {report['direct_pixels_checked']} pixels against the direct-light mirror, "
-          f"{report['seconds']} s (seed {report['seed']})")
+    print(f"{report['cases']} cases, {report['failures']} failures, "
+          f"{report['direct_pixels_checked']} pixels against the direct-light mirror, {report['seconds']} s (seed {report['seed']})")
     if out_path is not None:
         print(f"wrote {output.write_json(out_path, report)}")
     return 1 if report["failures"] else 0
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("stress", help="render randomised edge cases with strict (non-sanitizing) shaders; check every target for NaN/Inf, the direct "
-                                      "light against the numpy mirror and every pixel against the bound of the lights present")
+    p = sub.add_parser("stress",
+                       help="render randomised edge cases with strict (non-sanitizing) shaders; check every target for NaN/Inf, the direct "
+                            "light against the numpy mirror and every pixel against the bound of the lights present")
     p.add_argument("--cases", type=int, default=100)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--case", type=int, default=None, help="run only this case index (reproduce a failure)")

@@ -213,7 +213,8 @@ class PassHarness:
         out = T.create(dev, (tex.width, tex.height), "rgba32float", U.RENDER_ATTACHMENT | U.COPY_SRC, label="harness load")
         bg = dev.create_bind_group(layout=layout, entries=[{"binding": 0, "resource": tex.create_view()}])
         enc = dev.create_command_encoder(label="harness load")
-        rp = enc.begin_render_pass(color_attachments=[{"view": out.create_view(), "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}])
+        rp = enc.begin_render_pass(color_attachments=[{"view": out.create_view(), "load_op": "clear", "store_op": "store",
+                                                       "clear_value": (0, 0, 0, 0)}])
         rp.set_pipeline(pipe)
         rp.set_bind_group(0, bg)
         rp.draw(3)
@@ -260,7 +261,8 @@ class PassHarness:
             raise ValueError(f"{p.name}: the pass is off for these settings ({b.reason})")
         resources = {name: self._as_texture(name, v) for name, v in inputs.items()}
         if outputs is None:  # every target it writes, as declared (or, for ones other passes create, the usual format)
-            outputs = {name: (graph.desc(name).format, graph.desc(name).extent(frame.render_size)) if graph.knows(name) and name in graph._transients
+            outputs = {name: (graph.desc(name).format, graph.desc(name).extent(frame.render_size))
+                       if graph.knows(name) and name in graph._transients
                        else FORMATS[name] for name in b.writes}
         for name, spec in outputs.items():
             fmt, size = spec if isinstance(spec, tuple) else (spec, self.size)
@@ -268,7 +270,8 @@ class PassHarness:
         needs_tiles = "light_tiles" in b.reads and "light_tiles" not in resources
         if needs_tiles:  # filled below by the renderer's own culling pass
             lp = frame.lights
-            resources["light_tiles"] = T.create(self.device, (lp.tiles_x, lp.tiles_y), TILE_FORMAT, U.RENDER_ATTACHMENT | U.TEXTURE_BINDING, label="light_tiles")
+            resources["light_tiles"] = T.create(self.device, (lp.tiles_x, lp.tiles_y), TILE_FORMAT, U.RENDER_ATTACHMENT | U.TEXTURE_BINDING,
+                                                label="light_tiles")
         missing = [n for n in b.reads if n not in resources and not n.startswith("scene_")]
         if missing:
             raise ValueError(f"{p.name}: missing inputs {missing}")

@@ -108,7 +108,8 @@ def covering_set(programs: list) -> list:
     for p in programs:
         by_shader.setdefault(p.shader, []).append(p)
     for progs in by_shader.values():
-        pairs = {p: {tuple(sorted(x)) for x in itertools.combinations(sorted(_features(p).items(), key=repr), 2)} or {("single",)} for p in progs}
+        pairs = {p: {tuple(sorted(x)) for x in itertools.combinations(sorted(_features(p).items(), key=repr), 2)} or {("single",)}
+                 for p in progs}
         uncovered = set().union(*pairs.values())
         todo = list(progs)
         while todo and (uncovered or any(module_key(p) not in seen_modules for p in todo)):
@@ -231,7 +232,8 @@ def _print_entry(e: Entry, verbose: bool) -> None:
     d = e.detail
     extra = ""
     if "programs" in d:
-        extra = f"  ({d['programs']} programs, {d['pipelines_ok']} pipelines ok" + (f", {d['pipelines_failed']} failed)" if d["pipelines_failed"] else ")")
+        extra = (f"  ({d['programs']} programs, {d['pipelines_ok']} pipelines ok"
+                 + (f", {d['pipelines_failed']} failed)" if d["pipelines_failed"] else ")"))
     if e.status == "ok" and e.kind == "wgsl-pipeline" and not verbose:
         return
     print(f"{tag} {e.kind:15s} {e.name}{extra}  <- {e.source}  {e.ms:.0f} ms")
@@ -270,7 +272,8 @@ def run(args) -> int:
         "passes_without_variants": empty,
         "seconds": {"wgsl": round(t_wgsl, 2), "es300": round(t_es, 2), "total": round(time.perf_counter() - t0, 2)},
     }
-    cover = "" if args.pipelines == "all" else f" (covering set of {n_programs} programs: every module, every pair of flag/override/state values)"
+    cover = ("" if args.pipelines == "all"
+             else f" (covering set of {n_programs} programs: every module, every pair of flag/override/state values)")
     print(f"\nWGSL: {summary['wgsl_modules']} modules ({summary['wgsl_modules_failed']} failed), "
           f"{summary['wgsl_pipelines_built']} pipelines built{cover} ({summary['wgsl_pipelines_failed']} failed), {t_wgsl:.1f} s")
     if args.wgsl_only:
@@ -282,7 +285,8 @@ def run(args) -> int:
         print(f"warning: {label} lists no variants(); its shaders are not validated")
     if out_path is not None:
         print(f"wrote {output.write_json(out_path, {'adapter': gpu.info, 'summary': summary, 'entries': [asdict(e) for e in entries]})}")
-    failed = summary["wgsl_modules_failed"] + summary["wgsl_pipelines_failed"] + summary["es300_files_failed"] + summary["es300_pipelines_failed"]
+    failed = (summary["wgsl_modules_failed"] + summary["wgsl_pipelines_failed"]
+              + summary["es300_files_failed"] + summary["es300_pipelines_failed"])
     if failed:
         print(f"FAILED: {failed} shader(s) or pipeline(s)")
         return 1

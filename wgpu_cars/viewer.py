@@ -193,7 +193,8 @@ class Viewer:
 
     def _update_hud(self, now: float, width_px: int) -> None:
         c = self.controls
-        key = (c.hud_level, c.debug_view, c.cull_camera is not None, c.message, self._note, tuple(sorted(c.live.items(), key=str)), width_px)
+        key = (c.hud_level, c.debug_view, c.cull_camera is not None, c.message, self._note, tuple(sorted(c.live.items(), key=str)),
+               width_px)
         if now - self._hud_t < HUD_EVERY_S and key == self._hud_key:
             return
         self._hud_t, self._hud_key = now, key
@@ -278,7 +279,8 @@ def add_parser(subparsers) -> None:
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     add_render_options(p, default_size=(1280, 720))
     p.add_argument("--frames", type=int, metavar="N", help="render N frames as fast as possible, then exit (scripted use)")
-    p.add_argument("--screenshot", metavar="PATH", help="with --frames: save the last frame to PATH; otherwise the folder the P key writes to (default out/)")
+    p.add_argument("--screenshot", metavar="PATH",
+                   help="with --frames: save the last frame to PATH; otherwise the folder the P key writes to (default out/)")
     p.add_argument("--no-hud", action="store_true", help="start with the HUD hidden (H toggles it)")
     p.add_argument("--no-vsync", action="store_true", help="present without waiting for vertical sync")
     p.add_argument("--max-fps", type=float, default=60.0, help="frame-rate cap when interactive (default 60)")

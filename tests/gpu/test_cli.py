@@ -15,7 +15,8 @@ def run(capsys, *argv):
 
 def test_render_writes_png_and_stats(tmp_path, capsys, gpu):
     png, stats = tmp_path / "x.png", tmp_path / "s.json"
-    rc, out, err = run(capsys, "render", "--size", "64x36", "--no-cache", "-o", str(png), "--stats", str(stats), "--set", "ssao.enabled=false")
+    rc, out, err = run(capsys, "render", "--size", "64x36", "--no-cache", "-o", str(png), "--stats", str(stats),
+                       "--set", "ssao.enabled=false")
     assert rc == 0 and png.is_file()
     s = json.loads(stats.read_text())
     assert s["passes"]["ssao"] == {"ran": False, "reason": "ssao.enabled=false"}

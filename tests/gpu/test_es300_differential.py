@@ -117,7 +117,8 @@ def texture(device, data: np.ndarray, fmt: str, label: str, mips: int = 1, layer
         for mip, a in enumerate(chain):
             a = np.ascontiguousarray(np.asarray(a)[..., :ch].astype(dtype))
             device.queue.write_texture({"texture": tex, "mip_level": mip, "origin": (0, 0, layer)}, a,
-                                       {"offset": 0, "bytes_per_row": a.shape[1] * bpp, "rows_per_image": a.shape[0]}, (a.shape[1], a.shape[0], 1))
+                                       {"offset": 0, "bytes_per_row": a.shape[1] * bpp, "rows_per_image": a.shape[0]},
+                                       (a.shape[1], a.shape[0], 1))
     return tex
 
 
@@ -128,7 +129,8 @@ def run_wgsl(h: PassHarness, prog, resources: dict, size) -> np.ndarray:
     bg = prog.groups[1].create(dev, views)
     out = T.create(dev, size, prog.targets[0][0], U.RENDER_ATTACHMENT | U.COPY_SRC, label="wgsl float target")
     enc = dev.create_command_encoder()
-    rp = enc.begin_render_pass(color_attachments=[{"view": out.create_view(), "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}])
+    rp = enc.begin_render_pass(color_attachments=[{"view": out.create_view(), "load_op": "clear", "store_op": "store",
+                                                   "clear_value": (0, 0, 0, 0)}])
     rp.set_pipeline(prog.pipeline(dev))
     rp.set_bind_group(1, bg)
     rp.draw(3)
@@ -189,12 +191,14 @@ def test_ssao_blur_matches(gpu, tools, blur, half):
     ao = rng.uniform(0.0, 1.0, (n_ao, n_ao))
     depth = np.where(np.arange(n_ao)[None, :] < n_ao // 2, 2.0, 9.0) + rng.uniform(0.0, 0.3, (n_ao, n_ao))
     raw = np.stack([ao, depth], axis=-1).astype(np.float16).astype(np.float32)
-    normals = rng.normal(size=(4, 4, 3)).repeat(N // 4, 0).repeat(N // 4, 1) + rng.normal(scale=0.5, size=(N, N, 3))  # cos 0.6-1 between neighbours
+    # cos 0.6-1 between neighbours
+    normals = rng.normal(size=(4, 4, 3)).repeat(N // 4, 0).repeat(N // 4, 1) + rng.normal(scale=0.5, size=(N, N, 3))
     normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
     gb_normal = np.concatenate([normals, np.ones((N, N, 1))], axis=-1).astype(np.float16).astype(np.float32)
     t_raw = texture(h.device, raw, "rg16float", "ssao_raw")
     t_n = h.texture(gb_normal, "rgba16float", label="gb_normal")
-    out = h.run(SSAOBlurPass, {"ssao_raw": t_raw, "gb_normal": t_n}, {"ssao": ("rg16float", (n_ao, n_ao))}, settings={"ssao.blur": blur})["ssao"]
+    out = h.run(SSAOBlurPass, {"ssao_raw": t_raw, "gb_normal": t_n}, {"ssao": ("rg16float", (n_ao, n_ao))},
+                settings={"ssao.blur": blur})["ssao"]
     ref = es("ssao_blur", "rgba32float").run(h.device, (n_ao, n_ao), {"useBox": blur == "box"}, {"ssaoInput": t_raw, "gNormal": t_n})[0]
     compare(f"ssao_blur {blur} {'half' if half else 'full'}", out, ref, 2)
     assert np.ptp(ref[..., 0]) > 0.1  # not a constant image
@@ -216,7 +220,8 @@ def tonemap_inputs(gpu):
 def _tonemap_glsl(h, t_hdr, t_bloom, op, enc, bloom, exposure, strength):
     u = {"useBloom": bloom, "exposure": exposure, "bloomStrength": strength, "toneMapper": tonemap_mod.OPERATORS[op],
          "encoding": tonemap_mod.ENCODINGS[enc]}
-    return es("tonemap", "rgba32float").run(h.device, (N, N), u, {"scene": t_hdr, "bloomBlur": t_bloom}, {"bloomBlur": h.frame.samplers["linear"]})[0]
+    return es("tonemap", "rgba32float").run(h.device, (N, N), u, {"scene": t_hdr, "bloomBlur": t_bloom},
+                                            {"bloomBlur": h.frame.samplers["linear"]})[0]
 
 
 @pytest.mark.parametrize("bloom", [False, True], ids=["no_bloom", "bloom"])
@@ -240,7 +245,8 @@ def test_tonemap_matches_before_quantisation(gpu, tools, tonemap_inputs, operato
 def test_tonemap_pass_quantises_the_reference(gpu, tools, tonemap_inputs, operator):
     # the real pass (8-bit target): within half an LSB of the GLSL value, plus the 1e-3 budget
     h, t_hdr, t_bloom = tonemap_inputs
-    out = h.run(TonemapPass, {"hdr": t_hdr}, settings={"tonemap.operator": operator, "output.encoding": "srgb", "tonemap.exposure": 0.7})["ldr"]
+    out = h.run(TonemapPass, {"hdr": t_hdr},
+                settings={"tonemap.operator": operator, "output.encoding": "srgb", "tonemap.exposure": 0.7})["ldr"]
     glsl = _tonemap_glsl(h, t_hdr, t_bloom, operator, "srgb", False, 0.7, 1.0)
     lsb = np.abs(out[..., :3].astype(np.float64) - glsl[..., :3].astype(np.float64) * 255.0)
     print(f"tonemap pass {operator}: max {lsb.max():.3f} LSB from the GLSL value")  # shown with -s
@@ -431,8 +437,8 @@ def test_skybox_matches(gpu, tools):
     out = h.run(SkyboxPass(), {"depth": t_depth, "env_cube": cube})["hdr"]
     f = h.frame
     u = {"invViewProj": np.linalg.inv(f.proj @ f.view_rot), "rotation": f.env_rotation, "skyboxIntensity": f.env_intensity}
-    glsl = es("skybox", "rgba32float").run(h.device, (N, N), u, {"skybox": cube.create_view(dimension="cube")}, {"skybox": f.samplers["linear"]},
-                                           depth=t_depth)[0]
+    glsl = es("skybox", "rgba32float").run(h.device, (N, N), u, {"skybox": cube.create_view(dimension="cube")},
+                                           {"skybox": f.samplers["linear"]}, depth=t_depth)[0]
     compare("skybox", out, glsl, 3)
     assert np.all(glsl[N // 2:, N // 2:, :3] == 0.0) and glsl[: N // 2, :, :3].min() > 0.0
 
@@ -544,12 +550,15 @@ def gbuffer_scene():
                                    "emissive": TextureRef("d-emissive", img()), "roughness": TextureRef("d-rough", img(), channel=0),
                                    "metallic": TextureRef("d-metal", img(), channel=0), "ao": TextureRef("d-ao", img(), channel=0)},
                          uv_scale=(2.0, 1.5), uv_offset=(0.25, -0.1)),
-        "packed": Material(roughness=0.9, metallic=1.0, textures={"ao": TextureRef("d-arm", img(), 0), "roughness": TextureRef("d-arm", img(), 1)}),
-        "mask": Material(base_color=(0.5, 0.8, 0.4, 1.0), alpha_mode="mask", alpha_cutoff=0.5, textures={"base_color": TextureRef("d-alpha", alpha)}),
+        "packed": Material(roughness=0.9, metallic=1.0,
+                           textures={"ao": TextureRef("d-arm", img(), 0), "roughness": TextureRef("d-arm", img(), 1)}),
+        "mask": Material(base_color=(0.5, 0.8, 0.4, 1.0), alpha_mode="mask", alpha_cutoff=0.5,
+                         textures={"base_color": TextureRef("d-alpha", alpha)}),
         "dither": Material(base_color=(0.3, 0.4, 0.9, 1.0), alpha_mode="dither", opacity=0.45),
     }
     arm = mats["packed"].textures["ao"].image
-    mats["packed"].textures = {"ao": TextureRef("d-arm", arm, 0), "roughness": TextureRef("d-arm", arm, 1), "metallic": TextureRef("d-arm", arm, 2)}
+    mats["packed"].textures = {"ao": TextureRef("d-arm", arm, 0), "roughness": TextureRef("d-arm", arm, 1),
+                               "metallic": TextureRef("d-arm", arm, 2)}
     sc.add("plain", Model.single("plain", P.sphere(0.5, 24, 12), mats["plain"]),
            np.stack([transform((-0.9, 0.5, 0.0)), transform((0.9, 0.5, -0.4), scale=(-1.0, 1.0, 1.0))]))  # one mirrored instance
     sc.add("maps", Model.single("maps", P.box((0.8, 0.8, 0.8)), mats["maps"]),  # a mirrored instance: the tangent frame's handedness
@@ -573,7 +582,8 @@ def _material(r, mat, specular_aa: bool):
          "roughnessFactor": mat.roughness, "metallicFactor": mat.metallic, "aoFactor": mat.ao, "normalScale": mat.normal_scale,
          "uvTransform": (*mat.uv_scale, *mat.uv_offset), "alphaMode": ALPHA_MODE[mat.alpha_mode], "alphaCutoff": mat.alpha_cutoff,
          "opacity": mat.opacity, "useSpecularAA": specular_aa, "specularAAVariance": 0.15, "specularAAThreshold": 0.2,
-         "useDiffuseMap": tex["base_color"] is not None, "useNormalMap": tex["normal"] is not None, "useEmissiveMap": tex["emissive"] is not None,
+         "useDiffuseMap": tex["base_color"] is not None, "useNormalMap": tex["normal"] is not None,
+         "useEmissiveMap": tex["emissive"] is not None,
          "usePackedARM": packed, "useAOMap": tex["ao"] is not None, "useRoughnessMap": tex["roughness"] is not None,
          "useMetallicMap": tex["metallic"] is not None}
     return u, textures
@@ -606,7 +616,8 @@ def test_gbuffer_matches(renderer_factory, tools, specular_aa):
     samplers = {n: smp for n in ("diffuseMap", "normalMap", "emissiveMap", "metallicMap", "roughnessMap", "aoMap")}
     draws = _frame_draws(r, f.main_draws, f.instance_buffer, lambda m: _material(r, m, specular_aa))
     common = {"viewProj": (f.proj @ f.view_rot).astype(np.float32), "useInstancing": True}
-    glsl = es("gbuffer").run(r.device, GB_SIZE, common, {}, samplers, draws=draws, clear=[(0, 0, 1, 0), (0, 0, 0, 0), (1, 1, 0, 0), (0, 0, 0, 0)])
+    glsl = es("gbuffer").run(r.device, GB_SIZE, common, {}, samplers, draws=draws,
+                             clear=[(0, 0, 1, 0), (0, 0, 0, 0), (1, 1, 0, 0), (0, 0, 0, 0)])
     depth_w, depth_g = wgsl["depth"][..., 0], glsl[4][..., 0]
     drawn = depth_w > 0
     assert drawn.mean() > 0.3 and np.array_equal(drawn, depth_g > 0), "coverage differs"
@@ -660,7 +671,8 @@ def test_shadow_depth_matches(renderer_factory, tools, kind):
     for v in views:
         # relative to the view's own origin, as the depth pass draws it (frame/shadows.ShadowView)
         casters = drawlist.build(sc.objects, v.origin, None, only_casters=True)
-        inst = r.device.create_buffer_with_data(data=np.ascontiguousarray(casters.instances, np.float32).tobytes(), usage=wgpu.BufferUsage.VERTEX)
+        inst = r.device.create_buffer_with_data(data=np.ascontiguousarray(casters.instances, np.float32).tobytes(),
+                                                usage=wgpu.BufferUsage.VERTEX)
         draws = _frame_draws(r, casters, inst, alpha_uniforms)
         u = {"lightSpaceMatrix": geo.with_origin(v.view_proj, v.origin).astype(np.float32)}
         if kind != "directional" and kind != "cascades":  # the fragment stage: distance to the light over its range, or alpha tests
@@ -704,7 +716,8 @@ def test_lighting_directional_shadow_lookup_matches(renderer_factory, tools, fil
     mats = [geo.with_origin(c.view_proj, h.frame.origin) for c in sh.cascades] + [np.eye(4)] * (4 - cascades)
     info = [(c.texel, c.depth_range, c.far if math.isfinite(c.far) else 1e30, 0.0) for c in sh.cascades] + [(0, 1, 0, 0)] * (4 - cascades)
     u = {**frame_uniforms(h), "useShadows": True, "shadowFilter": SHADOW_FILTERS[filt], "cascadeMatrices": mats, "cascadeInfo": info,
-         "shadowParams": (s.bias, s.normal_bias, s.poisson_radius, s.cascade_blend), "cascadeCount": cascades, "shadowMapSize": float(s.map_size)}
+         "shadowParams": (s.bias, s.normal_bias, s.poisson_radius, s.cascade_blend), "cascadeCount": cascades,
+         "shadowMapSize": float(s.map_size)}
     smap = res["shadow_dir_map"].create_view(dimension="2d-array")
     tex = {"gDepth": res["depth"], "gNormal": res["gb_normal"], "gAlbedo": res["gb_albedo"], "gARM": res["gb_arm"],
            "shadowMap": smap, "shadowMapHard": smap}

@@ -118,7 +118,8 @@ def test_double_sided_back_is_dark_when_the_light_is_on_the_front(renderer_facto
 def blend_scene(front_materials, behind=(0.0, 1.0, 0.0)) -> Scene:
     """An unlit opaque plane of colour ``behind`` at z = -1, and blended quads in front of it (nearest last)."""
     sc = Scene(ambient=(0, 0, 0), background=(0, 0, 0))
-    sc.add("back", Model.single("back", P.plane((6, 6)), Material(base_color=(*behind, 1.0), unlit=True)), transform((0, 0, -1), (90, 0, 0)))
+    sc.add("back", Model.single("back", P.plane((6, 6)), Material(base_color=(*behind, 1.0), unlit=True)),
+           transform((0, 0, -1), (90, 0, 0)))
     for i, mat in enumerate(front_materials):
         sc.add(f"q{i}", Model.single(f"q{i}", P.plane((1.2, 1.2)), mat), transform((0, 0, -0.5 + 0.25 * i), (90, 0, 0)))
     sc.camera = Camera(position=(0, 0, 3), target=(0, 0, 0), fov_y=30, near=0.1, far=100.0)
@@ -344,7 +345,8 @@ def test_a_punctual_light_from_the_file_reaches_the_surface(renderer_factory, tm
     g = Gltf()
     mat = g.material(pbrMetallicRoughness={"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0.0, "roughnessFactor": 0.8})
     g.quad(mat, TEXCOORD_0=QUAD_UV)
-    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 683 * 0.4, "color": [1.0, 0.5, 0.25], "range": 3.0}]}}
+    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 683 * 0.4, "color": [1.0, 0.5, 0.25],
+                                                                "range": 3.0}]}}
     g.node(translation=[0.5, 0.5, 0.6], extensions={"KHR_lights_punctual": {"light": 0}})  # 0.6 above the quad's centre
     model = gltf_model(g, tmp_path)
     assert len(model.lights) == 1
@@ -415,7 +417,8 @@ def test_unlit_shows_the_base_colour_whatever_the_light(renderer_factory, tmp_pa
     g.quad(mat, TEXCOORD_0=QUAD_UV)
     model = gltf_model(g, tmp_path)
     assert model.materials[0].unlit
-    lights = [Light("directional", intensity=50.0, direction=(0.0, 0.0, -1.0)), Light("point", intensity=100.0, position=(0, 0, 0.3), range=5)]
+    lights = [Light("directional", intensity=50.0, direction=(0.0, 0.0, -1.0)),
+              Light("point", intensity=100.0, position=(0, 0, 0.3), range=5)]
     img, _ = render(renderer_factory, scene_of(model, lights, ambient=(3.0, 3.0, 3.0)))
     assert np.allclose(centre(img).reshape(-1, 3), [0.2, 0.4, 0.6], atol=5e-3)  # through the 8-bit sRGB albedo target
 

@@ -155,7 +155,8 @@ def test_second_run_with_the_same_environment_skips_the_precompute(gpu, tmp_path
     b = Renderer((8, 8), gpu=gpu, cache_dir=tmp_path)  # a new process would see the same files
     b.render(sc)
     assert b.ibl.precompute_runs == 0 and b.ibl.lut_runs == 0 and b.last_stats["ibl"]["source"] == "disk"
-    assert np.array_equal(T.read(gpu.device, a.last_resources["ibl_prefilter"], 1, 2), T.read(gpu.device, b.last_resources["ibl_prefilter"], 1, 2))
+    assert np.array_equal(T.read(gpu.device, a.last_resources["ibl_prefilter"], 1, 2),
+                          T.read(gpu.device, b.last_resources["ibl_prefilter"], 1, 2))
     c = Renderer((8, 8), settings={"ibl.prefilter_samples": 64}, gpu=gpu, cache_dir=tmp_path)  # other settings: other key
     c.render(sc)
     assert c.ibl.precompute_runs == 1

@@ -20,7 +20,8 @@ def test_non_editable_install_renders(tmp_path, gpu):
     if int(setuptools.__version__.split(".")[0]) < 77:
         skip("build", f"setuptools {setuptools.__version__} is too old to build from pyproject.toml")
     target = tmp_path / "site"
-    build = subprocess.run([sys.executable, "-m", "pip", "install", "-v", "--no-deps", "--no-build-isolation", "--target", str(target), str(ROOT)],
+    build = subprocess.run([sys.executable, "-m", "pip", "install", "-v", "--no-deps", "--no-build-isolation",
+                            "--target", str(target), str(ROOT)],
                            capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stderr[-3000:]
     # setuptools' warnings about a project's configuration (not pip's notes about this machine)

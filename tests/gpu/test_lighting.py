@@ -127,7 +127,8 @@ def test_sphere_with_specular_aa_and_ambient(renderer_factory, srgb_table):
     # specular AA widens the stored roughness at the silhouette; the mirror reads the stored value, so it
     # is accounted for; the constant ambient (no IBL) is scene.ambient * lighting.ambient * albedo * AO
     sc = sphere_scene(0.05, 0.0, [SUN], ambient=(0.05, 0.1, 0.2))
-    hdr, ref, surf, g, _ = render_and_reference(renderer_factory, srgb_table, sc, "pbr", {"lighting.specular_aa": True, "lighting.ambient": 2.0})
+    hdr, ref, surf, g, _ = render_and_reference(renderer_factory, srgb_table, sc, "pbr",
+                                                {"lighting.specular_aa": True, "lighting.ambient": 2.0})
     geo = g["depth"] > 0.0
     compare("sphere-specular_aa-ambient", hdr, ref, geo, "pbr", surf)
     assert g["arm"][..., 1][geo].max() > 13.5 / 255.0  # the widening happened somewhere

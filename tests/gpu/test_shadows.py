@@ -196,7 +196,8 @@ def test_cascade_choice_follows_the_split_distances(gpu):
     n = np.tile(np.array([0.0, 1.0, 0.0, 1.0], np.float32), (hh, w, 1))
     layers = [0.0, 1.0, 0.0, 1.0]  # cleared depth per cascade: 0 shadows everything, 1 nothing
     size = h.settings.shadows.map_size
-    tex = Tx.create(h.device, (size, size), "depth32float", wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT, layers=4)
+    tex = Tx.create(h.device, (size, size), "depth32float", wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT,
+                    layers=4)
     enc = h.device.create_command_encoder()
     for i, value in enumerate(layers):
         rp = enc.begin_render_pass(color_attachments=[], depth_stencil_attachment={

@@ -11,7 +11,8 @@ SIZE = (96, 96)
 
 
 def render_ao(renderer_factory, sc, resolution="full", blur="bilateral", noise=None, samples=32, radius=0.5):
-    r = renderer_factory(SIZE, {"ssao.resolution": resolution, "ssao.blur": blur, "ssao.samples": samples, "shadows.enabled": False, "ssao.radius": radius})
+    r = renderer_factory(SIZE, {"ssao.resolution": resolution, "ssao.blur": blur, "ssao.samples": samples, "shadows.enabled": False,
+                                "ssao.radius": radius})
     if noise is not None:
         r.passes["ssao"].set_noise(noise)
     r.keep_resources = True

@@ -68,8 +68,8 @@ def tools():
 
 def test_every_pass_module_lists_its_variants():
     labels = set(validate.pass_programs())
-    expected = {"gbuffer.GBufferPass", "shadow.ShadowDirPass/ShadowLocalPass", "ssao.SSAOPass", "ssao.SSAOBlurPass", "lighting.LightingPass",
-                "skybox.SkyboxPass", "bloom.BloomPass", "tonemap.TonemapPass", "post.PostFilterPass",
+    expected = {"gbuffer.GBufferPass", "shadow.ShadowDirPass/ShadowLocalPass", "ssao.SSAOPass", "ssao.SSAOBlurPass",
+                "lighting.LightingPass", "skybox.SkyboxPass", "bloom.BloomPass", "tonemap.TonemapPass", "post.PostFilterPass",
                 "post.FxaaPass", "post.ResolveHdrPass/ResolvePass", "debug.DebugViewPass", "light_tiles.LightTilesPass"}
     assert expected <= labels, f"missing: {sorted(expected - labels)}"
     covered = {name for label in labels for name in label.split(".", 1)[1].split("/")}
@@ -185,7 +185,8 @@ def test_broken_wgsl_names_file_line_source_and_naga(gpu, fixture_root, name, wh
 
 
 def test_missing_include_names_the_including_line(fixture_root):
-    with pytest.raises(shaders.ShaderError, match=r"common/no_such_file\.wgsl: shader file not found \(included from passes/missing_include\.wgsl:3\)"):
+    with pytest.raises(shaders.ShaderError,
+                       match=r"common/no_such_file\.wgsl: shader file not found \(included from passes/missing_include\.wgsl:3\)"):
         fixture_program("missing_include").source()
 
 

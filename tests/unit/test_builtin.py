@@ -348,7 +348,8 @@ def test_export_round_trip(tmp_path):
     for key in ("mtllib coupe.mtl", "\no ", "\nv ", "\nvt ", "\nvn ", "\nusemtl ", "\nf "):
         assert key in text
     mtl = (tmp_path / "coupe" / "coupe.mtl").read_text()
-    for key in ("\nKd ", "\nKs ", "\nNs ", "\nKe ", "\nPr ", "\nPm ", "\nd ", "map_Kd", "map_Bump -bm", "map_Pr", "map_Pm", "map_Ke", "map_Ka"):
+    for key in ("\nKd ", "\nKs ", "\nNs ", "\nKe ", "\nPr ", "\nPm ", "\nd ", "map_Kd", "map_Bump -bm", "map_Pr", "map_Pm", "map_Ke",
+                "map_Ka"):
         assert key in mtl, key
     back = load_model(path)
     assert len(back.submeshes) == len(model.submeshes)

@@ -11,7 +11,8 @@ from wgpu_cars.scene import AssetError, load_model, load_scene
 def textured_box_glb(tmp_path):
     box = trimesh.creation.box((1.0, 2.0, 3.0))
     tex = Image.fromarray(np.tile(np.array([[[255, 0, 0, 255], [0, 255, 0, 255]]], np.uint8), (4, 2, 1)))
-    mr = Image.fromarray(np.dstack([np.zeros((4, 4), np.uint8), np.full((4, 4), 200, np.uint8), np.full((4, 4), 50, np.uint8), np.full((4, 4), 255, np.uint8)]))
+    mr = Image.fromarray(np.dstack([np.zeros((4, 4), np.uint8), np.full((4, 4), 200, np.uint8), np.full((4, 4), 50, np.uint8),
+                                    np.full((4, 4), 255, np.uint8)]))
     mat = trimesh.visual.material.PBRMaterial(name="paint", baseColorFactor=[255, 255, 255, 255], metallicFactor=0.8, roughnessFactor=0.4,
                                                emissiveFactor=[0.0, 0.0, 2.0], baseColorTexture=tex, metallicRoughnessTexture=mr)
     uv = np.random.default_rng(0).uniform(0, 1, (len(box.vertices), 2))

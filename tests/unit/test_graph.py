@@ -11,7 +11,8 @@ LDR = TextureDesc("rgba8unorm")
 def deferred_graph(**enabled):
     g = FrameGraph()
     g.import_resource("geometry", True)
-    for r, d in (("depth", TextureDesc("depth32float")), ("gb", RGBA), ("ao", TextureDesc("r8unorm")), ("hdr", RGBA), ("bloom", RGBA), ("ldr", LDR), ("dbg", LDR)):
+    for r, d in (("depth", TextureDesc("depth32float")), ("gb", RGBA), ("ao", TextureDesc("r8unorm")), ("hdr", RGBA), ("bloom", RGBA),
+                 ("ldr", LDR), ("dbg", LDR)):
         g.declare(r, d)
     # declared out of order on purpose: the graph must sort them
     g.add_pass("tonemap", reads=("hdr",), optional=("bloom",), writes=("ldr",))

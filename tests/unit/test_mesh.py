@@ -58,7 +58,8 @@ def test_tangent_opposite_the_normal_uses_fallback_frame():
     assert np.all(np.isfinite(t)) and np.allclose(np.sum(t * n, axis=1), 0, atol=1e-6)
 
 
-@pytest.mark.parametrize("make", [lambda: P.sphere(1.0, 16, 8), lambda: P.box((1, 2, 3)), lambda: P.cylinder(), lambda: P.cone(), lambda: P.torus(), lambda: P.capsule(), lambda: P.plane((2, 2), (3, 3))])
+@pytest.mark.parametrize("make", [lambda: P.sphere(1.0, 16, 8), lambda: P.box((1, 2, 3)), lambda: P.cylinder(), lambda: P.cone(),
+                                  lambda: P.torus(), lambda: P.capsule(), lambda: P.plane((2, 2), (3, 3))])
 def test_primitives_have_valid_frames_and_outward_faces(make):
     m = make()
     frame_ok(m)

@@ -207,7 +207,8 @@ def test_large_generated_obj_loads_in_practical_time(tmp_path):
     ("-imfchan r tex.png", {"imfchan": ["r"]}, "tex.png"),
     ("-cc on -blendu off tex.png", {"cc": ["on"], "blendu": ["off"]}, "tex.png"),
     ("-o -0.5 0.25 -s 3 my wood tex.png", {"o": [-0.5, 0.25], "s": [3.0]}, "my wood tex.png"),
-    ("-mm 0 1 -bm 2 -type sphere C:\\Users\\someone\\tex.png", {"mm": [0.0, 1.0], "bm": [2.0], "type": ["sphere"]}, "C:\\Users\\someone\\tex.png"),
+    ("-mm 0 1 -bm 2 -type sphere C:\\Users\\someone\\tex.png", {"mm": [0.0, 1.0], "bm": [2.0], "type": ["sphere"]},
+     "C:\\Users\\someone\\tex.png"),
     ("-s 2 2 1", {"s": [2.0, 2.0]}, "1"),  # the last token is always the file name
     ('"quoted name.png"', {}, "quoted name.png"),
 ])
@@ -263,7 +264,8 @@ def test_assimp_style_slots(tmp_path):
         """, imgs, specular_map="metallic")  # the original's Assimp mapping: map_Ks is the metallic map
     mat = m.materials[0]
     assert set(mat.textures) == {"base_color", "metallic", "roughness", "ao", "emissive", "normal"}
-    for slot, f in [("base_color", "kd.png"), ("metallic", "ks.png"), ("roughness", "ns.png"), ("ao", "ka.png"), ("emissive", "ke.png"), ("normal", "nrm.png")]:
+    for slot, f in [("base_color", "kd.png"), ("metallic", "ks.png"), ("roughness", "ns.png"), ("ao", "ka.png"), ("emissive", "ke.png"),
+                    ("normal", "nrm.png")]:
         assert mat.textures[slot].name.endswith(f)
     assert mat.base_color == (1.0, 1.0, 1.0, 1.0)  # Kd next to map_Kd is ignored: the map is the colour
     assert mat.emissive == (1.0, 1.0, 1.0)  # a map alone is the emission

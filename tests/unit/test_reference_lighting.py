@@ -82,7 +82,8 @@ def test_light_irradiance_is_inverse_square_times_the_window_and_cone():
 def test_fp16_step_and_the_direct_tolerance():
     assert RL.fp16_step(1.0) == 2.0**-10 and RL.fp16_step(1.999) == 2.0**-10 and RL.fp16_step(2.0) == 2.0**-9
     assert RL.fp16_step(1e-6) == 2.0**-24 and RL.fp16_step(65504.0) == 32.0
-    s = RB.brdf_surface(np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, 1.0]]), np.array([[0.5, 0.5, 0.5]]), np.array([0.5]), np.array([0.0]))
+    s = RB.brdf_surface(np.array([[0.0, 0.0, 1.0]]), np.array([[0.0, 0.0, 1.0]]), np.array([[0.5, 0.5, 0.5]]), np.array([0.5]),
+                        np.array([0.0]))
     ref = np.array([[1.7, 3e-7, 100.0]])
     truncated = np.floor(ref / RL.fp16_step(ref)) * RL.fp16_step(ref)  # lavapipe's round-toward-zero storage
     err, tol = RL.direct_errors(truncated, ref, "pbr", s)

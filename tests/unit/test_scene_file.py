@@ -92,7 +92,7 @@ def test_full_scene(tmp_path):
         "lighting.ambient" = 0.5
         [settings.post]
         filter = "grayscale"
-    """)
+    """)  # noqa: E501  (a TOML inline table, the material above, is one line)
     sc = load_scene(p)
     assert sc.name == "everything" and sc.ambient == (0.1, 0.2, 0.3) and sc.background == (0.01, 0.02, 0.03)
     cam = sc.camera
@@ -276,7 +276,8 @@ def error_of(tmp_path, text) -> str:
      'models[2].scale: expected a number or 3 numbers, got "big"'),
     ('[[models]]\nbuiltin = "cube"\nscale = [1, 2]\n', "models[0].scale: expected a number or 3 numbers, got [1, 2]"),
     ('[[models]]\nbuiltin = "cube"\nscale = 0\n', "models[0].scale: a scale of 0"),
-    ('[[models]]\nbuiltin = "cube"\npostion = [1, 2, 3]\n', "models[0].postion: unknown key (did you mean 'position'?); valid keys: path, builtin"),
+    ('[[models]]\nbuiltin = "cube"\npostion = [1, 2, 3]\n',
+     "models[0].postion: unknown key (did you mean 'position'?); valid keys: path, builtin"),
     ('nmae = "x"\n', "nmae: unknown key (did you mean 'name'?); valid keys: name, camera"),
     ('[camera]\nfov = "wide"\n', 'camera.fov: expected a number, got "wide"'),
     ("[camera]\nfov = 200\n", "camera.fov: must be in [0.1, 179.0], got 200"),
@@ -285,7 +286,8 @@ def error_of(tmp_path, text) -> str:
     ("[camera]\nzoom = 2\n", "camera.zoom: unknown key; valid keys: position, target, up, fov, near, far"),
     ('[[lights]]\ncolor = [1, 1, 1]\n', "lights[0]: needs a type: one of directional, point, spot"),
     ('[[lights]]\ntype = "area"\n', 'lights[0].type: expected one of directional, point, spot, got "area"'),
-    ('[[lights]]\ntype = "point"\ndirection = [0, -1, 0]\n', "lights[0].direction: unknown key; valid keys: type, color, intensity, position, range"),
+    ('[[lights]]\ntype = "point"\ndirection = [0, -1, 0]\n',
+     "lights[0].direction: unknown key; valid keys: type, color, intensity, position, range"),
     ('[[lights]]\ntype = "spot"\ninner_angle = 40\nouter_angle = 30\n', "lights[0]: spot angles need 0 <= inner <= outer"),
     ('[[lights]]\ntype = "point"\nintensity = -1\n', "lights[0].intensity: must be >= 0.0, got -1"),
     ('[[lights]]\ntype = "point"\ncolor = [1, 1]\n', "lights[0].color: expected 3 numbers, got [1, 1]"),
@@ -301,14 +303,18 @@ def error_of(tmp_path, text) -> str:
     ('[[models]]\nbuiltin = "sphere"\nmaterial = { roughness = 2 }\n', "models[0].material.roughness: must be in [0.0, 1.0], got 2"),
     ('[[models]]\nbuiltin = "sphere"\nmaterial = { colour = [1, 0, 0] }\n', "models[0].material.colour: unknown key"),
     ('[[models]]\nbuiltin = "traffic_cone"\nmaterial = { roughness = 0.5 }\n', "models[0].material: traffic_cone has its own materials"),
-    ('[[models]]\nbuiltin = "cube"\ninstances = [[1, 2]]\n', "models[0].instances[0]: expected [x, y, z] or [x, y, z, yaw_degrees, scale], got [1, 2]"),
+    ('[[models]]\nbuiltin = "cube"\ninstances = [[1, 2]]\n',
+     "models[0].instances[0]: expected [x, y, z] or [x, y, z, yaw_degrees, scale], got [1, 2]"),
     ('[[models]]\nbuiltin = "cube"\ninstances = []\n', "models[0].instances: expected a non-empty array"),
     ('[[models]]\nbuiltin = "cube"\ninstances = [[0, 0, 0, 0, 0]]\n', "models[0].instances[0]: a scale of 0"),
-    ('[[models]]\nbuiltin = "cube"\ninstances = [[0, 0, 0]]\n[models.scatter]\ncount = 3\n', "models[0]: give one of instances, scatter or grid, not instances and scatter"),
+    ('[[models]]\nbuiltin = "cube"\ninstances = [[0, 0, 0]]\n[models.scatter]\ncount = 3\n',
+     "models[0]: give one of instances, scatter or grid, not instances and scatter"),
     ('[[models]]\nbuiltin = "cube"\n[models.scatter]\ncount = 0\n', "models[0].scatter.count: must be in [1, 1000000], got 0"),
     ('[[models]]\nbuiltin = "cube"\n[models.scatter]\nsize = [1, 1, 1]\n', "models[0].scatter: needs a count"),
-    ('[[models]]\nbuiltin = "cube"\n[models.scatter]\ncount = 5\nseeds = 1\n', "models[0].scatter.seeds: unknown key (did you mean 'seed'?)"),
-    ('[[models]]\nbuiltin = "cube"\n[models.scatter]\ncount = 5\nscale = [2, 1]\n', "models[0].scatter.scale: expected [min, max] with min <= max"),
+    ('[[models]]\nbuiltin = "cube"\n[models.scatter]\ncount = 5\nseeds = 1\n',
+     "models[0].scatter.seeds: unknown key (did you mean 'seed'?)"),
+    ('[[models]]\nbuiltin = "cube"\n[models.scatter]\ncount = 5\nscale = [2, 1]\n',
+     "models[0].scatter.scale: expected [min, max] with min <= max"),
     ('[[models]]\nbuiltin = "cube"\n[models.grid]\ncount = [2]\n', "models[0].grid.count: expected [nx, nz] or [nx, ny, nz], got [2]"),
     ('[[models]]\nbuiltin = "cube"\nposition = [1, true, 3]\n', "models[0].position: expected 3 numbers, got [1, true, 3]"),
     ('[[models]]\nbuiltin = "cube"\nposition = [1, inf, 3]\n', "models[0].position[1]: expected a finite number, got inf"),
@@ -349,7 +355,8 @@ def test_errors_inside_an_obj_keep_its_line(tmp_path):
 
 def test_model_path_must_be_an_obj(tmp_path):
     write_png(tmp_path / "pic.png", solid(2, 2, (0, 0, 0)))
-    assert error_of(tmp_path, '[[models]]\npath = "pic.png"\n').startswith("models[0].path: expected a model file (.obj, .glb, .gltf, .ply, .stl, .off), got pic.png")
+    assert error_of(tmp_path, '[[models]]\npath = "pic.png"\n').startswith(
+        "models[0].path: expected a model file (.obj, .glb, .gltf, .ply, .stl, .off), got pic.png")
     write_text(tmp_path / "tri.obj", TRI)
     assert error_of(tmp_path, '[[models]]\npath = "tri.obj"\nmaterial = { roughness = 0.1 }\n').startswith(
         "models[0].material: only applies to builtin primitives")

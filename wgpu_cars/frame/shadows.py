@@ -263,14 +263,16 @@ def setup(scene, s, camera, aspect: float) -> ShadowSetup:
     caster_boxes = (np.concatenate([b[0] for b in boxes]), np.concatenate([b[1] for b in boxes]))
     dirs = [light for light in lights if light.kind == "directional"]
     if len(dirs) > 1:
-        warnings.warn(f"{len(dirs)} directional lights cast shadows; only the first ({dirs[0].name or 'unnamed'}) gets a shadow map", stacklevel=3)
+        warnings.warn(f"{len(dirs)} directional lights cast shadows; only the first ({dirs[0].name or 'unnamed'}) gets a shadow map",
+                      stacklevel=3)
     if dirs:
         light = dirs[0]
         if sh.cascades == 1:
             c = fit_static(light.direction, caster_boxes, scene.bounds(), sh.map_size)
             cascades = [c] if c is not None else []
         else:
-            cascades = fit_cascades(light.direction, camera, aspect, caster_boxes, sh.map_size, sh.cascades, sh.split_lambda, sh.max_distance)
+            cascades = fit_cascades(light.direction, camera, aspect, caster_boxes, sh.map_size, sh.cascades, sh.split_lambda,
+                                    sh.max_distance)
         if cascades:
             out.dir_light, out.cascades = light, cascades
             out.slots[id(light)] = 0

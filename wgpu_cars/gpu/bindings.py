@@ -104,7 +104,8 @@ def sampler(name: str, kind: str = "filtering", visibility: int = FS) -> Binding
 
 def storage_texture(name: str, texel_format: str, dim: str = "2d", visibility: int = CS) -> Binding:
     kinds = {"2d": "texture_storage_2d", "2d-array": "texture_storage_2d_array"}
-    return Binding(name, "storage_texture", f"{kinds[dim]}<{texel_format}, write>", visibility, view_dimension=dim, texel_format=texel_format)
+    return Binding(name, "storage_texture", f"{kinds[dim]}<{texel_format}, write>", visibility, view_dimension=dim,
+                   texel_format=texel_format)
 
 
 _LAYOUTS: dict = {}

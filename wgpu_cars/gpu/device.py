@@ -106,7 +106,8 @@ def is_software(info: dict) -> bool:
 
 def describe_adapter(info: dict) -> str:
     """``llvmpipe (LLVM 15.0.6, 256 bits) (CPU, OpenGL)``"""
-    return f"{info.get('device') or info.get('vendor') or 'unknown adapter'} ({info.get('adapter_type', '?')}, {info.get('backend_type', '?')})"
+    return (f"{info.get('device') or info.get('vendor') or 'unknown adapter'} "
+            f"({info.get('adapter_type', '?')}, {info.get('backend_type', '?')})")
 
 
 def usable(info: dict) -> tuple[bool, str]:

@@ -86,7 +86,8 @@ class Program:
         enums = enums_used(first.text)
         if not enums:
             return first
-        return shaders.load(self.shader, dict(self.flags), header=wgsl_enums(enums) + "\n" + header, header_name=f"<bindings of {self.shader}>")
+        return shaders.load(self.shader, dict(self.flags), header=wgsl_enums(enums) + "\n" + header,
+                            header_name=f"<bindings of {self.shader}>")
 
     def module(self, device, cache: PipelineCache = CACHE):
         key = (self.shader, self.flags, tuple(g.key if g else None for g in self.groups), self.prelude, shaders.variant_key())

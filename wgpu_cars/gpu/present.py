@@ -77,7 +77,8 @@ class Presenter:
         self.choice = choice
         self.program = self.program_for(choice)
         self.pipeline = self.program.pipeline(device)
-        self.uniform = device.create_buffer(label="present params", size=PRESENT.size, usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
+        self.uniform = device.create_buffer(label="present params", size=PRESENT.size,
+                                            usage=wgpu.BufferUsage.UNIFORM | wgpu.BufferUsage.COPY_DST)
         self.hud_tex = None
         self.hud_size = (0, 0)  # the part of hud_tex the current image covers
         self.hud_pos = (8, 8)
@@ -102,7 +103,8 @@ class Presenter:
         ch = max(64, -(-h // 64) * 64, self.hud_tex.height if self.hud_tex else 0)
         if self.hud_tex is not None:
             self.hud_tex.destroy()
-        self.hud_tex = T.create(self.device, (cw, ch), "rgba8unorm", wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.COPY_DST, label="hud")
+        self.hud_tex = T.create(self.device, (cw, ch), "rgba8unorm", wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.COPY_DST,
+                                label="hud")
 
     def set_hud(self, image: np.ndarray | None) -> None:
         """A premultiplied RGBA uint8 (H, W, 4) image, or None to hide the HUD."""
@@ -120,10 +122,12 @@ class Presenter:
         tw, th = target_tex.width, target_tex.height
         self.device.queue.write_buffer(self.uniform, 0, PRESENT.pack(target_size=(tw, th), hud_pos=self.hud_pos, hud_size=self.hud_size))
         if self._bind is None or self._bind[0] is not frame_tex or self._bind[1] is not self.hud_tex:
-            bg = GROUP.create(self.device, {"t_frame": frame_tex.create_view(), "t_hud": self.hud_tex.create_view(), "u_present": self.uniform})
+            bg = GROUP.create(self.device,
+                              {"t_frame": frame_tex.create_view(), "t_hud": self.hud_tex.create_view(), "u_present": self.uniform})
             self._bind = (frame_tex, self.hud_tex, bg)
         enc = self.device.create_command_encoder(label="present")
-        rp = enc.begin_render_pass(color_attachments=[{"view": target_tex.create_view(), "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 1)}])
+        rp = enc.begin_render_pass(color_attachments=[{"view": target_tex.create_view(), "load_op": "clear", "store_op": "store",
+                                                       "clear_value": (0, 0, 0, 1)}])
         rp.set_pipeline(self.pipeline)
         rp.set_bind_group(0, self._bind[2])
         rp.draw(3)

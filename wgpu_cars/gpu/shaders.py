@@ -213,7 +213,8 @@ def _strip_wgpu_scaffolding(message: str) -> str:
     """naga's own text: without wgpu's "Validation Error / Caused by / In wgpuDevice..." lines and the repeated cause chain."""
     text = message.split("parsing error:", 1)[-1] if "parsing error:" in message else message
     text = text.replace("Shader validation error:", "")
-    keep = [ln for ln in text.splitlines() if ln.strip() not in ("Validation Error", "Caused by:") and not ln.strip().startswith("In wgpuDevice")]
+    keep = [ln for ln in text.splitlines()
+            if ln.strip() not in ("Validation Error", "Caused by:") and not ln.strip().startswith("In wgpuDevice")]
     # wgpu-py appends the error's sources again after blank lines; drop them when already said
     blocks = "\n".join(keep).strip("\n").split("\n\n\n")
     seen = {ln.strip().lstrip("= ").strip() for ln in blocks[0].splitlines()}

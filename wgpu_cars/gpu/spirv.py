@@ -111,7 +111,8 @@ def parse(data: bytes) -> Module:
     while i < len(words):
         count, opcode = words[i] >> 16, words[i] & 0xFFFF
         if count == 0 or i + count > len(words):
-            raise SpirvError(f"truncated or corrupt SPIR-V: instruction at word {i} (opcode {opcode}) claims {count} words, {len(words) - i} left")
+            raise SpirvError(f"truncated or corrupt SPIR-V: instruction at word {i} (opcode {opcode}) claims {count} words, "
+                             f"{len(words) - i} left")
         insts.append(Instruction(opcode, words[i + 1 : i + count]))
         i += count
     return Module(words[:5], insts)
@@ -179,7 +180,8 @@ def set_binding(module: Module, var_id: int, set_: int, binding: int) -> None:
     missing = [d for d in (DESCRIPTOR_SET, BINDING) if d not in found]
     if missing:
         # annotations must precede the first type declaration (section 2.4, "Logical Layout")
-        at = next(i for i, inst in enumerate(module.instructions) if OP_TYPE_VOID <= inst.opcode <= OP_TYPE_POINTER or inst.opcode == OP_VARIABLE)
+        at = next(i for i, inst in enumerate(module.instructions)
+                  if OP_TYPE_VOID <= inst.opcode <= OP_TYPE_POINTER or inst.opcode == OP_VARIABLE)
         for d in missing:
             module.instructions.insert(at, Instruction(OP_DECORATE, [var_id, d, binding if d == BINDING else set_]))
 

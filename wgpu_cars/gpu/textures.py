@@ -91,7 +91,8 @@ def upload(device, arr: np.ndarray, fmt="rgba8unorm", mips=True, label="", limit
     data = np.ascontiguousarray(arr.astype(dtype, copy=False))
     n = mip_count(w, h) if mips else 1
     tex = create(device, (w, h), fmt, U.TEXTURE_BINDING | U.COPY_DST | (U.RENDER_ATTACHMENT if n > 1 else 0) | usage, mips=n, label=label)
-    device.queue.write_texture({"texture": tex, "mip_level": 0, "origin": (0, 0, 0)}, data, {"offset": 0, "bytes_per_row": w * bpp, "rows_per_image": h}, (w, h, 1))
+    device.queue.write_texture({"texture": tex, "mip_level": 0, "origin": (0, 0, 0)}, data,
+                               {"offset": 0, "bytes_per_row": w * bpp, "rows_per_image": h}, (w, h, 1))
     if n > 1:
         generate_mips(device, tex)
     return tex
@@ -124,7 +125,8 @@ def generate_mips(device, tex, layer_count: int = 1) -> None:
             src = tex.create_view(base_mip_level=level - 1, mip_level_count=1, base_array_layer=layer, array_layer_count=1, dimension=dim)
             dst = tex.create_view(base_mip_level=level, mip_level_count=1, base_array_layer=layer, array_layer_count=1, dimension=dim)
             bg = _MIP_GROUP.create(device, {"t_src": src, "smp_linear": smp})
-            rp = enc.begin_render_pass(color_attachments=[{"view": dst, "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}])
+            rp = enc.begin_render_pass(color_attachments=[{"view": dst, "load_op": "clear", "store_op": "store",
+                                                           "clear_value": (0, 0, 0, 0)}])
             rp.set_pipeline(pipe)
             rp.set_bind_group(0, bg)
             rp.draw(3)
@@ -149,7 +151,8 @@ def linear_sampler(device):
 
 
 def repeat_sampler(device, anisotropy: int = 1):
-    kw = dict(address_mode_u="repeat", address_mode_v="repeat", address_mode_w="repeat", mag_filter="linear", min_filter="linear", mipmap_filter="linear")
+    kw = dict(address_mode_u="repeat", address_mode_v="repeat", address_mode_w="repeat", mag_filter="linear", min_filter="linear",
+              mipmap_filter="linear")
     if anisotropy > 1:
         kw["max_anisotropy"] = anisotropy
     return _sampler(device, f"linear_repeat_aniso{anisotropy}", **kw)
@@ -172,7 +175,8 @@ def material_sampler(device, smp, anisotropy: int = 1):
     aniso = anisotropy if linear and anisotropy > 1 else 1
     if aniso > 1:
         kw["max_anisotropy"] = aniso
-    key = f"material_{smp.wrap_u}_{smp.wrap_v}_{smp.mag_filter}_{smp.min_filter}_{smp.mipmap_filter}_{'mips' if smp.mipmaps else 'base'}_aniso{aniso}"
+    key = (f"material_{smp.wrap_u}_{smp.wrap_v}_{smp.mag_filter}_{smp.min_filter}_{smp.mipmap_filter}_"
+           f"{'mips' if smp.mipmaps else 'base'}_aniso{aniso}")
     return _sampler(device, key, **kw)
 
 

@@ -362,7 +362,8 @@ class TexturePool:
             lst = self._free.setdefault(key, [])
             n = used.get(key, 0)
             if n >= len(lst):
-                lst.append(T.create(self.device, (w, h), desc.format, _usage(desc), mips=desc.mips, layers=desc.layers, label=f"transient{sid}:{desc.format}"))
+                lst.append(T.create(self.device, (w, h), desc.format, _usage(desc), mips=desc.mips, layers=desc.layers,
+                                    label=f"transient{sid}:{desc.format}"))
                 self.created += 1
             taken[sid] = lst[n]
             used[key] = n + 1

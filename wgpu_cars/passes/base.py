@@ -167,7 +167,8 @@ def color_attachment(view, clear=(0.0, 0.0, 0.0, 0.0), load=False):
     return {"view": view, "load_op": "load" if load else "clear", "store_op": "store", "clear_value": clear}
 
 
-def draw_fullscreen(ctx, prog, resources: dict, targets, group: int = 1, with_frame: bool = False, depth=None, clear=(0.0, 0.0, 0.0, 0.0), load=False):
+def draw_fullscreen(ctx, prog, resources: dict, targets, group: int = 1, with_frame: bool = False, depth=None, clear=(0.0, 0.0, 0.0, 0.0),
+                    load=False):
     """Bind ``resources`` as group ``group`` of ``prog`` and draw one full-screen triangle."""
     bg = ctx.frame.bind_groups.get(prog.groups[group], resources)
     atts = [color_attachment(t, clear, load) for t in (targets if isinstance(targets, (list, tuple)) else [targets])]

@@ -30,7 +30,8 @@ from ..gpu.uniforms import Struct
 from .base import Pass, draw_fullscreen
 
 FORMAT = "rgba16float"
-BLOOM = Struct("BloomParams", [("threshold", "f32"), ("knee", "f32"), ("radius", "f32")])  # knee: fraction of threshold; radius: tent, texels
+# knee: fraction of threshold; radius: tent, texels
+BLOOM = Struct("BloomParams", [("threshold", "f32"), ("knee", "f32"), ("radius", "f32")])
 BLUR = Struct("BlurParams", [("spacing", "f32")])  # tap spacing in source texels
 BLUR_GROUP = B.BindGroupSpec("bloom_blur", [B.uniform("u_blur", BLUR, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
 MIPS_GROUP = B.BindGroupSpec("bloom_mips", [B.uniform("u_bloom", BLOOM, B.FS), B.texture("t_src"), B.sampler("smp_linear")])

@@ -25,7 +25,8 @@ CUBE_FORMAT = "rgba16float"
 
 EQUIRECT_GROUP = B.BindGroupSpec(
     "equirect_to_cube",
-    [B.texture("t_equirect", visibility=B.CS), B.sampler("smp_equirect", visibility=B.CS), B.storage_texture("st_cube", CUBE_FORMAT, "2d-array")],
+    [B.texture("t_equirect", visibility=B.CS), B.sampler("smp_equirect", visibility=B.CS),
+     B.storage_texture("st_cube", CUBE_FORMAT, "2d-array")],
 )
 EQUIRECT_PROGRAM = ComputeProgram.create("passes/equirect_to_cube.wgsl", [EQUIRECT_GROUP])
 
@@ -48,7 +49,8 @@ def build_cube(device, env, requested_size: int = 512, limit: int = 16384):
     """A (size x size x 6) rgba16float cube texture with mips."""
     size = min(cube_size_for(env, requested_size), limit)
     mips = T.mip_count(size, size)
-    usage = wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT | wgpu.TextureUsage.COPY_DST | wgpu.TextureUsage.COPY_SRC
+    usage = (wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT
+             | wgpu.TextureUsage.COPY_DST | wgpu.TextureUsage.COPY_SRC)
     cube = T.create(device, (size, size), CUBE_FORMAT, usage, mips=mips, layers=6, label=f"env_cube:{env.source[:40]}")
     if env.kind == "cubemap":
         for layer, face in enumerate(env.faces):

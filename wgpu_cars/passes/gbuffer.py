@@ -96,12 +96,14 @@ class GBufferPass(Pass):
         emissive = ctx.data
         s = frame.settings
         cull, specular_aa, mode = s.culling.face, s.lighting.specular_aa, s.transparency.mode
-        colors = [color_attachment(ctx.view("gb_normal"), (0, 0, 1, 0)), color_attachment(ctx.view("gb_albedo")), color_attachment(ctx.view("gb_arm"), (1, 1, 0, 0))]
+        colors = [color_attachment(ctx.view("gb_normal"), (0, 0, 1, 0)), color_attachment(ctx.view("gb_albedo")),
+                  color_attachment(ctx.view("gb_arm"), (1, 1, 0, 0))]
         if emissive:
             colors.append(color_attachment(ctx.view("gb_emissive")))
         rp = ctx.begin_render_pass(
             color_attachments=colors,
-            depth_stencil_attachment={"view": ctx.view("depth"), "depth_clear_value": 0.0, "depth_load_op": "clear", "depth_store_op": "store"},
+            depth_stencil_attachment={"view": ctx.view("depth"), "depth_clear_value": 0.0, "depth_load_op": "clear",
+                                      "depth_store_op": "store"},
         )
         rp.set_bind_group(0, ctx.frame_group)
         # one pipeline per material permutation present (with the model's vertex streams); opaque ones first
@@ -111,8 +113,8 @@ class GBufferPass(Pass):
         for maps, alpha, double_sided, extras in perms:
             rp.set_pipeline(program(emissive, "none" if double_sided else cull, specular_aa, maps, alpha, extras).pipeline(dev))
             draw_batches(rp, frame.main_draws, frame.models, frame.instance_buffer, with_materials=True,
-                                  material_filter=lambda gm, mi, p=(maps, alpha, double_sided, extras):
-                                  (gm.material_features[mi][:3], gm.extras) == (p[:3], p[3]) and opaque_in_gbuffer(gm.material_features[mi], mode))
+                         material_filter=lambda gm, mi, p=(maps, alpha, double_sided, extras):
+                         (gm.material_features[mi][:3], gm.extras) == (p[:3], p[3]) and opaque_in_gbuffer(gm.material_features[mi], mode))
         rp.end()
 
 

@@ -48,7 +48,8 @@ LUT_SHADERS = ("passes/ibl_brdf_lut.wgsl",)
 CUBE_FORMAT = "rgba16float"
 LUT_FORMAT = "rg16float"
 
-IBL = Struct("IBLParams", [("env_size", "f32"), ("env_max_mip", "f32"), ("first_face", "u32"), ("roughness", "f32")])  # env_size: face size of mip 0
+# env_size: face size of mip 0
+IBL = Struct("IBLParams", [("env_size", "f32"), ("env_max_mip", "f32"), ("first_face", "u32"), ("roughness", "f32")])
 
 CUBE_GROUP = B.BindGroupSpec("ibl_cube", [B.uniform("u_ibl", IBL, B.CS), B.texture("t_env", dim="cube", visibility=B.CS),
                                           B.sampler("smp_linear", visibility=B.CS), B.storage_texture("st_out", CUBE_FORMAT, "2d-array")])
@@ -150,8 +151,8 @@ class IBLCache:
     @staticmethod
     def env_key(env, s) -> str:
         i = s.ibl
-        h = hashlib.sha256(f"v{cache_version(MAP_SHADERS)}:{env.content_hash}:{s.environment.cube_size}:{i.irradiance_size}:{i.irradiance_samples}:"
-                           f"{i.prefilter_size}:{i.prefilter_samples}".encode())
+        h = hashlib.sha256(f"v{cache_version(MAP_SHADERS)}:{env.content_hash}:{s.environment.cube_size}:"
+                           f"{i.irradiance_size}:{i.irradiance_samples}:{i.prefilter_size}:{i.prefilter_samples}".encode())
         return h.hexdigest()[:32]
 
     @staticmethod
@@ -192,7 +193,8 @@ class IBLCache:
 
     # -- GPU generation ------------------------------------------------------------
     def _cube(self, size, mips, label):
-        usage = wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING | wgpu.TextureUsage.COPY_SRC | wgpu.TextureUsage.COPY_DST
+        usage = (wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING
+                 | wgpu.TextureUsage.COPY_SRC | wgpu.TextureUsage.COPY_DST)
         return T.create(self.device, (size, size), CUBE_FORMAT, usage, mips=mips, layers=6, label=label)
 
     def _dispatch_cube(self, prog, env_cube, out, mip, roughness, label, samples):
@@ -202,9 +204,12 @@ class IBLCache:
         smp = T.linear_sampler(dev)
         env_view = env_cube.create_view(dimension="cube")
         for face in range(6):  # one face per submit: keeps each submission short and lets progress advance
-            ubuf = dev.create_buffer_with_data(data=IBL.pack(env_size=env_size, env_max_mip=env_cube.mip_level_count - 1, first_face=face, roughness=roughness), usage=wgpu.BufferUsage.UNIFORM)
+            ubuf = dev.create_buffer_with_data(
+                data=IBL.pack(env_size=env_size, env_max_mip=env_cube.mip_level_count - 1, first_face=face, roughness=roughness),
+                usage=wgpu.BufferUsage.UNIFORM)
             bg = CUBE_GROUP.create(dev, {"u_ibl": ubuf, "t_env": env_view, "smp_linear": smp,
-                                         "st_out": out.create_view(dimension="2d-array", base_mip_level=mip, mip_level_count=1, base_array_layer=face, array_layer_count=1)})
+                                         "st_out": out.create_view(dimension="2d-array", base_mip_level=mip, mip_level_count=1,
+                                                                   base_array_layer=face, array_layer_count=1)})
             n = (size + 7) // 8  # 8x8 workgroups
             prog.run(dev, bg, (n, n, 1), label)
             if self.progress is not None:
@@ -300,6 +305,7 @@ class IBLCache:
         for m, faces in enumerate(mip_arrays):
             size = faces.shape[1]
             for f in range(6):
-                self.device.queue.write_texture({"texture": tex, "mip_level": m, "origin": (0, 0, f)}, np.ascontiguousarray(faces[f].astype(np.float16)),
+                self.device.queue.write_texture({"texture": tex, "mip_level": m, "origin": (0, 0, f)},
+                                                np.ascontiguousarray(faces[f].astype(np.float16)),
                                                 {"offset": 0, "bytes_per_row": size * 8, "rows_per_image": size}, (size, size, 1))
 

@@ -61,7 +61,8 @@ class Variant:
 
     def flags(self) -> dict:
         return {"EMISSIVE": self.emissive, "SHADOWS": self.shadows, "DIR_SHADOWS": self.dir_shadows,
-                "POINT_SHADOWS": self.point_shadows, "SPOT_SHADOWS": self.spot_shadows, "SSAO": self.ssao, "IBL": self.ibl, "BRIGHT": self.bright}
+                "POINT_SHADOWS": self.point_shadows, "SPOT_SHADOWS": self.spot_shadows, "SSAO": self.ssao, "IBL": self.ibl,
+                "BRIGHT": self.bright}
 
     @classmethod
     def all(cls):
@@ -136,7 +137,8 @@ class LightingPass(Pass):
     def setup(self, b, f):
         for r in ("depth", "gb_normal", "gb_albedo", "gb_arm", "scene_lights", "light_tiles"):
             b.read(r)
-        for r in ("gb_emissive", "shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ssao", "ibl_irradiance", "ibl_prefilter", "brdf_lut"):
+        for r in ("gb_emissive", "shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ssao", "ibl_irradiance", "ibl_prefilter",
+                  "brdf_lut"):
             b.read(r, optional=True)
         b.create("hdr", HDR)
         bright = f.settings.bloom.mode == "gaussian" and f.output_mode == "lit"
@@ -214,7 +216,8 @@ def shading_resources(ctx, v: Variant) -> dict:
         if v.dir_shadows:
             res["t_shadow_dir"] = frame.bind_groups.view(ctx.texture("shadow_dir_map"), dimension="2d-array")
         if v.point_shadows:
-            res["t_shadow_point"] = frame.bind_groups.view(ctx.texture("shadow_point_maps"), dimension="cube-array", array_layer_count=6 * len(sh.points))
+            res["t_shadow_point"] = frame.bind_groups.view(ctx.texture("shadow_point_maps"), dimension="cube-array",
+                                                           array_layer_count=6 * len(sh.points))
         if v.spot_shadows:
             res["t_shadow_spot"] = frame.bind_groups.view(ctx.texture("shadow_spot_maps"), dimension="2d-array")
         res["smp_shadow"] = frame.samplers["shadow"]
@@ -223,7 +226,8 @@ def shading_resources(ctx, v: Variant) -> dict:
         res["t_ssao"] = ctx.texture("ssao")
     if v.ibl:
         mips = ctx.texture("ibl_prefilter").mip_level_count
-        res["u_ibl_shade"] = frame.uniform("ibl_shade", IBL_SHADE.pack(rotation=frame.env_rotation, intensity=frame.env_intensity, max_lod=mips - 1))
+        res["u_ibl_shade"] = frame.uniform("ibl_shade",
+                                           IBL_SHADE.pack(rotation=frame.env_rotation, intensity=frame.env_intensity, max_lod=mips - 1))
         res["t_irradiance"] = frame.bind_groups.view(ctx.texture("ibl_irradiance"), dimension="cube")
         res["t_prefilter"] = frame.bind_groups.view(ctx.texture("ibl_prefilter"), dimension="cube")
         res["t_brdf_lut"] = ctx.texture("brdf_lut")

@@ -18,7 +18,8 @@ RESOLVE_GROUP = B.BindGroupSpec("resolve", [B.uniform("u_resolve", RESOLVE, B.FS
 
 
 def post_program(name: str) -> RenderProgram:
-    return RenderProgram.create("passes/post.wgsl", [None, POST_GROUP], constants={"FILTER": FILTERS[name]}, targets=[LDR.format], vs_entry="vs_fullscreen")
+    return RenderProgram.create("passes/post.wgsl", [None, POST_GROUP], constants={"FILTER": FILTERS[name]}, targets=[LDR.format],
+                                vs_entry="vs_fullscreen")
 
 
 def fxaa_program() -> RenderProgram:
@@ -29,7 +30,8 @@ RESOLVE_MODES = Enum("RESOLVE", {"tent": 0, "catmull_rom": 1, "half": 2}, doc="d
 
 
 def resolve_program(fmt: str, mode: str) -> RenderProgram:
-    return RenderProgram.create("passes/resolve.wgsl", [None, RESOLVE_GROUP], constants={"MODE": RESOLVE_MODES[mode]}, targets=[fmt], vs_entry="vs_fullscreen")
+    return RenderProgram.create("passes/resolve.wgsl", [None, RESOLVE_GROUP], constants={"MODE": RESOLVE_MODES[mode]}, targets=[fmt],
+                                vs_entry="vs_fullscreen")
 
 
 def _post_off(b, f, key: str, value) -> bool:
@@ -119,7 +121,8 @@ def resolve_into(ctx, src_name: str, dst_name: str, fmt: str, label: str) -> Non
     else:
         mode = "tent"
     ubuf = ctx.frame.uniform(f"resolve:{label}", RESOLVE.pack(scale=(sx, sy), display=int(fmt == "rgba8unorm")))
-    draw_fullscreen(ctx, resolve_program(fmt, mode), {"u_resolve": ubuf, "t_src": src, "smp_linear": ctx.frame.samplers["linear"]}, dst.create_view())
+    draw_fullscreen(ctx, resolve_program(fmt, mode), {"u_resolve": ubuf, "t_src": src, "smp_linear": ctx.frame.samplers["linear"]},
+                    dst.create_view())
 
 
 class FxaaPass(Pass):

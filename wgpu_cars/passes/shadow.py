@@ -116,7 +116,8 @@ def shadow_uniform(sh, s, origin) -> bytes:
     spot_vp = np.tile(np.eye(4), (MAX_SPOT_SHADOWS, 1, 1))
     spots = SPOT_INFO.zeros(MAX_SPOT_SHADOWS)
     for i, light in enumerate(sh.spots):
-        spot_vp[i] = geo.with_origin(geo.spot_view_proj(light.position, light.direction, light.outer_angle, LOCAL_NEAR, light.range), origin)
+        spot_vp[i] = geo.with_origin(geo.spot_view_proj(light.position, light.direction, light.outer_angle, LOCAL_NEAR, light.range),
+                                     origin)
         SPOT_INFO.set(spots, i, tan_half_fov=math.tan(math.radians(min(light.outer_angle * 1.05 + 1.0, 89.0))))
     p = s.shadows
     SHADOW_PARAMS.set(arr, 0, dir_vp=dir_vp, cascades=cascades, spot_vp=spot_vp, spots=spots, bias=p.bias, normal_bias=p.normal_bias,

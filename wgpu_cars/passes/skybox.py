@@ -37,6 +37,7 @@ class SkyboxPass(Pass):
     def record(self, ctx):
         f = ctx.frame
         ubuf = f.uniform("sky", SKY.pack(rotation=f.env_rotation, intensity=f.env_intensity))
-        res = {"u_sky": ubuf, "t_env_cube": f.bind_groups.view(ctx.texture("env_cube"), dimension="cube"), "smp_linear": f.samplers["linear"]}
+        res = {"u_sky": ubuf, "t_env_cube": f.bind_groups.view(ctx.texture("env_cube"), dimension="cube"),
+               "smp_linear": f.samplers["linear"]}
         draw_fullscreen(ctx, program(), res, ctx.view("hdr"), with_frame=True, load=True,
                         depth={"view": ctx.view("depth"), "depth_read_only": True})

@@ -30,8 +30,10 @@ SSAO = Struct("SSAOParams", [
     ("full_size", "vec2f"),  # the depth it reads, pixels
 ])
 SSAO_GROUP = B.BindGroupSpec("ssao", [B.uniform("u_ssao", SSAO, B.FS), B.texture("t_depth", sample="depth"),
-                                      B.texture("t_gb_normal", sample="unfilterable-float"), B.texture("t_noise", sample="unfilterable-float")])
-BLUR_GROUP = B.BindGroupSpec("ssao_blur", [B.texture("t_ssao_raw", sample="unfilterable-float"), B.texture("t_gb_normal", sample="unfilterable-float")])
+                                      B.texture("t_gb_normal", sample="unfilterable-float"),
+                                      B.texture("t_noise", sample="unfilterable-float")])
+BLUR_GROUP = B.BindGroupSpec("ssao_blur",
+                             [B.texture("t_ssao_raw", sample="unfilterable-float"), B.texture("t_gb_normal", sample="unfilterable-float")])
 # the box blur reads 2x2 texels per bilinear tap: four taps for the 4x4 box, no normals
 BOX_GROUP = B.BindGroupSpec("ssao_blur_box", [B.texture("t_ssao_raw"), B.sampler("smp_linear")])
 
@@ -68,8 +70,8 @@ def ssao_program(samples: int) -> RenderProgram:
 
 
 def blur_program(box: bool) -> RenderProgram:
-    return RenderProgram.create("passes/ssao_blur.wgsl", [None, BOX_GROUP if box else BLUR_GROUP], flags={"BOX": box}, targets=[SSAO_FORMAT],
-                                vs_entry="vs_fullscreen")
+    return RenderProgram.create("passes/ssao_blur.wgsl", [None, BOX_GROUP if box else BLUR_GROUP], flags={"BOX": box},
+                                targets=[SSAO_FORMAT], vs_entry="vs_fullscreen")
 
 
 class SSAOPass(Pass):

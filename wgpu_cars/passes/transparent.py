@@ -203,11 +203,14 @@ class TransparentPass(Pass):
         dev = ctx.device
         todo: TransparentDraws = ctx.data
         have = ctx.present
-        v = Variant(False, "shadow_dir_map" in have, "shadow_point_maps" in have, "shadow_spot_maps" in have, False, "ibl_irradiance" in have)
+        v = Variant(False, "shadow_dir_map" in have, "shadow_point_maps" in have, "shadow_spot_maps" in have, False,
+                    "ibl_irradiance" in have)
         lp = f.lights
         # 1. the light masks of what lies in front of the opaque depth
-        tiles_u = f.uniform("light_tiles_front", light_tiles.TILES.pack(candidates=lp.num_binned, first=lp.num_directional + lp.num_shadowed_local))
-        draw_fullscreen(ctx, light_tiles.program(lp.tile_size, front=True), {"u_tiles": tiles_u, "t_depth": ctx.texture("depth"), "u_lights": f.light_buffer},
+        tiles_u = f.uniform("light_tiles_front",
+                            light_tiles.TILES.pack(candidates=lp.num_binned, first=lp.num_directional + lp.num_shadowed_local))
+        draw_fullscreen(ctx, light_tiles.program(lp.tile_size, front=True),
+                        {"u_tiles": tiles_u, "t_depth": ctx.texture("depth"), "u_lights": f.light_buffer},
                         ctx.view("light_tiles_front"), with_frame=True)
         # 2. the sorted surfaces, blended over the HDR image
         if self._instances is None:
@@ -228,8 +231,8 @@ class TransparentPass(Pass):
             feat = gm.material_features[sm.material]
             key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras)
             if key != current:
-                rp.set_pipeline(program(v, s.lighting.model, *key, s.shadows.filter, v.dir_shadows and f.shadows.cascaded, s.ibl.multiscatter,
-                                        s.lighting.specular_aa).pipeline(dev))
+                rp.set_pipeline(program(v, s.lighting.model, *key, s.shadows.filter, v.dir_shadows and f.shadows.cascaded,
+                                        s.ibl.multiscatter, s.lighting.specular_aa).pipeline(dev))
                 current = key
             gm.bind_vertices(rp, inst, d.first, d.count)
             rp.set_bind_group(2, gm.material_groups[sm.material])

@@ -102,7 +102,8 @@ def sky_ambient(env: Environment) -> tuple:
 
 def default_lights() -> list:
     """The sun alone: a shadow-casting directional light from :data:`SUN_DIRECTION`."""
-    return [Light("directional", color=SUN_COLOR, intensity=SUN_INTENSITY, direction=tuple(-sun_direction()), cast_shadows=True, name="sun")]
+    return [Light("directional", color=SUN_COLOR, intensity=SUN_INTENSITY, direction=tuple(-sun_direction()), cast_shadows=True,
+                  name="sun")]
 
 
 def scene_for_model(model: Model) -> Scene:
@@ -463,7 +464,8 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
             parts["pupil"].append(P.ellipsoid((size * 0.25, size * 0.28, 0.02), q(12), q(6, 4)).transformed(look @ transform((0, 0, 0.01))))
     nose_y = s.sill + (s.hood - s.sill) * 0.42
     p, n = _surface_point(body, 0.0, nose_y, 1)
-    parts["trim"].append(P.ellipsoid((shape.half_w * 0.5, 0.07, 0.03), q(24), q(8, 4)).transformed(_frame(p, n) @ transform((0, 0, -0.006))))
+    parts["trim"].append(P.ellipsoid((shape.half_w * 0.5, 0.07, 0.03), q(24), q(8, 4))
+                         .transformed(_frame(p, n) @ transform((0, 0, -0.006))))
     for side in (-1, 1):
         p, n = _surface_point(body, side * shape.half_w * 0.62, s.hood - 0.1, 1)
         parts["headlight"].append(P.ellipsoid((0.13, 0.08, 0.03), q(16), q(8, 4)).transformed(_frame(p, n)))
@@ -471,7 +473,8 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
         parts["taillight"].append(P.ellipsoid((0.12, 0.06, 0.025), q(14), q(6, 4)).transformed(_frame(p, n, up=(0, 1, 0))))
         # neon tube under the sill, between the arches
         z0, z1 = shape.wheel_z[1] + r * 1.3, shape.wheel_z[0] - r * 1.3
-        tube = P.capsule(0.025, z1 - z0, 10, 3).transformed(transform((side * (shape.half_w - 0.14), s.sill - 0.02, (z0 + z1) / 2), (90, 0, 0)))
+        tube = P.capsule(0.025, z1 - z0, 10, 3).transformed(transform((side * (shape.half_w - 0.14), s.sill - 0.02, (z0 + z1) / 2),
+                                                                      (90, 0, 0)))
         parts["neon"].append(tube)
 
     if s.bumpers:
@@ -543,7 +546,8 @@ def _tread_band(tyre: MeshData) -> tuple:
 def _headlight_material() -> Material:
     maps = proctex.lens()
     m = _emissive("headlight", (1.0, 0.92, 0.78), 10.0, base=(1.0, 1.0, 1.0))
-    m.textures = {"base_color": TextureRef("proc:lens/albedo", maps["albedo"]), "emissive": TextureRef("proc:lens/emissive", maps["emissive"])}
+    m.textures = {"base_color": TextureRef("proc:lens/albedo", maps["albedo"]),
+                  "emissive": TextureRef("proc:lens/emissive", maps["emissive"])}
     return m
 
 
@@ -588,7 +592,8 @@ def lamp_post_model() -> Model:
         P.cylinder(0.16, 0.5, 12).transformed(transform((0, 0.25, 0))),
         P.cylinder(0.07, h, 12, caps=False).transformed(transform((0, h / 2, 0))),
         P.capsule(0.045, reach, 10, 2).transformed(transform((reach / 2 - 0.05, h - 0.05, 0), (0, 0, 90))),
-        P.superellipse_loft(np.linspace(-0.28, 0.28, 10), 0.16, -0.07, 0.09, 3.0, 0.35, 16).transformed(transform((reach, h - 0.08, 0), (0, 90, 0))),
+        P.superellipse_loft(np.linspace(-0.28, 0.28, 10), 0.16, -0.07, 0.09, 3.0, 0.35, 16)
+        .transformed(transform((reach, h - 0.08, 0), (0, 90, 0))),
     ]
     lens = P.box((0.48, 0.02, 0.24)).transformed(transform((reach, h - 0.155, 0)))
     mats = [
@@ -619,7 +624,8 @@ def ground_models() -> tuple[Model, Model]:
                         _tex_material("road_asphalt", rd, "road", normal_scale=1.0))
     lot = proctex.asphalt(512, tile_m=6.0)
     side = ROAD_LENGTH / 2 - ROAD_HALF_WIDTH
-    halves = [P.plane((ROAD_LENGTH, side), (8, 4), (ROAD_LENGTH / 6.0, side / 6.0)).transformed(transform((0, 0, sign * (ROAD_HALF_WIDTH + side / 2))))
+    halves = [P.plane((ROAD_LENGTH, side), (8, 4), (ROAD_LENGTH / 6.0, side / 6.0))
+              .transformed(transform((0, 0, sign * (ROAD_HALF_WIDTH + side / 2))))
               for sign in (-1, 1)]
     ground = Model.single("lot", merge(halves), _tex_material("lot_asphalt", lot, "lot"))
     return road, ground
@@ -712,7 +718,8 @@ def cars_scene(cone_count: int = 320, headlights: bool = True) -> Scene:
         m = transform((x, 0.0, z), (0.0, 90.0 + yaw, 0.0))  # model +Z (forward) -> world +X
         sc.add(name, car_model(spec), m)
         # underglow: a low, short-range light in the neon colour pools on the road under the car
-        sc.lights.append(Light("point", color=spec.neon, intensity=2.0, position=tuple((m @ [0, 0.12, 0, 1])[:3]), range=2.1, name=f"{name}_underglow"))
+        sc.lights.append(Light("point", color=spec.neon, intensity=2.0, position=tuple((m @ [0, 0.12, 0, 1])[:3]), range=2.1,
+                               name=f"{name}_underglow"))
         if headlights and spot:
             nose = m @ [0.0, spec.hood - 0.12, spec.length / 2 + 0.05, 1.0]
             ahead = m[:3, :3] @ np.array([0.0, -0.3, 1.0])

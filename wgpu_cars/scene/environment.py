@@ -48,7 +48,8 @@ class Environment:
             s = self.faces[0].shape
             for name, f in zip(FACE_NAMES, self.faces):
                 if f.shape[:2] != s[:2] or f.shape[0] != f.shape[1]:
-                    raise AssetError(f"{self.source}: cubemap face {name!r} is {f.shape[1]}x{f.shape[0]}; all faces must be square and the same size ({s[1]}x{s[0]})")
+                    raise AssetError(f"{self.source}: cubemap face {name!r} is {f.shape[1]}x{f.shape[0]}; "
+                                     f"all faces must be square and the same size ({s[1]}x{s[0]})")
             self.faces = [np.ascontiguousarray(np.clip(np.nan_to_num(f[:, :, :3].astype(np.float32)), 0, 65504.0)) for f in self.faces]
         else:
             raise AssetError(f"{self.source}: unknown environment kind {self.kind!r}")

@@ -219,7 +219,8 @@ class MeshData:
         return len(self.indices)
 
     def interleaved(self) -> np.ndarray:
-        arrays = {"position": self.positions, "normal": self.normals, "uv": self.uvs, "tangent": self.tangents, "bitangent": self.bitangents}
+        arrays = {"position": self.positions, "normal": self.normals, "uv": self.uvs, "tangent": self.tangents,
+                  "bitangent": self.bitangents}
         return np.ascontiguousarray(np.concatenate([arrays[name] for name, _ in VERTEX_ATTRIBUTES], axis=1), dtype=np.float32)
 
     @property

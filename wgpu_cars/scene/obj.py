@@ -143,7 +143,8 @@ class _Reader:
                     a = tok.split("/")
                     if len(a) != shape or (shape >= 2 and (a[1] != "") != has_t):
                         if 1 <= len(a) <= 3:
-                            self.error(lineno, f"face mixes vertex formats ({toks[0]!r} and {tok!r}); use one of v, v/vt, v//vn, v/vt/vn per face")
+                            self.error(lineno,
+                                       f"face mixes vertex formats ({toks[0]!r} and {tok!r}); use one of v, v/vt, v//vn, v/vt/vn per face")
                         self.error(lineno, f"bad face vertex {tok!r} (expected v, v/vt, v//vn or v/vt/vn)")
                     try:
                         iv = int(a[0])

@@ -154,7 +154,8 @@ def export_obj(model: Model, folder, name: str | None = None, texture_size: int 
         uv = m.uvs.astype(np.float64).copy()
         uv[:, 1] = 1.0 - uv[:, 1]  # back to OBJ's v-up convention
         out.append(f"o {oname}")
-        block = _rows("v", m.positions.astype(np.float64), "%.4f") + _rows("vt", uv, "%.4f") + _rows("vn", m.normals.astype(np.float64), "%.3f")
+        block = (_rows("v", m.positions.astype(np.float64), "%.4f") + _rows("vt", uv, "%.4f")
+                 + _rows("vn", m.normals.astype(np.float64), "%.3f"))
         out.append(block.rstrip("\n"))
         out.append(f"usemtl {mat_names[sm.material]}")
         out.append("s 1")

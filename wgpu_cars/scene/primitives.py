@@ -88,7 +88,8 @@ def lathe(profile, segments: int = 32, normals=None) -> MeshData:
     nrm = None
     if normals is not None:
         nn = np.asarray(normals, dtype=np.float64)
-        nrm = np.stack([nn[:, 0:1] * ca[None, :], np.broadcast_to(nn[:, 1:2], (n, seg + 1)), -nn[:, 0:1] * sa[None, :]], axis=-1).reshape(-1, 3)
+        nrm = np.stack([nn[:, 0:1] * ca[None, :], np.broadcast_to(nn[:, 1:2], (n, seg + 1)), -nn[:, 0:1] * sa[None, :]],
+                       axis=-1).reshape(-1, 3)
     else:
         nrm = _lathe_normals(prof, seg, ca, sa)
     return MeshData.build(pos, np.array(idx), nrm, uv)
@@ -108,7 +109,8 @@ def _lathe_normals(prof, seg, ca, sa):
         nr, ny = t[1], -t[0]  # rotate the profile tangent by -90 degrees: outward for bottom-to-top profiles
         ln = math.hypot(nr, ny) or 1.0
         out[i] = (nr / ln, ny / ln)
-    return np.stack([out[:, 0:1] * ca[None, :], np.broadcast_to(out[:, 1:2], (n, len(ca))), -out[:, 0:1] * sa[None, :]], axis=-1).reshape(-1, 3)
+    return np.stack([out[:, 0:1] * ca[None, :], np.broadcast_to(out[:, 1:2], (n, len(ca))), -out[:, 0:1] * sa[None, :]],
+                    axis=-1).reshape(-1, 3)
 
 
 def sphere(radius=1.0, segments=48, rings=24) -> MeshData:

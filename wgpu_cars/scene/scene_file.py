@@ -418,7 +418,8 @@ def _instances(ctx: _Ctx, t: dict, where: str) -> np.ndarray | None:
         rows = np.zeros((len(items), 5))
         rows[:, 4] = 1.0
         for i, it in enumerate(items):
-            if not (isinstance(it, list) and len(it) in (3, 5) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)):
+            if not (isinstance(it, list) and len(it) in (3, 5)
+                    and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in it)):
                 ctx.fail(f"{w}[{i}]", f"expected [x, y, z] or [x, y, z, yaw_degrees, scale], got {_show(it)}")
             rows[i, : len(it)] = it
         if not np.all(np.abs(rows) <= MAX_COORDINATE):
@@ -466,7 +467,8 @@ def _instances(ctx: _Ctx, t: dict, where: str) -> np.ndarray | None:
     if nx * ny * nz > MAX_INSTANCES:
         ctx.fail(f"{w}.count", f"at most {MAX_INSTANCES} instances, got {nx * ny * nz}")
     sp = g.get("spacing", 1.0)
-    spacing = np.array((ctx.number(sp, f"{w}.spacing", lo=0.0),) * 3 if not isinstance(sp, list) else ctx.vector(sp, f"{w}.spacing", lo=0.0))
+    spacing = np.array((ctx.number(sp, f"{w}.spacing", lo=0.0),) * 3 if not isinstance(sp, list)
+                       else ctx.vector(sp, f"{w}.spacing", lo=0.0))
     center = np.array(ctx.vector(g["center"], f"{w}.center")) if "center" in g else np.zeros(3)
     ii, jj, kk = np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij")
     idx = np.stack([ii.ravel(), jj.ravel(), kk.ravel()], axis=1).astype(np.float64)
@@ -688,4 +690,5 @@ def load_scene(path):
         return scene
     if suffix == ".toml":
         return load_toml_scene(path)
-    raise AssetError(f"{path}: unsupported scene format {suffix or '(no suffix)'!r}; use a .toml scene or a model ({', '.join(MODEL_SUFFIXES)})")
+    raise AssetError(f"{path}: unsupported scene format {suffix or '(no suffix)'!r}; "
+                     f"use a .toml scene or a model ({', '.join(MODEL_SUFFIXES)})")
