@@ -144,7 +144,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("report", help="the JSON of wgpu-cars bench --sweep --json")
     a = ap.parse_args()
-    report = json.load(open(a.report))
+    with open(a.report) as f:
+        report = json.load(f)
     rows = {r["name"]: r for r in report["results"]}
     size = report["size"]
     print(f"<!-- from {a.report}: {size[0]}x{size[1]}, median of {report['frames']} frames -->\n")

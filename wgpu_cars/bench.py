@@ -32,19 +32,29 @@ frames, a reduced sweep) for CI smoke use; it is not a timed test.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import statistics
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import ibl_accuracy, output
+from . import ibl_accuracy, output, peer, progress, startup
+from .cli import _load, _size
+from .engines import WorkerSpec, make_engine
+from .errors import SettingsError, WgpuCarsError
+from .gpu.device import get_gpu
+from .passes.ibl import IBLCache
 from .presets import BUNDLES, CANDIDATE_SCALES, TARGETS, candidate
+from .reference import groundtruth as GT
+from .reference.ibl import brdf_lut
+from .renderer import Renderer
+from .scene import Camera, Material, Model, Scene, transform
+from .scene import primitives as P
+from .scene.builtin import cone_model, default_environment
+from .settings import PRESETS
 
 # every knob at its most accurate value; with render_scale 2 (supersampling)
 REFERENCE = {
@@ -119,7 +129,8 @@ def sweep(quick: bool) -> list[tuple[str, object, dict]]:
     for size in sizes:
         for filt in (("hard", "poisson") if quick else ("hard", "pcf", "poisson")):
             for cascades in ((1,) if quick else (1, 2, 4)):
-                out.append(("shadows", f"{size}/{filt}/c{cascades}", {"shadows.map_size": size, "shadows.filter": filt, "shadows.cascades": cascades}))
+                out.append(("shadows", f"{size}/{filt}/c{cascades}",
+                            {"shadows.map_size": size, "shadows.filter": filt, "shadows.cascades": cascades}))
     out.append(("shadows", "off", {"shadows.enabled": False}))
     for n in ((32, 256) if quick else (32, 64, 128, 256, 512, 1024)):
         out.append(("ibl.prefilter_samples", n, {"ibl.prefilter_samples": n}))
@@ -163,7 +174,7 @@ def _ldr01(img: np.ndarray) -> np.ndarray:
 
 def flip_error(ref: np.ndarray, test: np.ndarray) -> tuple[float, float]:
     """Mean FLIP and the 99th percentile of the FLIP map (LDR, sRGB-encoded inputs)."""
-    import flip_evaluator as fe
+    import flip_evaluator as fe  # noqa: PLC0415  optional: flip_evaluator (the bench extra)
 
     fmap, mean, _ = fe.evaluate(ref, test, "LDR", inputsRGB=True, applyMagma=False)
     return float(mean), float(np.percentile(fmap, 99))
@@ -194,8 +205,6 @@ def _resample(a: np.ndarray, shape) -> np.ndarray:
 
 class Bench:
     def __init__(self, scene, size, frames: int, quick: bool, gpu=None, log=print):
-        from .renderer import Renderer
-
         self.Renderer = Renderer
         self.scene = scene
         self.size = size
@@ -277,8 +286,6 @@ class Bench:
 
     def configs(self, do_sweep: bool) -> list[tuple]:
         """``(name, knob, value, overrides, per_pass)`` of every configuration, in the order they are measured."""
-        from .settings import PRESETS
-
         out = [("defaults", "defaults", "", {}, None)] + [(f"preset {p}", "preset", p, {"preset": p}, None) for p in PRESETS]
         if do_sweep:
             for knob, value, ov in sweep(self.quick):
@@ -294,8 +301,6 @@ class Bench:
         the scene and the reference once); the timing rounds stay in this process, on a machine the
         workers have left quiet.
         """
-        from .engines import WorkerSpec
-
         spec = WorkerSpec("wgpu_cars.bench:SweepWorker", {"size": tuple(self.size), "quick": self.quick})
         tasks = [{"name": c[0], "overrides": c[3], "per_pass": c[4]} for c in configs]
         out, failed = {}, []
@@ -306,8 +311,6 @@ class Bench:
                 failed.append(f"{tasks[i]['name']}: {value}")
             self.tick()
         if failed:
-            from .errors import WgpuCarsError
-
             raise WgpuCarsError(f"bench: {len(failed)} error render(s) failed on the workers; the first: {failed[0]}")
         return out
 
@@ -343,21 +346,19 @@ class Bench:
         return min(ta), min(tb)
 
     def savings(self) -> dict:
-        from .scene.builtin import cone_model
-        from .scene.camera import Camera
-        from .scene.scene import Scene, transform
-
         out = {}
         full = self.renderer({})
         lean = self.renderer({"shadows.enabled": False, "ssao.enabled": False, "bloom.mode": "off", "ibl.enabled": False})
         f_ms, l_ms = self.paired((full, self.scene), (lean, self.scene))
-        out["features_off_over_full"] = {"full_ms": round(f_ms, 2), "lean_ms": round(l_ms, 2), "ratio": round(l_ms / f_ms, 3), "target": 0.40}
+        out["features_off_over_full"] = {"full_ms": round(f_ms, 2), "lean_ms": round(l_ms, 2), "ratio": round(l_ms / f_ms, 3),
+                                         "target": 0.40}
         # 10,000 cones, 90% of them outside the view, against only the 1,000 visible ones
         cone = cone_model()
         rng = np.random.default_rng(11)
         cam = Camera(position=(0.0, 12.0, 30.0), target=(0.0, 0.0, 0.0), fov_y=40.0, near=0.5, far=400.0)
         inside = [transform((x, 0, z), (0, rng.uniform(0, 360), 0)) for x, z in rng.uniform(-8, 8, (1000, 2))]
-        outside = [transform((x, 0, z), (0, rng.uniform(0, 360), 0)) for x, z in np.c_[rng.uniform(-150, 150, 9000), rng.uniform(60, 200, 9000)]]
+        outside = [transform((x, 0, z), (0, rng.uniform(0, 360), 0))
+                   for x, z in np.c_[rng.uniform(-150, 150, 9000), rng.uniform(60, 200, 9000)]]
 
         def cones(mats):
             sc = Scene(name="cones", camera=cam, lights=self.scene.lights[:1], environment=self.scene.environment)
@@ -389,10 +390,6 @@ class Bench:
         float64 camera position. fp16: the original's rgba16f world-position
         target, simulated by rounding the exact positions to float16.
         """
-        from .scene import Camera, Material, Model, Scene
-        from .scene import primitives as P
-        from .scene.scene import transform
-
         out = []
         w, h = 256, 144
         for off in offsets:
@@ -411,7 +408,8 @@ class Bench:
             rel = (hp[..., :3] / hp[..., 3:4]).astype(np.float64)
             world = rel + cam.eye
             # exact: the ray through each pixel centre meets the wall z = -10
-            d = (np.stack([(xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / h * 2, np.full_like(depth, 0.5), np.ones_like(depth)], -1) @ np.linalg.inv(cam.projection(w / h) @ cam.rotation()).T)
+            d = (np.stack([(xs + 0.5) / w * 2 - 1, 1 - (ys + 0.5) / h * 2, np.full_like(depth, 0.5), np.ones_like(depth)], -1)
+                 @ np.linalg.inv(cam.projection(w / h) @ cam.rotation()).T)
             d = d[..., :3] / d[..., 3:4]
             exact = cam.eye + d * (-10.0 / d[..., 2:3])
             m = depth > 0
@@ -436,12 +434,6 @@ class Bench:
         which adds back energy the single-scattering integral does not have).
         ``only``: the names of the configurations to run (all by default).
         """
-        from .reference import groundtruth as GT
-        from .scene import Camera, Material, Model, Scene
-        from .scene import primitives as P
-        from .scene.builtin import default_environment
-        from .scene.scene import transform
-
         env = default_environment(512)
         roughs = (0.05, 0.25, 0.5, 0.75, 1.0)
         kinds = (("metal", (1.0, 0.78, 0.34), 1.0), ("dielectric", (0.8, 0.12, 0.1), 0.0))
@@ -455,7 +447,8 @@ class Bench:
             for i, r in enumerate(roughs):
                 c = np.array([i - 2.0, 0.55 - 1.1 * j, 0.0])
                 name = f"{label} r={r:g}"
-                sc.add(name, Model.single(name, mesh, Material(name=name, base_color=(*albedo, 1.0), roughness=r, metallic=metal)), transform(tuple(c)))
+                sc.add(name, Model.single(name, mesh, Material(name=name, base_color=(*albedo, 1.0), roughness=r, metallic=metal)),
+                       transform(tuple(c)))
                 spheres.append((name, c, np.array(albedo), r, metal))
         cam = Camera(position=(0.0, 0.8, 7.5), target=(0.0, 0.0, 0.0), fov_y=32.0, near=0.1, far=50.0)
         sc.camera = cam
@@ -537,10 +530,6 @@ class Bench:
     # -- BRDF LUT: samples against error -------------------------------------------------------
     def lut_table(self, size: int = 32, counts=(64, 256, 1024, 4096)) -> list[dict]:
         """GPU LUT error against a 16,384-sample numpy reference, and its compute time, per sample count."""
-        from .gpu.device import get_gpu
-        from .passes.ibl import IBLCache
-        from .reference.ibl import brdf_lut
-
         ref = brdf_lut(size, 16384)
         cache = IBLCache((self.gpu or get_gpu()).device, cache_dir=False)
         nv = (np.arange(size) + 0.5) / size
@@ -605,7 +594,8 @@ class SweepWorker:
 
 def _row(r: Result) -> str:
     pe = " ".join(f"{k}={v:.4f}" for k, v in r.pass_error.items())
-    return f"{r.name:<40} {r.frame_ms:8.1f} ms  gpu {r.gpu_ms:7.1f}  FLIP {r.flip:.4f}  p99 {r.flip_p99:.3f}  HDR-RMSE {r.hdr_rmse:.4f}  {pe}"
+    return (f"{r.name:<40} {r.frame_ms:8.1f} ms  gpu {r.gpu_ms:7.1f}  FLIP {r.flip:.4f}  p99 {r.flip_p99:.3f}  "
+            f"HDR-RMSE {r.hdr_rmse:.4f}  {pe}")
 
 
 def pareto(points: list[tuple[float, float]]) -> list[int]:
@@ -621,10 +611,10 @@ def pareto(points: list[tuple[float, float]]) -> list[int]:
 
 def plot(report: dict, path: str) -> Path:
     try:
-        import matplotlib
+        import matplotlib  # noqa: PLC0415  optional: matplotlib (the bench extra)
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # noqa: PLC0415  optional: matplotlib (the bench extra)
     except ImportError:
         raise SystemExit("--plot needs matplotlib: pip install 'wgpu-cars[bench]'") from None
     res = report["results"]
@@ -663,8 +653,6 @@ def plot(report: dict, path: str) -> Path:
 
 
 def print_presets(report: dict) -> None:
-    from .settings import PRESETS
-
     print("\npresets against the targets (frame ms, mean FLIP):")
     for r in report["results"]:
         if r["knob"] != "preset":
@@ -687,8 +675,6 @@ def print_presets(report: dict) -> None:
 
 
 def cmd_bench(args) -> int:
-    from .cli import _load
-
     outs = [("--json", args.json, output.JSON), ("--plot", args.plot, output.PLOT)]
     output.check_outputs(outs, inputs=[args.scene])  # before any work
     if args.peer:
@@ -699,10 +685,6 @@ def cmd_bench(args) -> int:
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
     frames = args.frames or (3 if args.quick else 7)
-    from . import progress
-    from .engines import make_engine
-    from .errors import SettingsError
-
     if not args.engine and (args.workers is not None or args.address):
         raise SettingsError("--workers and --address go with --engine local|ray (the error renders on workers)")
     engine = make_engine(args.engine, args.workers, args.address) if args.engine else None
@@ -723,7 +705,8 @@ def cmd_bench(args) -> int:
         print(f"  {k}: {v}")
     print("\nBRDF LUT (32x32) against a 16k-sample numpy reference")
     for row in report["brdf_lut"]:
-        print(f"  {row['samples']:5d} samples: max |err| {row['max_err']:.4f} (n.v >= 0.05: {row['max_err_nv_ge_0.05']:.4f}), mean {row['mean_err']:.5f}, {row['ms_32x32']} ms")
+        print(f"  {row['samples']:5d} samples: max |err| {row['max_err']:.4f} (n.v >= 0.05: {row['max_err_nv_ge_0.05']:.4f}), "
+              f"mean {row['mean_err']:.5f}, {row['ms_32x32']} ms")
     gt = report["ibl_ground_truth"]
     print(f"\nIBL spheres against a Monte Carlo ground truth ({gt['points']} pixels, {gt['samples_per_strategy']} samples x 3 strategies;"
           f" its own noise: median {gt['noise_rel_median']:.4f} relative)")
@@ -735,7 +718,8 @@ def cmd_bench(args) -> int:
         print("\n" + ibl_accuracy.format_table(res))
     print("\nG-buffer position error (m): depth reconstruction vs an fp16 position target")
     for p in report["gbuffer_precision"]:
-        print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   fp16 {p['fp16_position_max_error_m']:.2e}")
+        print(f"  offset {p['offset_m']:>9g} m: ours {p['depth_reconstruction_max_error_m']:.2e}   "
+              f"fp16 {p['fp16_position_max_error_m']:.2e}")
     if "--json" in paths:
         print(f"wrote {output.write_json(paths['--json'], report)}")
     if "--plot" in paths:
@@ -745,8 +729,6 @@ def cmd_bench(args) -> int:
 
 def cmd_peer(args) -> int:
     """bench --peer: the peer scene in wgpu-cars and pygfx, alternated (wgpu_cars/peer.py)."""
-    from . import peer
-
     report = peer.run(args.size or (1280, 720), frames=args.frames or 10, log=lambda s: print(s, flush=True))
     print(f"\npeer scene, {report['size'][0]}x{report['size'][1]}, median of {report['frames'] * report['rounds']} frames per side:")
     for c, r in report["configs"].items():
@@ -758,8 +740,6 @@ def cmd_peer(args) -> int:
 
 def cmd_startup(args) -> int:
     """bench --startup: cold starts of `wgpu-cars render` as new processes (wgpu_cars/startup.py)."""
-    from . import startup
-
     report = startup.run(args.scene, args.size or (1280, 720), runs=args.frames or 5, log=lambda s: print(s, flush=True))
     print("\n" + startup.format_report(report))
     if args.json:
@@ -768,8 +748,6 @@ def cmd_startup(args) -> int:
 
 
 def add_parser(sub) -> None:
-    from .cli import _size
-
     p = sub.add_parser("bench", help="benchmark run time against error (reference, sweep, presets, savings)")
     p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
     p.add_argument("--size", type=_size, default=None, help="WxH (default 1280x720; 640x360 with --quick)")

@@ -36,9 +36,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import wgpu
 
-from .gpu import spirv
+from .gpu import spirv, vertex
+from .gpu import textures as T
+from .gpu.pipelines import _unfreeze
 from .gpu.shaders import ShaderError, shader_root
+from .passes.gbuffer import TARGETS
+from .passes.shadow import SHADOW_ATTRIBUTES
 
 ES_DIR = "es300"
 STAGES = {".vert": "vert", ".frag": "frag"}
@@ -219,7 +224,8 @@ def compile_es(path) -> EsModule:
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
         if r.returncode != 0:
             raise ShaderError("SPIR-V compile: " + _glslang_errors(r.stdout + r.stderr, name, source.decode()))
-        r = subprocess.run([spirv_opt_path(), "--split-combined-image-sampler", str(raw), "-o", str(split)], capture_output=True, text=True, timeout=60)
+        r = subprocess.run([spirv_opt_path(), "--split-combined-image-sampler", str(raw), "-o", str(split)],
+                           capture_output=True, text=True, timeout=60)
         if r.returncode != 0:
             raise ShaderError(f"{name}: spirv-opt --split-combined-image-sampler failed: {(r.stdout + r.stderr).strip()}")
         data, res, report = spirv.prepare_for_naga(split.read_bytes())
@@ -333,8 +339,6 @@ class EsProgram:
 
     def layout_entries(self, unfilterable=frozenset()) -> list:
         """Per bind group (set) the layout entries; textures named in ``unfilterable`` are bound as unfilterable-float."""
-        import wgpu
-
         vis = {"vert": wgpu.ShaderStage.VERTEX, "frag": wgpu.ShaderStage.FRAGMENT}
         textures = self._texture_by_name()
         groups: dict = {}
@@ -364,14 +368,13 @@ class EsProgram:
 
     def pipeline(self, device, unfilterable=frozenset()):
         """naga modules and a real render pipeline with the explicit layout (cached per device and layout)."""
-        from .gpu.pipelines import _unfreeze
-
         key = (id(device), self, frozenset(unfilterable))
         if key in _PIPELINES:
             return _PIPELINES[key]
         mods = self.modules()
         gpu_mods = [naga_module(device, m) for m in mods]
-        lays = [device.create_bind_group_layout(label=f"{self.name}:{i}", entries=e) for i, e in enumerate(self.layout_entries(unfilterable))]
+        lays = [device.create_bind_group_layout(label=f"{self.name}:{i}", entries=e)
+                for i, e in enumerate(self.layout_entries(unfilterable))]
         desc = {
             "label": self.name,
             "layout": device.create_pipeline_layout(label=self.name, bind_group_layouts=lays),
@@ -381,11 +384,13 @@ class EsProgram:
         if self.frag:
             desc["fragment"] = {"module": gpu_mods[1], "entry_point": "main", "targets": [{"format": f} for f in self.targets]}
         if self.depth_format:
-            desc["depth_stencil"] = {"format": self.depth_format, "depth_write_enabled": self.depth_write, "depth_compare": self.depth_compare}
+            desc["depth_stencil"] = {"format": self.depth_format, "depth_write_enabled": self.depth_write,
+                                     "depth_compare": self.depth_compare}
         try:
             pipe = device.create_render_pipeline(**desc)
         except Exception as exc:
-            raise ShaderError(f"{self.name} ({self.vert} + {self.frag}): render pipeline creation failed:\n" + _naga_text(str(exc))) from None
+            raise ShaderError(f"{self.name} ({self.vert} + {self.frag}): render pipeline creation failed:\n"
+                              + _naga_text(str(exc))) from None
         _PIPELINES[key] = (pipe, lays)
         return pipe, lays
 
@@ -402,10 +407,6 @@ class EsProgram:
         writes depth without one gets a fresh depth target cleared to ``depth_clear``, read back as
         the last array returned. ``clear``: one RGBA for every target, or one per target.
         """
-        import wgpu
-
-        from .gpu import textures as T
-
         textures, samplers, uniforms = dict(textures or {}), dict(samplers or {}), dict(uniforms or {})
         tex_res = self._texture_by_name()
         names = {m.name for _, r in self.resources() if r.kind == "uniform" for m in r.members}
@@ -445,8 +446,9 @@ class EsProgram:
                         view = t if isinstance(t, wgpu.GPUTextureView) else t.create_view(dimension=r.dim + ("-array" if r.arrayed else ""))
                         bound.append({"binding": r.binding, "resource": view})
                     elif r.kind == "sampler":
-                        bound.append({"binding": r.binding, "resource": _sampler(device, samplers.get(r.glsl_name), tex_res.get(r.glsl_name),
-                                                                                 r.glsl_name in unfilterable)})
+                        bound.append({"binding": r.binding,
+                                      "resource": _sampler(device, samplers.get(r.glsl_name), tex_res.get(r.glsl_name),
+                                                           r.glsl_name in unfilterable)})
                 groups.append(device.create_bind_group(layout=lays[gi], entries=sorted(bound, key=lambda e: e["binding"])))
             return groups
 
@@ -506,10 +508,6 @@ _DUMMIES: dict = {}
 
 def _dummy(device, r: spirv.Resource):
     """A 1x1 zero texture of the resource's dimension, for samplers a run does not use."""
-    import wgpu
-
-    from .gpu import textures as T
-
     key = (id(device), r.dim, r.arrayed, r.depth)
     if key not in _DUMMIES:
         layers = 6 if r.dim == "cube" else 1
@@ -520,8 +518,6 @@ def _dummy(device, r: spirv.Resource):
 
 
 def _sampler(device, spec, tex: spirv.Resource | None, unfilterable: bool):
-    import wgpu
-
     if isinstance(spec, wgpu.GPUSampler):
         return spec
     if tex is not None and tex.depth:
@@ -535,10 +531,6 @@ def _sampler(device, spec, tex: spirv.Resource | None, unfilterable: bool):
 
 def programs() -> list:
     """The reference set's pipelines, with the formats and fixed-function state of the passes they mirror."""
-    from .passes.gbuffer import TARGETS
-    from .gpu import vertex
-    from .passes.shadow import SHADOW_ATTRIBUTES
-
     fs = f"{ES_DIR}/fullscreen.vert"
     hdr, ldr, ao = "rgba16float", "rgba8unorm", "rg16float"
     gb = tuple(TARGETS[n].format for n in ("gb_normal", "gb_albedo", "gb_arm", "gb_emissive"))

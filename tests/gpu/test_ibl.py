@@ -3,11 +3,17 @@
 import numpy as np
 import pytest
 
+from wgpu_cars.bench import Bench
+from wgpu_cars.frame.shadows import CUBE_FACES
 from wgpu_cars.gpu import textures as T
+from wgpu_cars.passes import environment as envmaps
+from wgpu_cars.passes import lighting
+from wgpu_cars.passes.ibl import IBLCache
 from wgpu_cars.reference import ibl as RI
+from wgpu_cars.renderer import Renderer
 from wgpu_cars.scene import Camera, Environment, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
-from wgpu_cars.scene.environment import direction_to_cube, equirect_directions
+from wgpu_cars.scene.environment import equirect_directions, procedural_sky
 
 
 @pytest.fixture(scope="module")
@@ -16,8 +22,6 @@ def lut_reference():
 
 
 def gpu_lut(gpu, size, samples):
-    from wgpu_cars.passes.ibl import IBLCache
-
     return IBLCache(gpu.device, cache_dir=False).generate_brdf_lut(size, samples)
 
 
@@ -85,8 +89,6 @@ def cube_faces(device, tex, mip=0):
 
 
 def cube_texel_dirs(size):
-    from wgpu_cars.frame.shadows import CUBE_FACES
-
     out = np.zeros((6, size, size, 3))
     st = (np.arange(size) + 0.5) / size * 2 - 1
     for f, (F, S, T_) in enumerate(CUBE_FACES):
@@ -136,8 +138,6 @@ def test_prefiltered_mip0_reproduces_the_environment(renderer_factory, gpu):
 
 
 def test_prefilter_levels_get_blurrier(renderer_factory, gpu):
-    from wgpu_cars.scene.environment import procedural_sky
-
     r, res = ibl_maps(renderer_factory, procedural_sky(256))
     pre = res["ibl_prefilter"]
     contrast = [float(cube_faces(gpu.device, pre, m).max()) for m in range(pre.mip_level_count)]
@@ -145,9 +145,6 @@ def test_prefilter_levels_get_blurrier(renderer_factory, gpu):
 
 
 def test_second_run_with_the_same_environment_skips_the_precompute(gpu, tmp_path):
-    from wgpu_cars.renderer import Renderer
-    from wgpu_cars.scene.environment import procedural_sky
-
     sc = Scene(environment=procedural_sky(128))
     sc.add("dot", Model.single("dot", P.sphere(0.1, 8, 4), Material()))
     a = Renderer((8, 8), gpu=gpu, cache_dir=tmp_path)
@@ -158,7 +155,8 @@ def test_second_run_with_the_same_environment_skips_the_precompute(gpu, tmp_path
     b = Renderer((8, 8), gpu=gpu, cache_dir=tmp_path)  # a new process would see the same files
     b.render(sc)
     assert b.ibl.precompute_runs == 0 and b.ibl.lut_runs == 0 and b.last_stats["ibl"]["source"] == "disk"
-    assert np.array_equal(T.read(gpu.device, a.last_resources["ibl_prefilter"], 1, 2), T.read(gpu.device, b.last_resources["ibl_prefilter"], 1, 2))
+    assert np.array_equal(T.read(gpu.device, a.last_resources["ibl_prefilter"], 1, 2),
+                          T.read(gpu.device, b.last_resources["ibl_prefilter"], 1, 2))
     c = Renderer((8, 8), settings={"ibl.prefilter_samples": 64}, gpu=gpu, cache_dir=tmp_path)  # other settings: other key
     c.render(sc)
     assert c.ibl.precompute_runs == 1
@@ -170,8 +168,8 @@ def test_no_environment_means_no_ibl_bindings(renderer_factory):
     r = renderer_factory((8, 8))
     r.render(sc)
     assert "ibl_irradiance" not in r.last_graph.available and r.last_stats["ibl"]["source"] == "none"
-    lighting = next(p for p in r.last_graph.order if p.name == "lighting").obj
-    prog_groups = [g.label for g in __import__("wgpu_cars.passes.lighting", fromlist=["x"]).program("pbr", __import__("wgpu_cars.passes.lighting", fromlist=["x"]).Variant()).groups if g]
+    assert any(p.name == "lighting" for p in r.last_graph.order)
+    prog_groups = [g.label for g in lighting.program("pbr", lighting.Variant()).groups if g]
     assert not any("ibl" in label for label in prog_groups)
     assert r.last_stats["passes"]["skybox"]["reason"] == "missing input env_cube: scene has no environment"
 
@@ -180,8 +178,6 @@ def test_split_sum_ibl_is_close_to_the_monte_carlo_ground_truth(gpu):
     # spheres under the default sky, IBL only, against the reflected-radiance integral of the
     # same material model (reference/groundtruth.py). The split sum with the Schlick-GGX LUT
     # is an approximation: dielectrics land within a few percent, metals within about 10%.
-    from wgpu_cars.bench import Bench
-
     b = Bench(None, (320, 144), 1, True, gpu=gpu)
     b.cache_dir = False
     res = b.ibl_ground_truth(size=(320, 144), per_sphere=25, samples=256, only=("default IBL, single scattering",))
@@ -194,10 +190,6 @@ def test_split_sum_ibl_is_close_to_the_monte_carlo_ground_truth(gpu):
 
 def test_the_environment_cube_comes_from_the_disk_cache_on_a_second_start(gpu, tmp_path, monkeypatch):
     # a warm start compiles neither the equirect conversion nor the mip chain: the cube is read back
-    from wgpu_cars.passes import environment as envmaps
-    from wgpu_cars.renderer import Renderer
-    from wgpu_cars.scene.environment import procedural_sky
-
     sc = Scene(environment=procedural_sky(128))
     sc.add("ball", Model.single("ball", P.sphere(0.4, 16, 8), Material(metallic=1.0, roughness=0.2)))
     a = Renderer((32, 24), gpu=gpu, cache_dir=tmp_path)

@@ -7,7 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 from fixtures.groups import skip
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -15,13 +14,14 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_non_editable_install_renders(tmp_path, gpu):
     try:
-        import setuptools
+        import setuptools  # noqa: PLC0415  optional: setuptools (the test skips without it)
     except ImportError:
         skip("build", "setuptools is not installed")
     if int(setuptools.__version__.split(".")[0]) < 77:
         skip("build", f"setuptools {setuptools.__version__} is too old to build from pyproject.toml")
     target = tmp_path / "site"
-    build = subprocess.run([sys.executable, "-m", "pip", "install", "-v", "--no-deps", "--no-build-isolation", "--target", str(target), str(ROOT)],
+    build = subprocess.run([sys.executable, "-m", "pip", "install", "-v", "--no-deps", "--no-build-isolation",
+                            "--target", str(target), str(ROOT)],
                            capture_output=True, text=True, timeout=300)
     assert build.returncode == 0, build.stderr[-3000:]
     # setuptools' warnings about a project's configuration (not pip's notes about this machine)

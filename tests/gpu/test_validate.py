@@ -19,12 +19,19 @@ from fnmatch import fnmatch
 from pathlib import Path
 
 import pytest
+from fixtures.groups import skip
 
 from wgpu_cars import es300, validate
+from wgpu_cars.cli import build_parser
 from wgpu_cars.gpu import bindings as B
 from wgpu_cars.gpu import shaders
 from wgpu_cars.gpu.pipelines import PipelineCache, RenderProgram
-from fixtures.groups import skip
+from wgpu_cars.renderer import PASSES
+
+try:  # Python 3.11+
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
 
 FIXTURES = Path(__file__).resolve().parent.parent / "fixtures" / "shaders"
 WGSL_ROOT = FIXTURES / "wgsl"
@@ -61,12 +68,10 @@ def tools():
 
 def test_every_pass_module_lists_its_variants():
     labels = set(validate.pass_programs())
-    expected = {"gbuffer.GBufferPass", "shadow.ShadowDirPass/ShadowLocalPass", "ssao.SSAOPass", "ssao.SSAOBlurPass", "lighting.LightingPass",
-                "skybox.SkyboxPass", "bloom.BloomPass", "tonemap.TonemapPass", "post.PostFilterPass",
+    expected = {"gbuffer.GBufferPass", "shadow.ShadowDirPass/ShadowLocalPass", "ssao.SSAOPass", "ssao.SSAOBlurPass",
+                "lighting.LightingPass", "skybox.SkyboxPass", "bloom.BloomPass", "tonemap.TonemapPass", "post.PostFilterPass",
                 "post.FxaaPass", "post.ResolveHdrPass/ResolvePass", "debug.DebugViewPass", "light_tiles.LightTilesPass"}
     assert expected <= labels, f"missing: {sorted(expected - labels)}"
-    from wgpu_cars.renderer import PASSES
-
     covered = {name for label in labels for name in label.split(".", 1)[1].split("/")}
     assert {cls.__name__ for cls in PASSES} <= covered  # every pass of the frame is validated
     empty = [k for k, v in validate.pass_programs().items() if not v]
@@ -111,11 +116,6 @@ MINIMUM_SET = ["gbuffer.vert", "gbuffer.frag", "shadow_depth.vert", "shadow_dept
 
 
 def test_the_reference_set_is_complete_original_style_and_shipped():
-    try:
-        import tomllib
-    except ImportError:  # Python 3.10
-        import tomli as tomllib
-
     files = es300.es_files()
     assert {f"es300/{n}" for n in MINIMUM_SET} <= set(files)
     package_data = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
@@ -185,7 +185,8 @@ def test_broken_wgsl_names_file_line_source_and_naga(gpu, fixture_root, name, wh
 
 
 def test_missing_include_names_the_including_line(fixture_root):
-    with pytest.raises(shaders.ShaderError, match=r"common/no_such_file\.wgsl: shader file not found \(included from passes/missing_include\.wgsl:3\)"):
+    with pytest.raises(shaders.ShaderError,
+                       match=r"common/no_such_file\.wgsl: shader file not found \(included from passes/missing_include\.wgsl:3\)"):
         fixture_program("missing_include").source()
 
 
@@ -216,8 +217,6 @@ def test_validate_command_reports_failures_and_exits_non_zero(gpu, fixture_root,
 
 
 def test_validate_command_is_registered():
-    from wgpu_cars.cli import build_parser
-
     args = build_parser().parse_args(["validate", "--json", "out.json", "--pipelines", "covering", "--wgsl-only"])
     assert args.func is validate.run and args.pipelines == "covering"
 

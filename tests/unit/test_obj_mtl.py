@@ -6,8 +6,9 @@ import warnings
 
 import numpy as np
 import pytest
-
 from fixtures import blender_cube, gradient, height_bump, solid, write_png, write_text
+from PIL import Image
+
 from wgpu_cars.scene import AssetError, AssetWarning
 from wgpu_cars.scene.mtl import parse_map_line, parse_mtl, resolve_texture_path
 from wgpu_cars.scene.obj import load_obj
@@ -202,7 +203,8 @@ def test_a_large_generated_obj_loads_whole(tmp_path):  # its load time is a benc
     ("-imfchan r tex.png", {"imfchan": ["r"]}, "tex.png"),
     ("-cc on -blendu off tex.png", {"cc": ["on"], "blendu": ["off"]}, "tex.png"),
     ("-o -0.5 0.25 -s 3 my wood tex.png", {"o": [-0.5, 0.25], "s": [3.0]}, "my wood tex.png"),
-    ("-mm 0 1 -bm 2 -type sphere C:\\Users\\someone\\tex.png", {"mm": [0.0, 1.0], "bm": [2.0], "type": ["sphere"]}, "C:\\Users\\someone\\tex.png"),
+    ("-mm 0 1 -bm 2 -type sphere C:\\Users\\someone\\tex.png", {"mm": [0.0, 1.0], "bm": [2.0], "type": ["sphere"]},
+     "C:\\Users\\someone\\tex.png"),
     ("-s 2 2 1", {"s": [2.0, 2.0]}, "1"),  # the last token is always the file name
     ('"quoted name.png"', {}, "quoted name.png"),
 ])
@@ -258,7 +260,8 @@ def test_assimp_style_slots(tmp_path):
         """, imgs, specular_map="metallic")  # the original's Assimp mapping: map_Ks is the metallic map
     mat = m.materials[0]
     assert set(mat.textures) == {"base_color", "metallic", "roughness", "ao", "emissive", "normal"}
-    for slot, f in [("base_color", "kd.png"), ("metallic", "ks.png"), ("roughness", "ns.png"), ("ao", "ka.png"), ("emissive", "ke.png"), ("normal", "nrm.png")]:
+    for slot, f in [("base_color", "kd.png"), ("metallic", "ks.png"), ("roughness", "ns.png"), ("ao", "ka.png"), ("emissive", "ke.png"),
+                    ("normal", "nrm.png")]:
         assert mat.textures[slot].name.endswith(f)
     assert mat.base_color == (1.0, 1.0, 1.0, 1.0)  # Kd next to map_Kd is ignored: the map is the colour
     assert mat.emissive == (1.0, 1.0, 1.0)  # a map alone is the emission
@@ -337,9 +340,9 @@ def test_undecodable_texture_warns(tmp_path):
 
 
 def test_missing_mtl_warns_and_uses_default_material(tmp_path):
-    with pytest.warns(AssetWarning, match=r"m\.obj:\d+: material library 'absent\.mtl' not found"):
-        with pytest.warns(AssetWarning, match="material 'red' is used but not defined"):
-            m = load_obj(obj(tmp_path, QUAD + "mtllib absent.mtl\nusemtl red\nf 1 2 3\n"))
+    with (pytest.warns(AssetWarning, match=r"m\.obj:\d+: material library 'absent\.mtl' not found"),
+          pytest.warns(AssetWarning, match="material 'red' is used but not defined")):
+        m = load_obj(obj(tmp_path, QUAD + "mtllib absent.mtl\nusemtl red\nf 1 2 3\n"))
     assert m.materials[0].name == "red" and not m.materials[0].textures
 
 
@@ -458,8 +461,6 @@ def test_bad_mtl_number_names_line(tmp_path):
 
 
 def test_palette_png_keeps_transparency(tmp_path):
-    from PIL import Image
-
     im = Image.new("P", (4, 4), 0)
     im.putpalette([255, 0, 0, 0, 255, 0] + [0] * 762)
     im.putpixel((1, 1), 1)

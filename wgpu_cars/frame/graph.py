@@ -110,7 +110,7 @@ class History:
 class PassBuilder:
     """What a pass's ``setup`` uses to declare itself (Filament's FrameGraph::Builder)."""
 
-    def __init__(self, graph: "FrameGraph", name: str):
+    def __init__(self, graph: FrameGraph, name: str):
         self.graph = graph
         self.name = name
         self.reads: list = []
@@ -227,7 +227,7 @@ class FrameGraph:
         self._passes.append(node)
         return node
 
-    def commit(self, compiled: "CompiledGraph") -> None:
+    def commit(self, compiled: CompiledGraph) -> None:
         """After recording: the persistent textures of the passes that ran hold what their keys say."""
         for p in compiled.order:
             for name, (desc, keys) in p.persistent.items():
