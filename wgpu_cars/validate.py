@@ -95,7 +95,8 @@ def _features(prog) -> dict:
     """What varies between the programs of one shader: flags, overrides, pipeline state."""
     f = {f"#{k}": v for k, v in prog.flags}
     f.update({k: v for k, v in prog.constants})
-    for name in ("vs_entry", "fs_entry", "entry", "targets", "depth_format", "depth_compare", "depth_write", "cull_mode", "vertex_buffers"):
+    for name in ("vs_entry", "fs_entry", "entry", "targets", "depth_format", "depth_compare", "depth_write", "cull_mode", "front_face",
+                 "vertex_buffers"):
         if hasattr(prog, name):
             f[f"@{name}"] = getattr(prog, name)
     return f

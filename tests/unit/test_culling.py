@@ -89,3 +89,17 @@ def test_look_at_straight_up_is_finite():
     m = cam.rotation()
     assert np.all(np.isfinite(m))
     assert np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-9)
+
+
+def test_mirrored_instances_are_a_batch_of_their_own():
+    # a negative determinant turns the winding round on screen: those instances are drawn with the other front face
+    model = Model.single("box", P.box((1, 1, 1)), Material())
+    mats = np.stack([transform((0, 0, 0)), transform((2, 0, 0), scale=(-1, 1, 1)), transform((4, 0, 0)),
+                     transform((6, 0, 0), (0, 90, 0), (1, -2, 1))])
+    dl = drawlist.build([SceneObject("boxes", model, mats)], np.zeros(3), None)
+    assert [(b.first_instance, b.instance_count, b.mirrored) for b in dl.batches] == [(0, 2, False), (2, 2, True)]
+    got = dl.instances.reshape(-1, 4, 4).transpose(0, 2, 1)
+    assert np.allclose(got, mats[[0, 2, 1, 3]])  # every instance once, the unmirrored ones first, each in its order
+    assert dl.instances_drawn == 4 and dl.draws == 2 and dl.triangles == 4 * model.triangle_count
+    plain = drawlist.build([SceneObject("boxes", model, mats[[0, 2]])], np.zeros(3), None)
+    assert [b.mirrored for b in plain.batches] == [False]  # nothing mirrored: one batch, as before

@@ -5,6 +5,12 @@ instances are selected against a frustum, made camera-relative in float64,
 and packed as float32 column-major matrices into one instance array. Each
 object then becomes one ``draw_indexed`` per sub-mesh, whatever K is. The
 same function serves the camera and every shadow view.
+
+Instances whose transform mirrors (a negative determinant, such as a scale of -1 on one axis) turn every
+triangle's winding on screen round, so they are a batch of their own (``Batch.mirrored``), which the
+passes draw with the opposite front face: culling and ``front_facing`` then mean what they mean for
+the other instances. Model files bake a mirroring node into the vertices and reverse the triangles, so
+this is for the instance transforms of a scene.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ class Batch:
     model: object
     first_instance: int
     instance_count: int
+    mirrored: bool = False  # the transforms have a negative determinant: draw with front_face "cw"
 
 
 @dataclass
@@ -88,9 +95,12 @@ def build(objects, origin, frustum: Frustum | None, only_casters: bool = False, 
         culled += k - n
         if n == 0:
             continue
-        chunks.append(pack_columns(rel))
-        batches.append(Batch(i, obj.model, first, n))
-        first += n
+        mirror = np.linalg.det(rel[:, :3, :3]) < 0.0
+        for part, mirrored in ((rel[~mirror], False), (rel[mirror], True)) if mirror.any() else ((rel, False),):
+            if len(part):
+                chunks.append(pack_columns(part))
+                batches.append(Batch(i, obj.model, first, len(part), mirrored))
+                first += len(part)
         tris += n * obj.model.triangle_count
     limits.MAX_TRIANGLES.check(tris, "scene", f"{'shadow casters' if only_casters else 'the view'}: instances x triangles",
                                "use fewer instances or simpler models")

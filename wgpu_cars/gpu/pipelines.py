@@ -113,6 +113,7 @@ class RenderProgram(Program):
     depth_bias: int = 0
     depth_bias_slope: float = 0.0
     cull_mode: str = "none"
+    front_face: str = "ccw"  # "cw" for instances whose transform mirrors (negative determinant): see frame/drawlist
     vertex_buffers: tuple = ()  # frozen vertex buffer layouts (gpu.vertex.layouts), with the VertexIn prelude
     topology: str = "triangle-list"
 
@@ -133,7 +134,7 @@ class RenderProgram(Program):
                 "label": self.shader,
                 "layout": self.layout(device, cache),
                 "vertex": vertex,
-                "primitive": {"topology": self.topology, "cull_mode": self.cull_mode, "front_face": "ccw"},
+                "primitive": {"topology": self.topology, "cull_mode": self.cull_mode, "front_face": self.front_face},
             }
             if self.fs_entry is not None:
                 targets = []

@@ -37,9 +37,11 @@ TARGETS = {
 CULL = {"back": "back", "front": "front", "none": "none"}
 
 
-def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_mode: int = 0, extras: bool = False) -> RenderProgram:
+def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_mode: int = 0, extras: bool = False,
+            front_face: str = "ccw") -> RenderProgram:
     """``maps`` and ``alpha_mode`` are the material permutation (pipeline constants MAPS, ALPHA_MODE); ``extras``:
-    the model has the second vertex stream (vertex colours, second UV set); ``cull``: "none" for double-sided materials."""
+    the model has the second vertex stream (vertex colours, second UV set); ``cull``: "none" for double-sided materials;
+    ``front_face``: "cw" for mirrored instances (``Batch.mirrored``)."""
     targets = [TARGETS["gb_normal"].format, TARGETS["gb_albedo"].format, TARGETS["gb_arm"].format]
     if emissive:
         targets.append(TARGETS["gb_emissive"].format)
@@ -53,6 +55,7 @@ def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_m
         depth_write=True,
         depth_compare="greater",
         cull_mode=CULL[cull],
+        front_face=front_face,
         vertex_buffers=vertex.layouts(extras=extras),
         prelude=vertex.wgsl(extras=extras),
         fs_entry="fs_main",
@@ -88,6 +91,7 @@ class GBufferPass(Pass):
         out = [program(e, c, s, extras=x) for e in (False, True) for c in CULL for s in (False, True) for x in (False, True)]
         out += [program(e, "back", True, maps, a, x) for e in (False, True) for maps in (0, 255, 511, 128 | 64 | 7, 256 | 64 | 7)
                 for a in (0, 1, 2) for x in (False, True)]
+        out += [program(e, c, True, front_face="cw") for e in (False, True) for c in CULL]  # mirrored instances
         return out
 
     def record(self, ctx):
@@ -107,22 +111,26 @@ class GBufferPass(Pass):
         )
         rp.set_bind_group(0, ctx.frame_group)
         # one pipeline per material permutation present (with the model's vertex streams); opaque ones first
-        perms = sorted({(f.maps, f.alpha, f.double_sided, frame.models.get(b.model).extras) for b in frame.main_draws.batches
+        perms = sorted({(f.maps, f.alpha, f.double_sided, frame.models.get(b.model).extras, b.mirrored) for b in frame.main_draws.batches
                         for f in frame.models.get(b.model).material_features if opaque_in_gbuffer(f, mode)},
-                       key=lambda p: (p[1], p[0], p[2], p[3]))
-        for maps, alpha, double_sided, extras in perms:
-            rp.set_pipeline(program(emissive, "none" if double_sided else cull, specular_aa, maps, alpha, extras).pipeline(dev))
+                       key=lambda p: (p[1], p[0], p[2], p[3], p[4]))
+        for maps, alpha, double_sided, extras, mirrored in perms:
+            rp.set_pipeline(program(emissive, "none" if double_sided else cull, specular_aa, maps, alpha, extras,
+                                    "cw" if mirrored else "ccw").pipeline(dev))
             draw_batches(rp, frame.main_draws, frame.models, frame.instance_buffer, with_materials=True,
                          material_filter=lambda gm, mi, p=(maps, alpha, double_sided, extras):
-                         (gm.material_features[mi][:3], gm.extras) == (p[:3], p[3]) and opaque_in_gbuffer(gm.material_features[mi], mode))
+                         (gm.material_features[mi][:3], gm.extras) == (p[:3], p[3]) and opaque_in_gbuffer(gm.material_features[mi], mode),
+                         mirrored=mirrored)
         rp.end()
 
 
-def draw_batches(rp, drawlist, models, instance_buffer, with_materials: bool, base_instance_offset: int = 0, material_filter=None):
-    """Issue one draw_indexed per (batch, sub-mesh) that ``material_filter(model_gpu, material)`` keeps; returns the draw count."""
+def draw_batches(rp, drawlist, models, instance_buffer, with_materials: bool, base_instance_offset: int = 0, material_filter=None,
+                 mirrored: bool | None = None):
+    """Issue one draw_indexed per (batch, sub-mesh) that ``material_filter(model_gpu, material)`` keeps, of the batches
+    whose ``mirrored`` is the one given (None: every batch); returns the draw count."""
     draws = 0
     for b in drawlist.batches:
-        if not b.instance_count:
+        if not b.instance_count or (mirrored is not None and b.mirrored != mirrored):
             continue
         gm = models.get(b.model)
         subs = [sm for sm in gm.submeshes if material_filter is None or material_filter(gm, sm.material)]

@@ -72,9 +72,9 @@ def group(v: Variant) -> B.BindGroupSpec:
 
 
 def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", extras: bool = False, shadow_filter: str = "poisson",
-            cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True) -> RenderProgram:
+            cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw") -> RenderProgram:
     """``v``: which shadow maps and IBL maps it binds (the lighting pass's Variant, without G-buffer inputs);
-    ``maps``, ``cull`` (none for double-sided materials) and ``extras`` as for the G-buffer."""
+    ``maps``, ``cull`` (none for double-sided materials), ``extras`` and ``front_face`` as for the G-buffer."""
     constants = {"LIGHTING_MODEL": MODELS[model], "MAPS": maps, "SPECULAR_AA": specular_aa}
     if v.shadows:
         constants["SHADOW_FILTER"] = SHADOW_FILTERS[shadow_filter]
@@ -92,6 +92,7 @@ def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", e
         depth_write=False,
         depth_compare="greater",  # reversed Z: in front of the opaque surface
         cull_mode=cull,
+        front_face=front_face,
         vertex_buffers=vertex.layouts(extras=extras),
         prelude=vertex.wgsl(extras=extras),
     )
@@ -195,6 +196,7 @@ class TransparentPass(Pass):
         out += [program(Variant(ibl=True), "pbr", multiscatter=False)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, cull, x, specular_aa=aa)
                 for maps in (0, 255, 511, 256 | 64 | 7) for cull in CULL for x in (False, True) for aa in (False, True)]
+        out += [program(Variant(dir_shadows=True, ibl=True), "pbr", cull=c, front_face="cw") for c in CULL]  # mirrored instances
         return out
 
     def record(self, ctx):
@@ -229,10 +231,10 @@ class TransparentPass(Pass):
             gm = f.models.get(d.batch.model)
             sm = gm.submeshes[d.submesh]
             feat = gm.material_features[sm.material]
-            key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras)
+            key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras, d.batch.mirrored)
             if key != current:
-                rp.set_pipeline(program(v, s.lighting.model, *key, s.shadows.filter, v.dir_shadows and f.shadows.cascaded,
-                                        s.ibl.multiscatter, s.lighting.specular_aa).pipeline(dev))
+                rp.set_pipeline(program(v, s.lighting.model, *key[:3], s.shadows.filter, v.dir_shadows and f.shadows.cascaded,
+                                        s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw").pipeline(dev))
                 current = key
             gm.bind_vertices(rp, inst, d.first, d.count)
             rp.set_bind_group(2, gm.material_groups[sm.material])
