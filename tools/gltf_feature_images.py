@@ -27,7 +27,7 @@ from fixtures.gltf_builder import Gltf  # noqa: E402
 from readme_images import label, sheet  # noqa: E402
 
 from wgpu_cars.renderer import Renderer  # noqa: E402
-from wgpu_cars.scene import Camera, Light, Material, Model, Scene, load_model, procedural_sky  # noqa: E402
+from wgpu_cars.scene import Camera, Light, Material, Model, Scene, TextureRef, load_model, procedural_sky  # noqa: E402
 from wgpu_cars.scene import primitives as P  # noqa: E402
 from wgpu_cars.scene.scene import transform  # noqa: E402
 
@@ -70,7 +70,7 @@ def half_pipe(tmp: Path, double_sided: bool) -> Scene:
     n = 24
     a = np.linspace(0, math.pi, n + 1)
     pos, nrm, idx = [], [], []
-    for i, t in enumerate(a):
+    for t in a:
         for z in (-0.7, 0.7):
             pos.append([math.cos(t) * 0.7, math.sin(t) * 0.7, z])
             nrm.append([math.cos(t), math.sin(t), 0.0])  # outward: the inside is the back
@@ -104,9 +104,8 @@ def blended(tmp: Path) -> Scene:
     check[..., 3] = 255
     check[0, 0, :3] = check[1, 1, :3] = 230
     check[0, 1, :3] = check[1, 0, :3] = 40
-    from wgpu_cars.scene import TextureRef
-
-    wall = Material(base_color=(1, 1, 1, 1), roughness=0.8, textures={"base_color": TextureRef("checker", np.repeat(np.repeat(check, 4, 0), 4, 1))},
+    wall = Material(base_color=(1, 1, 1, 1), roughness=0.8,
+                    textures={"base_color": TextureRef("checker", np.repeat(np.repeat(check, 4, 0), 4, 1))},
                     uv_scale=(4.0, 4.0))
     sc.add("wall", Model.single("wall", P.plane((4, 4)), wall), transform((0, 1.0, -1.3), (90, 0, 0)), cast_shadows=False)
     return sc
@@ -153,7 +152,8 @@ def wrap_modes(tmp: Path) -> Scene:
         if rot:
             info["extensions"] = {"KHR_texture_transform": {"rotation": rot, "scale": [1.0, 3.0]}}
         mat = g.material(pbrMetallicRoughness={"baseColorTexture": info, "metallicFactor": 0.0}, extensions={"KHR_materials_unlit": {}})
-        m = g.mesh(strip.positions + [0, 0, -1.05 + 0.7 * i], strip.indices.reshape(-1), mat, NORMAL=strip.normals, TEXCOORD_0=uv.astype(np.float32))
+        m = g.mesh(strip.positions + [0, 0, -1.05 + 0.7 * i], strip.indices.reshape(-1), mat, NORMAL=strip.normals,
+                   TEXCOORD_0=uv.astype(np.float32))
         g.node(mesh=m)
     model = load_model(g.write(tmp / "wrap_modes.gltf"))
     return stage(model, Camera(position=(0.0, 3.6, 0.6), target=(0, 0, 0.05), fov_y=42), floor=False)

@@ -42,8 +42,10 @@ cluster's GPU count, else its CPU count.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import logging
+import multiprocessing
 import os
 import pickle
 import signal
@@ -52,8 +54,10 @@ import sys
 import traceback
 import warnings
 from dataclasses import dataclass, field
+from multiprocessing.connection import wait
 
 from .errors import WgpuCarsError
+from .gpu import device
 
 ENGINES = ("local", "ray")
 CLUSTER_EXTRA = "pip install 'wgpu-cars[cluster]'"
@@ -82,10 +86,8 @@ class Host:
     """
 
     def __init__(self, spec: WorkerSpec, gpu_index: int | None = None, payload: str = "pickle", quiet: bool = True):
-        from .gpu.device import ADAPTER_ENV
-
         if gpu_index is not None:
-            os.environ[ADAPTER_ENV] = str(gpu_index)
+            os.environ[device.ADAPTER_ENV] = str(gpu_index)
         if quiet:
             warnings.simplefilter("ignore")  # the driver loaded the same data and showed its warnings once
         self.payload = payload
@@ -102,7 +104,7 @@ class Host:
 
     def _resolve(self, value):
         if self.payload == "ray":
-            import ray
+            import ray  # noqa: PLC0415  optional: ray (the cluster extra)
 
             # Ray hands numpy arrays out of its object store read-only (zero-copy); a copy, once per worker, makes
             # them what a local worker gets (flip-evaluator, for one, refuses read-only arrays). Protocol 4: a
@@ -179,10 +181,8 @@ class _Proc:
         self.task: int | None = None
 
     def stop(self, timeout: float = 5.0) -> None:
-        try:
+        with contextlib.suppress(OSError, ValueError):
             self.conn.send(None)
-        except (OSError, ValueError):
-            pass
         self.process.join(timeout)
         if self.process.is_alive():
             self.process.kill()
@@ -196,9 +196,7 @@ class LocalEngine:
     name = "local"
 
     def __init__(self, workers: int | None = None):
-        from .gpu.device import gpu_count
-
-        self.gpus = gpu_count()
+        self.gpus = device.gpu_count()
         self.workers = _check_workers(workers) or self.gpus or cpu_count()
         self.pids: list = []  # the live worker processes (tests kill one)
 
@@ -211,9 +209,6 @@ class LocalEngine:
 
     def run(self, spec: WorkerSpec, tasks: list, shared: dict | None = None, needs=lambda task: ()):
         """Yield ``(index, ok, value)`` per task as each finishes; ``value`` is the result or the error line."""
-        import multiprocessing
-        from multiprocessing.connection import wait
-
         shared = shared or {}
         blobs = {k: pickle.dumps(v, protocol=pickle.HIGHEST_PROTOCOL) for k, v in shared.items()}
         ctx = multiprocessing.get_context("spawn")
@@ -231,10 +226,8 @@ class LocalEngine:
                     if p.task is None and todo:
                         i = todo.pop()
                         new = {k: blobs[k] for k in needs(tasks[i]) if k not in p.keys}
-                        try:
+                        with contextlib.suppress(OSError, ValueError):  # it died: the wait below sees it
                             p.conn.send((tasks[i], new))
-                        except (OSError, ValueError):
-                            pass  # it died: the wait below sees it
                         p.keys.update(new)
                         p.task = i
                 self.pids = [p.process.pid for p in procs]
@@ -311,7 +304,7 @@ class InlineEngine:
 
 def require_ray():
     try:
-        import ray
+        import ray  # noqa: PLC0415  optional: ray (the cluster extra)
     except ImportError:
         raise WgpuCarsError(f"--engine ray needs Ray, which is not installed: {CLUSTER_EXTRA}") from None
     return ray
@@ -370,7 +363,7 @@ class RayEngine:
 
     def run(self, spec: WorkerSpec, tasks: list, shared: dict | None = None, needs=lambda task: ()):
         ray = self.ray
-        from ray.exceptions import RayActorError, RayTaskError
+        from ray.exceptions import RayActorError, RayTaskError  # noqa: PLC0415  optional: ray (the cluster extra)
 
         refs = {k: ray.put(v) for k, v in (shared or {}).items()}
         todo = list(range(len(tasks)))[::-1]
@@ -410,10 +403,8 @@ class RayEngine:
                 yield i, status == "ok", value
         finally:
             for a in actors:
-                try:
+                with contextlib.suppress(Exception):
                     ray.kill(a[0])
-                except Exception:
-                    pass
 
     def close(self) -> None:
         if self.started and self.ray.is_initialized():
@@ -425,7 +416,7 @@ class _RayHost(Host):
     """The Ray actor: a :class:`Host` on the GPU Ray assigned (its physical index on the node)."""
 
     def __init__(self, spec: WorkerSpec):
-        import ray
+        import ray  # noqa: PLC0415  optional: ray (the cluster extra)
 
         ids = ray.get_gpu_ids()
         super().__init__(spec, int(ids[0]) if ids else None, "ray")

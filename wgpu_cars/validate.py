@@ -28,7 +28,14 @@ import pkgutil
 import time
 from dataclasses import asdict, dataclass, field, fields
 
-from . import output
+from . import es300, output, passes
+from .gpu import shaders, textures
+from .gpu.device import get_gpu
+from .gpu.pipelines import PipelineCache
+from .gpu.present import Presenter
+from .passes import environment, ibl
+from .passes.base import Pass
+from .settings import IBLSettings
 
 
 @dataclass
@@ -46,9 +53,6 @@ class Entry:
 
 def pass_programs() -> dict:
     """``{label: [programs]}`` from every Pass subclass in wgpu_cars/passes (classes sharing ``variants()`` once)."""
-    from . import passes
-    from .passes.base import Pass
-
     by_definer: dict = {}
     for info in sorted(pkgutil.iter_modules(passes.__path__), key=lambda i: i.name):
         mod = importlib.import_module(f"{passes.__name__}.{info.name}")
@@ -67,11 +71,6 @@ def pass_programs() -> dict:
 
 def compute_programs() -> dict:
     """The module-level programs that are not pass variants: environment, IBL, mip generation, the viewer's blit."""
-    from .gpu import textures
-    from .gpu.present import Presenter
-    from .passes import environment, ibl
-    from .settings import IBLSettings
-
     meta = {f.name: f for f in fields(IBLSettings)}
 
     def counts(name):
@@ -96,7 +95,8 @@ def _features(prog) -> dict:
     """What varies between the programs of one shader: flags, overrides, pipeline state."""
     f = {f"#{k}": v for k, v in prog.flags}
     f.update({k: v for k, v in prog.constants})
-    for name in ("vs_entry", "fs_entry", "entry", "targets", "depth_format", "depth_compare", "depth_write", "cull_mode", "vertex_buffers"):
+    for name in ("vs_entry", "fs_entry", "entry", "targets", "depth_format", "depth_compare", "depth_write", "cull_mode", "front_face",
+                 "vertex_buffers"):
         if hasattr(prog, name):
             f[f"@{name}"] = getattr(prog, name)
     return f
@@ -109,7 +109,8 @@ def covering_set(programs: list) -> list:
     for p in programs:
         by_shader.setdefault(p.shader, []).append(p)
     for progs in by_shader.values():
-        pairs = {p: {tuple(sorted(x)) for x in itertools.combinations(sorted(_features(p).items(), key=repr), 2)} or {("single",)} for p in progs}
+        pairs = {p: {tuple(sorted(x)) for x in itertools.combinations(sorted(_features(p).items(), key=repr), 2)} or {("single",)}
+                 for p in progs}
         uncovered = set().union(*pairs.values())
         todo = list(progs)
         while todo and (uncovered or any(module_key(p) not in seen_modules for p in todo)):
@@ -153,9 +154,6 @@ def _timed(fn):
 
 def check_wgsl(device, groups: dict, mode: str = "all") -> tuple:
     """Entries for every distinct module and every (or the covering set of) pipeline; and the program count."""
-    from .gpu import shaders
-    from .gpu.pipelines import PipelineCache
-
     cache = PipelineCache()  # a fresh cache: everything is really created here
     programs, origin = [], {}
     for label, progs in groups.items():
@@ -177,7 +175,7 @@ def check_wgsl(device, groups: dict, mode: str = "all") -> tuple:
         if text in load_error:
             status, err, ms = "error", load_error[text], 0.0
         else:
-            status, err, ms = _timed(lambda: shaders.compile_module(device, p.source()))
+            status, err, ms = _timed(lambda p=p: shaders.compile_module(device, p.source()))
         flags = [k for k, v in p.flags if v]
         name = p.shader + (" [" + " ".join(flags) + "]" if flags else "")
         labels = sorted({origin[q] for q in progs})
@@ -206,8 +204,6 @@ def check_wgsl(device, groups: dict, mode: str = "all") -> tuple:
 
 
 def check_es300(device) -> list:
-    from . import es300
-
     entries = []
     missing = {k: v for k, v in es300.tools().items() if k.endswith(".missing")}
     files = es300.es_files()
@@ -237,7 +233,8 @@ def _print_entry(e: Entry, verbose: bool) -> None:
     d = e.detail
     extra = ""
     if "programs" in d:
-        extra = f"  ({d['programs']} programs, {d['pipelines_ok']} pipelines ok" + (f", {d['pipelines_failed']} failed)" if d["pipelines_failed"] else ")")
+        extra = (f"  ({d['programs']} programs, {d['pipelines_ok']} pipelines ok"
+                 + (f", {d['pipelines_failed']} failed)" if d["pipelines_failed"] else ")"))
     if e.status == "ok" and e.kind == "wgsl-pipeline" and not verbose:
         return
     print(f"{tag} {e.kind:15s} {e.name}{extra}  <- {e.source}  {e.ms:.0f} ms")
@@ -247,8 +244,6 @@ def _print_entry(e: Entry, verbose: bool) -> None:
 
 
 def run(args) -> int:
-    from .gpu.device import get_gpu
-
     t0 = time.perf_counter()
     out_path = output.check_outputs([("--json", args.json, output.JSON)]).get("--json")
     gpu = get_gpu()
@@ -278,7 +273,8 @@ def run(args) -> int:
         "passes_without_variants": empty,
         "seconds": {"wgsl": round(t_wgsl, 2), "es300": round(t_es, 2), "total": round(time.perf_counter() - t0, 2)},
     }
-    cover = "" if args.pipelines == "all" else f" (covering set of {n_programs} programs: every module, every pair of flag/override/state values)"
+    cover = ("" if args.pipelines == "all"
+             else f" (covering set of {n_programs} programs: every module, every pair of flag/override/state values)")
     print(f"\nWGSL: {summary['wgsl_modules']} modules ({summary['wgsl_modules_failed']} failed), "
           f"{summary['wgsl_pipelines_built']} pipelines built{cover} ({summary['wgsl_pipelines_failed']} failed), {t_wgsl:.1f} s")
     if args.wgsl_only:
@@ -290,7 +286,8 @@ def run(args) -> int:
         print(f"warning: {label} lists no variants(); its shaders are not validated")
     if out_path is not None:
         print(f"wrote {output.write_json(out_path, {'adapter': gpu.info, 'summary': summary, 'entries': [asdict(e) for e in entries]})}")
-    failed = summary["wgsl_modules_failed"] + summary["wgsl_pipelines_failed"] + summary["es300_files_failed"] + summary["es300_pipelines_failed"]
+    failed = (summary["wgsl_modules_failed"] + summary["wgsl_pipelines_failed"]
+              + summary["es300_files_failed"] + summary["es300_pipelines_failed"])
     if failed:
         print(f"FAILED: {failed} shader(s) or pipeline(s)")
         return 1

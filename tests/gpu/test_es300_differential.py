@@ -39,26 +39,35 @@ Coverage, per pass (the README's testing section has the same table):
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 import wgpu
+from fixtures.groups import skip
 
 from wgpu_cars import es300
+from wgpu_cars.frame import drawlist
+from wgpu_cars.frame import shadows as geo
 from wgpu_cars.gpu import textures as T
+from wgpu_cars.gpu import textures as Tx
+from wgpu_cars.gpu.uploads import ALPHA_MODE
 from wgpu_cars.passes import post as post_mod
 from wgpu_cars.passes import tonemap as tonemap_mod
-from wgpu_cars.passes.bloom import BloomPass
+from wgpu_cars.passes.bloom import BLOOM, BloomPass, down_program, up_program
 from wgpu_cars.passes.lighting import LightingPass
+from wgpu_cars.passes.post import RESOLVE, RESOLVE_MODES, FxaaPass, PostFilterPass, fxaa_program, resolve_program
 from wgpu_cars.passes.shadow import FILTERS as SHADOW_FILTERS
-from wgpu_cars.passes.post import PostFilterPass
-from wgpu_cars.passes.ssao import SSAOBlurPass
+from wgpu_cars.passes.skybox import SkyboxPass
+from wgpu_cars.passes.ssao import SSAOBlurPass, SSAOPass
 from wgpu_cars.passes.tonemap import TonemapPass
-from wgpu_cars.scene import Camera, Scene
+from wgpu_cars.scene import Camera, Material, Model, Scene, TextureRef
+from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.lights import Light
+from wgpu_cars.scene.material import SRGB_SLOTS
+from wgpu_cars.scene.scene import transform
 from wgpu_cars.settings import RenderSettings
 from wgpu_cars.testing import PassHarness
-from fixtures.groups import skip
 
 N = 32
 TOL = 1e-3
@@ -108,7 +117,8 @@ def texture(device, data: np.ndarray, fmt: str, label: str, mips: int = 1, layer
         for mip, a in enumerate(chain):
             a = np.ascontiguousarray(np.asarray(a)[..., :ch].astype(dtype))
             device.queue.write_texture({"texture": tex, "mip_level": mip, "origin": (0, 0, layer)}, a,
-                                       {"offset": 0, "bytes_per_row": a.shape[1] * bpp, "rows_per_image": a.shape[0]}, (a.shape[1], a.shape[0], 1))
+                                       {"offset": 0, "bytes_per_row": a.shape[1] * bpp, "rows_per_image": a.shape[0]},
+                                       (a.shape[1], a.shape[0], 1))
     return tex
 
 
@@ -119,7 +129,8 @@ def run_wgsl(h: PassHarness, prog, resources: dict, size) -> np.ndarray:
     bg = prog.groups[1].create(dev, views)
     out = T.create(dev, size, prog.targets[0][0], U.RENDER_ATTACHMENT | U.COPY_SRC, label="wgsl float target")
     enc = dev.create_command_encoder()
-    rp = enc.begin_render_pass(color_attachments=[{"view": out.create_view(), "load_op": "clear", "store_op": "store", "clear_value": (0, 0, 0, 0)}])
+    rp = enc.begin_render_pass(color_attachments=[{"view": out.create_view(), "load_op": "clear", "store_op": "store",
+                                                   "clear_value": (0, 0, 0, 0)}])
     rp.set_pipeline(prog.pipeline(dev))
     rp.set_bind_group(1, bg)
     rp.draw(3)
@@ -180,12 +191,14 @@ def test_ssao_blur_matches(gpu, tools, blur, half):
     ao = rng.uniform(0.0, 1.0, (n_ao, n_ao))
     depth = np.where(np.arange(n_ao)[None, :] < n_ao // 2, 2.0, 9.0) + rng.uniform(0.0, 0.3, (n_ao, n_ao))
     raw = np.stack([ao, depth], axis=-1).astype(np.float16).astype(np.float32)
-    normals = rng.normal(size=(4, 4, 3)).repeat(N // 4, 0).repeat(N // 4, 1) + rng.normal(scale=0.5, size=(N, N, 3))  # cos 0.6-1 between neighbours
+    # cos 0.6-1 between neighbours
+    normals = rng.normal(size=(4, 4, 3)).repeat(N // 4, 0).repeat(N // 4, 1) + rng.normal(scale=0.5, size=(N, N, 3))
     normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
     gb_normal = np.concatenate([normals, np.ones((N, N, 1))], axis=-1).astype(np.float16).astype(np.float32)
     t_raw = texture(h.device, raw, "rg16float", "ssao_raw")
     t_n = h.texture(gb_normal, "rgba16float", label="gb_normal")
-    out = h.run(SSAOBlurPass, {"ssao_raw": t_raw, "gb_normal": t_n}, {"ssao": ("rg16float", (n_ao, n_ao))}, settings={"ssao.blur": blur})["ssao"]
+    out = h.run(SSAOBlurPass, {"ssao_raw": t_raw, "gb_normal": t_n}, {"ssao": ("rg16float", (n_ao, n_ao))},
+                settings={"ssao.blur": blur})["ssao"]
     ref = es("ssao_blur", "rgba32float").run(h.device, (n_ao, n_ao), {"useBox": blur == "box"}, {"ssaoInput": t_raw, "gNormal": t_n})[0]
     compare(f"ssao_blur {blur} {'half' if half else 'full'}", out, ref, 2)
     assert np.ptp(ref[..., 0]) > 0.1  # not a constant image
@@ -207,7 +220,8 @@ def tonemap_inputs(gpu):
 def _tonemap_glsl(h, t_hdr, t_bloom, op, enc, bloom, exposure, strength):
     u = {"useBloom": bloom, "exposure": exposure, "bloomStrength": strength, "toneMapper": tonemap_mod.OPERATORS[op],
          "encoding": tonemap_mod.ENCODINGS[enc]}
-    return es("tonemap", "rgba32float").run(h.device, (N, N), u, {"scene": t_hdr, "bloomBlur": t_bloom}, {"bloomBlur": h.frame.samplers["linear"]})[0]
+    return es("tonemap", "rgba32float").run(h.device, (N, N), u, {"scene": t_hdr, "bloomBlur": t_bloom},
+                                            {"bloomBlur": h.frame.samplers["linear"]})[0]
 
 
 @pytest.mark.parametrize("bloom", [False, True], ids=["no_bloom", "bloom"])
@@ -231,7 +245,8 @@ def test_tonemap_matches_before_quantisation(gpu, tools, tonemap_inputs, operato
 def test_tonemap_pass_quantises_the_reference(gpu, tools, tonemap_inputs, operator):
     # the real pass (8-bit target): within half an LSB of the GLSL value, plus the 1e-3 budget
     h, t_hdr, t_bloom = tonemap_inputs
-    out = h.run(TonemapPass, {"hdr": t_hdr}, settings={"tonemap.operator": operator, "output.encoding": "srgb", "tonemap.exposure": 0.7})["ldr"]
+    out = h.run(TonemapPass, {"hdr": t_hdr},
+                settings={"tonemap.operator": operator, "output.encoding": "srgb", "tonemap.exposure": 0.7})["ldr"]
     glsl = _tonemap_glsl(h, t_hdr, t_bloom, operator, "srgb", False, 0.7, 1.0)
     lsb = np.abs(out[..., :3].astype(np.float64) - glsl[..., :3].astype(np.float64) * 255.0)
     print(f"tonemap pass {operator}: max {lsb.max():.3f} LSB from the GLSL value")  # shown with -s
@@ -386,8 +401,6 @@ def test_lighting_ibl_matches(gpu, tools, model, multiscatter):
 
 @pytest.mark.parametrize("samples, half", [(16, True), (64, False)], ids=["16_half", "64_full"])
 def test_ssao_matches(gpu, tools, samples, half):
-    from wgpu_cars.passes.ssao import SSAOPass
-
     settings = RenderSettings().with_overrides({"ssao.samples": samples, "ssao.radius": 0.4, "ssao.resolution": "half" if half else "full"})
     h = lighting_harness(gpu, settings)
     rng = np.random.default_rng(9)
@@ -414,8 +427,6 @@ def test_ssao_matches(gpu, tools, samples, half):
 
 
 def test_skybox_matches(gpu, tools):
-    from wgpu_cars.passes.skybox import SkyboxPass
-
     settings = RenderSettings().with_overrides({"environment.rotation": -50.0, "environment.intensity": 2.5})
     h = lighting_harness(gpu, settings)
     rng = np.random.default_rng(10)
@@ -426,8 +437,8 @@ def test_skybox_matches(gpu, tools):
     out = h.run(SkyboxPass(), {"depth": t_depth, "env_cube": cube})["hdr"]
     f = h.frame
     u = {"invViewProj": np.linalg.inv(f.proj @ f.view_rot), "rotation": f.env_rotation, "skyboxIntensity": f.env_intensity}
-    glsl = es("skybox", "rgba32float").run(h.device, (N, N), u, {"skybox": cube.create_view(dimension="cube")}, {"skybox": f.samplers["linear"]},
-                                           depth=t_depth)[0]
+    glsl = es("skybox", "rgba32float").run(h.device, (N, N), u, {"skybox": cube.create_view(dimension="cube")},
+                                           {"skybox": f.samplers["linear"]}, depth=t_depth)[0]
     compare("skybox", out, glsl, 3)
     assert np.all(glsl[N // 2:, N // 2:, :3] == 0.0) and glsl[: N // 2, :, :3].min() > 0.0
 
@@ -454,8 +465,6 @@ def edge_image(rng, n=N) -> np.ndarray:
 
 
 def test_fxaa_matches(gpu, tools):
-    from wgpu_cars.passes.post import FxaaPass, fxaa_program
-
     h = PassHarness((N, N), gpu=gpu)
     img = edge_image(np.random.default_rng(11))
     t_ldr = h.texture(img, "rgba8unorm", label="ldr")
@@ -473,8 +482,6 @@ def test_fxaa_matches(gpu, tools):
 
 @pytest.mark.parametrize("stage", ["down_first", "down", "up"])
 def test_bloom_mips_matches(gpu, tools, stage):
-    from wgpu_cars.passes.bloom import BLOOM, down_program, up_program
-
     h = PassHarness((N, N), gpu=gpu)
     rng = np.random.default_rng(12)
     src_n = N // 2 if stage == "up" else N  # the upsample reads the smaller level
@@ -502,8 +509,6 @@ def test_bloom_mips_matches(gpu, tools, stage):
 @pytest.mark.parametrize("mode, src_n, display", [("tent", 48, True), ("tent", 48, False), ("half", 64, False), ("half", 64, True),
                                                    ("catmull_rom", 20, True), ("catmull_rom", 20, False)])
 def test_resolve_matches(gpu, tools, mode, src_n, display):
-    from wgpu_cars.passes.post import RESOLVE, RESOLVE_MODES, resolve_program
-
     h = PassHarness((N, N), gpu=gpu)
     rng = np.random.default_rng(13)
     if display:
@@ -531,10 +536,6 @@ GB_SIZE = (48, 40)
 
 
 def gbuffer_scene():
-    from wgpu_cars.scene import Material, Model, TextureRef
-    from wgpu_cars.scene import primitives as P
-    from wgpu_cars.scene.scene import transform
-
     rng = np.random.default_rng(14)
     sc = Scene(name="gbuffer-differential")
     img = lambda c=4: rng.integers(0, 256, (16, 16, c), dtype=np.uint8)  # noqa: E731
@@ -549,12 +550,15 @@ def gbuffer_scene():
                                    "emissive": TextureRef("d-emissive", img()), "roughness": TextureRef("d-rough", img(), channel=0),
                                    "metallic": TextureRef("d-metal", img(), channel=0), "ao": TextureRef("d-ao", img(), channel=0)},
                          uv_scale=(2.0, 1.5), uv_offset=(0.25, -0.1)),
-        "packed": Material(roughness=0.9, metallic=1.0, textures={"ao": TextureRef("d-arm", img(), 0), "roughness": TextureRef("d-arm", img(), 1)}),
-        "mask": Material(base_color=(0.5, 0.8, 0.4, 1.0), alpha_mode="mask", alpha_cutoff=0.5, textures={"base_color": TextureRef("d-alpha", alpha)}),
+        "packed": Material(roughness=0.9, metallic=1.0,
+                           textures={"ao": TextureRef("d-arm", img(), 0), "roughness": TextureRef("d-arm", img(), 1)}),
+        "mask": Material(base_color=(0.5, 0.8, 0.4, 1.0), alpha_mode="mask", alpha_cutoff=0.5,
+                         textures={"base_color": TextureRef("d-alpha", alpha)}),
         "dither": Material(base_color=(0.3, 0.4, 0.9, 1.0), alpha_mode="dither", opacity=0.45),
     }
     arm = mats["packed"].textures["ao"].image
-    mats["packed"].textures = {"ao": TextureRef("d-arm", arm, 0), "roughness": TextureRef("d-arm", arm, 1), "metallic": TextureRef("d-arm", arm, 2)}
+    mats["packed"].textures = {"ao": TextureRef("d-arm", arm, 0), "roughness": TextureRef("d-arm", arm, 1),
+                               "metallic": TextureRef("d-arm", arm, 2)}
     sc.add("plain", Model.single("plain", P.sphere(0.5, 24, 12), mats["plain"]),
            np.stack([transform((-0.9, 0.5, 0.0)), transform((0.9, 0.5, -0.4), scale=(-1.0, 1.0, 1.0))]))  # one mirrored instance
     sc.add("maps", Model.single("maps", P.box((0.8, 0.8, 0.8)), mats["maps"]),  # a mirrored instance: the tangent frame's handedness
@@ -568,9 +572,6 @@ def gbuffer_scene():
 
 def _material(r, mat, specular_aa: bool):
     """The GLSL uniforms and textures of a Material, as passes/gbuffer.wgsl reads u_material and the MAPS bits."""
-    from wgpu_cars.gpu.uploads import ALPHA_MODE
-    from wgpu_cars.scene.material import SRGB_SLOTS
-
     tex = {slot: mat.textures.get(slot) for slot in ("base_color", "normal", "emissive", "metallic", "roughness", "ao")}
     arm = [tex["ao"], tex["roughness"], tex["metallic"]]
     packed = all(arm) and [t.channel for t in arm] == [0, 1, 2] and len({t.key for t in arm}) == 1
@@ -581,7 +582,8 @@ def _material(r, mat, specular_aa: bool):
          "roughnessFactor": mat.roughness, "metallicFactor": mat.metallic, "aoFactor": mat.ao, "normalScale": mat.normal_scale,
          "uvTransform": (*mat.uv_scale, *mat.uv_offset), "alphaMode": ALPHA_MODE[mat.alpha_mode], "alphaCutoff": mat.alpha_cutoff,
          "opacity": mat.opacity, "useSpecularAA": specular_aa, "specularAAVariance": 0.15, "specularAAThreshold": 0.2,
-         "useDiffuseMap": tex["base_color"] is not None, "useNormalMap": tex["normal"] is not None, "useEmissiveMap": tex["emissive"] is not None,
+         "useDiffuseMap": tex["base_color"] is not None, "useNormalMap": tex["normal"] is not None,
+         "useEmissiveMap": tex["emissive"] is not None,
          "usePackedARM": packed, "useAOMap": tex["ao"] is not None, "useRoughnessMap": tex["roughness"] is not None,
          "useMetallicMap": tex["metallic"] is not None}
     return u, textures
@@ -604,8 +606,6 @@ def _frame_draws(r, draws, instance_buffer, uniforms_of):
 
 @pytest.mark.parametrize("specular_aa", [False, True], ids=["plain", "specular_aa"])
 def test_gbuffer_matches(renderer_factory, tools, specular_aa):
-    from wgpu_cars.gpu import textures as Tx
-
     sc = gbuffer_scene()
     r = renderer_factory(GB_SIZE, {"lighting.specular_aa": specular_aa, "ssao.enabled": False, "shadows.enabled": False})
     r.keep_resources = True
@@ -616,10 +616,11 @@ def test_gbuffer_matches(renderer_factory, tools, specular_aa):
     samplers = {n: smp for n in ("diffuseMap", "normalMap", "emissiveMap", "metallicMap", "roughnessMap", "aoMap")}
     draws = _frame_draws(r, f.main_draws, f.instance_buffer, lambda m: _material(r, m, specular_aa))
     common = {"viewProj": (f.proj @ f.view_rot).astype(np.float32), "useInstancing": True}
-    glsl = es("gbuffer").run(r.device, GB_SIZE, common, {}, samplers, draws=draws, clear=[(0, 0, 1, 0), (0, 0, 0, 0), (1, 1, 0, 0), (0, 0, 0, 0)])
+    glsl = es("gbuffer").run(r.device, GB_SIZE, common, {}, samplers, draws=draws,
+                             clear=[(0, 0, 1, 0), (0, 0, 0, 0), (1, 1, 0, 0), (0, 0, 0, 0)])
     depth_w, depth_g = wgsl["depth"][..., 0], glsl[4][..., 0]
-    geo = depth_w > 0
-    assert geo.mean() > 0.3 and np.array_equal(geo, depth_g > 0), "coverage differs"
+    drawn = depth_w > 0
+    assert drawn.mean() > 0.3 and np.array_equal(drawn, depth_g > 0), "coverage differs"
     assert np.abs(depth_w - depth_g).max() <= 1e-7
     compare("gbuffer normal", wgsl["gb_normal"], glsl[0], 3, relative=False)
     compare("gbuffer emissive", wgsl["gb_emissive"], glsl[3], 3)
@@ -629,17 +630,14 @@ def test_gbuffer_matches(renderer_factory, tools, specular_aa):
         assert d.max() <= 1, f"{name}: {d.max()} LSB apart"
     # the permutations were exercised: maps, mirrored instance, mask and dither holes, widened roughness
     assert (wgsl["gb_emissive"][..., :3].max(axis=-1) > 0).sum() > 20
-    holes = (~geo[GB_SIZE[1] // 2:]).mean()
+    holes = (~drawn[GB_SIZE[1] // 2:]).mean()
     assert holes > 0.01
     if specular_aa:
-        assert wgsl["gb_arm"][..., 1][geo].min() > 0  # roughness widened everywhere it is drawn
+        assert wgsl["gb_arm"][..., 1][drawn].min() > 0  # roughness widened everywhere it is drawn
 
 
 @pytest.mark.parametrize("kind", ["directional", "cascades", "point", "spot", "alpha"])
 def test_shadow_depth_matches(renderer_factory, tools, kind):
-    from wgpu_cars.frame import shadows as geo
-    from wgpu_cars.gpu import textures as Tx
-
     sc = gbuffer_scene()
     alpha = ("mask", "dither")  # alpha-tested casters: the fragment stage discards as the G-buffer does
     sc.objects = [o for o in sc.objects if (o.name in alpha) == (kind == "alpha")]
@@ -660,10 +658,6 @@ def test_shadow_depth_matches(renderer_factory, tools, kind):
     tex = r.last_resources[res]
     views = geo.point_views(sh, 0) if kind == "point" else [geo.spot_view(sh, 0)] if kind == "spot" else geo.dir_views(sh)
     # every caster instance, unculled: what a correct per-view culling leaves out cannot reach the map
-    from wgpu_cars.frame import drawlist
-
-    from wgpu_cars.gpu.uploads import ALPHA_MODE
-
     def alpha_uniforms(m):
         if kind != "alpha":
             return {}, {}
@@ -677,7 +671,8 @@ def test_shadow_depth_matches(renderer_factory, tools, kind):
     for v in views:
         # relative to the view's own origin, as the depth pass draws it (frame/shadows.ShadowView)
         casters = drawlist.build(sc.objects, v.origin, None, only_casters=True)
-        inst = r.device.create_buffer_with_data(data=np.ascontiguousarray(casters.instances, np.float32).tobytes(), usage=wgpu.BufferUsage.VERTEX)
+        inst = r.device.create_buffer_with_data(data=np.ascontiguousarray(casters.instances, np.float32).tobytes(),
+                                                usage=wgpu.BufferUsage.VERTEX)
         draws = _frame_draws(r, casters, inst, alpha_uniforms)
         u = {"lightSpaceMatrix": geo.with_origin(v.view_proj, v.origin).astype(np.float32)}
         if kind != "directional" and kind != "cascades":  # the fragment stage: distance to the light over its range, or alpha tests
@@ -699,13 +694,6 @@ def test_shadow_depth_matches(renderer_factory, tools, kind):
 def test_lighting_directional_shadow_lookup_matches(renderer_factory, tools, filt, cascades):
     """The sun's shadow lookup (common/shadow.wgsl: cascade choice and blend, normal offset, bias, the three filters)
     against deferred_lit.frag's, on a real frame's G-buffer and shadow map."""
-    import math
-
-    from wgpu_cars.frame import shadows as geo
-    from wgpu_cars.scene import Material, Model
-    from wgpu_cars.scene import primitives as P
-    from wgpu_cars.scene.scene import transform
-
     sc = Scene(name="shadow-lookup", ambient=(0.02, 0.02, 0.02))
     sc.add("ground", Model.single("ground", P.plane((14, 14)), Material(base_color=(0.7, 0.7, 0.7, 1), roughness=0.8)))
     sc.add("box", Model.single("box", P.box((1, 1, 1)), Material(base_color=(0.7, 0.3, 0.2, 1))),
@@ -728,7 +716,8 @@ def test_lighting_directional_shadow_lookup_matches(renderer_factory, tools, fil
     mats = [geo.with_origin(c.view_proj, h.frame.origin) for c in sh.cascades] + [np.eye(4)] * (4 - cascades)
     info = [(c.texel, c.depth_range, c.far if math.isfinite(c.far) else 1e30, 0.0) for c in sh.cascades] + [(0, 1, 0, 0)] * (4 - cascades)
     u = {**frame_uniforms(h), "useShadows": True, "shadowFilter": SHADOW_FILTERS[filt], "cascadeMatrices": mats, "cascadeInfo": info,
-         "shadowParams": (s.bias, s.normal_bias, s.poisson_radius, s.cascade_blend), "cascadeCount": cascades, "shadowMapSize": float(s.map_size)}
+         "shadowParams": (s.bias, s.normal_bias, s.poisson_radius, s.cascade_blend), "cascadeCount": cascades,
+         "shadowMapSize": float(s.map_size)}
     smap = res["shadow_dir_map"].create_view(dimension="2d-array")
     tex = {"gDepth": res["depth"], "gNormal": res["gb_normal"], "gAlbedo": res["gb_albedo"], "gARM": res["gb_arm"],
            "shadowMap": smap, "shadowMapHard": smap}

@@ -1,5 +1,7 @@
 """The IBL disk cache never breaks a render: a bad entry is a warning, the same image, and a rewritten file."""
 
+import json
+import warnings
 import zipfile
 
 import numpy as np
@@ -91,10 +93,12 @@ CORRUPT = {
 
 @pytest.mark.parametrize("how", sorted(CORRUPT))
 def test_a_bad_cache_entry_is_a_warning_then_recomputed_and_rewritten(gpu, tmp_path, reference, how):
-    img, r = render(gpu, tmp_path)  # fills the cache: one environment entry, one LUT entry
+    img, r = render(gpu, tmp_path)  # fills the cache: the environment cube, its IBL maps, the LUT
     assert r.ibl.precompute_runs == 1 and np.array_equal(img, reference)
     files = sorted(tmp_path.glob("*.npz"))
-    assert len(files) == 2, files
+    s = RenderSettings().with_overrides(SMALL)
+    assert len(files) == 3 and tmp_path / f"{r.ibl.env_key(scene().environment, s)}.npz" in files, files
+    assert sum(f.name.startswith("envcube-") for f in files) == 1 and sum(f.name.startswith("lut-") for f in files) == 1, files
     for f in files:
         CORRUPT[how](f)
     with pytest.warns(AssetWarning) as caught:
@@ -105,8 +109,6 @@ def test_a_bad_cache_entry_is_a_warning_then_recomputed_and_rewritten(gpu, tmp_p
     assert r2.ibl.precompute_runs == 1 and r2.ibl.lut_runs == 1  # both recomputed
     assert np.array_equal(img2, reference)  # the right image, not a silently wrong one
     # rewritten: a third renderer loads both entries from disk without a word
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         img3, r3 = render(gpu, tmp_path)
@@ -124,8 +126,6 @@ def test_entries_carry_version_shapes_and_checksums(gpu, tmp_path):
     entry = disk.load_entry(env_file, r.ibl.expected_arrays(s))
     assert entry is not None and set(entry) == {"irradiance", *(f"prefilter{m}" for m in range(len(entry) - 1))}
     assert entry["irradiance"].shape == (6, 8, 8, 4) and entry["irradiance"].dtype == np.float16
-    import json
-
     with np.load(env_file) as z:
         meta = json.loads(bytes(z["__meta__"]).decode())
     assert meta["format"] == disk.FORMAT_VERSION

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from wgpu_cars.scene import Camera, Material, Model, Scene
+from wgpu_cars.scene import Camera, Light, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.scene import transform
 
@@ -11,7 +11,8 @@ SIZE = (96, 96)
 
 
 def render_ao(renderer_factory, sc, resolution="full", blur="bilateral", noise=None, samples=32, radius=0.5):
-    r = renderer_factory(SIZE, {"ssao.resolution": resolution, "ssao.blur": blur, "ssao.samples": samples, "shadows.enabled": False, "ssao.radius": radius})
+    r = renderer_factory(SIZE, {"ssao.resolution": resolution, "ssao.blur": blur, "ssao.samples": samples, "shadows.enabled": False,
+                                "ssao.radius": radius})
     if noise is not None:
         r.passes["ssao"].set_noise(noise)
     r.keep_resources = True
@@ -79,8 +80,6 @@ def test_every_normal_orientation_and_random_noise_is_finite(renderer_factory):
 
 
 def test_ao_only_darkens_ambient(renderer_factory):
-    from wgpu_cars.scene import Light
-
     sc = corner()
     sc.lights = [Light("directional", intensity=2.0, direction=(0, -1, -0.2))]
     sc.ambient = (0.0, 0.0, 0.0)

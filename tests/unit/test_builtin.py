@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 import pytest
 
+from wgpu_cars.frame import lights as L
 from wgpu_cars.scene import builtin as B
-from wgpu_cars.scene import load_model
+from wgpu_cars.scene import load_model, proctex
 from wgpu_cars.scene import primitives as P
-from wgpu_cars.scene import proctex
 from wgpu_cars.scene.camera import Frustum
 from wgpu_cars.scene.environment import equirect_directions
 from wgpu_cars.scene.material import height_to_normal
@@ -267,8 +267,6 @@ def test_default_camera_frames_the_cars(scene):
 def test_lights_in_view_stay_few_at_720p(scene):
     # the tile-level count is measured on the GPU (tests/gpu/test_light_tiles.py); here: frustum culling keeps
     # the point/spot lights that can reach the default view, a fraction of the scene's
-    from wgpu_cars.frame import lights as L
-
     cam = scene.camera
     size = (1280, 720)
     packed = L.pack(scene.lights, cam.eye, Frustum.from_matrix(cam.projection(size[0] / size[1]) @ cam.rotation()), size, 16)
@@ -301,11 +299,14 @@ def test_textures_regenerate_identically():
         np.testing.assert_array_equal(before[k], after[k])
 
 
-def test_repeated_generation_is_fast():
-    B.cars_scene()  # textures memoised
-    t = time.perf_counter()
+def test_repeated_generation_reuses_the_textures():
+    # the procedural textures are most of the scene's build time: a second scene must not make them again
     B.cars_scene()
-    assert time.perf_counter() - t < 1.5
+    makers = [proctex.asphalt, proctex.road, proctex.livery, proctex.tread, proctex.lens, proctex.cone_bands, proctex.strata]
+    misses = [m.cache_info().misses for m in makers]
+    B.cars_scene()
+    assert [m.cache_info().misses for m in makers] == misses
+    assert sum(m.cache_info().hits for m in makers) > 0
 
 
 def test_bare_model_scene_uses_the_defaults():
@@ -339,8 +340,6 @@ def test_exported_asset_reloads_with_the_same_parts():
     assert "emissive" in head.textures and max(head.emissive) * head.emissive_strength >= 4.0
     assert mats["chrome"].metallic == pytest.approx(1.0) and mats["chrome"].roughness == pytest.approx(0.08)
     for png in ASSET.glob("*.png"):
-        import imageio.v3 as iio
-
         assert iio.imread(png).shape[:2] == (256, 256)
 
 
@@ -351,7 +350,8 @@ def test_export_round_trip(tmp_path):
     for key in ("mtllib coupe.mtl", "\no ", "\nv ", "\nvt ", "\nvn ", "\nusemtl ", "\nf "):
         assert key in text
     mtl = (tmp_path / "coupe" / "coupe.mtl").read_text()
-    for key in ("\nKd ", "\nKs ", "\nNs ", "\nKe ", "\nPr ", "\nPm ", "\nd ", "map_Kd", "map_Bump -bm", "map_Pr", "map_Pm", "map_Ke", "map_Ka"):
+    for key in ("\nKd ", "\nKs ", "\nNs ", "\nKe ", "\nPr ", "\nPm ", "\nd ", "map_Kd", "map_Bump -bm", "map_Pr", "map_Pm", "map_Ke",
+                "map_Ka"):
         assert key in mtl, key
     back = load_model(path)
     assert len(back.submeshes) == len(model.submeshes)

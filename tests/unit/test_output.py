@@ -9,6 +9,7 @@ import pytest
 from PIL import Image
 
 from wgpu_cars import output
+from wgpu_cars.cli import main
 from wgpu_cars.errors import OutputError
 from wgpu_cars.scene.hdr import read_hdr
 
@@ -85,10 +86,9 @@ def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
     p = tmp_path / "keep.json"
     p.write_text('{"old": true}')
     p.chmod(0o640)
-    with pytest.raises(RuntimeError):
-        with output.atomic_write(p) as f:
-            f.write(b'{"new": ')
-            raise RuntimeError("disk full, say")
+    with pytest.raises(RuntimeError), output.atomic_write(p) as f:
+        f.write(b'{"new": ')
+        raise RuntimeError("disk full, say")
     assert p.read_text() == '{"old": true}'
     assert sorted(x.name for x in tmp_path.iterdir()) == ["keep.json"]  # no temporary file left
     output.write_json(p, {"new": [1.5, float("nan")]})
@@ -155,8 +155,6 @@ def test_formats_follow_the_extension(tmp_path):
     (["validate", "--json", "{d}/afile/v.json"], "cannot create the folder: {d}/afile is a file"),
 ])
 def test_every_command_checks_its_outputs_before_any_work(tmp_path, capsys, argv, fragment):
-    from wgpu_cars.cli import main
-
     (tmp_path / "afile").write_text("x")
     (tmp_path / "s.toml").write_text("")
     d = str(tmp_path)

@@ -1,8 +1,10 @@
 """Settings: dotted keys, coercion, validation messages."""
 
+import dataclasses
+
 import pytest
 
-from wgpu_cars.settings import RenderSettings, SettingsError
+from wgpu_cars.settings import PRESETS, RenderSettings, SettingsError
 
 
 def test_from_strings_coerces_types():
@@ -41,15 +43,13 @@ def test_nested_dict_overrides_from_scene_files():
 
 def test_settings_are_frozen_and_round_trip():
     s = RenderSettings()
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         s.aa = "fxaa"
     d = s.to_dict()
     assert RenderSettings().with_overrides(d) == s
 
 
 def test_preset_applies_first_and_explicit_keys_win():
-    from wgpu_cars.settings import PRESETS
-
     s = RenderSettings.from_strings(["preset=ultra"])
     assert s.preset == "ultra" and s.ssao.samples == 64 and s.ssao.blur == "box" and s.bloom.mode == "gaussian" and s.bloom.iterations == 10
     assert s.shadows.filter == "poisson" and s.ssao.resolution == "full"

@@ -20,11 +20,11 @@ import numpy as np
 import wgpu
 
 from .. import limits
+from ..scene.material import DATA_SLOTS, SRGB_SLOTS
+from ..scene.mesh import VERTEX_FLOATS
 from . import bindings as B
 from . import textures as T
 from .uniforms import Enum, Struct
-from ..scene.material import DATA_SLOTS, SRGB_SLOTS
-from ..scene.mesh import VERTEX_FLOATS
 
 ALPHA_MODE = Enum("ALPHA_MODE", {"opaque": 0, "mask": 1, "dither": 2})
 # bits of Material.map_flags and of the G-buffer's MAPS pipeline constant: which maps the material has
@@ -362,7 +362,8 @@ class TexturePool:
             lst = self._free.setdefault(key, [])
             n = used.get(key, 0)
             if n >= len(lst):
-                lst.append(T.create(self.device, (w, h), desc.format, _usage(desc), mips=desc.mips, layers=desc.layers, label=f"transient{sid}:{desc.format}"))
+                lst.append(T.create(self.device, (w, h), desc.format, _usage(desc), mips=desc.mips, layers=desc.layers,
+                                    label=f"transient{sid}:{desc.format}"))
                 self.created += 1
             taken[sid] = lst[n]
             used[key] = n + 1

@@ -143,7 +143,8 @@ class _Reader:
                     a = tok.split("/")
                     if len(a) != shape or (shape >= 2 and (a[1] != "") != has_t):
                         if 1 <= len(a) <= 3:
-                            self.error(lineno, f"face mixes vertex formats ({toks[0]!r} and {tok!r}); use one of v, v/vt, v//vn, v/vt/vn per face")
+                            self.error(lineno,
+                                       f"face mixes vertex formats ({toks[0]!r} and {tok!r}); use one of v, v/vt, v//vn, v/vt/vn per face")
                         self.error(lineno, f"bad face vertex {tok!r} (expected v, v/vt, v//vn or v/vt/vn)")
                     try:
                         iv = int(a[0])
@@ -361,7 +362,7 @@ def load_obj(path, image_cache: dict | None = None, specular_map: str = "specula
     mat_list: list[Material] = []
     mat_index: dict = {}
     per_object: dict = {}
-    for obj_name, mat_name in r.groups:
+    for obj_name, _ in r.groups:
         per_object[obj_name] = per_object.get(obj_name, 0) + 1
     submeshes = []
     for g, (obj_name, mat_name) in enumerate(r.groups):

@@ -18,6 +18,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
 
 from .material import Material
@@ -60,7 +61,6 @@ class _TextureWriter:
         key = (id(image), channel)
         if key in self.files:
             return self.files[key]
-        import imageio.v3 as iio
 
         img = image if channel is None else image[:, :, channel : channel + 1]
         img = _resize(np.ascontiguousarray(img), self.size)
@@ -154,7 +154,8 @@ def export_obj(model: Model, folder, name: str | None = None, texture_size: int 
         uv = m.uvs.astype(np.float64).copy()
         uv[:, 1] = 1.0 - uv[:, 1]  # back to OBJ's v-up convention
         out.append(f"o {oname}")
-        block = _rows("v", m.positions.astype(np.float64), "%.4f") + _rows("vt", uv, "%.4f") + _rows("vn", m.normals.astype(np.float64), "%.3f")
+        block = (_rows("v", m.positions.astype(np.float64), "%.4f") + _rows("vt", uv, "%.4f")
+                 + _rows("vn", m.normals.astype(np.float64), "%.3f"))
         out.append(block.rstrip("\n"))
         out.append(f"usemtl {mat_names[sm.material]}")
         out.append("s 1")
