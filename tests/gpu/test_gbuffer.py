@@ -90,22 +90,14 @@ def mirrored_normals(renderer_factory, double_sided):
     return normals[0], normals[1], drawn[1]
 
 
-def test_a_mirrored_instance_mirrors_the_normal_maps_tangent_frame(renderer_factory):
+@pytest.mark.parametrize("double_sided", [False, True], ids=["single_sided", "double_sided"])
+def test_a_mirrored_instance_shades_as_the_mirror_image(renderer_factory, double_sided):
     # the mirror image of the quad must shade as the mirror image: normal (-nx, ny, nz). The tangent follows the
     # transform by itself; the bitangent only through the handedness, which must include the sign of the
-    # transform's determinant (else the normal map's y is inverted on every mirrored copy). Only the tangent-plane
-    # components are checked here: for nz see the xfail below
-    plain, mirrored, drawn = mirrored_normals(renderer_factory, double_sided=True)
-    assert drawn
-    assert np.allclose(mirrored[:2], plain[:2] * [-1, 1], atol=6e-3), (plain, mirrored)
-
-
-@pytest.mark.xfail(strict=True, reason="mirrored instances: the G-buffer pipelines keep front_face ccw for a transform with a "
-                                       "negative determinant, so a single-sided mirrored copy is culled as a back face (and a "
-                                       "double-sided one gets the back face's flipped normal)")
-def test_a_mirrored_single_sided_instance_is_drawn_as_the_mirror_image(renderer_factory):
-    plain, mirrored, drawn = mirrored_normals(renderer_factory, double_sided=False)
-    assert drawn, "the mirrored quad was culled"
+    # transform's determinant (else the normal map's y is inverted on every mirrored copy); and the mirrored copy
+    # is a front face (not culled when single-sided, not given the back face's flipped normal when double-sided)
+    plain, mirrored, drawn = mirrored_normals(renderer_factory, double_sided)
+    assert drawn, "the mirrored quad was culled as a back face"
     assert np.allclose(mirrored, plain * [-1, 1, 1], atol=6e-3), (plain, mirrored)
 
 
