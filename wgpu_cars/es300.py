@@ -366,20 +366,22 @@ class EsProgram:
         n = max(groups) + 1 if groups else 0
         return [sorted(groups.get(i, []), key=lambda x: x["binding"]) for i in range(n)]
 
-    def pipeline(self, device, unfilterable=frozenset()):
-        """naga modules and a real render pipeline with the explicit layout (cached per device and layout)."""
-        key = (id(device), self, frozenset(unfilterable))
+    def pipeline(self, device, unfilterable=frozenset(), front_face: str = "ccw"):
+        """naga modules and a real render pipeline with the explicit layout (cached per device and layout);
+        ``front_face`` is glFrontFace's (GL_CW for mirrored instances, as the G-buffer pass draws them)."""
+        key = (id(device), self, frozenset(unfilterable), front_face)
         if key in _PIPELINES:
             return _PIPELINES[key]
         mods = self.modules()
         gpu_mods = [naga_module(device, m) for m in mods]
-        lays = [device.create_bind_group_layout(label=f"{self.name}:{i}", entries=e)
-                for i, e in enumerate(self.layout_entries(unfilterable))]
+        same_layout = (id(device), self, frozenset(unfilterable), "ccw")
+        lays = _PIPELINES[same_layout][1] if front_face != "ccw" and same_layout in _PIPELINES else \
+            [device.create_bind_group_layout(label=f"{self.name}:{i}", entries=e) for i, e in enumerate(self.layout_entries(unfilterable))]
         desc = {
             "label": self.name,
             "layout": device.create_pipeline_layout(label=self.name, bind_group_layouts=lays),
             "vertex": {"module": gpu_mods[0], "entry_point": "main", "buffers": [_unfreeze(vb) for vb in self.vertex_buffers]},
-            "primitive": {"topology": "triangle-list", "cull_mode": self.cull_mode, "front_face": "ccw"},
+            "primitive": {"topology": "triangle-list", "cull_mode": self.cull_mode, "front_face": front_face},
         }
         if self.frag:
             desc["fragment"] = {"module": gpu_mods[1], "entry_point": "main", "targets": [{"format": f} for f in self.targets]}
@@ -477,6 +479,10 @@ class EsProgram:
                 rp.set_bind_group(gi, g)
             rp.draw(3)
         for d in draws or []:
+            if d.front_face != "ccw":  # the same layouts (shared with the ccw pipeline), the other winding
+                rp.set_pipeline(self.pipeline(device, frozenset(unfilterable), d.front_face)[0])
+            else:
+                rp.set_pipeline(pipe)
             for gi, g in enumerate(bind_groups({**uniforms, **d.uniforms}, {**textures, **d.textures})):
                 rp.set_bind_group(gi, g)
             for slot, vb in enumerate(d.vertex_buffers):
@@ -500,6 +506,7 @@ class EsDraw:
     base_vertex: int = 0
     uniforms: dict = field(default_factory=dict)
     textures: dict = field(default_factory=dict)
+    front_face: str = "ccw"  # glFrontFace: "cw" for mirrored instances
 
 
 _PIPELINES: dict = {}

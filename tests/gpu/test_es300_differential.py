@@ -600,7 +600,7 @@ def _frame_draws(r, draws, instance_buffer, uniforms_of):
         for sm in gm.submeshes:
             u, t = uniforms_of(b.model.materials[sm.material])
             out.append(es300.EsDraw([gm.vertex_buffer, inst], gm.index_buffer, sm.index_count, b.instance_count, sm.first_index,
-                                    sm.base_vertex, u, t))
+                                    sm.base_vertex, u, t, front_face="cw" if b.mirrored else "ccw"))
     return out
 
 
