@@ -140,6 +140,19 @@ def test_a_50_percent_red_blend_over_green_mixes_at_every_pixel(renderer_factory
     assert np.allclose(d.mean(axis=0), [0.5, 0.5, 0.0], atol=0.05) and d.std(axis=0)[0] > 0.4
 
 
+def test_a_mirrored_single_sided_blended_quad_is_drawn_like_the_plain_one(renderer_factory):
+    # a scale of -1 turns the winding round on screen: the transparent pass draws that instance with the other
+    # front face, so it is not culled as a back face (the quad is symmetric: the two images are the same)
+    red = Material(base_color=(1, 0, 0, 0.5), alpha_mode="blend", unlit=True)
+    plain, _ = render(renderer_factory, blend_scene([red]))
+    sc = blend_scene([])
+    sc.add("q", Model.single("q", P.plane((1.2, 1.2)), red), transform((0, 0, -0.5), (90, 0, 0), (-1, 1, 1)))
+    mirrored, r = render(renderer_factory, sc)
+    assert r.last_stats["passes"]["transparent"]["ran"]
+    assert np.allclose(centre(mirrored, 10).reshape(-1, 3).mean(axis=0), [0.5, 0.5, 0.0], atol=2e-3)
+    assert np.allclose(mirrored, plain, atol=1e-3)
+
+
 def test_texture_alpha_and_vertex_alpha_are_coverage(renderer_factory, tmp_path):
     g = Gltf()
     rgba = np.zeros((2, 2, 4), np.uint8)
