@@ -34,8 +34,11 @@ scene = _load(sys.argv[1] or None); mark("scene_build")
 r = Renderer(size=(int(sys.argv[2]), int(sys.argv[3])), gpu=gpu); r.resolve_settings(scene); mark("renderer")
 img = r.render(scene); mark("first_frame")
 output.write_image(sys.argv[4], img); mark("png_write")
-print(json.dumps({"marks": marks, "frame_gpu_ms": r.last_stats["frame_gpu_ms"],
-                  "cpu_prepare_ms": r.last_stats["cpu_prepare_ms"], "cpu_record_submit_ms": r.last_stats["cpu_record_submit_ms"]}))
+first = dict(r.last_stats)
+r.render(scene)  # the same frame again: what the first frame paid once
+print(json.dumps({"marks": marks, "frame_gpu_ms": first["frame_gpu_ms"], "cpu_prepare_ms": first["cpu_prepare_ms"],
+                  "cpu_record_submit_ms": first["cpu_record_submit_ms"],
+                  "second_record_submit_ms": r.last_stats["cpu_record_submit_ms"], "second_gpu_ms": r.last_stats["frame_gpu_ms"]}))
 """
 
 TARGET_S = 3.0  # issue 16: the built-in scene with a warm IBL cache, command to PNG
@@ -79,6 +82,8 @@ def run(scene: str | None, size: tuple[int, int], runs: int = 5, log=print) -> d
         "first_frame_cpu_prepare_ms": statistics.median(p["cpu_prepare_ms"] for p in phases),
         "first_frame_cpu_record_submit_ms": statistics.median(p["cpu_record_submit_ms"] for p in phases),
         "first_frame_gpu_ms": statistics.median(p["frame_gpu_ms"] for p in phases),
+        "second_frame_cpu_record_submit_ms": statistics.median(p["second_record_submit_ms"] for p in phases),
+        "second_frame_gpu_ms": statistics.median(p["second_gpu_ms"] for p in phases),
     }
 
 
@@ -89,5 +94,7 @@ def format_report(r: dict) -> str:
              f"  first start: {r['first_start_s']:.2f} s",
              "  phases (median, API process): " + ", ".join(f"{k} {v:.0f} ms" for k, v in r["phases_ms"].items()),
              f"  first frame: prepare {r['first_frame_cpu_prepare_ms']:.0f} ms (pipelines included), record + submit"
-             f" {r['first_frame_cpu_record_submit_ms']:.0f} ms, GPU {r['first_frame_gpu_ms']:.0f} ms"]
+             f" {r['first_frame_cpu_record_submit_ms']:.0f} ms, GPU {r['first_frame_gpu_ms']:.0f} ms;"
+             f" the same frame again in that process: record + submit {r['second_frame_cpu_record_submit_ms']:.0f} ms,"
+             f" GPU {r['second_frame_gpu_ms']:.0f} ms"]
     return "\n".join(lines)
