@@ -10,13 +10,14 @@ scene build, renderer, first frame with its pipelines, PNG write), so the total 
 from __future__ import annotations
 
 import json
-import os
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from .errors import WgpuCarsError
 
 # the phases of a start, timed inside one fresh process through the public API
 _PHASES = r"""
@@ -44,28 +45,28 @@ print(json.dumps({"marks": marks, "frame_gpu_ms": first["frame_gpu_ms"], "cpu_pr
 TARGET_S = 3.0  # issue 16: the built-in scene with a warm IBL cache, command to PNG
 
 
-def _wall(cmd: list[str], env: dict) -> tuple[float, str]:
+def _wall(cmd: list[str]) -> tuple[float, str]:
     t = time.perf_counter()
-    p = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
+    p = subprocess.run(cmd, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - t
-    if p.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} exited {p.returncode}: {(p.stderr or p.stdout).strip().splitlines()[-1:]}")
+    if p.returncode != 0:  # the start's own one-line error (a bad scene, no adapter), not a traceback here
+        last = (p.stderr or p.stdout).strip().splitlines()[-1:] or [f"exit status {p.returncode}"]
+        raise WgpuCarsError(f"bench --startup: the start failed: {last[0].removeprefix('error: ')}")
     return wall, p.stdout
 
 
 def run(scene: str | None, size: tuple[int, int], runs: int = 5, log=print) -> dict:
     """``runs`` warm-cache starts of ``wgpu-cars render`` (after one that fills the cache), and the phases."""
-    env = dict(os.environ)
     with tempfile.TemporaryDirectory(prefix="wgpu-cars-startup-") as d:
         png = str(Path(d) / "start.png")
         cmd = [sys.executable, "-m", "wgpu_cars", "render", *([scene] if scene else []), "--size", f"{size[0]}x{size[1]}", "-o", png]
-        first, _ = _wall(cmd, env)
+        first, _ = _wall(cmd)
         log(f"first start (fills the IBL disk cache if it was empty): {first:.2f} s")
         walls, phases = [], []
         for i in range(runs):  # alternate the CLI and the phase-timing process, so slow spells hit both
-            w, _ = _wall(cmd, env)
+            w, _ = _wall(cmd)
             walls.append(w)
-            _, out = _wall([sys.executable, "-c", _PHASES, scene or "", str(size[0]), str(size[1]), png], env)
+            _, out = _wall([sys.executable, "-c", _PHASES, scene or "", str(size[0]), str(size[1]), png])
             phases.append(json.loads(out.strip().splitlines()[-1]))
             log(f"  start {i + 1}/{runs}: {w:.2f} s   phases: {phases[-1]['marks']}")
     names = list(phases[0]["marks"])
