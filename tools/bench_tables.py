@@ -51,6 +51,9 @@ KNOB_ROWS = [
     ("render_scale/aa", "2.0/none", "render scale", "2"),
 ]
 PASS_ERROR = {"ao": "AO", "shadow": "visibility", "ambient": "ambient HDR"}
+# the rows that are the defaults: a report without the row has the defaults' row in its place
+DEFAULT_SETTINGS = {("ssao", "16/half/bilateral"), ("shadows", "2048/poisson/c1"), ("bloom", "mips/6"), ("ibl.prefilter_samples", "256"),
+                    ("render_scale/aa", "1.0/none")}
 
 
 def fmt(x, nd=1):
@@ -76,9 +79,7 @@ def knob_table(rows: list[dict]) -> list[str]:
     defaults = next(r for r in rows if r["knob"] == "defaults")
     out = ["| knob | setting | its passes (GPU ms) | FLIP | pass error (RMSE) |", "|---|---|---|---|---|"]
     for knob, value, label, setting in KNOB_ROWS:
-        r = defaults if (knob, value) in (("ssao", "16/half/bilateral"), ("shadows", "2048/poisson/c1"), ("bloom", "mips/6"),
-                                          ("ibl.prefilter_samples", "256"), ("render_scale/aa", "1.0/none")) and (knob, value) not in by \
-            else by.get((knob, value))
+        r = by.get((knob, value)) or (defaults if (knob, value) in DEFAULT_SETTINGS else None)
         if r is None:
             continue
         pm = r["pass_ms"]
