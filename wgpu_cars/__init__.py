@@ -1,18 +1,41 @@
-"""wgpu-cars: a deferred PBR renderer on wgpu, measured for speed and error."""
+"""wgpu-cars: a deferred PBR renderer on wgpu, measured for speed and error.
 
-from .scene import Camera, Light, Material, Model, Scene, load_model, load_scene
-from .settings import RenderSettings, SettingsError
+The public names are imported on first use (PEP 562), so ``import wgpu_cars`` and ``wgpu-cars --help``
+cost nothing: the scene layer (numpy, trimesh) and the renderer (wgpu and its native library) load
+only when a name of theirs is used.
+"""
+
+from __future__ import annotations
+
+import importlib
 
 __version__ = "0.1.0"
 
+_EXPORTS = {
+    "Camera": "wgpu_cars.scene",
+    "Light": "wgpu_cars.scene",
+    "Material": "wgpu_cars.scene",
+    "Model": "wgpu_cars.scene",
+    "Scene": "wgpu_cars.scene",
+    "load_model": "wgpu_cars.scene",
+    "load_scene": "wgpu_cars.scene",
+    "RenderSettings": "wgpu_cars.settings",
+    "SettingsError": "wgpu_cars.errors",
+    "Renderer": "wgpu_cars.renderer",
+}
+
 
 def __getattr__(name):
-    # The renderer imports wgpu; keep `import wgpu_cars` light for pure-data use.
-    if name == "Renderer":
-        from .renderer import Renderer  # noqa: PLC0415  start-up: wgpu and its native library cost 1.3 s (measured)
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'wgpu_cars' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
 
-        return Renderer
-    raise AttributeError(name)
+
+def __dir__():
+    return sorted(list(globals()) + list(_EXPORTS))
 
 
 __all__ = ["Camera", "Light", "Material", "Model", "Renderer", "RenderSettings", "Scene", "SettingsError", "load_model", "load_scene"]

@@ -196,24 +196,3 @@ def info(folder) -> dict:
     items = entries(folder)
     return {"folder": str(folder), "entries": sum(1 for p, _, _ in items if not p.name.endswith(".tmp")),
             "bytes": sum(s for _, s, _ in items), "cap_bytes": cap_bytes()}
-
-
-def cmd_cache(args) -> int:
-    folder = default_cache_dir()
-    if args.clear:
-        n, size = clear(folder)
-        print(f"removed {n} files ({size / 1e6:.1f} MB) from {folder}")
-        return 0
-    i = info(folder)
-    print(f"IBL cache: {i['folder']}{'' if Path(folder).is_dir() else ' (not created yet)'}")
-    print(f"  {i['entries']} entries, {i['bytes'] / 1e6:.1f} MB; cap {i['cap_bytes'] / 2**20:.0f} MB "
-          f"(set {CAP_ENV} to change it; the least recently used entries go first)")
-    return 0
-
-
-def add_parser(sub) -> None:
-    p = sub.add_parser("cache", help="show (--info) or empty (--clear) the IBL disk cache")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--info", action="store_true", help="folder, entries, size and cap (the default)")
-    g.add_argument("--clear", action="store_true", help="delete every cache entry")
-    p.set_defaults(func=cmd_cache)

@@ -1,5 +1,5 @@
 // The one BRDF library. Every pass that shades includes this file; no other
-// file defines these functions. Mirrored in numpy by wgpu_cars/reference/brdf.py
+// file defines these functions. Mirrored in numpy by wgpu_cars/qa/reference/brdf.py
 // (the test oracle), with the same clamps.
 //
 // Roughness is perceptual roughness r in [MIN_ROUGHNESS, 1]; alpha = r^2, as

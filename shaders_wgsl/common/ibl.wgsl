@@ -1,6 +1,6 @@
 // Image-based ambient light: split-sum specular and irradiance diffuse.
 // Requires u_ibl_shade, t_irradiance, t_prefilter, t_brdf_lut, smp_ibl.
-// Measured against a Monte Carlo truth per N.V band: wgpu_cars/ibl_accuracy.py.
+// Measured against a Monte Carlo truth per N.V band: wgpu_cars/qa/ibl_accuracy.py.
 
 override MULTISCATTER: bool = true;
 // prefilter level m of M holds roughness (m / (M - 1))^e: read at lod = r^(1 / e) (M - 1); 1 / e is set per

@@ -1,5 +1,5 @@
 // Light attenuation, shared by the lighting pass and the numpy mirror
-// (wgpu_cars/reference/brdf.py).
+// (wgpu_cars/qa/reference/brdf.py).
 
 // Inverse square needs a floor on d^2: 1 cm, as Filament (physically a light has a size).
 const MIN_LIGHT_DIST2: f32 = 1e-4;

@@ -1,5 +1,5 @@
 // Tone-mapping operators and display encoding. Mirrored by
-// wgpu_cars/reference/tonemap.py; each operator is tested against it.
+// wgpu_cars/qa/reference/tonemap.py; each operator is tested against it.
 
 // The original's exposure operator: 1 - exp(-c * exposure) (LearnOpenGL, HDR)
 fn tonemap_exposure(c: vec3f) -> vec3f {

@@ -1,7 +1,7 @@
 // Split-sum BRDF LUT (Karis 2013): for n.v (x) and roughness (y) at texel
 // centres, the scale A and bias B of F0 in the GGX specular integral, with
 // Smith-Schlick G and k = r^2 / 2 for IBL, SAMPLES Hammersley points (the
-// original's baseline: 1024). Mirrored by wgpu_cars/reference/ibl.py.
+// original's baseline: 1024). Mirrored by wgpu_cars/qa/reference/ibl.py.
 // Bindings (wgpu_cars/passes/ibl.py): st_lut.
 
 #include "common/math.wgsl"

@@ -44,7 +44,7 @@ import numpy as np
 import OpenEXR
 from PIL import Image
 
-from wgpu_cars import cli
+from wgpu_cars.app import cli
 from wgpu_cars.errors import WgpuCarsError
 from wgpu_cars.renderer import Renderer, debug_view_names
 from wgpu_cars.scene import Camera, Light, Material, Scene, load_model, load_scene

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from fixtures.gltf_builder import Gltf
 
-from wgpu_cars.cli import main
+from wgpu_cars.app.cli import main
 from wgpu_cars.scene import Camera, Material, Model, Scene, load_scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.scene import transform

@@ -25,12 +25,12 @@ import pytest
 from fixtures.groups import skip
 
 from wgpu_cars import output
-from wgpu_cars.batch import MANIFEST, read_manifest, render_batch
-from wgpu_cars.bench import Bench, _ldr01
-from wgpu_cars.cli import main
-from wgpu_cars.engines import InlineEngine, LocalEngine, RayEngine, local_ray_on_loopback
+from wgpu_cars.app.batch import MANIFEST, read_manifest, render_batch
+from wgpu_cars.app.cli import main
+from wgpu_cars.app.engines import InlineEngine, LocalEngine, RayEngine, local_ray_on_loopback
+from wgpu_cars.app.jobs import Job, SceneEntry, Turntable, Variant, expand, load_job
 from wgpu_cars.errors import OutputError, WgpuCarsError
-from wgpu_cars.jobs import Job, SceneEntry, Turntable, Variant, expand, load_job
+from wgpu_cars.qa.bench import Bench, _ldr01
 from wgpu_cars.renderer import Renderer
 from wgpu_cars.scene import Camera, Light, Material, Model, Scene, load_scene
 from wgpu_cars.scene import primitives as P

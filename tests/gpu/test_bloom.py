@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from wgpu_cars.passes import bloom as B
+from wgpu_cars.qa.testing import PassHarness
 from wgpu_cars.scene import Camera, Light, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.settings import SettingsError
-from wgpu_cars.testing import PassHarness
 
 N = 64
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from wgpu_cars.cli import main
+from wgpu_cars.app.cli import main
 
 
 def run(capsys, *argv):

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from wgpu_cars import cli
+from wgpu_cars.app import cli, render
 from wgpu_cars.scene.hdr import read_hdr, write_hdr
 
 FAST = ["--size", "32x24", "--no-cache", "--set", "ssao.enabled=false", "--set", "ibl.prefilter_size=16", "--set", "ibl.irradiance_size=8",
@@ -56,7 +56,7 @@ def test_bad_outputs_are_refused_before_rendering(project, capsys, monkeypatch, 
     def no_render(*a, **k):
         raise AssertionError("rendered before the outputs were checked")
 
-    monkeypatch.setattr(cli, "make_renderer", no_render)
+    monkeypatch.setattr(render, "make_renderer", no_render)
     before = digest(project)
     d = str(project)
     rc, out, err = run(capsys, "render", project / "s.toml", *FAST, *(a.format(d=d) for a in outputs))
@@ -67,7 +67,7 @@ def test_bad_outputs_are_refused_before_rendering(project, capsys, monkeypatch, 
 
 
 def test_the_scene_file_is_never_overwritten(project, capsys, monkeypatch):
-    monkeypatch.setattr(cli, "make_renderer", lambda *a, **k: pytest.fail("rendered"))
+    monkeypatch.setattr(render, "make_renderer", lambda *a, **k: pytest.fail("rendered"))
     scene_text = (project / "s.toml").read_text()
     for flag in ("-o", "--stats", "--hdr"):
         argv = ["render", project / "s.toml", *FAST, "-o", project / "o.png", flag, project / "s.toml"]

@@ -16,9 +16,9 @@ import math
 import numpy as np
 import pytest
 
+from wgpu_cars.qa.testing import inv_view_proj
 from wgpu_cars.scene import Camera, Environment, Scene
 from wgpu_cars.scene.environment import equirect_directions
-from wgpu_cars.testing import inv_view_proj
 
 SIZE = (64, 48)
 # six views: the four horizontal directions, up and down (fov 100: the views overlap, every cube face is seen)

@@ -1,8 +1,8 @@
 """Differential tests: the GLSL ES 3.00 reference set against the WGSL port, on the same inputs.
 
-The WGSL side is the real pass (wgpu_cars.testing.PassHarness); the GLSL side
+The WGSL side is the real pass (wgpu_cars.qa.testing.PassHarness); the GLSL side
 is shaders_wgsl/es300 compiled by glslang, split by spirv-opt and run through
-naga by wgpu_cars.es300.EsProgram, on the same GPU textures and samplers and
+naga by wgpu_cars.qa.es300.EsProgram, on the same GPU textures and samplers and
 the same uniform values (taken from the harness's frame: matrices, packed
 lights, ambient).
 
@@ -46,7 +46,6 @@ import pytest
 import wgpu
 from fixtures.groups import skip
 
-from wgpu_cars import es300
 from wgpu_cars.frame import drawlist
 from wgpu_cars.frame import shadows as geo
 from wgpu_cars.gpu import textures as T
@@ -61,13 +60,14 @@ from wgpu_cars.passes.shadow import FILTERS as SHADOW_FILTERS
 from wgpu_cars.passes.skybox import SkyboxPass
 from wgpu_cars.passes.ssao import SSAOBlurPass, SSAOPass
 from wgpu_cars.passes.tonemap import TonemapPass
+from wgpu_cars.qa import es300
+from wgpu_cars.qa.testing import PassHarness
 from wgpu_cars.scene import Camera, Material, Model, Scene, TextureRef
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.lights import Light
 from wgpu_cars.scene.material import SRGB_SLOTS
 from wgpu_cars.scene.scene import transform
 from wgpu_cars.settings import RenderSettings
-from wgpu_cars.testing import PassHarness
 
 N = 32
 TOL = 1e-3

@@ -4,9 +4,9 @@ determinism, the stress suite, and the savings of skipping what a scene does not
 import numpy as np
 import pytest
 
+from wgpu_cars.qa.stress import KINDS, check, make_case, run
 from wgpu_cars.scene.builtin import cars_scene
 from wgpu_cars.scene.camera import Camera
-from wgpu_cars.stress import KINDS, check, make_case, run
 
 SIZE = (320, 180)
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from wgpu_cars.bench import Bench
+from wgpu_cars.qa.bench import Bench
 from wgpu_cars.scene import Camera, Material, Model, Scene, TextureRef
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.color import linear_to_srgb

@@ -3,7 +3,7 @@
 Each test builds its model (tests/fixtures/gltf_builder.py, or an MTL written here), renders the linear
 HDR image at 64x64 with no environment, no SSAO and no bloom, and checks what the feature must do:
 usually with unlit materials (KHR_materials_unlit: the base colour is the radiance) so the expected
-value is exact, and against the numpy BRDF mirror (wgpu_cars/reference/brdf.py) where light is involved.
+value is exact, and against the numpy BRDF mirror (wgpu_cars/qa/reference/brdf.py) where light is involved.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from PIL import Image
 
 from wgpu_cars.frame import drawlist
 from wgpu_cars.passes.transparent import sort_back_to_front
-from wgpu_cars.reference import brdf as RB
+from wgpu_cars.qa.reference import brdf as RB
 from wgpu_cars.scene import Camera, Light, Material, Model, Scene, load_model, procedural_sky
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.scene import transform

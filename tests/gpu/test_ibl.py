@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from wgpu_cars.bench import Bench
 from wgpu_cars.frame.shadows import CUBE_FACES
 from wgpu_cars.gpu import textures as T
 from wgpu_cars.passes import environment as envmaps
 from wgpu_cars.passes import lighting
 from wgpu_cars.passes.ibl import IBLCache
-from wgpu_cars.reference import ibl as RI
+from wgpu_cars.qa.bench import Bench
+from wgpu_cars.qa.reference import ibl as RI
 from wgpu_cars.renderer import Renderer
 from wgpu_cars.scene import Camera, Environment, Material, Model, Scene
 from wgpu_cars.scene import primitives as P

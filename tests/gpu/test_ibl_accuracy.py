@@ -4,16 +4,16 @@ The split sum is only as good as its prefiltered and irradiance maps under the
 light that is hardest for them: a dim room lit by small windows
 (scene/interior.py). Each map texel is compared with a brute-force quadrature
 over the environment's own texels (numpy), and the shaded spheres with the
-Monte Carlo truth per N.V band (wgpu_cars/ibl_accuracy.py).
+Monte Carlo truth per N.V band (wgpu_cars/qa/ibl_accuracy.py).
 """
 
 import numpy as np
 import pytest
 from test_ibl import cube_faces, cube_texel_dirs  # tests/gpu is on sys.path (pytest prepend import mode)
 
-from wgpu_cars import ibl_accuracy as IA
 from wgpu_cars.passes.ibl import QUADRATURE_ROUGHNESS, prefilter_level_roughness
-from wgpu_cars.reference import ibl as RI
+from wgpu_cars.qa import ibl_accuracy as IA
+from wgpu_cars.qa.reference import ibl as RI
 from wgpu_cars.scene import Environment, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.interior import LUMA, interior_room

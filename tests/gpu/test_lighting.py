@@ -1,4 +1,4 @@
-"""The deferred lighting pass against the numpy mirror (wgpu_cars/reference/brdf.py).
+"""The deferred lighting pass against the numpy mirror (wgpu_cars/qa/reference/brdf.py).
 
 Every geometry pixel is shaded again in float64 from what the G-buffer
 stores (normal, albedo as the device decodes its sRGB bytes, ARM, depth),
@@ -23,13 +23,13 @@ import numpy as np
 import pytest
 
 from wgpu_cars.passes.lighting import LightingPass
-from wgpu_cars.reference import brdf as RB
-from wgpu_cars.reference import lighting as RL
+from wgpu_cars.qa.reference import brdf as RB
+from wgpu_cars.qa.reference import lighting as RL
+from wgpu_cars.qa.testing import PassHarness, inv_view_proj, rel_positions
 from wgpu_cars.scene import Camera, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.lights import Light
 from wgpu_cars.scene.scene import transform
-from wgpu_cars.testing import PassHarness, inv_view_proj, rel_positions
 
 SIZE = 96
 FP16_ULP = 2.0**-10
@@ -41,7 +41,7 @@ def srgb_table(gpu):
     return PassHarness((16, 16), gpu=gpu).srgb8_decode_table().astype(np.float64)
 
 
-# -- the mirror of passes/lighting.wgsl fs_main: wgpu_cars/reference/lighting.py (also the stress run's oracle) --------
+# -- the mirror of passes/lighting.wgsl fs_main: wgpu_cars/qa/reference/lighting.py (also the stress run's oracle) --------
 
 packed_lights = RL.packed_lights
 shade_reference = RL.shade
@@ -192,7 +192,7 @@ def test_spot_light_cone(renderer_factory, srgb_table):
     assert np.allclose(hdr[core][:, :3], ref_point[core], rtol=FP16_ULP + 3e-4, atol=2e-4)
 
 
-# -- G-buffers filled by hand (wgpu_cars.testing.PassHarness) -----------------------------------
+# -- G-buffers filled by hand (wgpu_cars.qa.testing.PassHarness) -----------------------------------
 
 
 H = 32

@@ -3,7 +3,7 @@
 import numpy as np
 
 from wgpu_cars.passes.post import ResolveHdrPass
-from wgpu_cars.testing import PassHarness
+from wgpu_cars.qa.testing import PassHarness
 
 
 def resolve(gpu, img, out_size):

@@ -8,10 +8,10 @@ import wgpu
 from wgpu_cars.gpu import textures as Tx
 from wgpu_cars.passes import debug
 from wgpu_cars.passes.lighting import LightingPass
+from wgpu_cars.qa.testing import PassHarness
 from wgpu_cars.scene import Camera, Light, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.scene import transform
-from wgpu_cars.testing import PassHarness
 
 SIZE = (128, 96)
 BOX_LO, BOX_HI = np.array([-0.5, 0.0, -0.5]), np.array([0.5, 1.0, 0.5])

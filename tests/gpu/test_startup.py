@@ -2,8 +2,8 @@
 
 import pytest
 
-from wgpu_cars import startup
 from wgpu_cars.errors import WgpuCarsError
+from wgpu_cars.qa import startup
 
 
 def test_startup_reports_each_phase_of_a_real_start(gpu, tmp_path):

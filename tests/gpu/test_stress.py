@@ -1,4 +1,4 @@
-"""The stress run's value checks (wgpu_cars/stress.py) catch what they are for: planted one-line faults.
+"""The stress run's value checks (wgpu_cars/qa/stress.py) catch what they are for: planted one-line faults.
 
 Each planted fault is a copy of the shader folder with one line changed, selected with
 WGPU_CARS_SHADERS (the pipeline cache keys on the shader root, so the copy compiles apart from the
@@ -14,8 +14,8 @@ import shutil
 import numpy as np
 import pytest
 
-from wgpu_cars import stress
 from wgpu_cars.gpu import shaders
+from wgpu_cars.qa import stress
 from wgpu_cars.renderer import Renderer
 
 ROOT = shaders.shader_root()

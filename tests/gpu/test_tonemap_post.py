@@ -1,6 +1,6 @@
 """Tone mapping, display encoding and the post filters against the numpy mirrors.
 
-The passes run on exact inputs uploaded through wgpu_cars.testing.PassHarness
+The passes run on exact inputs uploaded through wgpu_cars.qa.testing.PassHarness
 (an rgba16float HDR ramp, an rgba8 LDR image). Outputs are rgba8unorm, so the
 comparison is in 8-bit steps: the GPU value must lie within 1 LSB of the
 mirror's exact (float64, unrounded) value times 255. Measured on lavapipe:
@@ -15,12 +15,12 @@ import pytest
 
 from wgpu_cars.passes.post import PostFilterPass
 from wgpu_cars.passes.tonemap import TonemapPass
-from wgpu_cars.reference import filters as RF
-from wgpu_cars.reference import tonemap as RT
+from wgpu_cars.qa.reference import filters as RF
+from wgpu_cars.qa.reference import tonemap as RT
+from wgpu_cars.qa.testing import PassHarness
 from wgpu_cars.scene import Camera, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.lights import Light
-from wgpu_cars.testing import PassHarness
 
 N = 16
 SPECIAL = [0.0, 1e-6, 1.0, 1e4, 65504.0]

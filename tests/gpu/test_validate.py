@@ -21,11 +21,11 @@ from pathlib import Path
 import pytest
 from fixtures.groups import skip
 
-from wgpu_cars import es300, validate
-from wgpu_cars.cli import build_parser
+from wgpu_cars.app.cli import build_parser
 from wgpu_cars.gpu import bindings as B
 from wgpu_cars.gpu import shaders
 from wgpu_cars.gpu.pipelines import PipelineCache, RenderProgram
+from wgpu_cars.qa import es300, validate
 from wgpu_cars.renderer import PASSES
 
 try:  # Python 3.11+
@@ -217,7 +217,7 @@ def test_validate_command_reports_failures_and_exits_non_zero(gpu, fixture_root,
 
 
 def test_validate_command_is_registered():
-    args = build_parser().parse_args(["validate", "--json", "out.json", "--pipelines", "covering", "--wgsl-only"])
+    args = build_parser(["validate"]).parse_args(["validate", "--json", "out.json", "--pipelines", "covering", "--wgsl-only"])
     assert args.func is validate.run and args.pipelines == "covering"
 
 

@@ -23,7 +23,7 @@ import pytest
 import wgpu
 from fixtures.groups import skip
 
-from wgpu_cars.cli import main
+from wgpu_cars.app.cli import main
 from wgpu_cars.gpu import textures as T
 from wgpu_cars.gpu.present import Presenter, SurfaceChoice
 from wgpu_cars.settings import RenderSettings
@@ -132,7 +132,7 @@ RESIZE_SCRIPT = textwrap.dedent("""
     import wgpu
     from wgpu_cars.renderer import Renderer
     from wgpu_cars.scene import load_scene
-    from wgpu_cars.viewer import Viewer
+    from wgpu_cars.app.viewer import Viewer
 
     scene = load_scene(sys.argv[1])
     renderer = Renderer((160, 90), cache_dir=False)
@@ -196,10 +196,10 @@ def test_fifty_resizes_keep_texture_count_and_memory_stable(xvfb, scene_file, tm
 
 TOGGLE_SCRIPT = textwrap.dedent("""
     import json, sys
-    from wgpu_cars.controls import TOGGLES
+    from wgpu_cars.app.controls import TOGGLES
     from wgpu_cars.renderer import Renderer
     from wgpu_cars.scene import load_scene
-    from wgpu_cars.viewer import Viewer
+    from wgpu_cars.app.viewer import Viewer
 
     scene = load_scene(sys.argv[1])
     renderer = Renderer((96, 54), cache_dir=False)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from wgpu_cars import bench
+from wgpu_cars.qa import bench
 from wgpu_cars.settings import PRESETS, RenderSettings
 
 

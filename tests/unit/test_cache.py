@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wgpu_cars import cache as disk
-from wgpu_cars.cli import main
+from wgpu_cars.app.cli import main
 from wgpu_cars.errors import AssetWarning, SettingsError
 
 EXPECT = {"a": ((4, 4), np.float16), "b": ((2,), np.float32)}

@@ -15,16 +15,16 @@ import numpy as np
 import pytest
 import wgpu
 
-from wgpu_cars import controls as C
-from wgpu_cars import hud
-from wgpu_cars.controls import TOGGLES, Controls, OrbitCamera, setting_values
+from wgpu_cars.app import controls as C
+from wgpu_cars.app import hud
+from wgpu_cars.app.controls import TOGGLES, Controls, OrbitCamera, setting_values
+from wgpu_cars.app.viewer import display_problem
 from wgpu_cars.gpu.present import choose_surface
 from wgpu_cars.presets import PRESETS
 from wgpu_cars.renderer import debug_view_names
 from wgpu_cars.scene.builtin import cars_scene
 from wgpu_cars.scene.camera import Camera
 from wgpu_cars.settings import RenderSettings, resolve, user_layer
-from wgpu_cars.viewer import display_problem
 
 START = Camera(position=(6.0, 3.0, 8.0), target=(0.0, 0.5, 0.0), fov_y=45.0, near=0.1, far=300.0)
 RADIUS = 4.0

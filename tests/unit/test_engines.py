@@ -3,8 +3,8 @@ dying, a worker that cannot start; and which GPU a worker takes."""
 
 import pytest
 
-from wgpu_cars import engines
-from wgpu_cars.engines import InlineEngine, LocalEngine, WorkerSpec, make_engine
+from wgpu_cars.app import engines
+from wgpu_cars.app.engines import InlineEngine, LocalEngine, WorkerSpec, make_engine
 from wgpu_cars.errors import NoAdapterError, WgpuCarsError
 from wgpu_cars.gpu import device
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from wgpu_cars.reference import groundtruth as GT
-from wgpu_cars.reference import ibl as RI
+from wgpu_cars.qa.reference import groundtruth as GT
+from wgpu_cars.qa.reference import ibl as RI
 from wgpu_cars.scene.environment import equirect_directions
 
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from wgpu_cars.reference import groundtruth as GT
-from wgpu_cars.reference import ibl as RI
+from wgpu_cars.qa.reference import groundtruth as GT
+from wgpu_cars.qa.reference import ibl as RI
 
 
 @pytest.mark.parametrize("n_dot_v", [0.0, 0.05, 0.2, 0.5, 0.8, 1.0])

@@ -7,9 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from wgpu_cars.batch import Manifest, read_manifest
-from wgpu_cars.errors import AssetError, OutputError, SettingsError
-from wgpu_cars.jobs import (
+from wgpu_cars.app.batch import Manifest, read_manifest
+from wgpu_cars.app.jobs import (
     Job,
     Keyframes,
     SceneEntry,
@@ -20,6 +19,7 @@ from wgpu_cars.jobs import (
     is_job_file,
     load_job,
 )
+from wgpu_cars.errors import AssetError, OutputError, SettingsError
 from wgpu_cars.scene import Camera, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from wgpu_cars import output
-from wgpu_cars.cli import main
+from wgpu_cars.app.cli import main
 from wgpu_cars.errors import OutputError
 from wgpu_cars.scene.hdr import read_hdr
 

@@ -18,9 +18,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from wgpu_cars.reference import brdf as RB
-from wgpu_cars.reference import filters as RF
-from wgpu_cars.reference import tonemap as RT
+from wgpu_cars.qa.reference import brdf as RB
+from wgpu_cars.qa.reference import filters as RF
+from wgpu_cars.qa.reference import tonemap as RT
 
 FAST = settings(max_examples=200, deadline=None)
 UP = np.array([0.0, 0.0, 1.0])

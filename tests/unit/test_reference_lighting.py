@@ -1,12 +1,12 @@
-"""The stress run's oracle and bound (wgpu_cars/reference/lighting.py), without a GPU."""
+"""The stress run's oracle and bound (wgpu_cars/qa/reference/lighting.py), without a GPU."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from wgpu_cars.reference import brdf as RB
-from wgpu_cars.reference import lighting as RL
+from wgpu_cars.qa.reference import brdf as RB
+from wgpu_cars.qa.reference import lighting as RL
 from wgpu_cars.scene.lights import Light
 
 

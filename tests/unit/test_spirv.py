@@ -1,4 +1,4 @@
-"""wgpu_cars.gpu.spirv: parsing, editing and reflecting SPIR-V words (no GPU).
+"""wgpu_cars.qa.spirv: parsing, editing and reflecting SPIR-V words (no GPU).
 
 Most tests run on a small module assembled here word by word (the layout of
 what ``spirv-opt --split-combined-image-sampler`` leaves: an image and its
@@ -16,8 +16,8 @@ import subprocess
 import pytest
 from fixtures.groups import skip
 
-from wgpu_cars import es300
-from wgpu_cars.gpu import spirv as S
+from wgpu_cars.qa import es300
+from wgpu_cars.qa import spirv as S
 
 # a few opcodes the hand-built module needs beyond those spirv.py names
 OP_CAPABILITY, OP_MEMORY_MODEL, OP_EXECUTION_MODE, OP_TYPE_FUNCTION = 17, 14, 16, 33

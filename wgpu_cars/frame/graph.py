@@ -99,14 +99,6 @@ class History:
     def commit(self, name: str, desc, keys) -> None:
         self._entries[name] = (desc, tuple(keys))
 
-    def forget(self, name: str | None = None) -> None:
-        """The texture was destroyed (or everything was, for ``None``): its content is unknown."""
-        if name is None:
-            self._entries.clear()
-        else:
-            self._entries.pop(name, None)
-
-
 class PassBuilder:
     """What a pass's ``setup`` uses to declare itself (Filament's FrameGraph::Builder)."""
 

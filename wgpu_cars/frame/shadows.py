@@ -84,10 +84,6 @@ def frustum_slice_corners(camera, aspect: float, d0: float, d1: float) -> np.nda
     return np.array(pts)
 
 
-def _box_corners(lo, hi) -> np.ndarray:
-    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-
-
 def caster_light_bounds(rot: np.ndarray, caster_boxes) -> tuple[np.ndarray, np.ndarray] | None:
     """(min, max) in light view space of the casters' world AABBs ((K,3) lo, (K,3) hi arrays)."""
     los, his = caster_boxes

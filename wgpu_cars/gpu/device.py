@@ -185,7 +185,7 @@ def _request_adapter():
     found = adapters()
     good = [(a, i) for a, i in found if usable(i)[0]]
     index = os.environ.get(ADAPTER_ENV, "").strip()
-    if index:  # a batch worker's own GPU (wgpu_cars/engines.py sets this per worker)
+    if index:  # a batch worker's own GPU (wgpu_cars/app/engines.py sets this per worker)
         hw = hardware_adapters(found)
         if not index.isdigit():
             raise NoAdapterError(f"{ADAPTER_ENV}={index!r}: expected a GPU index (0, 1, ...)")
@@ -221,14 +221,6 @@ def get_gpu() -> GPU:
     info = {k: adapter.info[k] for k in ("vendor", "device", "description", "adapter_type", "backend_type") if k in adapter.info}
     _GPU = GPU(adapter=adapter, device=device, features=frozenset(features), limits=dict(device.limits), info=info)
     return _GPU
-
-
-def has_adapter() -> bool:
-    try:
-        get_gpu()
-        return True
-    except NoAdapterError:
-        return False
 
 
 def report() -> dict:

@@ -9,10 +9,10 @@ creates nothing.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from . import shaders
-from .bindings import BindGroupSpec, bindings_wgsl
+from .bindings import bindings_wgsl
 from .uniforms import enums_used, wgsl_enums, wgsl_structs
 
 
@@ -96,10 +96,6 @@ class Program:
     def layout(self, device, cache: PipelineCache = CACHE):
         lays = [g.layout(device) if g is not None else cache.empty_layout(device) for g in self.groups]
         return device.create_pipeline_layout(label=self.shader, bind_group_layouts=lays)
-
-
-    def group_spec(self, index: int) -> BindGroupSpec:
-        return self.groups[index]
 
 
 @dataclass(frozen=True)
@@ -218,12 +214,3 @@ def _unfreeze_vb(vb):
 ADDITIVE = freeze({"color": {"operation": "add", "src_factor": "one", "dst_factor": "one"},
                    "alpha": {"operation": "add", "src_factor": "one", "dst_factor": "one"}})
 
-
-@dataclass
-class FrameCounters:
-    """Per-frame counts that tests and --stats read."""
-
-    bind_groups_created: int = 0
-    buffers_created: int = 0
-    textures_created: int = 0
-    extra: dict = field(default_factory=dict)

@@ -68,10 +68,6 @@ def strict_hdr(on: bool = True):
         _STRICT_HDR.reset(token)
 
 
-def strict_hdr_active() -> bool:
-    return _STRICT_HDR.get()
-
-
 def variant_key() -> tuple:
     """What, beyond a program's own flags, changes the module built from it: the shader root and the built-in flags."""
     return (str(shader_root()), _STRICT_HDR.get())

@@ -158,7 +158,3 @@ def window_share(coverage: np.ndarray) -> float:
     omega = np.sin(theta)[:, None] * (math.pi / h) * (2 * math.pi / w)
     return float(np.sum(coverage * omega) / (4 * math.pi))
 
-
-def bright_share(env: Environment, threshold: float = 10.0) -> float:
-    """Fraction of the sphere where the luminance exceeds ``threshold`` (the windows, for :func:`interior_room`)."""
-    return window_share((env.image @ LUMA.astype(np.float32)) > threshold)

@@ -53,7 +53,6 @@ colour and PBR slots; all seven are bound on the GPU.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -225,6 +224,3 @@ def height_to_normal(img: np.ndarray, strength: float = 1.0) -> np.ndarray:
     n /= np.linalg.norm(n, axis=2, keepdims=True)
     return np.clip(np.rint((n * 0.5 + 0.5) * 255.0), 0, 255).astype(np.uint8)
 
-
-def _as_path(p) -> str:
-    return str(Path(p)) if p is not None else ""

@@ -255,15 +255,6 @@ def face_subset(mesh: MeshData, face_mask) -> MeshData:
     return MeshData.build(mesh.positions[used], inverse.reshape(-1, 3), mesh.normals[used], uv)
 
 
-def face_centers_normals(mesh: MeshData) -> tuple[np.ndarray, np.ndarray]:
-    """(M,3) centroids and (M,3) mean vertex normals of each triangle."""
-    tri = mesh.indices.astype(np.int64)
-    c = mesh.positions[tri].mean(axis=1)
-    n = mesh.normals[tri].sum(axis=1)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-    return c, n
-
-
 def ellipsoid(radii=(1.0, 1.0, 1.0), segments: int = 24, rings: int = 12) -> MeshData:
     """A sphere scaled per axis; normals follow the inverse-transpose, so they stay right."""
     m = np.diag([*radii, 1.0])

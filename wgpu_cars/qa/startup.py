@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .errors import WgpuCarsError
+from ..errors import WgpuCarsError
 
 # the phases of a start, timed inside one fresh process through the public API
 _PHASES = r"""
@@ -28,10 +28,10 @@ def mark(name):
 from wgpu_cars.renderer import Renderer
 from wgpu_cars.gpu.device import get_gpu
 from wgpu_cars import output
-from wgpu_cars.cli import _load
+from wgpu_cars.app.common import load
 mark("import")
 gpu = get_gpu(); mark("adapter_and_device")
-scene = _load(sys.argv[1] or None); mark("scene_build")
+scene = load(sys.argv[1] or None); mark("scene_build")
 r = Renderer(size=(int(sys.argv[2]), int(sys.argv[3])), gpu=gpu); r.resolve_settings(scene); mark("renderer")
 img = r.render(scene); mark("first_frame")
 output.write_image(sys.argv[4], img); mark("png_write")

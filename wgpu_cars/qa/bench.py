@@ -22,7 +22,7 @@ For a scene (the built-in one by default):
 6. **Pass accuracy**: the BRDF LUT against numpy, IBL spheres against a Monte
    Carlo ground truth (``reference/groundtruth.py``), the IBL band table (ratio
    to the truth per material, roughness and N.V band under a room lit by small
-   windows and under the sky, :mod:`wgpu_cars.ibl_accuracy`), and position
+   windows and under the sky, :mod:`wgpu_cars.qa.ibl_accuracy`), and position
    precision far from the origin.
 
 Output: a table on stdout, ``--json`` with everything, ``--plot`` a Pareto plot
@@ -41,20 +41,21 @@ from pathlib import Path
 
 import numpy as np
 
-from . import ibl_accuracy, output, peer, progress, startup
-from .cli import _load, _size
-from .engines import WorkerSpec, make_engine
-from .errors import SettingsError, WgpuCarsError
-from .gpu.device import get_gpu
-from .passes.ibl import IBLCache
-from .presets import BUNDLES, CANDIDATE_SCALES, TARGETS, candidate
+from .. import output, progress
+from ..app.common import load, parse_size
+from ..app.engines import WorkerSpec, make_engine
+from ..errors import SettingsError, WgpuCarsError
+from ..gpu.device import get_gpu
+from ..passes.ibl import IBLCache
+from ..presets import BUNDLES, CANDIDATE_SCALES, TARGETS, candidate
+from ..renderer import Renderer
+from ..scene import Camera, Material, Model, Scene, transform
+from ..scene import primitives as P
+from ..scene.builtin import cone_model, default_environment
+from ..settings import PRESETS
+from . import ibl_accuracy, peer, startup
 from .reference import groundtruth as GT
 from .reference.ibl import brdf_lut
-from .renderer import Renderer
-from .scene import Camera, Material, Model, Scene, transform
-from .scene import primitives as P
-from .scene.builtin import cone_model, default_environment
-from .settings import PRESETS
 
 # every knob at its most accurate value; with render_scale 2 (supersampling)
 REFERENCE = {
@@ -214,7 +215,7 @@ class Bench:
         self.log = log
         self.ref = None
         self.cache_dir = None  # the renderer's default IBL disk cache; False: none (tests)
-        self.engine = None  # an engine (wgpu_cars.engines) for the error renders; None: all here
+        self.engine = None  # an engine (wgpu_cars.app.engines) for the error renders; None: all here
         self.bar = None  # a progress bar over the configurations (the CLI's)
 
     def renderer(self, overrides: dict):
@@ -301,7 +302,7 @@ class Bench:
         the scene and the reference once); the timing rounds stay in this process, on a machine the
         workers have left quiet.
         """
-        spec = WorkerSpec("wgpu_cars.bench:SweepWorker", {"size": tuple(self.size), "quick": self.quick})
+        spec = WorkerSpec("wgpu_cars.qa.bench:SweepWorker", {"size": tuple(self.size), "quick": self.quick})
         tasks = [{"name": c[0], "overrides": c[3], "per_pass": c[4]} for c in configs]
         out, failed = {}, []
         for i, ok, value in self.engine.run(spec, tasks, {"scene": self.scene, "ref": self.ref}, needs=lambda t: ("scene", "ref")):
@@ -427,7 +428,7 @@ class Bench:
         Two rows of five spheres (a gold metal and a red dielectric, roughness
         0.05 .. 1). For ``per_sphere`` random pixels of each, away from the
         silhouette, the exact ray-sphere hit gives n and v and
-        :func:`wgpu_cars.reference.groundtruth.reflected_radiance` the true
+        :func:`wgpu_cars.qa.reference.groundtruth.reflected_radiance` the true
         radiance; the renderer's HDR at those pixels is compared with it, for
         the reference's IBL settings and for the defaults (single scattering,
         like the ground truth; and the defaults with multiple scattering on,
@@ -518,7 +519,7 @@ class Bench:
 
     # -- IBL per N.V band against the Monte Carlo truth (issue 15) ----------------------------------
     def ibl_bands(self) -> list[dict]:
-        """:func:`wgpu_cars.ibl_accuracy.measure` under the interior and the sky at the default settings.
+        """:func:`wgpu_cars.qa.ibl_accuracy.measure` under the interior and the sky at the default settings.
 
         ``--quick``: small spheres, two views, 256 samples (about 10 s uncached);
         the truth is cached under the user cache directory either way (``self.cache_dir`` False: not).
@@ -681,7 +682,7 @@ def cmd_bench(args) -> int:
         return cmd_peer(args)
     if args.startup:
         return cmd_startup(args)
-    scene = _load(args.scene)
+    scene = load(args.scene)
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
     frames = args.frames or (3 if args.quick else 7)
@@ -728,7 +729,7 @@ def cmd_bench(args) -> int:
 
 
 def cmd_peer(args) -> int:
-    """bench --peer: the peer scene in wgpu-cars and pygfx, alternated (wgpu_cars/peer.py)."""
+    """bench --peer: the peer scene in wgpu-cars and pygfx, alternated (wgpu_cars/qa/peer.py)."""
     report = peer.run(args.size or (1280, 720), frames=args.frames or 10, log=lambda s: print(s, flush=True))
     print(f"\npeer scene, {report['size'][0]}x{report['size'][1]}, median of {report['frames'] * report['rounds']} frames per side:")
     for c, r in report["configs"].items():
@@ -739,7 +740,7 @@ def cmd_peer(args) -> int:
 
 
 def cmd_startup(args) -> int:
-    """bench --startup: cold starts of `wgpu-cars render` as new processes (wgpu_cars/startup.py)."""
+    """bench --startup: cold starts of `wgpu-cars render` as new processes (wgpu_cars/qa/startup.py)."""
     report = startup.run(args.scene, args.size or (1280, 720), runs=args.frames or 5, log=lambda s: print(s, flush=True))
     print("\n" + startup.format_report(report))
     if args.json:
@@ -747,10 +748,9 @@ def cmd_startup(args) -> int:
     return 0
 
 
-def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="benchmark run time against error (reference, sweep, presets, savings)")
+def add_arguments(p) -> None:
     p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
-    p.add_argument("--size", type=_size, default=None, help="WxH (default 1280x720; 640x360 with --quick)")
+    p.add_argument("--size", type=parse_size, default=None, help="WxH (default 1280x720; 640x360 with --quick)")
     p.add_argument("--frames", type=int, default=None, help="timed frames per configuration after 2 warm-up frames")
     p.add_argument("--sweep", action="store_true", help="vary each quality knob on its own")
     p.add_argument("--json", metavar="OUT", help="write the full report as JSON")

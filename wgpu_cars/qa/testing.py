@@ -30,19 +30,19 @@ import dataclasses
 import numpy as np
 import wgpu
 
-from .frame.graph import FrameGraph, PassBuilder
-from .gpu import textures as T
-from .gpu.timing import PassTimer
-from .passes.base import FRAME_GROUP, Blackboard, PassContext
-from .passes.gbuffer import TARGETS as GB_TARGETS
-from .passes.light_tiles import FORMAT as TILE_FORMAT
-from .passes.light_tiles import LightTilesPass
-from .passes.lighting import HDR
-from .passes.tonemap import LDR
-from .renderer import Renderer
-from .scene.camera import Camera
-from .scene.scene import Scene
-from .settings import resolve, user_layer
+from ..frame.graph import FrameGraph, PassBuilder
+from ..gpu import textures as T
+from ..gpu.timing import PassTimer
+from ..passes.base import FRAME_GROUP, Blackboard, PassContext
+from ..passes.gbuffer import TARGETS as GB_TARGETS
+from ..passes.light_tiles import FORMAT as TILE_FORMAT
+from ..passes.light_tiles import LightTilesPass
+from ..passes.lighting import HDR
+from ..passes.tonemap import LDR
+from ..renderer import Renderer
+from ..scene.camera import Camera
+from ..scene.scene import Scene
+from ..settings import resolve, user_layer
 
 U = wgpu.TextureUsage
 

@@ -3,10 +3,10 @@
 ::
 
     wgpu-cars batch [SCENE_OR_MODEL] --turntable N [--elevation DEG] [--size WxH] -o DIR [--set ...]
-    wgpu-cars batch JOB.toml -o DIR                  (scenes x cameras x variants: wgpu_cars/jobs.py)
+    wgpu-cars batch JOB.toml -o DIR                  (scenes x cameras x variants: wgpu_cars/app/jobs.py)
         [--engine local|ray] [--workers K] [--address ADDR] [--format png|jpg|hdr|npy] [--video OUT.mp4|.gif]
 
-Python: ``render_batch(job, out_dir, engine="local")`` with a :class:`~wgpu_cars.jobs.Job` or a job file.
+Python: ``render_batch(job, out_dir, engine="local")`` with a :class:`~wgpu_cars.app.jobs.Job` or a job file.
 
 How a run goes::
 
@@ -19,7 +19,7 @@ How a run goes::
 
 Outputs, in ``DIR``:
 
-* one file per frame, ``{scene}-{camera}-{variant}-{index}.{ext}`` (see :mod:`wgpu_cars.jobs`), written
+* one file per frame, ``{scene}-{camera}-{variant}-{index}.{ext}`` (see :mod:`wgpu_cars.app.jobs`), written
   atomically (a temporary file renamed over it): a kill at any moment leaves whole files only;
 * ``manifest.jsonl``, one JSON line per finished frame, appended with a single ``write`` on an
   ``O_APPEND`` descriptor and fsynced, after its file is in place::
@@ -56,14 +56,15 @@ import imageio.v2 as imageio
 import imageio.v3 as iio
 import numpy as np
 
-from . import engines, output, progress
-from .cli import _size
-from .errors import OutputError, SettingsError, WgpuCarsError
+from .. import output, progress
+from ..errors import OutputError, SettingsError, WgpuCarsError
+from ..renderer import Renderer
+from ..scene import model as model_module
+from ..scene.camera import Camera
+from ..settings import resolve, user_layer
+from . import engines
+from .common import parse_size
 from .jobs import Job, SceneEntry, Turntable, expand, is_job_file, load_job, safe_name
-from .renderer import Renderer
-from .scene import model as model_module
-from .scene.camera import Camera
-from .settings import resolve, user_layer
 
 MANIFEST = "manifest.jsonl"
 VIDEO_EXTRA = "pip install 'wgpu-cars[video]'"
@@ -287,10 +288,10 @@ def write_video(path: Path, files: list, fps: float) -> Path:
 
 def render_batch(job, out_dir, engine="local", workers: int | None = None, address: str | None = None, cache_dir=None,
                  video=None, fps: float = 24.0, on_frame=None, on_start=None) -> BatchReport:
-    """Render every frame of ``job`` (a :class:`~wgpu_cars.jobs.Job` or a job file) into ``out_dir``.
+    """Render every frame of ``job`` (a :class:`~wgpu_cars.app.jobs.Job` or a job file) into ``out_dir``.
 
     ``engine``: ``"local"`` (worker processes), ``"ray"`` (Ray actors; ``address`` a cluster, default: start
-    Ray here) or an engine object from :func:`wgpu_cars.engines.make_engine`. ``cache_dir``: the IBL disk
+    Ray here) or an engine object from :func:`wgpu_cars.app.engines.make_engine`. ``cache_dir``: the IBL disk
     cache (``False``: none). ``video``: an .mp4 or .gif of the frames (a job of one sequence).
     ``on_start(todo, skipped, engine)`` and ``on_frame(record)`` are called in this process (the CLI's
     progress bar); the library prints nothing. Frames already done (manifest and file agree) are skipped.
@@ -374,7 +375,7 @@ def _run(eng, job: Job, todo: list, scenes: dict, out: Path, manifest: Manifest,
     tasks = [{"scene": f.scene, "camera": {"position": f.camera.position, "target": f.camera.target, "up": f.camera.up,
                                            "fov_y": f.camera.fov_y, "near": f.camera.near, "far": f.camera.far},
               "settings": f.settings, "suffix": suffix} for f in todo]
-    spec = engines.WorkerSpec("wgpu_cars.batch:FrameWorker", {"size": tuple(job.size), "cache_dir": cache_dir})
+    spec = engines.WorkerSpec("wgpu_cars.app.batch:FrameWorker", {"size": tuple(job.size), "cache_dir": cache_dir})
     for i, ok, value in eng.run(spec, tasks, scenes, needs=lambda t: (t["scene"],)):
         f = todo[i]
         rec = {"frame": f.id, "file": f.file, "scene": {"name": f.scene, "source": sources[f.scene]}, "camera": f.camera_dict(),
@@ -487,15 +488,13 @@ def cmd_batch(args) -> int:
     return 0 if report.ok else 1
 
 
-def add_parser(sub) -> None:
-    p = sub.add_parser("batch", help="render many frames: a turntable, or a job of scenes x cameras x settings variants, "
-                                     "on local worker processes or a Ray cluster; resumable")
+def add_arguments(p) -> None:
     p.add_argument("input", nargs="?", help="a job .toml (scenes x cameras x variants), or a scene .toml or model for --turntable; "
                                             "omitted: the built-in Cars scene")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the frames and manifest.jsonl (a rerun resumes)")
     p.add_argument("--turntable", type=int, metavar="N", help="N frames once around the scene (not with a job file)")
     p.add_argument("--elevation", type=float, metavar="DEG", help="the turntable's elevation (default: the scene camera's)")
-    p.add_argument("--size", type=_size, default=None, help="WxH (default: the job's, or 1280x720)")
+    p.add_argument("--size", type=parse_size, default=None, help="WxH (default: the job's, or 1280x720)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting in every frame (repeatable)")
     p.add_argument("--format", choices=sorted(FORMAT_SUFFIX), default=None, help="frame files (default: the job's, or png)")
     p.add_argument("--engine", choices=engines.ENGINES, default="local",
@@ -506,4 +505,4 @@ def add_parser(sub) -> None:
     p.add_argument("--video", metavar="OUT.mp4|OUT.gif", help="also write the frames as a video (mp4 needs the video extra)")
     p.add_argument("--fps", type=float, default=24.0, help="--video frame rate (default 24)")
     p.add_argument("--no-cache", action="store_true", help="do not read or write the IBL disk cache")
-    p.set_defaults(func=cmd_batch, needs_gpu=False)
+    p.set_defaults(func=cmd_batch)

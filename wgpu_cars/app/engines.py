@@ -56,8 +56,8 @@ import warnings
 from dataclasses import dataclass, field
 from multiprocessing.connection import wait
 
-from .errors import WgpuCarsError
-from .gpu import device
+from ..errors import WgpuCarsError
+from ..gpu import device
 
 ENGINES = ("local", "ray")
 CLUSTER_EXTRA = "pip install 'wgpu-cars[cluster]'"

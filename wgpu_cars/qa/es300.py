@@ -11,7 +11,7 @@ errors with the file and line where there is one:
    block; vertex resources go to set 0, fragment resources to set 1, which
    become bind groups 0 and 1.
 3. ``spirv-opt --split-combined-image-sampler`` (SPIRV-Tools >= 2025): naga
-   rejects combined image samplers. Then :mod:`wgpu_cars.gpu.spirv` gives the
+   rejects combined image samplers. Then :mod:`wgpu_cars.qa.spirv` gives the
    new samplers their own bindings and strips ``RelaxedPrecision``.
 4. ``device.create_shader_module(code=spirv)``: naga's SPIR-V front end and
    validator; then a real pipeline with an explicit layout built from the
@@ -38,12 +38,13 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
-from .gpu import spirv, vertex
-from .gpu import textures as T
-from .gpu.pipelines import _unfreeze
-from .gpu.shaders import ShaderError, shader_root
-from .passes.gbuffer import TARGETS
-from .passes.shadow import SHADOW_ATTRIBUTES
+from ..gpu import textures as T
+from ..gpu import vertex
+from ..gpu.pipelines import _unfreeze
+from ..gpu.shaders import ShaderError, shader_root
+from ..passes.gbuffer import TARGETS
+from ..passes.shadow import SHADOW_ATTRIBUTES
+from . import spirv
 
 ES_DIR = "es300"
 STAGES = {".vert": "vert", ".frag": "frag"}

@@ -26,10 +26,10 @@ import imageio.v3 as iio
 import numpy as np
 from rendercanvas.offscreen import RenderCanvas
 
-from .renderer import Renderer
-from .scene import load_scene
+from ..renderer import Renderer
+from ..scene import load_scene
 
-ASSETS = Path(__file__).resolve().parent.parent / "assets" / "scenes"
+ASSETS = Path(__file__).resolve().parents[2] / "assets" / "scenes"
 SCENE = ASSETS / "peer.toml"
 FACES = ("px", "nx", "py", "ny", "pz", "nz")
 FACE_SIZE = 256

@@ -8,7 +8,7 @@ rendercanvas-style event dicts (``{"event_type": "key_down", "key": "1",
 ``wheel``, ``resize``), toggles settings by writing dotted keys into its
 ``live`` dict (the top settings layer, which the viewer hands the renderer
 each frame), and writes the HUD lines. The viewer
-(:mod:`wgpu_cars.viewer`) only wires these to a window and a renderer, so all
+(:mod:`wgpu_cars.app.viewer`) only wires these to a window and a renderer, so all
 of this is tested without either.
 """
 
@@ -19,9 +19,9 @@ from dataclasses import dataclass, replace
 
 from pyglm import glm
 
-from .renderer import debug_view_names
-from .scene.camera import Camera
-from .settings import RenderSettings
+from ..renderer import debug_view_names
+from ..scene.camera import Camera
+from ..settings import RenderSettings
 
 # Sensitivities: radians per logical pixel of drag; distance factor per wheel notch (100 units, see rendercanvas).
 ROTATE_PER_PIXEL = 0.005

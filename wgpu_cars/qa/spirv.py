@@ -2,7 +2,7 @@
 
 The GLSL ES 3.00 shaders in ``shaders_wgsl/es300/`` reach naga as SPIR-V
 (glslangValidator, then ``spirv-opt --split-combined-image-sampler``; see
-:mod:`wgpu_cars.es300`). Two things must still change before naga and
+:mod:`wgpu_cars.qa.es300`). Two things must still change before naga and
 WebGPU take the binary, and both are done here on the parsed word stream:
 
 * the split leaves each image and its new sampler on the *same*

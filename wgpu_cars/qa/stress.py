@@ -24,11 +24,11 @@ compiled only inside the stress run. A case fails on:
   mode: direct light only, no ambient, IBL, AO or emission) with
   ``shadows.enabled=false`` (the mirror has no shadow maps), and up to
   :data:`DIRECT_SAMPLES` random geometry pixels are shaded again from that
-  frame's G-buffer by :mod:`wgpu_cars.reference.lighting` and compared:
+  frame's G-buffer by :mod:`wgpu_cars.qa.reference.lighting` and compared:
   one fp16 storage step + 1e-3 relative + the fp16 floor 2^-24;
 * **a pixel brighter than the lights present allow it**, per pixel: the sum over
   lights of their irradiance at that pixel times the largest value of that
-  pixel's BRDF (:func:`wgpu_cars.reference.lighting.radiance_bound`), plus
+  pixel's BRDF (:func:`wgpu_cars.qa.reference.lighting.radiance_bound`), plus
   its emission and the ambient or IBL term; sky pixels by the brightest
   environment texel. fp16 storage saturates at 65504;
 * an exception, or an LDR image of the wrong shape.
@@ -42,16 +42,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import wgpu
 
-from . import output, progress
-from .gpu import shaders
-from .gpu import textures as T
+from .. import output, progress
+from ..gpu import shaders
+from ..gpu import textures as T
+from ..renderer import Renderer
+from ..scene import Camera, Light, Material, Model, Scene, TextureRef
+from ..scene import primitives as P
+from ..scene.environment import procedural_sky
+from ..scene.mesh import MeshData
+from ..scene.scene import transform
 from .reference import lighting as RL
-from .renderer import Renderer
-from .scene import Camera, Light, Material, Model, Scene, TextureRef
-from .scene import primitives as P
-from .scene.environment import procedural_sky
-from .scene.mesh import MeshData
-from .scene.scene import transform
 from .testing import PassHarness, inv_view_proj, rel_positions
 
 KINDS = (
@@ -315,7 +315,7 @@ def env_peak(scene, settings) -> float:
 
 
 def pixel_bound(renderer, case: Case, g: dict) -> np.ndarray:
-    """(H, W): the radiance bound of every pixel of the lit frame (see :func:`wgpu_cars.reference.lighting.radiance_bound`)."""
+    """(H, W): the radiance bound of every pixel of the lit frame (see :func:`wgpu_cars.qa.reference.lighting.radiance_bound`)."""
     f = renderer.last_frame
     s = f.settings
     lights = RL.packed_lights(case.scene.lights, f.origin)
@@ -424,10 +424,7 @@ def cmd_stress(args) -> int:
     return 1 if report["failures"] else 0
 
 
-def add_parser(sub) -> None:
-    p = sub.add_parser("stress",
-                       help="render randomised edge cases with strict (non-sanitizing) shaders; check every target for NaN/Inf, the direct "
-                            "light against the numpy mirror and every pixel against the bound of the lights present")
+def add_arguments(p) -> None:
     p.add_argument("--cases", type=int, default=100)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--case", type=int, default=None, help="run only this case index (reproduce a failure)")

@@ -60,13 +60,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .errors import AssetError, SettingsError
-from .scene import load_scene
-from .scene.builtin import cars_scene
-from .scene.camera import Camera
-from .scene.scene_file import _Ctx, _flatten, _show, tomllib
-from .settings import user_layer
+from .. import __version__
+from ..errors import AssetError, SettingsError
+from ..scene import load_scene
+from ..scene.builtin import cars_scene
+from ..scene.camera import Camera
+from ..scene.scene_file import _Ctx, _flatten, _show, tomllib
+from ..settings import user_layer
 
 FORMATS = ("png", "jpg", "hdr", "npy")
 CAMERA_TYPES = ("turntable", "keyframes", "list")

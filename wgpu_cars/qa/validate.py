@@ -13,7 +13,7 @@ occurs). Errors name the original file and line with the offending source line.
 
 GLSL ES 3.00 reference set (``shaders_wgsl/es300/``): each file through
 glslangValidator as ES 3.00, to SPIR-V, through naga; then the reference
-pipelines (see :mod:`wgpu_cars.es300`).
+pipelines (see :mod:`wgpu_cars.qa.es300`).
 
 Exit status: 0 all ok, 1 a shader or pipeline failed, 3 the GLSL ES set could
 not be checked because a tool is missing (pass ``--wgsl-only`` to skip it).
@@ -28,14 +28,15 @@ import pkgutil
 import time
 from dataclasses import asdict, dataclass, field, fields
 
-from . import es300, output, passes
-from .gpu import shaders, textures
-from .gpu.device import get_gpu
-from .gpu.pipelines import PipelineCache
-from .gpu.present import Presenter
-from .passes import environment, ibl
-from .passes.base import Pass
-from .settings import IBLSettings
+from .. import output, passes
+from ..gpu import shaders, textures
+from ..gpu.device import get_gpu
+from ..gpu.pipelines import PipelineCache
+from ..gpu.present import Presenter
+from ..passes import environment, ibl
+from ..passes.base import Pass
+from ..settings import IBLSettings
+from . import es300
 
 
 @dataclass
@@ -298,8 +299,7 @@ def run(args) -> int:
     return 0
 
 
-def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("validate", help="compile every WGSL shader variant and the GLSL ES reference set, build every pipeline")
+def add_arguments(p) -> None:
     p.add_argument("--json", metavar="OUT", help="also write every result as JSON")
     p.add_argument("--pipelines", choices=("all", "covering"), default="all",
                    help="all: a pipeline for every program (default); covering: every module once plus every pair of variant values")

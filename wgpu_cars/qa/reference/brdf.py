@@ -56,11 +56,6 @@ def mix(a, b, t):
 # -- common/math.wgsl ---------------------------------------------------------------
 
 
-def is_finite(x) -> np.ndarray:
-    # math.wgsl tests the exponent bits; np.isfinite is the same predicate
-    return np.isfinite(x)
-
-
 def finite_or(x, fallback) -> np.ndarray:
     x = _f(x)
     return np.where(np.isfinite(x), x, np.asarray(fallback, x.dtype))

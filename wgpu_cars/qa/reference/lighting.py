@@ -1,9 +1,9 @@
 """Numpy mirror of the lighting pass's direct light (``passes/lighting.wgsl`` fs_main), and per-pixel bounds.
 
 The oracle for tests/gpu/test_lighting.py and for ``wgpu-cars stress``
-(:mod:`wgpu_cars.stress`): from what the G-buffer stores (normal, albedo as
+(:mod:`wgpu_cars.qa.stress`): from what the G-buffer stores (normal, albedo as
 the device decodes its sRGB bytes, ARM, depth) and the scene's lights, it
-shades every pixel again in float64 with :mod:`wgpu_cars.reference.brdf`.
+shades every pixel again in float64 with :mod:`wgpu_cars.qa.reference.brdf`.
 
 * :func:`packed_lights`: the lights as the shader reads them from ``u_lights``
   (camera-relative, rounded to float32), built from the scene's :class:`Light`
@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ..limits import MAX_RADIANCE
+from ...limits import MAX_RADIANCE
 from . import brdf as RB
 
 FP16_ULP = 2.0**-10  # one half-float ulp, relative, at the bottom of a binade (the most it can be)

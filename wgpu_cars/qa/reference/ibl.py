@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scene.environment import equirect_directions
+from ...scene.environment import equirect_directions
 from . import brdf as R
 
 

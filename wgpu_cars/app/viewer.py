@@ -4,7 +4,7 @@ The window's wgpu context is configured with the renderer's device; each
 frame the renderer draws offscreen (``Renderer.render_texture``) at the
 window's physical size and the present blit (gpu/present.py) copies the
 result, HUD on top, to the swapchain. Input handling, toggles and HUD text
-live in :mod:`wgpu_cars.controls`, without a window, so they are unit-tested.
+live in :mod:`wgpu_cars.app.controls`, without a window, so they are unit-tested.
 
 glfw aborts the process when it cannot reach a display server only once a
 window is requested, so the command checks ``DISPLAY`` / ``WAYLAND_DISPLAY``
@@ -23,14 +23,15 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
-from . import hud, output
-from .cli import _load, add_render_options, make_renderer
+from .. import output
+from ..frame.graph import GraphError
+from ..gpu import textures as T
+from ..gpu.present import Presenter, choose_surface, surface_capabilities
+from ..gpu.shaders import ShaderError
+from ..settings import SettingsError
+from . import hud
+from .common import add_render_options, load, make_renderer
 from .controls import Controls, OrbitCamera, help_text
-from .frame.graph import GraphError
-from .gpu import textures as T
-from .gpu.present import Presenter, choose_surface, surface_capabilities
-from .gpu.shaders import ShaderError
-from .settings import SettingsError
 
 HEADLESS_HINT = ("`wgpu-cars render` writes the same image to a PNG without a window; "
                  "or run the viewer under a virtual X server: `xvfb-run -a wgpu-cars view ...`")
@@ -259,7 +260,7 @@ def cmd_view(args) -> int:
     if not args.max_fps >= 1.0:
         print("error: --max-fps must be at least 1", file=sys.stderr)
         return 2
-    scene = _load(args.scene)
+    scene = load(args.scene)
     output.check_outputs(shots, inputs=[args.scene, *scene.input_files()])
     renderer = make_renderer(args, scene)
     viewer = Viewer(scene, renderer, size=args.size, hud_on=not args.no_hud, vsync=not args.no_vsync,
@@ -273,10 +274,9 @@ def cmd_view(args) -> int:
     return 0
 
 
-def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("view", help="open a window: orbit/fly camera, live toggles, HUD, screenshots (needs a display)",
-                              description="Render continuously in a window. Keys:\n" + help_text(),
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(p) -> None:
+    p.description = "Render continuously in a window. Keys:\n" + help_text()
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
     add_render_options(p, default_size=(1280, 720))
     p.add_argument("--frames", type=int, metavar="N", help="render N frames as fast as possible, then exit (scripted use)")
     p.add_argument("--screenshot", metavar="PATH",

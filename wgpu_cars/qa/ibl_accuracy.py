@@ -12,7 +12,7 @@ sees the room from several sides.
 
 For every sphere pixel the G-buffer gives the normal, roughness, metallic and
 base colour that the lighting pass shades with, and the pixel-centre ray gives
-v; :func:`wgpu_cars.reference.groundtruth.reflected_radiance` integrates the
+v; :func:`wgpu_cars.qa.reference.groundtruth.reflected_radiance` integrates the
 reflected radiance of that very surface with Schlick-GGX Smith k = r^2 / 2 (the
 split sum's own G: ``smith="schlick_ibl"``), single scattering. So the
 difference is the error of the IBL approximations alone (split sum,
@@ -47,20 +47,20 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cache as disk
-from .gpu.textures import save_png
+from .. import cache as disk
+from ..gpu.textures import save_png
+from ..renderer import Renderer
+from ..scene import Camera, Material, Model, Scene
+from ..scene import primitives as P
+from ..scene.builtin import default_environment
+from ..scene.color import srgb_to_linear
+from ..scene.environment import Environment
+from ..scene.interior import interior_room
+from ..scene.scene import transform
 from .reference import brdf as R
 from .reference import groundtruth as GT
 from .reference import ibl as RI
 from .reference import tonemap as RT
-from .renderer import Renderer
-from .scene import Camera, Material, Model, Scene
-from .scene import primitives as P
-from .scene.builtin import default_environment
-from .scene.color import srgb_to_linear
-from .scene.environment import Environment
-from .scene.interior import interior_room
-from .scene.scene import transform
 
 ROUGHNESS = (0.1, 0.3, 0.5, 0.8, 1.0)
 MATERIALS = (("gold", (1.0, 0.78, 0.34), 1.0), ("red plastic", (0.8, 0.1, 0.08), 0.0))
@@ -393,8 +393,8 @@ def format_table(res: dict) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m wgpu_cars.ibl_accuracy``: print the band tables (the measurement command of the README)."""
-    p = argparse.ArgumentParser(prog="python -m wgpu_cars.ibl_accuracy", description=__doc__.splitlines()[0])
+    """``python -m wgpu_cars.qa.ibl_accuracy``: print the band tables (the measurement command of the README)."""
+    p = argparse.ArgumentParser(prog="python -m wgpu_cars.qa.ibl_accuracy", description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=ENVIRONMENTS + ("both",), default="both")
     p.add_argument("--sphere-px", type=int, default=48)
     p.add_argument("--views", type=int, default=4)

@@ -1,0 +1,48 @@
+"""What several commands share: the size argument, the scene argument, the render options, the renderer."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..progress import FractionBar
+from ..renderer import Renderer
+from ..scene import load_scene
+from ..scene.builtin import cars_scene
+
+
+def parse_size(text: str):
+    """``1280x720`` -> (1280, 720), for argparse."""
+    try:
+        w, h = text.lower().split("x")
+        return int(w), int(h)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must look like 1280x720, got {text!r}") from None
+
+
+def load(path: str | None):
+    """The scene a command names: a file, or the built-in Cars scene (no path, or ``builtin``)."""
+    if path is None or path == "builtin":
+        return cars_scene()
+    return load_scene(path)
+
+
+def ibl_progress():
+    """The IBL precompute's progress bar on stderr (tqdm; only on a terminal, after a second: the library stays quiet)."""
+    return FractionBar("IBL precompute")
+
+
+def make_renderer(args, scene):
+    """The renderer for a command: --set is the user layer (the scene's [settings] stay the scene layer),
+    with the CLI's cache choice and progress bar."""
+    renderer = Renderer(size=args.size, settings=list(args.set), cache_dir=False if getattr(args, "no_cache", False) else None)
+    renderer.resolve_settings(scene)  # a bad --set or scene setting fails here, before any GPU work
+    renderer.ibl.progress = ibl_progress()
+    return renderer
+
+
+def add_render_options(p, default_size=(1280, 720)) -> None:
+    p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
+    p.add_argument("--size", type=parse_size, default=default_size, help=f"WxH (default {default_size[0]}x{default_size[1]})")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a setting (repeatable); see `wgpu-cars settings`")
+    p.add_argument("--no-cache", action="store_true", help="do not read or write the IBL disk cache")
