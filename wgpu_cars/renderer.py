@@ -10,17 +10,23 @@
                             shadow setup: which lights cast, cascades, content keys (frame/shadows),
                             lights packed and frustum-culled (frame/lights)
         |
-    upload/cache            models, materials, textures, environment cube, IBL maps:
-                            created once, keyed by content; per-frame data
-                            (instances, lights, uniforms) rewritten in place
+    scene inputs            environment cube, IBL maps: made once, keyed by content
+                            (disk cache), imported into the graph as typed ids
         |
     build graph             every pass of PASSES, in order, declares itself in its setup
-                            (reads, writes, targets, persistent textures, why it is off);
-                            the graph culls, orders and allocates (frame/graph)
+                            (reads, writes, targets, persistent textures, why it is off;
+                            typed ids of frame/resources); the graph culls, orders and
+                            allocates (frame/graph)
+        |
+    upload                  one stage, before any pass records: the models and materials
+                            of every draw list (created once, keyed by content), the
+                            instance and light streams and the Frame uniform (rewritten
+                            in place), and each running pass's own uploads (pass.upload)
         |
     record + submit         each pass that runs records into one encoder, timed with
-                            timestamp queries (gpu/timing); the persistent textures it
-                            rendered are marked fresh (graph.commit)
+                            timestamp queries (gpu/timing), binding its groups from their
+                            specs; the persistent textures it rendered are marked fresh
+                            (graph.commit)
         |
     read back               offscreen: numpy / PNG; windowed: present
 
@@ -39,17 +45,18 @@ import wgpu
 from .errors import SettingsError
 from .frame import drawlist
 from .frame import lights as light_packing
+from .frame import resources as R
 from .frame import shadows as shadow_setup
+from .frame import views as debug_views
+from .frame.data import FrameData, PassContext
 from .frame.graph import FrameGraph, GraphError, History
 from .gpu import textures as T
 from .gpu.device import get_gpu
 from .gpu.pipelines import CACHE
 from .gpu.timing import PassTimer
-from .gpu.uploads import BindGroupCache, ModelCache, PersistentTextures, StreamBuffer, TextureCache, TexturePool
-from .passes import bloom as bloom_passes
-from .passes import debug as debug_views
+from .gpu.uploads import BindGroupCache, ModelCache, PersistentTextures, StreamBuffer, TextureCache, TexturePool, UniformStreams
 from .passes import environment as envmaps
-from .passes.base import FRAME, FRAME_GROUP, FrameData, PassContext
+from .passes.base import FRAME, FRAME_GROUP
 from .passes.bloom import BloomPass
 from .passes.debug import DebugViewPass
 from .passes.gbuffer import GBufferPass
@@ -57,6 +64,7 @@ from .passes.ibl import IBLCache, prefilter_mip_count
 from .passes.light_tiles import LightTilesPass
 from .passes.lighting import LightingPass
 from .passes.post import FxaaPass, PostFilterPass, ResolveHdrPass, ResolvePass
+from .passes.shading import bloom_chain_levels
 from .passes.shadow import ShadowDirPass, ShadowLocalPass
 from .passes.skybox import SkyboxPass
 from .passes.ssao import SSAOBlurPass, SSAOPass
@@ -91,7 +99,7 @@ OUTPUTS = ("ldr", "hdr")
 def debug_view_names(settings: RenderSettings | None = None) -> list[str]:
     """Every valid ``debug_view`` (numbered ones depend on the prefilter size and bloom levels)."""
     s = settings or RenderSettings()
-    return debug_views.names(_prefilter_mips(s), bloom_passes.chain_levels(s.bloom.levels, s.render_scale)[0])
+    return debug_views.names(_prefilter_mips(s), bloom_chain_levels(s.bloom.levels, s.render_scale)[0])
 
 
 def _prefilter_mips(s: RenderSettings) -> int:
@@ -127,7 +135,7 @@ class Renderer:
         self.persistent = PersistentTextures(self.device)
         self.history = History()
         self.bind_groups = BindGroupCache(self.device)
-        self.streams: dict = {}
+        self.streams = UniformStreams(self.device)
         self.instances = StreamBuffer(self.device, wgpu.BufferUsage.VERTEX, "instances")
         self.light_stream = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, "lights")
         self.frame_stream = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, "frame")
@@ -180,10 +188,14 @@ class Renderer:
         with self._lock:
             return T.read(self.device, self.render_texture(scene, camera, "hdr", live=live))
 
-    def read_resource(self, name: str) -> np.ndarray:
-        """Read back a resource of the last frame (e.g. ``gb_normal``), for tests and tools."""
+    def read_resource(self, name) -> np.ndarray:
+        """Read back a resource of the last frame (a ResourceId, or its name: ``gb_normal``), for tests and tools."""
         with self._lock:
-            return T.read(self.device, self.last_resources[name])
+            rid = name if isinstance(name, R.ResourceId) else R.ResourceId(str(name))
+            if rid not in self.last_resources:
+                known = ", ".join(sorted(r.name for r in self.last_resources))
+                raise KeyError(f"the last frame has no resource {rid.name!r}; it had: {known}")
+            return T.read(self.device, self.last_resources[rid])
 
     # -- one frame ---------------------------------------------------------
     def render_texture(self, scene, camera=None, output: str = "ldr", debug_view: str | None = None, cull_camera: Camera | None = None,
@@ -207,7 +219,7 @@ class Renderer:
         if debug_view is not None:
             try:
                 view = debug_views.resolve(debug_view, _prefilter_mips(settings),
-                                           bloom_passes.chain_levels(settings.bloom.levels, settings.render_scale)[0])
+                                           bloom_chain_levels(settings.bloom.levels, settings.render_scale)[0])
             except KeyError:
                 raise SettingsError(f"unknown debug view {debug_view!r}; valid: {', '.join(debug_view_names(settings))}") from None
         frame = self._prepare(scene, camera, settings, cull_camera, view, output)
@@ -226,18 +238,19 @@ class Renderer:
                                 f"which this render does not produce: {exc.reason}") from None
         created_before = (CACHE.pipelines_created, self.bind_groups.created, self.pool.created)
         slot_tex = self.pool.acquire(compiled.slot_descs, frame.render_size)
-        resources = {name: slot_tex[sid] for name, sid in compiled.slots.items()}
-        resources.update({name: self.persistent.get(name, desc) for name, desc in compiled.persistent.items()})
-        resources.update({name: graph.imported(name) for name in compiled.imports})
+        resources = {rid: slot_tex[sid] for rid, sid in compiled.slots.items()}
+        resources.update({rid: self.persistent.get(rid.name, desc) for rid, desc in compiled.persistent.items()})
+        resources.update({rid: graph.imported(rid) for rid in compiled.imports})
+        self._upload(frame, compiled)
         t_prep = time.perf_counter()
-        frame_group = self.bind_groups.get(FRAME_GROUP, {"u_frame": self._frame_uniform(frame)})
+        frame_group = self.bind_groups.get(FRAME_GROUP, {"u_frame": frame.buffers["frame"]})
         enc = self.device.create_command_encoder(label=f"frame {self.frame_index}")
         self.timer.begin_frame()
         cpu_timed = not self.timer.gpu
         pass_stats: dict = {}
         for node in compiled.order:
             ctx = PassContext(self.device, enc, resources, frame_group, frame, self.timer, node.name,
-                              frozenset(r for r in node.optional if r in compiled.available), node.data)
+                              frozenset(r for r in node.optional if r in compiled.available), node.data, owner=node.obj)
             node.obj.record(ctx)
             pass_stats[node.name] = ctx.stats
             if cpu_timed:
@@ -277,7 +290,6 @@ class Renderer:
         cull = frustum if settings.culling.frustum else None
         draws = drawlist.build(scene.objects, origin, cull)
         shadows = shadow_setup.setup(scene, settings, cam, w / h)
-        inst = draws.instances if len(draws.instances) else np.zeros((1, 16), np.float32)
         packed = light_packing.pack(scene.lights, origin, frustum if settings.culling.frustum else _everything(),
                                     rsize, settings.lighting.tile_size, shadow_slots=shadows.slots)
         env = scene.environment
@@ -285,8 +297,7 @@ class Renderer:
         self._scene_radius = float(np.linalg.norm(np.subtract(*scene.bounds()[::-1]))) * 0.5 or 1.0
         return FrameData(
             settings=settings, camera=cam, origin=origin, render_size=rsize, output_size=self.size, view_rot=rot, proj=proj,
-            frustum=frustum, main_draws=draws, models=self.models, instance_buffer=self.instances.write(inst),
-            lights=packed, light_buffer=self.light_stream.write(packed.data), shadows=shadows,
+            frustum=frustum, main_draws=draws, models=self.models, lights=packed, shadows=shadows,
             ambient=tuple(np.asarray(scene.ambient, dtype=np.float64) * settings.lighting.ambient),
             background=tuple(scene.background) if env is None else (0.0, 0.0, 0.0),
             env_rotation=(math.cos(rot_rad), math.sin(rot_rad)), env_intensity=settings.environment.intensity,
@@ -294,24 +305,41 @@ class Renderer:
             scene=scene, debug_view=view, output=output,
         )
 
+    def _upload(self, frame: FrameData, compiled) -> None:
+        """The upload stage, before any pass records: the models of the camera's draw list, the instance and light
+        streams, the Frame uniform, and each running pass's own uploads (its ``upload(frame, data)``: a shadow pass's
+        casters and their instances, say)."""
+        self._upload_frame(frame)
+        for node in compiled.order:
+            node.obj.upload(frame, node.data)
+
+    def _upload_frame(self, frame: FrameData) -> None:
+        """The frame-wide part of the upload stage: the camera's models, the instance and light streams, the Frame uniform."""
+        for b in frame.main_draws.batches:
+            self.models.get(b.model)
+        inst = frame.main_draws.instances
+        frame.buffers["instances"] = self.instances.write(inst if len(inst) else np.zeros((1, 16), np.float32))
+        frame.buffers["lights"] = self.light_stream.write(frame.lights.data)
+        frame.buffers["frame"] = self._frame_uniform(frame)
+
     def _import_inputs(self, g: FrameGraph, scene, s) -> dict:
         """The scene's inputs: geometry, lights, the environment cube and IBL maps (made at load time, cached)."""
-        g.import_resource("scene_geometry", True)
-        g.import_resource("scene_lights", True)
-        ibl_res = ("ibl_irradiance", "ibl_prefilter", "brdf_lut")
+        g.import_resource(R.SCENE_GEOMETRY, True)
+        g.import_resource(R.SCENE_LIGHTS, True)
+        ibl_res = (R.IBL_IRRADIANCE, R.IBL_PREFILTER, R.BRDF_LUT)
         if scene.environment is None:
-            for name in ("env_cube",) + ibl_res:
-                g.import_resource(name, None, "scene has no environment")
+            for rid in (R.ENV_CUBE,) + ibl_res:
+                g.import_resource(rid, None, "scene has no environment")
             return {"source": "none"}
         cube = self._environment_cube(scene.environment, s)
-        g.import_resource("env_cube", cube)
+        g.import_resource(R.ENV_CUBE, cube)
         if not s.ibl.enabled:
-            for name in ibl_res:
-                g.import_resource(name, None, "ibl.enabled=false")
+            for rid in ibl_res:
+                g.import_resource(rid, None, "ibl.enabled=false")
             return {"source": "none"}
         maps = self.ibl.get(scene.environment, cube, s)
-        for name, tex in zip(ibl_res, (maps.irradiance, maps.prefilter, maps.lut)):
-            g.import_resource(name, tex)
+        for rid, tex in zip(ibl_res, (maps.irradiance, maps.prefilter, maps.lut)):
+            g.import_resource(rid, tex)
         return {"source": maps.source, "ms": round(maps.ms, 1)}
 
     def _frame_uniform(self, f: FrameData):

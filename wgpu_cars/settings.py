@@ -30,6 +30,7 @@ from __future__ import annotations
 import difflib
 from dataclasses import dataclass, field, fields, replace
 
+from . import vocab as V
 from .errors import SettingsError  # part of this module's API
 from .limits import MAX_CASCADES, SSAO_MAX_SAMPLES, TILE_SIZES
 from .presets import PRESETS  # chosen by wgpu-cars bench --sweep (presets.py)
@@ -41,7 +42,7 @@ def opt(default, doc, choices=None, lo=None, hi=None):
 
 @dataclass(frozen=True)
 class CullingSettings:
-    face: str = opt("back", "triangle culling: back (default), front (see the inside), none", ("back", "front", "none"))
+    face: str = opt("back", "triangle culling: back (default), front (see the inside), none", V.CULL_FACE.names())
     frustum: bool = opt(True, "skip objects and instances outside the view frustum")
 
 
@@ -53,7 +54,7 @@ class TextureSettings:
 
 @dataclass(frozen=True)
 class LightingSettings:
-    model: str = opt("pbr", "lighting model: Cook-Torrance PBR or the original's first Blinn-Phong", ("pbr", "blinn_phong"))
+    model: str = opt("pbr", "lighting model: Cook-Torrance PBR or the original's first Blinn-Phong", V.LIGHTING_MODEL.names())
     ambient: float = opt(1.0, "multiplier on the scene's constant ambient (used when there is no IBL)", lo=0.0, hi=100.0)
     tile_size: int = opt(16, "screen tile size in pixels for GPU light culling (one workgroup per tile)", TILE_SIZES)
     specular_aa: bool = opt(True, "widen roughness from normal variance (Tokuyoshi and Kaplanyan) against specular aliasing")
@@ -61,25 +62,26 @@ class LightingSettings:
 
 @dataclass(frozen=True)
 class TonemapSettings:
-    operator: str = opt("aces", "tone-mapping operator", ("exposure", "reinhard", "aces", "agx", "neutral"))
+    operator: str = opt("aces", "tone-mapping operator", V.TONEMAP.names())
     exposure: float = opt(1.0, "linear exposure multiplier applied before the operator", lo=1e-6, hi=1e6)
 
 
 @dataclass(frozen=True)
 class OutputSettings:
-    encoding: str = opt("srgb", "display encoding: srgb (IEC 61966-2-1 curve) or gamma22 (the original's pow(1/2.2))", ("srgb", "gamma22"))
+    encoding: str = opt("srgb", "display encoding: srgb (IEC 61966-2-1 curve) or gamma22 (the original's pow(1/2.2))",
+                        V.ENCODING.names())
 
 
 @dataclass(frozen=True)
 class PostSettings:
-    filter: str = opt("none", "screen-quad filter on the tone-mapped image (the original's)", ("none", "grayscale", "inverse", "sharpen"))
+    filter: str = opt("none", "screen-quad filter on the tone-mapped image (the original's)", V.POST_FILTER.names("none"))
 
 
 @dataclass(frozen=True)
 class ShadowSettings:
     enabled: bool = opt(True, "render shadow maps for lights with cast_shadows (false: no shadow pass, no shadow sampling)")
     filter: str = opt("poisson", "hard, 3x3 PCF (four bilinear comparison taps), or the original's 16-tap Poisson disk rotated per pixel",
-                      ("hard", "pcf", "poisson"))
+                      V.SHADOW_FILTER.names())
     map_size: int = opt(2048, "directional shadow map size in texels (per cascade)", lo=128, hi=8192)
     cascades: int = opt(1, "directional cascades: 1 = one camera-independent map (cached while static), 2-4 = CSM following the camera",
                         lo=1, hi=MAX_CASCADES)
@@ -99,8 +101,8 @@ class SSAOSettings:
     samples: int = opt(16, "hemisphere kernel samples (the original: 64)", lo=4, hi=SSAO_MAX_SAMPLES)
     radius: float = opt(1.0, "kernel radius in world units (1 m: contact shadows under car bodies)", lo=1e-3, hi=100.0)
     bias: float = opt(0.025, "depth bias against self-occlusion, world units", lo=0.0, hi=10.0)
-    resolution: str = opt("half", "full, or half (a quarter of the cost; bilateral upsampling keeps edges)", ("full", "half"))
-    blur: str = opt("bilateral", "box (the original's 4x4) or bilateral (depth and normal aware)", ("box", "bilateral"))
+    resolution: str = opt("half", "full, or half (a quarter of the cost; bilateral upsampling keeps edges)", V.RESOLUTION.names())
+    blur: str = opt("bilateral", "box (the original's 4x4) or bilateral (depth and normal aware)", V.SSAO_BLUR.names())
 
 
 @dataclass(frozen=True)
@@ -120,14 +122,14 @@ class IBLSettings:
 @dataclass(frozen=True)
 class BloomSettings:
     mode: str = opt("mips", "off, gaussian (the original: bright-pass + ping-pong blur) or mips (Jimenez 2014 mip chain)",
-                    ("off", "gaussian", "mips"))
+                    V.BLOOM_MODE.names())
     threshold: float = opt(1.0, "gaussian: luminance above which a pixel blooms (the original: 1.0); mips: soft threshold, 0 = none",
                            lo=0.0, hi=1e6)
     knee: float = opt(0.5, "mips: soft-threshold knee as a fraction of the threshold", lo=0.0, hi=1.0)
     intensity: float = opt(0.6, "bloom added to the HDR image (gaussian: times this; mips: times this over the level count)",
                            lo=0.0, hi=100.0)
     iterations: int = opt(10, "gaussian: blur passes, alternating horizontal and vertical (the original: 10)", lo=1, hi=64)
-    resolution: str = opt("full", "gaussian: blur resolution (the original: full)", ("full", "half"))
+    resolution: str = opt("full", "gaussian: blur resolution (the original: full)", V.RESOLUTION.names())
     levels: int = opt(6, "mips: downsample levels", lo=1, hi=10)
     radius: float = opt(1.0, "mips: tent upsample radius in texels", lo=0.1, hi=8.0)
 
@@ -135,7 +137,8 @@ class BloomSettings:
 @dataclass(frozen=True)
 class TransparencySettings:
     mode: str = opt("blend", "blended materials (glTF BLEND, MTL d < 1 / Tr > 0): blend (a forward pass after lighting, sorted back to "
-                    "front per object, premultiplied alpha) or dither (screen-door in the G-buffer: cheaper, noisy)", ("blend", "dither"))
+                    "front per object, premultiplied alpha) or dither (screen-door in the G-buffer: cheaper, noisy)",
+                    V.TRANSPARENCY.names())
 
 
 @dataclass(frozen=True)
@@ -168,7 +171,7 @@ class RenderSettings:
     preset: str = opt("none", "quality preset applied before the other settings: low, medium, high, ultra (the original's choices)",
                       ("none",) + tuple(PRESETS))
     render_scale: float = opt(1.0, "internal resolution scale (2 = supersampling, <1 = upscaled)", lo=0.25, hi=4.0)
-    aa: str = opt("none", "post-process anti-aliasing", ("none", "fxaa"))
+    aa: str = opt("none", "post-process anti-aliasing", V.AA.names("none"))
     culling: CullingSettings = field(default_factory=CullingSettings)
     textures: TextureSettings = field(default_factory=TextureSettings)
     lighting: LightingSettings = field(default_factory=LightingSettings)

@@ -46,17 +46,16 @@ import pytest
 import wgpu
 from fixtures.groups import skip
 
+from wgpu_cars import vocab as V
 from wgpu_cars.frame import drawlist
 from wgpu_cars.frame import shadows as geo
 from wgpu_cars.gpu import textures as T
 from wgpu_cars.gpu import textures as Tx
-from wgpu_cars.gpu.uploads import ALPHA_MODE
 from wgpu_cars.passes import post as post_mod
 from wgpu_cars.passes import tonemap as tonemap_mod
 from wgpu_cars.passes.bloom import BLOOM, BloomPass, down_program, up_program
 from wgpu_cars.passes.lighting import LightingPass
-from wgpu_cars.passes.post import RESOLVE, RESOLVE_MODES, FxaaPass, PostFilterPass, fxaa_program, resolve_program
-from wgpu_cars.passes.shadow import FILTERS as SHADOW_FILTERS
+from wgpu_cars.passes.post import RESOLVE_PARAMS, FxaaPass, PostFilterPass, fxaa_program, resolve_program
 from wgpu_cars.passes.skybox import SkyboxPass
 from wgpu_cars.passes.ssao import SSAOBlurPass, SSAOPass
 from wgpu_cars.passes.tonemap import TonemapPass
@@ -68,6 +67,8 @@ from wgpu_cars.scene.lights import Light
 from wgpu_cars.scene.material import SRGB_SLOTS
 from wgpu_cars.scene.scene import transform
 from wgpu_cars.settings import RenderSettings
+from wgpu_cars.vocab import ALPHA_MODE
+from wgpu_cars.vocab import SHADOW_FILTER as SHADOW_FILTERS
 
 N = 32
 TOL = 1e-3
@@ -218,20 +219,20 @@ def tonemap_inputs(gpu):
 
 
 def _tonemap_glsl(h, t_hdr, t_bloom, op, enc, bloom, exposure, strength):
-    u = {"useBloom": bloom, "exposure": exposure, "bloomStrength": strength, "toneMapper": tonemap_mod.OPERATORS[op],
-         "encoding": tonemap_mod.ENCODINGS[enc]}
+    u = {"useBloom": bloom, "exposure": exposure, "bloomStrength": strength, "toneMapper": V.TONEMAP[op],
+         "encoding": V.ENCODING[enc]}
     return es("tonemap", "rgba32float").run(h.device, (N, N), u, {"scene": t_hdr, "bloomBlur": t_bloom},
                                             {"bloomBlur": h.frame.samplers["linear"]})[0]
 
 
 @pytest.mark.parametrize("bloom", [False, True], ids=["no_bloom", "bloom"])
-@pytest.mark.parametrize("encoding", list(tonemap_mod.ENCODINGS))
-@pytest.mark.parametrize("operator", list(tonemap_mod.OPERATORS))
+@pytest.mark.parametrize("encoding", list(V.ENCODING))
+@pytest.mark.parametrize("operator", list(V.TONEMAP))
 def test_tonemap_matches_before_quantisation(gpu, tools, tonemap_inputs, operator, encoding, bloom):
     h, t_hdr, t_bloom = tonemap_inputs
     exposure, strength = 0.7, 0.3
     prog = dataclasses.replace(tonemap_mod.program(operator, encoding, bloom), targets=(("rgba32float", None),))
-    res = {"u_tonemap": h.device.create_buffer_with_data(data=tonemap_mod.TONEMAP.pack(exposure=exposure, bloom_strength=strength),
+    res = {"u_tonemap": h.device.create_buffer_with_data(data=tonemap_mod.TONEMAP_PARAMS.pack(exposure=exposure, bloom_strength=strength),
                                                           usage=wgpu.BufferUsage.UNIFORM), "t_hdr": t_hdr}
     if bloom:
         res.update({"t_bloom": t_bloom, "smp_linear": h.frame.samplers["linear"]})
@@ -241,7 +242,7 @@ def test_tonemap_matches_before_quantisation(gpu, tools, tonemap_inputs, operato
     assert np.ptp(glsl[1, :, 0]) > 0.3  # the ramp spans the curve
 
 
-@pytest.mark.parametrize("operator", list(tonemap_mod.OPERATORS))
+@pytest.mark.parametrize("operator", list(V.TONEMAP))
 def test_tonemap_pass_quantises_the_reference(gpu, tools, tonemap_inputs, operator):
     # the real pass (8-bit target): within half an LSB of the GLSL value, plus the 1e-3 budget
     h, t_hdr, t_bloom = tonemap_inputs
@@ -256,7 +257,7 @@ def test_tonemap_pass_quantises_the_reference(gpu, tools, tonemap_inputs, operat
 # -- post filters --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", list(post_mod.FILTERS))
+@pytest.mark.parametrize("name", list(V.POST_FILTER))
 def test_post_filter_matches(gpu, tools, name):
     h = PassHarness((N, N), gpu=gpu)
     rng = np.random.default_rng(5)
@@ -266,7 +267,7 @@ def test_post_filter_matches(gpu, tools, name):
     t_ldr = h.texture(img, "rgba8unorm", label="ldr")
     prog = dataclasses.replace(post_mod.post_program(name), targets=(("rgba32float", None),))
     wgsl = run_wgsl(h, prog, {"t_ldr": t_ldr}, (N, N))
-    glsl = es("post_filter", "rgba32float").run(h.device, (N, N), {"filterMode": post_mod.FILTERS[name]}, {"screenTexture": t_ldr})[0]
+    glsl = es("post_filter", "rgba32float").run(h.device, (N, N), {"filterMode": V.POST_FILTER[name]}, {"screenTexture": t_ldr})[0]
     compare(f"post {name} (float)", wgsl, glsl, 3, relative=False)
     out = h.run(PostFilterPass, {"ldr": t_ldr}, settings={"post.filter": name})["ldr_post"]
     lsb = np.abs(out[..., :3].astype(np.float64) - glsl[..., :3].astype(np.float64) * 255.0)
@@ -516,11 +517,11 @@ def test_resolve_matches(gpu, tools, mode, src_n, display):
     else:
         t_src = texture(h.device, hdr_image(rng, src_n), "rgba16float", "hdr src")
     scale = (src_n / N, src_n / N)
-    ubuf = _uniform(h, RESOLVE.pack(scale=scale, display=int(display)))
+    ubuf = _uniform(h, RESOLVE_PARAMS.pack(scale=scale, display=int(display)))
     prog = dataclasses.replace(resolve_program("rgba8unorm" if display else "rgba16float", mode), targets=(("rgba32float", None),))
     smp = h.frame.samplers["linear"]
     wgsl = run_wgsl(h, prog, {"u_resolve": ubuf, "t_src": t_src, "smp_linear": smp}, (N, N))
-    glsl = es("resolve", "rgba32float").run(h.device, (N, N), {"mode": RESOLVE_MODES[mode], "scale": scale, "display": display},
+    glsl = es("resolve", "rgba32float").run(h.device, (N, N), {"mode": V.RESOLVE[mode], "scale": scale, "display": display},
                                             {"source": t_src}, {"source": smp})[0]
     compare(f"resolve {mode} {'display' if display else 'hdr'}", wgsl, glsl, 4 if display else 3, relative=not display)
 

@@ -8,17 +8,22 @@ image exactly as its shader says; switched off, it costs nothing and says why.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+from wgpu_cars.frame import resources as R
+from wgpu_cars.frame.data import GIVEN
+from wgpu_cars.frame.graph import GraphError, TextureDesc
 from wgpu_cars.gpu import bindings as B
 from wgpu_cars.gpu.pipelines import RenderProgram
 from wgpu_cars.passes.base import Pass, draw_fullscreen
-from wgpu_cars.passes.tonemap import LDR
 from wgpu_cars.renderer import PASSES, Renderer
 from wgpu_cars.scene import Camera, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.builtin import cars_scene
 
-INVERT_GROUP = B.BindGroupSpec("invert", [B.texture("t_ldr", sample="unfilterable-float")])
+LDR_INVERTED = R.ResourceId("ldr_inverted")  # its own resource (a pass in the tree adds it to frame/resources.py)
+# one declaration per binding: its source is the display image the pass reads, given at the draw
+INVERT_GROUP = B.BindGroupSpec("invert", [B.texture("t_ldr", sample="unfilterable-float", source=GIVEN)])
 
 
 class InvertPass(Pass):
@@ -30,9 +35,9 @@ class InvertPass(Pass):
         if f.settings.post.filter == "sharpen":  # any reason will do: this one is "off" under a setting
             b.off("post.filter=sharpen")
         src = b.read(f.board.ldr)
-        b.create("ldr_inverted", LDR)
+        b.create(LDR_INVERTED, TextureDesc(R.LDR_FORMAT))
         if b.reason is None:
-            f.board.ldr = "ldr_inverted"
+            f.board.ldr = LDR_INVERTED
         return src
 
     @classmethod
@@ -40,13 +45,23 @@ class InvertPass(Pass):
         return [program()]
 
     def record(self, ctx):
-        draw_fullscreen(ctx, program(), {"t_ldr": ctx.texture(ctx.data)}, ctx.view("ldr_inverted"))
+        draw_fullscreen(ctx, program(), ctx.view(LDR_INVERTED), bind_group=ctx.bind(INVERT_GROUP, t_ldr=ctx.texture(ctx.data)))
 
 
 def program():
     # the post shader's inverse filter (passes/post.wgsl FILTER 2), reused as a stand-alone pass
     return RenderProgram.create("passes/post.wgsl", [None, INVERT_GROUP], constants={"FILTER": 2},
-                                targets=[LDR.format], vs_entry="vs_fullscreen")
+                                targets=[R.LDR_FORMAT], vs_entry="vs_fullscreen")
+
+
+class AOViewPass(InvertPass):
+    """The same pass, with an optional input whose name is misspelled ("ssoa" for the SSAO target)."""
+
+    name = "ao_view"
+
+    def setup(self, b, f):
+        b.read(R.ResourceId("ssoa"), optional=True)
+        return super().setup(b, f)
 
 
 def scene():
@@ -82,3 +97,11 @@ def test_the_default_list_reads_as_the_frame_runs(gpu):
     listed = [p.name for p in PASSES if p.name in ran]
     assert ran == listed  # the graph's order is the list's order here: no pass depends on a later one
     assert {"shadow_dir", "gbuffer", "ssao", "lighting", "skybox", "bloom", "tonemap", "post_filter", "resolve", "fxaa"} <= set(ran)
+
+
+def test_a_misspelled_optional_read_stops_the_frame_with_its_name(gpu):
+    """An optional input nobody can write is an error when the graph is built, not a feature silently off."""
+    tonemap = PASSES.index(next(p for p in PASSES if p.name == "tonemap"))
+    r = Renderer((32, 18), gpu=gpu, cache_dir=False, passes=PASSES[: tonemap + 1] + (AOViewPass,) + PASSES[tonemap + 1:])
+    with pytest.raises(GraphError, match=r"pass 'ao_view' reads \(optional\) 'ssoa', which no pass writes and the scene does not import"):
+        r.render(scene())

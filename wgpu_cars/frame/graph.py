@@ -7,9 +7,14 @@
           v                           v                                 v
     add(pass, frame): the pass's setup(builder, frame) declares its reads, the targets it
                       creates, the persistent textures it renders (with a content key per
-                      part), and, when off, why (Filament's addPass(name, setup, execute))
+                      part), what it could write but folds away this frame, and, when off,
+                      why (Filament's addPass(name, setup, execute)). Resources are typed
+                      ids (frame/resources.py), never strings
           |
-    compile():  1. passes switched off in their setup are culled with their reason
+    compile():  0. every read names a resource that some pass can write or the scene
+                   imports (an optional read too: a misspelled one is an error, not a
+                   feature silently off)
+                1. passes switched off in their setup are culled with their reason
                 2. a pass whose persistent outputs hold what their keys say (nothing
                    changed since they were rendered) is culled as "up to date"; the
                    textures stay available, as imports
@@ -37,6 +42,8 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass, field
+
+from .resources import ResourceId
 
 
 class GraphError(RuntimeError):
@@ -88,7 +95,7 @@ class History:
     def __init__(self):
         self._entries: dict = {}  # name -> (desc, tuple of keys)
 
-    def stale(self, name: str, desc, keys) -> list:
+    def stale(self, name: ResourceId, desc, keys) -> list:
         """Indices of ``keys`` whose part does not hold that content (all of them for a new description)."""
         held = self._entries.get(name)
         if held is None or held[0] != desc:
@@ -96,11 +103,20 @@ class History:
         old = held[1]
         return [i for i, k in enumerate(keys) if i >= len(old) or old[i] != k]
 
-    def commit(self, name: str, desc, keys) -> None:
+    def commit(self, name: ResourceId, desc, keys) -> None:
         self._entries[name] = (desc, tuple(keys))
 
+
+def _rid(r, what: str) -> ResourceId:
+    """``r`` itself, when it is a typed resource id; a string (or anything else) is refused."""
+    if not isinstance(r, ResourceId):
+        raise TypeError(f"{what}: expected a ResourceId (wgpu_cars.frame.resources), got {r!r}")
+    return r
+
+
 class PassBuilder:
-    """What a pass's ``setup`` uses to declare itself (Filament's FrameGraph::Builder)."""
+    """What a pass's ``setup`` uses to declare itself (Filament's FrameGraph::Builder). Every method takes and
+    returns typed ids: keep them (in the data setup returns) and resolve them in record (``ctx.texture(id)``)."""
 
     def __init__(self, graph: FrameGraph, name: str):
         self.graph = graph
@@ -108,43 +124,49 @@ class PassBuilder:
         self.reads: list = []
         self.optional: list = []
         self.writes: list = []
-        self.persistent_writes: dict = {}  # name -> (desc, keys)
+        self.folded: list = []  # resources this pass can write, but not this frame
+        self.persistent_writes: dict = {}  # id -> (desc, keys)
         self.reason: str | None = None
         self.fresh_reason = ""
 
-    def read(self, name: str, optional: bool = False) -> str:
+    def read(self, r: ResourceId, optional: bool = False) -> ResourceId:
         """A resource this pass samples; ``optional``: used when present (it picks a shader variant)."""
-        (self.optional if optional else self.reads).append(name)
-        return name
+        (self.optional if optional else self.reads).append(_rid(r, f"pass {self.name!r} read"))
+        return r
 
-    def create(self, name: str, desc: TextureDesc) -> str:
+    def create(self, r: ResourceId, desc: TextureDesc) -> ResourceId:
         """A transient target this pass writes first (allocated by the graph, aliased when it can be)."""
-        self.graph.declare(name, desc)
-        self.writes.append(name)
-        return name
+        self.graph.declare(_rid(r, f"pass {self.name!r} create"), desc)
+        self.writes.append(r)
+        return r
 
-    def write(self, name: str) -> str:
+    def write(self, r: ResourceId) -> ResourceId:
         """A resource another pass created, which this pass draws onto (load, not clear)."""
-        self.writes.append(name)
-        return name
+        self.writes.append(_rid(r, f"pass {self.name!r} write"))
+        return r
 
-    def persistent(self, name: str, desc: TextureDesc, keys, fresh_reason: str = "up to date") -> list:
+    def fold(self, r: ResourceId, why: str) -> None:
+        """A resource this pass writes in other frames but not in this one, because ``why``: its optional readers see
+        it absent (and a required reader is culled with ``why``), and the graph knows that the name is real."""
+        self.folded.append((_rid(r, f"pass {self.name!r} fold"), why))
+
+    def persistent(self, r: ResourceId, desc: TextureDesc, keys, fresh_reason: str = "up to date") -> list:
         """A texture kept across frames that this pass renders; ``keys`` says what each part of it must hold.
         Returns the stale parts, the ones to render this frame ([] when all are up to date)."""
         keys = tuple(keys)
-        self.graph._persistent[name] = desc
-        self.persistent_writes[name] = (desc, keys)
-        self.writes.append(name)
+        self.graph._persistent[_rid(r, f"pass {self.name!r} persistent")] = desc
+        self.persistent_writes[r] = (desc, keys)
+        self.writes.append(r)
         self.fresh_reason = fresh_reason
-        return self.graph.history.stale(name, desc, keys)
+        return self.graph.history.stale(r, desc, keys)
 
     def off(self, reason: str) -> None:
         """This pass does not run this frame, because ``reason`` (shown in --stats). The first reason wins."""
         if self.reason is None:
             self.reason = reason
 
-    def note(self, resource: str, text: str) -> None:
-        self.graph.note(resource, text)
+    def note(self, r: ResourceId, text: str) -> None:
+        self.graph.note(r, text)
 
 
 @dataclass
@@ -154,7 +176,7 @@ class CompiledGraph:
     available: set  # resources that exist this frame
     slots: dict  # transient resource -> physical slot id
     slot_descs: dict  # slot id -> TextureDesc
-    notes: dict  # resource -> note (e.g. folded away)
+    notes: dict  # resource name -> note (e.g. folded away)
     lifetimes: dict  # resource -> (first, last) position in order
     persistent: dict = field(default_factory=dict)  # persistent resource available this frame -> desc
     imports: tuple = ()  # imported resources with a handle (scene inputs)
@@ -166,7 +188,7 @@ class CompiledGraph:
         return {
             "ran": [p.name for p in self.order],
             "culled": dict(self.culled),
-            "resources": sorted(self.available),
+            "resources": sorted(r.name for r in self.available),
             "transient_slots": len(self.slot_descs),
             "notes": dict(self.notes),
         }
@@ -175,46 +197,53 @@ class CompiledGraph:
 class FrameGraph:
     def __init__(self, history: History | None = None):
         self.history = history if history is not None else History()
-        self._persistent: dict[str, TextureDesc] = {}
+        self._persistent: dict[ResourceId, TextureDesc] = {}
         self._passes: list[PassNode] = []
-        self._imports: dict[str, object] = {}
-        self._missing: dict[str, str] = {}
-        self._transients: dict[str, TextureDesc] = {}
-        self._outputs: list[str] = []
+        self._imports: dict[ResourceId, object] = {}
+        self._missing: dict[ResourceId, str] = {}
+        self._transients: dict[ResourceId, TextureDesc] = {}
+        self._outputs: list[ResourceId] = []
         self._notes: dict[str, str] = {}
+        self._folded: dict[ResourceId, str] = {}  # resource -> why its writer folded it away this frame
 
     # -- declaration -------------------------------------------------------
-    def import_resource(self, name: str, handle=None, missing_reason: str | None = None) -> None:
+    def import_resource(self, name: ResourceId, handle=None, missing_reason: str | None = None) -> None:
         """A resource owned outside the graph (scene data, cached shadow maps, IBL maps).
 
         ``handle=None`` declares that the scene lacks it; passes that require it
         are culled with ``missing_reason``.
         """
+        _rid(name, "import_resource")
         if handle is None:
             self._missing[name] = missing_reason or f"{name} is not in the scene"
         else:
             self._imports[name] = handle
 
-    def declare(self, name: str, desc: TextureDesc) -> None:
+    def declare(self, name: ResourceId, desc: TextureDesc) -> None:
         if name in self._transients and self._transients[name] != desc:
-            raise GraphError(f"resource {name!r} declared twice with different descriptions")
+            raise GraphError(f"resource {name.name!r} declared twice with different descriptions")
         self._transients[name] = desc
 
     def add(self, pass_obj, frame=None) -> PassNode:
         """Add a pass object: its ``setup(builder, frame)`` declares it and returns what its record needs."""
         b = PassBuilder(self, pass_obj.name)
         data = pass_obj.setup(b, frame)
-        node = self.add_pass(pass_obj.name, pass_obj, b.reads, b.writes, b.optional, b.reason is None, b.reason or "")
+        node = self.add_pass(pass_obj.name, pass_obj, b.reads, b.writes, b.optional, b.reason is None, b.reason or "",
+                             folded=[r for r, _ in b.folded])
         node.data = data
         node.persistent = b.persistent_writes
         node.fresh_reason = b.fresh_reason
+        self._folded.update(b.folded)
         return node
 
-    def add_pass(self, name, obj=None, reads=(), writes=(), optional=(), enabled=True, reason=""):
+    def add_pass(self, name, obj=None, reads=(), writes=(), optional=(), enabled=True, reason="", folded=()):
+        """``folded``: what the pass writes in other frames (see PassBuilder.fold); a pass with neither is an error."""
         if any(p.name == name for p in self._passes):
             raise GraphError(f"pass {name!r} added twice")
-        if not writes:
+        if not writes and not folded:
             raise GraphError(f"pass {name!r} writes nothing; every pass must produce a resource")
+        for r in (*reads, *writes, *optional):
+            _rid(r, f"pass {name!r}")
         node = PassNode(name, obj, tuple(reads), tuple(writes), tuple(optional), bool(enabled), reason, len(self._passes))
         self._passes.append(node)
         return node
@@ -225,25 +254,27 @@ class FrameGraph:
             for name, (desc, keys) in p.persistent.items():
                 self.history.commit(name, desc, keys)
 
-    def output(self, name: str) -> None:
-        self._outputs.append(name)
+    def output(self, name: ResourceId) -> None:
+        self._outputs.append(_rid(name, "output"))
 
-    def note(self, resource: str, text: str) -> None:
-        self._notes[resource] = text
+    def note(self, resource: ResourceId, text: str) -> None:
+        self._notes[_rid(resource, "note").name] = text
 
     # -- compilation -------------------------------------------------------
     def compile(self, alias: bool = True) -> CompiledGraph:
         """``alias=False`` gives every transient its own texture (to read them all back after the frame)."""
         passes = self._passes
         culled: dict[str, str] = {}
-        known = set(self._imports) | set(self._missing) | set(self._transients) | set(self._persistent)
+        known = set(self._imports) | set(self._missing) | set(self._transients) | set(self._persistent) | set(self._folded)
         for p in passes:
             for r in p.writes:
                 if r not in self._transients and r not in self._imports and r not in self._missing and r not in self._persistent:
-                    raise GraphError(f"pass {p.name!r} writes {r!r}, which is neither declared nor imported")
-            for r in p.reads:  # optional reads may name resources this frame never has
+                    raise GraphError(f"pass {p.name!r} writes {r.name!r}, which is neither declared nor imported")
+            # a required read, and an optional one too: a resource this frame lacks is fine (some pass folded it, or
+            # the scene declared it missing), a name that nothing can ever provide is a mistake
+            for r, kind in [(r, "reads") for r in p.reads] + [(r, "reads (optional)") for r in p.optional]:
                 if r not in known and not any(r in q.writes for q in passes):
-                    raise GraphError(f"pass {p.name!r} reads unknown resource {r!r}")
+                    raise GraphError(f"pass {p.name!r} {kind} {r.name!r}, which no pass writes and the scene does not import")
         for p in passes:
             if not p.enabled:
                 culled[p.name] = p.reason or "disabled"
@@ -271,7 +302,7 @@ class FrameGraph:
                         why = self._missing.get(r)
                         if why is None:
                             why = self._why_unavailable(r, culled)
-                        culled[p.name] = f"missing input {r}: {why}"
+                        culled[p.name] = f"missing input {r.name}: {why}"
                         changed = True
                         break
         writers: dict[str, list[PassNode]] = {}
@@ -283,7 +314,7 @@ class FrameGraph:
         for out in self._outputs:
             if out not in available:
                 why = self._missing.get(out) or self._why_unavailable(out, culled)
-                raise GraphError(f"output {out!r} cannot be produced: {why}", culled.get(self._writer_name(out), why))
+                raise GraphError(f"output {out.name!r} cannot be produced: {why}", culled.get(self._writer_name(out), why))
         # 4. liveness from the outputs
         needed: set[str] = set()
         stack = [w for out in self._outputs for w in writers.get(out, [])]
@@ -298,20 +329,20 @@ class FrameGraph:
                 stack.extend(w for w in writers.get(r, []) if w.index < p.index)
         for p in passes:
             if p.name not in culled and p.name not in needed:
-                culled[p.name] = f"outputs not read: {', '.join(p.writes)}"
+                culled[p.name] = f"outputs not read: {', '.join(r.name for r in p.writes)}"
         live = [p for p in passes if p.name in needed]
         order = self._toposort(live, available)
         lifetimes, slots, slot_descs = self._allocate(order, available, alias)
         persistent = {n: d for n, d in self._persistent.items() if n in available}
         return CompiledGraph(order, culled, available, slots, slot_descs, dict(self._notes), lifetimes, persistent, tuple(self._imports))
 
-    def _writer_name(self, r: str) -> str:
+    def _writer_name(self, r: ResourceId) -> str:
         return next((p.name for p in self._passes if r in p.writes), "")
 
-    def _why_unavailable(self, r: str, culled: dict) -> str:
+    def _why_unavailable(self, r: ResourceId, culled: dict) -> str:
         producers = [p.name for p in self._passes if r in p.writes]
         if not producers:
-            return "no pass writes it"
+            return self._folded.get(r, "no pass writes it")
         return "; ".join(f"{n} was culled ({culled.get(n, '?')})" for n in producers)
 
     @staticmethod
@@ -362,7 +393,7 @@ class FrameGraph:
         slots: dict[str, int] = {}
         slot_descs: dict[int, TextureDesc] = {}
         slot_free_at: dict[int, int] = {}
-        for r, (first, last) in sorted(lifetimes.items(), key=lambda kv: (kv[1][0], kv[0])):
+        for r, (first, last) in sorted(lifetimes.items(), key=lambda kv: (kv[1][0], kv[0].name)):
             desc = self._transients[r]
             chosen = None
             for sid, d in slot_descs.items():
@@ -376,12 +407,13 @@ class FrameGraph:
             slot_free_at[chosen] = last
         return {r: tuple(v) for r, v in lifetimes.items()}, slots, slot_descs
 
-    def knows(self, name: str) -> bool:
-        """Whether ``name`` is declared, imported, persistent, or declared missing."""
-        return name in self._transients or name in self._imports or name in self._missing or name in self._persistent
+    def knows(self, name: ResourceId) -> bool:
+        """Whether ``name`` is declared, imported, persistent, folded, or declared missing."""
+        return (name in self._transients or name in self._imports or name in self._missing or name in self._persistent
+                or name in self._folded)
 
-    def desc(self, name: str) -> TextureDesc:
+    def desc(self, name: ResourceId) -> TextureDesc:
         return self._transients[name]
 
-    def imported(self, name: str):
+    def imported(self, name: ResourceId):
         return self._imports[name]

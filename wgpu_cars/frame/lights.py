@@ -20,13 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..gpu.uniforms import Enum, Struct
+from ..gpu.uniforms import Struct
 from ..scene.lights import MAX_RADIANCE
+from ..vocab import LIGHT_KIND
 
 MAX_LIGHTS = 256  # lights per frame after view culling (uniform array: 256 x 64 B = 16 KB)
 MAX_TILED = 128  # unshadowed point/spot lights per frame: one 128-bit mask per screen tile
 
-LIGHT_KIND = Enum("LIGHT_KIND", {"directional": 0, "point": 1, "spot": 2})
 # members in WGSL struct order: each vec3 + scalar pair fills one 16-byte row; the shader reads them one at a time
 LIGHT = Struct(
     "Light",

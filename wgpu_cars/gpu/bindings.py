@@ -2,9 +2,13 @@
 
 A pass lists its bind groups as :class:`BindGroupSpec` objects. From that single
 list we build the explicit ``GPUBindGroupLayout`` (no ``layout="auto"``
-anywhere in the renderer), the ``GPUBindGroup`` from a ``{name: resource}``
-dict, and the ``@group(g) @binding(b) var ...`` declarations that the shader
-loader prepends to the pass's WGSL. The Python name is the WGSL name.
+anywhere in the renderer), the ``@group(g) @binding(b) var ...`` declarations
+that the shader loader prepends to the pass's WGSL, and the ``GPUBindGroup``:
+each binding names its ``source`` (a frame resource, a sampler, a uniform
+written from the frame, a buffer of the frame, a texture the pass owns: see
+:mod:`wgpu_cars.frame.data`), and the pass context binds the whole group from
+the spec (``ctx.bind(spec)``), so no pass keeps a second list of what to bind.
+The Python name is the WGSL name.
 
 Groups are ordered by how often they change: 0 frame, 1 pass inputs,
 2 material, 3 object.
@@ -12,7 +16,7 @@ Groups are ordered by how often they change: 0 frame, 1 pass inputs,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import wgpu
 
@@ -51,6 +55,8 @@ class Binding:
     read_only: bool = True
     texel_format: str = ""
     struct: Struct | None = None
+    # where the pass context finds the resource (frame/data.py); not part of the layout, so not compared
+    source: object = field(default=None, compare=False)
 
     def layout_entry(self, index: int) -> dict:
         entry = {"binding": index, "visibility": self.visibility}
@@ -79,33 +85,34 @@ class Binding:
         return f"@group({group}) @binding({index}) var{space} {self.name}: {self.wgsl_type};"
 
 
-def uniform(name: str, struct: Struct, visibility: int = VS | FS) -> Binding:
-    return Binding(name, "uniform", struct.name, visibility, struct=struct)
+def uniform(name: str, struct: Struct, visibility: int = VS | FS, source=None) -> Binding:
+    return Binding(name, "uniform", struct.name, visibility, struct=struct, source=source)
 
 
-def storage(name: str, wgsl_type: str, visibility: int = FS, read_only: bool = True, struct: Struct | None = None) -> Binding:
+def storage(name: str, wgsl_type: str, visibility: int = FS, read_only: bool = True, struct: Struct | None = None,
+            source=None) -> Binding:
     if not read_only and visibility & VS:
         raise ValueError(f"{name}: writable storage is not allowed in vertex shaders")
-    return Binding(name, "storage", wgsl_type, visibility, read_only=read_only, struct=struct)
+    return Binding(name, "storage", wgsl_type, visibility, read_only=read_only, struct=struct, source=source)
 
 
-def texture(name: str, dim: str = "2d", sample: str = "float", visibility: int = FS) -> Binding:
+def texture(name: str, dim: str = "2d", sample: str = "float", visibility: int = FS, source=None) -> Binding:
     try:
         wgsl_type = _TEXTURE_WGSL[(sample, dim)]
     except KeyError:
         raise ValueError(f"{name}: no WGSL texture type for sample_type={sample!r}, dimension={dim!r}") from None
-    return Binding(name, "texture", wgsl_type, visibility, sample_type=sample, view_dimension=dim)
+    return Binding(name, "texture", wgsl_type, visibility, sample_type=sample, view_dimension=dim, source=source)
 
 
-def sampler(name: str, kind: str = "filtering", visibility: int = FS) -> Binding:
+def sampler(name: str, kind: str = "filtering", visibility: int = FS, source=None) -> Binding:
     wgsl_type = "sampler_comparison" if kind == "comparison" else "sampler"
-    return Binding(name, "sampler", wgsl_type, visibility, sampler_type=kind)
+    return Binding(name, "sampler", wgsl_type, visibility, sampler_type=kind, source=source)
 
 
-def storage_texture(name: str, texel_format: str, dim: str = "2d", visibility: int = CS) -> Binding:
+def storage_texture(name: str, texel_format: str, dim: str = "2d", visibility: int = CS, source=None) -> Binding:
     kinds = {"2d": "texture_storage_2d", "2d-array": "texture_storage_2d_array"}
     return Binding(name, "storage_texture", f"{kinds[dim]}<{texel_format}, write>", visibility, view_dimension=dim,
-                   texel_format=texel_format)
+                   texel_format=texel_format, source=source)
 
 
 _LAYOUTS: dict = {}

@@ -7,11 +7,10 @@ so scalars, vec2 and vec3 members pack as WGSL packs them) and the WGSL
 drift apart. Matrices are given in the usual mathematical convention
 (``m[row, col]``) and written column-major, as WGSL reads them.
 
-An :class:`Enum` names the values of a pipeline constant or a uniform field
-(``LIGHTING_MODEL``: ``pbr`` 0, ``blinn_phong`` 1). Python indexes it by name;
-a shader module whose text names one of its members gets
-``const LIGHTING_MODEL_BLINN_PHONG: u32 = 1u;`` in its generated header (the
-loader looks for the names), so no number is written on both sides.
+The enums (:mod:`wgpu_cars.vocab`) are the other half: a shader module whose
+text names one of their members gets ``const LIGHTING_MODEL_BLINN_PHONG: u32 = 1u;``
+in its generated header (:func:`enums_used`, :func:`wgsl_enums`), so no number is
+written on both sides.
 """
 
 from __future__ import annotations
@@ -20,6 +19,8 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
+
+from ..vocab import Enum
 
 # WGSL scalar/vector/matrix types: (align, size, numpy base, shape)
 _PRIMS = {
@@ -180,43 +181,6 @@ def wgsl_structs(*structs: Struct) -> str:
     for s in structs:
         visit(s)
     return "\n".join(out)
-
-
-class Enum:
-    """Named u32 values shared by Python and WGSL. ``E["pbr"]`` is the value; iterating gives the names."""
-
-    registry: dict = {}
-
-    def __init__(self, name: str, members: dict, doc: str = ""):
-        if name in Enum.registry and Enum.registry[name].members != dict(members):
-            raise ValueError(f"enum {name} declared twice with different members")
-        self.name = name
-        self.members = dict(members)
-        self.doc = doc
-        Enum.registry[name] = self
-
-    def __getitem__(self, member: str) -> int:
-        return self.members[member]
-
-    def __iter__(self):
-        return iter(self.members)
-
-    def __contains__(self, member) -> bool:
-        return member in self.members
-
-    def __len__(self) -> int:
-        return len(self.members)
-
-    def items(self):
-        return self.members.items()
-
-    def const(self, member: str) -> str:
-        """The WGSL name of one member: ``LIGHTING_MODEL_BLINN_PHONG``."""
-        return f"{self.name}_{member.upper()}"
-
-    def wgsl(self) -> str:
-        head = f"// enum {self.name}{': ' + self.doc if self.doc else ''} (mirrored by wgpu_cars.gpu.uniforms.Enum)\n"
-        return head + "".join(f"const {self.const(m)}: u32 = {v}u;\n" for m, v in self.members.items())
 
 
 _IDENT = re.compile(r"\b[A-Z][A-Z0-9_]*\b")

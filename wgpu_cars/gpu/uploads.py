@@ -14,72 +14,16 @@ nothing.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 import wgpu
 
-from .. import limits
+from .. import limits, materials
+from ..materials import MATERIAL_GROUP, MaterialFeatures
 from ..scene.material import DATA_SLOTS, SRGB_SLOTS
 from ..scene.mesh import VERTEX_FLOATS
 from . import bindings as B
 from . import textures as T
-from .uniforms import Enum, Struct
-
-ALPHA_MODE = Enum("ALPHA_MODE", {"opaque": 0, "mask": 1, "dither": 2})
-# bits of Material.map_flags and of the G-buffer's MAPS pipeline constant: which maps the material has
-MAP = Enum("MAP", {"base_color": 1, "normal": 2, "emissive": 4, "metallic": 8, "roughness": 16, "ao": 32,
-                   "packed_arm": 64,  # one texture: R = AO, G = roughness, B = metallic
-                   "specular": 128,  # the specular level in R
-                   "shared_uv": 256},  # every map samples the same UV set through the same matrix (uv_base_color)
-           doc="material map bits")
-# Where one map samples: uv' = (dot(row0, (u, v, 1)), dot(row1, (u, v, 1))) of its UV set (texcoord 0 or 1);
-# Material.uv_matrix(slot): the material-wide uv_scale / uv_offset, then the texture's KHR_texture_transform.
-MAP_UV = Struct("MapUV", [("row0", "vec3f"), ("texcoord", "u32"), ("row1", "vec3f")])
-MATERIAL = Struct(
-    "Material",
-    [
-        ("base_color", "vec4f"),  # linear RGBA factor
-        ("emissive", "vec3f"),  # emissive * emissive_strength
-        ("roughness", "f32"),
-        ("metallic", "f32"),
-        ("ao", "f32"),
-        ("normal_scale", "f32"),  # glTF normalTexture.scale
-        ("alpha_mode", "u32"),  # ALPHA_MODE (the shadow passes' alpha test)
-        ("alpha_cutoff", "f32"),
-        ("opacity", "f32"),  # coverage = base colour alpha (factor x map x vertex colour) x opacity
-        ("specular", "f32"),  # specular level: F0 of the dielectric part = 0.08 x this (x the specular map's R)
-        ("occlusion_strength", "f32"),  # glTF occlusionTexture.strength: ao = 1 + s (map - 1)
-        ("unlit", "u32"),  # 1: the base colour is the radiance (KHR_materials_unlit, MTL illum 0)
-        ("map_flags", "u32"),  # MAP bits of the maps present
-    ]
-    + [(f"uv_{slot}", MAP_UV) for slot in DATA_SLOTS],
-    structs={"MapUV": MAP_UV},
-)
-
-MATERIAL_GROUP = B.BindGroupSpec(
-    "material",
-    [B.uniform("u_material", MATERIAL, B.FS)]
-    + [B.texture(f"t_{slot}") for slot in DATA_SLOTS]
-    + [B.sampler(f"smp_{slot}") for slot in DATA_SLOTS],  # each map its own sampler (glTF wrap and filters)
-)
-
-
-class MaterialFeatures(NamedTuple):
-    """What picks a material's pipeline: the G-buffer's MAPS and ALPHA_MODE constants, its culling, and
-    whether it is a blended surface (drawn by the transparent pass when ``transparency.mode=blend``)."""
-
-    maps: int
-    alpha: int  # ALPHA_MODE as drawn in the G-buffer and shadow maps (blend: dither)
-    double_sided: bool = False
-    blend: bool = False
-
-
-def _drawn_alpha_mode(mat) -> str:
-    """How the G-buffer (``transparency.mode=dither``) and the shadow maps draw a material: "blend" as "dither"
-    with the full coverage; with ``transparency.mode=blend`` the transparent pass draws it instead."""
-    return "dither" if mat.alpha_mode == "blend" else mat.alpha_mode
-
 
 # neutral 1x1 defaults per slot (see scene/material.py)
 _DEFAULTS = {
@@ -161,11 +105,19 @@ class ModelCache:
         self.created = 0
 
     def get(self, model) -> ModelGPU:
+        """The model on the GPU, uploaded now if it is not yet (the renderer's upload stage calls this)."""
         gm = self._models.get(model.uid)
         if gm is None:
             gm = self._upload(model)
             self._models[model.uid] = gm
             self.created += 1
+        return gm
+
+    def __getitem__(self, model) -> ModelGPU:
+        """The model on the GPU, for a pass's record: it must have been uploaded in the upload stage."""
+        gm = self._models.get(model.uid)
+        if gm is None:
+            raise KeyError(f"model {model.name!r} was not uploaded in the upload stage (renderer._upload)")
         return gm
 
     def _upload(self, model) -> ModelGPU:
@@ -191,15 +143,13 @@ class ModelCache:
         for mi, mat in enumerate(model.materials):
             group, maps = self._material_group(model, mi, mat)
             groups.append(group)
-            features.append(MaterialFeatures(maps, ALPHA_MODE[_drawn_alpha_mode(mat)], bool(mat.double_sided), mat.alpha_mode == "blend"))
+            features.append(MaterialFeatures.of(mat, maps))
             emits.append(mat.emits)
         return ModelGPU(vbuf, ibuf, subs, groups, features, emits, xbuf)
 
     def _material_group(self, model, index, mat):
         dev = self.device
         views = {}
-        flags = 0
-        uv = {}
         for slot in DATA_SLOTS:
             ref = mat.textures.get(slot)
             if ref is None:
@@ -207,38 +157,13 @@ class ModelCache:
                 views[f"smp_{slot}"] = T.repeat_sampler(dev, anisotropy=self.anisotropy)
             else:
                 tex = self.textures.get(ref.key, ref.image, slot in SRGB_SLOTS)
-                flags |= MAP[slot]
                 views[f"smp_{slot}"] = T.material_sampler(dev, ref.sampler, self.anisotropy)
             views[f"t_{slot}"] = tex.create_view()
-            m = mat.uv_matrix(slot)
-            uv[f"uv_{slot}"] = _map_uv(m, ref.texcoord if ref is not None else 0)
-        # The common case, one mapping for every map, computes one texture coordinate (one set of implicit
-        # derivatives for all taps): per-map coordinates cost lavapipe's G-buffer pass about 10% (measured).
-        present = [slot for slot in DATA_SLOTS if slot in mat.textures]
-        if len({(mat.textures[slot].texcoord, mat.textures[slot].transform) for slot in present}) <= 1:
-            flags |= MAP["shared_uv"]
-            if present:
-                uv["uv_base_color"] = uv[f"uv_{present[0]}"]
-        arm = [mat.textures.get(s) for s in ("ao", "roughness", "metallic")]
-        if (all(arm) and [r.channel for r in arm] == [0, 1, 2] and len({r.key for r in arm}) == 1
-                and len({(r.texcoord, r.sampler, r.transform) for r in arm}) == 1):
-            flags |= MAP["packed_arm"]
-        data = MATERIAL.pack(
-            base_color=mat.base_color, emissive=np.asarray(mat.emissive) * mat.emissive_strength,
-            roughness=mat.roughness, metallic=mat.metallic, ao=mat.ao, normal_scale=mat.normal_scale,
-            alpha_mode=ALPHA_MODE[_drawn_alpha_mode(mat)], alpha_cutoff=mat.alpha_cutoff, opacity=mat.opacity,
-            specular=mat.specular, occlusion_strength=mat.occlusion_strength, unlit=int(mat.unlit), map_flags=flags, **uv,
-        )
-        ubuf = dev.create_buffer_with_data(label=f"{model.name}:{mat.name}", data=data, usage=wgpu.BufferUsage.UNIFORM)
+        flags = materials.map_flags(mat)
+        ubuf = dev.create_buffer_with_data(label=f"{model.name}:{mat.name}", data=materials.pack(mat, flags),
+                                           usage=wgpu.BufferUsage.UNIFORM)
         views["u_material"] = ubuf
         return MATERIAL_GROUP.create(dev, views), flags
-
-
-def _map_uv(m: np.ndarray, texcoord: int) -> np.ndarray:
-    """One MapUV record from a (2,3) uv matrix and a UV set index."""
-    rec = MAP_UV.zeros()
-    MAP_UV.set(rec, 0, row0=m[0], row1=m[1], texcoord=int(texcoord))
-    return rec[0]
 
 
 class StreamBuffer:
@@ -270,6 +195,21 @@ class StreamBuffer:
             pad = (-len(raw)) % 4
             self.device.queue.write_buffer(self.buffer, 0, raw + b"\0" * pad)
         return self.buffer
+
+
+class UniformStreams:
+    """The frame's small uniforms by name (one per pass and binding), each a :class:`StreamBuffer` made on first use."""
+
+    def __init__(self, device):
+        self.device = device
+        self._streams: dict[str, StreamBuffer] = {}
+
+    def write(self, name: str, data: bytes):
+        s = self._streams.get(name)
+        if s is None:
+            s = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, f"uniform:{name}")
+            self._streams[name] = s
+        return s.write(data)
 
 
 class BindGroupCache:

@@ -21,20 +21,21 @@ origin (see README, "G-buffer").
 
 from __future__ import annotations
 
+from ..frame import resources as R
 from ..frame.graph import TextureDesc
 from ..gpu import vertex
 from ..gpu.pipelines import RenderProgram
-from ..gpu.uploads import MATERIAL_GROUP
+from ..materials import MATERIAL_GROUP
+from ..vocab import CULL_FACE
 from .base import FRAME_GROUP, Pass, color_attachment
 
 TARGETS = {
-    "depth": TextureDesc("depth32float"),
-    "gb_normal": TextureDesc("rgba16float"),
-    "gb_albedo": TextureDesc("rgba8unorm-srgb"),
-    "gb_arm": TextureDesc("rgba8unorm"),
-    "gb_emissive": TextureDesc("rgba16float"),
+    R.DEPTH: TextureDesc(R.DEPTH_FORMAT),
+    R.GB_NORMAL: TextureDesc("rgba16float"),
+    R.GB_ALBEDO: TextureDesc("rgba8unorm-srgb"),
+    R.GB_ARM: TextureDesc("rgba8unorm"),
+    R.GB_EMISSIVE: TextureDesc("rgba16float"),
 }
-CULL = {"back": "back", "front": "front", "none": "none"}
 
 
 def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_mode: int = 0, extras: bool = False,
@@ -42,19 +43,19 @@ def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_m
     """``maps`` and ``alpha_mode`` are the material permutation (pipeline constants MAPS, ALPHA_MODE); ``extras``:
     the model has the second vertex stream (vertex colours, second UV set); ``cull``: "none" for double-sided materials;
     ``front_face``: "cw" for mirrored instances (``Batch.mirrored``)."""
-    targets = [TARGETS["gb_normal"].format, TARGETS["gb_albedo"].format, TARGETS["gb_arm"].format]
+    targets = [TARGETS[R.GB_NORMAL].format, TARGETS[R.GB_ALBEDO].format, TARGETS[R.GB_ARM].format]
     if emissive:
-        targets.append(TARGETS["gb_emissive"].format)
+        targets.append(TARGETS[R.GB_EMISSIVE].format)
     return RenderProgram.create(
         "passes/gbuffer.wgsl",
         [FRAME_GROUP, None, MATERIAL_GROUP],
         flags={"EMISSIVE": emissive, "VERTEX_EXTRAS": extras},
         constants={"SPECULAR_AA": specular_aa, "MAPS": maps, "ALPHA_MODE": alpha_mode},
         targets=targets,
-        depth_format="depth32float",
+        depth_format=R.DEPTH_FORMAT,
         depth_write=True,
         depth_compare="greater",
-        cull_mode=CULL[cull],
+        cull_mode=cull,
         front_face=front_face,
         vertex_buffers=vertex.layouts(extras=extras),
         prelude=vertex.wgsl(extras=extras),
@@ -73,14 +74,16 @@ class GBufferPass(Pass):
     sections = ("culling", "lighting", "transparency")  # face culling; lighting.specular_aa widens roughness here
 
     def setup(self, b, f):
-        b.read("scene_geometry")
-        for name in ("depth", "gb_normal", "gb_albedo", "gb_arm"):
-            b.create(name, TARGETS[name])
+        b.read(R.SCENE_GEOMETRY)
+        for rid in (R.DEPTH, R.GB_NORMAL, R.GB_ALBEDO, R.GB_ARM):
+            b.create(rid, TARGETS[rid])
         emissive = any(bt.model.emits for bt in f.main_draws.batches) or (f.debug_view is not None and f.debug_view.name == "emissive")
         if emissive:
-            b.create("gb_emissive", TARGETS["gb_emissive"])
+            b.create(R.GB_EMISSIVE, TARGETS[R.GB_EMISSIVE])
         else:
-            b.note("gb_emissive", "folded away: no emissive material in view, so the G-buffer writes no emissive target")
+            why = "folded away: no emissive material in view, so the G-buffer writes no emissive target"
+            b.fold(R.GB_EMISSIVE, why)
+            b.note(R.GB_EMISSIVE, why)
         return emissive
 
     @classmethod
@@ -88,10 +91,10 @@ class GBufferPass(Pass):
         # every structural flag and pipeline-state combination, the material
         # permutations at their extremes (no maps / all maps / packed ARM) per alpha mode, with and without
         # the second vertex stream
-        out = [program(e, c, s, extras=x) for e in (False, True) for c in CULL for s in (False, True) for x in (False, True)]
+        out = [program(e, c, s, extras=x) for e in (False, True) for c in CULL_FACE for s in (False, True) for x in (False, True)]
         out += [program(e, "back", True, maps, a, x) for e in (False, True) for maps in (0, 255, 511, 128 | 64 | 7, 256 | 64 | 7)
                 for a in (0, 1, 2) for x in (False, True)]
-        out += [program(e, c, True, front_face="cw") for e in (False, True) for c in CULL]  # mirrored instances
+        out += [program(e, c, True, front_face="cw") for e in (False, True) for c in CULL_FACE]  # mirrored instances
         return out
 
     def record(self, ctx):
@@ -100,19 +103,19 @@ class GBufferPass(Pass):
         emissive = ctx.data
         s = frame.settings
         cull, specular_aa, mode = s.culling.face, s.lighting.specular_aa, s.transparency.mode
-        colors = [color_attachment(ctx.view("gb_normal"), (0, 0, 1, 0)), color_attachment(ctx.view("gb_albedo")),
-                  color_attachment(ctx.view("gb_arm"), (1, 1, 0, 0))]
+        colors = [color_attachment(ctx.view(R.GB_NORMAL), (0, 0, 1, 0)), color_attachment(ctx.view(R.GB_ALBEDO)),
+                  color_attachment(ctx.view(R.GB_ARM), (1, 1, 0, 0))]
         if emissive:
-            colors.append(color_attachment(ctx.view("gb_emissive")))
+            colors.append(color_attachment(ctx.view(R.GB_EMISSIVE)))
         rp = ctx.begin_render_pass(
             color_attachments=colors,
-            depth_stencil_attachment={"view": ctx.view("depth"), "depth_clear_value": 0.0, "depth_load_op": "clear",
+            depth_stencil_attachment={"view": ctx.view(R.DEPTH), "depth_clear_value": 0.0, "depth_load_op": "clear",
                                       "depth_store_op": "store"},
         )
         rp.set_bind_group(0, ctx.frame_group)
         # one pipeline per material permutation present (with the model's vertex streams); opaque ones first
-        perms = sorted({(f.maps, f.alpha, f.double_sided, frame.models.get(b.model).extras, b.mirrored) for b in frame.main_draws.batches
-                        for f in frame.models.get(b.model).material_features if opaque_in_gbuffer(f, mode)},
+        perms = sorted({(f.maps, f.alpha, f.double_sided, frame.models[b.model].extras, b.mirrored) for b in frame.main_draws.batches
+                        for f in frame.models[b.model].material_features if opaque_in_gbuffer(f, mode)},
                        key=lambda p: (p[1], p[0], p[2], p[3], p[4]))
         for maps, alpha, double_sided, extras, mirrored in perms:
             rp.set_pipeline(program(emissive, "none" if double_sided else cull, specular_aa, maps, alpha, extras,
@@ -132,7 +135,7 @@ def draw_batches(rp, drawlist, models, instance_buffer, with_materials: bool, ba
     for b in drawlist.batches:
         if not b.instance_count or (mirrored is not None and b.mirrored != mirrored):
             continue
-        gm = models.get(b.model)
+        gm = models[b.model]
         subs = [sm for sm in gm.submeshes if material_filter is None or material_filter(gm, sm.material)]
         if not subs:
             continue

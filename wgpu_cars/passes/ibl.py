@@ -38,6 +38,7 @@ from ..gpu import shaders
 from ..gpu import textures as T
 from ..gpu.pipelines import ComputeProgram
 from ..gpu.uniforms import Struct
+from .shading import LEVEL_EXPONENT  # the prefiltered cube's level layout, which the shading passes read
 
 # part of every key; 2: entries carry a format record and checksums (wgpu_cars.cache); 3: the keys also hash the IBL
 # shaders and the quadrature plan (cache_version)
@@ -89,10 +90,6 @@ def lut_program(samples: int) -> ComputeProgram:
     return ComputeProgram.create("passes/ibl_brdf_lut.wgsl", [LUT_GROUP], constants={"SAMPLES": samples})
 
 
-# Level m of M holds roughness (m / (M - 1))^LEVEL_EXPONENT; common/ibl.wgsl reads lod = r^(1 / LEVEL_EXPONENT) (M - 1).
-# With 1.5 the levels are roughness 0, 0.09, 0.25, 0.47, 0.72, 1 (6 levels): a lobe narrows fastest at low roughness
-# (width ~ r^2), and linear levels (0, 0.2, ..) made roughness 0.1 a half-and-half blend of a mirror and r = 0.2.
-LEVEL_EXPONENT = 1.5
 
 
 def prefilter_level_roughness(m: int, mips: int) -> float:

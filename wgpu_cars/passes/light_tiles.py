@@ -5,37 +5,16 @@ sphere touches the view frustum; this pass tests each of them against every
 screen tile's frustum and depth range and writes a 128-bit mask per tile
 into a tiles_x x tiles_y rgba32uint target. Measured on the built-in scene,
 the depth range alone removes three quarters of the tile-light pairs that
-screen rectangles leave (10,398 -> 2,727 at 1280x720).
+screen rectangles leave (10,398 -> 2,727 at 1280x720). The program is shared
+with the transparent pass (passes/shading.py).
 """
 
 from __future__ import annotations
 
-from ..frame.graph import TextureDesc
-from ..frame.lights import LIGHT_BLOCK
-from ..gpu import bindings as B
-from ..gpu.pipelines import RenderProgram
-from ..gpu.uniforms import Struct
+from ..frame import resources as R
 from ..limits import TILE_SIZES
-from .base import FRAME_GROUP, Pass, draw_fullscreen
-
-FORMAT = "rgba32uint"
-MAX_TILED = 128  # bits in one rgba32uint texel
-TILES = Struct("TileParams", [("candidates", "u32"), ("first", "u32")])  # tiled lights, and the light index of the first
-GROUP = B.BindGroupSpec("light_tiles", [
-    B.uniform("u_tiles", TILES, B.FS),
-    B.texture("t_depth", sample="depth"),
-    B.uniform("u_lights", LIGHT_BLOCK, B.FS),
-])
-
-
-def target(tiles_x: int, tiles_y: int) -> TextureDesc:
-    return TextureDesc(FORMAT, size=(tiles_x, tiles_y))
-
-
-def program(tile: int, front: bool = False) -> RenderProgram:
-    """``front``: masks for blended surfaces (passes/transparent.py), the tile's frustum in front of its opaque depth."""
-    return RenderProgram.create("passes/light_tiles.wgsl", [FRAME_GROUP, GROUP], constants={"TILE": tile, "FRONT": front},
-                                targets=[FORMAT], vs_entry="vs_fullscreen")
+from .base import Pass, draw_fullscreen
+from .shading import tiles_program, tiles_target
 
 
 class LightTilesPass(Pass):
@@ -43,17 +22,13 @@ class LightTilesPass(Pass):
     sections = ("lighting",)  # lighting.tile_size
 
     def setup(self, b, f):
-        b.read("depth")
-        b.read("scene_lights")
-        b.create("light_tiles", target(f.lights.tiles_x, f.lights.tiles_y))
+        b.read(R.DEPTH)
+        b.read(R.SCENE_LIGHTS)
+        b.create(R.LIGHT_TILES, tiles_target(f.lights.tiles_x, f.lights.tiles_y))
 
     @classmethod
     def variants(cls):
-        return [program(t, front) for t in TILE_SIZES for front in (False, True)]
+        return [tiles_program(t, front) for t in TILE_SIZES for front in (False, True)]
 
     def record(self, ctx):
-        f = ctx.frame
-        lp = f.lights
-        ubuf = f.uniform("light_tiles", TILES.pack(candidates=lp.num_binned, first=lp.num_directional + lp.num_shadowed_local))
-        res = {"u_tiles": ubuf, "t_depth": ctx.texture("depth"), "u_lights": f.light_buffer}
-        draw_fullscreen(ctx, program(lp.tile_size), res, ctx.view("light_tiles"), with_frame=True)
+        draw_fullscreen(ctx, tiles_program(ctx.frame.lights.tile_size), ctx.view(R.LIGHT_TILES), with_frame=True)

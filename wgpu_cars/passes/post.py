@@ -1,24 +1,38 @@
-"""Post filters (grayscale, inverse, sharpen), FXAA, and the resolve to output size."""
+"""Post filters (grayscale, inverse, sharpen), FXAA, and the resolve to output size.
+
+Each reads the blackboard's current display image (``frame.board.ldr``: whichever pass before it ran last)
+and, when it runs, replaces it with its own target.
+"""
 
 from __future__ import annotations
 
+from ..frame import resources as R
+from ..frame.data import GIVEN, Sampler, Uniform
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
-from ..gpu.uniforms import Enum, Struct
+from ..gpu.uniforms import Struct
+from ..vocab import POST_FILTER, RESOLVE
 from .base import Pass, draw_fullscreen
-from .lighting import HDR
-from .tonemap import LDR
 
-FILTERS = Enum("POST_FILTER", {"grayscale": 1, "inverse": 2, "sharpen": 3}, doc="the original's screen-quad filters")
-POST_GROUP = B.BindGroupSpec("post", [B.texture("t_ldr", sample="unfilterable-float")])
-FXAA_GROUP = B.BindGroupSpec("fxaa", [B.texture("t_ldr"), B.sampler("smp_linear")])
-RESOLVE = Struct("ResolveParams", [("scale", "vec2f"), ("display", "u32")])  # source px per output px; display: an 8-bit display image
-RESOLVE_GROUP = B.BindGroupSpec("resolve", [B.uniform("u_resolve", RESOLVE, B.FS), B.texture("t_src"), B.sampler("smp_linear")])
+LDR = TextureDesc(R.LDR_FORMAT)
+POST_GROUP = B.BindGroupSpec("post", [B.texture("t_ldr", sample="unfilterable-float", source=GIVEN)])
+FXAA_GROUP = B.BindGroupSpec("fxaa", [B.texture("t_ldr", source=GIVEN), B.sampler("smp_linear", source=Sampler("linear"))])
+RESOLVE_PARAMS = Struct("ResolveParams", [("scale", "vec2f"), ("display", "u32")])  # source px per output px; display: an 8-bit image
+
+
+def _resolve_params(ctx) -> bytes:
+    src, dst, fmt = ctx.data
+    a, b = ctx.texture(src), ctx.texture(dst)
+    return RESOLVE_PARAMS.pack(scale=(a.width / b.width, a.height / b.height), display=int(fmt == R.LDR_FORMAT))
+
+
+RESOLVE_GROUP = B.BindGroupSpec("resolve", [B.uniform("u_resolve", RESOLVE_PARAMS, B.FS, source=Uniform(_resolve_params)),
+                                            B.texture("t_src", source=GIVEN), B.sampler("smp_linear", source=Sampler("linear"))])
 
 
 def post_program(name: str) -> RenderProgram:
-    return RenderProgram.create("passes/post.wgsl", [None, POST_GROUP], constants={"FILTER": FILTERS[name]}, targets=[LDR.format],
+    return RenderProgram.create("passes/post.wgsl", [None, POST_GROUP], constants={"FILTER": POST_FILTER[name]}, targets=[LDR.format],
                                 vs_entry="vs_fullscreen")
 
 
@@ -26,11 +40,8 @@ def fxaa_program() -> RenderProgram:
     return RenderProgram.create("passes/fxaa.wgsl", [None, FXAA_GROUP], targets=[LDR.format], vs_entry="vs_fullscreen")
 
 
-RESOLVE_MODES = Enum("RESOLVE", {"tent": 0, "catmull_rom": 1, "half": 2}, doc="downsample, upsample, exact 2x")
-
-
 def resolve_program(fmt: str, mode: str) -> RenderProgram:
-    return RenderProgram.create("passes/resolve.wgsl", [None, RESOLVE_GROUP], constants={"MODE": RESOLVE_MODES[mode]}, targets=[fmt],
+    return RenderProgram.create("passes/resolve.wgsl", [None, RESOLVE_GROUP], constants={"MODE": RESOLVE[mode]}, targets=[fmt],
                                 vs_entry="vs_fullscreen")
 
 
@@ -54,17 +65,18 @@ class PostFilterPass(Pass):
     def setup(self, b, f):
         off = _post_off(b, f, "post.filter", f.settings.post.filter)
         src = b.read(f.board.ldr)
-        b.create("ldr_post", LDR)
+        b.create(R.LDR_POST, LDR)
         if not off:
-            f.board.ldr = "ldr_post"
+            f.board.ldr = R.LDR_POST
         return src
 
     @classmethod
     def variants(cls):
-        return [post_program(n) for n in FILTERS]
+        return [post_program(n) for n in POST_FILTER]
 
     def record(self, ctx):
-        draw_fullscreen(ctx, post_program(ctx.frame.settings.post.filter), {"t_ldr": ctx.texture(ctx.data)}, ctx.view("ldr_post"))
+        prog = post_program(ctx.frame.settings.post.filter)
+        draw_fullscreen(ctx, prog, ctx.view(R.LDR_POST), bind_group=ctx.bind(prog.groups[1], t_ldr=ctx.texture(ctx.data)))
 
 
 class ResolvePass(Pass):
@@ -77,17 +89,17 @@ class ResolvePass(Pass):
         if not f.scaled:
             b.off("render_scale=1")
         src = b.read(f.board.ldr)
-        b.create("ldr_out", TextureDesc(LDR.format, size=f.output_size))
+        b.create(R.LDR_OUT, TextureDesc(LDR.format, size=f.output_size))
         if f.scaled:
-            f.board.ldr = "ldr_out"
-        return src
+            f.board.ldr = R.LDR_OUT
+        return (src, R.LDR_OUT, LDR.format)
 
     @classmethod
     def variants(cls):
-        return [resolve_program(f, m) for f in ("rgba8unorm", "rgba16float") for m in RESOLVE_MODES]
+        return [resolve_program(f, m) for f in (R.LDR_FORMAT, R.HDR_FORMAT) for m in RESOLVE]
 
     def record(self, ctx):
-        resolve_into(ctx, ctx.data, "ldr_out", LDR.format, self.name)
+        resolve_into(ctx, *ctx.data)
 
 
 class ResolveHdrPass(ResolvePass):
@@ -100,29 +112,25 @@ class ResolveHdrPass(ResolvePass):
             b.off("the output is the display image")
         elif not f.scaled:
             b.off("render_scale=1")
-        b.read("hdr")
-        b.create("hdr_out", TextureDesc(HDR.format, size=f.output_size))
+        b.read(R.HDR)
+        b.create(R.HDR_OUT, TextureDesc(R.HDR_FORMAT, size=f.output_size))
         if f.output == "hdr" and f.scaled:
-            f.board.hdr = "hdr_out"
-        return "hdr"
-
-    def record(self, ctx):
-        resolve_into(ctx, "hdr", "hdr_out", HDR.format, self.name)
+            f.board.hdr = R.HDR_OUT
+        return (R.HDR, R.HDR_OUT, R.HDR_FORMAT)
 
 
-def resolve_into(ctx, src_name: str, dst_name: str, fmt: str, label: str) -> None:
-    src = ctx.texture(src_name)
-    dst = ctx.texture(dst_name)
-    sx, sy = src.width / dst.width, src.height / dst.height
+def resolve_into(ctx, src_id: R.ResourceId, dst_id: R.ResourceId, fmt: str) -> None:
+    src = ctx.texture(src_id)
+    dst = ctx.texture(dst_id)
+    sx = src.width / dst.width
     if sx < 1.0:
         mode = "catmull_rom"
     elif src.width == 2 * dst.width and src.height == 2 * dst.height:
         mode = "half"
     else:
         mode = "tent"
-    ubuf = ctx.frame.uniform(f"resolve:{label}", RESOLVE.pack(scale=(sx, sy), display=int(fmt == "rgba8unorm")))
-    draw_fullscreen(ctx, resolve_program(fmt, mode), {"u_resolve": ubuf, "t_src": src, "smp_linear": ctx.frame.samplers["linear"]},
-                    dst.create_view())
+    prog = resolve_program(fmt, mode)
+    draw_fullscreen(ctx, prog, dst.create_view(), bind_group=ctx.bind(prog.groups[1], t_src=src))
 
 
 class FxaaPass(Pass):
@@ -132,9 +140,9 @@ class FxaaPass(Pass):
     def setup(self, b, f):
         off = _post_off(b, f, "aa", f.settings.aa)
         src = b.read(f.board.ldr)
-        b.create("ldr_aa", TextureDesc(LDR.format, size=f.output_size))
+        b.create(R.LDR_AA, TextureDesc(LDR.format, size=f.output_size))
         if not off:
-            f.board.ldr = "ldr_aa"
+            f.board.ldr = R.LDR_AA
         return src
 
     @classmethod
@@ -142,5 +150,4 @@ class FxaaPass(Pass):
         return [fxaa_program()]
 
     def record(self, ctx):
-        res = {"t_ldr": ctx.texture(ctx.data), "smp_linear": ctx.frame.samplers["linear"]}
-        draw_fullscreen(ctx, fxaa_program(), res, ctx.view("ldr_aa"))
+        draw_fullscreen(ctx, fxaa_program(), ctx.view(R.LDR_AA), bind_group=ctx.bind(FXAA_GROUP, t_ldr=ctx.texture(ctx.data)))

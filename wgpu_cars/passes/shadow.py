@@ -17,53 +17,30 @@ casters, culled per light view.
 
 from __future__ import annotations
 
-import math
+from dataclasses import dataclass, field
 
 import numpy as np
 import wgpu
 
 from ..frame import drawlist
+from ..frame import resources as R
 from ..frame import shadows as geo
 from ..frame.graph import TextureDesc
-from ..frame.shadows import LOCAL_NEAR, MAX_CASCADES, MAX_SPOT_SHADOWS, UP_TO_DATE
+from ..frame.shadows import UP_TO_DATE
 from ..gpu import bindings as B
 from ..gpu import vertex
 from ..gpu.pipelines import RenderProgram
-from ..gpu.uniforms import Enum, Struct
-from ..gpu.uploads import MATERIAL_GROUP, StreamBuffer
+from ..gpu.uniforms import Struct
+from ..gpu.uploads import StreamBuffer
+from ..limits import MAX_CASCADES
+from ..materials import MATERIAL_GROUP
 from ..scene.camera import Frustum
 from .base import Pass
 
-FILTERS = Enum("SHADOW_FILTER", {"hard": 0, "pcf": 1, "poisson": 2}, doc="hard, 3x3 PCF, the original's rotated Poisson disk")
-
 SHADOW_VIEW = Struct("ShadowView", [("view_proj", "mat4x4f"), ("light_pos", "vec3f"), ("inv_range", "f32")])  # light: camera-relative
+# one uniform buffer holds every view of the frame, each at its own 256-byte offset (bound per render pass)
 VIEW_GROUP = B.BindGroupSpec("shadow_view", [B.uniform("u_view", SHADOW_VIEW, B.VS | B.FS)])
 VIEW_STRIDE = 256  # min uniform offset alignment is 256 on most hardware
-
-CASCADE_INFO = Struct("CascadeInfo", [
-    ("texel", "f32"),  # world size of one texel
-    ("depth_range", "f32"),  # world distance covered by depth 0..1
-    ("split_end", "f32"),  # view distance where the slice ends
-])
-SPOT_INFO = Struct("SpotInfo", [("tan_half_fov", "f32")])
-SHADOW_PARAMS = Struct(
-    "ShadowParams",
-    [
-        ("dir_vp", f"array<mat4x4f, {MAX_CASCADES}>"),  # camera-relative world -> cascade clip
-        ("cascades", f"array<CascadeInfo, {MAX_CASCADES}>"),
-        ("spot_vp", f"array<mat4x4f, {MAX_SPOT_SHADOWS}>"),
-        ("spots", f"array<SpotInfo, {MAX_SPOT_SHADOWS}>"),
-        ("bias", "f32"),  # constant depth bias, texels
-        ("normal_bias", "f32"),  # texels
-        ("poisson_radius", "f32"),  # texels
-        ("cascade_blend", "f32"),  # fraction of a slice blended into the next
-        ("cascade_count", "u32"),
-        ("dir_map_size", "u32"),
-        ("cube_size", "u32"),
-        ("spot_size", "u32"),
-    ],
-    structs={"CascadeInfo": CASCADE_INFO, "SpotInfo": SPOT_INFO},
-)
 
 # the depth passes fetch only position and uv (alpha tests) of a vertex, plus the instance matrix
 SHADOW_ATTRIBUTES = ("position", "uv")
@@ -77,7 +54,7 @@ def depth_program(linear: bool, alpha: bool, extras: bool = False) -> RenderProg
         "passes/shadow_depth.wgsl",
         [VIEW_GROUP, None, MATERIAL_GROUP if alpha else None],
         flags={"FRAGMENT": linear or alpha, "LINEAR_DEPTH": linear, "ALPHA_TEST": alpha, "VERTEX_EXTRAS": extras},
-        depth_format="depth32float", depth_write=True, depth_compare="less",
+        depth_format=R.DEPTH_FORMAT, depth_write=True, depth_compare="less",
         cull_mode="none",  # single-sided casters (planes, cards) still cast; cube faces are mirrored
         vertex_buffers=vertex.layouts(SHADOW_ATTRIBUTES, extras=extras),
         prelude=vertex.wgsl(SHADOW_ATTRIBUTES, extras=extras),
@@ -87,7 +64,7 @@ def depth_program(linear: bool, alpha: bool, extras: bool = False) -> RenderProg
 
 def _draw_casters(rp, draws, f, instances, base: int, alpha: bool, extras: bool = False):
     for b in draws.batches:
-        gm = f.models.get(b.model)
+        gm = f.models[b.model]
         if alpha and gm.extras != extras:
             continue
         subs = [sm for sm in gm.submeshes if (gm.material_features[sm.material].alpha != 0) == alpha]
@@ -105,29 +82,20 @@ def _draw_casters(rp, draws, f, instances, base: int, alpha: bool, extras: bool 
             rp.draw_indexed(sm.index_count, b.instance_count, sm.first_index, sm.base_vertex, 0)
 
 
-def shadow_uniform(sh, s, origin) -> bytes:
-    """The ShadowParams uniform of the lighting pass: camera-relative matrices of every map."""
-    arr = SHADOW_PARAMS.zeros()
-    dir_vp = np.tile(np.eye(4), (MAX_CASCADES, 1, 1))
-    cascades = CASCADE_INFO.zeros(MAX_CASCADES)
-    for i, c in enumerate(sh.cascades):
-        dir_vp[i] = geo.with_origin(c.view_proj, origin)
-        CASCADE_INFO.set(cascades, i, texel=c.texel, depth_range=c.depth_range, split_end=c.far if math.isfinite(c.far) else 1e30)
-    spot_vp = np.tile(np.eye(4), (MAX_SPOT_SHADOWS, 1, 1))
-    spots = SPOT_INFO.zeros(MAX_SPOT_SHADOWS)
-    for i, light in enumerate(sh.spots):
-        spot_vp[i] = geo.with_origin(geo.spot_view_proj(light.position, light.direction, light.outer_angle, LOCAL_NEAR, light.range),
-                                     origin)
-        SPOT_INFO.set(spots, i, tan_half_fov=math.tan(math.radians(min(light.outer_angle * 1.05 + 1.0, 89.0))))
-    p = s.shadows
-    SHADOW_PARAMS.set(arr, 0, dir_vp=dir_vp, cascades=cascades, spot_vp=spot_vp, spots=spots, bias=p.bias, normal_bias=p.normal_bias,
-                      poisson_radius=p.poisson_radius, cascade_blend=p.cascade_blend, cascade_count=max(1, len(sh.cascades)),
-                      dir_map_size=p.map_size, cube_size=p.cube_size, spot_size=p.spot_size)
-    return arr.tobytes()
-
-
 def map_desc(size: int, layers: int) -> TextureDesc:
-    return TextureDesc("depth32float", size=(size, size), layers=max(1, layers))
+    return TextureDesc(R.DEPTH_FORMAT, size=(size, size), layers=max(1, layers))
+
+
+@dataclass
+class ShadowWork:
+    """What one shadow pass renders this frame: (resource, ShadowView) per light view, the casters of each view (culled
+    against it in setup), and, after the upload stage, their instances and view matrices on the GPU."""
+
+    views: list = field(default_factory=list)
+    draws: list = field(default_factory=list)  # a frame.drawlist.DrawList per view
+    instances: object = None  # GPU buffer: every view's casters, one after another
+    bases: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))  # first instance of each view
+    views_buffer: object = None  # GPU buffer: one ShadowView per VIEW_STRIDE bytes
 
 
 class _DepthPass(Pass):
@@ -142,38 +110,48 @@ class _DepthPass(Pass):
     def variants(cls):
         return [depth_program(lin, a, x) for lin in (False, True) for a in (False, True) for x in (False, True) if a or not x]
 
-    def record(self, ctx):
-        f = ctx.frame
-        dev = ctx.device
-        views = ctx.data  # [(resource, ShadowView)] to render this frame
+    @staticmethod
+    def _work(f, views) -> ShadowWork:
+        """The casters of each view (``views``: the stale parts only), culled on the CPU in setup."""
         # each view renders relative to its own origin (the map's, not the camera's: see frame/shadows.ShadowView)
         draws = [drawlist.build(f.scene.objects, v.origin, Frustum.from_matrix(geo.with_origin(v.view_proj, v.origin)), only_casters=True)
                  for _, v in views]
-        ctx.stats["casters"] = [d.stats() for d in draws]
+        return ShadowWork(views, draws)
+
+    def upload(self, f, work: ShadowWork):
+        for d in work.draws:  # the casters' models (a caster outside the camera's view may not be resident yet)
+            for b in d.batches:
+                f.models.get(b.model)
         if self._instances is None:
-            self._instances = StreamBuffer(dev, wgpu.BufferUsage.VERTEX, f"instances:{self.name}")
-        chunks = [d.instances for d in draws]
-        bases = np.cumsum([0] + [len(c) for c in chunks])
-        inst = self._instances.write(np.concatenate(chunks) if bases[-1] else np.zeros((1, 16), np.float32))
-        data = bytearray(VIEW_STRIDE * max(1, len(views)))
-        for i, (_, v) in enumerate(views):
+            self._instances = StreamBuffer(f.device, wgpu.BufferUsage.VERTEX, f"instances:{self.name}")
+        chunks = [d.instances for d in work.draws]
+        work.bases = np.cumsum([0] + [len(c) for c in chunks])
+        work.instances = self._instances.write(np.concatenate(chunks) if work.bases[-1] else np.zeros((1, 16), np.float32))
+        data = bytearray(VIEW_STRIDE * max(1, len(work.views)))
+        for i, (_, v) in enumerate(work.views):
             pos = np.asarray(v.light_pos, dtype=np.float64) - v.origin
             data[i * VIEW_STRIDE: i * VIEW_STRIDE + SHADOW_VIEW.size] = SHADOW_VIEW.pack(
                 view_proj=geo.with_origin(v.view_proj, v.origin), light_pos=pos, inv_range=v.inv_range)
-        ubuf = f.uniform(f"shadow_views:{self.name}", bytes(data))
-        for i, (res, v) in enumerate(views):
+        work.views_buffer = f.uniform(f"shadow_views:{self.name}", bytes(data))
+
+    def record(self, ctx):
+        f = ctx.frame
+        dev = ctx.device
+        work: ShadowWork = ctx.data
+        ctx.stats["casters"] = [d.stats() for d in work.draws]
+        for i, (res, v) in enumerate(work.views):
             linear = v.kind != "dir"
-            group = f.bind_groups.get(VIEW_GROUP, {"u_view": (ubuf, i * VIEW_STRIDE, SHADOW_VIEW.size)})
+            group = f.bind_groups.get(VIEW_GROUP, {"u_view": (work.views_buffer, i * VIEW_STRIDE, SHADOW_VIEW.size)})
             view = ctx.texture(res).create_view(dimension="2d", base_array_layer=v.layer, array_layer_count=1)
             rp = ctx.begin_render_pass(color_attachments=[], depth_stencil_attachment={
                 "view": view, "depth_clear_value": 1.0, "depth_load_op": "clear", "depth_store_op": "store"})
             rp.set_bind_group(0, group)
             # depth-only casters first, then alpha-tested ones (without, then with the second vertex stream)
             for alpha, extras in ((False, False), (True, False), (True, True)):
-                if alpha and not any(f.models.get(b.model).extras == extras for b in draws[i].batches):
+                if alpha and not any(f.models[b.model].extras == extras for b in work.draws[i].batches):
                     continue
                 rp.set_pipeline(depth_program(linear, alpha, extras).pipeline(dev))
-                _draw_casters(rp, draws[i], f, inst, int(bases[i]), alpha, extras)
+                _draw_casters(rp, work.draws[i], f, work.instances, int(work.bases[i]), alpha, extras)
             rp.end()
 
 
@@ -184,17 +162,15 @@ class ShadowDirPass(_DepthPass):
 
     def setup(self, b, f):
         sh = f.shadows
-        b.read("scene_geometry")
-        if not sh.enabled:
-            b.off(sh.reason)
-        elif not sh.has_dir:
-            b.off("no directional light casts shadows")
+        b.read(R.SCENE_GEOMETRY)
+        why = sh.reason if not sh.enabled else "no directional light casts shadows"
         if not sh.has_dir:
-            b.create("shadow_dir_map", map_desc(f.settings.shadows.map_size, 1))  # declared, never allocated
-            return []
+            b.off(why)
+            b.fold(R.SHADOW_DIR_MAP, why)
+            return ShadowWork()
         layers = MAX_CASCADES if f.settings.shadows.cascades > 1 else 1
-        stale = b.persistent("shadow_dir_map", map_desc(f.settings.shadows.map_size, layers), [sh.dir_key], UP_TO_DATE)
-        return [("shadow_dir_map", v) for v in geo.dir_views(sh)] if stale else []
+        stale = b.persistent(R.SHADOW_DIR_MAP, map_desc(f.settings.shadows.map_size, layers), [sh.dir_key], UP_TO_DATE)
+        return self._work(f, [(R.SHADOW_DIR_MAP, v) for v in geo.dir_views(sh)] if stale else [])
 
 
 class ShadowLocalPass(_DepthPass):
@@ -205,19 +181,20 @@ class ShadowLocalPass(_DepthPass):
     def setup(self, b, f):
         sh = f.shadows
         s = f.settings.shadows
-        b.read("scene_geometry")
+        b.read(R.SCENE_GEOMETRY)
         if not sh.enabled:
             b.off(sh.reason)
         elif not (sh.points or sh.spots):
             b.off("no point or spot light casts shadows")
-        if not (sh.points or sh.spots):
-            b.create("shadow_point_maps", map_desc(s.cube_size, 6))  # declared, never allocated
-            return []
         views = []
         if sh.points:
-            for slot in b.persistent("shadow_point_maps", map_desc(s.cube_size, 6 * len(sh.points)), sh.point_keys, UP_TO_DATE):
-                views += [("shadow_point_maps", v) for v in geo.point_views(sh, slot)]
+            for slot in b.persistent(R.SHADOW_POINT_MAPS, map_desc(s.cube_size, 6 * len(sh.points)), sh.point_keys, UP_TO_DATE):
+                views += [(R.SHADOW_POINT_MAPS, v) for v in geo.point_views(sh, slot)]
+        else:
+            b.fold(R.SHADOW_POINT_MAPS, "no point-light shadow maps")
         if sh.spots:
-            for slot in b.persistent("shadow_spot_maps", map_desc(s.spot_size, len(sh.spots)), sh.spot_keys, UP_TO_DATE):
-                views.append(("shadow_spot_maps", geo.spot_view(sh, slot)))
-        return views
+            for slot in b.persistent(R.SHADOW_SPOT_MAPS, map_desc(s.spot_size, len(sh.spots)), sh.spot_keys, UP_TO_DATE):
+                views.append((R.SHADOW_SPOT_MAPS, geo.spot_view(sh, slot)))
+        else:
+            b.fold(R.SHADOW_SPOT_MAPS, "no spot-light shadow maps")
+        return self._work(f, views)

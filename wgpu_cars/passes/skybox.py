@@ -2,20 +2,29 @@
 
 from __future__ import annotations
 
+from ..frame import resources as R
+from ..frame.data import Sampler, Uniform
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Struct
 from .base import FRAME_GROUP, Pass, draw_fullscreen
-from .lighting import HDR
 
 SKY = Struct("SkyParams", [("rotation", "vec2f"), ("intensity", "f32")])  # rotation: cos, sin of the angle about +Y
-SKY_GROUP = B.BindGroupSpec("skybox", [B.uniform("u_sky", SKY, B.FS), B.texture("t_env_cube", dim="cube"), B.sampler("smp_linear")])
+
+
+def _sky(ctx) -> bytes:
+    return SKY.pack(rotation=ctx.frame.env_rotation, intensity=ctx.frame.env_intensity)
+
+
+SKY_GROUP = B.BindGroupSpec("skybox", [B.uniform("u_sky", SKY, B.FS, source=Uniform(_sky)),
+                                       B.texture("t_env_cube", dim="cube", source=R.ENV_CUBE),
+                                       B.sampler("smp_linear", source=Sampler("linear"))])
 
 
 def program() -> RenderProgram:
     return RenderProgram.create(
-        "passes/skybox.wgsl", [FRAME_GROUP, SKY_GROUP], targets=[HDR.format], vs_entry="vs_fullscreen",
-        depth_format="depth32float", depth_compare="greater-equal",  # 0 >= stored: only where nothing was drawn (depth still 0)
+        "passes/skybox.wgsl", [FRAME_GROUP, SKY_GROUP], targets=[R.HDR_FORMAT], vs_entry="vs_fullscreen",
+        depth_format=R.DEPTH_FORMAT, depth_compare="greater-equal",  # 0 >= stored: only where nothing was drawn (depth still 0)
     )
 
 
@@ -26,18 +35,14 @@ class SkyboxPass(Pass):
     def setup(self, b, f):
         if f.output_mode != "lit":
             b.off(f"debug view {f.debug_view.name}")
-        b.read("depth")
-        b.read("env_cube")
-        b.write("hdr")
+        b.read(R.DEPTH)
+        b.read(R.ENV_CUBE)
+        b.write(R.HDR)
 
     @classmethod
     def variants(cls):
         return [program()]
 
     def record(self, ctx):
-        f = ctx.frame
-        ubuf = f.uniform("sky", SKY.pack(rotation=f.env_rotation, intensity=f.env_intensity))
-        res = {"u_sky": ubuf, "t_env_cube": f.bind_groups.view(ctx.texture("env_cube"), dimension="cube"),
-               "smp_linear": f.samplers["linear"]}
-        draw_fullscreen(ctx, program(), res, ctx.view("hdr"), with_frame=True, load=True,
-                        depth={"view": ctx.view("depth"), "depth_read_only": True})
+        draw_fullscreen(ctx, program(), ctx.view(R.HDR), with_frame=True, load=True,
+                        depth={"view": ctx.view(R.DEPTH), "depth_read_only": True})

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..frame import resources as R
+from ..frame.data import Owned, Sampler, Uniform
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu import textures as T
@@ -29,15 +31,24 @@ SSAO = Struct("SSAOParams", [
     ("out_size", "vec2f"),  # the AO target, pixels
     ("full_size", "vec2f"),  # the depth it reads, pixels
 ])
-SSAO_GROUP = B.BindGroupSpec("ssao", [B.uniform("u_ssao", SSAO, B.FS), B.texture("t_depth", sample="depth"),
-                                      B.texture("t_gb_normal", sample="unfilterable-float"),
-                                      B.texture("t_noise", sample="unfilterable-float")])
-BLUR_GROUP = B.BindGroupSpec("ssao_blur",
-                             [B.texture("t_ssao_raw", sample="unfilterable-float"), B.texture("t_gb_normal", sample="unfilterable-float")])
+
+
+def _params(ctx) -> bytes:
+    s = ctx.frame.settings.ssao
+    out, depth = ctx.texture(R.SSAO_RAW), ctx.texture(R.DEPTH)
+    return SSAO.pack(kernel=ctx.owner.kernel(s.samples), radius=s.radius, bias=s.bias, out_size=(out.width, out.height),
+                     full_size=(depth.width, depth.height))
+
+
+SSAO_GROUP = B.BindGroupSpec("ssao", [B.uniform("u_ssao", SSAO, B.FS, source=Uniform(_params)),
+                                      B.texture("t_depth", sample="depth", source=R.DEPTH),
+                                      B.texture("t_gb_normal", sample="unfilterable-float", source=R.GB_NORMAL),
+                                      B.texture("t_noise", sample="unfilterable-float", source=Owned(lambda ctx: ctx.owner.noise))])
+BLUR_GROUP = B.BindGroupSpec("ssao_blur", [B.texture("t_ssao_raw", sample="unfilterable-float", source=R.SSAO_RAW),
+                                           B.texture("t_gb_normal", sample="unfilterable-float", source=R.GB_NORMAL)])
 # the box blur reads 2x2 texels per bilinear tap: four taps for the 4x4 box, no normals
-BOX_GROUP = B.BindGroupSpec("ssao_blur_box", [B.texture("t_ssao_raw"), B.sampler("smp_linear")])
-
-
+BOX_GROUP = B.BindGroupSpec("ssao_blur_box", [B.texture("t_ssao_raw", source=R.SSAO_RAW),
+                                               B.sampler("smp_linear", source=Sampler("linear"))])
 def target(resolution: str) -> TextureDesc:
     return TextureDesc(SSAO_FORMAT, scale=0.5 if resolution == "half" else 1.0)
 
@@ -82,7 +93,7 @@ class SSAOPass(Pass):
 
     def __init__(self):
         self._noise_data = make_noise()
-        self.noise = None  # the 4x4 texture, made on first use
+        self.noise = None  # the 4x4 texture, made in the upload stage
         self._kernels: dict = {}
 
     def set_noise(self, noise: np.ndarray) -> None:
@@ -103,25 +114,20 @@ class SSAOPass(Pass):
         s = f.settings.ssao
         if not s.enabled:
             b.off("ssao.enabled=false")
-        b.read("depth")
-        b.read("gb_normal")
-        b.create("ssao_raw", target(s.resolution))
+        b.read(R.DEPTH)
+        b.read(R.GB_NORMAL)
+        b.create(R.SSAO_RAW, target(s.resolution))
 
     @classmethod
     def variants(cls):
         return [ssao_program(n) for n in (4, 8, 16, 32, 64)]
 
-    def record(self, ctx):
-        f = ctx.frame
-        s = f.settings.ssao
+    def upload(self, f, data):
         if self.noise is None:
-            self.noise = T.upload(ctx.device, self._noise_data, "rgba16float", mips=False, label="ssao_noise")
-        out = ctx.texture("ssao_raw")
-        depth = ctx.texture("depth")
-        data = SSAO.pack(kernel=self.kernel(s.samples), radius=s.radius, bias=s.bias, out_size=(out.width, out.height),
-                         full_size=(depth.width, depth.height))
-        resources = {"u_ssao": f.uniform("ssao", data), "t_depth": depth, "t_gb_normal": ctx.texture("gb_normal"), "t_noise": self.noise}
-        draw_fullscreen(ctx, ssao_program(s.samples), resources, out.create_view(), with_frame=True, clear=(1, 0, 0, 1))
+            self.noise = T.upload(f.device, self._noise_data, "rgba16float", mips=False, label="ssao_noise")
+
+    def record(self, ctx):
+        draw_fullscreen(ctx, ssao_program(ctx.frame.settings.ssao.samples), ctx.view(R.SSAO_RAW), with_frame=True, clear=(1, 0, 0, 1))
 
 
 class SSAOBlurPass(Pass):
@@ -132,16 +138,13 @@ class SSAOBlurPass(Pass):
         s = f.settings.ssao
         if not s.enabled:
             b.off("ssao.enabled=false")
-        b.read("ssao_raw")
-        b.read("gb_normal")
-        b.create("ssao", target(s.resolution))
+        b.read(R.SSAO_RAW)
+        b.read(R.GB_NORMAL)
+        b.create(R.SSAO, target(s.resolution))
 
     @classmethod
     def variants(cls):
         return [blur_program(b) for b in (False, True)]
 
     def record(self, ctx):
-        box = ctx.frame.settings.ssao.blur == "box"
-        res = {"t_ssao_raw": ctx.texture("ssao_raw")}
-        res.update({"smp_linear": ctx.frame.samplers["linear"]} if box else {"t_gb_normal": ctx.texture("gb_normal")})
-        draw_fullscreen(ctx, blur_program(box), res, ctx.view("ssao"), clear=(1, 0, 0, 1))
+        draw_fullscreen(ctx, blur_program(ctx.frame.settings.ssao.blur == "box"), ctx.view(R.SSAO), clear=(1, 0, 0, 1))

@@ -2,29 +2,36 @@
 
 from __future__ import annotations
 
+from ..frame import resources as R
+from ..frame.data import Sampler, Uniform
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
-from ..gpu.uniforms import Enum, Struct
+from ..gpu.uniforms import Struct
+from ..vocab import ENCODING, TONEMAP
 from .base import Pass, draw_fullscreen
-from .bloom import strength as bloom_strength
+from .shading import bloom_strength
 
-LDR = TextureDesc("rgba8unorm")
-OPERATORS = Enum("TONEMAP", {"exposure": 0, "reinhard": 1, "aces": 2, "agx": 3, "neutral": 4}, doc="tone-mapping operators")
-ENCODINGS = Enum("ENCODING", {"srgb": 0, "gamma22": 1}, doc="display encodings")
-TONEMAP = Struct("TonemapParams", [("exposure", "f32"), ("bloom_strength", "f32")])
+LDR = TextureDesc(R.LDR_FORMAT)
+TONEMAP_PARAMS = Struct("TonemapParams", [("exposure", "f32"), ("bloom_strength", "f32")])
+
+
+def _params(ctx) -> bytes:
+    s = ctx.frame.settings
+    return TONEMAP_PARAMS.pack(exposure=s.tonemap.exposure, bloom_strength=bloom_strength(s))
 
 
 def group(bloom: bool) -> B.BindGroupSpec:
-    b = [B.uniform("u_tonemap", TONEMAP, B.FS), B.texture("t_hdr", sample="unfilterable-float")]
+    b = [B.uniform("u_tonemap", TONEMAP_PARAMS, B.FS, source=Uniform(_params)),
+         B.texture("t_hdr", sample="unfilterable-float", source=R.HDR)]
     if bloom:
-        b += [B.texture("t_bloom"), B.sampler("smp_linear")]
+        b += [B.texture("t_bloom", source=R.BLOOM), B.sampler("smp_linear", source=Sampler("linear"))]
     return B.BindGroupSpec("tonemap" + ("+bloom" if bloom else ""), b)
 
 
 def program(operator: str, encoding: str, bloom: bool) -> RenderProgram:
     return RenderProgram.create("passes/tonemap.wgsl", [None, group(bloom)], flags={"BLOOM": bloom},
-                                constants={"OPERATOR": OPERATORS[operator], "ENCODING": ENCODINGS[encoding]},
+                                constants={"OPERATOR": TONEMAP[operator], "ENCODING": ENCODING[encoding]},
                                 targets=[LDR.format], vs_entry="vs_fullscreen")
 
 
@@ -35,23 +42,15 @@ class TonemapPass(Pass):
     sections = ("tonemap", "output")
 
     def setup(self, b, f):
-        b.read("hdr")
-        b.read("bloom", optional=True)
-        b.create("ldr", LDR)
-        f.board.ldr = "ldr"
+        b.read(R.HDR)
+        b.read(R.BLOOM, optional=True)
+        b.create(R.LDR, LDR)
+        f.board.ldr = R.LDR
 
     @classmethod
     def variants(cls):
-        return [program(o, e, b) for o in OPERATORS for e in ENCODINGS for b in (False, True)]
+        return [program(o, e, b) for o in TONEMAP for e in ENCODING for b in (False, True)]
 
     def record(self, ctx):
-        f = ctx.frame
-        s = f.settings
-        bloom = "bloom" in ctx.present
-        prog = program(s.tonemap.operator, s.output.encoding, bloom)
-        params = TONEMAP.pack(exposure=s.tonemap.exposure, bloom_strength=bloom_strength(s))
-        res = {"u_tonemap": f.uniform("tonemap", params), "t_hdr": ctx.texture("hdr")}
-        if bloom:
-            res["t_bloom"] = ctx.texture("bloom")
-            res["smp_linear"] = f.samplers["linear"]
-        draw_fullscreen(ctx, prog, res, ctx.view("ldr"))
+        s = ctx.frame.settings
+        draw_fullscreen(ctx, program(s.tonemap.operator, s.output.encoding, ctx.has(R.BLOOM)), ctx.view(R.LDR))

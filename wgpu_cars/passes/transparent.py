@@ -39,56 +39,51 @@ from functools import cache
 import numpy as np
 import wgpu
 
-from ..frame.lights import LIGHT_BLOCK
+from ..frame import resources as R
+from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu import vertex
 from ..gpu.pipelines import RenderProgram, freeze
-from ..gpu.uploads import MATERIAL_GROUP, StreamBuffer
-from . import light_tiles
+from ..gpu.uploads import StreamBuffer
+from ..materials import MATERIAL_GROUP
+from ..vocab import CULL_FACE, LIGHTING_MODEL, SHADOW_FILTER
 from .base import FRAME_GROUP, Pass, draw_fullscreen
-from .ibl import LEVEL_EXPONENT
-from .lighting import (
-    HDR,
-    LIGHTING,
-    MODELS,
+from .shading import (
+    OPTIONAL_INPUTS,
     Variant,
-    lighting_uniform,
+    lighting_binding,
+    lights_bindings,
     shading_bindings,
-    shading_resources,
+    shading_constants,
+    tiles_program,
+    tiles_target,
 )
-from .shadow import FILTERS as SHADOW_FILTERS
 
+HDR = TextureDesc(R.HDR_FORMAT)
 # premultiplied alpha "over": dst = src + dst (1 - src alpha), for colour and alpha alike
 PREMULTIPLIED = freeze({"color": {"operation": "add", "src_factor": "one", "dst_factor": "one-minus-src-alpha"},
                         "alpha": {"operation": "add", "src_factor": "one", "dst_factor": "one-minus-src-alpha"}})
-CULL = ("back", "front", "none")
 
 
 @cache
 def group(v: Variant) -> B.BindGroupSpec:
-    b = [B.uniform("u_lighting", LIGHTING, B.FS), B.uniform("u_lights", LIGHT_BLOCK, B.FS), B.texture("t_tile_masks", sample="uint")]
-    label = "transparent" + "".join(f"+{k.lower()}" for k, on in v.flags().items() if on)
-    return B.BindGroupSpec(label, b + shading_bindings(v))
+    b = [lighting_binding()] + lights_bindings(R.LIGHT_TILES_FRONT)
+    return B.BindGroupSpec("transparent" + v.label, b + shading_bindings(v))
 
 
 def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", extras: bool = False, shadow_filter: str = "poisson",
             cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw") -> RenderProgram:
     """``v``: which shadow maps and IBL maps it binds (the lighting pass's Variant, without G-buffer inputs);
     ``maps``, ``cull`` (none for double-sided materials), ``extras`` and ``front_face`` as for the G-buffer."""
-    constants = {"LIGHTING_MODEL": MODELS[model], "MAPS": maps, "SPECULAR_AA": specular_aa}
-    if v.shadows:
-        constants["SHADOW_FILTER"] = SHADOW_FILTERS[shadow_filter]
-        constants["CASCADED"] = cascaded and v.dir_shadows
-    if v.ibl:
-        constants["MULTISCATTER"] = multiscatter
-        constants["IBL_LOD_EXPONENT"] = 1.0 / LEVEL_EXPONENT
+    constants = {"LIGHTING_MODEL": LIGHTING_MODEL[model], "MAPS": maps, "SPECULAR_AA": specular_aa,
+                 **shading_constants(v, shadow_filter, cascaded, multiscatter)}
     return RenderProgram.create(
         "passes/transparent.wgsl",
         [FRAME_GROUP, group(v), MATERIAL_GROUP],
         flags={**v.flags(), "EMISSIVE": True, "VERTEX_EXTRAS": extras},
         constants=constants,
         targets=[(HDR.format, PREMULTIPLIED)],
-        depth_format="depth32float",
+        depth_format=R.DEPTH_FORMAT,
         depth_write=False,
         depth_compare="greater",  # reversed Z: in front of the opaque surface
         cull_mode=cull,
@@ -113,6 +108,7 @@ class TransparentDraws:
     draws: list = field(default_factory=list)
     instances: np.ndarray = field(default_factory=lambda: np.zeros((0, 16), np.float32))
     entries: int = 0  # (instance, sub-mesh) pairs sorted
+    buffer: object = None  # the instances on the GPU (the upload stage's)
 
 
 def blended_submeshes(model, mode: str) -> list:
@@ -181,54 +177,45 @@ class TransparentPass(Pass):
         todo = sort_back_to_front(f.main_draws, mode, self._model_centres) if mode == "blend" else TransparentDraws()
         if not todo.draws:
             b.off("nothing transparent in view")
-        for r in ("depth", "scene_lights"):
-            b.read(r)
-        for r in ("shadow_dir_map", "shadow_point_maps", "shadow_spot_maps", "ibl_irradiance", "ibl_prefilter", "brdf_lut"):
+        b.read(R.DEPTH)
+        b.read(R.SCENE_LIGHTS)
+        for r in OPTIONAL_INPUTS:
             b.read(r, optional=True)
-        b.create("light_tiles_front", light_tiles.target(f.lights.tiles_x, f.lights.tiles_y))
-        b.write("hdr")
+        b.create(R.LIGHT_TILES_FRONT, tiles_target(f.lights.tiles_x, f.lights.tiles_y))
+        b.write(R.HDR)
         return todo
 
     @classmethod
     def variants(cls):
-        out = [program(v, m) for m in MODELS for v in Variant.all() if not (v.emissive or v.ssao or v.bright)]
-        out += [program(Variant(dir_shadows=True), "pbr", shadow_filter=f, cascaded=c) for f in SHADOW_FILTERS for c in (False, True)]
+        out = [program(v, m) for m in LIGHTING_MODEL for v in Variant.all() if not (v.emissive or v.ssao or v.bright)]
+        out += [program(Variant(dir_shadows=True), "pbr", shadow_filter=f, cascaded=c) for f in SHADOW_FILTER for c in (False, True)]
         out += [program(Variant(ibl=True), "pbr", multiscatter=False)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, cull, x, specular_aa=aa)
-                for maps in (0, 255, 511, 256 | 64 | 7) for cull in CULL for x in (False, True) for aa in (False, True)]
-        out += [program(Variant(dir_shadows=True, ibl=True), "pbr", cull=c, front_face="cw") for c in CULL]  # mirrored instances
+                for maps in (0, 255, 511, 256 | 64 | 7) for cull in CULL_FACE for x in (False, True) for aa in (False, True)]
+        out += [program(Variant(dir_shadows=True, ibl=True), "pbr", cull=c, front_face="cw") for c in CULL_FACE]  # mirrored instances
         return out
+
+    def upload(self, f, todo: TransparentDraws):
+        if self._instances is None:
+            self._instances = StreamBuffer(f.device, wgpu.BufferUsage.VERTEX, f"instances:{self.name}")
+        todo.buffer = self._instances.write(todo.instances)
 
     def record(self, ctx):
         f = ctx.frame
         s = f.settings
         dev = ctx.device
         todo: TransparentDraws = ctx.data
-        have = ctx.present
-        v = Variant(False, "shadow_dir_map" in have, "shadow_point_maps" in have, "shadow_spot_maps" in have, False,
-                    "ibl_irradiance" in have)
-        lp = f.lights
+        v = Variant.present(ctx)
         # 1. the light masks of what lies in front of the opaque depth
-        tiles_u = f.uniform("light_tiles_front",
-                            light_tiles.TILES.pack(candidates=lp.num_binned, first=lp.num_directional + lp.num_shadowed_local))
-        draw_fullscreen(ctx, light_tiles.program(lp.tile_size, front=True),
-                        {"u_tiles": tiles_u, "t_depth": ctx.texture("depth"), "u_lights": f.light_buffer},
-                        ctx.view("light_tiles_front"), with_frame=True)
+        draw_fullscreen(ctx, tiles_program(f.lights.tile_size, front=True), ctx.view(R.LIGHT_TILES_FRONT), with_frame=True)
         # 2. the sorted surfaces, blended over the HDR image
-        if self._instances is None:
-            self._instances = StreamBuffer(dev, wgpu.BufferUsage.VERTEX, f"instances:{self.name}")
-        inst = self._instances.write(todo.instances)
-        res = {"u_lighting": lighting_uniform(f, "lighting:transparent"), "u_lights": f.light_buffer,
-               "t_tile_masks": ctx.texture("light_tiles_front"), **shading_resources(ctx, v)}
-        prog0 = program(v)
-        bg = f.bind_groups.get(prog0.groups[1], res)
-        rp = ctx.begin_render_pass(color_attachments=[{"view": ctx.view("hdr"), "load_op": "load", "store_op": "store"}],
-                                   depth_stencil_attachment={"view": ctx.view("depth"), "depth_read_only": True})
+        rp = ctx.begin_render_pass(color_attachments=[{"view": ctx.view(R.HDR), "load_op": "load", "store_op": "store"}],
+                                   depth_stencil_attachment={"view": ctx.view(R.DEPTH), "depth_read_only": True})
         rp.set_bind_group(0, ctx.frame_group)
-        rp.set_bind_group(1, bg)
+        rp.set_bind_group(1, ctx.bind(group(v)))
         current = None
         for d in todo.draws:
-            gm = f.models.get(d.batch.model)
+            gm = f.models[d.batch.model]
             sm = gm.submeshes[d.submesh]
             feat = gm.material_features[sm.material]
             key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras, d.batch.mirrored)
@@ -236,7 +223,7 @@ class TransparentPass(Pass):
                 rp.set_pipeline(program(v, s.lighting.model, *key[:3], s.shadows.filter, v.dir_shadows and f.shadows.cascaded,
                                         s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw").pipeline(dev))
                 current = key
-            gm.bind_vertices(rp, inst, d.first, d.count)
+            gm.bind_vertices(rp, todo.buffer, d.first, d.count)
             rp.set_bind_group(2, gm.material_groups[sm.material])
             rp.draw_indexed(sm.index_count, d.count, sm.first_index, sm.base_vertex, 0)
         rp.end()

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
+from ..frame import resources as R
 from ..gpu import textures as T
 from ..gpu import vertex
 from ..gpu.pipelines import _unfreeze
@@ -541,7 +542,7 @@ def programs() -> list:
     """The reference set's pipelines, with the formats and fixed-function state of the passes they mirror."""
     fs = f"{ES_DIR}/fullscreen.vert"
     hdr, ldr, ao = "rgba16float", "rgba8unorm", "rg16float"
-    gb = tuple(TARGETS[n].format for n in ("gb_normal", "gb_albedo", "gb_arm", "gb_emissive"))
+    gb = tuple(TARGETS[r].format for r in (R.GB_NORMAL, R.GB_ALBEDO, R.GB_ARM, R.GB_EMISSIVE))
     return [
         EsProgram("gbuffer", f"{ES_DIR}/gbuffer.vert", f"{ES_DIR}/gbuffer.frag", gb, "depth32float", "greater", True,
                   vertex.layouts(), "back"),

@@ -30,15 +30,15 @@ import dataclasses
 import numpy as np
 import wgpu
 
+from ..frame import resources as R
+from ..frame.data import Blackboard, PassContext
 from ..frame.graph import FrameGraph, PassBuilder
 from ..gpu import textures as T
 from ..gpu.timing import PassTimer
-from ..passes.base import FRAME_GROUP, Blackboard, PassContext
+from ..passes.base import FRAME_GROUP
 from ..passes.gbuffer import TARGETS as GB_TARGETS
-from ..passes.light_tiles import FORMAT as TILE_FORMAT
 from ..passes.light_tiles import LightTilesPass
-from ..passes.lighting import HDR
-from ..passes.tonemap import LDR
+from ..passes.shading import TILE_FORMAT
 from ..renderer import Renderer
 from ..scene.camera import Camera
 from ..scene.scene import Scene
@@ -46,9 +46,17 @@ from ..settings import resolve, user_layer
 
 U = wgpu.TextureUsage
 
-# resource name -> texture format, for inputs given as bare arrays and for outputs
-FORMATS = {name: desc.format for name, desc in GB_TARGETS.items()}
-FORMATS.update({"hdr": HDR.format, "ldr": LDR.format, "ldr_post": LDR.format, "ldr_aa": LDR.format, "debug_out": LDR.format})
+# resource -> texture format, for inputs given as bare arrays and for outputs
+FORMATS = {rid: desc.format for rid, desc in GB_TARGETS.items()}
+FORMATS.update({R.HDR: R.HDR_FORMAT, R.LDR: R.LDR_FORMAT, R.LDR_POST: R.LDR_FORMAT, R.LDR_AA: R.LDR_FORMAT, R.DEBUG_OUT: R.LDR_FORMAT})
+
+
+def _rid(name) -> R.ResourceId:
+    """A resource id from an id or its name (the harness's inputs and outputs are keyed by name, for brevity)."""
+    if isinstance(name, R.ResourceId):
+        return name
+    known = R.by_name()
+    return known[name] if name in known else R.ResourceId(str(name))
 
 # The test-only shaders below draw one full-screen triangle over a texture the size of the target.
 _FULLSCREEN_VS = """
@@ -232,15 +240,15 @@ class PassHarness:
         vals = self.loaded(tex)[..., 0].reshape(-1)[:256]
         return vals.astype(np.float32)
 
-    def _as_texture(self, name: str, value):
+    def _as_texture(self, rid: R.ResourceId, value):
         if isinstance(value, wgpu.GPUTexture):
             return value
         if isinstance(value, tuple):
             data, fmt = value
-            return self.texture(data, fmt, label=name)
-        if name not in FORMATS:
-            raise ValueError(f"no known format for resource {name!r}; pass (array, format)")
-        return self.texture(value, FORMATS[name], label=name)
+            return self.texture(data, fmt, label=rid.name)
+        if rid not in FORMATS:
+            raise ValueError(f"no known format for resource {rid.name!r}; pass (array, format)")
+        return self.texture(value, FORMATS[rid], label=rid.name)
 
     # -- one pass --------------------------------------------------------------------
     def run(self, pass_, inputs: dict, outputs: dict | None = None, settings: dict | None = None, **frame_fields) -> dict:
@@ -249,7 +257,7 @@ class PassHarness:
         ``settings``: extra settings for this run (as ``Renderer(settings=...)``); ``frame_fields`` replace
         fields of the frame data (``output="hdr"``, ``output_size=(w, h)``). ``outputs`` maps target names
         to formats, or to ``(format, (width, height))``; by default every target the pass creates, in the
-        format and size its setup declares.
+        format and size its setup declares. Inputs and outputs are keyed by resource name (or ResourceId).
         """
         r = self.renderer
         p = pass_() if isinstance(pass_, type) else pass_
@@ -259,29 +267,32 @@ class PassHarness:
         data = p.setup(b, frame)
         if b.reason is not None:
             raise ValueError(f"{p.name}: the pass is off for these settings ({b.reason})")
-        resources = {name: self._as_texture(name, v) for name, v in inputs.items()}
+        resources = {_rid(name): self._as_texture(_rid(name), v) for name, v in inputs.items()}
         if outputs is None:  # every target it writes, as declared (or, for ones other passes create, the usual format)
-            outputs = {name: (graph.desc(name).format, graph.desc(name).extent(frame.render_size))
-                       if graph.knows(name) and name in graph._transients
-                       else FORMATS[name] for name in b.writes}
-        for name, spec in outputs.items():
+            outputs = {rid: (graph.desc(rid).format, graph.desc(rid).extent(frame.render_size))
+                       if rid in graph._transients else FORMATS[rid] for rid in b.writes}
+        outputs = {_rid(name): spec for name, spec in outputs.items()}
+        for rid, spec in outputs.items():
             fmt, size = spec if isinstance(spec, tuple) else (spec, self.size)
-            resources[name] = T.create(self.device, size, fmt, U.RENDER_ATTACHMENT | U.COPY_SRC | U.TEXTURE_BINDING, label=name)
-        needs_tiles = "light_tiles" in b.reads and "light_tiles" not in resources
+            resources[rid] = T.create(self.device, size, fmt, U.RENDER_ATTACHMENT | U.COPY_SRC | U.TEXTURE_BINDING, label=rid.name)
+        needs_tiles = R.LIGHT_TILES in b.reads and R.LIGHT_TILES not in resources
         if needs_tiles:  # filled below by the renderer's own culling pass
             lp = frame.lights
-            resources["light_tiles"] = T.create(self.device, (lp.tiles_x, lp.tiles_y), TILE_FORMAT, U.RENDER_ATTACHMENT | U.TEXTURE_BINDING,
-                                                label="light_tiles")
-        missing = [n for n in b.reads if n not in resources and not n.startswith("scene_")]
+            resources[R.LIGHT_TILES] = T.create(self.device, (lp.tiles_x, lp.tiles_y), TILE_FORMAT,
+                                                U.RENDER_ATTACHMENT | U.TEXTURE_BINDING, label="light_tiles")
+        missing = [rid.name for rid in b.reads if rid not in resources and rid not in (R.SCENE_GEOMETRY, R.SCENE_LIGHTS)]
         if missing:
             raise ValueError(f"{p.name}: missing inputs {missing}")
-        frame_group = r.bind_groups.get(FRAME_GROUP, {"u_frame": r._frame_uniform(frame)})
+        r._upload_frame(frame)  # the upload stage's frame-wide part (instances, lights, the Frame uniform)
+        p.upload(frame, data)
+        frame_group = r.bind_groups.get(FRAME_GROUP, {"u_frame": frame.buffers["frame"]})
         enc = self.device.create_command_encoder(label=f"harness {p.name}")
-        present = frozenset(n for n in b.optional if n in resources)
+        present = frozenset(rid for rid in b.optional if rid in resources)
         timer = PassTimer(self.device, False)
         if needs_tiles:
-            LightTilesPass().record(PassContext(self.device, enc, resources, frame_group, frame, timer, "light_tiles"))
-        ctx = PassContext(self.device, enc, resources, frame_group, frame, timer, p.name, present, data)
+            tiles = LightTilesPass()
+            tiles.record(PassContext(self.device, enc, resources, frame_group, frame, timer, "light_tiles", owner=tiles))
+        ctx = PassContext(self.device, enc, resources, frame_group, frame, timer, p.name, present, data, owner=p)
         p.record(ctx)
         self.device.queue.submit([enc.finish()])
-        return {name: T.read(self.device, resources[name]) for name in outputs}
+        return {rid.name: T.read(self.device, resources[rid]) for rid in outputs}
