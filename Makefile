@@ -8,7 +8,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: demo test validate bench lint mutate setup vulkan xvfb clean help
+.PHONY: demo test validate bench lint mutate docs setup vulkan xvfb clean help
 
 help:
 	@echo "make demo      set up .venv and render the built-in scene to out/demo.png"
@@ -17,6 +17,7 @@ help:
 	@echo "make bench     run the quick benchmark (wgpu-cars bench --quick)"
 	@echo "make lint      ruff check"
 	@echo "make mutate    mutation testing: plant one-line bugs one at a time, report how many the tests catch"
+	@echo "make docs      regenerate docs/settings.md from the settings in the code (make test checks it)"
 
 $(STAMP): pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV) || { echo "'$(PYTHON) -m venv' failed; on Debian/Ubuntu: apt-get install python3-venv"; exit 1; }
@@ -60,6 +61,10 @@ lint: $(STAMP)
 mutate: $(STAMP)
 	@sh tools/ensure-system.sh $(PY) vulkan
 	$(PY) tools/mutate.py $(MUTATE_ARGS)
+
+# docs/settings.md is generated from wgpu_cars/settings.py; tests/unit/test_settings_doc.py fails while they differ
+docs: $(STAMP)
+	$(PY) tools/gen_settings_doc.py
 
 clean:
 	rm -rf out build dist *.egg-info .pytest_cache tests/_failures

@@ -35,8 +35,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-# what a copy of the tree holds: enough for every test (test_install builds the package: README, LICENSE)
-COPY = ("wgpu_cars", "shaders_wgsl", "tests", "assets", "tools", "pyproject.toml", "README.md", "LICENSE")
+# what a copy of the tree holds: enough for every test (test_install builds the package: README, LICENSE;
+# test_settings_doc reads docs/settings.md)
+COPY = ("wgpu_cars", "shaders_wgsl", "tests", "assets", "tools", "docs", "pyproject.toml", "README.md", "LICENSE")
 # this file's own unit test checks that every original text is in the tree: in a mutated copy one is not
 SELF_TEST = "tests/unit/test_mutants.py"
 
