@@ -1,4 +1,4 @@
-"""Before/after pictures of the model-viewer default (README, "Models and materials").
+"""Before/after pictures of the model-viewer default (docs/techniques.md, "Models and scenes").
 
     .venv/bin/python tools/bare_model_images.py            # writes docs/img/bare_model.jpg
 

@@ -1,9 +1,9 @@
-"""The README's figure tables from one `wgpu-cars bench --sweep --json` report.
+"""docs/performance.md's figure tables from one `wgpu-cars bench --sweep --json` report.
 
     python tools/bench_tables.py docs/bench/bench.json
 
-prints the per-pass table (defaults and the three presets), the knob table (the rows the README quotes),
-the presets against their targets and the savings, as Markdown, so the README's figures are the report's
+prints the per-pass table (defaults and the three presets), the knob table (the rows docs/performance.md quotes),
+the presets against their targets and the savings, as Markdown, so the figures in docs/performance.md are the report's
 numbers and nothing else.
 """
 
@@ -15,7 +15,7 @@ import json
 PASS_ORDER = ("shadow_dir", "shadow_local", "gbuffer", "light_tiles", "ssao", "ssao_blur", "lighting", "skybox",
               "transparent", "bloom", "tonemap", "post_filter", "resolve", "fxaa")
 
-# (knob, value, label) as the README's knob table lists them
+# (knob, value, label) as docs/performance.md's knob table lists them
 KNOB_ROWS = [
     ("ssao", "off", "SSAO", "off"),
     ("ssao", "4/half/box", "SSAO", "4 samples, half, box"),

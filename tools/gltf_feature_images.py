@@ -1,4 +1,4 @@
-"""Render the README's glTF feature sheet into docs/img/gltf_features.jpg.
+"""Render the glTF feature sheet of docs/formats.md into docs/img/gltf_features.jpg.
 
     .venv/bin/python tools/gltf_feature_images.py
 

@@ -1,4 +1,4 @@
-"""Render the README's pictures into docs/img/ (small JPEG contact sheets).
+"""Render the pictures of the README and docs/techniques.md into docs/img/ (small JPEG contact sheets).
 
     .venv/bin/python tools/readme_images.py [--demo-only]
 
@@ -80,7 +80,7 @@ def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     Image.fromarray(big[..., :3]).save(OUT / "demo.jpg", quality=85, optimize=True)
     print(f"wrote {OUT / 'demo.jpg'}")
-    if "--demo-only" in sys.argv[1:]:  # the README's first picture alone
+    if "--demo-only" in sys.argv[1:]:  # the README's picture alone
         return
     sheet("tonemap", variants(sc, [(f"tonemap.operator={op}", {"tonemap.operator": op})
                                    for op in ("exposure", "reinhard", "aces", "agx", "neutral")]), 3)

@@ -4,7 +4,7 @@
 candidate render scale (frame time and mean FLIP against its reference) and,
 per tier, picks the point on the measured Pareto front that is closest to the
 tier's targets: the smallest max(ms / target ms, FLIP / target FLIP)
-(``bench.choose_presets``). :data:`PRESETS` holds what it picked; the README
+(``bench.choose_presets``). :data:`PRESETS` holds what it picked; docs/performance.md
 quotes the run. ``ultra`` is not chosen: it is the original renderer's settings.
 """
 
@@ -38,7 +38,7 @@ def candidate(bundle: str, render_scale: float) -> dict:
     return {"render_scale": render_scale, "aa": "none", **BUNDLES[bundle]}
 
 
-# What `wgpu-cars bench --sweep` chose (README, "Presets"): (bundle, render scale) per tier.
+# What `wgpu-cars bench --sweep` chose (docs/performance.md, "Presets"): (bundle, render scale) per tier.
 CHOSEN = {"low": ("lean", 0.5), "medium": ("lean", 0.625), "high": ("mid", 1.0)}
 
 PRESETS = {tier: candidate(*c) for tier, c in CHOSEN.items()}

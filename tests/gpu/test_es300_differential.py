@@ -17,7 +17,7 @@ is also run with its target swapped to rgba32float (same module, same
 constants, same bind group) and compared absolutely before quantisation;
 the pass itself is then checked at 8 bits.
 
-Coverage, per pass (the README's testing section has the same table):
+Coverage, per pass (docs/testing.md has the same table):
 
 * gbuffer (vertex and fragment: TBN, mirrored instances, every map, packed ARM, mask and dither, specular AA),
   shadow depth (cascades, point cube faces, spot, alpha-tested casters), lighting (both BRDFs, emission, SSAO at

@@ -2,7 +2,7 @@
 
 These are NOT oracles: a golden only says "the image is what it was when the reference was made". The
 oracles are elsewhere (numpy mirrors, analytic cases, Monte Carlo and ray-traced truths, the GLSL ES
-differential; see the README's testing section). A golden catches a change nobody meant to make, in
+differential; see docs/testing.md). A golden catches a change nobody meant to make, in
 passes and views that have no oracle of their own (the debug views, the unwrapped cube maps, the order
 of post passes).
 

@@ -85,7 +85,7 @@ def test_under_a_uniform_environment_every_band_is_exact(gpu):
 
 
 def test_band_targets_under_small_windows(gpu):
-    """Issue 15's targets, at 32-pixel spheres and two views (the README's table is 48 pixels, four views).
+    """Issue 15's targets, at 32-pixel spheres and two views (docs/accuracy.md's table is 48 pixels, four views).
 
     Met, and asserted: every sphere's mean within 3 %; every band of the rough spheres (r >= 0.8, where
     main lost up to 15 % at the centre and gained 20 % at the rim) within 10 %; every band with N.V >= 0.4

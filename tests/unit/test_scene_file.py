@@ -365,7 +365,7 @@ def test_environment_image_errors_keep_the_image_name(tmp_path):
 
 
 def test_the_documented_example_loads(tmp_path):
-    # the module docstring (copied into the README) must stay a working scene file
+    # the module docstring (docs/usage.md quotes part of it) must stay a working scene file
     block = scene_file.__doc__.split("::\n\n", 1)[1].split("\n\nBuilt-in", 1)[0]
     write_text(tmp_path / "example.toml", "\n".join(line[4:] for line in block.splitlines()))
     write_hdr(tmp_path / "studio.hdr", np.ones((8, 16, 3), np.float32))

@@ -393,7 +393,7 @@ def format_table(res: dict) -> str:
 
 
 def main(argv=None) -> int:
-    """``python -m wgpu_cars.qa.ibl_accuracy``: print the band tables (the measurement command of the README)."""
+    """``python -m wgpu_cars.qa.ibl_accuracy``: print the band tables (the measurement command of docs/accuracy.md)."""
     p = argparse.ArgumentParser(prog="python -m wgpu_cars.qa.ibl_accuracy", description=__doc__.splitlines()[0])
     p.add_argument("--env", choices=ENVIRONMENTS + ("both",), default="both")
     p.add_argument("--sphere-px", type=int, default=48)

@@ -1,7 +1,7 @@
 """Numpy references for image-based lighting: the split-sum BRDF LUT and cosine-weighted irradiance.
 
 These are the oracles of tests/gpu/test_ibl.py and of the LUT error table in
-the README: the same integrals as ``passes/ibl_brdf_lut.wgsl`` and
+docs/accuracy.md: the same integrals as ``passes/ibl_brdf_lut.wgsl`` and
 ``passes/ibl_irradiance.wgsl``, evaluated with many more samples.
 """
 
