@@ -51,7 +51,7 @@ Booleans are `true`/`false` (on the command line also `1`/`0`, `yes`/`no`, `on`/
 """
 
 GROUP_TITLES = {
-    "": "Frame",
+    "": "Preset, resolution, anti-aliasing",
     "culling": "Culling",
     "textures": "Textures",
     "lighting": "Lighting",
