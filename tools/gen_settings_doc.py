@@ -69,6 +69,7 @@ GROUP_TITLES = {
 
 def toml_value(v) -> str:
     """A value as it is written in a scene file's [settings] table."""
+    v = getattr(v, "value", v)  # an enum member is written as its value
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
@@ -82,7 +83,7 @@ def cell(text: str) -> str:
 
 def valid(meta: dict) -> str:
     if meta.get("choices"):
-        return ", ".join(f"`{c}`" for c in meta["choices"])
+        return ", ".join(f"`{getattr(c, 'value', c)}`" for c in meta["choices"])
     if meta.get("lo") is not None or meta.get("hi") is not None:
         return f"{meta.get('lo')} to {meta.get('hi')}"
     return ""
