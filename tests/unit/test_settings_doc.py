@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import importlib.util
 import re
-import subprocess
-import sys
 from pathlib import Path
+
+from wgpu_cars.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -27,9 +27,9 @@ def test_docs_settings_md_is_what_the_code_generates():
         ".venv/bin/python tools/gen_settings_doc.py and commit docs/settings.md")
 
 
-def test_every_key_the_settings_command_prints_has_its_row():
-    out = subprocess.run([sys.executable, "-m", "wgpu_cars", "settings"], capture_output=True, text=True, check=True,
-                         cwd=ROOT).stdout
+def test_every_key_the_settings_command_prints_has_its_row(capsys):
+    assert main(["settings"]) == 0  # `wgpu-cars settings`, in this process
+    out = capsys.readouterr().out
     printed = [line.split(" = ", 1)[0].strip() for line in out.splitlines() if " = " in line]
     page = (ROOT / "docs" / "settings.md").read_text(encoding="utf-8")
     rows = re.findall(r"^\| `([a-z_.]+)` \| (?:bool|int|float|str) \|", page, flags=re.M)
