@@ -41,6 +41,7 @@ demo: $(STAMP)
 # skipped and the command that enables each; with CI=true such a skip is a failure.
 test: $(STAMP)
 	@sh tools/ensure-system.sh $(PY) vulkan xvfb || echo "continuing: the tests that need what is missing will be skipped"
+	@sh tools/ensure-system.sh $(PY) llvm || echo "continuing: the truth's tests run on Mitsuba's scalar variant (slow)"
 	$(PY) -m pytest -q
 
 validate: $(STAMP)

@@ -3,6 +3,8 @@
 #   vulkan  a usable wgpu adapter (Vulkan, Metal or D3D12); on Debian, lavapipe (mesa-vulkan-drivers),
 #           software Vulkan, when there is none or only an OpenGL one
 #   xvfb    a virtual X server for the windowed viewer tests (Debian package xvfb)
+#   llvm    a libLLVM 16 or newer for the path-traced truth's LLVM variant (Debian package libllvm19; without it
+#           the truth runs Mitsuba's scalar variant, about 100 times slower)
 # Usage: sh tools/ensure-system.sh PYTHON PART...   Exit 0 when every part is there.
 # On Debian as root it asks once before installing what is missing (apt-get); a run without a terminal
 # (CI, scripts) or with WGPU_CARS_ASSUME_YES=1 answers yes. Elsewhere it prints what to install.
@@ -28,6 +30,11 @@ for part in "$@"; do
         if command -v Xvfb >/dev/null 2>&1; then continue; fi
         echo "Xvfb is not installed (the windowed viewer tests run under it)."
         missing="$missing xvfb"; what="$what, Xvfb (virtual X server)" ;;
+    llvm)
+        if "$PY" -c "import sys; from wgpu_cars.qa.truth.backend import find_llvm, llvm_version; \
+p = find_llvm(); sys.exit(0 if p and (llvm_version(p) or 99) >= 16 else 1)" >/dev/null 2>&1; then continue; fi
+        echo "No libLLVM 16 or newer: the truth (wgpu-cars truth, its tests) would run Mitsuba's slow scalar variant."
+        missing="$missing libllvm19"; what="$what, libLLVM 19 (Mitsuba's LLVM variant)" ;;
     *) echo "ensure-system.sh: unknown part '$part'"; exit 2 ;;
     esac
 done

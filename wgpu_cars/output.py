@@ -67,6 +67,7 @@ FORMATS = {
     ".jpeg": "JPEG (no alpha)",
     ".hdr": "Radiance HDR (linear)",
     ".npy": "NumPy float32 (linear)",
+    ".exr": "OpenEXR float32 (linear, with layers: wgpu-cars truth)",
     ".json": "JSON",
     ".svg": "SVG",
     ".pdf": "PDF",
@@ -76,6 +77,7 @@ FORMATS = {
 }
 LDR = (".png", ".jpg", ".jpeg")  # display-encoded 8-bit images
 LINEAR = (".hdr", ".npy")  # linear radiance
+EXR = (".exr",)  # OpenEXR with layers (wgpu-cars truth; scene/exr.py write_exr)
 IMAGE = LDR + LINEAR  # what `render -o` takes
 JSON = (".json",)
 PLOT = (".png", ".svg", ".pdf")  # matplotlib figures

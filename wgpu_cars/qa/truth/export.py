@@ -200,6 +200,17 @@ def _material(mat, transparency_mode: str) -> MaterialData:
         specular=mat.specular, unlit=bool(mat.unlit), double_sided=bool(mat.double_sided), packed_arm=packed, textures=textures)
 
 
+def _material_key(md: MaterialData) -> str:
+    h = hashlib.sha1()
+    h.update(repr([getattr(md, k) for k in md.__dataclass_fields__ if k not in ("textures", "name")]).encode())
+    for slot in sorted(md.textures):
+        t = md.textures[slot]
+        h.update(f"{slot}{t.wrap}{t.linear}{t.texcoord}{t.image.shape}".encode())
+        h.update(np.ascontiguousarray(t.matrix).tobytes())
+        h.update(t.image.tobytes())
+    return h.hexdigest()
+
+
 def _instance(mesh, m: np.ndarray, material: int, cast: bool) -> MeshData:
     """The raster's vertex stage (common/material.wgsl surface_vertex) on the CPU, in float64."""
     m = np.asarray(m, dtype=np.float64)
@@ -253,6 +264,7 @@ def export(scene, settings, size, camera=None) -> TruthScene:
     notes = []
     materials: list = []
     mat_index: dict = {}
+    by_content: dict = {}
     meshes = []
     for obj in scene.objects:
         model = obj.model
@@ -261,8 +273,12 @@ def export(scene, settings, size, camera=None) -> TruthScene:
                 continue
             key = (id(model), sm.material)
             if key not in mat_index:
-                mat_index[key] = len(materials)
-                materials.append(_material(model.materials[sm.material], settings.transparency.mode))
+                md = _material(model.materials[sm.material], settings.transparency.mode)
+                same = _material_key(md)  # identical materials share one entry: the tracer's dispatch stays small
+                if same not in by_content:
+                    by_content[same] = len(materials)
+                    materials.append(md)
+                mat_index[key] = by_content[same]
             for t in obj.transforms:
                 meshes.append(_instance(sm.mesh, t, mat_index[key], obj.cast_shadows))
     lights = []

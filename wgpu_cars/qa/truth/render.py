@@ -125,7 +125,13 @@ def build(ts: TruthScene, spp_per_pass: int, max_depth: int):
     scene = mi.load_dict(d)
     env_img = ts.env_image if ts.env_image is not None else np.broadcast_to(np.asarray(ts.ambient, np.float32), (4, 8, 3))
     integ = scene.integrator()
-    integ.setup(ts, tracer.Materials(ts.materials), tracer.Environment(env_img, ts.env_rotation), tracer.Lights(ts.lights))
+    mats = ts.materials
+    if not mats:  # nothing to hit: one material keeps the (never taken) surface code well-formed
+        from ...scene.material import Material  # noqa: PLC0415
+        from .export import _material  # noqa: PLC0415
+
+        mats = [_material(Material(), "blend")]
+    integ.setup(ts, tracer.Materials(mats), tracer.Environment(env_img, ts.env_rotation), tracer.Lights(ts.lights))
     return scene, integ
 
 

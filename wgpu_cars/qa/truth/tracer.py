@@ -457,26 +457,58 @@ class Materials:
 
 
 class Lights:
+    """The punctual lights; up to :data:`LOOP_LIGHTS` are each evaluated at every vertex, more are sampled one at a
+    time (uniformly, weighted by their count), from arrays."""
+
+    LOOP_LIGHTS = 4
+
     def __init__(self, lights):
         self.lights = lights
         self.n = len(lights)
+        # directional lights and up to LOOP_LIGHTS local ones are looped over; more local lights are sampled one
+        # per vertex in proportion to their peak radiance
+        self.directional = [i for i, l in enumerate(lights) if l.kind == "directional"]
+        local = [i for i, l in enumerate(lights) if l.kind != "directional"]
+        self.looped = self.directional + (local if len(local) <= self.LOOP_LIGHTS else [])
+        self.sampled = local if len(local) > self.LOOP_LIGHTS else []
+        if self.sampled:
+            w = np.array([max(max(lights[i].radiance), 1e-12) for i in self.sampled], np.float32)
+            self.dist = mi.DiscreteDistribution(dr.scalar.ArrayXf(w) if SCALAR else mi.Float(w))
+            self.sampled_index = buffer(np.array(self.sampled, np.float32))
+        kinds = {"directional": 0.0, "point": 1.0, "spot": 2.0}
+        rows = [[kinds[l.kind], *l.radiance, *l.position, *l.direction, l.inv_range, l.cos_outer, l.inv_cone, 0.0] for l in lights]
+        self.table = buffer(np.asarray(rows if rows else [[0.0] * 14], np.float32))  # 14 floats a light
 
-    def incident(self, i: int, p):
-        """(direction to the light, radiance arriving at p, distance) of light i, as common/shading.wgsl."""
-        li = self.lights[i]
-        rad = mi.Color3f(*li.radiance)
-        if li.kind == "directional":
-            return -mi.Vector3f(*li.direction), rad, mi.Float(dr.inf)
-        to = mi.Point3f(*li.position) - p
+    def _field(self, idx, off: int, width: int = 1):
+        if SCALAR:
+            i = int(idx) * 14 + off
+            vals = [float(self.table[i + j]) for j in range(width)]
+            return vals[0] if width == 1 else mi.Vector3f(*vals)
+        base = mi.UInt32(idx) * 14 + off
+        if width == 1:
+            return dr.gather(mi.Float, self.table, base)
+        return mi.Vector3f(dr.gather(mi.Float, self.table, base), dr.gather(mi.Float, self.table, base + 1),
+                           dr.gather(mi.Float, self.table, base + 2))
+
+    def incident(self, idx, p):
+        """(direction to the light, radiance arriving at p, distance) of light ``idx`` (an int or an index array),
+        as common/shading.wgsl's directional_light / local_light compute them."""
+        kind = self._field(idx, 0)
+        rad = mi.Color3f(self._field(idx, 1, 3))
+        pos = mi.Point3f(self._field(idx, 4, 3))
+        direction = self._field(idx, 7, 3)
+        inv_range, cos_outer, inv_cone = self._field(idx, 10), self._field(idx, 11), self._field(idx, 12)
+        to = pos - p
         d2 = dr.squared_norm(to)
-        x = d2 * li.inv_range * li.inv_range
+        x = d2 * inv_range * inv_range
         w = dr.clip(1.0 - x * x, 0.0, 1.0)
         atten = (w * w) / dr.maximum(d2, MIN_LIGHT_DIST2)
         l = to * dr.rsqrt(dr.maximum(d2, 1e-30))
-        if li.kind == "spot":
-            t = dr.clip((dr.dot(-l, mi.Vector3f(*li.direction)) - li.cos_outer) * li.inv_cone, 0.0, 1.0)
-            atten = atten * t * t
-        return l, rad * atten, dr.sqrt(d2)
+        t = dr.clip((dr.dot(-l, direction) - cos_outer) * inv_cone, 0.0, 1.0)
+        atten = dr.select(kind > 1.5, atten * t * t, atten)
+        directional = kind < 0.5
+        return (dr.select(directional, -direction, l), rad * dr.select(directional, 1.0, atten),
+                dr.select(directional, dr.inf, dr.sqrt(d2)))
 
 
 class Integrator(mi.SamplingIntegrator):
@@ -572,93 +604,100 @@ class Integrator(mi.SamplingIntegrator):
     # -- one camera sample -----------------------------------------------------------------------------------
     def sample(self, scene, sampler, ray, medium=None, active=True):
         ray = mi.Ray3f(ray)
-        zero = mi.Color3f(0.0)
-        full, direct, ambient = mi.Color3f(zero), mi.Color3f(zero), mi.Color3f(zero)
-        ao_vis, sun_vis, sun_lit = mi.Float(0.0), mi.Float(0.0), mi.Float(0.0)
-        n0, nv0 = mi.Vector3f(0.0), mi.Float(0.0)
         si = self.trace(scene, sampler, ray, active, camera=True)
         hit0 = active & si.is_valid()
         sky = self.env.radiance(ray.d) if self.has_env else self.background
         miss = active & ~hit0
-        full = dr.select(miss, sky, full)
-        direct = dr.select(miss, sky, direct)
-        ambient = dr.select(miss, sky, ambient)
-        beta = mi.Color3f(1.0)
-        alive = mi.Bool(hit0)
-        for depth in range(self.max_depth):
-            if SCALAR and not alive:
-                break
-            first = depth == 0
-            mat, uv1, vcol, tan, hand = self._attrs(si, alive)
-            v = -ray.d
-            front = dr.dot(si.n, ray.d) < 0.0
-            face = dr.select(front, 1.0, -1.0)
-            ng = safe_normalize(si.sh_frame.n, mi.Vector3f(0.0, 1.0, 0.0)) * face
-            albedo, n, ao, rough, metal, spec, em, unlit = self.materials.shade(mat, si.uv, uv1, vcol, ng, tan, hand * face)
-            is_unlit = alive & (unlit > 0.5)
-            lit = alive & ~is_unlit
-            # emission (and unlit surfaces' radiance): the raster adds it after lighting, no light, no shadow
-            e = dr.select(is_unlit, albedo, em)
-            full = dr.select(alive, full + beta * e, full)
-            if first:
-                direct = dr.select(alive, direct + e, direct)
-                ambient = dr.select(alive, ambient + e, ambient)
-                n0, nv0 = n, dr.dot(n, v)
-            b = Brdf(n, v, albedo, rough, metal, spec, self.lut)
-            p = si.p
-            # punctual lights, every one, shadowed by exact visibility (no AO: the raster applies it to ambient only)
-            for i in range(self.lights.n):
-                l, li, dist = self.lights.incident(i, p)
-                f = b.eval(l, punctual=True)
-                go = lit & (dr.max(li) > 0.0) & (dr.dot(n, l) > 0.0)
-                vis = ~self.occluded(scene, sampler, si, l, dist, go)
-                c = dr.select(go & vis, beta * f * li, 0.0)
-                full += c
-                if first:
-                    direct += c
-                    if i == self.sun:
-                        sun_lit = dr.select(alive & (dr.dot(n, l) > 0.0), 1.0, 0.0)
-                        sun_vis = dr.select(go & vis, 1.0, 0.0)
-            # the environment (or the constant ambient), by its own sampling, with MIS against the BRDF's
-            l_e, pdf_e = self.env.sample(sampler.next_1d(lit), sampler.next_2d(lit))
-            f_e = b.eval(l_e, punctual=False)
-            go = lit & (pdf_e > 0.0) & (dr.max(f_e) > 0.0)
-            vis = ~self.occluded(scene, sampler, si, l_e, mi.Float(dr.inf), go)
-            pdf_b = b.pdf(l_e)
-            w = pdf_e * pdf_e / dr.maximum(pdf_e * pdf_e + pdf_b * pdf_b, 1e-30)
-            c = dr.select(go & vis, beta * ao * f_e * self.env.radiance(l_e) * (w / dr.maximum(pdf_e, 1e-30)), 0.0)
-            full += c
-            if first:
-                direct += c
-                ambient += c
-                # ray-traced ambient visibility within ssao.radius, cosine-weighted about the shading normal
-                l_ao = mi.Frame3f(n).to_world(mi.warp.square_to_cosine_hemisphere(sampler.next_2d(lit)))
-                ao_vis = dr.select(alive, dr.select(self.occluded(scene, sampler, si, l_ao, mi.Float(self.ts.ao_radius), alive),
-                                                    0.0, 1.0), 0.0)
-            # the BRDF's own direction: the environment where it escapes (MIS), the next surface otherwise
-            l_b = b.sample(sampler.next_1d(lit), sampler.next_2d(lit))
-            pdf_b = b.pdf(l_b)
-            f_b = b.eval(l_b, punctual=False)
-            go = lit & (pdf_b > 0.0)
-            beta_next = dr.select(go, beta * ao * f_b / dr.maximum(pdf_b, 1e-30), 0.0)
-            nray = si.spawn_ray(l_b)
-            s2 = self.trace(scene, sampler, nray, go, camera=False)
-            esc = go & ~s2.is_valid()
-            pdf_e2 = self.env.pdf(l_b)
-            w = pdf_b * pdf_b / dr.maximum(pdf_b * pdf_b + pdf_e2 * pdf_e2, 1e-30)
-            c = dr.select(esc, beta_next * self.env.radiance(l_b) * w, 0.0)
-            full += c
-            if first:
-                direct += c
-                ambient += c
-            alive = go & s2.is_valid() & (dr.max(beta_next) > 0.0)
-            beta = beta_next
-            si = s2
-            ray = nray
+        zero = mi.Color3f(0.0)
+        full = dr.select(miss, sky, zero)
+        direct = mi.Color3f(full)
+        ambient = mi.Color3f(full)
+        state = (sampler, ray, si, mi.Color3f(1.0), mi.Bool(hit0), mi.UInt32(0), full, direct, ambient,
+                 mi.Float(0.0), mi.Float(0.0), mi.Float(0.0), mi.Vector3f(0.0), mi.Float(0.0))
+        out = dr.while_loop(state, lambda *st: st[4] & (st[5] < self.max_depth), lambda *st: self._bounce(scene, *st),
+                            labels=("sampler", "ray", "si", "beta", "alive", "depth", "full", "direct", "ambient", "ao", "sun",
+                                    "sun_lit", "n0", "nv0"))
+        _, _, _, _, _, _, full, direct, ambient, ao_vis, sun_vis, sun_lit, n0, nv0 = out
         aovs = [direct[0], direct[1], direct[2], ambient[0], ambient[1], ambient[2], ao_vis, sun_vis, sun_lit,
                 n0[0], n0[1], n0[2], nv0, dr.select(hit0, 1.0, 0.0)]
         ok = dr.isfinite(full[0]) & dr.isfinite(full[1]) & dr.isfinite(full[2])
         return dr.select(ok, full, 0.0), mi.Bool(True), aovs
+
+    def _bounce(self, scene, sampler, ray, si, beta, alive, depth, full, direct, ambient, ao_vis, sun_vis, sun_lit, n0, nv0):
+        """One path vertex: emission, every punctual light, the environment (MIS), then the BRDF's next direction."""
+        first = alive & (depth == 0)
+        mat, uv1, vcol, tan, hand = self._attrs(si, alive)
+        v = -ray.d
+        front = dr.dot(si.n, ray.d) < 0.0
+        face = dr.select(front, 1.0, -1.0)
+        ng = safe_normalize(si.sh_frame.n, mi.Vector3f(0.0, 1.0, 0.0)) * face
+        albedo, n, ao, rough, metal, spec, em, unlit = self.materials.shade(mat, si.uv, uv1, vcol, ng, tan, hand * face)
+        is_unlit = alive & (unlit > 0.5)
+        lit = alive & ~is_unlit
+        # emission (and unlit surfaces' radiance): the raster adds it after lighting, no light, no shadow
+        e = dr.select(is_unlit, albedo, em)
+        full = dr.select(alive, full + beta * e, full)
+        direct = dr.select(first, direct + e, direct)
+        ambient = dr.select(first, ambient + e, ambient)
+        n0 = dr.select(first, n, n0)
+        nv0 = dr.select(first, dr.dot(n, v), nv0)
+        b = Brdf(n, v, albedo, rough, metal, spec, self.lut)
+        p = si.p
+        # punctual lights, shadowed by exact visibility (no AO: the raster applies it to the ambient term only)
+        if self.lights.n:
+            picks = self.lights.looped + ([None] if self.lights.sampled else [])
+            for pick in picks:
+                if pick is None:
+                    k = self.lights.dist.sample(sampler.next_1d(lit))
+                    scale = 1.0 / dr.maximum(self.lights.dist.eval_pmf_normalized(k), 1e-12)
+                    idx = mi.UInt32(gather1(self.lights.sampled_index, k) + 0.5)
+                else:
+                    idx, scale = pick, 1.0
+                l, li, dist = self.lights.incident(idx, p)
+                go = lit & (dr.max(li) > 0.0) & (dr.dot(n, l) > 0.0)
+                vis = ~self.occluded(scene, sampler, si, l, dist, go)
+                c = dr.select(go & vis, beta * b.eval(l, punctual=True) * li * scale, 0.0)
+                full = full + c
+                direct = dr.select(first, direct + c, direct)
+        if self.sun >= 0:
+            # the sun's visibility alone at the first vertex (the raster's shadow_factor view)
+            l, _, _ = self.lights.incident(self.sun, p)
+            up = first & (dr.dot(n, l) > 0.0)
+            vis = ~self.occluded(scene, sampler, si, l, mi.Float(dr.inf), up)
+            sun_lit = dr.select(first, dr.select(up, 1.0, 0.0), sun_lit)
+            sun_vis = dr.select(first, dr.select(up & vis, 1.0, 0.0), sun_vis)
+        # the environment (or the constant ambient), by its own sampling, with MIS against the BRDF's
+        l_e, pdf_e = self.env.sample(sampler.next_1d(lit), sampler.next_2d(lit))
+        f_e = b.eval(l_e, punctual=False)
+        go = lit & (pdf_e > 0.0) & (dr.max(f_e) > 0.0)
+        vis = ~self.occluded(scene, sampler, si, l_e, mi.Float(dr.inf), go)
+        pdf_b = b.pdf(l_e)
+        w = pdf_e * pdf_e / dr.maximum(pdf_e * pdf_e + pdf_b * pdf_b, 1e-30)
+        c = dr.select(go & vis, beta * ao * f_e * self.env.radiance(l_e) * (w / dr.maximum(pdf_e, 1e-30)), 0.0)
+        full = full + c
+        direct = dr.select(first, direct + c, direct)
+        ambient = dr.select(first, ambient + c, ambient)
+        # ray-traced ambient visibility within ssao.radius, cosine-weighted about the shading normal
+        l_ao = mi.Frame3f(n).to_world(mi.warp.square_to_cosine_hemisphere(sampler.next_2d(first)))
+        occ = self.occluded(scene, sampler, si, l_ao, mi.Float(self.ts.ao_radius), first)
+        ao_vis = dr.select(first, dr.select(occ, 0.0, 1.0), ao_vis)
+        # the BRDF's own direction: the environment where it escapes (MIS), the next surface otherwise
+        l_b = b.sample(sampler.next_1d(lit), sampler.next_2d(lit))
+        pdf_b = b.pdf(l_b)
+        f_b = b.eval(l_b, punctual=False)
+        go = lit & (pdf_b > 0.0)
+        beta_next = dr.select(go, beta * ao * f_b / dr.maximum(pdf_b, 1e-30), 0.0)
+        nray = si.spawn_ray(l_b)
+        s2 = self.trace(scene, sampler, nray, go, camera=False)
+        esc = go & ~s2.is_valid()
+        pdf_e2 = self.env.pdf(l_b)
+        w = pdf_b * pdf_b / dr.maximum(pdf_b * pdf_b + pdf_e2 * pdf_e2, 1e-30)
+        c = dr.select(esc, beta_next * self.env.radiance(l_b) * w, 0.0)
+        full = full + c
+        direct = dr.select(first, direct + c, direct)
+        ambient = dr.select(first, ambient + c, ambient)
+        alive = go & s2.is_valid() & (dr.max(beta_next) > 0.0)
+        return (sampler, nray, s2, beta_next, alive, depth + 1, full, direct, ambient, ao_vis, sun_vis, sun_lit, n0, nv0)
 
 
 mi.register_integrator("wgpu_cars_truth", lambda props: Integrator(props))
