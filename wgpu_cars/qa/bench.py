@@ -56,6 +56,7 @@ from ..settings import PRESETS
 from . import ibl_accuracy, peer, startup
 from .reference import groundtruth as GT
 from .reference.ibl import brdf_lut
+from .reference.tonemap import tonemap_pass
 
 # every knob at its most accurate value; with render_scale 2 (supersampling)
 REFERENCE = {
@@ -166,6 +167,7 @@ class Result:
     flip_p99: float = math.nan
     hdr_rmse: float = math.nan
     pass_error: dict = field(default_factory=dict)
+    truth: dict = field(default_factory=dict)  # bench --truth: the errors against the path-traced truth (truth_errors)
     frame_ms_rounds: list = field(default_factory=list)  # presets and candidates: each timing round's median
 
 
@@ -173,12 +175,67 @@ def _ldr01(img: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(img[..., :3].astype(np.float32) / 255.0)
 
 
-def flip_error(ref: np.ndarray, test: np.ndarray) -> tuple[float, float]:
-    """Mean FLIP and the 99th percentile of the FLIP map (LDR, sRGB-encoded inputs)."""
+def flip_error(ref: np.ndarray, test: np.ndarray, srgb: bool = True) -> tuple[float, float]:
+    """Mean FLIP and the 99th percentile of the FLIP map (LDR, display-encoded inputs in [0, 1])."""
     import flip_evaluator as fe  # noqa: PLC0415  optional: flip_evaluator (the bench extra)
 
-    fmap, mean, _ = fe.evaluate(ref, test, "LDR", inputsRGB=True, applyMagma=False)
+    fmap, mean, _ = fe.evaluate(np.ascontiguousarray(ref, np.float32), np.ascontiguousarray(test, np.float32), "LDR",
+                                inputsRGB=srgb, applyMagma=False)
     return float(mean), float(np.percentile(fmap, 99))
+
+
+NV_BANDS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0001)
+LUMA = np.array([0.2126, 0.7152, 0.0722])
+
+
+def truth_errors(t, hdr: np.ndarray, s) -> dict:
+    """A raster HDR frame (before bloom) against the truth's ``direct`` integral (what the raster claims) and its
+    ``full`` one: FLIP of both tone-mapped alike (the settings' operator, exposure and encoding, no bloom), the
+    per-pixel relative error of the HDR luminance (mean and p99; denominators floored at 1 % of the mean)."""
+    out = {}
+    ldr = tonemap_pass(hdr, s.tonemap.operator, s.output.encoding, s.tonemap.exposure).astype(np.float32)
+    lum = hdr[..., :3] @ LUMA
+    for what, key in (("direct", ""), ("full", "_full")):
+        ref = t.rgb(what)
+        out["flip" + key], out["flip_p99" + key] = flip_error(
+            tonemap_pass(ref, s.tonemap.operator, s.output.encoding, s.tonemap.exposure).astype(np.float32), ldr, srgb=False)
+        rl = ref @ LUMA
+        rel = np.abs(lum - rl) / np.maximum(rl, 0.01 * max(float(rl.mean()), 1e-12))
+        out["hdr_rel_mean" + key] = float(rel.mean())
+        out["hdr_rel_p99" + key] = float(np.percentile(rel, 99))
+    return out
+
+
+def truth_pass_errors(t, bufs: dict) -> dict:
+    """The raster's per-pass buffers (Bench.pass_buffers) against the truth's terms, on the pixels the truth sees
+    whole surfaces in: SSAO against ray-traced ambient visibility within ssao.radius (mean signed and RMSE); the
+    sun's shadow factor against shadow rays (RMSE, where the truth's surface faces the sun); the ambient-only HDR
+    against the truth's environment-only term, as the ratio of means per N.V band."""
+    out = {}
+    hit = t.hit > 0.999
+    for key, chan in (("ao", "ao"), ("shadow", "sun")):
+        if key not in bufs:
+            continue
+        a = bufs[key]
+        if a.shape[:2] != hit.shape:
+            a = _resample(a, hit.shape)
+        mask = hit & (t.channel("sun_lit") > 0.999) if key == "shadow" else hit
+        if mask.sum() == 0:
+            continue
+        d = a[mask] - t.channel(chan)[mask]
+        out[f"{key}_bias"] = float(d.mean())
+        out[f"{key}_rmse"] = float(np.sqrt(np.mean(d * d)))
+    if "ambient" in bufs:
+        a = bufs["ambient"][..., :3] @ LUMA
+        ref = t.rgb("ambient") @ LUMA
+        nv = t.channel("nv")
+        bands = {}
+        for lo, hi in zip(NV_BANDS[:-1], NV_BANDS[1:]):
+            m = hit & (nv >= lo) & (nv < hi)
+            if m.sum() >= 20:
+                bands[f"{lo:.1f}-{min(hi, 1.0):.1f}"] = {"ratio": float(a[m].mean() / max(ref[m].mean(), 1e-12)), "pixels": int(m.sum())}
+        out["ambient_bands"] = bands
+    return out
 
 
 def time_frames(renderer, scene, frames: int, warmup: int = 2, **kw) -> tuple[float, float, dict]:
@@ -217,6 +274,9 @@ class Bench:
         self.cache_dir = None  # the renderer's default IBL disk cache; False: none (tests)
         self.engine = None  # an engine (wgpu_cars.app.engines) for the error renders; None: all here
         self.bar = None  # a progress bar over the configurations (the CLI's)
+        self.truth = None  # bench --truth: the path-traced truth (wgpu_cars.qa.truth.render.Truth), made by run()
+        self.truth_spp = 0  # its samples per pixel; 0: no truth
+        self.truth_bar = None  # a progress bar over the truth's passes (the CLI's)
 
     def renderer(self, overrides: dict):
         return self.Renderer(size=self.size, settings=overrides, gpu=self.gpu)
@@ -264,6 +324,7 @@ class Bench:
         res = Result(name, knob, str(value), overrides, round(frame_ms, 2), round(gpu_ms, 2), per)
         e = errors if errors is not None else self.errors(overrides, per_pass, r)
         res.flip, res.flip_p99, res.hdr_rmse, res.pass_error = e["flip"], e["flip_p99"], e["hdr_rmse"], dict(e["pass_error"])
+        res.truth = dict(e.get("truth", {}))
         self.tick()
         return res
 
@@ -275,6 +336,12 @@ class Bench:
         out["flip"], out["flip_p99"] = flip_error(self.ref["ldr"], ldr)
         hdr = r.render_hdr(self.scene)[..., :3]
         out["hdr_rmse"] = float(np.sqrt(np.mean((hdr - self.ref["hdr"]) ** 2)))
+        if self.truth is not None:
+            s = r.resolve_settings(self.scene).settings
+            out["truth"] = truth_errors(self.truth, hdr, s)
+            if per_pass or overrides.get("preset") or not overrides:
+                keys = {"ssao": ("ao",), "shadows": ("shadow",)}.get(per_pass, ("ambient",)) if per_pass else tuple(PASS_KNOBS)
+                out["truth"].update(truth_pass_errors(self.truth, self.pass_buffers(overrides, keys=keys)))
         if per_pass:
             key = {"ssao": "ao", "shadows": "shadow"}.get(per_pass, "ambient")
             bufs = self.pass_buffers(overrides, keys=(key,))
@@ -305,7 +372,8 @@ class Bench:
         spec = WorkerSpec("wgpu_cars.qa.bench:SweepWorker", {"size": tuple(self.size), "quick": self.quick})
         tasks = [{"name": c[0], "overrides": c[3], "per_pass": c[4]} for c in configs]
         out, failed = {}, []
-        for i, ok, value in self.engine.run(spec, tasks, {"scene": self.scene, "ref": self.ref}, needs=lambda t: ("scene", "ref")):
+        shared = {"scene": self.scene, "ref": self.ref, "truth": self.truth}
+        for i, ok, value in self.engine.run(spec, tasks, shared, needs=lambda t: ("scene", "ref", "truth")):
             if ok:
                 out[tasks[i]["name"]] = value
             else:
@@ -546,7 +614,33 @@ class Bench:
         return out
 
     # -- everything ----------------------------------------------------------------------
+    def make_truth(self) -> dict:
+        """bench --truth: the path-traced truth of the scene at the bench's size (the defaults' settings: the truth
+        depends only on the settings that change the scene, not on the quality knobs), and its own noise."""
+        from . import truth as T  # noqa: PLC0415  Mitsuba: only with --truth
+        from .truth import backend  # noqa: PLC0415
+
+        self.log(f"truth: {backend.describe()}, {self.truth_spp} spp at {self.size[0]}x{self.size[1]}")
+        t = T.truth(self.scene, self.size, None, spp=self.truth_spp, progress=self.truth_bar)
+        self.truth = t
+        s = T.resolved_settings(self.scene)
+        ldr = [tonemap_pass(t.rgb("direct", h), s.tonemap.operator, s.output.encoding, s.tonemap.exposure).astype(np.float32)
+               for h in ("a", "b")]
+        full = tonemap_pass(t.rgb("full"), s.tonemap.operator, s.output.encoding, s.tonemap.exposure).astype(np.float32)
+        direct = tonemap_pass(t.rgb("direct"), s.tonemap.operator, s.output.encoding, s.tonemap.exposure).astype(np.float32)
+        info = {"spp": t.spp, "seconds": round(t.seconds, 1), "cached": t.cached, "variant": t.variant, "digest": t.digest,
+                "noise_flip_halves": flip_error(ldr[0], ldr[1], srgb=False)[0], "noise_direct": t.noise("direct"),
+                "noise_full": t.noise("full"),
+                "gi_flip": flip_error(full, direct, srgb=False)[0],
+                "gi_fraction": float(np.mean(t.rgb("gi"))) / max(float(np.mean(t.rgb("full"))), 1e-12), "notes": t.notes}
+        self.log(f"  {t.seconds:.1f} s{' (cached)' if t.cached else ''}; its noise: FLIP between the halves "
+                 f"{info['noise_flip_halves']:.4f}, "
+                 f"relative standard error {info['noise_direct']['rel_mean']:.4f} (direct); missing GI: FLIP {info['gi_flip']:.4f}, "
+                 f"{100 * info['gi_fraction']:.1f} % of the radiance")
+        return info
+
     def run(self, do_sweep: bool) -> dict:
+        truth_info = self.make_truth() if self.truth_spp else None
         self.log(f"reference: {REFERENCE}")
         ref = self.reference()
         self.log(f"  rendered in {ref['seconds']:.1f} s")
@@ -571,7 +665,11 @@ class Bench:
         lut = self.lut_table()
         gt = self.ibl_ground_truth(samples=256 if self.quick else 1024, per_sphere=40 if self.quick else 120)
         bands = self.ibl_bands()
-        return {"brdf_lut": lut, "ibl_ground_truth": gt, "ibl_bands": bands,
+        if truth_info is not None:
+            tfront = set(pareto([(r["frame_ms"], r["truth"].get("flip", math.nan)) for r in rows]))
+            for i, r in enumerate(rows):
+                r["on_truth_front"] = i in tfront
+        return {"truth": truth_info, "brdf_lut": lut, "ibl_ground_truth": gt, "ibl_bands": bands,
                 "size": list(self.size), "frames": self.frames, "reference": REFERENCE, "reference_seconds": round(ref["seconds"], 2),
                 "results": rows, "savings": sav, "gbuffer_precision": prec,
                 "chosen_presets": choose_presets(rows) if do_sweep else {}}
@@ -590,6 +688,7 @@ class SweepWorker:
     def run(self, task: dict, shared: dict) -> dict:
         b = Bench(shared["scene"], self.size, 0, self.quick, log=lambda s: None)
         b.ref = shared["ref"]
+        b.truth = shared.get("truth")
         return b.errors(task["overrides"], task["per_pass"])
 
 
@@ -619,33 +718,38 @@ def plot(report: dict, path: str) -> Path:
     except ImportError:
         raise SystemExit("--plot needs matplotlib: pip install 'wgpu-cars[bench]'") from None
     res = report["results"]
-    pts = [(r["frame_ms"], r["flip"]) for r in res]
-    front = pareto(pts)
-    fig, ax = plt.subplots(figsize=(9, 6), dpi=110)
-    groups = sorted({r["knob"].split(".")[0].split("/")[0] for r in res if r["knob"] not in ("preset", "candidate")})
-    cand = [r for r in res if r["knob"] == "candidate"]
-    if cand:
-        ax.scatter([r["frame_ms"] for r in cand], [r["flip"] for r in cand], s=30, marker="D", facecolor="none", edgecolor="gray",
-                   label="preset candidates (bundle x render scale)")
-    for g in groups:
-        sel = [r for r in res if r["knob"].split(".")[0].split("/")[0] == g]
-        ax.scatter([r["frame_ms"] for r in sel], [r["flip"] for r in sel], s=18, alpha=0.7, label=g)
-    fx = [pts[i][0] for i in front]
-    fy = [pts[i][1] for i in front]
-    ax.step(fx, fy, where="post", color="black", lw=1, alpha=0.6, label="Pareto front")
-    for r in res:
-        if r["knob"] == "preset":
-            ax.scatter([r["frame_ms"]], [r["flip"]], marker="*", s=220, color="crimson", edgecolor="black", zorder=5)
-            ax.annotate(r["value"], (r["frame_ms"], r["flip"]), textcoords="offset points", xytext=(6, 6), fontsize=10, weight="bold")
-    for tier, (t_ms, t_flip) in (TARGETS.items() if tuple(report["size"]) == (1280, 720) else ()):  # the targets are for 720p
-        ax.scatter([t_ms], [t_flip], marker="x", s=60, color="crimson", zorder=4)
-        ax.annotate(f"{tier} target", (t_ms, t_flip), textcoords="offset points", xytext=(5, -12), fontsize=8, color="crimson")
-    ax.set_xscale("log")
-    ax.set_xlabel("frame time, ms (median, wall clock; log scale)")
-    ax.set_ylabel("mean FLIP against the reference")
-    ax.set_title(f"wgpu-cars: run time against error, {report['size'][0]}x{report['size'][1]}")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    panels = [(lambda r: r["flip"], "mean FLIP against our reference", "against our reference")]
+    if report.get("truth"):
+        res = [r for r in res if r.get("truth")]
+        panels.append((lambda r: r["truth"]["flip"], "mean FLIP against the path-traced truth (direct)", "against the truth"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(9 * len(panels), 6), dpi=110, squeeze=False)
+    for ax, (y, ylabel, title) in zip(axes[0], panels):
+        pts = [(r["frame_ms"], y(r)) for r in res]
+        front = pareto(pts)
+        groups = sorted({r["knob"].split(".")[0].split("/")[0] for r in res if r["knob"] not in ("preset", "candidate")})
+        cand = [r for r in res if r["knob"] == "candidate"]
+        if cand:
+            ax.scatter([r["frame_ms"] for r in cand], [y(r) for r in cand], s=30, marker="D", facecolor="none", edgecolor="gray",
+                       label="preset candidates (bundle x render scale)")
+        for g in groups:
+            sel = [r for r in res if r["knob"].split(".")[0].split("/")[0] == g]
+            ax.scatter([r["frame_ms"] for r in sel], [y(r) for r in sel], s=18, alpha=0.7, label=g)
+        fx = [pts[i][0] for i in front]
+        fy = [pts[i][1] for i in front]
+        ax.step(fx, fy, where="post", color="black", lw=1, alpha=0.6, label="Pareto front")
+        for r in res:
+            if r["knob"] == "preset":
+                ax.scatter([r["frame_ms"]], [y(r)], marker="*", s=220, color="crimson", edgecolor="black", zorder=5)
+                ax.annotate(r["value"], (r["frame_ms"], y(r)), textcoords="offset points", xytext=(6, 6), fontsize=10, weight="bold")
+        for tier, (t_ms, t_flip) in (TARGETS.items() if tuple(report["size"]) == (1280, 720) else ()):  # the targets are for 720p
+            ax.scatter([t_ms], [t_flip], marker="x", s=60, color="crimson", zorder=4)
+            ax.annotate(f"{tier} target", (t_ms, t_flip), textcoords="offset points", xytext=(5, -12), fontsize=8, color="crimson")
+        ax.set_xscale("log")
+        ax.set_xlabel("frame time, ms (median, wall clock; log scale)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"run time against error {title}, {report['size'][0]}x{report['size'][1]}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
     fig.tight_layout()
     out = Path(path)
     with output.atomic_write(out) as f:
@@ -675,6 +779,26 @@ def print_presets(report: dict) -> None:
                   f"  {'= settings.PRESETS' if same else '!= settings.PRESETS: ' + json.dumps(ov)}")
 
 
+def print_truth(report: dict) -> None:
+    ti = report["truth"]
+    print(f"\nagainst the truth ({ti['variant']}, {ti['spp']} spp, {ti['seconds']} s{' cached' if ti['cached'] else ''}): "
+          f"its noise FLIP {ti['noise_flip_halves']:.4f} between its two halves, relative standard error "
+          f"{ti['noise_direct']['rel_mean']:.4f}; missing GI (full vs direct) FLIP {ti['gi_flip']:.4f}, "
+          f"{100 * ti['gi_fraction']:.1f} % of the radiance")
+    print(f"  {'configuration':<40} {'ms':>7}  {'FLIP':>6} {'p99':>5}  {'relHDR':>6} {'p99':>5}  {'FLIPfull':>8}  "
+          f"{'AO bias/rmse':>13}  {'sun rmse':>8}  ambient/truth per N.V band")
+    for r in report["results"]:
+        t = r.get("truth") or {}
+        if not t:
+            continue
+        ao = f"{t['ao_bias']:+.3f}/{t['ao_rmse']:.3f}" if "ao_bias" in t else ""
+        sun = f"{t['shadow_rmse']:.3f}" if "shadow_rmse" in t else ""
+        bands = " ".join(f"{k}:{v['ratio']:.3f}" for k, v in t.get("ambient_bands", {}).items())
+        print(f"  {r['name']:<40} {r['frame_ms']:7.1f}  {t['flip']:.4f} {t['flip_p99']:.3f}  "
+              f"{t['hdr_rel_mean']:.4f} {t['hdr_rel_p99']:.2f}  "
+              f"{t['flip_full']:8.4f}  {ao:>13}  {sun:>8}  {bands}")
+
+
 def cmd_bench(args) -> int:
     outs = [("--json", args.json, output.JSON), ("--plot", args.plot, output.PLOT)]
     output.check_outputs(outs, inputs=[args.scene])  # before any work
@@ -692,15 +816,24 @@ def cmd_bench(args) -> int:
     bar = progress.bar(None, "bench configurations", unit="config")
     b = Bench(scene, size, frames, args.quick, log=progress.printer(bar))
     b.engine, b.bar = engine, bar
+    if args.truth:
+        if args.truth_spp < 2 or args.truth_spp % 2:
+            raise SettingsError(f"--truth-spp must be even and at least 2, got {args.truth_spp}")
+        b.truth_spp = args.truth_spp
+        b.truth_bar = progress.bar(None, "truth passes", unit="pass")
     if engine is not None:
         b.log(f"error renders on {engine.describe()}; timing here, one configuration at a time")
     try:
         report = b.run(args.sweep or args.quick)
     finally:
         bar.close()
+        if b.truth_bar is not None:
+            b.truth_bar.close()
         if engine is not None:
             engine.close()
     print_presets(report)
+    if report.get("truth"):
+        print_truth(report)
     print("\nsavings:")
     for k, v in report["savings"].items():
         print(f"  {k}: {v}")
@@ -759,6 +892,9 @@ def add_arguments(p) -> None:
     p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
     p.add_argument("--startup", action="store_true",
                    help="cold starts: `wgpu-cars render` as new processes, command to PNG, with the phases (--frames: runs, default 5)")
+    p.add_argument("--truth", action="store_true",
+                   help="also measure every row and preset against a path-traced truth (Mitsuba 3, the truth extra; docs/truth.md)")
+    p.add_argument("--truth-spp", type=int, default=64, help="--truth: samples per pixel of the truth, even (default 64)")
     p.add_argument("--engine", choices=("local", "ray"), default=None,
                    help="spread the error renders over workers (local processes, or Ray: the cluster extra); timing stays here")
     p.add_argument("--workers", type=int, default=None, metavar="K", help="--engine workers (default: GPUs, else CPU cores)")
