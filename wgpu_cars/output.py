@@ -301,3 +301,21 @@ def write_image(path, img, background=(0.0, 0.0, 0.0)) -> Path:
         got = f"extension {p.suffix!r}" if p.suffix else "no file extension"
         raise OutputError(f"{p}: {got}; supported: {describe(IMAGE)}")
     return write_bytes(p, encode_image(img, suffix, background))
+
+
+def write_exr(path, channels: dict) -> Path:
+    """Write float32 channels ``{name: (H, W)}`` (``R G B`` at the top level, layers as ``layer.R``) as a
+    ZIP-compressed scanline OpenEXR file, atomically (:func:`atomic_path`). Returns the path."""
+    try:
+        import OpenEXR  # noqa: PLC0415  a dependency, imported only by the one writer that needs it
+    except ImportError:
+        raise OutputError(f"{path}: writing OpenEXR needs the OpenEXR package (pip install 'OpenEXR>=3.2')") from None
+    data = {k: np.ascontiguousarray(np.nan_to_num(np.asarray(v, np.float32), nan=0.0, posinf=65504.0, neginf=0.0))
+            for k, v in channels.items()}
+    shapes = {a.shape for a in data.values()}
+    if len(shapes) != 1 or len(next(iter(shapes))) != 2:
+        raise OutputError(f"{path}: EXR channels must all be (H, W) and the same size, got {sorted(shapes)}")
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with atomic_path(path) as tmp, OpenEXR.File(header, data) as f:
+        f.write(str(tmp))
+    return Path(path)

@@ -18,7 +18,6 @@ from .. import output, progress
 from ..errors import SettingsError
 from ..qa.reference.tonemap import tonemap_pass
 from ..qa.truth import export, resolved_settings
-from ..scene.exr import write_exr
 from .common import load, parse_size
 
 FORMATS = output.EXR + output.LINEAR + output.LDR
@@ -35,7 +34,7 @@ def write_truth(path, t, integral: str, settings) -> None:
             ch.update({f"{layer}.{c}": img[..., i] for i, c in enumerate("RGB")})
         ch["ao.Y"] = t.channel("ao")
         ch["sun.Y"] = t.channel("sun")
-        write_exr(path, ch)
+        output.write_exr(path, ch)
     elif "." + suffix in output.LINEAR:
         output.write_image(path, rgb.astype(np.float32))
     else:

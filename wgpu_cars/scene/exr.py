@@ -72,22 +72,3 @@ def exr_to_8bit(img: np.ndarray, srgb: bool) -> np.ndarray:
     out = rgb if v.shape[2] == 3 else np.concatenate([rgb, np.clip(v[:, :, 3:4], 0.0, 1.0)], axis=2)  # alpha stays linear
     return np.clip(np.rint(out * 255.0), 0, 255).astype(np.uint8)
 
-
-def write_exr(path, channels: dict) -> Path:
-    """Write float32 channels ``{name: (H, W)}`` (``R G B`` at the top level, layers as ``layer.R``) as a
-    ZIP-compressed scanline OpenEXR file, atomically (``output.atomic_path``). Returns the path."""
-    from .. import output  # noqa: PLC0415  output imports this package's hdr module: no cycle at import time
-
-    try:
-        import OpenEXR  # noqa: PLC0415  optional: OpenEXR (a dependency)
-    except ImportError:
-        raise AssetError(f"{path}: writing OpenEXR needs the OpenEXR package (pip install 'OpenEXR>=3.2')") from None
-    data = {k: np.ascontiguousarray(np.nan_to_num(np.asarray(v, np.float32), nan=0.0, posinf=65504.0, neginf=0.0))
-            for k, v in channels.items()}
-    shapes = {a.shape for a in data.values()}
-    if len(shapes) != 1 or len(next(iter(shapes))) != 2:
-        raise AssetError(f"{path}: EXR channels must all be (H, W) and the same size, got {sorted(shapes)}")
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    with output.atomic_path(path) as tmp, OpenEXR.File(header, data) as f:
-        f.write(str(tmp))
-    return Path(path)

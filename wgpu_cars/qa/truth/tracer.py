@@ -70,6 +70,11 @@ def gather4(buf, idx):
     return dr.gather(mi.Vector4f, buf, mi.UInt32(idx))
 
 
+def NOT(m):
+    """Logical not of a mask: ``~`` on Dr.Jit masks, ``not`` on the scalar variant's Python bools (where ~True is -2)."""
+    return (not m) if SCALAR else ~m
+
+
 def luminance(c):
     return c[0] * 0.2126 + c[1] * 0.7152 + c[2] * 0.0722
 
@@ -553,7 +558,7 @@ class Integrator(mi.SamplingIntegrator):
         if camera and self.cull != 2:
             front = dr.dot(si.n, ray_d) < 0.0
             ds = gather1(self.materials.ds, mat) > 0.5
-            ok = ds | (front if self.cull == 0 else ~front)
+            ok = ds | (front if self.cull == 0 else NOT(front))
         if not self.materials.opaque:
             ok = ok & self.materials.covered(mat, si.uv, uv1, vcol[3], rnd)
         return ok
@@ -567,7 +572,7 @@ class Integrator(mi.SamplingIntegrator):
             hit = active & si.is_valid()
             if SCALAR and not hit:
                 return si
-            skip = hit & ~self._visible(si, ray.d, sampler.next_1d(hit), hit, camera)
+            skip = hit & NOT(self._visible(si, ray.d, sampler.next_1d(hit), hit, camera))
             if SCALAR and not skip:
                 return si
             nxt = scene.ray_intersect(si.spawn_ray(ray.d), skip)
@@ -593,7 +598,7 @@ class Integrator(mi.SamplingIntegrator):
                 return blocked
             there = hit & self._visible(s2, ray.d, sampler.next_1d(hit), hit, False)
             blocked = blocked | there
-            remaining = hit & ~there
+            remaining = hit & NOT(there)
             if SCALAR and not remaining:
                 return blocked
             nray = s2.spawn_ray(ray.d)
@@ -607,7 +612,7 @@ class Integrator(mi.SamplingIntegrator):
         si = self.trace(scene, sampler, ray, active, camera=True)
         hit0 = active & si.is_valid()
         sky = self.env.radiance(ray.d) if self.has_env else self.background
-        miss = active & ~hit0
+        miss = active & NOT(hit0)
         zero = mi.Color3f(0.0)
         full = dr.select(miss, sky, zero)
         direct = mi.Color3f(full)
@@ -633,7 +638,7 @@ class Integrator(mi.SamplingIntegrator):
         ng = safe_normalize(si.sh_frame.n, mi.Vector3f(0.0, 1.0, 0.0)) * face
         albedo, n, ao, rough, metal, spec, em, unlit = self.materials.shade(mat, si.uv, uv1, vcol, ng, tan, hand * face)
         is_unlit = alive & (unlit > 0.5)
-        lit = alive & ~is_unlit
+        lit = alive & NOT(is_unlit)
         # emission (and unlit surfaces' radiance): the raster adds it after lighting, no light, no shadow
         e = dr.select(is_unlit, albedo, em)
         full = dr.select(alive, full + beta * e, full)
@@ -655,7 +660,7 @@ class Integrator(mi.SamplingIntegrator):
                     idx, scale = pick, 1.0
                 l, li, dist = self.lights.incident(idx, p)
                 go = lit & (dr.max(li) > 0.0) & (dr.dot(n, l) > 0.0)
-                vis = ~self.occluded(scene, sampler, si, l, dist, go)
+                vis = NOT(self.occluded(scene, sampler, si, l, dist, go))
                 c = dr.select(go & vis, beta * b.eval(l, punctual=True) * li * scale, 0.0)
                 full = full + c
                 direct = dr.select(first, direct + c, direct)
@@ -663,14 +668,14 @@ class Integrator(mi.SamplingIntegrator):
             # the sun's visibility alone at the first vertex (the raster's shadow_factor view)
             l, _, _ = self.lights.incident(self.sun, p)
             up = first & (dr.dot(n, l) > 0.0)
-            vis = ~self.occluded(scene, sampler, si, l, mi.Float(dr.inf), up)
+            vis = NOT(self.occluded(scene, sampler, si, l, mi.Float(dr.inf), up))
             sun_lit = dr.select(first, dr.select(up, 1.0, 0.0), sun_lit)
             sun_vis = dr.select(first, dr.select(up & vis, 1.0, 0.0), sun_vis)
         # the environment (or the constant ambient), by its own sampling, with MIS against the BRDF's
         l_e, pdf_e = self.env.sample(sampler.next_1d(lit), sampler.next_2d(lit))
         f_e = b.eval(l_e, punctual=False)
         go = lit & (pdf_e > 0.0) & (dr.max(f_e) > 0.0)
-        vis = ~self.occluded(scene, sampler, si, l_e, mi.Float(dr.inf), go)
+        vis = NOT(self.occluded(scene, sampler, si, l_e, mi.Float(dr.inf), go))
         pdf_b = b.pdf(l_e)
         w = pdf_e * pdf_e / dr.maximum(pdf_e * pdf_e + pdf_b * pdf_b, 1e-30)
         c = dr.select(go & vis, beta * ao * f_e * self.env.radiance(l_e) * (w / dr.maximum(pdf_e, 1e-30)), 0.0)
@@ -689,7 +694,7 @@ class Integrator(mi.SamplingIntegrator):
         beta_next = dr.select(go, beta * ao * f_b / dr.maximum(pdf_b, 1e-30), 0.0)
         nray = si.spawn_ray(l_b)
         s2 = self.trace(scene, sampler, nray, go, camera=False)
-        esc = go & ~s2.is_valid()
+        esc = go & NOT(s2.is_valid())
         pdf_e2 = self.env.pdf(l_b)
         w = pdf_b * pdf_b / dr.maximum(pdf_b * pdf_b + pdf_e2 * pdf_e2, 1e-30)
         c = dr.select(esc, beta_next * self.env.radiance(l_b) * w, 0.0)
