@@ -71,4 +71,3 @@ def exr_to_8bit(img: np.ndarray, srgb: bool) -> np.ndarray:
     rgb = linear_to_srgb(v[:, :, :3]) if srgb else np.clip(v[:, :, :3], 0.0, 1.0)
     out = rgb if v.shape[2] == 3 else np.concatenate([rgb, np.clip(v[:, :, 3:4], 0.0, 1.0)], axis=2)  # alpha stays linear
     return np.clip(np.rint(out * 255.0), 0, 255).astype(np.uint8)
-
