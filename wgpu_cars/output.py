@@ -67,6 +67,7 @@ FORMATS = {
     ".jpeg": "JPEG (no alpha)",
     ".hdr": "Radiance HDR (linear)",
     ".npy": "NumPy float32 (linear)",
+    ".exr": "OpenEXR float32 (linear, with layers: wgpu-cars truth)",
     ".json": "JSON",
     ".svg": "SVG",
     ".pdf": "PDF",
@@ -76,6 +77,7 @@ FORMATS = {
 }
 LDR = (".png", ".jpg", ".jpeg")  # display-encoded 8-bit images
 LINEAR = (".hdr", ".npy")  # linear radiance
+EXR = (".exr",)  # OpenEXR with layers (wgpu-cars truth; scene/exr.py write_exr)
 IMAGE = LDR + LINEAR  # what `render -o` takes
 JSON = (".json",)
 PLOT = (".png", ".svg", ".pdf")  # matplotlib figures
@@ -299,3 +301,21 @@ def write_image(path, img, background=(0.0, 0.0, 0.0)) -> Path:
         got = f"extension {p.suffix!r}" if p.suffix else "no file extension"
         raise OutputError(f"{p}: {got}; supported: {describe(IMAGE)}")
     return write_bytes(p, encode_image(img, suffix, background))
+
+
+def write_exr(path, channels: dict) -> Path:
+    """Write float32 channels ``{name: (H, W)}`` (``R G B`` at the top level, layers as ``layer.R``) as a
+    ZIP-compressed scanline OpenEXR file, atomically (:func:`atomic_path`). Returns the path."""
+    try:
+        import OpenEXR  # noqa: PLC0415  a dependency, imported only by the one writer that needs it
+    except ImportError:
+        raise OutputError(f"{path}: writing OpenEXR needs the OpenEXR package (pip install 'OpenEXR>=3.2')") from None
+    data = {k: np.ascontiguousarray(np.nan_to_num(np.asarray(v, np.float32), nan=0.0, posinf=65504.0, neginf=0.0))
+            for k, v in channels.items()}
+    shapes = {a.shape for a in data.values()}
+    if len(shapes) != 1 or len(next(iter(shapes))) != 2:
+        raise OutputError(f"{path}: EXR channels must all be (H, W) and the same size, got {sorted(shapes)}")
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with atomic_path(path) as tmp, OpenEXR.File(header, data) as f:
+        f.write(str(tmp))
+    return Path(path)
