@@ -79,8 +79,8 @@ def test_gltf_warnings_reach_the_stats_notes(tmp_path, capsys, gpu):
     rc, out, err = run(capsys, "render", str(model), "--size", "32x18", "--no-cache", "-o", str(tmp_path / "o.png"), "--stats", str(stats),
                        "--set", "ssao.enabled=false")
     assert rc == 0
-    line = f"{model}: animations (1) are not played; the rest pose is shown"
-    assert f"warning: {line}" in err and err.count("animations (1)") == 1
+    line = f"{model}: animations[0].channels: expected a non-empty array; animation 0 is not played"
+    assert f"warning: {line}" in err and err.count("animations[0]") == 1
     assert line in json.loads(stats.read_text())["notes"]
     extra = tmp_path / "s2.json"
     run(capsys, "render", "--size", "32x18", "--no-cache", "-o", str(tmp_path / "b.png"), "--stats", str(extra),

@@ -230,10 +230,16 @@ class ShadowSetup:
 
 
 def _caster_signature(objects) -> str:
+    """What the casters are: each one's model (upload-cache id) and transforms, in order.
+
+    Content, not object identity: a scene posed at a time (``Scene.at``) is made of new objects each frame,
+    and a part that did not move (a static part, an animation held at its end) keeps its key, so its maps
+    are not drawn again; a part that moved changes its transforms, so they are.
+    """
     h = hashlib.sha1()
     for o in objects:
         if o.cast_shadows:
-            h.update(f"{id(o)}:{o.model.uid}:{o.version}:{o.transforms.shape}".encode())
+            h.update(f"{o.model.uid}:{o.transforms.shape}".encode())
             h.update(o.transforms.tobytes())
     return h.hexdigest()
 

@@ -16,7 +16,11 @@ What is read (Khronos glTF 2.0 specification; the KHR extension specifications):
 * **Scene graph**: the default scene (``scene``, else the first of
   ``scenes``, else every root node), nodes with ``matrix`` or TRS, children
   (cycles are errors). Node transforms are baked into the vertices (mirroring
-  nodes keep outward faces), one sub-mesh per (node, primitive).
+  nodes keep outward faces), one sub-mesh per (node, primitive): the rest pose.
+* **Animations, skins, morph targets** (:mod:`wgpu_cars.scene.gltf_rig`): the
+  node hierarchy, animations, skins, ``JOINTS_n`` / ``WEIGHTS_n`` and morph
+  targets become ``Model.rig`` (:mod:`wgpu_cars.scene.animation`); what an
+  animation moves is kept again in its node's own space, for ``Scene.at(t)``.
 * **Primitives**: mode 4 triangles; 5 strips and 6 fans converted to
   triangles (the spec's vertex orders); points and lines skipped with a
   warning. Indices optional. ``POSITION``, ``NORMAL`` (flat normals when
@@ -60,7 +64,7 @@ the direction. Directional lights cast shadows, point and spot lights do not
 Everything else is reported, never silently dropped: an extension in
 ``extensionsRequired`` that is not listed above refuses the file in one line;
 every other unsupported feature (an unknown ``extensionsUsed`` entry,
-animations, skins, morph targets, orthographic cameras, points and lines,
+skinned and morphed shapes (read, drawn undeformed), orthographic cameras, points and lines,
 ``TEXCOORD_2`` and above, ``COLOR_1`` and above, KTX2/Basis textures, ...) is
 one :class:`AssetWarning` naming the feature, where it is used and the file,
 and the same line is kept in ``Model.warnings`` for ``--stats``.
@@ -85,6 +89,7 @@ import numpy as np
 
 from ..errors import AssetError, warn
 from .camera import Camera
+from .gltf_rig import RigReader
 from .images import load_ldr
 from .lights import Light
 from .material import Material, Sampler, TextureRef, uv_transform_matrix
@@ -202,6 +207,7 @@ def fan_triangles(seq: np.ndarray) -> np.ndarray:
 class _Reader:
     def __init__(self, path: Path, doc: dict, binary: bytes | None, image_cache: dict | None):
         self.path = path
+        self.vertex_map = None  # set by primitive()
         self.dir = path.parent
         self.doc = doc
         self.binary = binary
@@ -687,10 +693,6 @@ class _Reader:
                 self.unsupported("TEXCOORD_2 and above are not read", f"{aw}.{key}")
             elif key.startswith("COLOR_") and key != "COLOR_0":
                 self.unsupported("COLOR_1 and above are not read", f"{aw}.{key}")
-            elif key.startswith(("JOINTS_", "WEIGHTS_")):
-                self.unsupported("skinning attributes (JOINTS_n, WEIGHTS_n) are not applied", f"{aw}.{key}")
-        if "targets" in prim:
-            self.unsupported("morph targets are not applied; the base shape is drawn", where)
         for key in self.extensions(prim, where):
             if key not in SUPPORTED_EXTENSIONS:
                 self.unsupported(f"{key} is not supported; ignored", where)
@@ -721,8 +723,10 @@ class _Reader:
         mi = prim.get("material")
         mat = materials(mi, where) if mi is not None else None
         normal_ref = mat.textures.get("normal") if mat is not None else None
+        self.vertex_map = None  # which file vertex each mesh vertex is (gltf_rig reads skin and morph data by it)
         if normals is None:  # the spec: flat normals; corners are split so every face has its own
             flat = tri.reshape(-1)
+            self.vertex_map = flat
             pos, uv0, uv1, colors, tangents = (None if a is None else a[flat] for a in (pos, uv0, uv1, colors, tangents))
             tri = np.arange(len(flat), dtype=np.int64).reshape(-1, 3)
             fn = np.cross(pos[tri[:, 1]] - pos[tri[:, 0]], pos[tri[:, 2]] - pos[tri[:, 0]])
@@ -963,10 +967,7 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
     for e in doc.get("extensionsUsed", []):
         if e not in SUPPORTED_EXTENSIONS:
             r.unsupported(f"{e} is not supported ({EXTENSION_EFFECT.get(e, 'ignored')})")
-    if r.array("animations"):
-        r.unsupported(f"animations ({len(r.array('animations'))}) are not played; the rest pose is shown")
-    if r.array("skins"):
-        r.unsupported(f"skins ({len(r.array('skins'))}) are not applied; skinned meshes are drawn unposed")
+    rig = RigReader(r)  # animations, skins, morph targets: gltf_rig.py
 
     materials: list = []
     index: dict = {}
@@ -988,8 +989,7 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
     camera_nodes, light_nodes = [], []
     for ni, nd, world in r.walk():
         w = f"nodes[{ni}]"
-        if "skin" in nd:
-            r.unsupported("skins are not applied; skinned meshes are drawn unposed", w)
+        rig.visit(ni, nd)
         if "camera" in nd:
             camera_nodes.append((r.integer(nd, "camera", w, lo=0), world))
         next_ext = r.extensions(nd, w)
@@ -1016,6 +1016,9 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
             mat = prim.get("material", "default") if isinstance(prim, dict) else "default"
             material_for(mat, where)
             submeshes.append(SubMesh(node_name if len(prims) == 1 else f"{node_name}/{pi}", md, index[mat]))
+            if rig.wants_local(ni, nd, prim):  # the primitive again, in its node's own space, for posing
+                vertex_map = r.vertex_map
+                rig.primitive(ni, nd, mi, prim, where, len(submeshes) - 1, r.primitive(prim, where, np.eye(4), material_for), vertex_map)
 
     if not submeshes:
         r.report()
@@ -1027,5 +1030,6 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
             model.cameras.append(cam)
     for li, world in light_nodes:
         model.lights.append(_light(r, li, world))
+    model.rig = rig.finish(model)
     model.warnings = r.report()
     return model

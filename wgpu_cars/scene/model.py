@@ -39,6 +39,7 @@ class Model:
     cameras: list = field(default_factory=list)  # Camera, model space (glTF perspective cameras), file order
     warnings: list = field(default_factory=list)  # one line per unsupported feature: "file: what"
     files: list = field(default_factory=list)  # the files it was read from (model, MTL, textures): Scene.input_files()
+    rig: object = None  # animation.Rig: node hierarchy, animations, skins, morph targets (glTF); None: nothing to pose
 
     def __post_init__(self):
         if not self.materials:

@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import AssetError
 from ..limits import MAX_COORDINATE
+from .animation import pose_scene, scene_animations
 from .camera import Camera
 from .environment import Environment
 from .lights import Light
@@ -41,6 +42,7 @@ class SceneObject:
     transforms: np.ndarray  # (K,4,4) float64; K > 1 means an instanced batch
     cast_shadows: bool = True
     version: int = 0  # bump when transforms change, so shadow caches see it
+    deform: object = None  # animation.Deform of a posed skinned or morphed part (Scene.at); None: drawn as it is
 
     def __post_init__(self):
         self.transforms = self._checked(self.transforms)
@@ -157,6 +159,17 @@ class Scene:
         dist = radius / math.sin(math.radians(fov_y) * 0.5) * 1.05
         near = max(dist - radius * 1.5, dist * 1e-3, 1e-4)
         return Camera(position=tuple(center + d * dist), target=tuple(center), fov_y=fov_y, near=near, far=dist + radius * 3.0)
+
+    def at(self, time: float, animation=None, loop: bool = False) -> Scene:
+        """This scene posed at ``time`` seconds (a new Scene; this one is not changed): see
+        :func:`wgpu_cars.scene.animation.pose_scene`. ``animation``: a name or index (default: each model's
+        first); ``loop``: wrap time around the animation's duration instead of holding its last pose."""
+        return pose_scene(self, time, animation, loop)
+
+    @property
+    def animations(self) -> list:
+        """[(name, duration in seconds)] of the animations of the scene's models (glTF), each name once."""
+        return scene_animations(self)
 
     @property
     def warnings(self) -> list:

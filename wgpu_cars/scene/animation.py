@@ -1,0 +1,600 @@
+"""Animation, skins and morph targets as scene data: sampling, posing and the CPU reference deformation (numpy only).
+
+What a model file brings (glTF 2.0, "Animations", "Skins", "Morph Targets"; read by
+:mod:`wgpu_cars.scene.gltf_rig`) is a :class:`Rig` on the :class:`~wgpu_cars.scene.model.Model`:
+
+* the node hierarchy of the loaded scene (``parents``, an ``order`` in which every parent comes before its
+  children) with each node's rest transform (TRS, or a matrix);
+* :class:`Animation` s, each a list of :class:`Channel` s: a node, a path (``translation``, ``rotation``,
+  ``scale`` or ``weights``) and a :class:`Sampler` (key times in seconds, values, interpolation);
+* :class:`Skin` s (joint nodes, inverse bind matrices, the skeleton root);
+* :class:`RigPart` s: the node's meshes in the node's own space (the model's sub-meshes are baked into the
+  rest pose, which is what a scene without a time draws), with their :class:`SkinVertices` (``JOINTS_n`` /
+  ``WEIGHTS_n``) and :class:`MorphTargets` (position, normal and tangent deltas).
+
+Sampling (the specification's Appendix C), :func:`sample`: before the first key and after the last the
+value is clamped to the nearest end; at a key time the key's value is used as it is. With ``t_k <= t_c <
+t_{k+1}``, ``t_d = t_{k+1} - t_k`` and ``t = (t_c - t_k) / t_d``:
+
+* ``STEP``: ``v_k``;
+* ``LINEAR``: ``(1 - t) v_k + t v_{k+1}``; for rotations the spherical interpolation
+  ``sin(a (1 - t)) / sin(a) v_k + s sin(a t) / sin(a) v_{k+1}`` with ``a = arccos(|v_k . v_{k+1}|)`` and
+  ``s`` the sign of ``v_k . v_{k+1}`` (so it takes the short way round: ``q`` and ``-q`` are one rotation);
+  when ``a`` is close to 0 the linear formula, normalised;
+* ``CUBICSPLINE``: keys hold (in-tangent ``a_k``, value ``v_k``, out-tangent ``b_k``);
+  ``(2t^3 - 3t^2 + 1) v_k + t_d (t^3 - 2t^2 + t) b_k + (-2t^3 + 3t^2) v_{k+1} + t_d (t^3 - t^2) a_{k+1}``:
+  the tangents are per second, so they are scaled by the segment's duration; rotations are normalised.
+
+Time: an animation starts at 0 and lasts until its last key (:attr:`Animation.duration`); :func:`clock`
+maps a time to the animation's, clamped to [0, duration] or looped.
+
+Posing is a pure function: :meth:`Rig.pose` gives every node's local and world matrix and every morphed
+node's weights at a time, and :meth:`Pose.joint_matrices` a skin's joint matrices (joint world x inverse
+bind, in model space), ready for a storage buffer. :func:`pose_scene` (``Scene.at(t)``) turns a scene into
+the scene posed at ``t``: each animated model becomes its static rest part (the sub-meshes no animation
+moves, still baked) plus one object per moving node whose instance transforms are the object's times the
+node's world matrix at ``t``, so rigid animation draws with the static renderer; bounds, culling and shadow
+keys follow. Skinned and morphed parts carry a :class:`Deform` (joint matrices, weights) for the GPU path
+to come and are drawn undeformed meanwhile: :func:`deform` is the numpy reference of that deformation
+(morph, then skin), the oracle of the GPU tests.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import AssetError, SettingsError
+from .mesh import compute_tangents
+from .model import Model, SubMesh
+
+PATHS = ("translation", "rotation", "scale", "weights")
+INTERPOLATIONS = ("LINEAR", "STEP", "CUBICSPLINE")
+SLERP_LINEAR_BELOW = 1e-6  # a (radians) below which slerp is the normalised linear formula (sin a ~ 0)
+
+
+# -- sampling --------------------------------------------------------------------------------------------------------
+
+@dataclass
+class Sampler:
+    """Key times (K,) in seconds, non-decreasing, and values: (K, C), or (K, 3, C) for CUBICSPLINE
+    (in-tangent, value, out-tangent of each key)."""
+
+    input: np.ndarray
+    output: np.ndarray
+    interpolation: str = "LINEAR"
+
+    def __post_init__(self):
+        self.input = np.asarray(self.input, dtype=np.float64).reshape(-1)
+        out = np.asarray(self.output, dtype=np.float64)
+        k = len(self.input)
+        if self.interpolation not in INTERPOLATIONS:
+            raise ValueError(f"interpolation {self.interpolation!r} is not one of {', '.join(INTERPOLATIONS)}")
+        if k == 0:
+            raise ValueError("a sampler needs at least one key")
+        if not np.all(np.isfinite(self.input)):
+            raise ValueError("key times must be finite")
+        if np.any(np.diff(self.input) < 0):
+            i = int(np.argmax(np.diff(self.input) < 0)) + 1
+            raise ValueError(f"key times must increase: key {i} at {self.input[i]:g} s comes after {self.input[i - 1]:g} s")
+        if self.interpolation == "CUBICSPLINE":
+            if k < 2:
+                raise ValueError("CUBICSPLINE needs at least 2 keys")
+            if out.ndim == 2 and out.shape[0] == 3 * k:
+                out = out.reshape(k, 3, -1)
+            if out.ndim != 3 or out.shape[:2] != (k, 3):
+                raise ValueError(f"CUBICSPLINE needs 3 values per key (in-tangent, value, out-tangent): {k} keys, output {out.shape}")
+        else:
+            if out.ndim == 1:
+                out = out.reshape(k, -1) if k and out.size % k == 0 else out
+            if out.ndim != 2 or out.shape[0] != k:
+                raise ValueError(f"{self.interpolation} needs one value per key: {k} keys, output {out.shape}")
+        if not np.all(np.isfinite(out)):
+            raise ValueError("values must be finite")
+        self.output = out
+
+    @property
+    def start(self) -> float:
+        return float(self.input[0])
+
+    @property
+    def end(self) -> float:
+        return float(self.input[-1])
+
+    @property
+    def width(self) -> int:
+        """Components of one value (3 for translation and scale, 4 for rotation, the target count for weights)."""
+        return int(self.output.shape[-1])
+
+    def values(self) -> np.ndarray:
+        """(K, C): each key's value (the middle element of a cubic spline's triple)."""
+        return self.output[:, 1] if self.interpolation == "CUBICSPLINE" else self.output
+
+
+def _unit_quat(q: np.ndarray, fallback=None) -> np.ndarray:
+    n = float(np.linalg.norm(q))
+    if not n > 1e-12 or not math.isfinite(n):
+        return np.array([0.0, 0.0, 0.0, 1.0]) if fallback is None else _unit_quat(fallback)
+    return q / n
+
+
+def slerp(a, b, t: float) -> np.ndarray:
+    """The spec's spherical interpolation of unit quaternions ``a`` -> ``b`` (x, y, z, w), the short way round."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    d = float(np.dot(a, b))
+    s = -1.0 if d < 0.0 else 1.0
+    ang = math.acos(min(abs(d), 1.0))
+    if ang < SLERP_LINEAR_BELOW:
+        return _unit_quat((1.0 - t) * a + t * s * b, a)
+    sa = math.sin(ang)
+    return _unit_quat(math.sin(ang * (1.0 - t)) / sa * a + s * math.sin(ang * t) / sa * b, a)
+
+
+def sample(s: Sampler, time: float, rotation: bool = False) -> np.ndarray:
+    """The sampler's value at ``time`` seconds, (C,) float64 (rotations: a unit quaternion x, y, z, w)."""
+    times = s.input
+    vals = s.values()
+    if not math.isfinite(time):
+        raise SettingsError(f"time {time!r}: expected a finite number of seconds")
+    if len(times) == 1 or time <= times[0]:
+        v = vals[0]
+    elif time >= times[-1]:
+        v = vals[-1]
+    else:
+        k = int(np.searchsorted(times, time, side="right")) - 1  # times[k] <= time < times[k + 1]
+        td = float(times[k + 1] - times[k])  # > 0: time lies strictly before times[k + 1]
+        u = (time - float(times[k])) / td
+        if s.interpolation == "STEP":
+            v = vals[k]
+        elif s.interpolation == "LINEAR":
+            if rotation:
+                return slerp(_unit_quat(vals[k]), _unit_quat(vals[k + 1]), u)
+            v = (1.0 - u) * vals[k] + u * vals[k + 1]
+        else:
+            u2, u3 = u * u, u * u * u
+            a_next = s.output[k + 1, 0]  # the next key's in-tangent
+            b_k = s.output[k, 2]  # this key's out-tangent
+            v = ((2 * u3 - 3 * u2 + 1) * vals[k] + td * (u3 - 2 * u2 + u) * b_k
+                 + (-2 * u3 + 3 * u2) * vals[k + 1] + td * (u3 - u2) * a_next)
+            if rotation:
+                return _unit_quat(v, vals[k])
+    v = np.array(v, dtype=np.float64)
+    return _unit_quat(v) if rotation else v
+
+
+def clock(time: float, duration: float, loop: bool = False) -> float:
+    """An animation's own time at ``time``: clamped to [0, duration], or looped (``time`` mod ``duration``)."""
+    if not isinstance(time, (int, float, np.floating, np.integer)) or isinstance(time, bool) or not math.isfinite(time):
+        raise SettingsError(f"time {time!r}: expected a finite number of seconds")
+    time = float(time)
+    if duration <= 0.0:
+        return 0.0
+    if loop:
+        return time % duration  # Python's modulo: in [0, duration) for negative times too
+    return min(max(time, 0.0), duration)
+
+
+# -- the data a file brings ----------------------------------------------------------------------------------------
+
+@dataclass
+class Channel:
+    node: int
+    path: str  # translation | rotation | scale | weights
+    sampler: Sampler
+
+
+@dataclass
+class Animation:
+    name: str
+    channels: list = field(default_factory=list)
+
+    @property
+    def duration(self) -> float:
+        """Seconds from 0 to the last key of any channel (the spec: inputs are relative to the animation's start, t = 0)."""
+        return max((c.sampler.end for c in self.channels), default=0.0)
+
+    @property
+    def nodes(self) -> set:
+        """The nodes whose transform (not only weights) this animation changes."""
+        return {c.node for c in self.channels if c.path != "weights"}
+
+
+@dataclass
+class Skin:
+    name: str
+    joints: np.ndarray  # (J,) node indices
+    inverse_bind: np.ndarray  # (J,4,4) float64
+    skeleton: int | None = None
+
+
+@dataclass
+class SkinVertices:
+    """Per-vertex influences of a skinned primitive: (N, 4n) joint indices into the skin's joints and weights
+    (non-negative; each vertex's weights sum to 1: renormalised at load, a vertex with none gets joint 0 at 1)."""
+
+    joints: np.ndarray  # (N, 4n) uint16
+    weights: np.ndarray  # (N, 4n) float32
+
+    @property
+    def influences(self) -> int:
+        return int(self.joints.shape[1])
+
+
+@dataclass
+class MorphTargets:
+    """Per-target deltas of one primitive, (T, N, 3) float32 each or None, in the primitive's own space.
+
+    ``flat_normals``: the primitive had no normals (the spec's flat normals), so a morphed shape's normals are
+    its faces' normals again; ``computed_tangents``: its tangents were computed, so a morphed shape's are
+    computed again (its tangent deltas, if any, are ignored, as the spec says).
+    """
+
+    positions: np.ndarray | None = None
+    normals: np.ndarray | None = None
+    tangents: np.ndarray | None = None
+    flat_normals: bool = False
+    computed_tangents: bool = True
+
+    @property
+    def count(self) -> int:
+        for a in (self.positions, self.normals, self.tangents):
+            if a is not None:
+                return int(a.shape[0])
+        return 0
+
+    @property
+    def attributes(self) -> int:
+        """Morphed attributes per target (position, normal, tangent: the spec's count of 'morphed attributes')."""
+        return sum(a is not None for a in (self.positions, self.normals, self.tangents))
+
+
+@dataclass
+class RigPart:
+    """A node's primitives as the rig poses them: in the node's own space, each with its model sub-mesh (the
+    rest-pose copy, baked into the model's space), and its skin and morph data (None where it has none).
+    ``skinned``: drawn through the node's skin (``Rig.skins[skin]``), not at the node's transform."""
+
+    node: int
+    submeshes: list  # indices into Model.submeshes
+    local: list  # MeshData, same order
+    skinned: bool = False
+    skin: int | None = None
+    skin_vertices: list = field(default_factory=list)  # SkinVertices or None, same order
+    morph: list = field(default_factory=list)  # MorphTargets or None, same order
+
+
+@dataclass
+class Rig:
+    """The node hierarchy, animations, skins and posable parts of one model (model space = the file's scene space)."""
+
+    names: list  # node names (index = the file's node index)
+    parents: np.ndarray  # (N,) int, -1 for a root or a node outside the scene
+    order: np.ndarray  # scene nodes, every parent before its children
+    translation: np.ndarray  # (N,3) rest TRS
+    rotation: np.ndarray  # (N,4) x, y, z, w
+    scale: np.ndarray  # (N,3)
+    matrix: np.ndarray  # (N,4,4) rest local matrix (from ``matrix`` or TRS)
+    has_matrix: np.ndarray  # (N,) bool: given as a matrix (no TRS channel may target it)
+    weights: dict = field(default_factory=dict)  # node -> (T,) default morph weights
+    animations: list = field(default_factory=list)
+    skins: list = field(default_factory=list)
+    parts: list = field(default_factory=list)  # RigPart
+
+    def __getstate__(self):  # the cached part models hold upload-cache ids of this process: not sent to workers
+        return {k: v for k, v in self.__dict__.items() if not k.startswith("_cache")}
+
+    @property
+    def node_count(self) -> int:
+        return len(self.names)
+
+    def find(self, animation) -> int | None:
+        """The index of ``animation`` (a name, or an index as int or digits), or None when this rig has none such."""
+        if animation is None:
+            return 0 if self.animations else None
+        if isinstance(animation, (int, np.integer)) and not isinstance(animation, bool):
+            return int(animation) if 0 <= animation < len(self.animations) else None
+        for i, a in enumerate(self.animations):
+            if a.name == animation:
+                return i
+        if isinstance(animation, str) and animation.isdigit() and int(animation) < len(self.animations):
+            return int(animation)
+        return None
+
+    def pose(self, animation: int | None, time: float, loop: bool = False) -> Pose:
+        """Every node's local and world matrix and every morphed node's weights, with ``animations[animation]``
+        sampled at ``time`` (None: the rest pose)."""
+        t, r, s = self.translation.copy(), self.rotation.copy(), self.scale.copy()
+        weights = {n: w.copy() for n, w in self.weights.items()}
+        touched = np.zeros(self.node_count, bool)
+        at = 0.0
+        if animation is not None:
+            anim = self.animations[animation]
+            at = clock(time, anim.duration, loop)
+            for c in anim.channels:
+                v = sample(c.sampler, at, rotation=c.path == "rotation")
+                if c.path == "weights":
+                    base = weights.get(c.node)
+                    if base is not None and len(v) == len(base):
+                        weights[c.node] = v
+                    continue
+                (t if c.path == "translation" else r if c.path == "rotation" else s)[c.node] = v
+                touched[c.node] = True
+        local = self.matrix.copy()
+        trs = ~self.has_matrix | touched
+        if trs.any():
+            local[trs] = trs_matrices(t[trs], r[trs], s[trs])
+        world = np.repeat(np.eye(4)[None], self.node_count, axis=0)
+        for i in self.order:  # parents first: one pass, no recursion (deep chains are fine)
+            p = self.parents[i]
+            world[i] = local[i] if p < 0 else world[p] @ local[i]
+        return Pose(self, animation, at, local, world, weights)
+
+
+@dataclass
+class Pose:
+    rig: Rig
+    animation: int | None
+    time: float  # the animation's own time (after clamping or looping)
+    local: np.ndarray  # (N,4,4)
+    world: np.ndarray  # (N,4,4) model space
+    weights: dict  # node -> (T,) morph weights
+
+    def joint_matrices(self, skin: int) -> np.ndarray:
+        """(J,4,4) float64: each joint's world matrix times its inverse bind matrix (the spec's M_j B_j), in model space."""
+        sk = self.rig.skins[skin]
+        return self.world[sk.joints] @ sk.inverse_bind
+
+
+def trs_matrices(t, r, s) -> np.ndarray:
+    """(K,4,4) = T . R . S from (K,3) translations, (K,4) unit quaternions (x, y, z, w) and (K,3) scales."""
+    t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
+    q = np.asarray(r, dtype=np.float64).reshape(-1, 4)
+    s = np.asarray(s, dtype=np.float64).reshape(-1, 3)
+    n = np.linalg.norm(q, axis=1, keepdims=True)
+    q = np.where(n > 1e-12, q / np.where(n > 1e-12, n, 1.0), np.array([0.0, 0.0, 0.0, 1.0]))
+    x, y, z, w = q.T
+    m = np.zeros((len(q), 4, 4))
+    m[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    m[:, 0, 1] = 2 * (x * y - z * w)
+    m[:, 0, 2] = 2 * (x * z + y * w)
+    m[:, 1, 0] = 2 * (x * y + z * w)
+    m[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    m[:, 1, 2] = 2 * (y * z - x * w)
+    m[:, 2, 0] = 2 * (x * z - y * w)
+    m[:, 2, 1] = 2 * (y * z + x * w)
+    m[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    m[:, :3, :3] *= s[:, None, :]
+    m[:, :3, 3] = t
+    m[:, 3, 3] = 1.0
+    return m
+
+
+# -- the CPU reference deformation ------------------------------------------------------------------------------
+
+def morph(base: np.ndarray, deltas: np.ndarray | None, weights) -> np.ndarray:
+    """The spec's ``A'_i = A_i + sum_m W_m dA_{m,i}``: (N,3) float64."""
+    out = np.asarray(base, dtype=np.float64).copy()
+    if deltas is None:
+        return out
+    w = np.asarray(weights, dtype=np.float64).reshape(-1)
+    d = np.asarray(deltas, dtype=np.float64)
+    if len(w) != len(d):
+        raise ValueError(f"{len(w)} weights for {len(d)} morph targets")
+    return out + np.tensordot(w, d, axes=1)
+
+
+def skin_matrices(vertices: SkinVertices, joint_matrices: np.ndarray) -> np.ndarray:
+    """(N,4,4): each vertex's ``sum_i W_i M_{J_i} B_{J_i}`` (the spec's skinning matrix)."""
+    jm = np.asarray(joint_matrices, dtype=np.float64)
+    idx = vertices.joints.astype(np.int64)
+    if idx.size and int(idx.max()) >= len(jm):
+        raise ValueError(f"joint index {int(idx.max())} for a skin of {len(jm)} joints")
+    w = vertices.weights.astype(np.float64)
+    return np.einsum("ni,nijk->njk", w, jm[idx])
+
+
+def deform(mesh, skin: SkinVertices | None = None, joint_matrices=None, targets: MorphTargets | None = None,
+           weights=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The reference deformation of one primitive: morph targets first, then skinning (the spec's order).
+
+    ``mesh``: the primitive in its own space (a :class:`~wgpu_cars.scene.mesh.MeshData`). Returns (N,3)
+    float64 positions, unit normals and unit tangents: in model space when skinned, else in the primitive's
+    own space (the node's transform then places them like any mesh). Normals and tangents go through the
+    inverse transpose of each vertex's skinning matrix (its 3x3), and are renormalised; a morphed primitive
+    that had flat normals gets its faces' normals again, one whose tangents were computed gets them computed
+    again from the morphed shape.
+    """
+    pos = np.asarray(mesh.positions, dtype=np.float64)
+    nrm = np.asarray(mesh.normals, dtype=np.float64)
+    tan = np.asarray(mesh.tangents, dtype=np.float64)
+    tri = np.asarray(mesh.indices, dtype=np.int64)
+    if targets is not None and weights is not None and targets.count:
+        pos = morph(pos, targets.positions, weights)
+        if targets.flat_normals:
+            fn = np.cross(pos[tri[:, 1]] - pos[tri[:, 0]], pos[tri[:, 2]] - pos[tri[:, 0]])
+            nrm = np.zeros_like(pos)
+            nrm[tri.reshape(-1)] = np.repeat(fn, 3, axis=0)  # flat-normal primitives have 3 corners of their own
+        else:
+            nrm = morph(nrm, targets.normals, weights)
+        nrm = _unit_rows(nrm, (0.0, 1.0, 0.0))
+        if targets.computed_tangents:
+            uv = np.array(mesh.uvs, dtype=np.float64)
+            uv[:, 1] = 1.0 - uv[:, 1]  # compute_tangents takes v up (the OBJ convention), as MeshData.build gives it
+            tan = compute_tangents(pos, nrm, uv, tri)[0].astype(np.float64)
+        else:
+            tan = morph(tan, targets.tangents, weights)
+    if skin is not None:
+        if joint_matrices is None:
+            raise ValueError("a skinned primitive needs its joint matrices")
+        m = skin_matrices(skin, joint_matrices)
+        pos = np.einsum("nij,nj->ni", m[:, :3, :3], pos) + m[:, :3, 3]
+        lin = m[:, :3, :3]
+        det = np.linalg.det(lin)
+        ok = np.abs(det) > 1e-30
+        inv_t = np.repeat(np.eye(3)[None], len(lin), axis=0)
+        inv_t[ok] = np.swapaxes(np.linalg.inv(lin[ok]), 1, 2)
+        nrm = np.einsum("nij,nj->ni", inv_t, nrm)
+        tan = np.einsum("nij,nj->ni", lin, tan)
+    return pos, _unit_rows(nrm, (0.0, 1.0, 0.0)), _unit_rows(tan, (1.0, 0.0, 0.0))
+
+
+def _unit_rows(v: np.ndarray, fallback) -> np.ndarray:
+    n = np.linalg.norm(v, axis=1, keepdims=True)
+    ok = (n[:, 0] > 1e-12) & np.all(np.isfinite(v), axis=1)
+    out = np.empty_like(v)
+    out[ok] = v[ok] / n[ok]
+    out[~ok] = fallback
+    return out
+
+
+# -- a scene posed at a time ------------------------------------------------------------------------------------------
+
+@dataclass
+class Deform:
+    """What the GPU will need to deform a posed part (phase 2): per sub-mesh of the part's model its skin
+    vertices and morph targets (None where it has none), the skin's joint matrices (J,4,4) in model space
+    (None when not skinned) and the node's morph weights (None without targets)."""
+
+    joint_matrices: np.ndarray | None
+    weights: np.ndarray | None
+    skin_vertices: list
+    morph: list
+
+    def meshes(self, model) -> list:
+        """The numpy reference (:func:`deform`) of each of ``model``'s sub-meshes: (positions, normals, tangents)."""
+        return [deform(sm.mesh, sv, self.joint_matrices, mt, self.weights)
+                for sm, sv, mt in zip(model.submeshes, self.skin_vertices, self.morph)]
+
+
+def _rest_pose(rig: Rig) -> Pose:
+    cached = getattr(rig, "_cache_rest", None)
+    if cached is None:
+        cached = rig._cache_rest = rig.pose(None, 0.0)
+    return cached
+
+
+def _part_models(model, rig: Rig) -> tuple:
+    """(the static rest part or None, one model per rig part), made once per model: their upload-cache ids stay."""
+    cache = getattr(rig, "_cache_parts", None)
+    if cache is not None and cache[0] is model:
+        return cache[1], cache[2]
+    moving = {i for p in rig.parts for i in p.submeshes}
+    static_subs = [sm for i, sm in enumerate(model.submeshes) if i not in moving]
+
+    def sub_model(name: str, subs: list) -> Model:
+        used = sorted({sm.material for sm in subs})
+        remap = {m: k for k, m in enumerate(used)}
+        out = Model(name=name, submeshes=[SubMesh(sm.name, sm.mesh, remap[sm.material]) for sm in subs],
+                    materials=[model.materials[m] for m in used], source=model.source)
+        out.files = list(model.files)
+        return out
+
+    static = sub_model(f"{model.name}/static", static_subs) if static_subs else None
+    parts = []
+    for p in rig.parts:
+        subs = [SubMesh(model.submeshes[i].name, mesh, model.submeshes[i].material) for i, mesh in zip(p.submeshes, p.local)]
+        parts.append(sub_model(f"{model.name}/{rig.names[p.node]}", subs))
+    rig._cache_parts = (model, static, parts)
+    return static, parts
+
+
+def pose_object(obj, time: float, animation=None, loop: bool = False) -> list:
+    """``obj`` (a :class:`~wgpu_cars.scene.scene.SceneObject`) posed at ``time``: a list of scene objects.
+
+    Without a rig, or with nothing to pose: ``[obj]`` itself. Otherwise the static rest part (the same object
+    data each time, so its shadow key stays) and one object per rig part: its instance transforms are the
+    object's times the node's world matrix at ``time``; a skinned part stays at its rest place (its joint
+    matrices are in its :class:`Deform`) until the GPU deforms it.
+    """
+    rig = getattr(obj.model, "rig", None)
+    if rig is None or not rig.parts:
+        return [obj]
+    pose = rig.pose(rig.find(animation), time, loop)  # a model without that animation: its rest pose
+    rest = _rest_pose(rig) if any(p.skinned for p in rig.parts) else None
+    static, parts = _part_models(obj.model, rig)
+    out = []
+    if static is not None:
+        out.append(_posed(obj, static, obj.name, obj.transforms))
+    for p, m in zip(rig.parts, parts):
+        placed = (rest if p.skinned else pose).world[p.node]
+        joints = pose.joint_matrices(p.skin) if p.skinned and p.skin is not None else None
+        w = pose.weights.get(p.node)
+        deform_data = None
+        if joints is not None or (w is not None and any(t is not None for t in p.morph)):
+            deform_data = Deform(joints, w, list(p.skin_vertices), list(p.morph))
+        po = _posed(obj, m, f"{obj.name}/{rig.names[p.node]}", obj.transforms @ placed)
+        po.deform = deform_data
+        out.append(po)
+    return out
+
+
+def _posed(obj, model, name, transforms):
+    try:
+        return type(obj)(name, model, transforms, obj.cast_shadows)  # a SceneObject (scene.py imports this module)
+    except AssetError as exc:
+        raise AssetError(f"{exc} (posed by its animation)") from None
+
+
+def scene_animations(scene) -> list:
+    """[(name, duration in seconds)] of every animation of the scene's models, in order, each name once (the longest)."""
+    out: dict = {}
+    seen: set = set()
+    for o in scene.objects:
+        rig = getattr(o.model, "rig", None)
+        if rig is None or id(rig) in seen:
+            continue
+        seen.add(id(rig))
+        for a in rig.animations:
+            out[a.name] = max(out.get(a.name, 0.0), a.duration)
+    return list(out.items())
+
+
+def animation_duration(scene, animation=None) -> float:
+    """The longest duration of ``animation`` (name, index or None: each model's first) over the scene's models."""
+    best = 0.0
+    for o in scene.objects:
+        rig = getattr(o.model, "rig", None)
+        if rig is None:
+            continue
+        i = rig.find(animation)
+        if i is not None:
+            best = max(best, rig.animations[i].duration)
+    return best
+
+
+def check_animation(scene, animation) -> None:
+    """A SettingsError naming the animations there are when no model of ``scene`` has ``animation``."""
+    if animation is None:
+        return
+    for o in scene.objects:
+        rig = getattr(o.model, "rig", None)
+        if rig is not None and rig.find(animation) is not None:
+            return
+    names = scene_animations(scene)
+    have = ", ".join(f"{n!r} ({d:.3g} s)" for n, d in names) if names else "none"
+    raise SettingsError(f"animation {animation!r}: no model of scene {scene.name!r} has it; its animations: {have}")
+
+
+def pose_scene(scene, time: float, animation=None, loop: bool = False):
+    """The scene posed at ``time`` seconds (a new Scene; ``scene`` is not changed). See :func:`pose_object`.
+
+    ``animation``: a name or an index, the same for every model (models without it show their rest pose);
+    None: each model's first animation. ``loop``: time wraps around each animation's duration instead of
+    holding its last pose. The posed scene keeps the scene's camera, or when it has none the camera framing
+    the rest pose, so a sequence of frames does not reframe itself as things move. Unchanged objects are the
+    same objects (a static scene keeps its shadow maps).
+    """
+    check_animation(scene, animation)
+    clock(time, 1.0, loop)  # a time that is not a finite number: one line
+    objects = []
+    for o in scene.objects:
+        objects.extend(pose_object(o, time, animation, loop))
+    if all(a is b for a, b in zip(objects, scene.objects)) and len(objects) == len(scene.objects):
+        return scene
+    posed = dataclasses.replace(scene, objects=objects)
+    posed.camera = scene.camera if scene.camera is not None else scene.frame_camera()
+    return posed
