@@ -170,15 +170,17 @@ class Renderer:
         return resolve(scene_layer, self.user, live, scene_source=f"scene {getattr(scene, 'name', '')!r}: settings")
 
     # -- public API ----------------------------------------------------------
-    def render(self, scene, camera: Camera | None = None, debug_view: str | None = None, live: dict | None = None) -> np.ndarray:
-        """Render to display-encoded (H, W, 4) uint8."""
+    def render(self, scene, camera: Camera | None = None, debug_view: str | None = None, live: dict | None = None,
+               time: float | None = None, animation=None) -> np.ndarray:
+        """Render to display-encoded (H, W, 4) uint8; ``time`` (seconds): ``scene.at(time, animation)``."""
         with self._lock:
-            return T.read(self.device, self.render_texture(scene, camera, "ldr", debug_view, live=live))
+            return T.read(self.device, self.render_texture(scene, camera, "ldr", debug_view, live=live, time=time, animation=animation))
 
-    def render_hdr(self, scene, camera: Camera | None = None, live: dict | None = None) -> np.ndarray:
+    def render_hdr(self, scene, camera: Camera | None = None, live: dict | None = None, time: float | None = None,
+                   animation=None) -> np.ndarray:
         """Render the linear HDR image (before bloom and tone mapping), (H, W, 4) float32."""
         with self._lock:
-            return T.read(self.device, self.render_texture(scene, camera, "hdr", live=live))
+            return T.read(self.device, self.render_texture(scene, camera, "hdr", live=live, time=time, animation=animation))
 
     def read_resource(self, name: str) -> np.ndarray:
         """Read back a resource of the last frame (e.g. ``gb_normal``), for tests and tools."""
@@ -187,13 +189,15 @@ class Renderer:
 
     # -- one frame ---------------------------------------------------------
     def render_texture(self, scene, camera=None, output: str = "ldr", debug_view: str | None = None, cull_camera: Camera | None = None,
-                       live: dict | None = None):
+                       live: dict | None = None, time: float | None = None, animation=None):
         """Render one frame; returns the output texture (valid until the next frame).
 
         ``cull_camera``: cull objects, instances and lights against this camera's
         frustum instead of the view's (the viewer's culling freeze: lock it, fly
         out, and see what is culled). ``live``: the viewer's toggles, the top settings layer.
         """
+        if time is not None or animation is not None:  # the scene posed at that time (scene/animation.py)
+            scene = scene.at(0.0 if time is None else time, animation)
         with self._lock:
             return self._frame(scene, camera, output, debug_view, cull_camera, live)
 

@@ -1,27 +1,35 @@
 """Batch jobs without a GPU: job files, the frames they expand to, camera paths, and the manifest's torn lines and lock."""
 
+import hashlib
 import json
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from fixtures.animated_gltf import hinge
+from fixtures.gltf_builder import Gltf
 
+from wgpu_cars import __version__
 from wgpu_cars.app.batch import Manifest, read_manifest
 from wgpu_cars.app.jobs import (
+    AnimationSpec,
     Job,
     Keyframes,
     SceneEntry,
+    Still,
     Turntable,
     Variant,
     Views,
     expand,
     is_job_file,
     load_job,
+    scene_fingerprint,
 )
 from wgpu_cars.errors import AssetError, OutputError, SettingsError
 from wgpu_cars.scene import Camera, Material, Model, Scene
 from wgpu_cars.scene import primitives as P
+from wgpu_cars.scene.gltf import load_gltf
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -174,3 +182,76 @@ def test_one_run_per_folder(tmp_path):
     finally:
         m.close()
     Manifest(tmp_path / "manifest.jsonl").close()  # free again once the first is closed
+
+
+# ---------------------------------------------------------------- animation frames
+
+
+def animated_scene(tmp_path):
+    g = Gltf()
+    hinge(g, name="open")  # 0 -> 90 degrees in 2 s
+    sc = Scene(name="hinge", camera=Camera(position=(6.0, 3.0, 5.0), target=(2.0, 1.0, 0.0)))
+    sc.add("m", load_gltf(g.write(tmp_path / "hinge.gltf")))
+    return sc
+
+
+def test_an_animation_job_has_a_time_per_frame_through_the_end(tmp_path):
+    sc = animated_scene(tmp_path)
+    job = Job(scenes=[SceneEntry("h", scene=sc)], cameras=[Still()], animation=AnimationSpec("open", fps=4.0))
+    frames = expand(job, {"h": sc})
+    assert [f.time for f in frames] == [0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 1.75, 2.0]  # 2 s at 4 fps, both ends
+    assert [f.id for f in frames][:2] == ["h-still-default-0000", "h-still-default-0001"]
+    assert all(f.camera == sc.camera and f.animation == "open" for f in frames)
+    assert len({f.spec for f in frames}) == len(frames)  # the time is part of what a frame depends on
+    # a turntable under an animation: its own frame count, frame k at k / fps
+    job.cameras = [Turntable(3)]
+    assert [f.time for f in expand(job, {"h": sc})] == [0.0, 0.25, 0.5]
+    # a still path with frames = N, and an end before the animation's
+    job.cameras, job.animation = [Still(2)], AnimationSpec("open", fps=10.0, start=0.5, end=0.7)
+    assert [f.time for f in expand(job, {"h": sc})] == [0.5, 0.6]
+    job.cameras = [Still()]
+    assert [round(f.time, 9) for f in expand(job, {"h": sc})] == [0.5, 0.6, 0.7]
+
+
+def test_frames_without_animation_keep_the_spec_they_had():
+    sc = small_scene(Camera(position=(3.0, 2.0, 3.0), target=(0.0, 0.0, 0.0)))
+    f = expand(Job(scenes=[SceneEntry("s", scene=sc)], cameras=[Turntable(1)]), {"s": sc})[0]
+    old = hashlib.sha256(json.dumps({"scene": scene_fingerprint(sc), "camera": f.camera_dict(), "settings": {}, "size": [1280, 720],
+                                     "format": "png", "version": __version__}, sort_keys=True, default=str).encode()).hexdigest()
+    assert f.spec == old and f.time is None
+
+
+def test_an_animation_a_scene_lacks_is_one_line_before_any_frame(tmp_path):
+    sc = animated_scene(tmp_path)
+    job = Job(scenes=[SceneEntry("h", scene=sc)], cameras=[Still()], animation=AnimationSpec("walk"))
+    with pytest.raises(SettingsError, match=r"animation 'walk': no model of scene 'hinge' has it; its animations: 'open' \(2 s\)"):
+        expand(job, {"h": sc})
+    plain = small_scene()
+    job = Job(scenes=[SceneEntry("s", scene=plain)], cameras=[Still()], animation=AnimationSpec())
+    with pytest.raises(SettingsError, match="animation: scene 's' has no animations"):
+        expand(job, {"s": plain})
+
+
+ANIM_JOBS = [
+    ('[animation]\nname = "a"\nfps = 0\n', "animation.fps: must be in [0.001, 1000"),
+    ('[animation]\nname = "a"\nspeed = 2\n', "animation.speed: unknown key"),
+    ('[animation]\nstart = 2\nend = 1\n', "animation.end: 1 s is before start (2 s)"),
+    ('[animation]\nloop = "yes"\n', "animation.loop"),
+]
+
+
+@pytest.mark.parametrize("text,message", ANIM_JOBS)
+def test_bad_animation_tables_are_one_line_naming_the_key(tmp_path, text, message):
+    p = tmp_path / "job.toml"
+    p.write_text(CARS + '[[cameras]]\ntype = "still"\n' + text)
+    with pytest.raises((AssetError, SettingsError)) as exc:
+        load_job(p)
+    assert message in str(exc.value) and "\n" not in str(exc.value), str(exc.value)
+
+
+def test_animation_table_and_still_camera_are_read(tmp_path):
+    p = tmp_path / "job.toml"
+    p.write_text(CARS + '[[cameras]]\ntype = "still"\nname = "front"\nframes = 3\n'
+                 '[animation]\nname = 1\nfps = 30\nstart = 0.5\nloop = true\n')
+    job = load_job(p)
+    assert job.cameras == [Still(3, "front")] and job.animation == AnimationSpec("1", 30.0, 0.5, None, True)

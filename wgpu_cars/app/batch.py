@@ -3,6 +3,8 @@
 ::
 
     wgpu-cars batch [SCENE_OR_MODEL] --turntable N [--elevation DEG] [--size WxH] -o DIR [--set ...]
+    wgpu-cars batch SCENE_OR_MODEL --animation NAME [--fps F] [--loop] [--turntable N] -o DIR
+                                                     (the scene's camera, or a turntable, posed at k / F s)
     wgpu-cars batch JOB.toml -o DIR                  (scenes x cameras x variants: wgpu_cars/app/jobs.py)
         [--engine local|ray] [--workers K] [--address ADDR] [--format png|jpg|hdr|npy] [--video OUT.mp4|.gif]
 
@@ -29,6 +31,7 @@ Outputs, in ``DIR``:
        "camera": {"path": "turntable", "type": "turntable", "index": 3, "position": [...], "target": [...],
                   "up": [...], "fov_y": 30.0, "near": 0.1, "far": 450.0},
        "variant": "default", "settings": {"ssao.samples": 16}, "size": [640, 360],
+       ["animation": "Walk", "time": 0.125, "loop": false,]   (with an animation: what the frame is posed at)
        "ms": 812.4, "gpu_ms": 690.1, "sha256": "...", "spec": "...",
        "worker": "host:pid", "worker_frame": 3, "ibl": "memory", "pipelines_created": 0}
 
@@ -64,7 +67,7 @@ from ..scene.camera import Camera
 from ..settings import resolve, user_layer
 from . import engines
 from .common import parse_size
-from .jobs import Job, SceneEntry, Turntable, expand, is_job_file, load_job, safe_name
+from .jobs import AnimationSpec, Job, SceneEntry, Still, Turntable, expand, is_job_file, load_job, safe_name
 
 MANIFEST = "manifest.jsonl"
 VIDEO_EXTRA = "pip install 'wgpu-cars[video]'"
@@ -106,6 +109,8 @@ class FrameWorker:
                 _own_models(scene)
                 self.scenes.add(id(scene))
             cam = Camera(**task["camera"])
+            if task.get("time") is not None:  # the scene posed at the frame's time (scene/animation.py): a pure function
+                scene = scene.at(task["time"], task.get("animation"), task.get("loop", False))
             # A frame is a function of its scene, camera and settings alone, the same on any worker, engine or
             # order (tests/gpu/test_batch.py): cached shadow maps are drawn relative to their own origin, not to
             # the camera of the frame that drew them (frame/shadows.ShadowView).
@@ -374,12 +379,14 @@ def _run(eng, job: Job, todo: list, scenes: dict, out: Path, manifest: Manifest,
     sources = {e.name: e.source for e in job.scenes}
     tasks = [{"scene": f.scene, "camera": {"position": f.camera.position, "target": f.camera.target, "up": f.camera.up,
                                            "fov_y": f.camera.fov_y, "near": f.camera.near, "far": f.camera.far},
-              "settings": f.settings, "suffix": suffix} for f in todo]
+              "settings": f.settings, "suffix": suffix, "time": f.time, "animation": f.animation, "loop": f.loop} for f in todo]
     spec = engines.WorkerSpec("wgpu_cars.app.batch:FrameWorker", {"size": tuple(job.size), "cache_dir": cache_dir})
     for i, ok, value in eng.run(spec, tasks, scenes, needs=lambda t: (t["scene"],)):
         f = todo[i]
         rec = {"frame": f.id, "file": f.file, "scene": {"name": f.scene, "source": sources[f.scene]}, "camera": f.camera_dict(),
                "variant": f.variant, "settings": f.settings, "size": list(job.size)}
+        if f.time is not None:
+            rec.update(animation=f.animation, time=f.time, loop=f.loop)
         if ok and "data" in value:
             data = value.pop("data")
             try:
@@ -406,17 +413,18 @@ def job_from_args(args) -> Job:
     src = args.input
     overrides = user_layer(list(args.set))
     if src is not None and src != "builtin" and is_job_file(src):
-        for flag, val in (("--turntable", args.turntable), ("--elevation", args.elevation)):
+        for flag, val in (("--turntable", args.turntable), ("--elevation", args.elevation), ("--animation", args.animation)):
             if val is not None:
                 raise SettingsError(f"{flag}: {src} is a job file, whose [[cameras]] say how to move the camera; "
                                     f"give {flag} with a scene or model instead")
         job = load_job(src)
         job.overrides = overrides
     else:
-        if args.turntable is None:
+        if args.turntable is None and args.animation is None:
             what = "the built-in scene" if src in (None, "builtin") else src
-            raise SettingsError(f"batch {what}: give --turntable N (frames around it), or a job file with [[scenes]] and [[cameras]]")
-        if args.turntable < 1:
+            raise SettingsError(f"batch {what}: give --turntable N (frames around it), --animation NAME (its frames), "
+                                "or a job file with [[scenes]] and [[cameras]]")
+        if args.turntable is not None and args.turntable < 1:
             raise SettingsError(f"--turntable {args.turntable}: expected a number of frames >= 1")
         if args.elevation is not None and not -89.9 <= args.elevation <= 89.9:
             raise SettingsError(f"--elevation {args.elevation:g}: expected degrees in [-89.9, 89.9]")
@@ -426,7 +434,12 @@ def job_from_args(args) -> Job:
             if not Path(src).exists():
                 raise WgpuCarsError(f"{src}: file not found")
             entry = SceneEntry(safe_name(Path(src).stem), str(Path(src)))
-        job = Job(scenes=[entry], cameras=[Turntable(args.turntable, elevation=args.elevation)], settings=overrides)
+        path = Turntable(args.turntable, elevation=args.elevation) if args.turntable is not None else Still()
+        job = Job(scenes=[entry], cameras=[path], settings=overrides)
+        if args.animation is not None:
+            job.animation = AnimationSpec(args.animation, 24.0 if args.fps is None else args.fps, loop=args.loop)
+        elif args.loop:
+            raise SettingsError("--loop: give --animation NAME too")
     if args.size is not None:
         job.size = args.size
     if args.format is not None:
@@ -458,9 +471,10 @@ def cmd_batch(args) -> int:
         finished[0] += 1
         frame(rec)
 
+    fps = args.fps if args.fps is not None else job.animation.fps if job.animation is not None else 24.0  # the video's rate
     try:
         report = render_batch(job, args.output, engine=args.engine, workers=args.workers, address=args.address,
-                              cache_dir=False if args.no_cache else None, video=args.video, fps=args.fps, on_frame=counted, on_start=start)
+                              cache_dir=False if args.no_cache else None, video=args.video, fps=fps, on_frame=counted, on_start=start)
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()
@@ -503,6 +517,10 @@ def add_arguments(p) -> None:
                    help="workers (default: the GPU count, else the CPU cores; for ray the cluster's)")
     p.add_argument("--address", default=None, help="--engine ray: the cluster (default: start Ray on this machine)")
     p.add_argument("--video", metavar="OUT.mp4|OUT.gif", help="also write the frames as a video (mp4 needs the video extra)")
-    p.add_argument("--fps", type=float, default=24.0, help="--video frame rate (default 24)")
+    p.add_argument("--animation", metavar="NAME", help="render an animation (glTF; a name or an index): frame k is the scene posed at "
+                                                       "k / FPS seconds, through its end (with the scene's camera, or --turntable N)")
+    p.add_argument("--loop", action="store_true", help="--animation: past its end, wrap around instead of holding the last pose")
+    p.add_argument("--fps", type=float, default=None, help="--animation's frames per second and the --video rate "
+                                                           "(default: the job's [animation] fps, or 24)")
     p.add_argument("--no-cache", action="store_true", help="do not read or write the IBL disk cache")
     p.set_defaults(func=cmd_batch)

@@ -40,6 +40,23 @@ def make_renderer(args, scene):
     return renderer
 
 
+def pose_for_args(args, scene):
+    """The scene posed at ``--time`` (seconds) with ``--animation`` and ``--loop``; the scene itself without them."""
+    if getattr(args, "time", None) is None and getattr(args, "animation", None) is None:
+        return scene
+    # --animation: a name, or an index given as digits (a name made of digits wins: Rig.find)
+    return scene.at(args.time or 0.0, args.animation, loop=bool(getattr(args, "loop", False)))
+
+
+def add_animation_options(p, loop: bool = True, time_help: str | None = None) -> None:
+    """--time, --animation (and --loop): the pose of a scene's animated models (glTF animations)."""
+    p.add_argument("--time", type=float, metavar="SECONDS",
+                   help=time_help or "pose the scene's animated models (glTF animations) at this time; default: the rest pose")
+    if loop:
+        p.add_argument("--loop", action="store_true", help="with --time: wrap around the animation instead of holding its last pose")
+    p.add_argument("--animation", metavar="NAME", help="which animation (a name or an index; default: each model's first)")
+
+
 def add_render_options(p, default_size=(1280, 720)) -> None:
     p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
     p.add_argument("--size", type=parse_size, default=default_size, help=f"WxH (default {default_size[0]}x{default_size[1]})")

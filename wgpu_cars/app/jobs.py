@@ -37,6 +37,17 @@ A job file (TOML; ``assets/jobs/example.toml`` is a complete example)::
     name = "stills"
     views = [ { position = [15, 3.4, 11], target = [-4.6, 0.45, -0.6], fov = 30 } ]
 
+    [[cameras]]
+    type = "still"               # the scene's own camera (framed on its rest pose when it has none), held
+    name = "still"               # frames = N: N frames; default: one per [animation] frame, or 1
+
+    [animation]                  # optional: frame k of every camera path is at time start + k / fps
+    name = "Walk"                # the glTF animation, by name or index; default: each model's first
+    fps = 24                     # frames per second (also the --video rate)
+    start = 0                    # seconds; default 0
+    end = 2.5                    # seconds; default: the animation's duration (a still path's last frame)
+    loop = false                 # past the end: wrap around (true) or hold the last pose (false, default)
+
     [[variants]]                 # default: one variant "default" with no settings
     name = "default"
     [[variants]]
@@ -46,7 +57,9 @@ A job file (TOML; ``assets/jobs/example.toml`` is a complete example)::
 Every frame is one scene, one camera of one camera path, one variant. Its id
 is ``{scene}-{camera}-{variant}-{index:04d}`` (names are letters, digits and
 ``_``), the same whatever else the job holds, and its file is the id plus the
-format's extension.
+format's extension. With ``[animation]`` every frame also has a time (and the
+animation's name): the scene posed then (``Scene.at``) is what it shows, and
+both are in its spec and its manifest line.
 """
 
 from __future__ import annotations
@@ -63,20 +76,23 @@ import numpy as np
 from .. import __version__
 from ..errors import AssetError, SettingsError
 from ..scene import load_scene
+from ..scene.animation import animation_duration, check_animation
 from ..scene.builtin import cars_scene
 from ..scene.camera import Camera
 from ..scene.scene_file import _Ctx, _flatten, _show, tomllib
 from ..settings import user_layer
 
 FORMATS = ("png", "jpg", "hdr", "npy")
-CAMERA_TYPES = ("turntable", "keyframes", "list")
-_TOP_KEYS = ("size", "format", "settings", "scenes", "cameras", "variants")
+CAMERA_TYPES = ("turntable", "keyframes", "list", "still")
+_TOP_KEYS = ("size", "format", "settings", "scenes", "cameras", "variants", "animation")
 _SCENE_KEYS = ("name", "path", "builtin")
 _CAMERA_KEYS = {
     "turntable": ("type", "name", "frames", "elevation", "distance", "start", "target", "fov"),
     "keyframes": ("type", "name", "frames", "interpolation", "keys"),
     "list": ("type", "name", "views"),
+    "still": ("type", "name", "frames"),
 }
+_ANIMATION_KEYS = ("name", "fps", "start", "end", "loop")
 _VIEW_KEYS = ("position", "target", "up", "fov", "near", "far")
 _KEY_KEYS = _VIEW_KEYS + ("time",)
 _VARIANT_KEYS = ("name", "settings")
@@ -210,6 +226,43 @@ class Views:
 
 
 @dataclass
+class Still:
+    """The scene's camera (framed on the rest pose when it has none), ``frames`` times; None: one per animation frame."""
+
+    frames: int | None = None
+    name: str = "still"
+    kind = "still"
+
+    def cameras(self, scene, default_frames: int = 1) -> list[Camera]:
+        base = scene.camera or scene.frame_camera()
+        return [base] * (self.frames if self.frames is not None else default_frames)
+
+
+@dataclass
+class AnimationSpec:
+    """Which animation a job plays and how: frame k of a camera path is at ``start + k / fps`` seconds."""
+
+    name: str | None = None  # a name or an index as digits; None: each model's first animation
+    fps: float = 24.0
+    start: float = 0.0
+    end: float | None = None  # default: the animation's duration
+    loop: bool = False
+
+    def frame_count(self, scene) -> int:
+        """Frames from ``start`` to ``end`` inclusive (a still path's length), at least 1."""
+        end = self.end if self.end is not None else animation_duration(scene, self.name)
+        return max(1, int(math.floor((end - self.start) * self.fps + 1e-9)) + 1)
+
+    def time(self, k: int) -> float:
+        return self.start + k / self.fps
+
+    def check(self, scene, scene_name: str) -> None:
+        check_animation(scene, self.name)
+        if not scene.animations:
+            raise SettingsError(f"animation: scene {scene_name!r} has no animations (its models are not animated)")
+
+
+@dataclass
 class Variant:
     name: str = "default"
     settings: dict = field(default_factory=dict)
@@ -227,6 +280,7 @@ class Job:
     settings: dict = field(default_factory=dict)
     overrides: dict = field(default_factory=dict)
     path: Path | None = None  # the job file, when there is one
+    animation: AnimationSpec | None = None  # frames posed at times (Scene.at), when given
 
     def sequences(self) -> int:
         return len(self.scenes) * len(self.cameras) * len(self.variants)
@@ -244,6 +298,9 @@ class Frame:
     variant: str
     settings: dict  # the frame's user settings: job < variant < --set
     spec: str = ""  # sha256 of everything the image depends on (resume compares it)
+    time: float | None = None  # seconds, with the job's animation
+    animation: str | None = None  # the animation's name or index as given (None: each model's first)
+    loop: bool = False
 
     def camera_dict(self) -> dict:
         c = self.camera
@@ -305,20 +362,26 @@ def expand(job: Job, scenes: dict) -> list[Frame]:
     """
     frames = []
     ext = "jpg" if job.format == "jpeg" else job.format
+    anim = job.animation
     for entry in job.scenes:
         scene = scenes[entry.name]
         fp = scene_fingerprint(scene)
+        if anim is not None:
+            anim.check(scene, entry.name)
         for path in job.cameras:
-            cams = path.cameras(scene)
+            cams = path.cameras(scene, anim.frame_count(scene) if anim is not None else 1) if path.kind == "still" else path.cameras(scene)
             width = max(4, len(str(len(cams) - 1)))
             for var in job.variants:
                 settings = {**job.settings, **var.settings, **job.overrides}
                 for k, cam in enumerate(cams):
                     fid = f"{entry.name}-{path.name}-{var.name}-{k:0{width}d}"
                     f = Frame(fid, f"{fid}.{ext}", entry.name, path.name, path.kind, k, cam, var.name, settings)
-                    f.spec = hashlib.sha256(json.dumps({"scene": fp, "camera": f.camera_dict(), "settings": settings,
-                                                        "size": list(job.size), "format": ext, "version": __version__},
-                                                       sort_keys=True, default=str).encode()).hexdigest()
+                    what = {"scene": fp, "camera": f.camera_dict(), "settings": settings, "size": list(job.size), "format": ext,
+                            "version": __version__}
+                    if anim is not None:  # only then: the specs of frames without animation stay as they were
+                        f.time, f.animation, f.loop = anim.time(k), anim.name, anim.loop
+                        what["animation"] = {"name": anim.name, "time": f.time, "loop": anim.loop}
+                    f.spec = hashlib.sha256(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()
                     frames.append(f)
     if len(frames) > MAX_FRAMES:
         raise SettingsError(f"the job has {len(frames):,} frames; at most {MAX_FRAMES:,} (split it into several jobs)")
@@ -386,6 +449,8 @@ def _camera_path(ctx: _Ctx, t, where: str):
     kind = ctx.string(t["type"], f"{where}.type", CAMERA_TYPES)
     ctx.keys(t, _CAMERA_KEYS[kind], where)
     name = ctx.string(t["name"], f"{where}.name") if "name" in t else kind
+    if kind == "still":
+        return Still(_frames(ctx, t, where) if "frames" in t else None, name)
     if kind == "turntable":
         kw = {}
         if "elevation" in t:
@@ -425,6 +490,30 @@ def _settings_table(ctx: _Ctx, t, where: str) -> dict:
         return user_layer(_flatten(t), source=f"{ctx.path}: {where}")
     except SettingsError as exc:
         raise SettingsError(str(exc)) from None
+
+
+def _animation_table(ctx: _Ctx, t, where: str) -> AnimationSpec:
+    if not isinstance(t, dict):
+        ctx.fail(where, f"expected a table (name, fps, start, end, loop), got {_show(t)}")
+    ctx.keys(t, _ANIMATION_KEYS, where)
+    spec = AnimationSpec()
+    if "name" in t:
+        v = t["name"]
+        if isinstance(v, int) and not isinstance(v, bool) and v >= 0:
+            spec.name = str(v)
+        else:
+            spec.name = ctx.string(v, f"{where}.name")
+    if "fps" in t:
+        spec.fps = ctx.number(t["fps"], f"{where}.fps", lo=1e-3, hi=1000.0)
+    if "start" in t:
+        spec.start = ctx.number(t["start"], f"{where}.start")
+    if "end" in t:
+        spec.end = ctx.number(t["end"], f"{where}.end")
+        if spec.end < spec.start:
+            ctx.fail(f"{where}.end", f"{spec.end:g} s is before start ({spec.start:g} s)")
+    if "loop" in t:
+        spec.loop = ctx.boolean(t["loop"], f"{where}.loop")
+    return spec
 
 
 def load_job(path) -> Job:
@@ -481,6 +570,8 @@ def load_job(path) -> Job:
             ctx.keys(t, _VARIANT_KEYS, f"variants[{i}]")
             name = ctx.string(t["name"], f"variants[{i}].name") if "name" in t else f"v{i}"
             job.variants.append(Variant(name, _settings_table(ctx, t.get("settings", {}), f"variants[{i}].settings")))
+    if "animation" in data:
+        job.animation = _animation_table(ctx, data["animation"], "animation")
     _names(ctx, job.scenes, "scenes")
     _names(ctx, job.cameras, "cameras")
     _names(ctx, job.variants, "variants")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from .. import output
 from ..errors import OutputError
 from ..renderer import debug_view_names
-from .common import add_render_options, load, make_renderer
+from .common import add_animation_options, add_render_options, load, make_renderer, pose_for_args
 
 
 def render_outputs(args) -> list:
@@ -21,9 +21,13 @@ def cmd_render(args) -> int:
         raise OutputError(f"-o {args.output}: --debug-view writes an 8-bit view; use {', '.join(output.LDR)}")
     scene = load(args.scene)
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
+    posed = pose_for_args(args, scene)
     renderer = make_renderer(args, scene)
+    scene = posed
     img = renderer.render_hdr(scene) if linear else renderer.render(scene, debug_view=args.debug_view)
     stats = dict(renderer.last_stats)  # the stats of the frame -o gets, whatever --hdr renders after it
+    if args.time is not None or args.animation is not None:
+        stats["animation"] = {"name": args.animation, "time": args.time or 0.0, "loop": bool(args.loop)}
     if scene.warnings:  # what the model files had that is not supported (each also printed as a warning)
         stats["notes"] = list(stats.get("notes", [])) + list(scene.warnings)
     out = output.write_image(paths["-o"], img)
@@ -38,6 +42,7 @@ def cmd_render(args) -> int:
 
 def add_arguments(p) -> None:
     add_render_options(p)
+    add_animation_options(p)
     p.add_argument("-o", "--output", default="out/render.png",
                    help="output image, format from the extension: .png, .jpg/.jpeg (tone-mapped), .hdr, .npy (linear radiance) "
                         "(default out/render.png)")
