@@ -413,3 +413,60 @@ def test_display_problem(monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY")
     if sys.platform.startswith("linux"):
         assert "DISPLAY" in display_problem()
+
+
+# -- animation ----------------------------------------------------------------------------------
+
+
+def animated(time=None, start=None):
+    ctl = make()
+    ctl.anim = C.AnimationClock([("open", 2.0), ("slide", 4.0)], start, time)
+    return ctl
+
+
+def test_animation_plays_wraps_pauses_and_steps():
+    ctl = animated()
+    assert ctl.anim.playing and ctl.anim.name == "open"
+    ctl.update(0.25)
+    ctl.update(0.25)
+    assert ctl.anim.time == pytest.approx(0.5)
+    ctl.update(5.0)
+    assert ctl.anim.time == pytest.approx(0.75)  # a stalled frame moves it on by at most 0.25 s, like the fly keys
+    ctl.anim.time = 0.5
+    ctl.update(0.2)
+    ctl.update(0.2)
+    assert ctl.anim.time == pytest.approx(0.9)
+    for _ in range(6):
+        ctl.update(0.2)
+    assert ctl.anim.time == pytest.approx(0.1)  # 2.1 s wraps around the 2 s animation
+    key(ctl, "Space")
+    ctl.update(0.2)
+    assert not ctl.anim.playing and ctl.anim.time == pytest.approx(0.1)
+    key(ctl, "]")
+    assert ctl.anim.time == pytest.approx(0.1 + 1 / 30)
+    key(ctl, "]", shift=True)
+    assert ctl.anim.time == pytest.approx(1.1 + 1 / 30)
+    key(ctl, "[")
+    assert ctl.anim.time == pytest.approx(1.1)
+    key(ctl, "]", shift=True)
+    key(ctl, "]", shift=True)
+    assert ctl.anim.time == 2.0  # a scrub stops at the end, it does not wrap
+    key(ctl, "Home")
+    assert ctl.anim.time == 0.0
+    key(ctl, " ")  # rendercanvas names the space bar " "
+    assert ctl.anim.playing
+
+
+def test_next_animation_and_the_time_on_the_hud():
+    ctl = animated(time=0.5)
+    assert not ctl.anim.playing and ctl.anim.time == 0.5  # a start time holds that pose
+    assert "t 0.50 s" in ctl.summary(STATS, 20.0)
+    assert any("animation open (1/2) 0.50 / 2.00 s paused" in line for line in ctl.hud_lines(STATS, 20.0, width=400))
+    key(ctl, "n")
+    assert ctl.anim.name == "slide" and ctl.anim.time == 0.0
+    key(ctl, "n", shift=True)
+    assert ctl.anim.name == "open"
+    assert C.AnimationClock([("a", 1.0), ("b", 3.0)], "b").index == 1 and C.AnimationClock([("a", 1.0), ("b", 3.0)], "1").index == 1
+    plain = make()
+    key(plain, "Space")
+    assert plain.message == "no animation in this scene" and "t " not in plain.summary(STATS, 20.0)

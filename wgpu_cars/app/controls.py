@@ -178,10 +178,65 @@ KEYS = {
     "r": "reset the camera",
     "w a s d": "fly forward / left / back / right (Shift: faster)",
     "q e": "fly down / up",
+    "Space": "play / pause the animation (glTF)",
+    "[ ]": "step the animation back / forward one frame (1/30 s; Shift: 1 s)",
+    "n": "next animation (Shift+N: previous)",
+    "Home": "the animation's start",
     "Escape": "quit",
 }
 MOUSE = "left drag: orbit (or look, Tab), right or middle drag: pan, wheel: zoom"
 _FLY_KEYS = {"w": (0, 0, 1), "s": (0, 0, -1), "a": (-1, 0, 0), "d": (1, 0, 0), "e": (0, 1, 0), "q": (0, -1, 0)}
+
+
+class AnimationClock:
+    """The viewer's animation time: play / pause, step, next animation; playback wraps around the duration.
+
+    ``animations``: [(name, duration in seconds)] (``Scene.animations``); none: every call is a no-op.
+    """
+
+    STEP = 1.0 / 30.0
+
+    def __init__(self, animations=(), start: str | None = None, time: float | None = None):
+        self.animations = [(str(n), float(d)) for n, d in animations]
+        names = [n for n, _ in self.animations]
+        self.index = 0
+        if start in names:
+            self.index = names.index(start)
+        elif start is not None and str(start).isdigit() and int(start) < len(names):
+            self.index = int(start)
+        self.time = 0.0
+        self.playing = time is None  # a start time given: hold that pose (scripted screenshots are then deterministic)
+        if time is not None:
+            self.seek(time)
+
+    def __bool__(self) -> bool:
+        return bool(self.animations)
+
+    @property
+    def name(self) -> str | None:
+        return self.animations[self.index][0] if self.animations else None
+
+    @property
+    def duration(self) -> float:
+        return self.animations[self.index][1] if self.animations else 0.0
+
+    def seek(self, t: float) -> None:
+        """To ``t`` seconds, clamped to [0, duration] (a scrub does not wrap)."""
+        if math.isfinite(t):
+            self.time = min(max(float(t), 0.0), self.duration)
+
+    def advance(self, dt: float) -> None:
+        """Playback: ``dt`` seconds on, wrapping around the duration."""
+        if self.playing and self.duration > 0.0 and dt > 0.0 and math.isfinite(dt):
+            self.time = (self.time + min(dt, 0.25)) % self.duration  # a stalled frame does not skip the animation ahead
+
+    def select(self, step: int) -> None:
+        if self.animations:
+            self.index = (self.index + step) % len(self.animations)
+            self.time = 0.0
+
+    def status(self) -> str:
+        return f"{self.time:.2f} / {self.duration:.2f} s {'playing' if self.playing else 'paused'}"
 
 
 def setting_values(key: str, spec: dict) -> tuple | None:
@@ -212,8 +267,10 @@ class Controls:
     settings spec (``RenderSettings.spec()`` by default).
     """
 
-    def __init__(self, orbit: OrbitCamera, settings, live: dict | None = None, debug_views=None, spec: dict | None = None):
+    def __init__(self, orbit: OrbitCamera, settings, live: dict | None = None, debug_views=None, spec: dict | None = None,
+                 animation: AnimationClock | None = None):
         self.orbit = orbit
+        self.anim = animation if animation is not None else AnimationClock()
         self._settings = settings
         self.live = {} if live is None else live
         self._debug_views = debug_views or _default_debug_views
@@ -286,11 +343,31 @@ class Controls:
         elif low == "r":
             self.orbit.reset()
             self.message = "camera reset"
+        elif key in (" ", "Space", "[", "]", "{", "}", "Home") or low == "n":
+            self.animation_key(key, shift)
         elif key == "Escape":
             self.quit_requested = True
 
+    def animation_key(self, key: str, shift: bool = False) -> None:
+        a = self.anim
+        if not a:
+            self.message = "no animation in this scene"
+            return
+        if key in (" ", "Space"):
+            a.playing = not a.playing
+        elif key in ("[", "]", "{", "}"):
+            big = shift or key in ("{", "}")
+            a.playing = False  # stepping pauses, so the frame stays where it was put
+            a.seek(a.time + (1.0 if big else a.STEP) * (-1 if key in ("[", "{") else 1))
+        elif key == "Home":
+            a.seek(0.0)
+        else:
+            a.select(-1 if (shift or key == "N") else 1)
+        self.message = f"animation {a.name}: {a.status()}"
+
     def update(self, dt: float) -> None:
-        """Advance held fly keys by ``dt`` seconds."""
+        """Advance the animation and held fly keys by ``dt`` seconds."""
+        self.anim.advance(dt)
         if not self.held or not (dt > 0.0):
             return
         dt = min(dt, 0.25)  # a stalled frame does not teleport the camera
@@ -369,6 +446,10 @@ class Controls:
         parts.append(f"[v] debug {self.debug_view or 'off'}")
         parts.append(f"[tab] drag {'look' if self.fly else 'orbit'}")
         lines += _wrap("", parts, width, measure)
+        if self.anim:
+            a = self.anim
+            lines += _wrap("", [f"[space] animation {a.name} ({a.index + 1}/{len(a.animations)}) {a.status()}", "[ ] step", "[n] next"],
+                           width, measure)
         if self.message:
             lines.append(self.message)
         return lines
@@ -382,6 +463,8 @@ class Controls:
         if isinstance(gpu, (int, float)):
             items.append(f"GPU {gpu:.1f} ms")
         items += [f"draws {int(c.get('draws', 0))}", f"instances culled {culled}/{drawn + culled}"]
+        if self.anim:
+            items.append(f"t {self.anim.time:.2f} s")
         return items
 
     def summary(self, stats: dict, frame_ms: float | None = None) -> str:

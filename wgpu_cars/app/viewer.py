@@ -30,8 +30,8 @@ from ..gpu.present import Presenter, choose_surface, surface_capabilities
 from ..gpu.shaders import ShaderError
 from ..settings import SettingsError
 from . import hud
-from .common import add_render_options, load, make_renderer
-from .controls import Controls, OrbitCamera, help_text
+from .common import add_animation_options, add_render_options, load, make_renderer
+from .controls import AnimationClock, Controls, OrbitCamera, help_text
 
 HEADLESS_HINT = ("`wgpu-cars render` writes the same image to a PNG without a window; "
                  "or run the viewer under a virtual X server: `xvfb-run -a wgpu-cars view ...`")
@@ -65,7 +65,7 @@ class Viewer:
     """One window showing ``scene`` through ``renderer``; ``run()`` enters the event loop."""
 
     def __init__(self, scene, renderer, size=(1280, 720), hud_on: bool = True, vsync: bool = True, max_fps: float = 60.0,
-                 fastest: bool = False, screenshot_dir: str | Path = "out"):
+                 fastest: bool = False, screenshot_dir: str | Path = "out", animation: str | None = None, time: float | None = None):
         from rendercanvas.glfw import RenderCanvas, loop  # noqa: PLC0415  optional: glfw (the window extra)
 
         self.scene = scene
@@ -84,7 +84,9 @@ class Viewer:
         start = scene.camera or scene.frame_camera()
         # toggles write into the live settings layer, handed to the renderer with each frame
         live: dict = {}
-        self.controls = Controls(OrbitCamera(start, center, radius), lambda: renderer.resolve_settings(scene, live).settings, live)
+        clock = AnimationClock(scene.animations, animation, time)  # glTF animations: played, paused, scrubbed (controls.py)
+        self.controls = Controls(OrbitCamera(start, center, radius), lambda: renderer.resolve_settings(scene, live).settings, live,
+                                 animation=clock)
         if not hud_on:
             self.controls.hud_level = 0
         self.screenshot_dir = Path(screenshot_dir)
@@ -157,23 +159,29 @@ class Viewer:
             self.loop.call_soon(self.canvas.close)
         return True
 
+    def posed_scene(self):
+        """The scene at the animation clock's time (the scene itself when nothing is animated)."""
+        a = self.controls.anim
+        return self.scene.at(a.time, a.name) if a else self.scene
+
     def _render(self, cam):
         c = self.controls
+        scene = self.posed_scene()
         try:
-            tex = self.renderer.render_texture(self.scene, cam, debug_view=c.debug_view, cull_camera=c.cull_camera, live=c.live)
+            tex = self.renderer.render_texture(scene, cam, debug_view=c.debug_view, cull_camera=c.cull_camera, live=c.live)
             self._note = ""
             return tex
         except (GraphError, SettingsError, ShaderError) as exc:
             if c.debug_view is not None:
                 # a view whose input this scene or these settings do not produce (no environment, SSAO off, ...)
                 self._set_note(f"debug view {c.debug_view} unavailable: {exc}")
-                return self.renderer.render_texture(self.scene, cam, cull_camera=c.cull_camera, live=c.live)
+                return self.renderer.render_texture(scene, cam, cull_camera=c.cull_camera, live=c.live)
             key = c.undo()
             if key is None:
                 raise
             self._set_note(f"{key}: refused by the renderer ({exc}); reverted")
             c.message = self._note  # stays on the HUD after this frame
-            return self.renderer.render_texture(self.scene, cam, cull_camera=c.cull_camera, live=c.live)
+            return self.renderer.render_texture(scene, cam, cull_camera=c.cull_camera, live=c.live)
 
     def _set_note(self, note: str) -> None:
         if note != self._note:  # once, not every frame; also on the HUD
@@ -195,7 +203,7 @@ class Viewer:
     def _update_hud(self, now: float, width_px: int) -> None:
         c = self.controls
         key = (c.hud_level, c.debug_view, c.cull_camera is not None, c.message, self._note, tuple(sorted(c.live.items(), key=str)),
-               width_px)
+               width_px, c.anim.index, c.anim.playing, None if c.anim.playing else c.anim.time)
         if now - self._hud_t < HUD_EVERY_S and key == self._hud_key:
             return
         self._hud_t, self._hud_key = now, key
@@ -262,9 +270,11 @@ def cmd_view(args) -> int:
         return 2
     scene = load(args.scene)
     output.check_outputs(shots, inputs=[args.scene, *scene.input_files()])
+    if args.animation is not None or args.time is not None:
+        scene.at(0.0 if args.time is None else args.time, args.animation)  # an unknown animation or a bad time: one line, now
     renderer = make_renderer(args, scene)
     viewer = Viewer(scene, renderer, size=args.size, hud_on=not args.no_hud, vsync=not args.no_vsync,
-                    max_fps=args.max_fps, fastest=args.frames is not None)
+                    max_fps=args.max_fps, fastest=args.frames is not None, animation=args.animation, time=args.time)
     if args.frames is None:
         print(f"wgpu-cars view: {scene.name}, {viewer.surface.format} swapchain\nkeys:\n{help_text()}")
     viewer.run(frames=args.frames, screenshot=args.screenshot)
@@ -278,6 +288,7 @@ def add_arguments(p) -> None:
     p.description = "Render continuously in a window. Keys:\n" + help_text()
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     add_render_options(p, default_size=(1280, 720))
+    add_animation_options(p, loop=False, time_help="start the animation paused at this time (default: playing from 0)")
     p.add_argument("--frames", type=int, metavar="N", help="render N frames as fast as possible, then exit (scripted use)")
     p.add_argument("--screenshot", metavar="PATH",
                    help="with --frames: save the last frame to PATH; otherwise the folder the P key writes to (default out/)")
