@@ -16,7 +16,7 @@ import pytest
 from fixtures.animated_gltf import hinge, morph_quad, quat_z, ry, rz, strip, tr
 from fixtures.gltf_builder import Gltf
 
-from wgpu_cars.errors import AssetWarning, SettingsError
+from wgpu_cars.errors import AssetError, AssetWarning, SettingsError
 from wgpu_cars.frame import drawlist
 from wgpu_cars.frame import shadows as shadow_setup
 from wgpu_cars.scene import Camera, Frustum, Light, Scene
@@ -439,3 +439,46 @@ def test_culling_follows_the_pose_an_object_moved_into_view_is_drawn(tmp_path):
     assert drawn(0.0) == (0, 1)  # at t = 0 the quad is 1000 m behind the camera
     assert drawn(1.0) == (1, 0)  # the animation brings it into view
     assert drawlist.build(sc.objects, cam.eye, frustum).instances_drawn == 1  # the rest pose (translation 0): in view
+
+
+def test_an_animation_that_scales_a_part_to_zero_gives_finite_transforms_and_no_draw_errors(tmp_path):
+    g = Gltf()
+    quad = g.mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0]], [0, 1, 2], NORMAL=[[0, 0, 1]] * 3)
+    node = g.node(mesh=quad, scale=[0.0, 0.0, 0.0])  # a pop-in: zero at rest and at the first key
+    g.animate(node, "scale", [0.0, 1.0], [[0, 0, 0], [1, 1, 1]])
+    model, warned = load(g, tmp_path)
+    assert warned == []
+    sc = Scene()
+    sc.add("m", model)
+    for t in (0.0, 0.5, 1.0):
+        (obj,) = sc.at(t).objects
+        assert np.all(np.isfinite(obj.transforms)) and np.allclose(obj.transforms[0][:3, :3], np.eye(3) * t)
+        cam = Camera(position=(0.5, 0.5, 3.0), target=(0.5, 0.5, 0.0))
+        d = drawlist.build([obj], cam.eye, Frustum.from_matrix(cam.projection(1.0) @ cam.rotation()))
+        assert np.all(np.isfinite(d.instances))
+    assert np.allclose(sc.at(1.0).objects[0].model.submeshes[0].mesh.positions, [[0, 0, 0], [1, 0, 0], [1, 1, 0]])  # not collapsed
+
+
+def test_posed_parts_beyond_the_coordinate_range_are_one_line(tmp_path):
+    g = Gltf()
+    quad = g.mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0]], [0, 1, 2], NORMAL=[[0, 0, 1]] * 3)
+    node = g.node(mesh=quad)
+    g.animate(node, "translation", [0.0, 1.0], [[0, 0, 0], [1e16, 0, 0]])
+    model, _ = load(g, tmp_path)
+    sc = Scene()
+    sc.add("m", model)
+    assert sc.at(0.0).objects[0].transforms[0][0, 3] == 0.0
+    with pytest.raises(AssetError, match=r"object 'm/node0': instance 0 places the model at 1e\+16.*\(posed by its animation\)"):
+        sc.at(1.0)
+
+
+def test_every_instance_of_an_animated_model_is_posed(tmp_path):
+    g = Gltf()
+    _, child = hinge(g)
+    model, _ = load(g, tmp_path)
+    sc = Scene()
+    sc.add("m", model, np.stack([tr(0, 0, 0), tr(10, 0, 0), ry(180)]))
+    (lid,) = sc.at(1.0).objects  # the hinge's only mesh is the lid
+    node = tr(2, 0, 0) @ ry(90) @ tr(0, 1, 0) @ rz(45)
+    assert lid.transforms.shape == (3, 4, 4)
+    assert np.allclose(lid.transforms, [tr(0, 0, 0) @ node, tr(10, 0, 0) @ node, ry(180) @ node], atol=1e-12)

@@ -41,6 +41,7 @@ to come and are drawn undeformed meanwhile: :func:`deform` is the numpy referenc
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -48,6 +49,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import AssetError, SettingsError
+from ..limits import MAX_COORDINATE
 from .mesh import compute_tangents
 from .model import Model, SubMesh
 
@@ -114,56 +116,72 @@ class Sampler:
         return self.output[:, 1] if self.interpolation == "CUBICSPLINE" else self.output
 
 
-def _unit_quat(q: np.ndarray, fallback=None) -> np.ndarray:
-    n = float(np.linalg.norm(q))
+def _unit_quat(q, fallback=None) -> list:
+    """``q`` (4 floats) normalised, as a list; a zero (or non-finite) one: ``fallback`` normalised, else the identity."""
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     if not n > 1e-12 or not math.isfinite(n):
-        return np.array([0.0, 0.0, 0.0, 1.0]) if fallback is None else _unit_quat(fallback)
-    return q / n
+        return [0.0, 0.0, 0.0, 1.0] if fallback is None else _unit_quat(fallback)
+    return [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
+
+
+def _slerp(a: list, b: list, t: float) -> list:
+    d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+    s = -1.0 if d < 0.0 else 1.0
+    ang = math.acos(min(abs(d), 1.0))
+    if ang < SLERP_LINEAR_BELOW:
+        wa, wb = 1.0 - t, t * s
+    else:
+        sa = math.sin(ang)
+        wa, wb = math.sin(ang * (1.0 - t)) / sa, s * math.sin(ang * t) / sa
+    return _unit_quat([wa * x + wb * y for x, y in zip(a, b)], a)
 
 
 def slerp(a, b, t: float) -> np.ndarray:
     """The spec's spherical interpolation of unit quaternions ``a`` -> ``b`` (x, y, z, w), the short way round."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    d = float(np.dot(a, b))
-    s = -1.0 if d < 0.0 else 1.0
-    ang = math.acos(min(abs(d), 1.0))
-    if ang < SLERP_LINEAR_BELOW:
-        return _unit_quat((1.0 - t) * a + t * s * b, a)
-    sa = math.sin(ang)
-    return _unit_quat(math.sin(ang * (1.0 - t)) / sa * a + s * math.sin(ang * t) / sa * b, a)
+    return np.array(_slerp([float(x) for x in a], [float(x) for x in b], float(t)))
+
+
+def _rows(s: Sampler) -> tuple:
+    """(key times, values) as Python lists, made once: a few keys of a few components are faster in plain floats."""
+    cached = s.__dict__.get("_lists")
+    if cached is None:
+        cached = s._lists = (s.input.tolist(), s.output.tolist())
+    return cached
 
 
 def sample(s: Sampler, time: float, rotation: bool = False) -> np.ndarray:
     """The sampler's value at ``time`` seconds, (C,) float64 (rotations: a unit quaternion x, y, z, w)."""
-    times = s.input
-    vals = s.values()
     if not math.isfinite(time):
         raise SettingsError(f"time {time!r}: expected a finite number of seconds")
+    times, out = _rows(s)
+    cubic = s.interpolation == "CUBICSPLINE"
+
+    def value(k):
+        return out[k][1] if cubic else out[k]
+
     if len(times) == 1 or time <= times[0]:
-        v = vals[0]
+        v = value(0)
     elif time >= times[-1]:
-        v = vals[-1]
+        v = value(len(times) - 1)
     else:
-        k = int(np.searchsorted(times, time, side="right")) - 1  # times[k] <= time < times[k + 1]
-        td = float(times[k + 1] - times[k])  # > 0: time lies strictly before times[k + 1]
-        u = (time - float(times[k])) / td
+        k = bisect.bisect_right(times, time) - 1  # times[k] <= time < times[k + 1]
+        td = times[k + 1] - times[k]  # > 0: time lies strictly before times[k + 1]
+        u = (time - times[k]) / td
         if s.interpolation == "STEP":
-            v = vals[k]
+            v = value(k)
         elif s.interpolation == "LINEAR":
             if rotation:
-                return slerp(_unit_quat(vals[k]), _unit_quat(vals[k + 1]), u)
-            v = (1.0 - u) * vals[k] + u * vals[k + 1]
+                return np.array(_slerp(_unit_quat(out[k]), _unit_quat(out[k + 1]), u))
+            v = [(1.0 - u) * a + u * b for a, b in zip(out[k], out[k + 1])]
         else:
             u2, u3 = u * u, u * u * u
-            a_next = s.output[k + 1, 0]  # the next key's in-tangent
-            b_k = s.output[k, 2]  # this key's out-tangent
-            v = ((2 * u3 - 3 * u2 + 1) * vals[k] + td * (u3 - 2 * u2 + u) * b_k
-                 + (-2 * u3 + 3 * u2) * vals[k + 1] + td * (u3 - u2) * a_next)
+            h00, h10, h01, h11 = 2 * u3 - 3 * u2 + 1, td * (u3 - 2 * u2 + u), -2 * u3 + 3 * u2, td * (u3 - u2)
+            # this key's value and out-tangent b_k, the next key's value and in-tangent a_{k+1}
+            v = [h00 * vk + h10 * bk + h01 * vn + h11 * an
+                 for vk, bk, vn, an in zip(out[k][1], out[k][2], out[k + 1][1], out[k + 1][0])]
             if rotation:
-                return _unit_quat(v, vals[k])
-    v = np.array(v, dtype=np.float64)
-    return _unit_quat(v) if rotation else v
+                return np.array(_unit_quat(v, out[k][1]))
+    return np.array(_unit_quat(v) if rotation else v, dtype=np.float64)
 
 
 def clock(time: float, duration: float, loop: bool = False) -> float:
@@ -516,25 +534,41 @@ def pose_object(obj, time: float, animation=None, loop: bool = False) -> list:
     pose = rig.pose(rig.find(animation), time, loop)  # a model without that animation: its rest pose
     rest = _rest_pose(rig) if any(p.skinned for p in rig.parts) else None
     static, parts = _part_models(obj.model, rig)
+    cls = type(obj)  # SceneObject (scene.py imports this module, so not the other way round)
     out = []
-    if static is not None:
-        out.append(_posed(obj, static, obj.name, obj.transforms))
-    for p, m in zip(rig.parts, parts):
-        placed = (rest if p.skinned else pose).world[p.node]
+    if static is not None:  # its box lies inside the model's, which the object's transforms were checked against
+        out.append(cls.trusted(obj.name, static, obj.transforms, obj.cast_shadows))
+    placed = np.stack([(rest if p.skinned else pose).world[p.node] for p in rig.parts])  # (P,4,4)
+    mats = obj.transforms[None] @ placed[:, None]  # (P,K,4,4): object x node
+    checked = _in_range(mats, parts)
+    for p, m, t in zip(rig.parts, parts, mats):
+        name = f"{obj.name}/{rig.names[p.node]}"
+        po = cls.trusted(name, m, np.ascontiguousarray(t), obj.cast_shadows) if checked else _posed(obj, m, name, t)
         joints = pose.joint_matrices(p.skin) if p.skinned and p.skin is not None else None
         w = pose.weights.get(p.node)
-        deform_data = None
         if joints is not None or (w is not None and any(t is not None for t in p.morph)):
-            deform_data = Deform(joints, w, list(p.skin_vertices), list(p.morph))
-        po = _posed(obj, m, f"{obj.name}/{rig.names[p.node]}", obj.transforms @ placed)
-        po.deform = deform_data
+            po.deform = Deform(joints, w, list(p.skin_vertices), list(p.morph))
         out.append(po)
     return out
 
 
+def _in_range(mats: np.ndarray, models: list) -> bool:
+    """Whether every posed box of every part lies within +-MAX_COORDINATE (all parts at once; else each is checked
+    by the SceneObject constructor, which names the one that does not)."""
+    boxes = np.array([m.aabb for m in models])  # (P,2,3)
+    c = (boxes[:, 0] + boxes[:, 1]) * 0.5
+    e = (boxes[:, 1] - boxes[:, 0]) * 0.5
+    with np.errstate(over="ignore", invalid="ignore"):
+        r = mats[..., :3, :3]
+        centers = np.einsum("pkij,pj->pki", r, c) + mats[..., :3, 3]
+        ext = np.einsum("pkij,pj->pki", np.abs(r), e)
+        reach = float(np.max(np.abs(centers) + ext)) if mats.size else 0.0
+    return bool(np.all(np.isfinite(mats))) and reach <= MAX_COORDINATE
+
+
 def _posed(obj, model, name, transforms):
     try:
-        return type(obj)(name, model, transforms, obj.cast_shadows)  # a SceneObject (scene.py imports this module)
+        return type(obj)(name, model, transforms, obj.cast_shadows)
     except AssetError as exc:
         raise AssetError(f"{exc} (posed by its animation)") from None
 

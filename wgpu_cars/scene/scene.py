@@ -69,6 +69,14 @@ class SceneObject:
                                  f"(position, scale and the model's size multiply; float32 on the GPU needs less)")
         return np.ascontiguousarray(t)
 
+    @classmethod
+    def trusted(cls, name: str, model: Model, transforms: np.ndarray, cast_shadows: bool = True) -> SceneObject:
+        """An object whose (K,4,4) float64 transforms the caller has already checked (finite, placing the model within
+        +-MAX_COORDINATE): Scene.at makes one per moving part every frame, checked all at once."""
+        o = cls.__new__(cls)
+        o.__dict__.update(name=name, model=model, transforms=transforms, cast_shadows=cast_shadows, version=0, deform=None)
+        return o
+
     @property
     def instanced(self) -> bool:
         return len(self.transforms) > 1
