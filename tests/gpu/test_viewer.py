@@ -129,17 +129,15 @@ def test_screenshot_equals_render_and_hud_overlays_top_left(xvfb, scene_file, tm
 
 
 def test_an_animation_paused_at_a_time_shows_what_render_at_that_time_writes(xvfb, tmp_path):
+    # (that pose differs from the rest pose by far more than 2 levels: tests/gpu/test_animation_render.py)
     model = hinge_file(tmp_path)
     size = "128x72"
-    ref, shot, rest = tmp_path / "render.png", tmp_path / "view.png", tmp_path / "rest.png"
+    ref, shot = tmp_path / "render.png", tmp_path / "view.png"
     quick = ["--size", size, "--no-cache", "--set", "ibl.enabled=false", "--set", "ssao.enabled=false", "--set", "environment.cube_size=32"]
     _run(["-m", "wgpu_cars", "render", str(model), "--time", "1.5", "--animation", "open", "-o", str(ref), *quick], None)
-    _run(["-m", "wgpu_cars", "render", str(model), "-o", str(rest), *quick], None)
     _run(["-m", "wgpu_cars", "view", str(model), "--time", "1.5", "--animation", "open", "--frames", "4", "--screenshot", str(shot),
           "--no-hud", *quick], xvfb)
-    a, b = _png(ref), _png(shot)
-    assert np.abs(a - b).max() <= 2
-    assert np.abs(_png(rest) - b).max() > 40  # the rest pose differs: the viewer showed the pose, not the rest
+    assert np.abs(_png(ref) - _png(shot)).max() <= 2
 
 
 RESIZE_SCRIPT = textwrap.dedent("""
