@@ -219,6 +219,11 @@ def test_frames_without_animation_keep_the_spec_they_had():
     old = hashlib.sha256(json.dumps({"scene": scene_fingerprint(sc), "camera": f.camera_dict(), "settings": {}, "size": [1280, 720],
                                      "format": "png", "version": __version__}, sort_keys=True, default=str).encode()).hexdigest()
     assert f.spec == old and f.time is None
+    # and the scene's fingerprint is what it was before models had a rig and objects a deform (None: left out)
+    before = scene_fingerprint(sc)
+    for o in sc.objects:
+        del o.__dict__["deform"], o.model.__dict__["rig"]
+    assert scene_fingerprint(sc) == before
 
 
 def test_an_animation_a_scene_lacks_is_one_line_before_any_frame(tmp_path):

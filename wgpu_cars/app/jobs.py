@@ -313,6 +313,8 @@ def scene_fingerprint(scene) -> str:
 
     It is the data only: not the models' upload-cache ids (``Model.uid``, from a process-wide counter) nor
     what is cached lazily (attributes starting with ``_``), so the same scene built again hashes the same.
+    A class's ``DIGEST_OPTIONAL`` fields count only when they are not None (``Model.rig``, ``SceneObject.deform``):
+    adding such a field leaves the fingerprints of scenes without it as they were.
     """
     h = hashlib.sha256()
     _digest(scene, h, {})
@@ -348,7 +350,9 @@ def _digest(o, h, seen: dict) -> None:
         for v in items:
             _digest(v, h, seen)
     else:
-        attrs = {k: v for k, v in vars(o).items() if not k.startswith("_") and k != "uid"} if hasattr(o, "__dict__") else {"repr": repr(o)}
+        optional = getattr(type(o), "DIGEST_OPTIONAL", ())  # fields added later, left out while None: old fingerprints stay
+        attrs = {k: v for k, v in vars(o).items() if not k.startswith("_") and k != "uid" and not (v is None and k in optional)} \
+            if hasattr(o, "__dict__") else {"repr": repr(o)}
         h.update(f"obj:{type(o).__module__}.{type(o).__qualname__}:{len(attrs)};".encode())
         for k, v in attrs.items():
             _digest(k, h, seen)

@@ -30,6 +30,8 @@ class SubMesh:
 
 @dataclass
 class Model:
+    DIGEST_OPTIONAL = ("rig",)  # batch fingerprints (app/jobs.py) leave it out while None (not a field: no annotation)
+
     name: str
     submeshes: list
     materials: list

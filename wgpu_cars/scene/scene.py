@@ -37,6 +37,8 @@ def transform(position=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0), scale=1.0) -> 
 
 @dataclass
 class SceneObject:
+    DIGEST_OPTIONAL = ("deform",)  # batch fingerprints (app/jobs.py) leave it out while None (not a field: no annotation)
+
     name: str
     model: Model
     transforms: np.ndarray  # (K,4,4) float64; K > 1 means an instanced batch
