@@ -30,6 +30,8 @@ class SubMesh:
 
 @dataclass
 class Model:
+    DIGEST_OPTIONAL = ("rig",)  # batch fingerprints (app/jobs.py) leave it out while None (not a field: no annotation)
+
     name: str
     submeshes: list
     materials: list
@@ -39,6 +41,7 @@ class Model:
     cameras: list = field(default_factory=list)  # Camera, model space (glTF perspective cameras), file order
     warnings: list = field(default_factory=list)  # one line per unsupported feature: "file: what"
     files: list = field(default_factory=list)  # the files it was read from (model, MTL, textures): Scene.input_files()
+    rig: object = None  # animation.Rig: node hierarchy, animations, skins, morph targets (glTF); None: nothing to pose
 
     def __post_init__(self):
         if not self.materials:
