@@ -86,6 +86,7 @@ PASSES = (
 )
 
 OUTPUTS = ("ldr", "hdr")
+MAX_SIZE = 16384  # the largest output side (the 2D texture limit of lavapipe and common desktop GPUs)
 
 
 def debug_view_names(settings: RenderSettings | None = None) -> list[str]:
@@ -156,8 +157,8 @@ class Renderer:
             w, h = int(w), int(h)
         except (TypeError, ValueError, OverflowError):
             raise SettingsError(f"size must be (width, height) in whole pixels, got {size!r}") from None
-        if w < 1 or h < 1 or w > 16384 or h > 16384:
-            raise SettingsError(f"size must be between 1x1 and 16384x16384, got {w}x{h}")
+        if w < 1 or h < 1 or w > MAX_SIZE or h > MAX_SIZE:
+            raise SettingsError(f"size must be between 1x1 and {MAX_SIZE}x{MAX_SIZE}, got {w}x{h}")
         return (w, h)
 
     def resize(self, size) -> None:

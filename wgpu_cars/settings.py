@@ -33,6 +33,7 @@ from dataclasses import dataclass, field, fields, replace
 from .errors import SettingsError  # part of this module's API
 from .limits import MAX_CASCADES, SSAO_MAX_SAMPLES, TILE_SIZES
 from .presets import PRESETS  # chosen by wgpu-cars bench --sweep (presets.py)
+from .toml_input import flatten
 
 
 def opt(default, doc, choices=None, lo=None, hi=None):
@@ -261,7 +262,7 @@ def normalize(overrides: dict, source: str = "") -> dict:
     spec = RenderSettings.spec()
     where = f"{source}: " if source else ""
     out = {}
-    for key, raw in _flatten(overrides).items():
+    for key, raw in flatten(overrides, source=source).items():
         if key not in spec:  # one line: the closest key, then all of them
             near = difflib.get_close_matches(str(key), list(spec), n=1)
             hint = f" (did you mean {near[0]!r}?)" if near else ""
@@ -331,17 +332,6 @@ def resolve(scene: dict | None = None, user: dict | None = None, live: dict | No
             origin[k] = name
     values["preset"] = preset
     return ResolvedSettings(RenderSettings()._apply(values), origin)
-
-
-def _flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = v
-    return out
 
 
 _TRUE = {"true", "1", "yes", "on"}

@@ -122,6 +122,7 @@ def test_signed_normalised_integers_map_as_the_spec_says(tmp_path):
     g = Gltf()
     i8 = np.array([[-128, 127], [-127, 0], [64, -64], [1, -1]], np.int8)
     g.quad(TEXCOORD_1=g.accessor(i8, normalized=True))
+    g.json["extensionsUsed"] = g.json["extensionsRequired"] = ["KHR_mesh_quantization"]  # byte UVs: the extension's table
     mesh, _ = only(quiet(g.write(tmp_path / "a.gltf")))
     expect = np.maximum(i8 / 127.0, -1.0).astype(np.float32)  # max(c / (2^(b-1) - 1), -1): -128 and -127 are both -1
     assert np.array_equal(mesh.uvs1, expect) and mesh.uvs1[0, 0] == -1.0 and mesh.uvs1[1, 0] == -1.0

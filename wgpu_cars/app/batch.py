@@ -56,7 +56,7 @@ import imageio.v2 as imageio
 import imageio.v3 as iio
 import numpy as np
 
-from .. import output, progress
+from .. import limits, output, progress
 from ..errors import OutputError, SettingsError, WgpuCarsError
 from ..renderer import Renderer
 from ..scene import model as model_module
@@ -64,7 +64,7 @@ from ..scene.camera import Camera
 from ..settings import resolve, user_layer
 from . import engines
 from .common import parse_size
-from .jobs import Job, SceneEntry, Turntable, expand, is_job_file, load_job, safe_name
+from .jobs import Job, SceneEntry, Turntable, expand, load_job, read_toml_kind, safe_name
 
 MANIFEST = "manifest.jsonl"
 VIDEO_EXTRA = "pip install 'wgpu-cars[video]'"
@@ -405,7 +405,9 @@ def job_from_args(args) -> Job:
     """The job a command line asks for: a job file, or a turntable of a scene, a model or the built-in scene."""
     src = args.input
     overrides = user_layer(list(args.set))
-    if src is not None and src != "builtin" and is_job_file(src):
+    # a .toml that cannot be read (a syntax error, say) is that one line, whether it was meant as a job or a scene
+    kind = read_toml_kind(src) if src not in (None, "builtin") else None
+    if kind == "job":
         for flag, val in (("--turntable", args.turntable), ("--elevation", args.elevation)):
             if val is not None:
                 raise SettingsError(f"{flag}: {src} is a job file, whose [[cameras]] say how to move the camera; "
@@ -416,14 +418,13 @@ def job_from_args(args) -> Job:
         if args.turntable is None:
             what = "the built-in scene" if src in (None, "builtin") else src
             raise SettingsError(f"batch {what}: give --turntable N (frames around it), or a job file with [[scenes]] and [[cameras]]")
-        if args.turntable < 1:
-            raise SettingsError(f"--turntable {args.turntable}: expected a number of frames >= 1")
+        limits.MAX_FRAMES.count(args.turntable, "--turntable")  # parsed with this check already; API callers too
         if args.elevation is not None and not -89.9 <= args.elevation <= 89.9:
             raise SettingsError(f"--elevation {args.elevation:g}: expected degrees in [-89.9, 89.9]")
         if src in (None, "builtin"):
             entry = SceneEntry("cars", "builtin:cars")
         else:
-            if not Path(src).exists():
+            if kind is None and not _exists(src):
                 raise WgpuCarsError(f"{src}: file not found")
             entry = SceneEntry(safe_name(Path(src).stem), str(Path(src)))
         job = Job(scenes=[entry], cameras=[Turntable(args.turntable, elevation=args.elevation)], settings=overrides)
@@ -432,6 +433,13 @@ def job_from_args(args) -> Job:
     if args.format is not None:
         job.format = args.format
     return job
+
+
+def _exists(path) -> bool:
+    try:
+        return Path(path).exists()
+    except (OSError, ValueError):  # a name too long, a NUL: the loader says what is wrong with it
+        return True
 
 
 def cmd_batch(args) -> int:
@@ -492,14 +500,15 @@ def add_arguments(p) -> None:
     p.add_argument("input", nargs="?", help="a job .toml (scenes x cameras x variants), or a scene .toml or model for --turntable; "
                                             "omitted: the built-in Cars scene")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the frames and manifest.jsonl (a rerun resumes)")
-    p.add_argument("--turntable", type=int, metavar="N", help="N frames once around the scene (not with a job file)")
+    p.add_argument("--turntable", type=limits.MAX_FRAMES.arg("--turntable"), metavar="N",
+                   help="N frames once around the scene (not with a job file)")
     p.add_argument("--elevation", type=float, metavar="DEG", help="the turntable's elevation (default: the scene camera's)")
     p.add_argument("--size", type=parse_size, default=None, help="WxH (default: the job's, or 1280x720)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting in every frame (repeatable)")
     p.add_argument("--format", choices=sorted(FORMAT_SUFFIX), default=None, help="frame files (default: the job's, or png)")
     p.add_argument("--engine", choices=engines.ENGINES, default="local",
                    help="local: worker processes here (default); ray: Ray actors (pip install 'wgpu-cars[cluster]')")
-    p.add_argument("--workers", type=int, default=None, metavar="K",
+    p.add_argument("--workers", type=limits.MAX_WORKERS.arg("--workers"), default=None, metavar="K",
                    help="workers (default: the GPU count, else the CPU cores; for ray the cluster's)")
     p.add_argument("--address", default=None, help="--engine ray: the cluster (default: start Ray on this machine)")
     p.add_argument("--video", metavar="OUT.mp4|OUT.gif", help="also write the frames as a video (mp4 needs the video extra)")

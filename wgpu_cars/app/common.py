@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ..progress import FractionBar
-from ..renderer import Renderer
+from ..renderer import MAX_SIZE, Renderer
 from ..scene import load_scene
 from ..scene.builtin import cars_scene
 
@@ -14,9 +14,12 @@ def parse_size(text: str):
     """``1280x720`` -> (1280, 720), for argparse."""
     try:
         w, h = text.lower().split("x")
-        return int(w), int(h)
+        w, h = int(w), int(h)
     except ValueError:
         raise argparse.ArgumentTypeError(f"size must look like 1280x720, got {text!r}") from None
+    if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):  # before any work: the Renderer would refuse it after the scene loads
+        raise argparse.ArgumentTypeError(f"size must be between 1x1 and {MAX_SIZE}x{MAX_SIZE}, got {w}x{h}")
+    return w, h
 
 
 def load(path: str | None):

@@ -56,6 +56,7 @@ import warnings
 from dataclasses import dataclass, field
 from multiprocessing.connection import wait
 
+from .. import limits
 from ..errors import WgpuCarsError
 from ..gpu import device
 
@@ -427,7 +428,7 @@ def _check_workers(workers):
         return None
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise WgpuCarsError(f"--workers must be a whole number >= 1, got {workers!r}")
-    return workers
+    return limits.MAX_WORKERS.count(workers, "--workers")
 
 
 def make_engine(engine="local", workers: int | None = None, address: str | None = None):

@@ -60,13 +60,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from .. import __version__, limits, toml_input
 from ..errors import AssetError, SettingsError
 from ..scene import load_scene
 from ..scene.builtin import cars_scene
 from ..scene.camera import Camera
-from ..scene.scene_file import _Ctx, _flatten, _show, tomllib
 from ..settings import user_layer
+from ..toml_input import Validator, show
 
 FORMATS = ("png", "jpg", "hdr", "npy")
 CAMERA_TYPES = ("turntable", "keyframes", "list")
@@ -82,7 +82,6 @@ _KEY_KEYS = _VIEW_KEYS + ("time",)
 _VARIANT_KEYS = ("name", "settings")
 BUILTIN_SCENES = ("cars",)
 _NAME = re.compile(r"^[A-Za-z0-9_]+$")
-MAX_FRAMES = 1_000_000
 
 
 def safe_name(text: str) -> str:
@@ -303,6 +302,9 @@ def expand(job: Job, scenes: dict) -> list[Frame]:
 
     ``scenes``: name -> loaded Scene (the turntable needs the scene's camera and bounds).
     """
+    per_path = [path.frames if hasattr(path, "frames") else len(path.views) for path in job.cameras]
+    limits.MAX_FRAMES.check(len(job.scenes) * sum(per_path) * len(job.variants), str(job.path) if job.path else "the job",
+                            "scenes x camera frames x variants", "split it into several jobs", error=SettingsError)
     frames = []
     ext = "jpg" if job.format == "jpeg" else job.format
     for entry in job.scenes:
@@ -320,27 +322,34 @@ def expand(job: Job, scenes: dict) -> list[Frame]:
                                                         "size": list(job.size), "format": ext, "version": __version__},
                                                        sort_keys=True, default=str).encode()).hexdigest()
                     frames.append(f)
-    if len(frames) > MAX_FRAMES:
-        raise SettingsError(f"the job has {len(frames):,} frames; at most {MAX_FRAMES:,} (split it into several jobs)")
     return frames
 
 
 # -- job files --------------------------------------------------------------------------------------------------------
 
 def is_job_file(path) -> bool:
-    """A ``.toml`` with ``scenes`` or ``cameras`` at the top is a job; a scene file has neither."""
-    p = Path(path)
-    if p.suffix.lower() != ".toml" or not p.is_file():
-        return False
+    """A ``.toml`` with ``scenes`` or ``cameras`` at the top is a job; a scene file has neither. A .toml that cannot
+    be read is neither (see :func:`read_toml_kind`, which says why)."""
     try:
-        with open(p, "rb") as f:
-            data = tomllib.load(f)
-    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError):
-        return False  # the scene loader will say what is wrong with it
-    return "scenes" in data or "cameras" in data
+        return read_toml_kind(path) == "job"
+    except AssetError:
+        return False
 
 
-def _names(ctx: _Ctx, items: list, what: str) -> None:
+def read_toml_kind(path) -> str | None:
+    """``"job"`` or ``"scene"`` for a ``.toml`` file, None for any other path; a .toml that cannot be read (a syntax
+    error, not UTF-8, a name too long) is its one AssetError line, whatever kind it was meant to be."""
+    p = Path(path)
+    try:
+        if p.suffix.lower() != ".toml" or not p.is_file():
+            return None
+    except (OSError, ValueError):
+        pass  # read() below says what is wrong with the path
+    data = toml_input.read(p, "TOML file")
+    return "job" if "scenes" in data or "cameras" in data else "scene"
+
+
+def _names(ctx: Validator, items: list, what: str) -> None:
     seen: dict = {}
     for i, it in enumerate(items):
         if not _NAME.match(it.name):
@@ -350,13 +359,13 @@ def _names(ctx: _Ctx, items: list, what: str) -> None:
         seen[it.name] = i
 
 
-def _frames(ctx: _Ctx, t: dict, where: str) -> int:
+def _frames(ctx: Validator, t: dict, where: str) -> int:
     if "frames" not in t:
         ctx.fail(where, "needs frames = N")
-    return ctx.number(t["frames"], f"{where}.frames", lo=1, hi=MAX_FRAMES, integer=True)
+    return ctx.count(t["frames"], f"{where}.frames", limits.MAX_FRAMES)
 
 
-def _view(ctx: _Ctx, v, where: str, allowed) -> dict:
+def _view(ctx: Validator, v, where: str, allowed) -> dict:
     ctx.keys(v, allowed, where)
     out = {}
     for key in ("position", "target"):
@@ -378,9 +387,9 @@ def _view(ctx: _Ctx, v, where: str, allowed) -> dict:
     return out
 
 
-def _camera_path(ctx: _Ctx, t, where: str):
+def _camera_path(ctx: Validator, t, where: str):
     if not isinstance(t, dict):
-        ctx.fail(where, f"expected a table, got {_show(t)}")
+        ctx.fail(where, f"expected a table, got {show(t)}")
     if "type" not in t:
         ctx.fail(where, f"needs type = one of {', '.join(CAMERA_TYPES)}")
     kind = ctx.string(t["type"], f"{where}.type", CAMERA_TYPES)
@@ -402,7 +411,7 @@ def _camera_path(ctx: _Ctx, t, where: str):
     if kind == "keyframes":
         keys = t.get("keys")
         if not isinstance(keys, list) or not keys:
-            ctx.fail(f"{where}.keys", f"expected a list of keys (tables with position and target), got {_show(keys)}")
+            ctx.fail(f"{where}.keys", f"expected a list of keys (tables with position and target), got {show(keys)}")
         keys = [_view(ctx, k, f"{where}.keys[{i}]", _KEY_KEYS) for i, k in enumerate(keys)]
         if any("time" in k for k in keys):
             if not all("time" in k for k in keys):
@@ -414,15 +423,15 @@ def _camera_path(ctx: _Ctx, t, where: str):
         return Keyframes(_frames(ctx, t, where), keys, name, interp)
     views = t.get("views")
     if not isinstance(views, list) or not views:
-        ctx.fail(f"{where}.views", f"expected a list of views (tables with position and target), got {_show(views)}")
+        ctx.fail(f"{where}.views", f"expected a list of views (tables with position and target), got {show(views)}")
     return Views([_view(ctx, v, f"{where}.views[{i}]", _VIEW_KEYS) for i, v in enumerate(views)], name)
 
 
-def _settings_table(ctx: _Ctx, t, where: str) -> dict:
+def _settings_table(ctx: Validator, t, where: str) -> dict:
     if not isinstance(t, dict):
-        ctx.fail(where, f"expected a table of settings, got {_show(t)}")
+        ctx.fail(where, f"expected a table of settings, got {show(t)}")
     try:
-        return user_layer(_flatten(t), source=f"{ctx.path}: {where}")
+        return user_layer(toml_input.flatten(t, source=f"{ctx.path}: {where}"), source=f"{ctx.path}: {where}")
     except SettingsError as exc:
         raise SettingsError(str(exc)) from None
 
@@ -430,22 +439,14 @@ def _settings_table(ctx: _Ctx, t, where: str) -> dict:
 def load_job(path) -> Job:
     """A :class:`Job` from a job file (the format is in this module's docstring); one-line errors naming the key."""
     path = Path(path)
-    ctx = _Ctx(path)
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise AssetError(f"{path}: TOML syntax error: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise AssetError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:
-        raise AssetError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    ctx = Validator(path)
+    data = toml_input.read(path, "job file")
     ctx.keys(data, _TOP_KEYS, "")
     job = Job(scenes=[], cameras=[], path=path)
     if "size" in data:
         w, h = ctx.vector(data["size"], "size", n=2, lo=1, hi=16384)
         if not (float(w).is_integer() and float(h).is_integer()):
-            ctx.fail("size", f"expected whole pixels, got {_show(data['size'])}")
+            ctx.fail("size", f"expected whole pixels, got {show(data['size'])}")
         job.size = (int(w), int(h))
     if "format" in data:
         job.format = ctx.string(data["format"], "format", FORMATS)
@@ -453,7 +454,7 @@ def load_job(path) -> Job:
         job.settings = _settings_table(ctx, data["settings"], "settings")
     scenes = data.get("scenes")
     if not isinstance(scenes, list) or not scenes:
-        ctx.fail("scenes", f"expected [[scenes]] tables (builtin = \"cars\" or path = \"...\"), got {_show(scenes)}")
+        ctx.fail("scenes", f"expected [[scenes]] tables (builtin = \"cars\" or path = \"...\"), got {show(scenes)}")
     for i, t in enumerate(scenes):
         where = f"scenes[{i}]"
         ctx.keys(t, _SCENE_KEYS, where)
@@ -470,12 +471,12 @@ def load_job(path) -> Job:
         job.scenes.append(entry)
     cams = data.get("cameras")
     if not isinstance(cams, list) or not cams:
-        ctx.fail("cameras", f"expected [[cameras]] tables (type = turntable, keyframes or list), got {_show(cams)}")
+        ctx.fail("cameras", f"expected [[cameras]] tables (type = turntable, keyframes or list), got {show(cams)}")
     job.cameras = [_camera_path(ctx, t, f"cameras[{i}]") for i, t in enumerate(cams)]
     if "variants" in data:
         vs = data["variants"]
         if not isinstance(vs, list) or not vs:
-            ctx.fail("variants", f"expected [[variants]] tables (name, settings), got {_show(vs)}")
+            ctx.fail("variants", f"expected [[variants]] tables (name, settings), got {show(vs)}")
         job.variants = []
         for i, t in enumerate(vs):
             ctx.keys(t, _VARIANT_KEYS, f"variants[{i}]")

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import wgpu
 
-from .. import output
+from .. import limits, output
 from ..frame.graph import GraphError
 from ..gpu import textures as T
 from ..gpu.present import Presenter, choose_surface, surface_capabilities
@@ -278,7 +278,8 @@ def add_arguments(p) -> None:
     p.description = "Render continuously in a window. Keys:\n" + help_text()
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     add_render_options(p, default_size=(1280, 720))
-    p.add_argument("--frames", type=int, metavar="N", help="render N frames as fast as possible, then exit (scripted use)")
+    p.add_argument("--frames", type=limits.MAX_FRAMES.arg("--frames"), metavar="N",
+                   help="render N frames as fast as possible, then exit (scripted use)")
     p.add_argument("--screenshot", metavar="PATH",
                    help="with --frames: save the last frame to PATH; otherwise the folder the P key writes to (default out/)")
     p.add_argument("--no-hud", action="store_true", help="start with the HUD hidden (H toggles it)")

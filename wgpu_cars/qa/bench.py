@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import output, progress
+from .. import limits, output, progress
 from ..app.common import load, parse_size
 from ..app.engines import WorkerSpec, make_engine
 from ..errors import SettingsError, WgpuCarsError
@@ -751,7 +751,8 @@ def cmd_startup(args) -> int:
 def add_arguments(p) -> None:
     p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
     p.add_argument("--size", type=parse_size, default=None, help="WxH (default 1280x720; 640x360 with --quick)")
-    p.add_argument("--frames", type=int, default=None, help="timed frames per configuration after 2 warm-up frames")
+    p.add_argument("--frames", type=limits.MAX_FRAMES.arg("--frames"), default=None,
+                   help="timed frames per configuration after 2 warm-up frames (at least 1)")
     p.add_argument("--sweep", action="store_true", help="vary each quality knob on its own")
     p.add_argument("--json", metavar="OUT", help="write the full report as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
@@ -761,6 +762,7 @@ def add_arguments(p) -> None:
                    help="cold starts: `wgpu-cars render` as new processes, command to PNG, with the phases (--frames: runs, default 5)")
     p.add_argument("--engine", choices=("local", "ray"), default=None,
                    help="spread the error renders over workers (local processes, or Ray: the cluster extra); timing stays here")
-    p.add_argument("--workers", type=int, default=None, metavar="K", help="--engine workers (default: GPUs, else CPU cores)")
+    p.add_argument("--workers", type=limits.MAX_WORKERS.arg("--workers"), default=None, metavar="K",
+                   help="--engine workers (default: GPUs, else CPU cores)")
     p.add_argument("--address", default=None, help="--engine ray: the cluster (default: start Ray on this machine)")
     p.set_defaults(func=cmd_bench)

@@ -36,13 +36,14 @@ compiled only inside the stress run. A case fails on:
 
 from __future__ import annotations
 
+import argparse
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 import wgpu
 
-from .. import output, progress
+from .. import limits, output, progress
 from ..gpu import shaders
 from ..gpu import textures as T
 from ..renderer import Renderer
@@ -424,9 +425,19 @@ def cmd_stress(args) -> int:
     return 1 if report["failures"] else 0
 
 
+def _seed(text: str) -> int:
+    try:
+        seed = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if not 0 <= seed < 2**63:
+        raise argparse.ArgumentTypeError(f"expected a whole number in [0, 2^63), got {seed}")
+    return seed
+
+
 def add_arguments(p) -> None:
-    p.add_argument("--cases", type=int, default=100)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--case", type=int, default=None, help="run only this case index (reproduce a failure)")
+    p.add_argument("--cases", type=limits.MAX_CASES.arg("--cases"), default=100, help="how many cases (at least 1)")
+    p.add_argument("--seed", type=_seed, default=0, help="a whole number >= 0")
+    p.add_argument("--case", type=limits.MAX_CASES.arg("--case", lo=0), default=None, help="run only this case index (reproduce a failure)")
     p.add_argument("--json", metavar="OUT")
     p.set_defaults(func=cmd_stress)

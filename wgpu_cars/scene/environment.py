@@ -18,10 +18,34 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import AssetError
+from ..errors import AssetError, warn
 from .images import load_hdr_image
 
 FACE_NAMES = ("right", "left", "top", "bottom", "front", "back")
+MAX_BAD_FRACTION = 0.01  # texels that are NaN or Inf: up to this fraction set to 0 with a warning, more refused
+ASPECT_TOLERANCE = 0.01  # an equirect image's width / height must be 2 to within this (relative)
+
+
+def repair_non_finite(img: np.ndarray, source: str, what: str = "environment") -> np.ndarray:
+    """``img`` with its NaN and Inf texels set to 0 (black), with one warning that counts them; refused when more
+    than :data:`MAX_BAD_FRACTION` of the texels are not finite (the picture would be mostly holes).
+
+    A texel is bad when any of its channels is NaN or +-Inf. Clipping Inf to the GPU's half-float maximum
+    instead (the old behaviour, silently) made one +Inf texel the brightest light of the scene: a frame 8x
+    too bright; NaN spreads through every filtered sample that touches it.
+    """
+    finite = np.isfinite(img)
+    if finite.all():
+        return img
+    bad = ~finite.all(axis=2) if img.ndim == 3 else ~finite
+    n, total = int(bad.sum()), int(bad.size)
+    if n > MAX_BAD_FRACTION * total:
+        raise AssetError(f"{source}: {n:,} of {total:,} texels of the {what} are NaN or Inf (more than "
+                         f"{MAX_BAD_FRACTION:.0%}); the image is damaged: export it again")
+    warn(f"{source}: {n:,} of {total:,} texels of the {what} are NaN or Inf; they are set to 0 (black)")
+    out = np.array(img, dtype=np.float32, copy=True)
+    out[bad] = 0.0
+    return out
 SUN_RADIUS_DEG = 0.53  # the procedural sun disc's angular radius
 
 
@@ -38,9 +62,7 @@ class Environment:
         if self.kind == "equirect":
             if self.image is None or self.image.ndim != 3 or self.image.shape[2] < 3:
                 raise AssetError(f"{self.source}: an equirectangular environment needs an (H,W,3) image")
-            img = np.asarray(self.image[:, :, :3], dtype=np.float32)
-            if not np.all(np.isfinite(img)):
-                img = np.nan_to_num(img, nan=0.0, posinf=65504.0, neginf=0.0)
+            img = repair_non_finite(np.asarray(self.image[:, :, :3], dtype=np.float32), self.source)
             self.image = np.ascontiguousarray(np.clip(img, 0.0, 65504.0))
         elif self.kind == "cubemap":
             if len(self.faces) != 6:
@@ -50,7 +72,8 @@ class Environment:
                 if f.shape[:2] != s[:2] or f.shape[0] != f.shape[1]:
                     raise AssetError(f"{self.source}: cubemap face {name!r} is {f.shape[1]}x{f.shape[0]}; "
                                      f"all faces must be square and the same size ({s[1]}x{s[0]})")
-            self.faces = [np.ascontiguousarray(np.clip(np.nan_to_num(f[:, :, :3].astype(np.float32)), 0, 65504.0)) for f in self.faces]
+            self.faces = [np.ascontiguousarray(np.clip(repair_non_finite(f[:, :, :3].astype(np.float32), self.source, f"{name} face"),
+                                                       0, 65504.0)) for name, f in zip(FACE_NAMES, self.faces)]
         else:
             raise AssetError(f"{self.source}: unknown environment kind {self.kind!r}")
 
@@ -71,8 +94,9 @@ class Environment:
         path = Path(path)
         img = load_hdr_image(path)
         h, w = img.shape[:2]
-        if abs(w - 2 * h) > 1:
-            raise AssetError(f"{path}: an equirectangular environment must be twice as wide as high, got {w}x{h}")
+        if abs(w / h - 2.0) > 2.0 * ASPECT_TOLERANCE:  # one rule at every size: 1x1 is as wrong as 16x16
+            raise AssetError(f"{path}: an equirectangular environment must be twice as wide as high, got {w}x{h} "
+                             f"(width / height must be within {ASPECT_TOLERANCE:.0%} of 2)")
         return cls("equirect", str(path), image=img, files=[path])
 
     @classmethod

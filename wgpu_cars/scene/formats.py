@@ -20,6 +20,13 @@ normalTexture              normal
 emissiveFactor / Texture   emissive
 alphaMode MASK / BLEND     alpha_mode mask (cutoff) / blend
 =========================  ==========================================
+
+Declared counts are checked against the data before trimesh reads a file
+(:func:`check_declared_counts`): trimesh renders what is there when an OFF
+or ASCII PLY header promises more (or fewer) vertices and faces than the file
+holds, and reports a binary STL whose triangle count overruns the file as
+"no triangle meshes". Each mismatch is one :class:`AssetError` that names the
+file, what the header declares and what the data holds.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import struct
 from pathlib import Path
 from urllib.parse import unquote
 
@@ -105,6 +113,7 @@ def load_with_trimesh(path) -> Model:
     path = Path(path)
     if not path.is_file():
         raise AssetError(f"{path}: file not found")
+    check_declared_counts(path)
     try:
         with _quiet_trimesh():
             scene = trimesh.load(str(path), force="scene", process=False)
@@ -145,6 +154,85 @@ def load_with_trimesh(path) -> Model:
     if not submeshes:
         raise AssetError(f"{path}: no triangle meshes found")
     return Model(name=path.stem, submeshes=submeshes, materials=materials, source=str(path), files=gltf_files(path))
+
+
+def check_declared_counts(path: Path) -> None:
+    """Refuse an OFF, PLY or binary STL file whose header declares other counts than its data holds (AssetError)."""
+    suffix = path.suffix.lower()
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise AssetError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    if suffix == ".off":
+        _off_counts(path, raw)
+    elif suffix == ".ply":
+        _ply_counts(path, raw)
+    elif suffix == ".stl":
+        _stl_counts(path, raw)
+
+
+def _off_counts(path: Path, raw: bytes) -> None:
+    lines = [line.split(b"#", 1)[0].strip() for line in raw.splitlines()]
+    lines = [line for line in lines if line]
+    if not lines or not lines[0].split()[0].upper().endswith(b"OFF") or b"BINARY" in lines[0].upper():
+        return  # not a text OFF: trimesh says what it is
+    counts, first = lines[0].split()[1:], 1
+    if not counts and len(lines) > 1:
+        counts, first = lines[1].split(), 2
+    try:
+        nv, nf = int(counts[0]), int(counts[1])
+    except (IndexError, ValueError):
+        raise AssetError(f"{path}: the OFF header has no vertex and face counts (expected 'OFF' then 'vertices faces edges')") from None
+    held = len(lines) - first
+    if nv < 0 or nf < 0 or held != nv + nf:
+        what = "more" if held > nv + nf else "fewer"
+        raise AssetError(f"{path}: the header declares {nv:,} vertices and {nf:,} faces ({nv + nf:,} lines of data), but the file holds "
+                         f"{held:,} ({what}: {'extra lines would be ignored' if what == 'more' else 'it is cut short'})")
+
+
+def _ply_counts(path: Path, raw: bytes) -> None:
+    end = raw.find(b"end_header")
+    if not raw.startswith(b"ply") or end < 0:
+        return  # trimesh says what is wrong
+    header = raw[:end].decode("ascii", "replace").splitlines()
+    body = raw[raw.find(b"\n", end) + 1:] if raw.find(b"\n", end) >= 0 else b""
+    fmt = next((line.split()[1] for line in header if line.startswith("format ") and len(line.split()) > 1), "ascii")
+    elements: list = []  # [name, count, fixed bytes, list count bytes]
+    sizes = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2, "int16": 2, "uint16": 2, "int": 4, "uint": 4,
+             "int32": 4, "uint32": 4, "float": 4, "float32": 4, "double": 8, "float64": 8}
+    for line in header:
+        t = line.split()
+        if len(t) == 3 and t[0] == "element":
+            try:
+                elements.append([t[1], int(t[2]), 0, 0])
+            except ValueError:
+                return
+        elif len(t) >= 3 and t[0] == "property" and elements:
+            if t[1] == "list" and len(t) >= 5:
+                elements[-1][3] += sizes.get(t[2], 1)
+            else:
+                elements[-1][2] += sizes.get(t[1], 4)
+    declared = ", ".join(f"{n:,} {name}" for name, n, _, _ in elements)
+    if fmt == "ascii":
+        held = sum(1 for line in body.splitlines() if line.strip())
+        want = sum(n for _, n, _, _ in elements)
+        if held != want:
+            raise AssetError(f"{path}: the header declares {declared} ({want:,} lines of data), but the file holds {held:,}")
+        return
+    least = sum(n * (fixed + lists) for _, n, fixed, lists in elements)  # every list empty: the fewest bytes possible
+    if len(body) < least:
+        raise AssetError(f"{path}: the header declares {declared} (at least {least:,} bytes of data), but the file holds {len(body):,}")
+
+
+def _stl_counts(path: Path, raw: bytes) -> None:
+    if len(raw) < 84:
+        return  # an ASCII STL, or too short to be anything: trimesh says which
+    n = struct.unpack_from("<I", raw, 80)[0]
+    if len(raw) == 84 + 50 * n:
+        return
+    if raw[:5].lower() == b"solid" and b"facet" in raw[:4096]:
+        return  # ASCII STL (no declared count)
+    raise AssetError(f"{path}: the binary STL header declares {n:,} triangles ({84 + 50 * n:,} bytes), but the file has {len(raw):,} bytes")
 
 
 @contextlib.contextmanager

@@ -37,8 +37,26 @@ What is read (Khronos glTF 2.0 specification; the KHR extension specifications):
   ``KHR_materials_specular`` (as the specular level: F0 = ((ior-1)/(ior+1))^2 x
   specularFactor x mean(specularColorFactor) = 0.08 x ``Material.specular``;
   the specular texture's A channel is the ``specular`` map),
-  ``KHR_lights_punctual`` (``Model.lights``), ``KHR_mesh_quantization`` (any
-  component type is read), ``EXT_texture_webp``.
+  ``KHR_lights_punctual`` (``Model.lights``), ``KHR_mesh_quantization`` (the
+  integer component types it allows for POSITION, NORMAL, TANGENT and
+  TEXCOORD_n), ``EXT_texture_webp``.
+* **Component types per attribute**, as the specification's table (3.7.2.1)
+  allows them: POSITION, NORMAL and TANGENT float; TEXCOORD_n, COLOR_n and
+  WEIGHTS_n float, unsigned byte normalized or unsigned short normalized;
+  JOINTS_n unsigned byte or short. ``KHR_mesh_quantization`` (in
+  ``extensionsUsed`` or ``extensionsRequired``) adds its own table: POSITION
+  any byte or short type, normalized or not; NORMAL and TANGENT byte or short
+  normalized; TEXCOORD_n byte (normalized or not), unsigned byte, short
+  (normalized or not), unsigned short. Any other combination is refused with
+  the key (``x.gltf: meshes[0].primitives[0].attributes.POSITION: accessor 0
+  is unsigned byte (5121); glTF allows float for POSITION, ...``): read
+  as it is, unsigned bytes for positions put every vertex within 255 units
+  of the origin, a picture that is silently wrong.
+* **Caps** (:mod:`wgpu_cars.limits`): the node hierarchy is walked once,
+  linearly, and refused past ``MAX_NODE_DEPTH`` levels; the triangles baked
+  from every node's meshes are counted as they are made and refused past
+  ``MAX_TRIANGLES``; an accessor without a bufferView (zeros) is refused past
+  ``MAX_VERTICES`` elements before it is allocated.
 * **Cameras**: perspective cameras become ``Model.cameras`` (the node's -Z is
   the view direction, +Y up; ``aspectRatio`` is not kept, the output size sets
   it; a missing ``zfar`` is fitted to the model).
@@ -83,6 +101,7 @@ from urllib.parse import unquote, unquote_to_bytes
 
 import numpy as np
 
+from .. import limits
 from ..errors import AssetError, warn
 from .camera import Camera
 from .images import load_ldr
@@ -109,6 +128,24 @@ MIN = {  # minFilter -> (min filter, mipmap filter, mipmaps)
 }
 MODES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES", 5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
 IMAGE_SUFFIX = {"image/png": ".png", "image/jpeg": ".jpg", "image/webp": ".webp"}
+
+# The component types the specification allows per attribute (3.7.2.1), as (componentType, normalized) pairs, and
+# those KHR_mesh_quantization adds. Attributes this reader does not use (JOINTS_n, WEIGHTS_n) are checked too.
+_F = {(5126, False)}
+_UNORM = {(5121, True), (5123, True)}
+ATTRIBUTE_TYPES = {"POSITION": _F, "NORMAL": _F, "TANGENT": _F, "TEXCOORD": _F | _UNORM, "COLOR": _F | _UNORM,
+                   "JOINTS": {(5121, False), (5123, False)}, "WEIGHTS": _F | _UNORM}
+QUANTIZED_TYPES = {
+    "POSITION": {(c, n) for c in (5120, 5121, 5122, 5123) for n in (False, True)},
+    "NORMAL": {(5120, True), (5122, True)},
+    "TANGENT": {(5120, True), (5122, True)},
+    "TEXCOORD": {(5120, False), (5120, True), (5121, False), (5122, False), (5122, True), (5123, False)},
+}
+COMPONENT_NAMES = {5120: "byte", 5121: "unsigned byte", 5122: "short", 5123: "unsigned short", 5125: "unsigned int", 5126: "float"}
+
+
+def _type_name(ctype: int, normalized: bool) -> str:
+    return f"{COMPONENT_NAMES.get(ctype, ctype)}{' normalized' if normalized else ''} ({ctype})"
 
 SUPPORTED_EXTENSIONS = {
     "KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_lights_punctual", "KHR_materials_unlit",
@@ -163,6 +200,8 @@ def _json(path: Path, data: bytes) -> dict:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         raise AssetError(f"{path}: JSON syntax error: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except RecursionError:  # json recurses per nesting level; glTF itself nests a handful
+        raise AssetError(f"{path}: JSON: arrays or objects nested too deeply to read (hundreds of levels)") from None
     if not isinstance(doc, dict):
         raise AssetError(f"{path}: JSON: the top level must be an object, got {type(doc).__name__}")
     return doc
@@ -210,6 +249,9 @@ class _Reader:
         self._images: dict = {}
         self._channels: dict = {}
         self._unsupported: dict = {}  # feature -> list of places, one warning each at the end
+        used = [e for key in ("extensionsUsed", "extensionsRequired") for e in (doc.get(key) or []) if isinstance(doc.get(key), list)]
+        self.quantized = "KHR_mesh_quantization" in used
+        self.triangles = 0  # baked so far, against limits.MAX_TRIANGLES
 
     # -- messages ------------------------------------------------------------
     def fail(self, where: str, msg: str):
@@ -270,6 +312,8 @@ class _Reader:
         return float(v)
 
     def numbers(self, obj: dict, key: str, where: str, default, n: int, lo=None, hi=None) -> tuple:
+        if key not in obj and default is not None:
+            return tuple(float(x) for x in default)
         v = obj.get(key, default)
         if not (isinstance(v, list) and len(v) == n and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
             self.fail(f"{where}.{key}", f"expected {n} numbers, got {json.dumps(v)[:60]}")
@@ -278,7 +322,8 @@ class _Reader:
         tol = 1e-4  # exporters write 1.0000001: clip rounding, refuse real excursions
         if lo is not None and any(x < lo - tol for x in v) or hi is not None and any(x > hi + tol for x in v):
             self.fail(f"{where}.{key}", f"values must be in [{lo}, {hi}], got {v}")
-        return tuple(float(np.clip(x, -np.inf if lo is None else lo, np.inf if hi is None else hi)) for x in v)
+        low, high = -math.inf if lo is None else lo, math.inf if hi is None else hi
+        return tuple(float(min(max(x, low), high)) for x in v)  # Python floats: np.clip per scalar cost 40 us a number
 
     def extensions(self, obj: dict, where: str) -> dict:
         ext = obj.get("extensions", {})
@@ -302,15 +347,21 @@ class _Reader:
             return unquote_to_bytes(payload)
         if "://" in uri.split("?", 1)[0]:
             self.fail(where, f"remote URIs are not fetched: {uri[:80]}")
-        rel = unquote(uri)
-        p = Path(rel)
-        p = p if p.is_absolute() else self.dir / p
+        p = self._uri_path(uri, where)
         try:
             return p.read_bytes()
         except FileNotFoundError:
             self.fail(where, f"file not found: {p}")
         except OSError as exc:
             self.fail(where, f"cannot read {p} ({exc.strerror or exc})")
+
+    def _uri_path(self, uri: str, where: str) -> Path:
+        """The file a relative (percent-encoded) URI names; a NUL in it (raw or as %00) names no file."""
+        rel = unquote(uri)
+        if "\0" in rel:
+            self.fail(where, f"the URI {json.dumps(uri)[:80]} contains a NUL byte; no file has such a name")
+        p = Path(rel)
+        return p if p.is_absolute() else self.dir / p
 
     def buffer(self, index: int, where: str) -> bytes:
         if index in self._buffers:
@@ -386,6 +437,7 @@ class _Reader:
         else:
             if acc.get("byteOffset"):
                 self.fail(f"{w}.byteOffset", "given without a bufferView")
+            limits.MAX_VERTICES.check(count, f"{self.path}: {w}.count", "elements of an accessor without a bufferView")
             data = np.zeros((count, cols * rows), COMPONENTS[ctype][0])
         if "sparse" in acc:
             data = self._sparse(acc["sparse"], data, ctype, cols, rows, f"{w}.sparse")
@@ -426,13 +478,16 @@ class _Reader:
         if "uri" in im:
             uri = im["uri"]
             if isinstance(uri, str) and not uri.startswith("data:") and "://" not in uri:
-                p = Path(unquote(uri))
-                p = p if p.is_absolute() else self.dir / p
-                key = str(p.resolve()) if p.exists() else None
+                p = self._uri_path(uri, f"{w}.uri")
+                try:
+                    key = str(p.resolve()) if p.exists() else None
+                    found = p.is_file()
+                except OSError as exc:  # a name too long, a loop of links
+                    self.fail(f"{w}.uri", f"cannot read {p} ({exc.strerror or exc})")
                 if key is not None and key in self.image_cache:
                     self._images[index] = self.image_cache[key]
                     return self._images[index]
-                if not p.is_file():
+                if not found:
                     warn(f"{self.path}: {w}.uri: texture file not found: {p}; using a neutral default")
                     self._images[index] = None
                     return None
@@ -645,6 +700,23 @@ class _Reader:
             self.fail(w, str(exc))
 
     # -- meshes ----------------------------------------------------------------
+    def attribute_type(self, name: str, index, where: str) -> None:
+        """Refuse a component type the specification does not allow for the attribute (module docstring)."""
+        semantic = name.split("_", 1)[0] if name.startswith(("TEXCOORD_", "COLOR_", "JOINTS_", "WEIGHTS_")) else name
+        allowed = ATTRIBUTE_TYPES.get(semantic)
+        if allowed is None:
+            return
+        acc = self.item("accessors", index, where)
+        got = (acc.get("componentType"), acc.get("normalized", False))
+        extra = QUANTIZED_TYPES.get(semantic, set())
+        if got in allowed or self.quantized and got in extra:
+            return
+        ok = allowed | (extra if self.quantized else set())
+        names = ", ".join(_type_name(*t) for t in sorted(ok, key=lambda t: (t[0] != 5126, t)))
+        hint = (" (KHR_mesh_quantization allows it, but the file does not use that extension: add it to extensionsUsed and "
+                "extensionsRequired)") if got in extra and not self.quantized else ""
+        self.fail(where, f"accessor {index} is {_type_name(*got)}; glTF 2.0 allows {names} for {name}{hint}")
+
     def primitive(self, prim, where: str, matrix: np.ndarray, materials) -> MeshData | None:
         if not isinstance(prim, dict):
             self.fail(where, "expected an object")
@@ -661,12 +733,14 @@ class _Reader:
         if "POSITION" not in attrs:
             self.fail(aw, "no POSITION")
         pos = self.accessor(attrs["POSITION"], f"{aw}.POSITION", ("VEC3",)).astype(np.float64)
+        self.attribute_type("POSITION", attrs["POSITION"], f"{aw}.POSITION")
         n = len(pos)
 
         def attribute(name, kinds):
             if name not in attrs:
                 return None
             a = self.accessor(attrs[name], f"{aw}.{name}", kinds)
+            self.attribute_type(name, attrs[name], f"{aw}.{name}")
             if len(a) != n:
                 self.fail(f"{aw}.{name}", f"{len(a)} elements, but POSITION has {n}")
             return a.astype(np.float64)
@@ -679,6 +753,7 @@ class _Reader:
         if "COLOR_0" in attrs:
             acc = self.item("accessors", attrs["COLOR_0"], f"{aw}.COLOR_0")
             c = self.accessor(attrs["COLOR_0"], f"{aw}.COLOR_0", ("VEC3", "VEC4"), normalize=False)
+            self.attribute_type("COLOR_0", attrs["COLOR_0"], f"{aw}.COLOR_0")
             colors = _to_float(c, acc.get("componentType"), True)  # the spec: COLOR_0 integers are normalised
             if len(colors) != n:
                 self.fail(f"{aw}.COLOR_0", f"{len(colors)} elements, but POSITION has {n}")
@@ -716,6 +791,9 @@ class _Reader:
             tri = fan_triangles(seq)
         if not len(tri):
             return None
+        self.triangles += len(tri)  # every node's copy is baked: counted before it is made
+        limits.MAX_TRIANGLES.check(self.triangles, f"{self.path}: {where}", "triangles baked from the file's nodes so far",
+                                   "use fewer nodes or simpler meshes")
 
         # the material decides which UV set computed tangents follow (its normal texture's)
         mi = prim.get("material")
@@ -768,7 +846,10 @@ class _Reader:
             self.item("nodes", r, f"scenes[{si}].nodes[{k}]")
         return roots
 
-    def node_matrix(self, nd: dict, w: str) -> np.ndarray:
+    def node_matrix(self, nd: dict, w: str) -> np.ndarray | None:
+        """The node's local matrix, or None for the identity (no matrix and no TRS: nothing to multiply)."""
+        if not ("matrix" in nd or "translation" in nd or "rotation" in nd or "scale" in nd):
+            return None
         if "matrix" in nd:
             v = self.numbers(nd, "matrix", w, None, 16)
             return np.array(v, dtype=np.float64).reshape(4, 4).T  # column-major
@@ -781,26 +862,37 @@ class _Reader:
         return _trs(t, tuple(x / qn for x in r), s)
 
     def walk(self):
-        """Yield (node index, world matrix) in depth-first scene order; cycles are errors."""
-        stack = [(r, np.eye(4), ()) for r in reversed(self.root_nodes())]
-        seen: set = set()
+        """Yield (node index, node, world matrix) in depth-first scene order, once per node: linear in the nodes.
+
+        Cycles and nodes with two parents are errors; so is a hierarchy deeper than ``limits.MAX_NODE_DEPTH``
+        levels (each level multiplies one more matrix into every vertex below it)."""
+        cap = limits.MAX_NODE_DEPTH.value
+        stack = [(r, np.eye(4), 1, None) for r in reversed(self.root_nodes())]
+        parent_of: dict = {}  # node -> the node it was reached from (None for a root): ancestors without copying paths
         while stack:
-            i, parent, path = stack.pop()
+            i, parent, level, up = stack.pop()
             w = f"nodes[{i}]"
-            if i in path:
-                self.fail(f"{w}.children", f"node {i} is its own ancestor")
-            if i in seen:
+            if i in parent_of:
+                a = up
+                while a is not None and a != i:  # is i an ancestor of the node that lists it? once, then fail
+                    a = parent_of[a]
+                if a == i:
+                    self.fail(f"nodes[{up}].children", f"node {i} is its own ancestor")
                 self.fail(w, "has more than one parent (the node hierarchy must be a forest)")
-            seen.add(i)
+            if level > cap:
+                limits.MAX_NODE_DEPTH.check(level, f"{self.path}: {w}", "the node hierarchy is deeper than the cap",
+                                            "flatten the hierarchy")
+            parent_of[i] = up
             nd = self.item("nodes", i, w)
-            world = parent @ self.node_matrix(nd, w)
+            local = self.node_matrix(nd, w)
+            world = parent if local is None else parent @ local
             yield i, nd, world
             kids = nd.get("children", [])
             if not isinstance(kids, list):
                 self.fail(f"{w}.children", "expected an array of node indices")
             for k, c in reversed(list(enumerate(kids))):
                 self.item("nodes", c, f"{w}.children[{k}]")
-                stack.append((c, world, path + (i,)))
+                stack.append((c, world, level + 1, i))
 
 
 def _to_float(a: np.ndarray, ctype, normalized: bool) -> np.ndarray:

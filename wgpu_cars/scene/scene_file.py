@@ -92,24 +92,25 @@ S(s_i) . R(rotation) . S(scale)``: ``position`` moves the whole batch,
 
 Errors name the file and the key path, counting entries from 0, e.g.
 ``scene.toml: models[2].scale: expected a number or 3 numbers, got "big"``.
-Unknown keys are errors that list the valid ones. TOML syntax errors keep
-tomllib's line and column. Errors from an OBJ or an image keep their own
+Unknown keys are errors that list the valid ones. The file is read by
+:func:`wgpu_cars.toml_input.read` (a UTF-8 byte-order mark is skipped; TOML
+syntax errors keep tomllib's line and column; nesting is capped). Errors from an OBJ or an image keep their own
 ``file:line`` after the key path.
 """
 
 from __future__ import annotations
 
-import difflib
-import json
-import math
 from pathlib import Path
 
 import numpy as np
 
-from .. import limits
+from .. import limits, toml_input
 from ..errors import AssetError, warn
 from ..limits import MAX_COORDINATE
 from ..settings import RenderSettings, SettingsError
+from ..toml_input import InputError as _SceneError
+from ..toml_input import Validator as _Ctx
+from ..toml_input import show as _show
 from . import builtin
 from . import primitives as P
 from .builtin import SUN_DIRECTION, default_environment, default_lights, sky_ambient
@@ -124,12 +125,6 @@ from .obj import load_obj
 from .scene import Scene, transform
 from .studio import scene_for_model  # the model-viewer default: a neutral studio and a key light
 
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
-
-MAX_INSTANCES = 1_000_000
 MODEL_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl", ".off")
 
 _TOP_KEYS = ("name", "camera", "environment", "ambient", "background", "lights", "models", "settings")
@@ -149,94 +144,6 @@ _SKY_KEYS = ("sun_direction", "sun_radiance", "turbidity", "width")
 BUILTINS = ("cube", "sphere", "plane", "cone", "cylinder", "torus", "capsule", "traffic_cone", "lamp_post")
 _SEGMENTED = ("sphere", "cone", "cylinder", "torus", "capsule", "traffic_cone")
 _OWN_MATERIALS = ("traffic_cone", "lamp_post")
-
-
-def _show(v) -> str:
-    """A value as TOML-ish text for messages."""
-    if isinstance(v, dict):
-        return "a table"
-    try:
-        text = json.dumps(v)
-    except (TypeError, ValueError):
-        text = repr(v)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-class _SceneError(AssetError):
-    """An error already worded as ``scene.toml: key.path: problem``."""
-
-
-class _Ctx:
-    """The file being read: turns problems into messages that name it and the key path."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        self.dir = path.parent
-
-    def fail(self, where: str, msg: str):
-        raise _SceneError(f"{self.path}: {where}: {msg}" if where else f"{self.path}: {msg}")
-
-    def keys(self, table, allowed, where: str):
-        if not isinstance(table, dict):
-            self.fail(where, f"expected a table, got {_show(table)}")
-        for k in table:
-            if k not in allowed:
-                near = difflib.get_close_matches(k, allowed, n=1)
-                hint = f" (did you mean {near[0]!r}?)" if near else ""
-                self.fail(f"{where}.{k}" if where else k, f"unknown key{hint}; valid keys: {', '.join(allowed)}")
-
-    # -- values ---------------------------------------------------------------
-    def number(self, v, where, lo=None, hi=None, integer=False):
-        ok = isinstance(v, (int, float)) and not isinstance(v, bool)
-        if integer and not (isinstance(v, int) and not isinstance(v, bool)):
-            self.fail(where, f"expected an integer, got {_show(v)}")
-        if not ok:
-            self.fail(where, f"expected a number, got {_show(v)}")
-        if not math.isfinite(v):
-            self.fail(where, f"expected a finite number, got {v}")
-        if abs(v) > MAX_COORDINATE and (hi is None or hi > MAX_COORDINATE) and (lo is None or lo < -MAX_COORDINATE or v > 0):
-            self.fail(where, f"must be within +-{MAX_COORDINATE:g} (larger numbers overflow float32 on the GPU), got {v:g}")
-        if lo is not None and v < lo or hi is not None and v > hi:
-            rng = f">= {lo}" if hi is None else (f"<= {hi}" if lo is None else f"in [{lo}, {hi}]")
-            self.fail(where, f"must be {rng}, got {v}")
-        return int(v) if integer else float(v)
-
-    def vector(self, v, where, n=3, lo=None, hi=None, sizes=None):
-        sizes = sizes or (n,)
-        if not (isinstance(v, list) and len(v) in sizes and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-            want = " or ".join(str(s) for s in sizes)
-            self.fail(where, f"expected {want} numbers, got {_show(v)}")
-        return tuple(self.number(x, f"{where}[{i}]", lo, hi) for i, x in enumerate(v))
-
-    def boolean(self, v, where):
-        if not isinstance(v, bool):
-            self.fail(where, f"expected true or false, got {_show(v)}")
-        return v
-
-    def string(self, v, where, choices=None):
-        if not isinstance(v, str) or not v:
-            self.fail(where, f"expected a non-empty string, got {_show(v)}")
-        if choices is not None and v not in choices:
-            self.fail(where, f"expected one of {', '.join(choices)}, got {_show(v)}")
-        return v
-
-    def file(self, v, where) -> Path:
-        p = Path(self.string(v, where)).expanduser()
-        p = p if p.is_absolute() else self.dir / p
-        if not p.is_file():
-            self.fail(where, f"file not found: {p}")
-        return p
-
-    def scale(self, v, where):
-        if isinstance(v, (int, float)) and not isinstance(v, bool):
-            s = (self.number(v, where),) * 3
-        elif isinstance(v, list) and len(v) == 3 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
-            s = tuple(self.number(x, f"{where}[{i}]") for i, x in enumerate(v))
-        else:
-            self.fail(where, f"expected a number or 3 numbers, got {_show(v)}")
-        if any(abs(x) < 1e-12 for x in s):
-            self.fail(where, f"a scale of 0 flattens the model and breaks its normals; got {_show(v)}")
-        return s
 
 
 # -- sections -------------------------------------------------------------------
@@ -413,8 +320,8 @@ def _instances(ctx: _Ctx, t: dict, where: str) -> np.ndarray | None:
         items = t["instances"]
         if not isinstance(items, list) or not items:
             ctx.fail(w, f"expected a non-empty array of [x, y, z] or [x, y, z, yaw_degrees, scale], got {_show(items)}")
-        if len(items) > MAX_INSTANCES:
-            ctx.fail(w, f"at most {MAX_INSTANCES} instances, got {len(items)}")
+        if len(items) > limits.MAX_INSTANCES.value:
+            ctx.count(len(items), w, limits.MAX_INSTANCES)
         rows = np.zeros((len(items), 5))
         rows[:, 4] = 1.0
         for i, it in enumerate(items):
@@ -434,7 +341,7 @@ def _instances(ctx: _Ctx, t: dict, where: str) -> np.ndarray | None:
         ctx.keys(s, _SCATTER_KEYS, w)
         if "count" not in s:
             ctx.fail(w, "needs a count")
-        count = ctx.number(s["count"], f"{w}.count", 1, MAX_INSTANCES, integer=True)
+        count = ctx.count(s["count"], f"{w}.count", limits.MAX_INSTANCES)
         center = np.array(ctx.vector(s["center"], f"{w}.center")) if "center" in s else np.zeros(3)
         size = np.array(ctx.vector(s["size"], f"{w}.size", lo=0.0)) if "size" in s else np.array([10.0, 0.0, 10.0])
         seed = ctx.number(s["seed"], f"{w}.seed", lo=0, integer=True) if "seed" in s else 0
@@ -462,10 +369,10 @@ def _instances(ctx: _Ctx, t: dict, where: str) -> np.ndarray | None:
     cnt = g["count"]
     if not (isinstance(cnt, list) and len(cnt) in (2, 3)):
         ctx.fail(f"{w}.count", f"expected [nx, nz] or [nx, ny, nz], got {_show(cnt)}")
-    n = [ctx.number(c, f"{w}.count[{i}]", 1, MAX_INSTANCES, integer=True) for i, c in enumerate(cnt)]
+    n = [ctx.count(c, f"{w}.count[{i}]", limits.MAX_INSTANCES) for i, c in enumerate(cnt)]
     nx, ny, nz = (n[0], 1, n[1]) if len(n) == 2 else n
-    if nx * ny * nz > MAX_INSTANCES:
-        ctx.fail(f"{w}.count", f"at most {MAX_INSTANCES} instances, got {nx * ny * nz}")
+    if nx * ny * nz > limits.MAX_INSTANCES.value:
+        ctx.count(nx * ny * nz, f"{w}.count", limits.MAX_INSTANCES)
     sp = g.get("spacing", 1.0)
     spacing = np.array((ctx.number(sp, f"{w}.spacing", lo=0.0),) * 3 if not isinstance(sp, list)
                        else ctx.vector(sp, f"{w}.spacing", lo=0.0))
@@ -602,23 +509,13 @@ def _check_scene(where: str, scene) -> None:
                                 "use smaller textures")
 
 
-def _flatten(t: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in t.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
 def _settings(ctx: _Ctx, data: dict) -> dict:
     """Dotted-key overrides, checked now so a typo names this file (SettingsError becomes AssetError)."""
     t = data.get("settings", {})
     if not isinstance(t, dict):
         ctx.fail("settings", f"expected a table, got {_show(t)}")
-    flat = _flatten(t)
     try:
+        flat = toml_input.flatten(t, source=f"{ctx.path}: settings")
         RenderSettings().with_overrides(flat, source=f"{ctx.path}: settings")
     except SettingsError as exc:
         raise _SceneError(str(exc)) from None
@@ -629,15 +526,7 @@ def load_toml_scene(path):
     """A :class:`Scene` from a TOML scene file (format in the module docstring)."""
     path = Path(path)
     ctx = _Ctx(path)
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except tomllib.TOMLDecodeError as exc:
-        raise AssetError(f"{path}: TOML syntax error: {exc}") from None
-    except UnicodeDecodeError as exc:
-        raise AssetError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); is this a TOML scene file?") from None
-    except OSError as exc:
-        raise AssetError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    data = toml_input.read(path, "TOML scene file")
     ctx.keys(data, _TOP_KEYS, "")
     scene = Scene(name=ctx.string(data["name"], "name") if "name" in data else path.stem, files=[path])
     for key in ("ambient", "background"):
