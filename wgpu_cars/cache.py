@@ -16,6 +16,20 @@ least recently used first (a hit refreshes the entry's modification time):
 ``WGPU_CARS_CACHE_MB`` megabytes, default 512 (the default IBL entry is about
 1.3 MB, a 1024-sample 256² prefilter about 5 MB).
 
+Each entry records what it was made from (``made_from`` in its record: the
+environment's source and content hash, or "BRDF LUT"); ``wgpu-cars cache
+--info`` lists it per entry. An entry whose record names another environment
+than the one asked for (a hash collision, a file copied under another name) is
+not used.
+
+An entry's name taken by something that is not a file is repaired or bypassed,
+with one warning per path and process: a symbolic link that loops or points
+nowhere is removed (the link itself, never what it points to) and the entry
+rewritten; an empty folder is removed and the entry rewritten; a folder with
+files in it, or a device or pipe, is left alone and the cache is not used for
+that entry (the warning says what to remove). Before, such an entry was
+recomputed at every render and never written, without a word.
+
 ``wgpu-cars cache --info`` prints the folder, entries, size and cap;
 ``wgpu-cars cache --clear`` deletes the entries (only the files this cache
 writes: ``*.npz``, ``*.npy`` from format 1, and leftover temporary files).
@@ -24,10 +38,12 @@ writes: ``*.npz``, ``*.npy`` from format 1, and leftover temporary files).
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import io
 import json
 import os
+import stat
 import time
 from pathlib import Path
 
@@ -63,6 +79,56 @@ def cap_bytes() -> int:
     return int(mb * 1024 * 1024)
 
 
+_warned: set = set()  # paths already warned about (repairs and bypasses), once per process
+
+
+def environment_record(env, what: str) -> dict:
+    """What an entry made from ``env`` records (its ``made_from``): the kind of maps, the environment's source and hash."""
+    return {"what": what, "environment": str(getattr(env, "source", "")), "environment_hash": str(getattr(env, "content_hash", ""))}
+
+
+def _not_a_file(path: Path) -> str | None:
+    """None when ``path`` is a regular file (or a link to one) or nothing; else what it is (for the warning), after a
+    repair where one is safe."""
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        return f"cannot be looked at ({exc.strerror}); the cache is not used for it"
+    if stat.S_ISLNK(st.st_mode):
+        try:
+            target = os.stat(path)
+        except OSError as exc:
+            if exc.errno not in (errno.ELOOP, errno.ENOENT):
+                return f"is a link that cannot be followed ({exc.strerror}); the cache is not used for it"
+            what = "a symbolic link that loops" if exc.errno == errno.ELOOP else "a symbolic link to nothing"
+            try:
+                os.unlink(path)  # the link itself: nothing it points to is touched
+            except OSError as e2:
+                return f"is {what} and cannot be removed ({e2.strerror}); the cache is not used for it"
+            return f"was {what}; removed it, the entry is recomputed and rewritten"
+        if stat.S_ISREG(target.st_mode):
+            return None
+        st = target
+    if stat.S_ISREG(st.st_mode):
+        return None
+    if stat.S_ISDIR(st.st_mode):
+        try:
+            os.rmdir(path)  # only when empty: a folder with files in it is not ours to delete
+        except OSError:
+            return "is a folder with files in it, not a cache entry; the cache is not used for it (remove the folder to use it again)"
+        return "was an empty folder; removed it, the entry is recomputed and rewritten"
+    return "is not a regular file (a device, a pipe or a socket); the cache is not used for it (remove it to use it again)"
+
+
+def _warn_once(path: Path, message: str) -> None:
+    key = str(path)
+    if key not in _warned:
+        _warned.add(key)
+        warn(f"IBL cache entry {path}: {message}")
+
+
 class _Bad(Exception):
     """An entry that is plainly not one of ours."""
 
@@ -71,25 +137,42 @@ def _digest(a: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(a).tobytes()).hexdigest()
 
 
-def save_entry(path, arrays: dict) -> bool:
-    """Write one entry atomically; False when the cache folder cannot be written (the cache is then skipped)."""
-    meta = {"format": FORMAT_VERSION,
+def save_entry(path, arrays: dict, made_from: dict | None = None) -> bool:
+    """Write one entry atomically, recording ``made_from`` (what it was computed from); False when it cannot be
+    written (the cache is then skipped for it; a name taken by a folder or a link that loops has been warned about)."""
+    meta = {"format": FORMAT_VERSION, "made_from": made_from or {},
             "arrays": {k: {"shape": list(a.shape), "dtype": str(a.dtype), "sha256": _digest(a)} for k, a in arrays.items()}}
+    if _not_a_file(Path(path)) is not None:
+        return False
     buf = io.BytesIO()
     np.savez(buf, **arrays, **{_META: np.frombuffer(json.dumps(meta).encode(), np.uint8)})
     try:
-        output.write_bytes(path, buf.getvalue())
+        output.write_bytes(path, buf.getvalue(), record=False)
     except (OutputError, OSError):
         return False
     return True
 
 
-def load_entry(path, expect: dict) -> dict | None:
+def entry_record(path) -> dict:
+    """The record of an entry (its format, ``made_from`` and arrays), or {} when it is not a readable entry."""
+    try:
+        with np.load(io.BytesIO(Path(path).read_bytes()), allow_pickle=False) as z:
+            return json.loads(bytes(z[_META]).decode()) if _META in z.files else {}
+    except Exception:  # a broken file: load_entry says what is wrong with it
+        return {}
+
+
+def load_entry(path, expect: dict, made_from: dict | None = None) -> dict | None:
     """The arrays of a valid entry, or None (no file, or a bad one: then a warning says why).
 
-    ``expect``: ``{name: (shape, dtype)}`` of every array the entry must hold.
+    ``expect``: ``{name: (shape, dtype)}`` of every array the entry must hold. ``made_from``: when given, an entry
+    that records another ``environment_hash`` is not used (a warning names both).
     """
     path = Path(path)
+    odd = _not_a_file(path)
+    if odd is not None:
+        _warn_once(path, odd)
+        return None
     if not path.is_file():
         return None
     problem = None
@@ -105,8 +188,13 @@ def load_entry(path, expect: dict) -> dict | None:
                 problem = "no format record (an older cache format)"
             else:
                 meta = json.loads(bytes(z[_META]).decode())
+                recorded = (meta.get("made_from") or {}).get("environment_hash") if isinstance(meta, dict) else None
+                wanted = (made_from or {}).get("environment_hash")
                 if meta.get("format") != FORMAT_VERSION:
                     problem = f"cache format {meta.get('format')!r}, expected {FORMAT_VERSION}"
+                elif wanted and recorded and recorded != wanted:
+                    problem = (f"made from another environment ({(meta.get('made_from') or {}).get('environment', '?')}, "
+                               f"hash {recorded}), not this one (hash {wanted})")
                 else:
                     for name, (shape, dtype) in expect.items():
                         if name not in z.files or name not in meta.get("arrays", {}):

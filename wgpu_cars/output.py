@@ -41,8 +41,21 @@ supported), an existing directory, a parent that is a file, a folder that
 cannot be written, a read-only file, one of the render's input files, and two
 outputs of one command that are the same file (paths are resolved through
 ``..`` and symbolic links; existing files are compared with
-``os.path.samefile``, so hard links are caught too). Missing folders are
-fine: every write creates them.
+``os.path.samefile``, so hard links are caught too), and a path no file can
+have (a name too long, a NUL byte). Missing folders are fine: every write
+creates them.
+
+Temporary files: a write goes to ``.NAME.XXXXXXXX.tmp`` beside its target,
+held open and locked (``flock``) until it has been renamed over the target.
+A writer killed with SIGKILL cannot remove its temporary file; the next write
+into the same folder (by any wgpu-cars process, once per folder and process)
+removes such leftovers: files of exactly that naming that no writer holds
+locked and that are older than :data:`STALE_TMP_S` seconds (a concurrent
+writer's file is locked, and fresh). Where ``flock`` is not available, only
+files older than :data:`STALE_TMP_NO_LOCK_S` (an hour) go.
+
+:data:`WRITTEN` lists the files this process wrote for its user (not cache
+entries), so an interrupted command can say what it did and did not write.
 """
 
 from __future__ import annotations
@@ -52,7 +65,9 @@ import io
 import json
 import math
 import os
+import re
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +75,17 @@ from PIL import Image  # Pillow comes with imageio
 
 from .errors import OutputError
 from .scene.hdr import encode_hdr
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None
+
+STALE_TMP_S = 60.0  # an unlocked temporary file this old belongs to a writer that died
+STALE_TMP_NO_LOCK_S = 3600.0  # without flock: only this old
+_TMP_NAME = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")  # tempfile.mkstemp(prefix=".NAME.", suffix=".tmp")
+_cleaned: set = set()  # folders whose leftovers this process has removed
+WRITTEN: list = []  # the user's files this process wrote, in order (Path); see the module docstring
 
 FORMATS = {
     ".png": "PNG",
@@ -110,7 +136,15 @@ def check_output(path, formats=IMAGE, what: str = "output") -> Path:
     """The path, checked: a supported extension, a writable place, not a directory. Raises OutputError."""
     if path is None or str(path) == "":
         raise OutputError(f"{what}: no output path given")
-    p = Path(os.path.expanduser(str(path)))
+    if "\0" in str(path):
+        raise OutputError(f"{what} {str(path)!r}: the path contains a NUL byte; no file can have that name")
+    try:
+        return _check_output(Path(os.path.expanduser(str(path))), formats, what)
+    except OSError as exc:  # a name too long (ENAMETOOLONG), a loop of links, no permission to look
+        raise OutputError(f"{what} {path}: cannot be written ({exc.strerror or type(exc).__name__})") from None
+
+
+def _check_output(p: Path, formats, what: str) -> Path:
     suffix = p.suffix.lower()
     if p.is_dir():
         raise OutputError(f"{what} {p}: is a directory; give a file name ending in one of {', '.join(formats)}")
@@ -157,44 +191,98 @@ def check_outputs(outputs, inputs=()) -> dict:
 
 
 @contextlib.contextmanager
-def atomic_write(path, mode: str = "wb"):
+def atomic_write(path, mode: str = "wb", record: bool = True):
     """Open a temporary file beside ``path``; on success it replaces ``path`` in one rename.
 
     Missing folders are created. On any exception the temporary file is
     removed and ``path`` is untouched. A symbolic link is written through (the
     file it points to is replaced, the link stays). The new file gets the old
     file's permissions, or the usual ones for a new file (0666 minus the umask).
+    The temporary file is locked while it exists and renamed while still open,
+    so :func:`remove_stale` never takes a live writer's file (module docstring).
+    ``record``: list the file in :data:`WRITTEN` (False for cache entries).
     """
-    target = Path(os.path.realpath(os.path.abspath(os.path.expanduser(str(path)))))
+    if "\0" in str(path):
+        raise OutputError(f"{str(path)!r}: the path contains a NUL byte; no file can have that name")
     try:
+        target = Path(os.path.realpath(os.path.abspath(os.path.expanduser(str(path)))))
         target.parent.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
-        raise OutputError(f"{path}: cannot create the folder {target.parent}: a file is in the way") from None
+        raise OutputError(f"{path}: cannot create the folder {Path(path).parent}: a file is in the way") from None
     except OSError as exc:
-        raise OutputError(f"{path}: cannot create the folder {target.parent} ({exc.strerror or exc})") from None
+        raise OutputError(f"{path}: cannot create the folder {Path(path).parent} ({exc.strerror or exc})") from None
+    remove_stale(target.parent)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     except OSError as exc:
         raise OutputError(f"{path}: cannot write in {target.parent} ({exc.strerror or exc})") from None
+    replaced = False
     try:
+        if fcntl is not None:
+            with contextlib.suppress(OSError):  # a file system without locks: remove_stale goes by age alone
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         with os.fdopen(fd, mode) as f:
             yield f
             f.flush()
             os.fsync(f.fileno())
-        try:
-            perm = target.stat().st_mode & 0o7777
-        except FileNotFoundError:
-            umask = os.umask(0)
-            os.umask(umask)
-            perm = 0o666 & ~umask
-        os.chmod(tmp, perm)
-        os.replace(tmp, target)
+            try:
+                perm = target.stat().st_mode & 0o7777
+            except FileNotFoundError:
+                umask = os.umask(0)
+                os.umask(umask)
+                perm = 0o666 & ~umask
+            os.chmod(tmp, perm)
+            os.replace(tmp, target)  # while still open and locked
+            replaced = True
+        if record:
+            WRITTEN.append(Path(path))
     except BaseException as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
+        if not replaced:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
         if isinstance(exc, OSError):
             raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
         raise
+
+
+def remove_stale(folder, force: bool = False) -> int:
+    """Remove the temporary files that killed writers left in ``folder`` (module docstring); once per folder and
+    process unless ``force``. Returns how many were removed. Never raises."""
+    key = os.path.normcase(os.path.abspath(str(folder)))
+    if key in _cleaned and not force:
+        return 0
+    _cleaned.add(key)
+    removed = 0
+    now = time.time()
+    try:
+        names = [e for e in os.scandir(folder) if e.name.startswith(".") and _TMP_NAME.match(e.name)]
+    except OSError:
+        return 0
+    for entry in names:
+        try:
+            st = entry.stat(follow_symlinks=False)
+            if not entry.is_file(follow_symlinks=False):
+                continue
+            age = now - st.st_mtime
+            if fcntl is None:
+                if age > STALE_TMP_NO_LOCK_S:
+                    os.unlink(entry.path)
+                    removed += 1
+                continue
+            if age <= STALE_TMP_S:
+                continue  # a writer that has just made it may not have locked it yet
+            fd = os.open(entry.path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # held by a live writer: BlockingIOError, keep it
+            except OSError:
+                continue
+            finally:
+                os.close(fd)  # closing drops the lock we took
+            os.unlink(entry.path)
+            removed += 1
+        except OSError:
+            continue
+    return removed
 
 
 @contextlib.contextmanager
@@ -214,8 +302,8 @@ def atomic_path(path):
                 os.unlink(tmp)
 
 
-def write_bytes(path, data: bytes) -> Path:
-    with atomic_write(path) as f:
+def write_bytes(path, data: bytes, record: bool = True) -> Path:
+    with atomic_write(path, record=record) as f:
         f.write(data)
     return Path(path)
 

@@ -30,12 +30,14 @@ Culled passes cost nothing: no pipeline, no target, no binding.
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 
 import numpy as np
 import wgpu
 
+from .checks import instance
 from .errors import SettingsError
 from .frame import drawlist
 from .frame import lights as light_packing
@@ -63,6 +65,7 @@ from .passes.ssao import SSAOBlurPass, SSAOPass
 from .passes.tonemap import TonemapPass
 from .passes.transparent import TransparentPass
 from .scene.camera import Camera, Frustum
+from .scene.scene import Scene
 from .settings import RenderSettings, ResolvedSettings, resolve, user_layer
 
 # The frame, top to bottom. A new pass is a module with a Pass class and one line here.
@@ -116,6 +119,18 @@ class Renderer:
 
     def __init__(self, size=(1280, 720), settings=None, gpu=None, cache_dir=None, passes=PASSES):
         """``cache_dir``: where IBL maps are cached (default: the user cache dir); ``False`` disables the disk cache."""
+        if not (cache_dir is None or cache_dir is False or isinstance(cache_dir, (str, os.PathLike))):
+            raise SettingsError(f"Renderer(cache_dir={cache_dir!r}): expected a folder path, None (the user cache) or False (no disk "
+                                f"cache), got {type(cache_dir).__name__}")
+        if gpu is not None and not hasattr(gpu, "device"):
+            raise SettingsError(f"Renderer(gpu={gpu!r}): expected None or the object get_gpu() returns, got {type(gpu).__name__}")
+        try:
+            passes = tuple(passes)
+        except TypeError:
+            raise SettingsError(f"Renderer(passes={passes!r}): expected a sequence of pass classes") from None
+        for p in passes:
+            if not (isinstance(p, type) and isinstance(getattr(p, "name", None), str)):
+                raise SettingsError(f"Renderer(passes=...): {p!r} is not a pass class (a class with a name, like GBufferPass)")
         self.gpu = gpu or get_gpu()
         self.device = self.gpu.device
         self.size = self._check_size(size)
@@ -184,6 +199,9 @@ class Renderer:
     def read_resource(self, name: str) -> np.ndarray:
         """Read back a resource of the last frame (e.g. ``gb_normal``), for tests and tools."""
         with self._lock:
+            if name not in self.last_resources:
+                raise SettingsError(f"read_resource(name={name!r}): not a resource of the last frame; it had "
+                                    f"{', '.join(sorted(self.last_resources)) or 'none (no frame yet)'}")
             return T.read(self.device, self.last_resources[name])
 
     # -- one frame ---------------------------------------------------------
@@ -198,10 +216,22 @@ class Renderer:
         with self._lock:
             return self._frame(scene, camera, output, debug_view, cull_camera, live)
 
+    @staticmethod
+    def _check_arguments(scene, camera, output, debug_view, cull_camera, live) -> None:
+        """The typed boundary of render/render_hdr/render_texture: which argument is wrong, in one line."""
+        call = {"ldr": "render", "hdr": "render_hdr"}.get(output, "render_texture") if isinstance(output, str) else "render_texture"
+        instance(scene, Scene, call, "scene", "a Scene (load_scene(path) makes one from a file)")
+        instance(camera, Camera, call, "camera", "a Camera or None (the scene's camera)", none=True)
+        instance(cull_camera, Camera, call, "cull_camera", "a Camera or None", none=True)
+        instance(debug_view, str, call, "debug_view", "the name of a debug view or None (see debug_view_names())", none=True)
+        instance(live, dict, call, "live", "a dict of setting -> value or None", none=True)
+        if not isinstance(output, str) or output not in OUTPUTS:
+            raise SettingsError(f"output must be one of {OUTPUTS}, got {output!r}")
+        scene.validate()  # its lists are plain lists: cheap type checks of what they hold
+
     def _frame(self, scene, camera, output, debug_view, cull_camera, live):
         t0 = time.perf_counter()
-        if output not in OUTPUTS:
-            raise SettingsError(f"output must be one of {OUTPUTS}, got {output!r}")
+        self._check_arguments(scene, camera, output, debug_view, cull_camera, live)
         resolved = self.resolve_settings(scene, live)
         settings = resolved.settings
         view = None

@@ -24,7 +24,7 @@ names the file:
 :func:`flatten` is iterative: a table nested thousands of levels deep (dotted keys ``a.a.a...`` are not nested
 syntax, tomllib reads them without recursion) is refused with the cap, never a ``RecursionError``.
 
-This module imports only :mod:`wgpu_cars.errors` and :mod:`wgpu_cars.limits`, so the settings, the scene
+This module imports only :mod:`wgpu_cars.errors`, :mod:`wgpu_cars.limits` and :mod:`wgpu_cars.userpath`, so the settings, the scene
 loader and the batch jobs all use it without an import cycle.
 """
 
@@ -39,6 +39,8 @@ from pathlib import Path
 from . import limits
 from .errors import AssetError, SettingsError
 from .limits import MAX_COORDINATE
+from .userpath import os_reason
+from .userpath import show as show_path
 
 try:  # Python 3.11+
     import tomllib
@@ -48,19 +50,6 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 
 class InputError(AssetError):
     """An error already worded as ``file.toml: key.path: problem`` (loaders re-raise it as it is)."""
-
-
-def os_reason(exc: BaseException) -> str:
-    """The operating system's reason, without the path (the message names it once): ``File name too long``."""
-    if isinstance(exc, OSError):
-        return exc.strerror or type(exc).__name__
-    return str(exc) or type(exc).__name__
-
-
-def show_path(path) -> str:
-    """A path for a message: as it is, unless it holds characters a terminal would hide or mangle (NUL, newlines)."""
-    text = str(path)
-    return text if text.isprintable() else repr(text)
 
 
 def read(path, what: str = "TOML file") -> dict:

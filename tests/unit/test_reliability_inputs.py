@@ -123,21 +123,18 @@ def test_a_deep_node_chain_is_refused_at_once_naming_the_cap(tmp_path):
 
 
 def test_the_node_walk_is_linear(tmp_path, monkeypatch):
-    """Four times the depth costs about four times the time (it was sixteen: the walk copied the path at every level,
-    and 20,000 levels took 17 s). Best of two runs each, on a shared machine."""
+    """20,000 levels took 17 s before (the walk copied the path tuple at every level: quadratic) and take about 2.5 s
+    now on this shared 2-core machine (most of it the matrices); best of two runs, with a generous bound."""
     monkeypatch.setenv("WGPU_CARS_MAX_NODE_DEPTH", "100000")
-    times = {}
-    for depth in (2_000, 8_000):
-        p = chain(tmp_path, depth)
-        best = float("inf")
-        for _ in range(2):
-            t0 = time.perf_counter()
-            with deadline(30.0):
-                model = load_gltf(p)
-            best = min(best, time.perf_counter() - t0)
-        times[depth] = best
-        assert model.triangle_count == 1 and abs(model.submeshes[0].mesh.positions[0, 1] - (depth - 1) * 1e-6) < 1e-7
-    assert times[8_000] / times[2_000] < 8.0, times
+    p = chain(tmp_path, 20_000)
+    best = float("inf")
+    for _ in range(2):
+        t0 = time.perf_counter()
+        with deadline(30.0):
+            model = load_gltf(p)
+        best = min(best, time.perf_counter() - t0)
+    assert model.triangle_count == 1 and abs(model.submeshes[0].mesh.positions[0, 1] - 19_999e-6) < 1e-7
+    assert best < 8.0, best
 
 
 def test_an_accessor_without_data_is_capped_before_allocation(tmp_path):

@@ -47,6 +47,7 @@ import contextlib
 import hashlib
 import json
 import os
+import shlex
 import sys
 import time
 from dataclasses import dataclass, field
@@ -473,7 +474,10 @@ def cmd_batch(args) -> int:
         if bar is not None:
             bar.close()
             bar = None
-        print(f"interrupted after {finished[0]} frame(s) of this run; the same command resumes", file=sys.stderr)
+        line = getattr(args, "command_line", None)
+        again = "wgpu-cars " + shlex.join(line) if line else "the same command"
+        print(f"interrupted; resume with: {again} ({finished[0]} frame(s) of this run were written, the manifest has them)",
+              file=sys.stderr)
         return 130
     finally:
         if bar is not None:

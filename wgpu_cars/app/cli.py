@@ -74,21 +74,73 @@ def build_parser(argv=None, full: bool = False) -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """Run one command; the one error boundary of the command line (docs/reliability.md).
+
+    * a :class:`~wgpu_cars.errors.WgpuCarsError` is its one line, ``error: <message>``, exit status 2;
+    * an ``OSError`` that escaped a loader or writer (a name too long, no permission, a full disk) is one line
+      naming its path and the operating system's reason; ``UnicodeError``, ``RecursionError`` and
+      ``MemoryError`` are one line naming the command's input; exit status 2 for each;
+    * Ctrl-C is one line, ``interrupted; nothing was written`` (or what was written), exit status 130; batch
+      says how to resume;
+    * anything else is a bug in wgpu-cars and keeps its traceback.
+    """
     warnings.showwarning = _warning_printer
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(argv)
-    args = parser.parse_args(argv)
-    from ..errors import WgpuCarsError  # noqa: PLC0415  start-up: only once a command runs
-
+    args = None
     try:
+        parser = build_parser(argv)
+        args = parser.parse_args(argv)
+        args.command_line = argv  # batch's resume line
         if args.needs_gpu:
             from ..gpu.device import get_gpu  # noqa: PLC0415  start-up: wgpu is imported only by commands that need it
 
             get_gpu()  # no usable adapter: one line naming what was found and the fix, before any other work
         return args.func(args)
-    except (WgpuCarsError, FileNotFoundError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print(interrupted_line(), file=sys.stderr)
+        return 130
+    except (OSError, UnicodeError, RecursionError, MemoryError) as exc:
+        print(f"error: {boundary_line(exc, args)}", file=sys.stderr)
         return 2
+    except Exception as exc:
+        errors = sys.modules.get("wgpu_cars.errors")  # not imported for --help: start-up
+        if errors is not None and isinstance(exc, errors.WgpuCarsError):
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        raise
+
+
+def interrupted_line() -> str:
+    """What Ctrl-C prints: whether this process wrote any of the user's files (output.WRITTEN) before it came."""
+    written = list(getattr(sys.modules.get("wgpu_cars.output"), "WRITTEN", []))
+    if not written:
+        return "interrupted; nothing was written"
+    shown = ", ".join(str(p) for p in written[:3]) + (f" and {len(written) - 3} more" if len(written) > 3 else "")
+    return f"interrupted; wrote {shown} before it, nothing after"
+
+
+def _input_of(args) -> str:
+    for key in ("scene", "input"):
+        v = getattr(args, key, None)
+        if v:
+            return str(v) if str(v).isprintable() else repr(str(v))
+    name = getattr(args, "command", None)
+    return f"wgpu-cars {name}" if name else "wgpu-cars"
+
+
+def boundary_line(exc: BaseException, args) -> str:
+    """One line for an OS, text, recursion or memory error that a loader did not word itself."""
+    if isinstance(exc, OSError):
+        name = exc.filename if exc.filename is not None else None
+        where = (str(name) if str(name).isprintable() else repr(str(name))) if name is not None else _input_of(args)
+        return f"{where}: {exc.strerror or type(exc).__name__}"
+    where = _input_of(args)
+    if isinstance(exc, UnicodeError):
+        return f"{where}: text that is not valid in its encoding ({type(exc).__name__}: {str(exc)[:120]})"
+    if isinstance(exc, RecursionError):
+        return f"{where}: nested too deeply to process (Python's recursion limit); its structure needs fewer levels"
+    return (f"{where}: out of memory: the input needs more than this machine has "
+            "(the caps of docs/reliability.md bound most inputs; a lower one may refuse it at once)")
 
 
 if __name__ == "__main__":  # pragma: no cover

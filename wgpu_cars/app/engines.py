@@ -51,6 +51,7 @@ import pickle
 import signal
 import socket
 import sys
+import threading
 import traceback
 import warnings
 from dataclasses import dataclass, field
@@ -169,6 +170,20 @@ def _serve(conn, spec: WorkerSpec, gpu_index) -> None:
         conn.send(host.run(task, new_shared))
 
 
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while a worker process starts: an ignored signal stays ignored across exec, and Python keeps
+    it so, so a Ctrl-C while the worker imports wgpu-cars prints no traceback of its own (the driver handles it)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 class _Proc:
     def __init__(self, ctx, spec, slot, gpus):
         parent, child = ctx.Pipe()
@@ -176,7 +191,8 @@ class _Proc:
         self.conn = parent
         self.process = ctx.Process(target=_serve, args=(child, spec, slot % gpus if gpus else None), daemon=True,
                                    name=f"wgpu-cars-worker-{slot}")
-        self.process.start()
+        with _sigint_ignored():  # the child ignores Ctrl-C from its first instruction (inherited), not only once _serve runs
+            self.process.start()
         child.close()
         self.keys: set = set()
         self.task: int | None = None

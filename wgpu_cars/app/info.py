@@ -60,6 +60,12 @@ def cmd_cache(args) -> int:
     print(f"IBL cache: {i['folder']}{'' if Path(folder).is_dir() else ' (not created yet)'}")
     print(f"  {i['entries']} entries, {i['bytes'] / 1e6:.1f} MB; cap {i['cap_bytes'] / 2**20:.0f} MB "
           f"(set {cache.CAP_ENV} to change it; the least recently used entries go first)")
+    for p, size, _ in cache.entries(folder):
+        if p.suffix == ".npz":
+            made = cache.entry_record(p).get("made_from") or {}
+            what = made.get("what", "made by an older wgpu-cars (no record)")
+            env = f" from {made['environment']}" if made.get("environment") else ""
+            print(f"  {p.name}  {size / 1e6:.1f} MB  {what}{env}")
     return 0
 
 

@@ -233,7 +233,7 @@ def _caster_signature(objects) -> str:
     h = hashlib.sha1()
     for o in objects:
         if o.cast_shadows:
-            h.update(f"{id(o)}:{o.model.uid}:{o.version}:{o.transforms.shape}".encode())
+            h.update(f"{id(o)}:{o.model.uid}:{o.model.version}:{o.version}:{o.transforms.shape}".encode())
             h.update(o.transforms.tobytes())
     return h.hexdigest()
 

@@ -161,12 +161,13 @@ class ModelCache:
         self.created = 0
 
     def get(self, model) -> ModelGPU:
-        gm = self._models.get(model.uid)
-        if gm is None:
-            gm = self._upload(model)
-            self._models[model.uid] = gm
+        version = model.version  # mesh.touch() / model.touch() change it: the edit is uploaded, the old copy dropped
+        hit = self._models.get(model.uid)
+        if hit is None or hit[0] != version:
+            hit = (version, self._upload(model))
+            self._models[model.uid] = hit
             self.created += 1
-        return gm
+        return hit[1]
 
     def _upload(self, model) -> ModelGPU:
         dev = self.device

@@ -85,7 +85,7 @@ def load_or_build(device, env, requested_size: int, limit: int, cache_dir: Path 
     mips = T.mip_count(size, size)
     path = Path(cache_dir) / f"{cube_key(env, requested_size, limit)}.npz" if cache_dir else None
     expect = {f"mip{m}": ((6, max(1, size >> m), max(1, size >> m), 4), np.float16) for m in range(mips)}
-    entry = disk.load_entry(path, expect) if path is not None else None
+    entry = disk.load_entry(path, expect, disk.environment_record(env, "environment cube")) if path is not None else None
     if entry is not None:
         usage = wgpu.TextureUsage.TEXTURE_BINDING | wgpu.TextureUsage.STORAGE_BINDING | wgpu.TextureUsage.RENDER_ATTACHMENT | \
             wgpu.TextureUsage.COPY_DST | wgpu.TextureUsage.COPY_SRC
@@ -100,6 +100,6 @@ def load_or_build(device, env, requested_size: int, limit: int, cache_dir: Path 
     cube = build_cube(device, env, requested_size, limit)
     if path is not None:
         arrays = {f"mip{m}": np.stack([T.read(device, cube, m, f) for f in range(6)]).astype(np.float16) for m in range(mips)}
-        if disk.save_entry(path, arrays):
+        if disk.save_entry(path, arrays, disk.environment_record(env, "environment cube")):
             disk.prune(path.parent, keep=[path])
     return cube

@@ -168,7 +168,7 @@ class IBLCache:
         if hit is not None:
             irr, pre, mips = hit
             return IBLMaps(irr, pre, lut, mips, "memory", (time.perf_counter() - t0) * 1e3)
-        loaded = self._load(key, s)
+        loaded = self._load(key, s, env)
         if loaded is not None:
             irr, pre, mips = loaded
             source = "disk"
@@ -183,7 +183,7 @@ class IBLCache:
             mips = pre.mip_level_count
             self.precompute_runs += 1
             source = "computed"
-            self._store(key, irr, pre)
+            self._store(key, irr, pre, made_from=disk.environment_record(env, "IBL irradiance and prefiltered maps"))
         self._memory[key] = (irr, pre, mips)
         return IBLMaps(irr, pre, lut, mips, source, (time.perf_counter() - t0) * 1e3)
 
@@ -257,23 +257,23 @@ class IBLCache:
         if data is None:
             data = self.generate_brdf_lut(s.ibl.lut_size, s.ibl.lut_samples)
             if path is not None:
-                self._save(path, {"lut": np.ascontiguousarray(data, dtype=np.float32)})
+                self._save(path, {"lut": np.ascontiguousarray(data, dtype=np.float32)}, {"what": "BRDF LUT (no environment)"})
         tex = T.upload(self.device, data.astype(np.float32), LUT_FORMAT, mips=False, label="brdf_lut")
         self._luts[key] = tex
         return tex
 
     # -- disk cache ------------------------------------------------------------------
-    def _store(self, key, irr, pre):
+    def _store(self, key, irr, pre, made_from=None):
         if self.cache_dir is None:
             return
         arrays = {"irradiance": np.stack([T.read(self.device, irr, 0, f) for f in range(6)]).astype(np.float16)}
         for m in range(pre.mip_level_count):
             arrays[f"prefilter{m}"] = np.stack([T.read(self.device, pre, m, f) for f in range(6)]).astype(np.float16)
-        self._save(self.cache_dir / f"{key}.npz", arrays)
+        self._save(self.cache_dir / f"{key}.npz", arrays, made_from)
 
-    def _save(self, path: Path, arrays: dict) -> None:
+    def _save(self, path: Path, arrays: dict, made_from=None) -> None:
         """Write an entry (atomically), then keep the folder under its size cap."""
-        if disk.save_entry(path, arrays):
+        if disk.save_entry(path, arrays, made_from):
             disk.prune(self.cache_dir, keep=[path])
 
     @staticmethod
@@ -286,10 +286,11 @@ class IBLCache:
             out[f"prefilter{m}"] = ((6, size, size, 4), np.float16)
         return out
 
-    def _load(self, key, s):
+    def _load(self, key, s, env=None):
         if self.cache_dir is None:
             return None
-        entry = disk.load_entry(self.cache_dir / f"{key}.npz", self.expected_arrays(s))
+        made_from = disk.environment_record(env, "IBL irradiance and prefiltered maps") if env is not None else None
+        entry = disk.load_entry(self.cache_dir / f"{key}.npz", self.expected_arrays(s), made_from)
         if entry is None:
             return None  # absent, or broken (a warning said so): recomputed and rewritten
         irr_data = entry["irradiance"]

@@ -166,10 +166,11 @@ class TransparentPass(Pass):
         self._centres: dict = {}
 
     def _model_centres(self, model) -> np.ndarray:
-        c = self._centres.get(model.uid)
+        key = (model.uid, model.version)  # an edited mesh (mesh.touch()) sorts by its new centre
+        c = self._centres.get(key)
         if c is None:
             c = np.array([np.add(*sm.mesh.aabb()) * 0.5 for sm in model.submeshes], np.float64).reshape(-1, 3)
-            self._centres[model.uid] = c
+            self._centres[key] = c
         return c
 
     def setup(self, b, f):

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import Checked, number
 from ..errors import AssetError
 from ..limits import MAX_COORDINATE
 
@@ -75,7 +76,10 @@ def orthographic(left, right, bottom, top, near, far) -> np.ndarray:
 
 
 @dataclass
-class Camera:
+class Camera(Checked):
+    """A look-at camera. An attribute set after construction is checked as the constructor checks it
+    (``camera.fov_y = 0`` is an AssetError, and the camera keeps its old value): see :class:`wgpu_cars.checks.Checked`."""
+
     position: tuple = (0.0, 2.0, 6.0)
     target: tuple = (0.0, 0.0, 0.0)
     up: tuple = (0.0, 1.0, 0.0)
@@ -87,10 +91,14 @@ class Camera:
         self.position = tuple(float(x) for x in _vec(self.position, "position"))
         self.target = tuple(float(x) for x in _vec(self.target, "target"))
         self.up = tuple(float(x) for x in _vec(self.up, "up"))
+        self.fov_y = number(self.fov_y, "camera fov_y", AssetError, finite=False)
+        self.near = number(self.near, "camera near", AssetError, finite=False)
+        self.far = number(self.far, "camera far", AssetError, finite=False)
         if not (0.1 <= self.fov_y <= 179.0):
             raise AssetError(f"camera fov_y must be in [0.1, 179] degrees, got {self.fov_y}")
         if not (MIN_NEAR <= self.near < self.far <= 2 * MAX_COORDINATE):
             raise AssetError(f"camera needs {MIN_NEAR:g} <= near < far <= {2 * MAX_COORDINATE:g}, got near={self.near}, far={self.far}")
+        self._checked_ready()
 
     @property
     def eye(self) -> np.ndarray:

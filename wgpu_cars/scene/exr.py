@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import userpath
 from ..errors import AssetError, warn
 from .color import linear_to_srgb
 
@@ -36,7 +37,7 @@ def _open(path: Path):
 def read_exr(path) -> np.ndarray:
     """(H,W,3|4) float32 linear pixels of an OpenEXR file (see the module docstring for the channels read)."""
     path = Path(path)
-    if not path.is_file():
+    if not userpath.is_file(path):
         raise AssetError(f"{path}: file not found")
     with _open(path) as f:
         try:

@@ -40,6 +40,7 @@ from urllib.parse import unquote
 
 import numpy as np
 
+from .. import userpath
 from ..errors import AssetError, warn
 from ..limits import MAX_COORDINATE
 from .material import Material, TextureRef
@@ -111,7 +112,7 @@ def load_with_trimesh(path) -> Model:
     import trimesh  # noqa: PLC0415  start-up: importing trimesh costs 1.3 s (measured), paid only for PLY/STL/OFF
 
     path = Path(path)
-    if not path.is_file():
+    if not userpath.is_file(path):
         raise AssetError(f"{path}: file not found")
     check_declared_counts(path)
     try:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image  # Pillow comes with imageio
 
-from .. import limits
+from .. import limits, userpath
 from ..errors import AssetError, AssetWarning, warn  # noqa: F401  (re-exported for older imports)
 from .color import srgb_to_linear
 from .exr import exr_to_8bit, read_exr
@@ -41,7 +41,7 @@ def load_ldr(path, srgb: bool = True) -> np.ndarray:
         raise AssetError(f"{path}: an HDR image cannot be used as an 8-bit texture map")
     if suffix not in LDR_SUFFIXES:
         raise AssetError(f"{path}: unsupported image format {suffix or '(no suffix)'}; use one of {sorted(LDR_SUFFIXES)}")
-    if not path.is_file():
+    if not userpath.is_file(path):
         raise AssetError(f"{path}: file not found")
     img = _decode(path)
     if img.ndim == 2:
@@ -108,7 +108,7 @@ def load_hdr_image(path) -> np.ndarray:
     """(H,W,3) float32 linear radiance from .hdr or .exr (or an LDR image, decoded from sRGB)."""
     path = Path(path)
     suffix = path.suffix.lower()
-    if not path.is_file():
+    if not userpath.is_file(path):
         raise AssetError(f"{path}: file not found")
     if suffix in HDR_SUFFIXES:
         return read_hdr(path)

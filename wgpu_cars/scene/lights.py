@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import Checked, number
 from ..errors import AssetError
 from ..limits import MAX_COORDINATE, MAX_RADIANCE  # MAX_RADIANCE: 1e30, well inside float32, so sums stay finite
 
@@ -40,7 +41,9 @@ def _unit(v, what):
 
 
 @dataclass
-class Light:
+class Light(Checked):
+    """A light; an attribute set after construction is checked as the constructor checks it (:mod:`wgpu_cars.checks`)."""
+
     kind: str = "point"
     color: tuple = (1.0, 1.0, 1.0)
     intensity: float = 1.0
@@ -53,8 +56,15 @@ class Light:
     name: str = ""
 
     def __post_init__(self):
-        if self.kind not in KINDS:
+        if not isinstance(self.kind, str) or self.kind not in KINDS:
             raise AssetError(f"light kind must be one of {KINDS}, got {self.kind!r}")
+        for key in ("range", "inner_angle", "outer_angle"):
+            setattr(self, key, number(getattr(self, key), f"light {key}", AssetError, finite=False))
+        if not isinstance(self.cast_shadows, (bool, np.bool_)):
+            raise AssetError(f"light cast_shadows must be true or false, got {self.cast_shadows!r}")
+        self.cast_shadows = bool(self.cast_shadows)
+        if not isinstance(self.name, str):
+            raise AssetError(f"light name must be a string, got {self.name!r}")
         c = _three(self.color, "colour")
         if not np.all(np.isfinite(c)) or np.any(c < 0):
             raise AssetError(f"light colour must be finite and >= 0, got {self.color!r}")
@@ -75,6 +85,7 @@ class Light:
             raise AssetError(f"light range must be finite, > 0 and <= {MAX_COORDINATE:g}, got {self.range!r}")
         if self.kind == "spot" and not (0 <= self.inner_angle <= self.outer_angle <= 89.0):
             raise AssetError(f"spot angles need 0 <= inner <= outer <= 89 degrees, got {self.inner_angle}, {self.outer_angle}")
+        self._checked_ready()
 
     @property
     def radiance(self) -> np.ndarray:

@@ -56,6 +56,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..checks import Checked, number
 from ..errors import AssetError
 from ..limits import MAX_RADIANCE
 
@@ -123,7 +124,11 @@ class TextureRef:
 
 
 @dataclass
-class Material:
+class Material(Checked):
+    """A PBR material; an attribute set after construction is checked as the constructor checks it
+    (:mod:`wgpu_cars.checks`). A renderer that drew the material already keeps its uploaded copy until the model
+    says it changed (``model.touch()``)."""
+
     name: str = "default"
     base_color: tuple = (0.8, 0.8, 0.8, 1.0)  # linear RGBA
     emissive: tuple = (0.0, 0.0, 0.0)  # linear RGB
@@ -147,15 +152,23 @@ class Material:
 
     def __post_init__(self):
         where = f"{self.source}: material {self.name!r}" if self.source else f"material {self.name!r}"
+        if not isinstance(self.name, str) or not isinstance(self.source, str):
+            raise AssetError(f"material name and source must be strings, got {self.name!r}, {self.source!r}")
         for key in ("roughness", "metallic", "ao", "opacity", "alpha_cutoff", "occlusion_strength", "specular", "emissive_strength"):
-            v = float(getattr(self, key))
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.number)):
+                raise AssetError(f"{where}: {key} must be a number, got {v!r}")
+            v = float(v)
             if not np.isfinite(v):
                 raise AssetError(f"{where}: {key} is not finite ({v})")
             if key != "emissive_strength":
                 setattr(self, key, float(np.clip(v, 0.0, 1.0)))
         # colours: finite; base colour and opacity in [0, 1]; emission >= 0 and, times its strength, a radiance a light may have
-        base = np.asarray(self.base_color, dtype=np.float64).reshape(-1)
-        em = np.asarray(self.emissive, dtype=np.float64).reshape(-1)
+        try:
+            base = np.asarray(self.base_color, dtype=np.float64).reshape(-1)
+            em = np.asarray(self.emissive, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise AssetError(f"{where}: base_color and emissive must be numbers, got {self.base_color!r}, {self.emissive!r}") from None
         if base.size not in (3, 4) or not np.all(np.isfinite(base)):
             raise AssetError(f"{where}: base_color must be 3 or 4 finite numbers, got {self.base_color!r}")
         self.base_color = tuple(float(x) for x in np.clip(np.append(base, 1.0)[:4] if base.size == 3 else base, 0.0, 1.0))
@@ -167,10 +180,25 @@ class Material:
             raise AssetError(f"{where}: emissive x emissive_strength must be <= {MAX_RADIANCE:g} (as for lights), got {peak:g}")
         if self.alpha_mode not in ALPHA_MODES:
             raise AssetError(f"{where}: alpha_mode must be one of {ALPHA_MODES}, got {self.alpha_mode!r}")
+        if not isinstance(self.textures, dict):
+            raise AssetError(f"{where}: textures must be a dict of slot -> TextureRef, got {type(self.textures).__name__}")
         bad = set(self.textures) - set(DATA_SLOTS)
         if bad:
             raise AssetError(f"{where}: unknown texture slots {sorted(bad)}; slots are {DATA_SLOTS}")
+        for slot, ref in self.textures.items():
+            if not isinstance(ref, TextureRef):
+                raise AssetError(f"{where}: textures[{slot!r}] must be a TextureRef, got {type(ref).__name__}")
+        for key in ("double_sided", "unlit"):
+            if not isinstance(getattr(self, key), (bool, np.bool_)):
+                raise AssetError(f"{where}: {key} must be true or false, got {getattr(self, key)!r}")
+        self.normal_scale = number(self.normal_scale, f"{where}: normal_scale", AssetError)
+        for key in ("uv_scale", "uv_offset"):
+            v = getattr(self, key)
+            if not (isinstance(v, (tuple, list)) and len(v) == 2):
+                raise AssetError(f"{where}: {key} must be 2 numbers, got {v!r}")
+            setattr(self, key, tuple(number(x, f"{where}: {key}", AssetError) for x in v))
         self.emissive_strength = float(max(0.0, self.emissive_strength))
+        self._checked_ready()
 
     @property
     def emits(self) -> bool:

@@ -158,6 +158,38 @@ class MeshData:
     colors: np.ndarray | None = None  # (N,4) float32 linear RGBA vertex colours, or None
     uvs1: np.ndarray | None = None  # (N,2) float32 second UV set, sampling space like uvs, or None
 
+    def __post_init__(self):
+        self._version = 0  # not a field: the data's hash (batch's scene fingerprint) does not see it
+
+    @property
+    def version(self) -> int:
+        """How many times :meth:`touch` was called: renderers upload the mesh's model again when it changes."""
+        return self.__dict__.get("_version", 0)
+
+    def touch(self) -> None:
+        """Say that the arrays were edited in place (``mesh.positions[:] = ...``): checked as :meth:`build` checks
+        its input (finite positions within range, indices in range, matching lengths), then every renderer
+        uploads the model again on its next frame (a GPU test draws the edit with the same Renderer)."""
+        self.check()
+        self._version = self.version + 1
+
+    def check(self) -> None:
+        """The arrays are what a renderer can draw, else AssetError naming what is wrong."""
+        n = len(self.positions)
+        for name, width in (("positions", 3), ("normals", 3), ("uvs", 2), ("tangents", 3), ("bitangents", 3)):
+            a = getattr(self, name)
+            if not isinstance(a, np.ndarray) or a.shape != (n, width):
+                raise AssetError(f"mesh {name} must be a ({n}, {width}) array, got {getattr(a, 'shape', type(a).__name__)}")
+            if not np.all(np.isfinite(a)):
+                raise AssetError(f"mesh {name} contain NaN or Inf")
+        if not np.all(np.abs(self.positions) <= MAX_COORDINATE):
+            raise AssetError(f"mesh positions must be within +-{MAX_COORDINATE:g}")
+        idx = self.indices
+        if not isinstance(idx, np.ndarray) or idx.ndim != 2 or idx.shape[1] != 3:
+            raise AssetError(f"mesh indices must be an (M, 3) array, got {getattr(idx, 'shape', type(idx).__name__)}")
+        if len(idx) and (int(idx.min()) < 0 or int(idx.max()) >= n):
+            raise AssetError(f"mesh index {int(idx.max()) if int(idx.min()) >= 0 else int(idx.min())} out of range for {n} vertices")
+
     @classmethod
     def build(cls, positions, indices, normals=None, uvs=None, *, colors=None, uvs1=None, tangents=None,
               uv_origin: str = "bottom") -> MeshData:
@@ -171,7 +203,12 @@ class MeshData:
         """
         if uv_origin not in ("bottom", "top"):
             raise ValueError(f"uv_origin must be 'bottom' or 'top', got {uv_origin!r}")
-        p64 = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+        try:
+            p64 = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+            np.asarray(indices, dtype=np.int64)
+        except (TypeError, ValueError, OverflowError):
+            raise AssetError(f"MeshData.build(positions, indices): expected (N, 3) numbers and (M, 3) whole numbers, got "
+                             f"{type(positions).__name__} and {type(indices).__name__}") from None
         bad = ~(np.abs(p64) <= MAX_COORDINATE).all(axis=1)  # NaN fails too
         if bad.any():
             i = int(np.argmax(bad))

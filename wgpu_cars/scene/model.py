@@ -6,6 +6,13 @@ in model space (a scene places them with the object's transform: see
 for each feature of the file that is not supported (the loader has also
 issued each as an :class:`~wgpu_cars.errors.AssetWarning`); ``Scene.warnings``
 gathers them for ``--stats``.
+
+Edits: a renderer uploads a model once and keeps its GPU copy. After editing a
+mesh's arrays in place (``mesh.positions[:] = ...``) or a model's materials or
+sub-meshes, say so with ``mesh.touch()`` (one mesh) or ``model.touch()`` (all
+of it): :attr:`Model.version` changes, and the next frame of every renderer
+uploads the model again (its AABB and shadow maps follow). Without a touch the
+old copy is drawn: the renderer does not compare arrays every frame.
 """
 
 from __future__ import annotations
@@ -15,6 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..checks import instance
+from ..errors import AssetError
 from .material import Material
 from .mesh import MeshData
 
@@ -41,17 +50,40 @@ class Model:
     files: list = field(default_factory=list)  # the files it was read from (model, MTL, textures): Scene.input_files()
 
     def __post_init__(self):
+        instance(self.name, str, "Model", "name", "a string", AssetError)
+        instance(self.submeshes, list, "Model", "submeshes", "a list of SubMesh", AssetError)
+        instance(self.materials, list, "Model", "materials", "a list of Material", AssetError)
         if not self.materials:
             self.materials = [Material()]
-        for sm in self.submeshes:
-            if not 0 <= sm.material < len(self.materials):
-                raise ValueError(f"model {self.name!r}: sub-mesh {sm.name!r} uses material {sm.material} of {len(self.materials)}")
+        for i, m in enumerate(self.materials):
+            instance(m, Material, "Model", f"materials[{i}]", "a Material", AssetError)
+        for i, sm in enumerate(self.submeshes):
+            instance(sm, SubMesh, "Model", f"submeshes[{i}]", "a SubMesh", AssetError)
+            instance(sm.mesh, MeshData, "SubMesh", "mesh", "a MeshData (MeshData.build(positions, indices))", AssetError)
+            if isinstance(sm.material, bool) or not isinstance(sm.material, int) or not 0 <= sm.material < len(self.materials):
+                raise AssetError(f"model {self.name!r}: sub-mesh {sm.name!r} uses material {sm.material!r} of {len(self.materials)}")
         self._aabb = None
+        self._aabb_version = None
+        self._version = 0
+
+    @property
+    def version(self) -> int:
+        """Changes whenever the model or one of its meshes is touched (:meth:`touch`, ``MeshData.touch``): the key
+        the renderers' upload caches and shadow maps compare."""
+        return self._version + sum(sm.mesh.version for sm in self.submeshes)
+
+    def touch(self) -> None:
+        """Say that the model changed (its meshes' arrays, its materials, its sub-meshes): every renderer uploads it
+        again on its next frame. Each mesh is checked as ``MeshData.touch`` checks it."""
+        self._version += 1
+        for sm in self.submeshes:
+            sm.mesh.check()
 
     @property
     def aabb(self) -> tuple[np.ndarray, np.ndarray]:
         """(min, max) over all sub-meshes in model space, computed once at load."""
-        if self._aabb is None:
+        if self._aabb is None or self._aabb_version != self.version:
+            self._aabb_version = self.version
             if not self.submeshes:
                 self._aabb = (np.zeros(3), np.zeros(3))
             else:

@@ -197,7 +197,15 @@ def _case_insensitive(folder: Path, parts: list[str]) -> Path | None:
 
 
 def resolve_texture_path(name: str, mtl_dir: Path, model_dir: Path) -> Path | None:
-    """Find a texture the way Blender and Assimp do; ``None`` when it is nowhere."""
+    """Find a texture the way Blender and Assimp do; ``None`` when it is nowhere (a name too long, or holding a NUL
+    byte, names no file: also None, so the caller's "not found" warning and neutral default apply)."""
+    try:
+        return _resolve_texture_path(name, mtl_dir, model_dir)
+    except (OSError, ValueError):
+        return None
+
+
+def _resolve_texture_path(name: str, mtl_dir: Path, model_dir: Path) -> Path | None:
     if not name:
         return None
     foreign = "\\" in name or re.match(r"^[A-Za-z]:", name) is not None  # written on Windows

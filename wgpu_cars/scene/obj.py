@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import userpath
 from ..errors import AssetError, warn
 from ..limits import MAX_COORDINATE
 from .material import Material
@@ -283,6 +284,13 @@ def _build_group(tri: np.ndarray, tri_face: np.ndarray, cv, ct, cn, smooth, V, V
 
 
 def _find_mtl(folder: Path, name: str) -> Path | None:
+    try:
+        return _find_mtl_in(folder, name)
+    except (OSError, ValueError):  # a name too long or holding a NUL names no file: not found (the caller warns)
+        return None
+
+
+def _find_mtl_in(folder: Path, name: str) -> Path | None:
     unix = name.replace("\\", "/")
     for c in (folder / unix, folder / Path(unix).name):
         if c.is_file():
@@ -320,9 +328,12 @@ def load_obj(path, image_cache: dict | None = None, specular_map: str = "specula
     conversion) or ``"metallic"`` (the original's Assimp mapping).
     """
     path = Path(path)
-    if not path.is_file():
+    if not userpath.is_file(path):
         raise AssetError(f"{path}: file not found")
-    data = path.read_bytes()
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise AssetError(f"{path}: cannot read ({userpath.os_reason(exc)})") from None
     if b"\x00" in data[:4096]:
         raise AssetError(f"{path}: binary data; this is not a Wavefront OBJ text file")
     text = decode_text(data)  # UTF-8 (a BOM is not part of the first statement), else Latin-1

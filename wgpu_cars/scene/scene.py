@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..checks import Checked, instance, number
 from ..errors import AssetError
 from ..limits import MAX_COORDINATE
 from .camera import Camera
@@ -43,7 +44,23 @@ class SceneObject:
     version: int = 0  # bump when transforms change, so shadow caches see it
 
     def __post_init__(self):
+        instance(self.name, str, "SceneObject", "name", "a string", AssetError)
+        instance(self.model, Model, "SceneObject", "model", "a Model", AssetError)
+        if not isinstance(self.cast_shadows, (bool, np.bool_)):
+            raise AssetError(f"object {self.name!r}: cast_shadows must be true or false, got {self.cast_shadows!r}")
         self.transforms = self._checked(self.transforms)
+        object.__setattr__(self, "_ready", True)
+
+    def __setattr__(self, name, value):
+        """``obj.transforms = t`` is checked like the constructor's and counts as a change (``version``), as
+        :meth:`set_transforms`; ``obj.model = m`` must be a Model."""
+        if self.__dict__.get("_ready"):
+            if name == "transforms":
+                value = self._checked(value)
+                object.__setattr__(self, "version", self.version + 1)
+            elif name == "model":
+                instance(value, Model, "SceneObject", "model", "a Model", AssetError)
+        object.__setattr__(self, name, value)
 
     def _checked(self, transforms) -> np.ndarray:
         """(K,4,4) float64, finite, and placing the model within +-MAX_COORDINATE (checked after the product)."""
@@ -72,8 +89,11 @@ class SceneObject:
         return len(self.transforms) > 1
 
     def set_transforms(self, transforms) -> None:
-        self.transforms = self._checked(np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4))
-        self.version += 1
+        try:
+            t = np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4)
+        except (TypeError, ValueError):
+            raise AssetError(f"object {self.name!r}: transforms must be (K,4,4) numbers, got {np.shape(transforms)}") from None
+        self.transforms = t  # checked, and the version bumped, by __setattr__
 
     def world_aabbs(self) -> tuple[np.ndarray, np.ndarray]:
         """(K,3) min and max of each instance's transformed model AABB."""
@@ -90,7 +110,10 @@ def _world_aabbs(aabb, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @dataclass
-class Scene:
+class Scene(Checked):
+    """What a frame shows. Its fields are checked when it is made and when one is set (:mod:`wgpu_cars.checks`);
+    the lists (``objects``, ``lights``) are checked again, cheaply, by every render (:meth:`validate`)."""
+
     name: str = "scene"
     objects: list = field(default_factory=list)
     lights: list = field(default_factory=list)
@@ -100,6 +123,24 @@ class Scene:
     ambient: tuple = (0.03, 0.03, 0.03)  # constant ambient radiance when there is no environment
     background: tuple = (0.02, 0.02, 0.025)  # radiance behind everything when there is no environment
     files: list = field(default_factory=list)  # the scene file itself, when loaded from one
+
+    def __post_init__(self):
+        instance(self.name, str, "Scene", "name", "a string", AssetError)
+        for key in ("objects", "lights", "files"):
+            instance(getattr(self, key), list, "Scene", key, "a list", AssetError)
+        instance(self.camera, Camera, "Scene", "camera", "a Camera or None", AssetError, none=True)
+        instance(self.environment, Environment, "Scene", "environment", "an Environment or None", AssetError, none=True)
+        instance(self.settings, dict, "Scene", "settings", "a dict of setting -> value", AssetError)
+        for key in ("ambient", "background"):
+            v = getattr(self, key)
+            if not (isinstance(v, (tuple, list, np.ndarray)) and len(v) == 3):
+                raise AssetError(f"Scene({key}={v!r}): expected 3 numbers (linear RGB radiance)")
+            rgb = tuple(number(x, f"Scene {key}", AssetError) for x in v)
+            if min(rgb) < 0:
+                raise AssetError(f"Scene({key}={v!r}): radiance must be >= 0")
+            setattr(self, key, rgb)
+        self.validate()
+        self._checked_ready()
 
     def input_files(self) -> list:
         """Every file this scene was read from: the scene file, models, MTL libraries, textures, environment images.
@@ -131,6 +172,8 @@ class Scene:
         return list(out.values())
 
     def add(self, name: str, model: Model, transforms=None, cast_shadows: bool = True) -> SceneObject:
+        instance(name, str, "Scene.add", "name", "a string", AssetError)
+        instance(model, Model, "Scene.add", "model", "a Model (Model.single(name, mesh, material), or load_model(path))", AssetError)
         if transforms is None:
             transforms = np.eye(4)
         obj = SceneObject(name, model, transforms, cast_shadows)
@@ -172,9 +215,16 @@ class Scene:
         return [l for l in self.lights if l.cast_shadows]
 
     def validate(self) -> None:
-        for o in self.objects:
+        """Cheap type checks of what the lists hold (every render calls it: they are plain lists, open to anything)."""
+        for i, o in enumerate(self.objects):
+            if not isinstance(o, SceneObject):
+                raise AssetError(f"scene {self.name!r}: objects[{i}] is a {type(o).__name__}, not a SceneObject (use Scene.add)")
             if not isinstance(o.model, Model):
                 raise AssetError(f"object {o.name!r} has no model")
-        for l in self.lights:
+        for i, l in enumerate(self.lights):
             if not isinstance(l, Light):
-                raise AssetError(f"scene {self.name!r}: lights must be Light objects")
+                raise AssetError(f"scene {self.name!r}: lights[{i}] is a {type(l).__name__}, not a Light")
+        if self.camera is not None and not isinstance(self.camera, Camera):
+            raise AssetError(f"scene {self.name!r}: camera is a {type(self.camera).__name__}, not a Camera")
+        if self.environment is not None and not isinstance(self.environment, Environment):
+            raise AssetError(f"scene {self.name!r}: environment is a {type(self.environment).__name__}, not an Environment")

@@ -100,11 +100,12 @@ syntax errors keep tomllib's line and column; nesting is capped). Errors from an
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 
-from .. import limits, toml_input
+from .. import limits, toml_input, userpath
 from ..errors import AssetError, warn
 from ..limits import MAX_COORDINATE
 from ..settings import RenderSettings, SettingsError
@@ -551,11 +552,20 @@ def load_model(path, image_cache: dict | None = None, **options):
     glTF 2.0 through our own reader (:mod:`wgpu_cars.scene.gltf`); PLY, STL and
     OFF through trimesh. ``image_cache`` shares decoded textures between models.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise SettingsError(f"load_model(path={path!r}): expected a file path (str or os.PathLike), got {type(path).__name__}")
+    if image_cache is not None and not isinstance(image_cache, dict):
+        raise SettingsError(f"load_model(image_cache={image_cache!r}): expected a dict (shared between models) or None")
     suffix = Path(path).suffix.lower()
     if suffix == ".obj":
+        unknown = sorted(set(options) - {"specular_map"})
+        if unknown:
+            raise SettingsError(f"load_model: unknown option {unknown[0]!r} for an OBJ file; the option is specular_map")
+        if options.get("specular_map", "specular") not in ("specular", "metallic"):
+            raise SettingsError(f"load_model(specular_map={options['specular_map']!r}): expected 'specular' or 'metallic'")
         return load_obj(path, image_cache=image_cache, **options)
     if options:
-        raise TypeError(f"load_model: options {sorted(options)} apply to OBJ files only")
+        raise SettingsError(f"load_model: options {sorted(options)} apply to OBJ files only")
     if suffix in (".gltf", ".glb"):
         model = load_gltf(path, image_cache=image_cache)
         model.files = model.files or gltf_files(Path(path))  # its buffers and images: outputs must not replace them
@@ -567,8 +577,10 @@ def load_model(path, image_cache: dict | None = None, **options):
 
 def load_scene(path):
     """A :class:`Scene` from a ``.toml`` scene file, or a bare model file framed in the studio (:mod:`.studio`)."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise SettingsError(f"load_scene(path={path!r}): expected a file path (str or os.PathLike), got {type(path).__name__}")
     path = Path(path)
-    if not path.exists():
+    if not userpath.exists(path):
         raise AssetError(f"{path}: file not found")
     if path.is_dir():
         raise AssetError(f"{path}: is a directory; give a .toml scene or an .obj model")
