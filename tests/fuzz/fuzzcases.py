@@ -1028,6 +1028,363 @@ def render_check_camera(scene, cam) -> list:
     return [] if np.isfinite(hdr).all() else ["non-finite HDR pixels"]
 
 
+# -- issue 22's classes -------------------------------------------------------------------------------------------
+# Each case is one input of one class; its problems start with the class of failure, for the before/after table
+# (hostile_table): "traceback:" (an exception that is not the project's one line), "hang:" (past its deadline),
+# "silent:" (accepted and used although it must be refused or repaired with a word). run_case's own "raised ..."
+# and "hang: ..." problems count as a traceback and a hang.
+
+HOSTILE_CLASSES = ("long_names", "nuls", "deep_nesting", "interrupts", "wrong_types", "non_finite_environments",
+                   "out_of_spec_accessors", "huge_counts")
+LONG = "n" * 300  # longer than NAME_MAX: ENAMETOOLONG
+SQUARE_OBJ = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+
+
+class _Deadline(Exception):
+    pass
+
+
+@contextlib.contextmanager
+def _deadline(seconds: float):
+    def alarm(signum, frame):
+        raise _Deadline()
+    outer = signal.getitimer(signal.ITIMER_REAL)[0]  # run_case's own timer: given back what is left of it
+    t0 = time.perf_counter()
+    old = signal.signal(signal.SIGALRM, alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
+        if outer:
+            signal.setitimer(signal.ITIMER_REAL, max(outer - (time.perf_counter() - t0), 0.001))
+
+
+def _expect_error(fn, names=(), accepted_is="silent"):
+    """Run ``fn``: a WgpuCarsError of one line is right; any other exception a traceback; a return ``accepted_is``."""
+    try:
+        with _deadline(20.0):
+            fn()
+    except WgpuCarsError as exc:
+        return "error", [f"traceback: {p}" for p in _one_line_naming(exc, list(names))], str(exc)
+    except _Deadline:
+        return "fail", ["hang: still running after 20 s"]
+    except Exception as exc:
+        return "fail", [f"traceback: {type(exc).__name__}: {str(exc)[:200]}"]
+    return "fail", [f"{accepted_is}: accepted"]
+
+
+def _cli(argv, folder: Path):
+    """(exit status, stderr) of ``wgpu-cars argv`` in this process (argparse's exit included)."""
+    old = os.getcwd()
+    os.chdir(folder)
+    err = io.StringIO()
+    shown = warnings.showwarning
+    try:
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+            try:
+                rc = cli.main(list(argv))
+            except SystemExit as exc:
+                rc = exc.code if isinstance(exc.code, int) else 2
+    finally:
+        warnings.showwarning = shown
+        os.chdir(old)
+    return rc, err.getvalue()
+
+
+def _cli_expect_refused(argv, folder: Path, accepted_is="silent"):
+    try:
+        with _deadline(20.0):
+            rc, err = _cli(argv, folder)
+    except _Deadline:
+        return "fail", ["hang: still running after 20 s"]
+    except Exception as exc:
+        return "fail", [f"traceback: {type(exc).__name__}: {str(exc)[:200]}"]
+    if "Traceback" in err:
+        return "fail", ["traceback: " + err[-300:]]
+    if rc == 2:
+        errs = [line for line in err.splitlines() if "error:" in line]
+        return "error", [] if len(errs) == 1 else [f"traceback: {len(errs)} error lines: {err[-300:]!r}"], errs[0] if errs else ""
+    return "fail", [f"{accepted_is}: exit status {rc}"]
+
+
+def make_hostile_case(rng, case: Case):
+    cls = pick(rng, list(HOSTILE_CLASSES))
+    case.kind = "hostile"
+    files = case.files
+    if cls == "long_names":
+        where = pick(rng, ["scene", "model", "output", "mtl_texture", "toml_path", "gltf_buffer"])
+        case.summary = f"long_names: a 300-character name as the {where}"
+        if where in ("scene", "model"):
+            name = LONG + pick(rng, [".toml"] if where == "scene" else [".obj", ".gltf", ".off", ".ply"])
+            case.action = lambda folder: _expect_error(lambda: load_scene(folder / name), [name[:40]])
+        elif where == "output":
+            files["m.obj"] = SQUARE_OBJ
+            case.inputs = ["m.obj"]
+            argv = ["render", "m.obj", "--size", "8x8", "--no-cache", "-o", LONG + ".png"]
+            case.action = lambda folder: _cli_expect_refused(argv, folder)
+        elif where == "mtl_texture":
+            files["m.mtl"] = f"newmtl a\nmap_Kd {LONG}.png\n".encode()
+            files["m.obj"] = b"mtllib m.mtl\n" + SQUARE_OBJ.replace(b"f 1", b"usemtl a\nf 1")
+
+            def act(folder: Path):
+                try:
+                    with warnings.catch_warnings(record=True) as caught:
+                        warnings.simplefilter("always")
+                        model = load_model(folder / "m.obj")
+                except WgpuCarsError as exc:
+                    return "error", _one_line_naming(exc, ["m.mtl", "m.obj"]), str(exc)
+                except Exception as exc:
+                    return "fail", [f"traceback: {type(exc).__name__}: {str(exc)[:200]}"]
+                said = any("not found" in str(w.message) for w in caught)
+                return ("ok", []) if said and model.triangle_count == 1 else ("fail", ["silent: no word of the missing texture"])
+            case.action = act
+        elif where == "toml_path":
+            files["s.toml"] = f'[environment]\nhdr = "{LONG}.hdr"\n[[models]]\nbuiltin = "cube"\n'.encode()
+            case.action = lambda folder: _expect_error(lambda: load_scene(folder / "s.toml"), ["s.toml"])
+        else:
+            doc = gltf_doc(rng)
+            doc["buffers"][0]["uri"] = LONG + ".bin"
+            files["m.gltf"] = json.dumps(doc).encode()
+            case.action = lambda folder: _expect_error(lambda: load_model(folder / "m.gltf"), ["m.gltf"])
+    elif cls == "nuls":
+        where = pick(rng, ["gltf_buffer", "gltf_image", "toml_path", "output"])
+        case.summary = f"nuls: a NUL byte in the {where}"
+        if where.startswith("gltf"):
+            doc = gltf_doc(rng)
+            if where == "gltf_buffer":
+                doc["buffers"][0]["uri"] = pick(rng, ["a\u0000.bin", "a%00.bin"])
+            else:
+                doc["images"] = [{"uri": "t\u0000.png"}]
+                doc["textures"] = [{"source": 0}]
+                doc["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = {"index": 0}
+            files["m.gltf"] = json.dumps(doc).encode()
+            case.action = lambda folder: _expect_error(lambda: load_model(folder / "m.gltf"), ["m.gltf"])
+        elif where == "toml_path":
+            files["s.toml"] = b'[[models]]\npath = "m\\u0000.obj"\n'
+            case.action = lambda folder: _expect_error(lambda: load_scene(folder / "s.toml"), ["s.toml"])
+        else:
+            files["m.obj"] = SQUARE_OBJ
+            case.inputs = ["m.obj"]
+            case.action = lambda folder: _cli_expect_refused(["render", "m.obj", "--size", "8x8", "--no-cache", "-o", "o\0.png"], folder)
+    elif cls == "deep_nesting":
+        where = pick(rng, ["toml_arrays", "toml_inline_tables", "toml_dotted_settings", "gltf_json", "gltf_node_chain"])
+        depth = int(pick(rng, [5000, 20000])) if where != "gltf_node_chain" else 100_000
+        case.summary = f"deep_nesting: {where}, {depth:,} levels"
+        if where == "toml_arrays":
+            files["s.toml"] = ("a = " + "[" * depth + "]" * depth + "\n").encode()
+        elif where == "toml_inline_tables":
+            files["s.toml"] = ("a = " + "{b = " * depth + "1" + "}" * depth + "\n").encode()
+        elif where == "toml_dotted_settings":
+            files["s.toml"] = ("[settings]\n" + "a" + ".a" * depth + " = 1\n").encode()
+        if where.startswith("toml"):
+            case.action = lambda folder: _expect_error(lambda: load_scene(folder / "s.toml"), ["s.toml"])
+        elif where == "gltf_json":
+            doc = gltf_doc(rng)
+            text = json.dumps(doc)[:-1] + ', "extras": ' + "[" * depth + "]" * depth + "}"
+            files["m.gltf"] = text.encode()
+            case.action = lambda folder: _expect_error(lambda: load_model(folder / "m.gltf"), ["m.gltf"])
+        else:
+            doc = gltf_doc(rng)
+            doc["nodes"] = [{"children": [i + 1]} for i in range(depth - 1)] + [{"mesh": 0}]
+            files["m.gltf"] = json.dumps(doc).encode()
+            case.action = lambda folder: _expect_error(lambda: load_model(folder / "m.gltf"), ["m.gltf"], accepted_is="ok")
+    elif cls == "interrupts":
+        command = pick(rng, ["render", "batch"])
+        delay = float(rng.uniform(0.3, 6.0))
+        case.summary = f"interrupts: Ctrl-C (SIGINT to the group) in {command} after {delay:.1f} s"
+        case.subprocess = True
+        files["s.toml"] = b'environment = false\n[[models]]\nbuiltin = "cube"\n[settings]\n"shadows.map_size" = 128\n'
+        case.inputs = ["s.toml"]
+        argv = (["render", "s.toml", "--size", "64x36", "--no-cache", "-o", "o.png"] if command == "render" else
+                ["batch", "s.toml", "--turntable", "4", "--size", "16x16", "--no-cache", "--workers", "2", "-o", "out"])
+        case.outputs = ["o.png", "out/"]
+
+        def act(folder: Path):
+            if not RENDER:
+                return "ok", []
+            p = subprocess.Popen([sys.executable, "-m", "wgpu_cars", *argv], cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                 text=True, start_new_session=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+            time.sleep(delay)
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGINT)
+            try:
+                out, err = p.communicate(timeout=90)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                return "fail", ["hang: still running 90 s after Ctrl-C"]
+            if "Traceback" in err or "Traceback" in out:
+                return "fail", ["traceback: " + err[-300:]]
+            leftovers = [q.name for q in folder.rglob("*.tmp")]
+            if leftovers:
+                return "fail", [f"silent: temporary files left: {leftovers}"]
+            if p.returncode == 0:
+                return "ok", []  # it finished first
+            lines = [line for line in err.splitlines() if line.strip()]
+            if p.returncode != 130 or len(lines) != 1:
+                return "fail", [f"traceback: exit status {p.returncode}, stderr {err[-300:]!r}"]
+            return "error", [], lines[0]
+        case.action = act
+    elif cls == "wrong_types":
+        what = pick(rng, ["render_none", "render_str", "render_camera", "render_debug_view", "renderer_cache_dir", "scene_objects",
+                          "fov_zero", "load_scene_int", "light_intensity", "material_roughness", "mesh_build", "scene_add_str"])
+        case.summary = f"wrong_types: {what}"
+
+        def act(folder: Path):
+            def call():
+                sc = Scene()
+                sc.add("c", Model.single("c", P.box((1, 1, 1)), Material()))
+                if what == "render_none":
+                    Renderer(size=(8, 8), settings=CHEAP, cache_dir=False).render(None)
+                elif what == "render_str":
+                    Renderer(size=(8, 8), settings=CHEAP, cache_dir=False).render("s.toml")
+                elif what == "render_camera":
+                    Renderer(size=(8, 8), settings=CHEAP, cache_dir=False).render(sc, camera="x")
+                elif what == "render_debug_view":
+                    Renderer(size=(8, 8), settings=CHEAP, cache_dir=False).render(sc, debug_view=3)
+                elif what == "renderer_cache_dir":
+                    Renderer(size=(8, 8), cache_dir=123)
+                elif what == "scene_objects":
+                    Renderer(size=(8, 8), settings=CHEAP, cache_dir=False).render(Scene(objects="abc"))
+                elif what == "fov_zero":
+                    cam = Camera()
+                    cam.fov_y = 0
+                    Renderer(size=(8, 8), settings=CHEAP, cache_dir=False).render(sc, cam)
+                elif what == "load_scene_int":
+                    load_scene(123)
+                elif what == "light_intensity":
+                    Light("point", intensity="bright")
+                elif what == "material_roughness":
+                    Material(roughness="shiny")
+                elif what == "mesh_build":
+                    MeshData.build("abc", [[0, 1, 2]])
+                else:
+                    sc.add("d", "cube.obj")
+            if what.startswith(("render", "scene_objects", "fov", "renderer")) and not RENDER:
+                return "ok", []
+            return _expect_error(call)
+        case.action = act
+    elif cls == "non_finite_environments":
+        fmt = pick(rng, [".exr", ".hdr_api"])
+        h = int(pick(rng, [8, 16]))
+        img = np.abs(rng.normal(0.5, 0.2, (h, 2 * h, 3))).astype(np.float32)
+        many = rng.random() < 0.4
+        n = max(1, (h * 2 * h) // 3) if many else 1
+        flat = img.reshape(-1, 3)
+        flat[rng.choice(len(flat), n, replace=False), int(rng.integers(0, 3))] = pick(rng, [np.nan, np.inf, -np.inf])
+        case.summary = f"non_finite_environments: {n} non-finite texels of {h * 2 * h} ({fmt})"
+        if fmt == ".exr":
+            with tempfile.TemporaryDirectory() as d:
+                with OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}, {"RGB": img}) as f:
+                    f.write(str(Path(d) / "x.exr"))
+                files["sky.exr"] = (Path(d) / "x.exr").read_bytes()
+
+        def act(folder: Path):
+            try:
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always")
+                    env = Environment.from_file(folder / "sky.exr") if fmt == ".exr" else Environment("equirect", "sky", image=img)
+            except WgpuCarsError as exc:
+                return "error", _one_line_naming(exc, []), str(exc)
+            except Exception as exc:
+                return "fail", [f"traceback: {type(exc).__name__}: {exc}"]
+            said = [str(w.message) for w in caught if "NaN or Inf" in str(w.message)]
+            if not np.isfinite(env.image).all():
+                return "fail", ["silent: non-finite texels reach the GPU"]
+            if len(said) != 1 or f"{n:,} of" not in said[0]:
+                return "fail", [f"silent: {n} non-finite texels repaired without one warning that counts them ({said})"]
+            if float(env.image.max()) > float(np.nanmax(np.where(np.isfinite(img), img, 0))) + 1e-3:
+                return "fail", ["silent: a repaired texel is brighter than every finite one"]
+            return "ok", []
+        case.action = act
+    elif cls == "out_of_spec_accessors":
+        attr, ctype, normalized = pick(rng, [("POSITION", 5121, False), ("POSITION", 5122, True), ("NORMAL", 5121, True),
+                                             ("TEXCOORD_0", 5125, False), ("TEXCOORD_0", 5121, False), ("COLOR_0", 5126, True)])
+        case.summary = f"out_of_spec_accessors: {attr} as componentType {ctype}{' normalized' if normalized else ''}"
+        doc = gltf_doc(rng)
+        n = {"POSITION": 3, "NORMAL": 3, "TEXCOORD_0": 2, "COLOR_0": 4}[attr]
+        size = {5121: 1, 5122: 2, 5125: 4, 5126: 4}[ctype]
+        elem = -(-n * size // 4) * 4
+        raw = bytes(rng.integers(0, 3, 3 * elem, dtype=np.uint8)) if ctype != 5126 else np.full((3, n), 0.5, np.float32).tobytes()
+        blob = base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1]) + raw
+        doc["buffers"] = [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}]
+        doc["bufferViews"].append({"buffer": 0, "byteOffset": len(blob) - len(raw), "byteLength": len(raw), "byteStride": elem})
+        acc = {"bufferView": len(doc["bufferViews"]) - 1, "componentType": ctype, "count": 3,
+               "type": {2: "VEC2", 3: "VEC3", 4: "VEC4"}[n]}
+        if normalized:
+            acc["normalized"] = True
+        doc["accessors"].append(acc)
+        doc["meshes"][0]["primitives"][0]["attributes"][attr] = len(doc["accessors"]) - 1
+        files["m.gltf"] = json.dumps(doc).encode()
+        case.action = lambda folder: _expect_error(lambda: load_model(folder / "m.gltf"), ["m.gltf"])
+    else:
+        what = pick(rng, ["turntable", "bench_frames_negative", "bench_frames_zero", "stress_cases_negative", "view_frames_zero",
+                          "job_frames", "scatter_count", "off_faces", "stl_count", "gltf_accessor_count"])
+        case.summary = f"huge_counts: {what}"
+        files["s.toml"] = b'environment = false\n[[models]]\nbuiltin = "cube"\n'
+        if what == "turntable":
+            case.outputs = ["out/"]
+            case.action = lambda folder: _cli_expect_refused(["batch", "s.toml", "--turntable", "1000000000", "--size", "8x8", "-o", "out"],
+                                                             folder, accepted_is="hang")
+        elif what.startswith(("bench", "stress", "view")):
+            argv = {"bench_frames_negative": ["bench", "--frames", "-1"], "bench_frames_zero": ["bench", "--frames", "0"],
+                    "stress_cases_negative": ["stress", "--cases", "-1"], "view_frames_zero": ["view", "--frames", "0"]}[what]
+
+            def act(folder: Path, argv=argv):
+                err = io.StringIO()
+                try:
+                    with contextlib.redirect_stderr(err):
+                        cli.build_parser(argv).parse_args(argv)
+                except SystemExit as exc:
+                    errs = [line for line in err.getvalue().splitlines() if "error:" in line]
+                    return ("error", [], errs[0]) if exc.code == 2 and len(errs) == 1 else ("fail", [f"traceback: {err.getvalue()!r}"])
+                return "fail", ["silent: the parser accepts it (it runs with a count it cannot mean)"]
+            case.action = act
+        elif what == "job_frames":
+            files["job.toml"] = b'[[scenes]]\npath = "s.toml"\n[[cameras]]\ntype = "turntable"\nframes = 1000000000\n'
+            case.outputs = ["out/"]
+            case.action = lambda folder: _cli_expect_refused(["batch", "job.toml", "-o", "out"], folder, accepted_is="hang")
+        elif what == "scatter_count":
+            files["s.toml"] = b'[[models]]\nbuiltin = "cube"\n[models.scatter]\ncount = 5000000\n'
+            case.action = lambda folder: _expect_error(lambda: load_scene(folder / "s.toml"), ["s.toml"])
+        elif what == "off_faces":
+            files["m.off"] = b"OFF\n4 9 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n"
+            case.action = lambda folder: _expect_error(lambda: load_model(folder / "m.off"), ["m.off"])
+        elif what == "stl_count":
+            tri = struct.pack("<12fH", 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0)
+            files["m.stl"] = b"\0" * 80 + struct.pack("<I", 1000) + tri
+            case.action = lambda folder: _expect_error(lambda: load_model(folder / "m.stl"), ["m.stl"])
+        else:
+            doc = gltf_doc(rng)
+            doc["accessors"].append({"componentType": 5126, "count": 10**12, "type": "VEC3"})
+            doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = len(doc["accessors"]) - 1
+            files["m.gltf"] = json.dumps(doc).encode()
+            case.action = lambda folder: _expect_error(lambda: load_model(folder / "m.gltf"), ["m.gltf"])
+    case.summary = case.summary or cls
+    case.hostile_class = cls
+
+
+def hostile_table(rep: dict) -> dict:
+    """{class: {cases, clear, tracebacks, hangs, silently_wrong}} from a run of the hostile kind (see HOSTILE_CLASSES)."""
+    table = {c: {"cases": 0, "clear": 0, "tracebacks": 0, "hangs": 0, "silently_wrong": 0} for c in HOSTILE_CLASSES}
+    for r in rep.get("results", []):
+        if r["kind"] != "hostile":
+            continue
+        row = table[r["class"]]
+        row["cases"] += 1
+        first = r["problems"][0] if r["problems"] else ""
+        if not first:
+            row["clear"] += 1
+        elif first.startswith("hang"):
+            row["hangs"] += 1
+        elif first.startswith(("silent", "input files", "files written")):
+            row["silently_wrong"] += 1
+        else:
+            row["tracebacks"] += 1  # "traceback: ..." and run_case's "raised ...", a RuntimeWarning
+    return table
+
+
 # kind -> (builder, weight, the bug classes it hunts)
 KINDS = {
     "scene_toml": (make_scene_case, 30, "TOML scene files: wrong types, hostile numbers (1e308, NaN, Inf, 2^63), unknown or missing keys, "
@@ -1042,6 +1399,8 @@ KINDS = {
                                "duplicates), debug views, bad options, scene paths that are not scenes"),
     "api": (make_api_case, 12, "API calls: Camera, Light, Material, MeshData, transforms, Renderer sizes and settings, debug views "
                                "with hostile numbers and wrong lengths"),
+    "hostile": (make_hostile_case, 8, "issue 22's classes: long names, NULs, deep nesting, interrupts (SIGINT to the process group), "
+                                      "wrong types, non-finite environments, out-of-spec accessors, huge flag and file counts"),
 }
 
 
@@ -1049,9 +1408,10 @@ GPU_KINDS = ("cli", "api")  # every case of these renders or makes a Renderer
 RENDER = True  # False without a GPU adapter: the load-only kinds run, and nothing is rendered
 
 
-def make_case(seed: int, index: int) -> Case:
+def make_case(seed: int, index: int, kinds=None) -> Case:
+    """Case ``index`` of ``seed``; ``kinds`` (names) restricts the draw to those kinds (``run.py --kind hostile``)."""
     rng = np.random.default_rng([seed, index])
-    names = [k for k in KINDS if RENDER or k not in GPU_KINDS]
+    names = [k for k in KINDS if (RENDER or k not in GPU_KINDS) and (kinds is None or k in kinds)]
     w = np.array([KINDS[k][1] for k in names], dtype=float)
     kind = names[int(rng.choice(len(names), p=w / w.sum()))]
     case = Case(seed, index, kind)
@@ -1117,7 +1477,7 @@ def run_case(case: Case, root: Path, timeout: float = 60.0) -> Result:
 
 
 def run(seed: int, cases: int, only: int | None = None, root: Path | None = None, log=None, timeout: float = 60.0,
-        verbose=None) -> dict:
+        verbose=None, kinds=None) -> dict:
     own = root is None
     root = Path(tempfile.mkdtemp(prefix="wgpu-cars-fuzz-")) if own else Path(root)
     old_cache = os.environ.get("XDG_CACHE_HOME")
@@ -1126,7 +1486,7 @@ def run(seed: int, cases: int, only: int | None = None, root: Path | None = None
     results = []
     try:
         for i in ([only] if only is not None else range(cases)):
-            case = make_case(seed, i)
+            case = make_case(seed, i, kinds)
             res = run_case(case, root, timeout)
             results.append(res)
             if verbose:
@@ -1149,7 +1509,9 @@ def run(seed: int, cases: int, only: int | None = None, root: Path | None = None
         k[{"error": "errors", "ok": "ok", "rendered": "rendered", "fail": "failures"}[r.outcome]] += 0 if r.outcome == "fail" else 1
         k["seconds"] = round(k["seconds"] + r.seconds, 2)
     failed = [r for r in results if r.problems]
-    return {"seed": seed, "cases": len(results), "failures": len(failed), "seconds": round(time.perf_counter() - t0, 1),
+    rows = [{"case": r.case.index, "kind": r.case.kind, "class": getattr(r.case, "hostile_class", ""), "problems": r.problems}
+            for r in results]
+    return {"seed": seed, "cases": len(results), "failures": len(failed), "seconds": round(time.perf_counter() - t0, 1), "results": rows,
             "subprocess_cases": sum(r.case.subprocess for r in results), "by_kind": by_kind,
             "failed": [{"case": r.case.index, "kind": r.case.kind, "summary": r.case.summary, "problems": r.problems} for r in failed]}
 
