@@ -211,7 +211,7 @@ MUTANTS = [
            "a glTF node's column-major matrix read as row-major (the translation lands in the bottom row)",
            (U + "test_gltf.py",)),
     Mutant("gltf_node_order", "wgpu_cars/scene/gltf.py",
-           "world = parent @ self.node_matrix(nd, w)", "world = self.node_matrix(nd, w) @ parent",
+           "world = parent if local is None else parent @ local", "world = parent if local is None else local @ parent",
            "glTF node transforms composed child-first (local @ parent instead of parent @ local)",
            (U + "test_gltf.py",)),
     Mutant("normal_map_srgb", "wgpu_cars/scene/material.py",

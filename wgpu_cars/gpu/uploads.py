@@ -105,20 +105,22 @@ class ModelCache:
         self.created = 0
 
     def get(self, model) -> ModelGPU:
-        """The model on the GPU, uploaded now if it is not yet (the renderer's upload stage calls this)."""
-        gm = self._models.get(model.uid)
-        if gm is None:
-            gm = self._upload(model)
-            self._models[model.uid] = gm
+        """The model on the GPU, uploaded now if it is not yet, or again after an edit (the renderer's upload stage calls
+        this). ``mesh.touch()`` / ``model.touch()`` change the version: the edit is uploaded, the old copy dropped."""
+        version = model.version
+        hit = self._models.get(model.uid)
+        if hit is None or hit[0] != version:
+            hit = (version, self._upload(model))
+            self._models[model.uid] = hit
             self.created += 1
-        return gm
+        return hit[1]
 
     def __getitem__(self, model) -> ModelGPU:
         """The model on the GPU, for a pass's record: it must have been uploaded in the upload stage."""
-        gm = self._models.get(model.uid)
-        if gm is None:
-            raise KeyError(f"model {model.name!r} was not uploaded in the upload stage (renderer._upload)")
-        return gm
+        hit = self._models.get(model.uid)
+        if hit is None or hit[0] != model.version:
+            raise KeyError(f"model {model.name!r} (version {model.version}) was not uploaded in the upload stage (renderer._upload)")
+        return hit[1]
 
     def _upload(self, model) -> ModelGPU:
         dev = self.device
