@@ -283,15 +283,20 @@ def test_two_maps_on_two_uv_sets_sample_each_their_own(renderer_factory, tmp_pat
 
 
 def test_a_rotated_texture_transform_is_applied_to_its_map(renderer_factory, tmp_path):
-    # KHR_texture_transform rotation 90 degrees: u' = -v (wrapped: 1 - v = y), v' = u (= x), so the
-    # image's columns run up the quad: bottom-left of the quad samples (u', v') = (0, 0), the top-left texel
+    # KHR_texture_transform rotation 90 degrees. The extension's prose: "Rotate the UVs by this many radians
+    # counter-clockwise around the origin. This is equivalent to a similar rotation of the image clockwise",
+    # counter-clockwise in glTF's UV space (u right, v down), as the sample models and viewers read it:
+    # u' = cos u + sin v = v, v' = -sin u + cos v = -u (wrapped: 1 - u). On the quad (u = x, v = 1 - y) the texel
+    # is (col = u' = 1 - y, row = v' = 1 - x): the picture turned a quarter clockwise, red from top-left to top-right.
     tt = {"extensions": {"KHR_texture_transform": {"rotation": math.pi / 2}}}
     plain, _ = render(renderer_factory, scene_of(textured_quad(tmp_path, QUADRANTS, name="p.gltf"), camera=CLOSE))
     rot, _ = render(renderer_factory, scene_of(textured_quad(tmp_path, QUADRANTS, tt, name="r.gltf"), camera=CLOSE))
     assert quarters(plain) == {"tl": (1.0, 0.0, 0.0), "tr": (0.0, 1.0, 0.0), "bl": (0.0, 0.0, 1.0), "br": (1.0, 1.0, 1.0)}
-    # quad (x, y) samples texel (col = u' = y, row = v' = x): bottom-left (0,0) red, top-left (x 0, y 1) green,
-    # bottom-right (x 1, y 0) blue, top-right white
-    assert quarters(rot) == {"bl": (1.0, 0.0, 0.0), "tl": (0.0, 1.0, 0.0), "br": (0.0, 0.0, 1.0), "tr": (1.0, 1.0, 1.0)}
+    assert quarters(rot) == {"tl": (0.0, 0.0, 1.0), "tr": (1.0, 0.0, 0.0), "bl": (1.0, 1.0, 1.0), "br": (0.0, 1.0, 0.0)}
+    # 45 degrees turns the u axis (1, 0) towards -v: up the image, counter-clockwise as seen with v down
+    half = {"extensions": {"KHR_texture_transform": {"rotation": math.pi / 4}}}
+    back = textured_quad(tmp_path, QUADRANTS, half, name="h.gltf")
+    assert np.allclose(back.materials[0].uv_matrix("base_color")[:, :2] @ [1.0, 0.0], [math.sqrt(0.5), -math.sqrt(0.5)])
 
 
 def wrapped(u: float, wrap: int) -> float:

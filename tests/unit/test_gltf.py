@@ -258,10 +258,12 @@ def test_texture_transform_matrix(tmp_path):
     _, m = only(quiet(g.write(tmp_path / "a.gltf")))
     ref = m.textures["base_color"]
     assert ref.texcoord == 1  # the extension's texCoord overrides the textureInfo's
-    # the extension's GLSL: translation * rotation * scale, mat3 constructors column by column
+    # translation * rotation * scale, mat3 constructors column by column as the Khronos sample viewer writes them
+    # (material.js): the rotation turns the UVs counter-clockwise in glTF's v-down UV space, so u' = c u + s v;
+    # the extension's own GLSL listing has the opposite sign (KhronosGroup/glTF issue 1563)
     c, s = math.cos(0.3), math.sin(0.3)
     T = np.array([[1, 0, 0], [0, 1, 0], [0.25, 0.5, 1]]).T
-    R = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]).T
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T
     S = np.array([[2, 0, 0], [0, 3, 0], [0, 0, 1]]).T
     expect = (T @ R @ S)[:2]
     assert np.allclose(ref.transform, expect) and np.allclose(m.uv_matrix("base_color"), expect)

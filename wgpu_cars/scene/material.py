@@ -97,12 +97,17 @@ IDENTITY_UV = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
 def uv_transform_matrix(offset=(0.0, 0.0), rotation: float = 0.0, scale=(1.0, 1.0)) -> tuple:
     """KHR_texture_transform's T(offset) . R(rotation) . S(scale) as a 2x3 matrix (rows), uv' = M @ (u, v, 1).
 
-    R is the extension's ``mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1)`` (GLSL,
-    column-major): u' = cos su u - sin sv v + ou, v' = sin su u + cos sv v + ov.
+    R turns the UVs counter-clockwise *in glTF's UV space* (u right, v down), which is what the
+    extension's prose says ("equivalent to a similar rotation of the image clockwise") and what the
+    sample models, the Khronos sample viewer (``material.js``: ``c, -s, 0, s, c, 0, 0, 0, 1`` column by
+    column), three.js (``Matrix3.setUvTransform``: ``sx c, sx s, ...; -sy s, sy c, ...``) and Babylon use:
+    u' = cos su u + sin sv v + ou, v' = -sin su u + cos sv v + ov. The GLSL listing of the extension
+    (``mat3(cos, sin, 0, -sin, cos, 0, 0, 0, 1)``) is that of a v-up space and turns the other way
+    (KhronosGroup/glTF issue 1563).
     """
     c, s = float(np.cos(rotation)), float(np.sin(rotation))
     sx, sy = float(scale[0]), float(scale[1])
-    return ((c * sx, -s * sy, float(offset[0])), (s * sx, c * sy, float(offset[1])))
+    return ((c * sx, s * sy, float(offset[0])), (-s * sx, c * sy, float(offset[1])))
 
 
 @dataclass
