@@ -50,8 +50,8 @@ def test_a_gltf_with_every_loaded_feature_renders(renderer_factory, tmp_path):
                      emissiveFactor=[1, 0.5, 0], extensions={"KHR_materials_emissive_strength": {"emissiveStrength": 3.0}})
     g.quad(mat, TEXCOORD_0=[[0, 0], [1, 0], [1, 1], [0, 1]], TEXCOORD_1=[[0, 0], [0.5, 0], [0.5, 0.5], [0, 0.5]],
            COLOR_0=[[1, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 1], [1, 1, 1, 0.5]])
-    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "spot", "intensity": 683 * 5.0, "range": 10.0},
-                                                               {"type": "directional", "intensity": 683 * 2.0}]}}
+    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "spot", "intensity": 5.0, "range": 10.0},
+                                                               {"type": "directional", "intensity": 2.0}]}}
     h = math.sin(math.radians(-20) / 2), math.cos(math.radians(-20) / 2)
     g.node(translation=[0.5, 0.5, 3], extensions={"KHR_lights_punctual": {"light": 0}})
     g.node(rotation=[h[0], 0, 0, h[1]], extensions={"KHR_lights_punctual": {"light": 1}})

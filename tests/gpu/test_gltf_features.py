@@ -363,7 +363,7 @@ def test_a_punctual_light_from_the_file_reaches_the_surface(renderer_factory, tm
     g = Gltf()
     mat = g.material(pbrMetallicRoughness={"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0.0, "roughnessFactor": 0.8})
     g.quad(mat, TEXCOORD_0=QUAD_UV)
-    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 683 * 0.4, "color": [1.0, 0.5, 0.25],
+    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 0.4, "color": [1.0, 0.5, 0.25],
                                                                 "range": 3.0}]}}
     g.node(translation=[0.5, 0.5, 0.6], extensions={"KHR_lights_punctual": {"light": 0}})  # 0.6 above the quad's centre
     model = gltf_model(g, tmp_path)
@@ -378,6 +378,10 @@ def test_a_punctual_light_from_the_file_reaches_the_surface(renderer_factory, tm
     expected = RB.eval_cook_torrance(RB.brdf_surface(n, v, np.full(3, 0.5), 0.8, 0.0), l) * radiance
     got = img[SIZE // 2 - 1: SIZE // 2 + 1, SIZE // 2 - 1: SIZE // 2 + 1].reshape(-1, 3).mean(axis=0)
     assert expected.min() > 0.01 and np.allclose(got, expected, rtol=0.03)
+    # 0.4 cd at 0.6 m: E = 0.4 / 0.36 lux (times the range window); the Khronos sample viewer's radiance, computed by hand
+    e = 0.4 / 0.36 * (1.0 - (0.6 / 3.0) ** 4) ** 2
+    assert got[0] == pytest.approx(e * (0.96 * 0.5 / math.pi) + e * RB.eval_cook_torrance(
+        RB.brdf_surface(n, v, np.zeros(3), 0.8, 0.0), l)[0], rel=0.05)
     unlit_by_it, _ = render(renderer_factory, scene_of(model, [], camera=Camera(position=(0, 0, 2.0), target=(0, 0, 0), fov_y=30.0)))
     assert centre(unlit_by_it).max() == 0.0
 

@@ -14,7 +14,7 @@ from fixtures.gltf_builder import Gltf
 
 from wgpu_cars.errors import AssetError, AssetWarning
 from wgpu_cars.scene import load_model, load_scene
-from wgpu_cars.scene.gltf import LUMENS_PER_WATT, RANGE_IRRADIANCE, fan_triangles, load_gltf, strip_triangles
+from wgpu_cars.scene.gltf import RANGE_IRRADIANCE, fan_triangles, load_gltf, strip_triangles
 from wgpu_cars.scene.mesh import MeshData, merge
 
 
@@ -368,10 +368,10 @@ def test_punctual_lights_of_each_kind(tmp_path):
     g = Gltf()
     g.quad()
     lights = [
-        {"type": "directional", "intensity": LUMENS_PER_WATT * 3.0, "color": [1.0, 0.9, 0.8], "name": "sun"},
-        {"type": "point", "intensity": LUMENS_PER_WATT * 50.0, "range": 7.5},
-        {"type": "spot", "intensity": LUMENS_PER_WATT * 20.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}},
-        {"type": "point", "intensity": LUMENS_PER_WATT * 2.0},
+        {"type": "directional", "intensity": 3.0, "color": [1.0, 0.9, 0.8], "name": "sun"},  # lux
+        {"type": "point", "intensity": 50.0, "range": 7.5},  # candela
+        {"type": "spot", "intensity": 20.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}},
+        {"type": "point", "intensity": 2.0},
     ]
     g.json["extensions"] = {"KHR_lights_punctual": {"lights": lights}}
     g.json["extensionsUsed"] = ["KHR_lights_punctual"]
@@ -382,6 +382,7 @@ def test_punctual_lights_of_each_kind(tmp_path):
     model = quiet(g.write(tmp_path / "a.gltf"))
     sun, point, spot, far = model.lights
     assert (sun.kind, sun.name, sun.color) == ("directional", "sun", (1.0, 0.9, 0.8))
+    # the extension's units as they stand: 3 lux is an irradiance of 3, 50 cd gives 50 / d^2 (the reference viewers' reading)
     assert sun.intensity == pytest.approx(3.0) and np.allclose(sun.direction, [0, -1, 0]) and sun.cast_shadows
     assert point.kind == "point" and point.intensity == pytest.approx(50.0) and point.range == 7.5
     assert np.allclose(point.position, [1, 2, 3]) and not point.cast_shadows

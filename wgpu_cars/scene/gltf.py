@@ -43,19 +43,23 @@ What is read (Khronos glTF 2.0 specification; the KHR extension specifications):
   the view direction, +Y up; ``aspectRatio`` is not kept, the output size sets
   it; a missing ``zfar`` is fitted to the model).
 
-Lights (KHR_lights_punctual gives photometric units: candela for point and
-spot lights, lux for directional ones). Our :class:`Light` is radiometric:
-a directional light's ``intensity`` is the irradiance it gives a surface
-facing it, a point or spot light's ``intensity / d^2`` the irradiance at
-distance d. Both are divided by :data:`LUMENS_PER_WATT` = 683 lm/W, the
-convention of Blender's glTF importer and exporter (a Blender sun of 5 W/m^2 is
-written as 3415 lux and comes back as intensity 5; a 1000 W Blender point light,
-written as 54,351 cd, as 79.6). ``range`` is kept; without one (infinite in
-glTF) it is where the irradiance falls to :data:`RANGE_IRRADIANCE` (our
-lights need a finite range). Spot cone half-angles are converted to degrees
-(an outer angle above 89 degrees is clamped, with a warning); the node's -Z is
-the direction. Directional lights cast shadows, point and spot lights do not
-(shadow maps for every file light would cost too much).
+Lights: KHR_lights_punctual gives photometric units, candela (lm/sr) for point and
+spot lights and lux (lm/m^2) for directional ones. Our :class:`Light` is defined
+the same way up to the unit of light: a directional light's ``intensity`` is the
+irradiance it gives a surface facing it, a point or spot light's ``intensity / d^2``
+the irradiance at distance d, and that irradiance times the BRDF is the radiance
+the tone mapper sees (exposure 1). So the file's value is the intensity as it
+stands (1 lux -> 1, 1 cd -> 1 at a metre), which is what the Khronos sample
+viewer (``punctual.glsl``: ``light.intensity`` times the range and cone
+attenuation), three.js (``PointLight.intensity`` in candela, ``DirectionalLight``
+in lux, no photometric exposure) and Filament's glTF viewer without a camera
+exposure show; Blender's importer alone divides by 683 lm/W, to turn them back
+into its own Watts. ``range`` is kept; without one (infinite in glTF) it is where
+the irradiance falls to :data:`RANGE_IRRADIANCE` (our lights need a finite
+range). Spot cone half-angles are converted to degrees (an outer angle above 89
+degrees is clamped, with a warning); the node's -Z is the direction.
+Directional lights cast shadows, point and spot lights do not (shadow maps for
+every file light would cost too much).
 
 Everything else is reported, never silently dropped: an extension in
 ``extensionsRequired`` that is not listed above refuses the file in one line;
@@ -91,7 +95,6 @@ from .material import Material, Sampler, TextureRef, uv_transform_matrix
 from .mesh import MeshData, compute_tangents, vertex_normals
 from .model import Model, SubMesh
 
-LUMENS_PER_WATT = 683.0  # photometric -> radiometric for KHR_lights_punctual (Blender's PBR_WATTS_TO_LUMENS)
 RANGE_IRRADIANCE = 0.005  # a light without a range reaches to where its irradiance falls to this
 MAX_SPOT_DEG = 89.0  # our spot lights' widest outer half-angle
 
@@ -895,7 +898,7 @@ def _light(reader: _Reader, li: int, world: np.ndarray) -> Light:
     if kind not in ("directional", "point", "spot"):
         reader.fail(f"{w}.type", f"{json.dumps(kind)[:30]} is not directional, point or spot")
     color = reader.numbers(d, "color", w, [1.0, 1.0, 1.0], 3, 0.0, None)
-    intensity = reader.number(d, "intensity", w, 1.0, 0.0, None) / LUMENS_PER_WATT
+    intensity = reader.number(d, "intensity", w, 1.0, 0.0, None)  # lux / candela, as they stand (module docstring)
     kw = {"kind": kind, "color": color, "intensity": intensity, "name": d.get("name") if isinstance(d.get("name"), str) else f"light{li}"}
     kw["position"] = tuple(world[:3, 3])
     direction = world[:3, :3] @ np.array([0.0, 0.0, -1.0])
