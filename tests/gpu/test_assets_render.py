@@ -81,8 +81,14 @@ def test_gltf_warnings_reach_the_stats_notes(tmp_path, capsys, gpu):
     assert rc == 0
     line = f"{model}: animations (1) are not played; the rest pose is shown"
     assert f"warning: {line}" in err and err.count("animations (1)") == 1
-    assert line in json.loads(stats.read_text())["notes"]
+    with_warnings = json.loads(stats.read_text())
+    assert with_warnings["warnings"] == [line]
     extra = tmp_path / "s2.json"
     run(capsys, "render", "--size", "32x18", "--no-cache", "-o", str(tmp_path / "b.png"), "--stats", str(extra),
         "--set", "ssao.enabled=false")
-    assert not any("animations" in n for n in json.loads(extra.read_text())["notes"])
+    without = json.loads(extra.read_text())
+    assert without["warnings"] == []
+    # one shape with and without model warnings: notes is the frame graph's object (resource -> note) in both
+    assert isinstance(with_warnings["notes"], dict) and isinstance(without["notes"], dict)
+    assert "gb_emissive" in with_warnings["notes"]  # the quad does not emit: the graph says what it folded away
+    assert all(isinstance(v, str) for v in (*with_warnings["notes"].values(), *without["notes"].values()))

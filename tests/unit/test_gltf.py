@@ -321,9 +321,21 @@ def test_unsupported_material_extension_warns_once_naming_every_material(tmp_pat
     with pytest.warns(AssetWarning) as rec:
         model = load_gltf(g.write(tmp_path / "a.gltf"))
     msgs = [str(w.message) for w in rec]
-    assert sum("KHR_materials_clearcoat is not supported; ignored (materials[0], materials[1])" in x for x in msgs) == 1
-    assert any("a.gltf: KHR_materials_clearcoat is not supported (ignored)" in x for x in msgs)  # the extensionsUsed entry
+    # one line for the file, naming what is lost and where: not one for extensionsUsed and another for the materials
+    assert msgs == [f"{tmp_path / 'a.gltf'}: KHR_materials_clearcoat is not supported (the clear coat layer; the base layer alone "
+                    "is drawn) (materials[0], materials[1])"]
     assert model.warnings == msgs
+
+
+def test_a_skinned_mesh_is_one_warning(tmp_path):
+    g = Gltf()
+    g.quad(JOINTS_0=[[0, 0, 0, 0]] * 4, WEIGHTS_0=[[1, 0, 0, 0]] * 4)
+    g.json["skins"] = [{"joints": [0]}]
+    g.json["nodes"][0]["skin"] = 0
+    with pytest.warns(AssetWarning) as rec:
+        model = load_gltf(g.write(tmp_path / "a.gltf"))
+    assert [str(w.message) for w in rec] == model.warnings == [
+        f"{tmp_path / 'a.gltf'}: skins (1) are not applied; skinned meshes are drawn unposed (nodes[0])"]
 
 
 # ---------------------------------------------------------------- scene graph, lights, cameras

@@ -13,6 +13,19 @@ def render_outputs(args) -> list:
     return [("-o", args.output, output.IMAGE), ("--hdr", args.hdr, output.LINEAR), ("--stats", args.stats, output.JSON)]
 
 
+def stats_json(last_stats: dict, scene) -> dict:
+    """``--stats``: the frame's stats, with one shape whatever the files held.
+
+    ``notes`` is always the frame graph's object (resource -> why it was folded away or not made), and
+    ``warnings`` always a list: one line per unsupported feature the scene's model files had (each also
+    printed as a warning), empty when there were none.
+    """
+    stats = dict(last_stats)
+    stats["notes"] = dict(stats.get("notes") or {})
+    stats["warnings"] = list(scene.warnings)
+    return stats
+
+
 def cmd_render(args) -> int:
     outs = render_outputs(args)
     output.check_outputs(outs, inputs=[args.scene])  # before loading anything: a bad path fails at once
@@ -23,9 +36,7 @@ def cmd_render(args) -> int:
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     renderer = make_renderer(args, scene)
     img = renderer.render_hdr(scene) if linear else renderer.render(scene, debug_view=args.debug_view)
-    stats = dict(renderer.last_stats)  # the stats of the frame -o gets, whatever --hdr renders after it
-    if scene.warnings:  # what the model files had that is not supported (each also printed as a warning)
-        stats["notes"] = list(stats.get("notes", [])) + list(scene.warnings)
+    stats = stats_json(renderer.last_stats, scene)  # the stats of the frame -o gets, whatever --hdr renders after it
     out = output.write_image(paths["-o"], img)
     print(f"wrote {out} ({img.shape[1]}x{img.shape[0]}, {stats['frame_gpu_ms']:.1f} ms GPU)")
     if "--hdr" in paths:

@@ -126,6 +126,15 @@ EXTENSION_EFFECT = {
     "KHR_materials_variants": "material variants; the default materials are used",
     "KHR_materials_pbrSpecularGlossiness": "specular-glossiness materials; the metallic-roughness fallback is used",
     "KHR_animation_pointer": "animations",
+    "KHR_materials_clearcoat": "the clear coat layer; the base layer alone is drawn",
+    "KHR_materials_transmission": "transmission; the surface is drawn as its alpha mode says",
+    "KHR_materials_volume": "volume absorption; ignored",
+    "KHR_materials_sheen": "the sheen layer; the base layer alone is drawn",
+    "KHR_materials_iridescence": "iridescence; ignored",
+    "KHR_materials_anisotropy": "anisotropic highlights; an isotropic lobe is drawn",
+    "KHR_materials_dispersion": "dispersion; ignored",
+    "KHR_materials_diffuse_transmission": "diffuse transmission; ignored",
+    "KHR_xmp_json_ld": "XMP metadata; ignored",
 }
 
 _GLB_MAGIC = 0x46546C67
@@ -222,6 +231,18 @@ class _Reader:
         places = self._unsupported.setdefault(feature, [])
         if where and where not in places:
             places.append(where)
+
+    def extension(self, name: str, where: str = "") -> None:
+        """An unsupported extension, wherever it appears (extensionsUsed, a material, a node, ...): one line per file."""
+        self.unsupported(f"{name} is not supported ({EXTENSION_EFFECT.get(name, 'ignored')})", where)
+
+    def skin(self, where: str = "") -> None:
+        """Skins, a node's ``skin`` and JOINTS_n / WEIGHTS_n attributes: one line per file."""
+        n = len(self.array("skins"))
+        if n:
+            self.unsupported(f"skins ({n}) are not applied; skinned meshes are drawn unposed", where)
+        else:
+            self.unsupported("skinning attributes (JOINTS_n, WEIGHTS_n) are not applied; the meshes are drawn unposed", where)
 
     def report(self) -> list:
         lines = []
@@ -527,7 +548,7 @@ class _Reader:
         if "EXT_texture_webp" in text and isinstance(text["EXT_texture_webp"], dict):
             source = self.integer(text["EXT_texture_webp"], "source", f"{tw}.extensions.EXT_texture_webp", lo=0)
         if "KHR_texture_basisu" in text:
-            self.unsupported("KHR_texture_basisu (KTX2/Basis textures) is not decoded; the PNG/JPEG source is used where there is one", tw)
+            self.extension("KHR_texture_basisu", tw)
         if source is None and "source" in tex:
             source = self.integer(tex, "source", tw, lo=0)
         if source is None:
@@ -638,7 +659,7 @@ class _Reader:
         kw["specular"] = float(np.clip(f0 / 0.08, 0.0, 1.0))
         for key in ext:
             if key not in SUPPORTED_EXTENSIONS:
-                self.unsupported(f"{key} is not supported; ignored", w)
+                self.extension(key, w)
 
         _fold_uv_transforms(kw, textures)
         kw["textures"] = textures
@@ -691,12 +712,12 @@ class _Reader:
             elif key.startswith("COLOR_") and key != "COLOR_0":
                 self.unsupported("COLOR_1 and above are not read", f"{aw}.{key}")
             elif key.startswith(("JOINTS_", "WEIGHTS_")):
-                self.unsupported("skinning attributes (JOINTS_n, WEIGHTS_n) are not applied", f"{aw}.{key}")
+                self.skin()
         if "targets" in prim:
             self.unsupported("morph targets are not applied; the base shape is drawn", where)
         for key in self.extensions(prim, where):
             if key not in SUPPORTED_EXTENSIONS:
-                self.unsupported(f"{key} is not supported; ignored", where)
+                self.extension(key, where)
 
         if "indices" in prim:
             idx = self.accessor(prim["indices"], f"{where}.indices", ("SCALAR",), normalize=False)
@@ -965,11 +986,11 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
         r.fail("extensionsRequired", f"{what} {'is' if len(missing) == 1 else 'are'} not supported; the file cannot be shown without")
     for e in doc.get("extensionsUsed", []):
         if e not in SUPPORTED_EXTENSIONS:
-            r.unsupported(f"{e} is not supported ({EXTENSION_EFFECT.get(e, 'ignored')})")
+            r.extension(e)
     if r.array("animations"):
         r.unsupported(f"animations ({len(r.array('animations'))}) are not played; the rest pose is shown")
     if r.array("skins"):
-        r.unsupported(f"skins ({len(r.array('skins'))}) are not applied; skinned meshes are drawn unposed")
+        r.skin()
 
     materials: list = []
     index: dict = {}
@@ -992,7 +1013,7 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
     for ni, nd, world in r.walk():
         w = f"nodes[{ni}]"
         if "skin" in nd:
-            r.unsupported("skins are not applied; skinned meshes are drawn unposed", w)
+            r.skin(w)
         if "camera" in nd:
             camera_nodes.append((r.integer(nd, "camera", w, lo=0), world))
         next_ext = r.extensions(nd, w)
@@ -1002,7 +1023,7 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
                     r.fail(f"{w}.extensions.KHR_lights_punctual", "needs a light index")
                 light_nodes.append((val["light"], world))
             elif key not in SUPPORTED_EXTENSIONS:
-                r.unsupported(f"{key} is not supported; ignored", w)
+                r.extension(key, w)
         if "mesh" not in nd:
             continue
         mi = r.integer(nd, "mesh", w, lo=0)
