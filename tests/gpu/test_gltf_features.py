@@ -484,22 +484,34 @@ def write_obj(tmp_path, mtl_body: str, name="m", image=None) -> Model:
     return load_model(tmp_path / f"{name}.obj")
 
 
-def test_classic_mtl_ks_is_the_specular_level_on_a_dielectric(renderer_factory, tmp_path):
-    """Phong-era MTL: Ks is the specular level (F0 = 0.08 Ks), never metallic; the highlight follows the mirror."""
-    got = {}
-    for ks in (0.25, 1.0):
+def test_classic_mtl_ks_gives_the_highlight_of_three_js_phong(renderer_factory, tmp_path):
+    """Phong-era MTL on a black dielectric: Ks is the F0 of the normalised Blinn-Phong lobe, as three.js's MeshPhongMaterial
+    draws it. Its BRDF_BlinnPhong at the mirror peak (n = l = v) is F0 x 1/4 x D_BlinnPhong, D = (Ns / 2 + 1) / pi: the
+    oracle, written out by hand. A dielectric holds F0 up to 0.08, so Ks 0.5 draws as 0.08."""
+    ns = 60
+    for ks in (0.02, 0.06, 0.5):
         d = tmp_path / f"ks{ks}"
         d.mkdir()
-        model = write_obj(d, f"Kd 0 0 0\nKs {ks} {ks} {ks}\nNs 60\nillum 2")
+        model = write_obj(d, f"Kd 0 0 0\nKs {ks} {ks} {ks}\nNs {ns}\nillum 2")
         mat = model.materials[0]
-        assert mat.metallic == 0.0 and mat.specular == pytest.approx(ks)
+        assert mat.metallic == 0.0
         sc = scene_of(model, [Light("directional", intensity=2.0, direction=(0.0, 0.0, -1.0))])
         img, _ = render(renderer_factory, sc)
-        got[ks] = img[SIZE // 2 - 1: SIZE // 2 + 1, SIZE // 2 - 1: SIZE // 2 + 1].reshape(-1, 3).mean(axis=0)
-        n = np.array([0.0, 0.0, 1.0])
-        expected = RB.eval_cook_torrance(RB.brdf_surface(n, n, np.zeros(3), mat.roughness, 0.0, specular=ks), n) * 2.0
-        assert np.allclose(got[ks], expected, rtol=0.03)
-    assert got[1.0][0] / got[0.25][0] == pytest.approx(4.0, rel=0.02)
+        got = img[SIZE // 2 - 1: SIZE // 2 + 1, SIZE // 2 - 1: SIZE // 2 + 1].reshape(-1, 3).mean(axis=0)
+        f0 = min(ks, 0.08)
+        three_js = 2.0 * f0 * 0.25 * (ns / 2 + 1) / math.pi  # E x BRDF_BlinnPhong(n = l = v)
+        assert np.allclose(got, three_js, rtol=0.03), (ks, got, three_js)
+
+
+def test_an_mtl_colour_maps_alpha_is_not_a_cut_out(renderer_factory, tmp_path):
+    # a map_Kd whose alpha is mostly below 0.5 (as in old packs), no map_d, d 1: the whole quad is drawn, in the map's colour
+    rgba = np.zeros((8, 8, 4), np.uint8)
+    rgba[..., 0], rgba[..., 3] = 255, 30
+    rgba[0, 0, 3] = 255
+    model = write_obj(tmp_path, "Kd 1 1 1\nd 1.0\nillum 0\nmap_Kd photo.png", image=rgba)
+    assert model.materials[0].alpha_mode == "opaque"
+    img, _ = render(renderer_factory, scene_of(model, camera=CLOSE))
+    assert np.allclose(img[2:-2, 2:-2], (1.0, 0.0, 0.0), atol=1e-3)  # every pixel of the quad: red, nothing cut away
 
 
 def test_a_colour_photo_given_as_map_bump_is_drawn_as_the_base_colour(renderer_factory, tmp_path):

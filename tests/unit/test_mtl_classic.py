@@ -46,7 +46,8 @@ def test_classic_material_is_a_dielectric_with_a_specular_level(tmp_path):
         """)
     suit = m["suit"]
     assert suit.base_color == (0.3, 0.2, 0.1, 1.0) and suit.metallic == 0.0  # Ka with illum 3 is not metallic here
-    assert suit.specular == pytest.approx(0.25) and suit.roughness == pytest.approx(phong_roughness(96.078431))
+    # a grey Ks is the lobe's F0 (three.js's Blinn-Phong), held to the dielectric's 0.08: level 1
+    assert suit.specular == 1.0 and suit.roughness == pytest.approx(phong_roughness(96.078431))
     assert m["matte"].specular == 0.0  # illum 1: diffuse only
     assert m["flat"].unlit and not suit.unlit  # illum 0: colour only
     assert m["plain"].specular == 0.5 and m["plain"].roughness == 0.5  # nothing said: a neutral dielectric
@@ -61,7 +62,7 @@ def test_map_ks_is_a_specular_map_by_default_and_metallic_on_request(tmp_path):
     spec = classic.textures["specular"]
     lum = np.rint(ks.astype(np.float32) @ np.array([0.2126, 0.7152, 0.0722], np.float32)).astype(np.uint8)
     assert spec.image.shape == (4, 4, 1) and np.array_equal(spec.image[:, :, 0], lum)  # a colour map: its luminance
-    assert classic.specular == 0.5  # Ks multiplies the map
+    assert classic.specular == 1.0  # Ks 0.5: F0 0.08 (the most a dielectric holds), which the map multiplies
     assimp = mats(tmp_path / "b", text, imgs, specular_map="metallic")["m"]
     assert assimp.textures["metallic"].name.endswith("ks.png") and assimp.metallic == 1.0 and "specular" not in assimp.textures
     with pytest.raises(ValueError, match="specular_map must be one of"):
@@ -127,3 +128,37 @@ def test_real_normal_and_height_maps_in_map_bump_stay_normals(tmp_path):
 def test_dissolve_is_blend(tmp_path):
     m = mats(tmp_path, "newmtl glass\nKd 0.1 0.1 0.1\nd 0.3\nillum 4\n")["glass"]
     assert m.alpha_mode == "blend" and m.alpha_factor == pytest.approx(0.3)
+
+
+def test_phong_specular_is_the_lobes_f0_and_a_tinted_one_is_a_metal(tmp_path):
+    """Ks is F0 of the normalised Blinn-Phong lobe (three.js MeshPhongMaterial: F_Schlick(Ks)), up to a dielectric's 0.08;
+    a tinted Ks (gold, copper: the Phong recipe for metals) is a metal whose base colour is Ks."""
+    m = mats(tmp_path, """
+        newmtl plastic
+        Kd 0.6 0.1 0.1
+        Ks 0.02 0.02 0.02
+        Ns 60
+        newmtl bright
+        Kd 0.6 0.1 0.1
+        Ks 0.5 0.5 0.5
+        newmtl gold
+        Kd 0.75164 0.60648 0.22648
+        Ks 0.628281 0.555802 0.366065
+        Ns 51.2
+        newmtl black_plastic
+        Kd 0.01 0.01 0.01
+        Ks 0.5 0.5 0.5
+        """)
+    assert m["plastic"].specular == pytest.approx(0.02 / 0.08) and m["plastic"].metallic == 0.0  # F0 = Ks exactly
+    assert m["bright"].specular == 1.0 and m["bright"].base_color[:3] == (0.6, 0.1, 0.1)  # F0 0.08, the dielectric's most
+    gold = m["gold"]  # the OpenGL teapot table's gold
+    assert gold.metallic == 1.0 and gold.base_color[:3] == pytest.approx((0.628281, 0.555802, 0.366065))
+    assert m["black_plastic"].metallic == 0.0  # a dark diffuse under a grey Ks is a plastic, not a metal
+
+
+def test_map_ka_is_an_ambient_colour_not_occlusion_in_classic_files(tmp_path):
+    kd = solid(4, 4, (60, 40, 30))
+    classic = mats(tmp_path, "newmtl m\nmap_Kd kd.png\nmap_Ka kd.png\n", {"kd.png": kd})["m"]
+    assert "ao" not in classic.textures  # the colour map again, as old exporters write it: not a darkening AO map
+    assimp = mats(tmp_path / "b", "newmtl m\nmap_Kd kd.png\nmap_Ka kd.png\n", {"kd.png": kd}, specular_map="metallic")["m"]
+    assert "ao" in assimp.textures  # files made for the original keep its reading

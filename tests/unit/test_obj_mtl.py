@@ -390,11 +390,16 @@ def test_scalar_dissolve_dithers(tmp_path):
     assert mats["solid"].alpha_mode == "opaque"
 
 
-def test_base_colour_with_alpha_channel_is_a_mask(tmp_path):
-    rgba = solid(2, 2, (255, 0, 0, 255))
-    rgba[1, 1, 3] = 0
-    mat = mtl_model(tmp_path, "newmtl m\nmap_Kd leaf.png\n", {"leaf.png": rgba}).materials[0]
-    assert mat.alpha_mode == "mask"
+def test_a_colour_maps_own_alpha_is_not_opacity(tmp_path):
+    # nothing says the alpha is opacity (no map_d, d 1): opaque, as three.js's MTLLoader and Blender's importer draw it
+    rgba = solid(4, 4, (255, 0, 0, 40))  # old packs: most texels' alpha below 0.5 (junk, or a specular mask)
+    rgba[0, 0, 3] = 255
+    mats = {x.name: x for x in mtl_model(tmp_path, "newmtl m\nmap_Kd leaf.png\nd 1.0\nnewmtl cut\nmap_Kd leaf.png\nmap_d leaf.png\n"
+                                         "newmtl half\nmap_Kd leaf.png\nd 0.5\n", {"leaf.png": rgba},
+                                         faces_mtl=("m", "cut", "half")).materials}
+    assert mats["m"].alpha_mode == "opaque"
+    assert mats["cut"].alpha_mode == "mask"  # map_d: the same alpha is a cut-out
+    assert mats["half"].alpha_mode == "blend" and mats["half"].opacity == 0.5  # d < 1: see-through
 
 
 def test_packed_arm_uses_channels_2_1_0(tmp_path):
@@ -467,7 +472,8 @@ def test_palette_png_keeps_transparency(tmp_path):
     im.save(tmp_path / "pal.png", transparency=0)
     mat = mtl_model(tmp_path, "newmtl m\nmap_Kd pal.png\n").materials[0]
     img = mat.textures["base_color"].image
-    assert img.shape == (4, 4, 4) and img[0, 0, 3] == 0 and img[1, 1, 3] == 255 and mat.alpha_mode == "mask"
+    assert img.shape == (4, 4, 4) and img[0, 0, 3] == 0 and img[1, 1, 3] == 255  # the alpha is kept ...
+    assert mat.alpha_mode == "opaque"  # ... but nothing (map_d, d) says it is opacity
 
 
 # ---------------------------------------------------------------- a Blender export

@@ -12,23 +12,41 @@ Three readings, chosen per file (``parse_mtl(..., specular_map=...)``):
   keys): the conversion of a Blinn-Phong material to metallic-roughness that
   its author meant, below.
 
-Classic conversion (a dielectric; ``metallic`` 0 unless ``map_refl`` gives a
-map, Blender's convention)::
+Classic conversion: a Blinn-Phong material (diffuse Kd, specular colour Ks,
+exponent Ns) drawn as the metallic-roughness material that reflects the same.
+Ks is read as the reflectance F0 of an energy-normalised Blinn-Phong lobe, as
+three.js's MTLLoader draws it (MeshPhongMaterial's BRDF_BlinnPhong: F_Schlick(Ks)
+x 1/4 x D_BlinnPhong(Ns)) and as Unity's specular set-up and glTF's
+specular-glossiness read a specular colour; the GGX lobe below has the same
+peak as that D and the same 1/4, so a black Phong surface and its conversion
+give the same highlight where F0 allows::
 
-    base colour     map_Kd / Kd, as in the tables
-    specular level  Material.specular = mean(Ks), times map_Ks (its luminance,
-                    or -imfchan) in the ``specular`` slot; F0 = 0.08 x level, the
-                    convention of the Disney/Blender principled "specular"
-                    (0.5 -> F0 0.04, the usual dielectric; KHR_materials_specular's
-                    factor is 2 x this level). No Ks and no map_Ks: 0.5
+    base colour     map_Kd / Kd, as in the tables (linear, as Blender reads Kd)
+    specular level  a grey Ks (dielectric): F0 = luminance(Ks) up to 0.08, the
+                    brightest dielectric the renderer holds: Material.specular
+                    = min(lum(Ks) / 0.08, 1) (0.04 -> 0.5, the usual dielectric;
+                    0.08 and above -> 1). three.js goes on to F0 = Ks (0.5 is a
+                    half mirror); Blender's importer stays at F0 = 0.08 mean(Ks).
+                    Times map_Ks (its luminance, or -imfchan) in the ``specular``
+                    slot. No Ks: 0.5 (F0 0.04); no Ks but map_Ks: 1 x the map
+    metallic        a tinted Ks (the Phong recipe for metals: gold, copper, brass
+                    have a coloured specular; (max - min) / max >= 0.2 and max >=
+                    0.2): metallic 1 and base colour Ks (a metal's F0), times
+                    map_Kd when there is one. Grey metals (chrome, silver) cannot
+                    be told from a bright plastic and stay dielectrics. map_refl
+                    is the metallic map (Blender's convention)
     roughness       from the Blinn-Phong exponent: Walter et al. 2007 relate it to
                     the microfacet width by Ns = 2 / alpha^2 - 2, so
                     alpha = sqrt(2 / (Ns + 2)) and roughness = sqrt(alpha) (our
-                    alpha = roughness^2); Ns 0 -> 1, 10 -> 0.64, 100 -> 0.37,
+                    alpha = roughness^2), the GGX lobe with the peak of three.js's
+                    D_BlinnPhong(Ns); Ns 0 -> 1, 10 -> 0.64, 100 -> 0.37,
                     1000 -> 0.21. No Ns: 0.5. map_Ns scales Ns per texel (the MTL
                     spec: a map multiplies its scalar; Ns defaults to 1000 then) and
                     is converted texel by texel into a roughness map
-    Ka              ignored: an ambient colour; the environment gives the ambient
+    Ka, map_Ka      ignored: an ambient colour (often the diffuse texture again);
+                    the environment gives the ambient. three.js and Blender's
+                    importer ignore them too (the PBR and Assimp readings keep
+                    map_Ka as the AO map, as the original renderer read it)
     illum           0 -> unlit (colour only: Material.unlit); 1 -> no specular
                     (level 0); 2 -> Blinn-Phong highlights (as above); 3-9
                     (reflections, ray tracing, glass) -> as 2, the dielectric's
@@ -62,7 +80,10 @@ Texture slots (first match wins)::
                 readings only: the classic reading makes it the specular map)
     roughness   map_Pr, else map_Ns
     ao          map_ao, else map_Ka
-    alpha       map_d: baked into the base-colour alpha, a cut-out (alpha_mode "mask")
+    alpha       map_d: baked into the base-colour alpha, a cut-out (alpha_mode "mask").
+                The map_Kd image's own alpha is not opacity: without map_d and with
+                d 1 the material is opaque whatever that alpha holds (three.js's
+                MTLLoader and Blender's importer read it so)
 
 Scalars::
 
@@ -412,11 +433,24 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: st
     elif "ka" in s and int(s.get("illum", -1)) in _REFLECTIVE_ILLUM and blender_rules:
         kw["metallic"] = float(np.clip(np.mean(s["ka"]), 0.0, 1.0))
     illum = int(s["illum"]) if "illum" in s else None
-    if classic or blender:
+    metal_tint = None  # a classic material whose tinted Ks makes it a metal: its base colour
+    if blender:  # Blender wrote its principled "Specular" level into Ks
         if "ks" in s:
             kw["specular"] = float(np.clip(np.mean(s["ks"]), 0.0, 1.0))
         elif "specular" in maps:
+            kw["specular"] = 1.0
+    elif classic:
+        if "ks" in s:
+            ks = np.clip(np.asarray(s["ks"], dtype=np.float64), 0.0, 1.0)
+            if phong_is_metal(ks) and "metallic" not in maps:
+                metal_tint = tuple(float(x) for x in ks)
+                kw["metallic"] = 1.0
+            else:
+                kw["specular"] = phong_specular_level(ks)
+        elif "specular" in maps:
             kw["specular"] = 1.0  # the map alone is the level
+    if classic and "ao" in p.maps and p.maps["ao"][0] == 1:
+        maps.pop("ao")  # map_Ka: an ambient colour map, not occlusion (module docstring)
     if classic:
         if illum == 0:
             kw["unlit"] = True
@@ -507,6 +541,8 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: st
         textures["normal"] = TextureRef(name, img, 0, ref_opts)
 
     kw["base_color"] = (1.0, 1.0, 1.0, 1.0) if "base_color" in textures else (*(float(np.clip(c, 0.0, 1.0)) for c in kd), 1.0)
+    if metal_tint is not None:
+        kw["base_color"] = (*metal_tint, 1.0)  # a metal's F0, times map_Kd when there is one
     if "emissive" in textures and (ke is None or max(ke) <= 0.0):
         kw["emissive"] = (1.0, 1.0, 1.0)  # a map alone (or with Blender's black Ke) means "the map is the emission"
     if "metallic" in textures and "pm" not in s:
@@ -534,14 +570,31 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: st
             textures["base_color"] = TextureRef(f"{base_name}+alpha({found}#{ch})", _with_alpha(base_img, a), 0,
                                                 dict(base.options) if base is not None else {})
             alpha_mode = "mask"
-    base = textures.get("base_color")
-    if alpha_mode == "opaque" and base is not None and base.image.shape[2] in (2, 4) and int(base.image[:, :, -1].min()) < 250:
-        alpha_mode = "mask"
+    # A map_Kd's own alpha is not opacity: only map_d (above) or d / Tr below 1 (here) say that a surface lets light
+    # through, as in three.js's MTLLoader (transparent only for map_d or d < 1) and Blender's importer (the alpha
+    # socket linked only for map_d). Old packs store junk (or a specular mask) in the colour map's alpha.
     if alpha_mode == "opaque" and kw["opacity"] < 0.999:
         alpha_mode = "blend"
     kw["alpha_mode"] = alpha_mode
     kw["textures"] = textures
     return Material(**kw)
+
+
+DIELECTRIC_F0_MAX = 0.08  # F0 at specular level 1 (F0 = 0.08 x level)
+REC709 = np.array([0.2126, 0.7152, 0.0722])
+
+
+def phong_specular_level(ks) -> float:
+    """Material.specular of a grey Phong Ks read as the lobe's F0: min(lum(Ks) / 0.08, 1) (module docstring)."""
+    f0 = float(np.dot(np.clip(np.asarray(ks, dtype=np.float64).reshape(3), 0.0, 1.0), REC709))
+    return float(min(f0 / DIELECTRIC_F0_MAX, 1.0))
+
+
+def phong_is_metal(ks) -> bool:
+    """A tinted specular colour, the Phong recipe for metals: (max - min) / max >= 0.2 and max >= 0.2."""
+    k = np.clip(np.asarray(ks, dtype=np.float64).reshape(3), 0.0, 1.0)
+    hi = float(k.max())
+    return hi >= 0.2 and (hi - float(k.min())) / hi >= 0.2
 
 
 def phong_roughness(ns):
