@@ -525,3 +525,19 @@ def test_a_colour_photo_given_as_map_bump_is_drawn_as_the_base_colour(renderer_f
     srgb = np.array([200, 60, 20]) / 255.0
     linear = np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
     assert np.allclose(centre(img).reshape(-1, 3), linear, atol=4e-3)  # illum 0: the colour itself
+
+
+def test_a_gamma_encoded_normal_map_tilts_the_shading_normal(renderer_factory, tmp_path):
+    # every texel the normal n tilted 20 degrees towards +u (= +x), its v = n / 2 + 1/2 saved through the sRGB curve
+    # as older OBJ packs have it; a light from 45 degrees on the +x side
+    n = np.array([math.sin(math.radians(20)), 0.0, math.cos(math.radians(20))])
+    v = n * 0.5 + 0.5
+    enc = np.where(v <= 0.0031308, v * 12.92, 1.055 * v ** (1 / 2.4) - 0.055)
+    img8 = np.broadcast_to(np.clip(np.rint(enc * 255), 0, 255).astype(np.uint8), (8, 8, 3)).copy()
+    model = write_obj(tmp_path, "Kd 0.8 0.8 0.8\nKs 0 0 0\nNs 0\nillum 1\nmap_Bump photo.png", image=img8)
+    assert "normal" in model.materials[0].textures and "base_color" not in model.materials[0].textures
+    l = np.array([1.0, 0.0, 1.0]) / math.sqrt(2.0)
+    img, _ = render(renderer_factory, scene_of(model, [Light("directional", intensity=2.0, direction=tuple(-l))], camera=CLOSE))
+    got = centre(img).reshape(-1, 3).mean(axis=0)
+    lambert = 0.8 / math.pi * 2.0
+    assert np.allclose(got, lambert * float(n @ l), rtol=0.02)  # n.l = cos 25 = 0.906; the flat quad would give 0.707

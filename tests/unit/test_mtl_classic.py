@@ -9,7 +9,7 @@ import pytest
 from fixtures import gradient, solid, write_png, write_text
 
 from wgpu_cars.errors import AssetWarning
-from wgpu_cars.scene.mtl import looks_like_normal_map, parse_mtl, phong_roughness
+from wgpu_cars.scene.mtl import looks_like_normal_map, normal_map_encoding, parse_mtl, phong_roughness
 
 
 def mats(tmp_path, text, images=None, **kw):
@@ -162,3 +162,47 @@ def test_map_ka_is_an_ambient_colour_not_occlusion_in_classic_files(tmp_path):
     assert "ao" not in classic.textures  # the colour map again, as old exporters write it: not a darkening AO map
     assimp = mats(tmp_path / "b", "newmtl m\nmap_Kd kd.png\nmap_Ka kd.png\n", {"kd.png": kd}, specular_map="metallic")["m"]
     assert "ao" in assimp.textures  # files made for the original keep its reading
+
+
+def srgb_encode(v):
+    """The sRGB transfer function (IEC 61966-2-1), to 8 bits: how an older pack saved its normal map."""
+    v = np.asarray(v, np.float64)
+    e = np.where(v <= 0.0031308, v * 12.92, 1.055 * v ** (1 / 2.4) - 0.055)
+    return np.clip(np.rint(e * 255.0), 0, 255).astype(np.uint8)
+
+
+def bumpy_normals(n=16, seed=3):
+    """A tangent-space normal map's linear values v = n / 2 + 1/2 of random unit normals within 40 degrees of +Z."""
+    rng = np.random.default_rng(seed)
+    t = np.radians(rng.uniform(0, 40, (n, n)))
+    p = rng.uniform(0, 2 * np.pi, (n, n))
+    nrm = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=2)
+    return nrm * 0.5 + 0.5
+
+
+def test_gamma_encoded_normal_maps_are_told_from_plain_ones_and_from_photos():
+    v = bumpy_normals()
+    plain = np.clip(np.rint(v * 255), 0, 255).astype(np.uint8)
+    gamma = srgb_encode(v)
+    m = gamma.reshape(-1, 3).mean(axis=0) / 255
+    assert m[0] > 0.7 and m[1] > 0.7 and m[2] > 0.95  # the older packs' (0.75, 0.75, 0.97), which failed the plain test
+    assert normal_map_encoding(plain) == "linear" and normal_map_encoding(gamma) == "srgb"
+    assert normal_map_encoding(solid(4, 4, (188, 188, 255))) == "srgb"  # flat (0, 0, 1), gamma-encoded
+    assert normal_map_encoding(solid(4, 4, (200, 120, 60))) is None  # a brown photo
+    photo = gradient(8, 8)
+    photo[..., 2] = 40
+    assert normal_map_encoding(photo) is None
+
+
+def test_a_gamma_encoded_normal_map_is_decoded_not_rejected(tmp_path):
+    v = bumpy_normals()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", AssetWarning)  # not a "colour image"
+        m = mats(tmp_path, "newmtl m\nmap_Kd kd.png\nmap_Bump -bm 0.8 n.png\n",
+                 {"n.png": srgb_encode(v), "kd.png": solid(4, 4, (90, 90, 90))})["m"]
+    ref = m.textures["normal"]
+    assert ref.options.get("decoded_from_srgb") and m.normal_scale == pytest.approx(0.8)
+    got = ref.image[:, :, :3].astype(np.float64) / 255.0 * 2.0 - 1.0
+    want = v * 2.0 - 1.0
+    assert np.abs(got - want).max() < 0.03  # back to the normals (8-bit steps of the sRGB curve)
+    assert np.abs(np.linalg.norm(got, axis=2) - 1.0).max() < 0.03  # unit vectors again

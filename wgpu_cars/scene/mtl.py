@@ -60,9 +60,14 @@ roughness = 1 - sqrt(Ns / 1000), metallic from Ka with illum 3-8, map_Ns as the
 roughness map as it is, Ks as the specular level (Blender writes its
 "Specular" there). The classic reading uses those rules for them.
 
-A ``map_Bump`` / ``bump`` image that is neither a height map (grey) nor a
-tangent-space normal map (mean colour near (0.5, 0.5, 1): R and G within 0.2 of
-0.5, B at least 0.7) is a colour picture put in the wrong slot (a common
+A normal map saved gamma-encoded (its texels the sRGB encoding of n / 2 + 1/2,
+as in many older OBJ packs: mean colour near (0.75, 0.75, 0.97)) is decoded
+texel by texel with the sRGB curve (IEC 61966-2-1) back to those linear values,
+then read as any normal map (n = 2 v - 1); :func:`normal_map_encoding` tells the
+two apart by which decoding gives a mean near (0.5, 0.5, 1), and, where both
+do, unit vectors. A ``map_Bump`` / ``bump`` image that is neither a height map
+(grey) nor a tangent-space normal map in either encoding is a colour picture put
+in the wrong slot (a common
 Blender export slip, which Assimp-based viewers show as the colour): it
 becomes the base colour when the material has no ``map_Kd``, else it is
 ignored; a warning either way, in every reading.
@@ -538,6 +543,11 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: st
             ref_opts["converted_from_height"] = True
         else:
             kw["normal_scale"] = strength
+            if normal_map_encoding(img) == "srgb":
+                # saved gamma-encoded: each channel back through the sRGB curve to the v = n / 2 + 1/2 it held
+                img = np.ascontiguousarray(np.concatenate([SRGB_DECODE_8BIT[img[:, :, :3]], img[:, :, 3:]], axis=2))
+                name = f"{name}#srgb-decoded"  # not the file's own pixels: its own cache key
+                ref_opts["decoded_from_srgb"] = True
         textures["normal"] = TextureRef(name, img, 0, ref_opts)
 
     kw["base_color"] = (1.0, 1.0, 1.0, 1.0) if "base_color" in textures else (*(float(np.clip(c, 0.0, 1.0)) for c in kd), 1.0)
@@ -604,12 +614,45 @@ def phong_roughness(ns):
     return float(r) if r.ndim == 0 else r
 
 
-def looks_like_normal_map(img: np.ndarray) -> bool:
-    """A tangent-space normal map's mean colour is near (0.5, 0.5, 1): R and G within 0.2 of 0.5, B at least 0.7."""
-    if img.ndim != 3 or img.shape[2] < 3:
-        return False
-    m = img[:, :, :3].reshape(-1, 3).astype(np.float64).mean(axis=0) / 255.0
+def _srgb_to_linear(v: np.ndarray) -> np.ndarray:
+    """The sRGB transfer function's inverse (IEC 61966-2-1), on values in [0, 1]."""
+    return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
+
+
+SRGB_DECODE_8BIT = np.clip(np.rint(_srgb_to_linear(np.arange(256) / 255.0) * 255.0), 0, 255).astype(np.uint8)
+
+
+def _normal_like(v: np.ndarray) -> bool:
+    """Mean texel (values in [0, 1]) of a tangent-space normal map: near (0.5, 0.5, 1), R and G within 0.2 of 0.5, B >= 0.7."""
+    m = v.mean(axis=0)
     return bool(abs(m[0] - 0.5) <= 0.2 and abs(m[1] - 0.5) <= 0.2 and m[2] >= 0.7)
+
+
+def normal_map_encoding(img: np.ndarray) -> str | None:
+    """How an RGB image holds tangent-space normals: ``"linear"`` (v = n / 2 + 1/2, the usual), ``"srgb"`` (those
+    values saved gamma-encoded, as older OBJ packs have them: mean colour near (0.75, 0.75, 0.97)), or None (a
+    colour picture, not a normal map).
+
+    Each reading is tried on the decoded texels: the mean must be near (0.5, 0.5, 1) (R and G within 0.2 of 0.5,
+    B at least 0.7). Where both readings pass, the one whose texels decode to unit vectors (the median of
+    ||2 v - 1| - 1|) wins.
+    """
+    if img.ndim != 3 or img.shape[2] < 3:
+        return None
+    raw = img[:, :, :3].reshape(-1, 3)
+    step = max(1, len(raw) // 65536)  # a sample of at most 64 k texels decides
+    raw = raw[::step]
+    readings = {"linear": raw.astype(np.float64) / 255.0, "srgb": SRGB_DECODE_8BIT[raw].astype(np.float64) / 255.0}
+    ok = {k: v for k, v in readings.items() if _normal_like(v)}
+    if len(ok) < 2:
+        return next(iter(ok), None)
+    unit = {k: float(np.median(np.abs(np.linalg.norm(2.0 * v - 1.0, axis=1) - 1.0))) for k, v in ok.items()}
+    return min(unit, key=unit.get)
+
+
+def looks_like_normal_map(img: np.ndarray) -> bool:
+    """Whether an image holds tangent-space normals, plainly or gamma-encoded (:func:`normal_map_encoding`)."""
+    return normal_map_encoding(img) is not None
 
 
 def _with_alpha(base: np.ndarray, a: np.ndarray) -> np.ndarray:
