@@ -218,9 +218,9 @@ MUTANTS = [
            "normal maps uploaded as sRGB colour textures (decoded to linear: every tilted normal bent)",
            (G + "test_gbuffer.py",)),
     Mutant("uv_rotation_sign", "wgpu_cars/scene/material.py",
-           "return ((c * sx, -s * sy, float(offset[0])), (s * sx, c * sy, float(offset[1])))",
            "return ((c * sx, s * sy, float(offset[0])), (-s * sx, c * sy, float(offset[1])))",
-           "KHR_texture_transform rotation applied the other way round (the transposed rotation)",
+           "return ((c * sx, -s * sy, float(offset[0])), (s * sx, c * sy, float(offset[1])))",
+           "KHR_texture_transform rotation applied the other way round (the extension's GLSL listing, v-up)",
            (U + "test_gltf.py", G + "test_gltf_features.py")),
 ]
 
