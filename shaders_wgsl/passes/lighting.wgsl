@@ -92,6 +92,7 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
     let d = direct_light(p, n, bs, view_dist, fpx);
 
     var color = d.color;
+    var lit = 1.0; // the alpha of the lit image: 0 where an unlit material shows its colour (the tone mapper's UNLIT flag)
     if (OUTPUT_MODE == OUTPUT_MODE_LIT) {
 #if SSAO
         color += ambient_light(n, v, s) * screen_ao(in.position.xy, view_dist);
@@ -104,6 +105,7 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
 #endif
         // unlit materials: the base colour is the radiance, no light, no shadow, no AO
         color = select(color, s.albedo, is_unlit(normal.w));
+        lit = select(1.0, 0.0, is_unlit(normal.w));
     } else if (OUTPUT_MODE == OUTPUT_MODE_LIGHT_COUNT) {
         color = vec3f(f32(d.tile_lights + u_lighting.directional_count + u_lighting.shadowed_local_count), 0.0, 0.0);
     }
@@ -121,7 +123,7 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
 #endif
     var o: LightingOut;
     let out_c = sanitize_hdr(color);
-    o.color = vec4f(out_c, 1.0);
+    o.color = vec4f(out_c, lit);
 #if BRIGHT
     o.bright = select(vec4f(0.0, 0.0, 0.0, 1.0), vec4f(out_c, 1.0), luminance(out_c) > u_lighting.bright_threshold);
 #endif

@@ -448,6 +448,26 @@ def test_unlit_shows_the_base_colour_whatever_the_light(renderer_factory, tmp_pa
 # ------------------------------------------------------------------ shadows of alpha-tested casters
 
 
+@pytest.mark.parametrize("operator", ["aces", "agx"])
+def test_an_unlit_material_keeps_its_authored_colour_through_the_tone_mapper(renderer_factory, tmp_path, operator):
+    """#FF7F00 unlit comes out #FF7F00 in the display image, as the Khronos sample viewer shows it (linearTosRGB of the
+    base colour, no tone mapping), with bloom on and whatever the exposure; a lit surface in the same frame is tone-mapped."""
+    srgb = np.array([255, 127, 0]) / 255.0
+    linear = np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+    g = Gltf()
+    g.quad(g.material(pbrMetallicRoughness={"baseColorFactor": [*linear, 1.0]}, extensions=UNLIT), TEXCOORD_0=QUAD_UV)
+    unlit = gltf_model(g, tmp_path, f"u{operator}.gltf")
+    sc = scene_of(unlit, [Light("directional", intensity=3.0, direction=(0.0, 0.0, -1.0))])
+    lit_quad = Model.single("lit", P.plane((1, 1)), Material(base_color=(*linear, 1.0), roughness=0.6))
+    sc.add("lit", lit_quad, transform((0.0, 0.0, -0.01), (90, 0, 0), 4.0))  # behind it, filling the frame's edges
+    r = renderer_factory((SIZE, SIZE), {"ssao.enabled": False, "ibl.enabled": False, "bloom.mode": "gaussian",
+                                        "tonemap.operator": operator, "tonemap.exposure": 1.7})
+    ldr = r.render(sc)
+    assert np.array_equal(np.unique(centre(ldr)[..., :3].reshape(-1, 3), axis=0), [[255, 127, 0]])
+    edge = ldr[1, 1, :3].astype(int)  # the lit quad around it: tone-mapped, not the authored colour
+    assert np.abs(edge - [255, 127, 0]).max() > 10
+
+
 @pytest.mark.parametrize("vertex_alpha", [0.0, 1.0])
 def test_alpha_tested_casters_use_vertex_alpha_in_the_shadow_map(renderer_factory, tmp_path, vertex_alpha):
     g = Gltf()

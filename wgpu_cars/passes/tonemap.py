@@ -22,10 +22,16 @@ def group(bloom: bool) -> B.BindGroupSpec:
     return B.BindGroupSpec("tonemap" + ("+bloom" if bloom else ""), b)
 
 
-def program(operator: str, encoding: str, bloom: bool) -> RenderProgram:
-    return RenderProgram.create("passes/tonemap.wgsl", [None, group(bloom)], flags={"BLOOM": bloom},
+def program(operator: str, encoding: str, bloom: bool, unlit: bool = False) -> RenderProgram:
+    """``unlit``: the frame draws an unlit material, whose pixels (HDR alpha 0, from the lighting pass) keep their colour."""
+    return RenderProgram.create("passes/tonemap.wgsl", [None, group(bloom)], flags={"BLOOM": bloom, "UNLIT": unlit},
                                 constants={"OPERATOR": OPERATORS[operator], "ENCODING": ENCODINGS[encoding]},
                                 targets=[LDR.format], vs_entry="vs_fullscreen")
+
+
+def draws_unlit(f) -> bool:
+    """Whether the G-buffer draws an unlit material this frame (the tone mapper's UNLIT variant; none: no cost)."""
+    return any(b.model.has_unlit for b in f.main_draws.batches if b.instance_count)
 
 
 class TonemapPass(Pass):
@@ -39,16 +45,17 @@ class TonemapPass(Pass):
         b.read("bloom", optional=True)
         b.create("ldr", LDR)
         f.board.ldr = "ldr"
+        return draws_unlit(f)
 
     @classmethod
     def variants(cls):
-        return [program(o, e, b) for o in OPERATORS for e in ENCODINGS for b in (False, True)]
+        return [program(o, e, b, u) for o in OPERATORS for e in ENCODINGS for b in (False, True) for u in (False, True)]
 
     def record(self, ctx):
         f = ctx.frame
         s = f.settings
         bloom = "bloom" in ctx.present
-        prog = program(s.tonemap.operator, s.output.encoding, bloom)
+        prog = program(s.tonemap.operator, s.output.encoding, bloom, bool(ctx.data))
         params = TONEMAP.pack(exposure=s.tonemap.exposure, bloom_strength=bloom_strength(s))
         res = {"u_tonemap": f.uniform("tonemap", params), "t_hdr": ctx.texture("hdr")}
         if bloom:

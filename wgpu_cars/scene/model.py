@@ -64,6 +64,11 @@ class Model:
         return sum(sm.mesh.triangle_count for sm in self.submeshes)
 
     @property
+    def has_unlit(self) -> bool:
+        """True when a sub-mesh's material is unlit (KHR_materials_unlit, MTL illum 0): the tone mapper keeps its colour."""
+        return any(self.materials[sm.material].unlit for sm in self.submeshes)
+
+    @property
     def emits(self) -> bool:
         return any(self.materials[sm.material].emits for sm in self.submeshes)
 
