@@ -127,6 +127,20 @@ def test_screenshot_equals_render_and_hud_overlays_top_left(xvfb, scene_file, tm
     assert not changed[:8, :].any() and not changed[:, :8].any()
 
 
+def test_view_takes_the_camera_options_as_render_does(xvfb, scene_file, tmp_path):
+    size, cam = "96x54", ["--orbit", "-60,35,9", "--look-at", "0,0.5,0", "--fov", "30"]
+    ref, shot = tmp_path / "render.png", tmp_path / "view.png"
+    _run(["-m", "wgpu_cars", "render", str(scene_file), "--size", size, "-o", str(ref), "--no-cache", *cam], None)
+    _run(["-m", "wgpu_cars", "view", str(scene_file), "--size", size, "--frames", "3", "--screenshot", str(shot), "--no-hud",
+          "--no-cache", *cam], xvfb)
+    a, b = _png(ref), _png(shot)
+    assert np.abs(a - b).max() <= 2  # the same camera in the window
+    p = subprocess.run([sys.executable, "-m", "wgpu_cars", "view", str(scene_file), "--orbit", "10"], cwd=ROOT, env=_env(xvfb),
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stderr.strip().splitlines() == [
+        "error: --orbit 10: expected AZIMUTH,ELEVATION[,DISTANCE] (degrees, degrees, world units)"]
+
+
 RESIZE_SCRIPT = textwrap.dedent("""
     import json, sys
     import wgpu

@@ -63,8 +63,8 @@ from ..scene import model as model_module
 from ..scene.camera import Camera
 from ..settings import resolve, user_layer
 from . import engines
-from .common import parse_size
-from .jobs import Job, SceneEntry, Turntable, expand, is_job_file, load_job, safe_name
+from .common import add_camera_options, apply_camera, camera_request, parse_size
+from .jobs import Job, SceneEntry, Still, Turntable, expand, is_job_file, load_job, safe_name
 
 MANIFEST = "manifest.jsonl"
 VIDEO_EXTRA = "pip install 'wgpu-cars[video]'"
@@ -308,6 +308,8 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
         raise OutputError(f"-o {out}: is a file; batch writes a folder of frames (give a folder name)")
     t0 = time.perf_counter()
     scenes = {e.name: e.load() for e in job.scenes}
+    for e in job.scenes:  # the command line's camera, else a bare model framed for this size
+        apply_camera(scenes[e.name], job.camera, job.size, e.source)
     inputs = [job.path] + [p for s in scenes.values() for p in s.input_files()]
     for e in job.scenes:
         if not e.source.startswith("builtin:") and e.scene is None:
@@ -405,19 +407,25 @@ def job_from_args(args) -> Job:
     """The job a command line asks for: a job file, or a turntable of a scene, a model or the built-in scene."""
     src = args.input
     overrides = user_layer(list(args.set))
+    request = camera_request(args)
     if src is not None and src != "builtin" and is_job_file(src):
-        for flag, val in (("--turntable", args.turntable), ("--elevation", args.elevation)):
+        flags = [("--turntable", args.turntable), ("--elevation", args.elevation)]
+        flags += [(f, getattr(args, f[2:].replace("-", "_"))) for f in ("--camera", "--look-from", "--look-at", "--fov", "--orbit")]
+        for flag, val in flags:
             if val is not None:
                 raise SettingsError(f"{flag}: {src} is a job file, whose [[cameras]] say how to move the camera; "
                                     f"give {flag} with a scene or model instead")
         job = load_job(src)
         job.overrides = overrides
     else:
-        if args.turntable is None:
+        if args.turntable is None and request is None:
             what = "the built-in scene" if src in (None, "builtin") else src
-            raise SettingsError(f"batch {what}: give --turntable N (frames around it), or a job file with [[scenes]] and [[cameras]]")
-        if args.turntable < 1:
+            raise SettingsError(f"batch {what}: give --turntable N (frames around it), a camera option (--look-from, --orbit, "
+                                "--camera) for one frame, or a job file with [[scenes]] and [[cameras]]")
+        if args.turntable is not None and args.turntable < 1:
             raise SettingsError(f"--turntable {args.turntable}: expected a number of frames >= 1")
+        if args.elevation is not None and args.turntable is None:
+            raise SettingsError(f"--elevation {args.elevation:g}: the turntable's elevation; give --turntable N (or --orbit AZ,EL)")
         if args.elevation is not None and not -89.9 <= args.elevation <= 89.9:
             raise SettingsError(f"--elevation {args.elevation:g}: expected degrees in [-89.9, 89.9]")
         if src in (None, "builtin"):
@@ -426,7 +434,8 @@ def job_from_args(args) -> Job:
             if not Path(src).exists():
                 raise WgpuCarsError(f"{src}: file not found")
             entry = SceneEntry(safe_name(Path(src).stem), str(Path(src)))
-        job = Job(scenes=[entry], cameras=[Turntable(args.turntable, elevation=args.elevation)], settings=overrides)
+        path = Turntable(args.turntable, elevation=args.elevation) if args.turntable is not None else Still()
+        job = Job(scenes=[entry], cameras=[path], settings=overrides, camera=request)
     if args.size is not None:
         job.size = args.size
     if args.format is not None:
@@ -505,4 +514,5 @@ def add_arguments(p) -> None:
     p.add_argument("--video", metavar="OUT.mp4|OUT.gif", help="also write the frames as a video (mp4 needs the video extra)")
     p.add_argument("--fps", type=float, default=24.0, help="--video frame rate (default 24)")
     p.add_argument("--no-cache", action="store_true", help="do not read or write the IBL disk cache")
+    add_camera_options(p)  # with --turntable: where the orbit starts; without: one frame
     p.set_defaults(func=cmd_batch)

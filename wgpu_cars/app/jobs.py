@@ -210,6 +210,17 @@ class Views:
 
 
 @dataclass
+class Still:
+    """One frame through the scene's camera (``batch SCENE --look-from ...`` and the other camera options)."""
+
+    name: str = "view"
+    kind = "still"
+
+    def cameras(self, scene) -> list[Camera]:
+        return [scene.camera or scene.frame_camera()]
+
+
+@dataclass
 class Variant:
     name: str = "default"
     settings: dict = field(default_factory=dict)
@@ -227,6 +238,7 @@ class Job:
     settings: dict = field(default_factory=dict)
     overrides: dict = field(default_factory=dict)
     path: Path | None = None  # the job file, when there is one
+    camera: object = None  # a framing.CameraRequest (the command line's camera options) applied to each scene once loaded
 
     def sequences(self) -> int:
         return len(self.scenes) * len(self.cameras) * len(self.variants)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from .. import output
 from ..errors import OutputError
 from ..renderer import debug_view_names
-from .common import add_render_options, load, make_renderer
+from .common import add_render_options, apply_camera, camera_request, load, make_renderer
 
 
 def render_outputs(args) -> list:
@@ -32,7 +32,9 @@ def cmd_render(args) -> int:
     linear = output.is_linear(args.output)
     if linear and args.debug_view:
         raise OutputError(f"-o {args.output}: --debug-view writes an 8-bit view; use {', '.join(output.LDR)}")
+    request = camera_request(args)  # a bad camera option fails before anything loads
     scene = load(args.scene)
+    apply_camera(scene, request, args.size, args.scene or "the built-in scene")
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     renderer = make_renderer(args, scene)
     img = renderer.render_hdr(scene) if linear else renderer.render(scene, debug_view=args.debug_view)

@@ -30,7 +30,7 @@ from ..gpu.present import Presenter, choose_surface, surface_capabilities
 from ..gpu.shaders import ShaderError
 from ..settings import SettingsError
 from . import hud
-from .common import add_render_options, load, make_renderer
+from .common import add_render_options, apply_camera, camera_request, load, make_renderer
 from .controls import Controls, OrbitCamera, help_text
 
 HEADLESS_HINT = ("`wgpu-cars render` writes the same image to a PNG without a window; "
@@ -250,6 +250,7 @@ def cmd_view(args) -> int:
     if args.screenshot and not args.frames and Path(args.screenshot).exists() and not Path(args.screenshot).is_dir():
         raise output.OutputError(f"--screenshot {args.screenshot}: without --frames this is the folder the P key writes to, "
                                  "and it is a file")
+    request = camera_request(args)  # a bad camera option is one line, display or not
     problem = display_problem() or init_glfw()
     if problem:
         print(f"error: {problem}.\n{HEADLESS_HINT}", file=sys.stderr)
@@ -261,6 +262,7 @@ def cmd_view(args) -> int:
         print("error: --max-fps must be at least 1", file=sys.stderr)
         return 2
     scene = load(args.scene)
+    apply_camera(scene, request, args.size, args.scene or "the built-in scene")
     output.check_outputs(shots, inputs=[args.scene, *scene.input_files()])
     renderer = make_renderer(args, scene)
     viewer = Viewer(scene, renderer, size=args.size, hud_on=not args.no_hud, vsync=not args.no_vsync,

@@ -39,7 +39,9 @@ What is read (Khronos glTF 2.0 specification; the KHR extension specifications):
   the specular texture's A channel is the ``specular`` map),
   ``KHR_lights_punctual`` (``Model.lights``), ``KHR_mesh_quantization`` (any
   component type is read), ``EXT_texture_webp``.
-* **Cameras**: perspective cameras become ``Model.cameras`` (the node's -Z is
+* **Cameras**: perspective cameras become ``Model.cameras``, named in
+  ``Model.camera_names`` (the camera's ``name``, else its node's, else cameraN:
+  ``--camera NAME``; the node's -Z is
   the view direction, +Y up; ``aspectRatio`` is not kept, the output size sets
   it; a missing ``zfar`` is fitted to the model).
 
@@ -1015,7 +1017,7 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
         if "skin" in nd:
             r.skin(w)
         if "camera" in nd:
-            camera_nodes.append((r.integer(nd, "camera", w, lo=0), world))
+            camera_nodes.append((r.integer(nd, "camera", w, lo=0), world, nd.get("name")))
         next_ext = r.extensions(nd, w)
         for key, val in next_ext.items():
             if key == "KHR_lights_punctual":
@@ -1045,10 +1047,17 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
         r.report()
         raise AssetError(f"{path}: no triangle meshes found")
     model = Model(name=path.stem, submeshes=submeshes, materials=materials, source=str(path))
-    for ci, world in camera_nodes:
-        cam = _camera(r, r.item("cameras", ci, "cameras"), ci, world, model.aabb)
+    for ci, world, node_name in camera_nodes:
+        cd = r.item("cameras", ci, "cameras")
+        cam = _camera(r, cd, ci, world, model.aabb)
         if cam is not None:
+            name = next((x for x in (cd.get("name"), node_name) if isinstance(x, str) and x), f"camera{len(model.cameras)}")
+            base, k = name, 1
+            while name in model.camera_names:  # two cameras of one name (or one camera on two nodes): name#2, ...
+                k += 1
+                name = f"{base}#{k}"
             model.cameras.append(cam)
+            model.camera_names.append(name)
     for li, world in light_nodes:
         model.lights.append(_light(r, li, world))
     model.warnings = r.report()

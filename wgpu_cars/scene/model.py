@@ -37,6 +37,7 @@ class Model:
     uid: int = field(default_factory=lambda: next(_ids))  # GPU upload cache key
     lights: list = field(default_factory=list)  # Light, model space (glTF KHR_lights_punctual)
     cameras: list = field(default_factory=list)  # Camera, model space (glTF perspective cameras), file order
+    camera_names: list = field(default_factory=list)  # their names (the camera's, else its node's, else cameraN), unique
     warnings: list = field(default_factory=list)  # one line per unsupported feature: "file: what"
     files: list = field(default_factory=list)  # the files it was read from (model, MTL, textures): Scene.input_files()
 

@@ -100,6 +100,8 @@ class Scene:
     ambient: tuple = (0.03, 0.03, 0.03)  # constant ambient radiance when there is no environment
     background: tuple = (0.02, 0.02, 0.025)  # radiance behind everything when there is no environment
     files: list = field(default_factory=list)  # the scene file itself, when loaded from one
+    cameras: dict = field(default_factory=dict)  # name -> Camera: the file's own cameras (glTF cameras, [cameras.NAME] tables)
+    auto_camera: bool = False  # camera framed automatically (a bare model): commands refit it for their aspect ratio
 
     def input_files(self) -> list:
         """Every file this scene was read from: the scene file, models, MTL libraries, textures, environment images.

@@ -19,6 +19,10 @@ key is optional, and the example is valid TOML as it stands::
     near = 0.1
     far = 300
 
+    [cameras.side]            # more cameras, by name: `--camera side` (the keys of [camera])
+    position = [8, 1.5, 0]
+    target = [0, 0.5, 0]
+
     [environment]             # absent: the default procedural sky
     hdr = "studio.hdr"        # an equirectangular image (2:1; .hdr or .exr, or an sRGB .png/.jpg)
     # or: cubemap = ["px.png", "nx.png", "py.png", "ny.png", "pz.png", "nz.png"]
@@ -132,7 +136,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
 MAX_INSTANCES = 1_000_000
 MODEL_SUFFIXES = (".obj", ".glb", ".gltf", ".ply", ".stl", ".off")
 
-_TOP_KEYS = ("name", "camera", "environment", "ambient", "background", "lights", "models", "settings")
+_TOP_KEYS = ("name", "camera", "cameras", "environment", "ambient", "background", "lights", "models", "settings")
 _CAMERA_KEYS = ("position", "target", "up", "fov", "near", "far")
 _LIGHT_KEYS = {
     "directional": ("type", "color", "intensity", "direction", "cast_shadows", "name"),
@@ -241,35 +245,43 @@ class _Ctx:
 
 # -- sections -------------------------------------------------------------------
 
-def _camera(ctx: _Ctx, t, scene):
+def _cameras(ctx: _Ctx, data: dict, scene) -> dict:
+    """``[cameras.NAME]`` tables: named cameras (``--camera NAME``), each with the keys of ``[camera]``."""
+    t = data.get("cameras", {})
+    if not isinstance(t, dict):
+        ctx.fail("cameras", f"expected tables [cameras.NAME], got {_show(t)}")
+    return {name: _camera(ctx, v, scene, f"cameras.{name}") for name, v in t.items()}
+
+
+def _camera(ctx: _Ctx, t, scene, where: str = "camera"):
     if t is None:
         return scene.frame_camera()
-    ctx.keys(t, _CAMERA_KEYS, "camera")
-    fov = ctx.number(t["fov"], "camera.fov", 0.1, 179.0) if "fov" in t else 40.0
+    ctx.keys(t, _CAMERA_KEYS, where)
+    fov = ctx.number(t["fov"], f"{where}.fov", 0.1, 179.0) if "fov" in t else 40.0
     framed = scene.frame_camera(fov_y=fov)
     lo, hi = scene.bounds()
     center = (lo + hi) * 0.5
     radius = max(float(np.linalg.norm(hi - lo)) * 0.5, 1e-3)
-    position = ctx.vector(t["position"], "camera.position") if "position" in t else framed.position
-    target = ctx.vector(t["target"], "camera.target") if "target" in t else tuple(center)
-    up = ctx.vector(t["up"], "camera.up") if "up" in t else (0.0, 1.0, 0.0)
+    position = ctx.vector(t["position"], f"{where}.position") if "position" in t else framed.position
+    target = ctx.vector(t["target"], f"{where}.target") if "target" in t else tuple(center)
+    up = ctx.vector(t["up"], f"{where}.up") if "up" in t else (0.0, 1.0, 0.0)
     if np.linalg.norm(np.subtract(target, position)) < 1e-9:
-        ctx.fail("camera", "position and target are the same point")
+        ctx.fail(where, "position and target are the same point")
     if np.linalg.norm(up) < 1e-12:
-        ctx.fail("camera.up", "must not be the zero vector")
+        ctx.fail(f"{where}.up", "must not be the zero vector")
     if "position" in t:
         dist = float(np.linalg.norm(np.subtract(position, center)))
         near, far = 0.1, max(500.0, 2.0 * (dist + radius))
     else:
         near, far = framed.near, framed.far
-    near = ctx.number(t["near"], "camera.near", lo=0.0) if "near" in t else near
-    far = ctx.number(t["far"], "camera.far", lo=0.0) if "far" in t else far
+    near = ctx.number(t["near"], f"{where}.near", lo=0.0) if "near" in t else near
+    far = ctx.number(t["far"], f"{where}.far", lo=0.0) if "far" in t else far
     if not 0.0 < near < far:
-        ctx.fail("camera", f"needs 0 < near < far, got near = {near}, far = {far}")
+        ctx.fail(where, f"needs 0 < near < far, got near = {near}, far = {far}")
     try:
         return Camera(position=position, target=target, up=up, fov_y=fov, near=near, far=far)
     except AssetError as exc:  # the framed defaults can still fail for a scene at the edge of the range
-        ctx.fail("camera", str(exc))
+        ctx.fail(where, str(exc))
 
 
 def _environment(ctx: _Ctx, data: dict):
@@ -650,6 +662,7 @@ def load_toml_scene(path):
     if "ambient" not in data and scene.environment is not None:
         scene.ambient = sky_ambient(scene.environment)  # as for a bare model: the sky's diffuse light, until IBL
     scene.camera = _camera(ctx, data.get("camera"), scene)
+    scene.cameras = _cameras(ctx, data, scene)
     _check_scene(str(path), scene)
     return scene
 

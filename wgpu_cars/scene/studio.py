@@ -17,9 +17,11 @@ three.js editor would show it, not under the Cars scene's golden-hour sky:
 * :func:`key_light`: a shadow-casting directional light from the key
   softbox's direction, so the model casts a shadow and has a clear main light
   direction.
-* :func:`scene_for_model`: the model, framed by ``Scene.frame_camera`` (or seen
-  through the file's own camera, when a glTF has one), lit by the studio
-  environment and the key light; a glTF's own lights replace the key light.
+* :func:`scene_for_model`: the model, framed tightly as model viewers do (80%
+  of the frame, from a three-quarter view, flat boards nearly square on:
+  :mod:`wgpu_cars.scene.framing`), or seen through the file's own camera when a
+  glTF has one, lit by the studio environment and the key light; a glTF's own
+  lights replace the key light.
 
 The Cars scene keeps its own sky (:mod:`wgpu_cars.scene.builtin`); scene files
 get the procedural sky unless they name an environment.
@@ -32,6 +34,7 @@ import math
 
 import numpy as np
 
+from . import framing
 from .builtin import sky_ambient
 from .environment import Environment, equirect_directions
 from .lights import Light
@@ -122,5 +125,12 @@ def scene_for_model(model: Model) -> Scene:
     sc.lights = list(model.lights) if model.lights else [key_light()]
     sc.environment = studio_environment()
     sc.ambient = sky_ambient(sc.environment)
-    sc.camera = model.cameras[0] if model.cameras else sc.frame_camera()
+    names = list(getattr(model, "camera_names", []))
+    names += [f"camera{i}" for i in range(len(names), len(model.cameras))]
+    sc.cameras = dict(zip(names, model.cameras))
+    if model.cameras:
+        sc.camera = model.cameras[0]
+    else:
+        sc.camera = framing.frame_scene(sc)  # for 16:9; a command refits it for its output (framing.reframe)
+        sc.auto_camera = True
     return sc
