@@ -7,10 +7,11 @@ most OBJ exports, and 22 degrees above it), or, for a flat board (its thinnest s
 (:data:`BOARD_VIEW`), so a painting, a sign or a test chart is not seen skewed. The distance is the
 nearest at which every vertex projects inside :data:`FILL` (80%) of the frame in the tighter of its
 two directions, and the target is moved so that the model's projection is centred: the model
-covers 80% of the frame's height or width, as model viewers frame (three.js editor's "focus",
-<model-viewer>, the Khronos sample viewer fit the bounding sphere, which leaves a box-like model
-smaller; this fits the vertices). The fit depends on the output's aspect ratio, so a command refits
-once it knows the size (:func:`reframe`).
+covers 80% of the frame's height or width. (The Khronos sample viewer, ``user_camera.js``
+``fitViewToScene``, looks from the front, +Z, from the distance at which the larger of the bounding
+box's X and Y extents spans the frame at the box's centre; this fits every vertex in perspective, from
+the angle it looks from, with a margin.) The fit depends on the output's aspect ratio, so a command
+refits once it knows the size (:func:`reframe`).
 
 Angles: ``azimuth`` is degrees about +Y from +Z towards +X, ``elevation`` degrees above the XZ
 plane; a camera at (azimuth, elevation) sits at ``target + distance * direction(azimuth, elevation)``.
