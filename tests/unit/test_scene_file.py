@@ -373,3 +373,16 @@ def test_the_documented_example_loads(tmp_path):
     sc = load_scene(tmp_path / "example.toml")
     assert [(o.name, len(o.transforms)) for o in sc.objects] == [("car", 2), ("traffic_cone", 10000), ("sphere", 100)]
     assert sc.lights[0].kind == "spot" and sc.environment.kind == "equirect" and sc.settings["tonemap.operator"] == "agx"
+
+
+def test_named_cameras_and_their_errors(tmp_path):
+    sc = load_scene(scene(tmp_path, '[[models]]\nbuiltin = "cube"\n[cameras.side]\nposition = [6, 1, 0]\ntarget = [0, 0.5, 0]\nfov = 30\n'
+                                    '[cameras.top]\nposition = [0, 8, 0.1]\n'))
+    assert list(sc.cameras) == ["side", "top"] and sc.cameras["side"].fov_y == 30.0
+    assert np.allclose(sc.cameras["top"].position, (0, 8, 0.1)) and np.allclose(sc.cameras["top"].target, (0, 0, 0))
+    with pytest.raises(AssetError, match=r"scene\.toml: cameras\.side\.positon: unknown key \(did you mean 'position'\?\)"):
+        load_scene(scene(tmp_path, '[cameras.side]\npositon = [1, 2, 3]\n'))
+    with pytest.raises(AssetError, match=r"scene\.toml: cameras: expected tables \[cameras\.NAME\], got 3"):
+        load_scene(scene(tmp_path, 'cameras = 3\n'))
+    with pytest.raises(AssetError, match=r"scene\.toml: cameras\.a: position and target are the same point"):
+        load_scene(scene(tmp_path, '[cameras.a]\nposition = [1, 1, 1]\ntarget = [1, 1, 1]\n'))
