@@ -50,8 +50,8 @@ def test_a_gltf_with_every_loaded_feature_renders(renderer_factory, tmp_path):
                      emissiveFactor=[1, 0.5, 0], extensions={"KHR_materials_emissive_strength": {"emissiveStrength": 3.0}})
     g.quad(mat, TEXCOORD_0=[[0, 0], [1, 0], [1, 1], [0, 1]], TEXCOORD_1=[[0, 0], [0.5, 0], [0.5, 0.5], [0, 0.5]],
            COLOR_0=[[1, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 1], [1, 1, 1, 0.5]])
-    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "spot", "intensity": 683 * 5.0, "range": 10.0},
-                                                               {"type": "directional", "intensity": 683 * 2.0}]}}
+    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "spot", "intensity": 5.0, "range": 10.0},
+                                                               {"type": "directional", "intensity": 2.0}]}}
     h = math.sin(math.radians(-20) / 2), math.cos(math.radians(-20) / 2)
     g.node(translation=[0.5, 0.5, 3], extensions={"KHR_lights_punctual": {"light": 0}})
     g.node(rotation=[h[0], 0, 0, h[1]], extensions={"KHR_lights_punctual": {"light": 1}})
@@ -81,8 +81,14 @@ def test_gltf_warnings_reach_the_stats_notes(tmp_path, capsys, gpu):
     assert rc == 0
     line = f"{model}: animations[0].channels: expected a non-empty array; animation 0 is not played"
     assert f"warning: {line}" in err and err.count("animations[0]") == 1
-    assert line in json.loads(stats.read_text())["notes"]
+    with_warnings = json.loads(stats.read_text())
+    assert with_warnings["warnings"] == [line]
     extra = tmp_path / "s2.json"
     run(capsys, "render", "--size", "32x18", "--no-cache", "-o", str(tmp_path / "b.png"), "--stats", str(extra),
         "--set", "ssao.enabled=false")
-    assert not any("animations" in n for n in json.loads(extra.read_text())["notes"])
+    without = json.loads(extra.read_text())
+    assert without["warnings"] == []
+    # one shape with and without model warnings: notes is the frame graph's object (resource -> note) in both
+    assert isinstance(with_warnings["notes"], dict) and isinstance(without["notes"], dict)
+    assert "gb_emissive" in with_warnings["notes"]  # the quad does not emit: the graph says what it folded away
+    assert all(isinstance(v, str) for v in (*with_warnings["notes"].values(), *without["notes"].values()))

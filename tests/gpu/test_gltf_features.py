@@ -283,15 +283,20 @@ def test_two_maps_on_two_uv_sets_sample_each_their_own(renderer_factory, tmp_pat
 
 
 def test_a_rotated_texture_transform_is_applied_to_its_map(renderer_factory, tmp_path):
-    # KHR_texture_transform rotation 90 degrees: u' = -v (wrapped: 1 - v = y), v' = u (= x), so the
-    # image's columns run up the quad: bottom-left of the quad samples (u', v') = (0, 0), the top-left texel
+    # KHR_texture_transform rotation 90 degrees. The extension's prose: "Rotate the UVs by this many radians
+    # counter-clockwise around the origin. This is equivalent to a similar rotation of the image clockwise",
+    # counter-clockwise in glTF's UV space (u right, v down), as the sample models and viewers read it:
+    # u' = cos u + sin v = v, v' = -sin u + cos v = -u (wrapped: 1 - u). On the quad (u = x, v = 1 - y) the texel
+    # is (col = u' = 1 - y, row = v' = 1 - x): the picture turned a quarter clockwise, red from top-left to top-right.
     tt = {"extensions": {"KHR_texture_transform": {"rotation": math.pi / 2}}}
     plain, _ = render(renderer_factory, scene_of(textured_quad(tmp_path, QUADRANTS, name="p.gltf"), camera=CLOSE))
     rot, _ = render(renderer_factory, scene_of(textured_quad(tmp_path, QUADRANTS, tt, name="r.gltf"), camera=CLOSE))
     assert quarters(plain) == {"tl": (1.0, 0.0, 0.0), "tr": (0.0, 1.0, 0.0), "bl": (0.0, 0.0, 1.0), "br": (1.0, 1.0, 1.0)}
-    # quad (x, y) samples texel (col = u' = y, row = v' = x): bottom-left (0,0) red, top-left (x 0, y 1) green,
-    # bottom-right (x 1, y 0) blue, top-right white
-    assert quarters(rot) == {"bl": (1.0, 0.0, 0.0), "tl": (0.0, 1.0, 0.0), "br": (0.0, 0.0, 1.0), "tr": (1.0, 1.0, 1.0)}
+    assert quarters(rot) == {"tl": (0.0, 0.0, 1.0), "tr": (1.0, 0.0, 0.0), "bl": (1.0, 1.0, 1.0), "br": (0.0, 1.0, 0.0)}
+    # 45 degrees turns the u axis (1, 0) towards -v: up the image, counter-clockwise as seen with v down
+    half = {"extensions": {"KHR_texture_transform": {"rotation": math.pi / 4}}}
+    back = textured_quad(tmp_path, QUADRANTS, half, name="h.gltf")
+    assert np.allclose(back.materials[0].uv_matrix("base_color")[:, :2] @ [1.0, 0.0], [math.sqrt(0.5), -math.sqrt(0.5)])
 
 
 def wrapped(u: float, wrap: int) -> float:
@@ -358,7 +363,7 @@ def test_a_punctual_light_from_the_file_reaches_the_surface(renderer_factory, tm
     g = Gltf()
     mat = g.material(pbrMetallicRoughness={"baseColorFactor": [0.5, 0.5, 0.5, 1], "metallicFactor": 0.0, "roughnessFactor": 0.8})
     g.quad(mat, TEXCOORD_0=QUAD_UV)
-    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 683 * 0.4, "color": [1.0, 0.5, 0.25],
+    g.json["extensions"] = {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 0.4, "color": [1.0, 0.5, 0.25],
                                                                 "range": 3.0}]}}
     g.node(translation=[0.5, 0.5, 0.6], extensions={"KHR_lights_punctual": {"light": 0}})  # 0.6 above the quad's centre
     model = gltf_model(g, tmp_path)
@@ -373,6 +378,10 @@ def test_a_punctual_light_from_the_file_reaches_the_surface(renderer_factory, tm
     expected = RB.eval_cook_torrance(RB.brdf_surface(n, v, np.full(3, 0.5), 0.8, 0.0), l) * radiance
     got = img[SIZE // 2 - 1: SIZE // 2 + 1, SIZE // 2 - 1: SIZE // 2 + 1].reshape(-1, 3).mean(axis=0)
     assert expected.min() > 0.01 and np.allclose(got, expected, rtol=0.03)
+    # 0.4 cd at 0.6 m: E = 0.4 / 0.36 lux (times the range window); the Khronos sample viewer's radiance, computed by hand
+    e = 0.4 / 0.36 * (1.0 - (0.6 / 3.0) ** 4) ** 2
+    assert got[0] == pytest.approx(e * (0.96 * 0.5 / math.pi) + e * RB.eval_cook_torrance(
+        RB.brdf_surface(n, v, np.zeros(3), 0.8, 0.0), l)[0], rel=0.05)
     unlit_by_it, _ = render(renderer_factory, scene_of(model, [], camera=Camera(position=(0, 0, 2.0), target=(0, 0, 0), fov_y=30.0)))
     assert centre(unlit_by_it).max() == 0.0
 
@@ -439,6 +448,26 @@ def test_unlit_shows_the_base_colour_whatever_the_light(renderer_factory, tmp_pa
 # ------------------------------------------------------------------ shadows of alpha-tested casters
 
 
+@pytest.mark.parametrize("operator", ["aces", "agx"])
+def test_an_unlit_material_keeps_its_authored_colour_through_the_tone_mapper(renderer_factory, tmp_path, operator):
+    """#FF7F00 unlit comes out #FF7F00 in the display image, as the Khronos sample viewer shows it (linearTosRGB of the
+    base colour, no tone mapping), with bloom on and whatever the exposure; a lit surface in the same frame is tone-mapped."""
+    srgb = np.array([255, 127, 0]) / 255.0
+    linear = np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+    g = Gltf()
+    g.quad(g.material(pbrMetallicRoughness={"baseColorFactor": [*linear, 1.0]}, extensions=UNLIT), TEXCOORD_0=QUAD_UV)
+    unlit = gltf_model(g, tmp_path, f"u{operator}.gltf")
+    sc = scene_of(unlit, [Light("directional", intensity=3.0, direction=(0.0, 0.0, -1.0))])
+    lit_quad = Model.single("lit", P.plane((1, 1)), Material(base_color=(*linear, 1.0), roughness=0.6))
+    sc.add("lit", lit_quad, transform((0.0, 0.0, -0.01), (90, 0, 0), 4.0))  # behind it, filling the frame's edges
+    r = renderer_factory((SIZE, SIZE), {"ssao.enabled": False, "ibl.enabled": False, "bloom.mode": "gaussian",
+                                        "tonemap.operator": operator, "tonemap.exposure": 1.7})
+    ldr = r.render(sc)
+    assert np.array_equal(np.unique(centre(ldr)[..., :3].reshape(-1, 3), axis=0), [[255, 127, 0]])
+    edge = ldr[1, 1, :3].astype(int)  # the lit quad around it: tone-mapped, not the authored colour
+    assert np.abs(edge - [255, 127, 0]).max() > 10
+
+
 @pytest.mark.parametrize("vertex_alpha", [0.0, 1.0])
 def test_alpha_tested_casters_use_vertex_alpha_in_the_shadow_map(renderer_factory, tmp_path, vertex_alpha):
     g = Gltf()
@@ -475,22 +504,34 @@ def write_obj(tmp_path, mtl_body: str, name="m", image=None) -> Model:
     return load_model(tmp_path / f"{name}.obj")
 
 
-def test_classic_mtl_ks_is_the_specular_level_on_a_dielectric(renderer_factory, tmp_path):
-    """Phong-era MTL: Ks is the specular level (F0 = 0.08 Ks), never metallic; the highlight follows the mirror."""
-    got = {}
-    for ks in (0.25, 1.0):
+def test_classic_mtl_ks_gives_the_highlight_of_three_js_phong(renderer_factory, tmp_path):
+    """Phong-era MTL on a black dielectric: Ks is the F0 of the normalised Blinn-Phong lobe, as three.js's MeshPhongMaterial
+    draws it. Its BRDF_BlinnPhong at the mirror peak (n = l = v) is F0 x 1/4 x D_BlinnPhong, D = (Ns / 2 + 1) / pi: the
+    oracle, written out by hand. A dielectric holds F0 up to 0.08, so Ks 0.5 draws as 0.08."""
+    ns = 60
+    for ks in (0.02, 0.06, 0.5):
         d = tmp_path / f"ks{ks}"
         d.mkdir()
-        model = write_obj(d, f"Kd 0 0 0\nKs {ks} {ks} {ks}\nNs 60\nillum 2")
+        model = write_obj(d, f"Kd 0 0 0\nKs {ks} {ks} {ks}\nNs {ns}\nillum 2")
         mat = model.materials[0]
-        assert mat.metallic == 0.0 and mat.specular == pytest.approx(ks)
+        assert mat.metallic == 0.0
         sc = scene_of(model, [Light("directional", intensity=2.0, direction=(0.0, 0.0, -1.0))])
         img, _ = render(renderer_factory, sc)
-        got[ks] = img[SIZE // 2 - 1: SIZE // 2 + 1, SIZE // 2 - 1: SIZE // 2 + 1].reshape(-1, 3).mean(axis=0)
-        n = np.array([0.0, 0.0, 1.0])
-        expected = RB.eval_cook_torrance(RB.brdf_surface(n, n, np.zeros(3), mat.roughness, 0.0, specular=ks), n) * 2.0
-        assert np.allclose(got[ks], expected, rtol=0.03)
-    assert got[1.0][0] / got[0.25][0] == pytest.approx(4.0, rel=0.02)
+        got = img[SIZE // 2 - 1: SIZE // 2 + 1, SIZE // 2 - 1: SIZE // 2 + 1].reshape(-1, 3).mean(axis=0)
+        f0 = min(ks, 0.08)
+        three_js = 2.0 * f0 * 0.25 * (ns / 2 + 1) / math.pi  # E x BRDF_BlinnPhong(n = l = v)
+        assert np.allclose(got, three_js, rtol=0.03), (ks, got, three_js)
+
+
+def test_an_mtl_colour_maps_alpha_is_not_a_cut_out(renderer_factory, tmp_path):
+    # a map_Kd whose alpha is mostly below 0.5 (as in old packs), no map_d, d 1: the whole quad is drawn, in the map's colour
+    rgba = np.zeros((8, 8, 4), np.uint8)
+    rgba[..., 0], rgba[..., 3] = 255, 30
+    rgba[0, 0, 3] = 255
+    model = write_obj(tmp_path, "Kd 1 1 1\nd 1.0\nillum 0\nmap_Kd photo.png", image=rgba)
+    assert model.materials[0].alpha_mode == "opaque"
+    img, _ = render(renderer_factory, scene_of(model, camera=CLOSE))
+    assert np.allclose(img[2:-2, 2:-2], (1.0, 0.0, 0.0), atol=1e-3)  # every pixel of the quad: red, nothing cut away
 
 
 def test_a_colour_photo_given_as_map_bump_is_drawn_as_the_base_colour(renderer_factory, tmp_path):
@@ -504,3 +545,19 @@ def test_a_colour_photo_given_as_map_bump_is_drawn_as_the_base_colour(renderer_f
     srgb = np.array([200, 60, 20]) / 255.0
     linear = np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
     assert np.allclose(centre(img).reshape(-1, 3), linear, atol=4e-3)  # illum 0: the colour itself
+
+
+def test_a_gamma_encoded_normal_map_tilts_the_shading_normal(renderer_factory, tmp_path):
+    # every texel the normal n tilted 20 degrees towards +u (= +x), its v = n / 2 + 1/2 saved through the sRGB curve
+    # as older OBJ packs have it; a light from 45 degrees on the +x side
+    n = np.array([math.sin(math.radians(20)), 0.0, math.cos(math.radians(20))])
+    v = n * 0.5 + 0.5
+    enc = np.where(v <= 0.0031308, v * 12.92, 1.055 * v ** (1 / 2.4) - 0.055)
+    img8 = np.broadcast_to(np.clip(np.rint(enc * 255), 0, 255).astype(np.uint8), (8, 8, 3)).copy()
+    model = write_obj(tmp_path, "Kd 0.8 0.8 0.8\nKs 0 0 0\nNs 0\nillum 1\nmap_Bump photo.png", image=img8)
+    assert "normal" in model.materials[0].textures and "base_color" not in model.materials[0].textures
+    l = np.array([1.0, 0.0, 1.0]) / math.sqrt(2.0)
+    img, _ = render(renderer_factory, scene_of(model, [Light("directional", intensity=2.0, direction=tuple(-l))], camera=CLOSE))
+    got = centre(img).reshape(-1, 3).mean(axis=0)
+    lambert = 0.8 / math.pi * 2.0
+    assert np.allclose(got, lambert * float(n @ l), rtol=0.02)  # n.l = cos 25 = 0.906; the flat quad would give 0.707

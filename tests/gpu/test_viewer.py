@@ -140,6 +140,20 @@ def test_an_animation_paused_at_a_time_shows_what_render_at_that_time_writes(xvf
     assert np.abs(_png(ref) - _png(shot)).max() <= 2
 
 
+def test_view_takes_the_camera_options_as_render_does(xvfb, scene_file, tmp_path):
+    size, cam = "96x54", ["--orbit", "-60,35,9", "--look-at", "0,0.5,0", "--fov", "30"]
+    ref, shot = tmp_path / "render.png", tmp_path / "view.png"
+    _run(["-m", "wgpu_cars", "render", str(scene_file), "--size", size, "-o", str(ref), "--no-cache", *cam], None)
+    _run(["-m", "wgpu_cars", "view", str(scene_file), "--size", size, "--frames", "3", "--screenshot", str(shot), "--no-hud",
+          "--no-cache", *cam], xvfb)
+    a, b = _png(ref), _png(shot)
+    assert np.abs(a - b).max() <= 2  # the same camera in the window
+    p = subprocess.run([sys.executable, "-m", "wgpu_cars", "view", str(scene_file), "--orbit", "10"], cwd=ROOT, env=_env(xvfb),
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2 and p.stderr.strip().splitlines() == [
+        "error: --orbit 10: expected AZIMUTH,ELEVATION[,DISTANCE] (degrees, degrees, world units)"]
+
+
 RESIZE_SCRIPT = textwrap.dedent("""
     import json, sys
     import wgpu

@@ -14,7 +14,7 @@ from fixtures.gltf_builder import Gltf
 
 from wgpu_cars.errors import AssetError, AssetWarning
 from wgpu_cars.scene import load_model, load_scene
-from wgpu_cars.scene.gltf import LUMENS_PER_WATT, RANGE_IRRADIANCE, fan_triangles, load_gltf, strip_triangles
+from wgpu_cars.scene.gltf import RANGE_IRRADIANCE, fan_triangles, load_gltf, strip_triangles
 from wgpu_cars.scene.mesh import MeshData, merge
 
 
@@ -259,10 +259,12 @@ def test_texture_transform_matrix(tmp_path):
     _, m = only(quiet(g.write(tmp_path / "a.gltf")))
     ref = m.textures["base_color"]
     assert ref.texcoord == 1  # the extension's texCoord overrides the textureInfo's
-    # the extension's GLSL: translation * rotation * scale, mat3 constructors column by column
+    # translation * rotation * scale, mat3 constructors column by column as the Khronos sample viewer writes them
+    # (material.js): the rotation turns the UVs counter-clockwise in glTF's v-down UV space, so u' = c u + s v;
+    # the extension's own GLSL listing has the opposite sign (KhronosGroup/glTF issue 1563)
     c, s = math.cos(0.3), math.sin(0.3)
     T = np.array([[1, 0, 0], [0, 1, 0], [0.25, 0.5, 1]]).T
-    R = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]).T
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).T
     S = np.array([[2, 0, 0], [0, 3, 0], [0, 0, 1]]).T
     expect = (T @ R @ S)[:2]
     assert np.allclose(ref.transform, expect) and np.allclose(m.uv_matrix("base_color"), expect)
@@ -320,8 +322,9 @@ def test_unsupported_material_extension_warns_once_naming_every_material(tmp_pat
     with pytest.warns(AssetWarning) as rec:
         model = load_gltf(g.write(tmp_path / "a.gltf"))
     msgs = [str(w.message) for w in rec]
-    assert sum("KHR_materials_clearcoat is not supported; ignored (materials[0], materials[1])" in x for x in msgs) == 1
-    assert any("a.gltf: KHR_materials_clearcoat is not supported (ignored)" in x for x in msgs)  # the extensionsUsed entry
+    # one line for the file, naming what is lost and where: not one for extensionsUsed and another for the materials
+    assert msgs == [f"{tmp_path / 'a.gltf'}: KHR_materials_clearcoat is not supported (the clear coat layer; the base layer alone "
+                    "is drawn) (materials[0], materials[1])"]
     assert model.warnings == msgs
 
 
@@ -367,10 +370,10 @@ def test_punctual_lights_of_each_kind(tmp_path):
     g = Gltf()
     g.quad()
     lights = [
-        {"type": "directional", "intensity": LUMENS_PER_WATT * 3.0, "color": [1.0, 0.9, 0.8], "name": "sun"},
-        {"type": "point", "intensity": LUMENS_PER_WATT * 50.0, "range": 7.5},
-        {"type": "spot", "intensity": LUMENS_PER_WATT * 20.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}},
-        {"type": "point", "intensity": LUMENS_PER_WATT * 2.0},
+        {"type": "directional", "intensity": 3.0, "color": [1.0, 0.9, 0.8], "name": "sun"},  # lux
+        {"type": "point", "intensity": 50.0, "range": 7.5},  # candela
+        {"type": "spot", "intensity": 20.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}},
+        {"type": "point", "intensity": 2.0},
     ]
     g.json["extensions"] = {"KHR_lights_punctual": {"lights": lights}}
     g.json["extensionsUsed"] = ["KHR_lights_punctual"]
@@ -381,6 +384,7 @@ def test_punctual_lights_of_each_kind(tmp_path):
     model = quiet(g.write(tmp_path / "a.gltf"))
     sun, point, spot, far = model.lights
     assert (sun.kind, sun.name, sun.color) == ("directional", "sun", (1.0, 0.9, 0.8))
+    # the extension's units as they stand: 3 lux is an irradiance of 3, 50 cd gives 50 / d^2 (the reference viewers' reading)
     assert sun.intensity == pytest.approx(3.0) and np.allclose(sun.direction, [0, -1, 0]) and sun.cast_shadows
     assert point.kind == "point" and point.intensity == pytest.approx(50.0) and point.range == 7.5
     assert np.allclose(point.position, [1, 2, 3]) and not point.cast_shadows

@@ -9,7 +9,7 @@ import pytest
 from fixtures import gradient, solid, write_png, write_text
 
 from wgpu_cars.errors import AssetWarning
-from wgpu_cars.scene.mtl import looks_like_normal_map, parse_mtl, phong_roughness
+from wgpu_cars.scene.mtl import looks_like_normal_map, normal_map_encoding, parse_mtl, phong_roughness
 
 
 def mats(tmp_path, text, images=None, **kw):
@@ -46,7 +46,8 @@ def test_classic_material_is_a_dielectric_with_a_specular_level(tmp_path):
         """)
     suit = m["suit"]
     assert suit.base_color == (0.3, 0.2, 0.1, 1.0) and suit.metallic == 0.0  # Ka with illum 3 is not metallic here
-    assert suit.specular == pytest.approx(0.25) and suit.roughness == pytest.approx(phong_roughness(96.078431))
+    # a grey Ks is the lobe's F0 (three.js's Blinn-Phong), held to the dielectric's 0.08: level 1
+    assert suit.specular == 1.0 and suit.roughness == pytest.approx(phong_roughness(96.078431))
     assert m["matte"].specular == 0.0  # illum 1: diffuse only
     assert m["flat"].unlit and not suit.unlit  # illum 0: colour only
     assert m["plain"].specular == 0.5 and m["plain"].roughness == 0.5  # nothing said: a neutral dielectric
@@ -61,7 +62,7 @@ def test_map_ks_is_a_specular_map_by_default_and_metallic_on_request(tmp_path):
     spec = classic.textures["specular"]
     lum = np.rint(ks.astype(np.float32) @ np.array([0.2126, 0.7152, 0.0722], np.float32)).astype(np.uint8)
     assert spec.image.shape == (4, 4, 1) and np.array_equal(spec.image[:, :, 0], lum)  # a colour map: its luminance
-    assert classic.specular == 0.5  # Ks multiplies the map
+    assert classic.specular == 1.0  # Ks 0.5: F0 0.08 (the most a dielectric holds), which the map multiplies
     assimp = mats(tmp_path / "b", text, imgs, specular_map="metallic")["m"]
     assert assimp.textures["metallic"].name.endswith("ks.png") and assimp.metallic == 1.0 and "specular" not in assimp.textures
     with pytest.raises(ValueError, match="specular_map must be one of"):
@@ -127,3 +128,81 @@ def test_real_normal_and_height_maps_in_map_bump_stay_normals(tmp_path):
 def test_dissolve_is_blend(tmp_path):
     m = mats(tmp_path, "newmtl glass\nKd 0.1 0.1 0.1\nd 0.3\nillum 4\n")["glass"]
     assert m.alpha_mode == "blend" and m.alpha_factor == pytest.approx(0.3)
+
+
+def test_phong_specular_is_the_lobes_f0_and_a_tinted_one_is_a_metal(tmp_path):
+    """Ks is F0 of the normalised Blinn-Phong lobe (three.js MeshPhongMaterial: F_Schlick(Ks)), up to a dielectric's 0.08;
+    a tinted Ks (gold, copper: the Phong recipe for metals) is a metal whose base colour is Ks."""
+    m = mats(tmp_path, """
+        newmtl plastic
+        Kd 0.6 0.1 0.1
+        Ks 0.02 0.02 0.02
+        Ns 60
+        newmtl bright
+        Kd 0.6 0.1 0.1
+        Ks 0.5 0.5 0.5
+        newmtl gold
+        Kd 0.75164 0.60648 0.22648
+        Ks 0.628281 0.555802 0.366065
+        Ns 51.2
+        newmtl black_plastic
+        Kd 0.01 0.01 0.01
+        Ks 0.5 0.5 0.5
+        """)
+    assert m["plastic"].specular == pytest.approx(0.02 / 0.08) and m["plastic"].metallic == 0.0  # F0 = Ks exactly
+    assert m["bright"].specular == 1.0 and m["bright"].base_color[:3] == (0.6, 0.1, 0.1)  # F0 0.08, the dielectric's most
+    gold = m["gold"]  # the OpenGL teapot table's gold
+    assert gold.metallic == 1.0 and gold.base_color[:3] == pytest.approx((0.628281, 0.555802, 0.366065))
+    assert m["black_plastic"].metallic == 0.0  # a dark diffuse under a grey Ks is a plastic, not a metal
+
+
+def test_map_ka_is_an_ambient_colour_not_occlusion_in_classic_files(tmp_path):
+    kd = solid(4, 4, (60, 40, 30))
+    classic = mats(tmp_path, "newmtl m\nmap_Kd kd.png\nmap_Ka kd.png\n", {"kd.png": kd})["m"]
+    assert "ao" not in classic.textures  # the colour map again, as old exporters write it: not a darkening AO map
+    assimp = mats(tmp_path / "b", "newmtl m\nmap_Kd kd.png\nmap_Ka kd.png\n", {"kd.png": kd}, specular_map="metallic")["m"]
+    assert "ao" in assimp.textures  # files made for the original keep its reading
+
+
+def srgb_encode(v):
+    """The sRGB transfer function (IEC 61966-2-1), to 8 bits: how an older pack saved its normal map."""
+    v = np.asarray(v, np.float64)
+    e = np.where(v <= 0.0031308, v * 12.92, 1.055 * v ** (1 / 2.4) - 0.055)
+    return np.clip(np.rint(e * 255.0), 0, 255).astype(np.uint8)
+
+
+def bumpy_normals(n=16, seed=3):
+    """A tangent-space normal map's linear values v = n / 2 + 1/2 of random unit normals within 40 degrees of +Z."""
+    rng = np.random.default_rng(seed)
+    t = np.radians(rng.uniform(0, 40, (n, n)))
+    p = rng.uniform(0, 2 * np.pi, (n, n))
+    nrm = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=2)
+    return nrm * 0.5 + 0.5
+
+
+def test_gamma_encoded_normal_maps_are_told_from_plain_ones_and_from_photos():
+    v = bumpy_normals()
+    plain = np.clip(np.rint(v * 255), 0, 255).astype(np.uint8)
+    gamma = srgb_encode(v)
+    m = gamma.reshape(-1, 3).mean(axis=0) / 255
+    assert m[0] > 0.7 and m[1] > 0.7 and m[2] > 0.95  # the older packs' (0.75, 0.75, 0.97), which failed the plain test
+    assert normal_map_encoding(plain) == "linear" and normal_map_encoding(gamma) == "srgb"
+    assert normal_map_encoding(solid(4, 4, (188, 188, 255))) == "srgb"  # flat (0, 0, 1), gamma-encoded
+    assert normal_map_encoding(solid(4, 4, (200, 120, 60))) is None  # a brown photo
+    photo = gradient(8, 8)
+    photo[..., 2] = 40
+    assert normal_map_encoding(photo) is None
+
+
+def test_a_gamma_encoded_normal_map_is_decoded_not_rejected(tmp_path):
+    v = bumpy_normals()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", AssetWarning)  # not a "colour image"
+        m = mats(tmp_path, "newmtl m\nmap_Kd kd.png\nmap_Bump -bm 0.8 n.png\n",
+                 {"n.png": srgb_encode(v), "kd.png": solid(4, 4, (90, 90, 90))})["m"]
+    ref = m.textures["normal"]
+    assert ref.options.get("decoded_from_srgb") and m.normal_scale == pytest.approx(0.8)
+    got = ref.image[:, :, :3].astype(np.float64) / 255.0 * 2.0 - 1.0
+    want = v * 2.0 - 1.0
+    assert np.abs(got - want).max() < 0.03  # back to the normals (8-bit steps of the sRGB curve)
+    assert np.abs(np.linalg.norm(got, axis=2) - 1.0).max() < 0.03  # unit vectors again

@@ -67,7 +67,7 @@ from ..scene import model as model_module
 from ..scene.camera import Camera
 from ..settings import resolve, user_layer
 from . import engines
-from .common import parse_size
+from .common import add_camera_options, apply_camera, camera_request, parse_size
 from .jobs import AnimationSpec, Job, SceneEntry, Still, Turntable, expand, load_job, read_toml_kind, safe_name
 
 MANIFEST = "manifest.jsonl"
@@ -314,6 +314,8 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
         raise OutputError(f"-o {out}: is a file; batch writes a folder of frames (give a folder name)")
     t0 = time.perf_counter()
     scenes = {e.name: e.load() for e in job.scenes}
+    for e in job.scenes:  # the command line's camera, else a bare model framed for this size
+        apply_camera(scenes[e.name], job.camera, job.size, e.source)
     inputs = [job.path] + [p for s in scenes.values() for p in s.input_files()]
     for e in job.scenes:
         if not e.source.startswith("builtin:") and e.scene is None:
@@ -413,22 +415,27 @@ def job_from_args(args) -> Job:
     """The job a command line asks for: a job file, or a turntable of a scene, a model or the built-in scene."""
     src = args.input
     overrides = user_layer(list(args.set))
+    request = camera_request(args)
     # a .toml that cannot be read (a syntax error, say) is that one line, whether it was meant as a job or a scene
     kind = read_toml_kind(src) if src not in (None, "builtin") else None
     if kind == "job":
-        for flag, val in (("--turntable", args.turntable), ("--elevation", args.elevation), ("--animation", args.animation)):
+        flags = [("--turntable", args.turntable), ("--elevation", args.elevation), ("--animation", args.animation)]
+        flags += [(f, getattr(args, f[2:].replace("-", "_"))) for f in ("--camera", "--look-from", "--look-at", "--fov", "--orbit")]
+        for flag, val in flags:
             if val is not None:
                 raise SettingsError(f"{flag}: {src} is a job file, whose [[cameras]] say how to move the camera; "
                                     f"give {flag} with a scene or model instead")
         job = load_job(src)
         job.overrides = overrides
     else:
-        if args.turntable is None and args.animation is None:
+        if args.turntable is None and args.animation is None and request is None:
             what = "the built-in scene" if src in (None, "builtin") else src
-            raise SettingsError(f"batch {what}: give --turntable N (frames around it), --animation NAME (its frames), "
-                                "or a job file with [[scenes]] and [[cameras]]")
+            raise SettingsError(f"batch {what}: give --turntable N (frames around it), --animation NAME (its frames), a camera "
+                                "option (--look-from, --orbit, --camera) for one frame, or a job file with [[scenes]] and [[cameras]]")
         if args.turntable is not None:
             limits.MAX_FRAMES.count(args.turntable, "--turntable")  # parsed with this check already; API callers too
+        if args.elevation is not None and args.turntable is None:
+            raise SettingsError(f"--elevation {args.elevation:g}: the turntable's elevation; give --turntable N (or --orbit AZ,EL)")
         if args.elevation is not None and not -89.9 <= args.elevation <= 89.9:
             raise SettingsError(f"--elevation {args.elevation:g}: expected degrees in [-89.9, 89.9]")
         if src in (None, "builtin"):
@@ -438,7 +445,7 @@ def job_from_args(args) -> Job:
                 raise WgpuCarsError(f"{src}: file not found")
             entry = SceneEntry(safe_name(Path(src).stem), str(Path(src)))
         path = Turntable(args.turntable, elevation=args.elevation) if args.turntable is not None else Still()
-        job = Job(scenes=[entry], cameras=[path], settings=overrides)
+        job = Job(scenes=[entry], cameras=[path], settings=overrides, camera=request)
         if args.animation is not None:
             job.animation = AnimationSpec(args.animation, 24.0 if args.fps is None else args.fps, loop=args.loop)
         elif args.loop:
@@ -537,4 +544,5 @@ def add_arguments(p) -> None:
     p.add_argument("--fps", type=float, default=None, help="--animation's frames per second and the --video rate "
                                                            "(default: the job's [animation] fps, or 24)")
     p.add_argument("--no-cache", action="store_true", help="do not read or write the IBL disk cache")
+    add_camera_options(p)  # with --turntable: where the orbit starts; without: one frame
     p.set_defaults(func=cmd_batch)

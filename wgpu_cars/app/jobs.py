@@ -280,6 +280,7 @@ class Job:
     overrides: dict = field(default_factory=dict)
     path: Path | None = None  # the job file, when there is one
     animation: AnimationSpec | None = None  # frames posed at times (Scene.at), when given
+    camera: object = None  # a framing.CameraRequest (the command line's camera options) applied to each scene once loaded
 
     def sequences(self) -> int:
         return len(self.scenes) * len(self.cameras) * len(self.variants)

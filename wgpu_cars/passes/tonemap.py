@@ -29,10 +29,16 @@ def group(bloom: bool) -> B.BindGroupSpec:
     return B.BindGroupSpec("tonemap" + ("+bloom" if bloom else ""), b)
 
 
-def program(operator: str, encoding: str, bloom: bool) -> RenderProgram:
-    return RenderProgram.create("passes/tonemap.wgsl", [None, group(bloom)], flags={"BLOOM": bloom},
+def program(operator: str, encoding: str, bloom: bool, unlit: bool = False) -> RenderProgram:
+    """``unlit``: the frame draws an unlit material, whose pixels (HDR alpha 0, from the lighting pass) keep their colour."""
+    return RenderProgram.create("passes/tonemap.wgsl", [None, group(bloom)], flags={"BLOOM": bloom, "UNLIT": unlit},
                                 constants={"OPERATOR": TONEMAP[operator], "ENCODING": ENCODING[encoding]},
                                 targets=[LDR.format], vs_entry="vs_fullscreen")
+
+
+def draws_unlit(f) -> bool:
+    """Whether the G-buffer draws an unlit material this frame (the tone mapper's UNLIT variant; none: no cost)."""
+    return any(b.model.has_unlit for b in f.main_draws.batches if b.instance_count)
 
 
 class TonemapPass(Pass):
@@ -46,11 +52,13 @@ class TonemapPass(Pass):
         b.read(R.BLOOM, optional=True)
         b.create(R.LDR, LDR)
         f.board.ldr = R.LDR
+        return draws_unlit(f)
 
     @classmethod
     def variants(cls):
-        return [program(o, e, b) for o in TONEMAP for e in ENCODING for b in (False, True)]
+        return [program(o, e, b, u) for o in TONEMAP for e in ENCODING for b in (False, True) for u in (False, True)]
 
     def record(self, ctx):
         s = ctx.frame.settings
-        draw_fullscreen(ctx, program(s.tonemap.operator, s.output.encoding, ctx.has(R.BLOOM)), ctx.view(R.LDR))
+        prog = program(s.tonemap.operator, s.output.encoding, ctx.has(R.BLOOM), bool(ctx.data))
+        draw_fullscreen(ctx, prog, ctx.view(R.LDR))

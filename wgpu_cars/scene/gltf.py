@@ -61,23 +61,29 @@ What is read (Khronos glTF 2.0 specification; the KHR extension specifications):
   from every node's meshes are counted as they are made and refused past
   ``MAX_TRIANGLES``; an accessor without a bufferView (zeros) is refused past
   ``MAX_VERTICES`` elements before it is allocated.
-* **Cameras**: perspective cameras become ``Model.cameras`` (the node's -Z is
+* **Cameras**: perspective cameras become ``Model.cameras``, named in
+  ``Model.camera_names`` (the camera's ``name``, else its node's, else cameraN:
+  ``--camera NAME``; the node's -Z is
   the view direction, +Y up; ``aspectRatio`` is not kept, the output size sets
   it; a missing ``zfar`` is fitted to the model).
 
-Lights (KHR_lights_punctual gives photometric units: candela for point and
-spot lights, lux for directional ones). Our :class:`Light` is radiometric:
-a directional light's ``intensity`` is the irradiance it gives a surface
-facing it, a point or spot light's ``intensity / d^2`` the irradiance at
-distance d. Both are divided by :data:`LUMENS_PER_WATT` = 683 lm/W, the
-convention of Blender's glTF importer and exporter (a Blender sun of 5 W/m^2 is
-written as 3415 lux and comes back as intensity 5; a 1000 W Blender point light,
-written as 54,351 cd, as 79.6). ``range`` is kept; without one (infinite in
-glTF) it is where the irradiance falls to :data:`RANGE_IRRADIANCE` (our
-lights need a finite range). Spot cone half-angles are converted to degrees
-(an outer angle above 89 degrees is clamped, with a warning); the node's -Z is
-the direction. Directional lights cast shadows, point and spot lights do not
-(shadow maps for every file light would cost too much).
+Lights: KHR_lights_punctual gives photometric units, candela (lm/sr) for point and
+spot lights and lux (lm/m^2) for directional ones. Our :class:`Light` is defined
+the same way up to the unit of light: a directional light's ``intensity`` is the
+irradiance it gives a surface facing it, a point or spot light's ``intensity / d^2``
+the irradiance at distance d, and that irradiance times the BRDF is the radiance
+the tone mapper sees (exposure 1). So the file's value is the intensity as it
+stands (1 lux -> 1, 1 cd -> 1 at a metre), which is what the Khronos sample
+viewer (``punctual.glsl``: ``light.intensity`` times the range and cone
+attenuation), three.js (``PointLight.intensity`` in candela, ``DirectionalLight``
+in lux, no photometric exposure) and Filament's glTF viewer without a camera
+exposure show; Blender's importer alone divides by 683 lm/W, to turn them back
+into its own Watts. ``range`` is kept; without one (infinite in glTF) it is where
+the irradiance falls to :data:`RANGE_IRRADIANCE` (our lights need a finite
+range). Spot cone half-angles are converted to degrees (an outer angle above 89
+degrees is clamped, with a warning); the node's -Z is the direction.
+Directional lights cast shadows, point and spot lights do not (shadow maps for
+every file light would cost too much).
 
 Everything else is reported, never silently dropped: an extension in
 ``extensionsRequired`` that is not listed above refuses the file in one line;
@@ -115,7 +121,6 @@ from .material import Material, Sampler, TextureRef, uv_transform_matrix
 from .mesh import MeshData, compute_tangents, vertex_normals
 from .model import Model, SubMesh
 
-LUMENS_PER_WATT = 683.0  # photometric -> radiometric for KHR_lights_punctual (Blender's PBR_WATTS_TO_LUMENS)
 RANGE_IRRADIANCE = 0.005  # a light without a range reaches to where its irradiance falls to this
 MAX_SPOT_DEG = 89.0  # our spot lights' widest outer half-angle
 
@@ -165,6 +170,15 @@ EXTENSION_EFFECT = {
     "KHR_materials_variants": "material variants; the default materials are used",
     "KHR_materials_pbrSpecularGlossiness": "specular-glossiness materials; the metallic-roughness fallback is used",
     "KHR_animation_pointer": "animations",
+    "KHR_materials_clearcoat": "the clear coat layer; the base layer alone is drawn",
+    "KHR_materials_transmission": "transmission; the surface is drawn as its alpha mode says",
+    "KHR_materials_volume": "volume absorption; ignored",
+    "KHR_materials_sheen": "the sheen layer; the base layer alone is drawn",
+    "KHR_materials_iridescence": "iridescence; ignored",
+    "KHR_materials_anisotropy": "anisotropic highlights; an isotropic lobe is drawn",
+    "KHR_materials_dispersion": "dispersion; ignored",
+    "KHR_materials_diffuse_transmission": "diffuse transmission; ignored",
+    "KHR_xmp_json_ld": "XMP metadata; ignored",
 }
 
 _GLB_MAGIC = 0x46546C67
@@ -267,6 +281,10 @@ class _Reader:
         places = self._unsupported.setdefault(feature, [])
         if where and where not in places:
             places.append(where)
+
+    def extension(self, name: str, where: str = "") -> None:
+        """An unsupported extension, wherever it appears (extensionsUsed, a material, a node, ...): one line per file."""
+        self.unsupported(f"{name} is not supported ({EXTENSION_EFFECT.get(name, 'ignored')})", where)
 
     def report(self) -> list:
         lines = []
@@ -585,7 +603,7 @@ class _Reader:
         if "EXT_texture_webp" in text and isinstance(text["EXT_texture_webp"], dict):
             source = self.integer(text["EXT_texture_webp"], "source", f"{tw}.extensions.EXT_texture_webp", lo=0)
         if "KHR_texture_basisu" in text:
-            self.unsupported("KHR_texture_basisu (KTX2/Basis textures) is not decoded; the PNG/JPEG source is used where there is one", tw)
+            self.extension("KHR_texture_basisu", tw)
         if source is None and "source" in tex:
             source = self.integer(tex, "source", tw, lo=0)
         if source is None:
@@ -696,7 +714,7 @@ class _Reader:
         kw["specular"] = float(np.clip(f0 / 0.08, 0.0, 1.0))
         for key in ext:
             if key not in SUPPORTED_EXTENSIONS:
-                self.unsupported(f"{key} is not supported; ignored", w)
+                self.extension(key, w)
 
         _fold_uv_transforms(kw, textures)
         kw["textures"] = textures
@@ -770,7 +788,7 @@ class _Reader:
                 self.unsupported("COLOR_1 and above are not read", f"{aw}.{key}")
         for key in self.extensions(prim, where):
             if key not in SUPPORTED_EXTENSIONS:
-                self.unsupported(f"{key} is not supported; ignored", where)
+                self.extension(key, where)
 
         if "indices" in prim:
             idx = self.accessor(prim["indices"], f"{where}.indices", ("SCALAR",), normalize=False)
@@ -991,7 +1009,7 @@ def _light(reader: _Reader, li: int, world: np.ndarray) -> Light:
     if kind not in ("directional", "point", "spot"):
         reader.fail(f"{w}.type", f"{json.dumps(kind)[:30]} is not directional, point or spot")
     color = reader.numbers(d, "color", w, [1.0, 1.0, 1.0], 3, 0.0, None)
-    intensity = reader.number(d, "intensity", w, 1.0, 0.0, None) / LUMENS_PER_WATT
+    intensity = reader.number(d, "intensity", w, 1.0, 0.0, None)  # lux / candela, as they stand (module docstring)
     kw = {"kind": kind, "color": color, "intensity": intensity, "name": d.get("name") if isinstance(d.get("name"), str) else f"light{li}"}
     kw["position"] = tuple(world[:3, 3])
     direction = world[:3, :3] @ np.array([0.0, 0.0, -1.0])
@@ -1058,7 +1076,7 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
         r.fail("extensionsRequired", f"{what} {'is' if len(missing) == 1 else 'are'} not supported; the file cannot be shown without")
     for e in doc.get("extensionsUsed", []):
         if e not in SUPPORTED_EXTENSIONS:
-            r.unsupported(f"{e} is not supported ({EXTENSION_EFFECT.get(e, 'ignored')})")
+            r.extension(e)
     rig = RigReader(r)  # animations, skins, morph targets: gltf_rig.py
 
     materials: list = []
@@ -1083,7 +1101,7 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
         w = f"nodes[{ni}]"
         rig.visit(ni, nd)
         if "camera" in nd:
-            camera_nodes.append((r.integer(nd, "camera", w, lo=0), world))
+            camera_nodes.append((r.integer(nd, "camera", w, lo=0), world, nd.get("name")))
         next_ext = r.extensions(nd, w)
         for key, val in next_ext.items():
             if key == "KHR_lights_punctual":
@@ -1091,7 +1109,7 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
                     r.fail(f"{w}.extensions.KHR_lights_punctual", "needs a light index")
                 light_nodes.append((val["light"], world))
             elif key not in SUPPORTED_EXTENSIONS:
-                r.unsupported(f"{key} is not supported; ignored", w)
+                r.extension(key, w)
         if "mesh" not in nd:
             continue
         mi = r.integer(nd, "mesh", w, lo=0)
@@ -1116,10 +1134,17 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
         r.report()
         raise AssetError(f"{path}: no triangle meshes found")
     model = Model(name=path.stem, submeshes=submeshes, materials=materials, source=str(path))
-    for ci, world in camera_nodes:
-        cam = _camera(r, r.item("cameras", ci, "cameras"), ci, world, model.aabb)
+    for ci, world, node_name in camera_nodes:
+        cd = r.item("cameras", ci, "cameras")
+        cam = _camera(r, cd, ci, world, model.aabb)
         if cam is not None:
+            name = next((x for x in (cd.get("name"), node_name) if isinstance(x, str) and x), f"camera{len(model.cameras)}")
+            base, k = name, 1
+            while name in model.camera_names:  # two cameras of one name (or one camera on two nodes): name#2, ...
+                k += 1
+                name = f"{base}#{k}"
             model.cameras.append(cam)
+            model.camera_names.append(name)
     for li, world in light_nodes:
         model.lights.append(_light(r, li, world))
     model.rig = rig.finish(model)

@@ -48,6 +48,7 @@ class Model:
     uid: int = field(default_factory=lambda: next(_ids))  # GPU upload cache key
     lights: list = field(default_factory=list)  # Light, model space (glTF KHR_lights_punctual)
     cameras: list = field(default_factory=list)  # Camera, model space (glTF perspective cameras), file order
+    camera_names: list = field(default_factory=list)  # their names (the camera's, else its node's, else cameraN), unique
     warnings: list = field(default_factory=list)  # one line per unsupported feature: "file: what"
     files: list = field(default_factory=list)  # the files it was read from (model, MTL, textures): Scene.input_files()
     rig: object = None  # animation.Rig: node hierarchy, animations, skins, morph targets (glTF); None: nothing to pose
@@ -97,6 +98,11 @@ class Model:
     @property
     def triangle_count(self) -> int:
         return sum(sm.mesh.triangle_count for sm in self.submeshes)
+
+    @property
+    def has_unlit(self) -> bool:
+        """True when a sub-mesh's material is unlit (KHR_materials_unlit, MTL illum 0): the tone mapper keeps its colour."""
+        return any(self.materials[sm.material].unlit for sm in self.submeshes)
 
     @property
     def emits(self) -> bool:
