@@ -330,7 +330,7 @@ class Renderer:
             settings=settings, camera=cam, origin=origin, render_size=rsize, output_size=self.size, view_rot=rot, proj=proj,
             frustum=frustum, main_draws=draws, models=self.models, lights=packed, shadows=shadows,
             ambient=tuple(np.asarray(scene.ambient, dtype=np.float64) * settings.lighting.ambient),
-            background=tuple(scene.background) if env is None else (0.0, 0.0, 0.0),
+            background=tuple(scene.background) if env is None or not settings.environment.visible else (0.0, 0.0, 0.0),
             env_rotation=(math.cos(rot_rad), math.sin(rot_rad)), env_intensity=settings.environment.intensity,
             bind_groups=self.bind_groups, samplers=self.samplers, streams=self.streams, device=self.device,
             scene=scene, debug_view=view, output=output,

@@ -147,6 +147,8 @@ class EnvironmentSettings:
     intensity: float = opt(1.0, "radiance multiplier on the environment, for the sky and its lighting alike", lo=0.0, hi=1e6)
     rotation: float = opt(0.0, "rotation of the environment about +Y, in degrees (sky and lighting alike)", lo=-3600.0, hi=3600.0)
     cube_size: int = opt(512, "face size of the environment cubemap made from an equirectangular image", lo=16, hi=4096)
+    visible: bool = opt(True, "draw the environment behind the geometry (false: the scene's background colour there; the "
+                              "lighting from the environment is the same)")
 
 
 GROUPS = {

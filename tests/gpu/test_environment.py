@@ -60,3 +60,27 @@ def test_sky_shows_the_equirect_direction_in_every_view(renderer_factory, rotati
         worst = max(worst, float(err.max()))
         assert err.max() < 0.01, f"view {fwd}: sky off by {err.max():.3f} (mean {err.mean():.4f})"
     print(f"sky vs direction, rotation {rotation}: max error {worst:.4f}")  # shown with -s
+
+
+def test_an_invisible_environment_shows_the_background_and_lights_the_same(renderer_factory):
+    """``environment.visible=false`` (the setting recipe's example, docs/architecture.md): no sky pass, the scene's
+    background colour where nothing is drawn, and every lit pixel exactly as with the sky shown."""
+    from wgpu_cars.scene import Material, Model  # noqa: PLC0415  (kept beside the one test that needs them)
+    from wgpu_cars.scene import primitives as P  # noqa: PLC0415
+
+    sc = direction_scene()
+    sc.background = (0.25, 0.5, 0.75)
+    sc.add("ball", Model.single("ball", P.sphere(0.5, 24, 12), Material(base_color=(0.8, 0.3, 0.1, 1.0), roughness=0.4)))
+    sc.camera = Camera(position=(0.0, 0.0, 2.0), target=(0.0, 0.0, 0.0), fov_y=60.0, near=0.1, far=10.0)
+    quick = {"environment.cube_size": 32, "ibl.irradiance_size": 8, "ibl.prefilter_size": 16, "bloom.mode": "off", "ssao.enabled": False}
+    shown = renderer_factory(SIZE, quick)
+    hidden = renderer_factory(SIZE, {**quick, "environment.visible": False})
+    a, b = shown.render_hdr(sc), hidden.render_hdr(sc)
+    assert hidden.last_stats["passes"]["skybox"] == {"ran": False, "reason": "environment.visible=false"}
+    assert shown.last_stats["passes"]["skybox"]["ran"]
+    depth = hidden.read_resource("depth")[..., 0]
+    sky, ball = depth == 0.0, depth > 0.0
+    assert sky.any() and ball.any()
+    assert np.allclose(b[sky][:, :3], sc.background, atol=1e-3)  # the background colour, not the environment
+    assert not np.allclose(a[sky][:, :3], sc.background, atol=0.05)
+    assert np.array_equal(a[ball], b[ball])  # lit by the same environment (IBL on in both)

@@ -39,6 +39,8 @@ COMMANDS = (
     Command("settings", "list every setting with its default and valid values", "wgpu_cars.app.info:add_settings_arguments",
             needs_gpu=False),
     Command("cache", "show (--info) or empty (--clear) the IBL disk cache", "wgpu_cars.app.info:add_cache_arguments", needs_gpu=False),
+    Command("version", "the versions of wgpu-cars, wgpu-py, wgpu-native, numpy and Python (for a bug report)",
+            "wgpu_cars.app.info:add_version_arguments", needs_gpu=False),
     Command("bench", "benchmark run time against error (reference, sweep, presets, savings)", "wgpu_cars.qa.bench:add_arguments"),
     Command("truth", "path-trace a scene with Mitsuba 3 (the truth extra): the direct and full integrals, their noise, "
             "the per-pass terms; cached", "wgpu_cars.app.truth:add_arguments", needs_gpu=False),

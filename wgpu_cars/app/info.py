@@ -1,4 +1,5 @@
-"""The inspection commands: ``info`` (adapters, features, limits), ``settings`` (every setting) and ``cache`` (the disk cache)."""
+"""The inspection commands: ``info`` (adapters, features, limits), ``settings`` (every setting), ``cache`` (the disk
+cache) and ``version`` (what a bug report needs)."""
 
 from __future__ import annotations
 
@@ -74,3 +75,32 @@ def add_cache_arguments(p) -> None:
     g.add_argument("--info", action="store_true", help="folder, entries, size and cap (the default)")
     g.add_argument("--clear", action="store_true", help="delete every cache entry")
     p.set_defaults(func=cmd_cache)
+
+
+def versions() -> dict:
+    """wgpu-cars, wgpu-py, wgpu-native, numpy and Python versions (no adapter is opened)."""
+    import platform  # noqa: PLC0415  only this command needs it
+
+    import numpy  # noqa: PLC0415  (as above)
+    import wgpu  # noqa: PLC0415  (as above)
+
+    from .. import __version__  # noqa: PLC0415  (as above)
+
+    native = getattr(getattr(wgpu, "backends", None), "wgpu_native", None)
+    return {"wgpu_cars": __version__, "wgpu_py": wgpu.__version__, "wgpu_native": getattr(native, "__version__", "unknown"),
+            "numpy": numpy.__version__, "python": platform.python_version(), "platform": platform.platform()}
+
+
+def cmd_version(args) -> int:
+    v = versions()
+    if args.json:
+        print(json.dumps(v, indent=2))
+        return 0
+    print(f"wgpu-cars {v['wgpu_cars']}  wgpu-py {v['wgpu_py']} (wgpu-native {v['wgpu_native']})  numpy {v['numpy']}  "
+          f"python {v['python']}  {v['platform']}")
+    return 0
+
+
+def add_version_arguments(p) -> None:
+    p.add_argument("--json", action="store_true", help="print the versions as JSON")
+    p.set_defaults(func=cmd_version)

@@ -35,6 +35,8 @@ class SkyboxPass(Pass):
     def setup(self, b, f):
         if f.output_mode != "lit":
             b.off(f"debug view {f.debug_view.name}")
+        elif not f.settings.environment.visible:
+            b.off("environment.visible=false")  # the lighting pass clears to the scene's background instead
         b.read(R.DEPTH)
         b.read(R.ENV_CUBE)
         b.write(R.HDR)
