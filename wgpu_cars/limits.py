@@ -61,6 +61,7 @@ MAX_RADIANCE = 1e30
 
 # Sizes of the passes' fixed arrays and variants, which the settings' ranges come from (one constant each).
 SSAO_MAX_SAMPLES = 64  # passes/ssao.py: the kernel uniform array; settings ssao.samples <= this
+IBL_MAX_SAMPLES = 256  # settings ibl.samples <= this: the per-pixel loop of ibl.mode=fis, one cube lookup a sample
 MAX_CASCADES = 4  # passes/shadow.py ShadowParams arrays; settings shadows.cascades <= this
 MAX_POINT_SHADOWS = 8  # cube shadow maps (the first 8 shadowed point lights)
 MAX_SPOT_SHADOWS = 8  # spot shadow maps, ShadowParams arrays

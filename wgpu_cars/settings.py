@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, fields, replace
 
 from . import vocab as V
 from .errors import SettingsError  # part of this module's API
-from .limits import MAX_CASCADES, SSAO_MAX_SAMPLES, TILE_SIZES
+from .limits import IBL_MAX_SAMPLES, MAX_CASCADES, SSAO_MAX_SAMPLES, TILE_SIZES
 from .presets import PRESETS  # chosen by wgpu-cars bench --sweep (presets.py)
 from .toml_input import flatten
 
@@ -118,6 +118,10 @@ class IBLSettings:
     lut_size: int = opt(128, "BRDF LUT size (n.v by roughness)", lo=8, hi=1024)
     lut_samples: int = opt(1024, "Hammersley samples per LUT texel (the original: 1024)", lo=16, hi=65536)
     multiscatter: bool = opt(True, "multiple-scattering energy compensation (Fdez-Aguera 2019)")
+    mode: str = opt("split_sum", "specular IBL: split_sum (one prefiltered lookup x the BRDF LUT) or fis (per-pixel filtered "
+                    "importance sampling of the prefiltered cube, ibl.samples lookups: no grazing-angle error, docs/accuracy.md)",
+                    V.IBL_MODE.names())
+    samples: int = opt(16, "fis: GGX visible-normal samples per pixel, each one prefiltered-cube lookup", lo=1, hi=IBL_MAX_SAMPLES)
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,8 @@ OUTPUT_MODE = Enum("OUTPUT_MODE", {"lit": 0, "direct": 1, "light_count": 2, "sha
                    doc="the lit image, or a lighting debug view")
 LIGHT_KIND = Enum("LIGHT_KIND", {"directional": 0, "point": 1, "spot": 2})
 SHADOW_FILTER = Enum("SHADOW_FILTER", {"hard": 0, "pcf": 1, "poisson": 2}, doc="hard, 3x3 PCF, the original's rotated Poisson disk")
+IBL_MODE = Enum.of("IBL_MODE", ("split_sum", "fis"),
+                   doc="the specular IBL: the split sum (one prefiltered lookup x the BRDF LUT) or per-pixel filtered importance sampling")
 
 # -- materials ----------------------------------------------------------------------------------------
 ALPHA_MODE = Enum("ALPHA_MODE", {"opaque": 0, "mask": 1, "dither": 2})

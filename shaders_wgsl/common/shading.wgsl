@@ -62,11 +62,11 @@ fn local_light(i: u32, p: vec3f, b: BrdfSurface) -> vec3f {
     return surface_brdf(b, l) * (u_lights.lights[i].color * atten);
 }
 
-// Ambient term, times the material's AO: split-sum IBL from the environment,
-// or the constant ambient when the scene has none.
-fn ambient_light(n: vec3f, v: vec3f, s: Surface) -> vec3f {
+// Ambient term, times the material's AO: IBL from the environment (the split sum, or with IBL_FIS filtered
+// importance sampling; fpx: the pixel), or the constant ambient when the scene has none.
+fn ambient_light(n: vec3f, v: vec3f, s: Surface, fpx: vec2f) -> vec3f {
 #if IBL
-    return ambient_ibl(n, v, s.albedo, s.roughness, s.metallic, s.specular) * s.ao;
+    return ambient_ibl(n, v, s.albedo, s.roughness, s.metallic, s.specular, fpx) * s.ao;
 #else
     return u_lighting.ambient * s.albedo * s.ao;
 #endif

@@ -95,9 +95,9 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
     var lit = 1.0; // the alpha of the lit image: 0 where an unlit material shows its colour (the tone mapper's UNLIT flag)
     if (OUTPUT_MODE == OUTPUT_MODE_LIT) {
 #if SSAO
-        color += ambient_light(n, v, s) * screen_ao(in.position.xy, view_dist);
+        color += ambient_light(n, v, s, fpx) * screen_ao(in.position.xy, view_dist);
 #else
-        color += ambient_light(n, v, s);
+        color += ambient_light(n, v, s, fpx);
 #endif
 #if EMISSIVE
         // emission needs no light and casts no shadow: added after lighting (the original's order)

@@ -44,7 +44,7 @@ fn fs_main(in: SurfaceVsOut, @builtin(front_facing) front: bool) -> @location(0)
     let bs = shading_surface(n, v, s);
     let view_dist = -(u_frame.view * vec4f(p, 0.0)).z;
     let d = direct_light(p, n, bs, view_dist, in.position.xy);
-    var color = d.color + ambient_light(n, v, s) + m.emissive;
+    var color = d.color + ambient_light(n, v, s, in.position.xy) + m.emissive;
     // unlit materials: the base colour is the radiance
     color = select(color, s.albedo, u_material.unlit != 0u);
     // premultiplied: the whole shaded colour times the coverage (glTF BLEND's "over")

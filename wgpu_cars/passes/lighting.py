@@ -11,6 +11,7 @@ from ..frame import resources as R
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
+from ..limits import IBL_MAX_SAMPLES
 from ..vocab import LIGHTING_MODEL, OUTPUT_MODE, SHADOW_FILTER
 from .base import FRAME_GROUP, Pass, color_attachment
 from .shading import OPTIONAL_INPUTS, Variant, lighting_binding, lights_bindings, shading_bindings, shading_constants
@@ -33,9 +34,9 @@ def group(v: Variant) -> B.BindGroupSpec:
 
 
 def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True,
-            multiscatter: bool = True, cascaded: bool = False) -> RenderProgram:
+            multiscatter: bool = True, cascaded: bool = False, ibl_samples: int = 16) -> RenderProgram:
     constants = {"LIGHTING_MODEL": LIGHTING_MODEL[model], "OUTPUT_MODE": OUTPUT_MODE[output_mode],
-                 **shading_constants(v, shadow_filter, cascaded, multiscatter)}
+                 **shading_constants(v, shadow_filter, cascaded, multiscatter, ibl_samples)}
     if v.ssao:
         constants["HALF_RES_AO"] = half_ao
     return RenderProgram.create(
@@ -76,6 +77,10 @@ class LightingPass(Pass):
         out += [program("pbr", Variant(dir_shadows=True), o, cascaded=c) for o in OUTPUT_MODE for c in (False, True)]
         out += [program("pbr", Variant(ssao=True), "lit", half_ao=h) for h in (False, True)]
         out += [program(m, Variant(ibl=True), "lit", multiscatter=ms) for m in LIGHTING_MODEL for ms in (False, True)]
+        # ibl.mode = fis: the IBL programs with the sampled specular, at the ends of ibl.samples' range
+        fis = (Variant(ibl=True, fis=True), Variant(True, True, True, True, True, True, True, True))
+        out += [program(m, v, "lit", multiscatter=ms, ibl_samples=n) for m in LIGHTING_MODEL for v in fis for ms in (False, True)
+                for n in (1, 16, IBL_MAX_SAMPLES)]
         return out
 
     def record(self, ctx):
@@ -85,7 +90,7 @@ class LightingPass(Pass):
         v = Variant.present(ctx, emissive=True, ssao=lit, ibl=lit, bright=ctx.data)
         mode = frame.output_mode if (v.dir_shadows or frame.output_mode not in ("shadow_factor", "cascades")) else "lit"
         prog = program(s.lighting.model, v, mode, s.shadows.filter, s.ssao.resolution == "half", s.ibl.multiscatter,
-                       v.dir_shadows and frame.shadows.cascaded)
+                       v.dir_shadows and frame.shadows.cascaded, s.ibl.samples)
         targets = [color_attachment(ctx.view(R.HDR), (*frame.background, 1.0))]
         if v.bright:
             targets.append(color_attachment(ctx.view(R.BRIGHT), (0.0, 0.0, 0.0, 1.0)))

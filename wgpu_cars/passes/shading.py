@@ -4,11 +4,13 @@
   (every shadow map's matrices) and :data:`IBL_SHADE` (the environment's rotation and intensity), each with the
   function that packs it from the frame;
 * :class:`Variant`: which optional inputs a shading program binds (emission, each kind of shadow map, AO, IBL),
-  and :func:`shading_bindings`, the bindings of the shadow and IBL maps with their sources;
+  and how it uses them (``fis``: ``ibl.mode = fis``), and :func:`shading_bindings`, the bindings of the shadow and
+  IBL maps with their sources;
 * :func:`shading_constants`: the pipeline constants that follow from a variant and the settings;
 * the tiled light masks' program (``passes/light_tiles.wgsl``), run by the light-tile pass for the opaque depth
   and by the transparent pass for what lies in front of it;
-* the prefiltered cube's level layout (:data:`LEVEL_EXPONENT`), shared by the IBL precompute and the sampling.
+* the prefiltered cube's level layout (:data:`LEVEL_EXPONENT`), shared by the IBL precompute and the sampling, and
+  the filter width of ``ibl.mode = fis``'s samples (:data:`FIS_SPREAD`).
 """
 
 from __future__ import annotations
@@ -35,6 +37,11 @@ from .base import FRAME_GROUP
 # With 1.5 the levels are roughness 0, 0.09, 0.25, 0.47, 0.72, 1 (6 levels): a lobe narrows fastest at low roughness
 # (width ~ r^2), and linear levels (0, 0.2, ..) made roughness 0.1 a half-and-half blend of a mirror and r = 0.2.
 LEVEL_EXPONENT = 1.5
+# ibl.mode = fis: a sample reads the prefiltered level whose GGX lobe (solid angle 4 pi r^4) covers this many times
+# v.h times the solid angle the sample stands for, 1 / (N pdf) (common/ibl.wgsl fis_specular; numpy mirror
+# qa/reference/fis.py). Measured (docs/accuracy.md, "IBL past the split sum"): mean FLIP at 64 samples 0.061 room /
+# 0.033 sky with 0.5, against 0.062 / 0.040 with 1 and 0.066 / 0.030 with 0.25; GPU Gems' 4 put +10 % into grazing bands.
+FIS_SPREAD = 0.5
 
 # -- uniforms -----------------------------------------------------------------------------------------
 
@@ -136,6 +143,7 @@ class Variant:
     ssao: bool = False
     ibl: bool = False
     bright: bool = False
+    fis: bool = False  # with ibl: the specular IBL by filtered importance sampling (ibl.mode = fis), not the split sum
 
     @property
     def shadows(self) -> bool:
@@ -144,7 +152,7 @@ class Variant:
     def flags(self) -> dict:
         return {"EMISSIVE": self.emissive, "SHADOWS": self.shadows, "DIR_SHADOWS": self.dir_shadows,
                 "POINT_SHADOWS": self.point_shadows, "SPOT_SHADOWS": self.spot_shadows, "SSAO": self.ssao, "IBL": self.ibl,
-                "BRIGHT": self.bright}
+                "BRIGHT": self.bright, "IBL_FIS": self.ibl and self.fis}
 
     @property
     def label(self) -> str:
@@ -152,13 +160,17 @@ class Variant:
 
     @classmethod
     def all(cls):
+        """Every combination of the inputs, with the split sum (the passes' variants() add the FIS programs)."""
         return [cls(*bits) for bits in itertools.product((False, True), repeat=7)]
 
     @classmethod
     def present(cls, ctx, emissive: bool = False, ssao: bool = False, ibl: bool = True, bright: bool = False) -> Variant:
-        """The variant of what this frame has: the shadow maps present, and the other inputs where asked for."""
+        """The variant of what this frame has: the shadow maps present, and the other inputs where asked for; with
+        the IBL maps, the frame's ``ibl.mode``."""
+        has_ibl = ibl and ctx.has(R.IBL_IRRADIANCE)
         return cls(emissive and ctx.has(R.GB_EMISSIVE), ctx.has(R.SHADOW_DIR_MAP), ctx.has(R.SHADOW_POINT_MAPS),
-                   ctx.has(R.SHADOW_SPOT_MAPS), ssao and ctx.has(R.SSAO), ibl and ctx.has(R.IBL_IRRADIANCE), bright)
+                   ctx.has(R.SHADOW_SPOT_MAPS), ssao and ctx.has(R.SSAO), has_ibl, bright,
+                   has_ibl and ctx.frame.settings.ibl.mode == "fis")
 
 
 # what a shading pass may read, optionally: the shadow maps and the IBL maps
@@ -206,9 +218,10 @@ def bright_params(ctx) -> bytes:
     return lighting_params(ctx.frame, ctx.frame.settings.bloom.threshold)
 
 
-def shading_constants(v: Variant, shadow_filter: str = "poisson", cascaded: bool = False, multiscatter: bool = True) -> dict:
+def shading_constants(v: Variant, shadow_filter: str = "poisson", cascaded: bool = False, multiscatter: bool = True,
+                      ibl_samples: int = 16) -> dict:
     """The pipeline constants of ``v``: the shadow filter and cascades (``cascaded``: the frame has 2-4 of them), multiple
-    scattering and the prefiltered cube's level layout."""
+    scattering, the prefiltered cube's level layout and, with ``v.fis``, the samples per pixel (``ibl.samples``)."""
     out = {}
     if v.shadows:
         out["SHADOW_FILTER"] = SHADOW_FILTER[shadow_filter]
@@ -216,6 +229,9 @@ def shading_constants(v: Variant, shadow_filter: str = "poisson", cascaded: bool
     if v.ibl:
         out["MULTISCATTER"] = multiscatter
         out["IBL_LOD_EXPONENT"] = 1.0 / LEVEL_EXPONENT
+        if v.fis:
+            out["IBL_SAMPLES"] = int(ibl_samples)
+            out["FIS_SPREAD"] = FIS_SPREAD
     return out
 
 

@@ -45,6 +45,7 @@ from ..gpu import bindings as B
 from ..gpu import vertex
 from ..gpu.pipelines import RenderProgram, freeze
 from ..gpu.uploads import StreamBuffer
+from ..limits import IBL_MAX_SAMPLES
 from ..materials import MATERIAL_GROUP
 from ..vocab import CULL_FACE, LIGHTING_MODEL, SHADOW_FILTER
 from .base import FRAME_GROUP, Pass, draw_fullscreen
@@ -72,11 +73,12 @@ def group(v: Variant) -> B.BindGroupSpec:
 
 
 def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", extras: bool = False, shadow_filter: str = "poisson",
-            cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw") -> RenderProgram:
+            cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw",
+            ibl_samples: int = 16) -> RenderProgram:
     """``v``: which shadow maps and IBL maps it binds (the lighting pass's Variant, without G-buffer inputs);
     ``maps``, ``cull`` (none for double-sided materials), ``extras`` and ``front_face`` as for the G-buffer."""
     constants = {"LIGHTING_MODEL": LIGHTING_MODEL[model], "MAPS": maps, "SPECULAR_AA": specular_aa,
-                 **shading_constants(v, shadow_filter, cascaded, multiscatter)}
+                 **shading_constants(v, shadow_filter, cascaded, multiscatter, ibl_samples)}
     return RenderProgram.create(
         "passes/transparent.wgsl",
         [FRAME_GROUP, group(v), MATERIAL_GROUP],
@@ -191,6 +193,8 @@ class TransparentPass(Pass):
         out = [program(v, m) for m in LIGHTING_MODEL for v in Variant.all() if not (v.emissive or v.ssao or v.bright)]
         out += [program(Variant(dir_shadows=True), "pbr", shadow_filter=f, cascaded=c) for f in SHADOW_FILTER for c in (False, True)]
         out += [program(Variant(ibl=True), "pbr", multiscatter=False)]
+        out += [program(Variant(dir_shadows=True, point_shadows=True, spot_shadows=True, ibl=True, fis=True), m, multiscatter=ms,
+                        ibl_samples=n) for m in LIGHTING_MODEL for ms in (False, True) for n in (1, 16, IBL_MAX_SAMPLES)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, cull, x, specular_aa=aa)
                 for maps in (0, 255, 511, 256 | 64 | 7) for cull in CULL_FACE for x in (False, True) for aa in (False, True)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", cull=c, front_face="cw") for c in CULL_FACE]  # mirrored instances
@@ -222,7 +226,8 @@ class TransparentPass(Pass):
             key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras, d.batch.mirrored)
             if key != current:
                 rp.set_pipeline(program(v, s.lighting.model, *key[:3], s.shadows.filter, v.dir_shadows and f.shadows.cascaded,
-                                        s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw").pipeline(dev))
+                                        s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw",
+                                        s.ibl.samples).pipeline(dev))
                 current = key
             gm.bind_vertices(rp, todo.buffer, d.first, d.count)
             rp.set_bind_group(2, gm.material_groups[sm.material])
