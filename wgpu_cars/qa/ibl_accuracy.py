@@ -145,9 +145,10 @@ class Frame:
     metallic: np.ndarray
 
 
-def render(sp: Spheres, settings: dict, rotation: float, gpu=None, cache_dir=False) -> Frame:
+def render(sp: Spheres, settings: dict, rotation: float, gpu=None, cache_dir=False, renderer=None) -> Frame:
+    """One view (``renderer``: this one, whose settings then stand for ``settings``; its resources stay readable)."""
     sp.scene.settings = {"environment.rotation": float(rotation)}
-    r = Renderer(size=sp.size, settings={**settings, **BASE}, gpu=gpu, cache_dir=cache_dir)
+    r = renderer or Renderer(size=sp.size, settings={**settings, **BASE}, gpu=gpu, cache_dir=cache_dir)
     r.keep_resources = True
     hdr = r.render_hdr(sp.scene)[..., :3].astype(np.float64)
     depth = r.read_resource("depth")[..., 0]
