@@ -66,3 +66,16 @@ def test_tier_presets_are_complete_and_the_original_is_ultra():
     u = RenderSettings().with_overrides({"preset": "ultra"})
     assert (u.ssao.samples, u.ssao.resolution, u.ssao.blur) == (64, "full", "box")
     assert (u.shadows.filter, u.bloom.mode, u.bloom.iterations, u.bloom.resolution) == ("poisson", "gaussian", 10, "full")
+
+
+def test_the_sweep_measures_the_fis_ibl_mode_and_keeps_the_split_sum_default():
+    for quick in (False, True):
+        rows = [(knob, value, ov) for knob, value, ov in bench.sweep(quick) if knob == "ibl.mode"]
+        assert rows, quick  # --sweep and --quick both time ibl.mode = fis
+        for _, value, ov in rows:
+            s = RenderSettings().with_overrides(ov, source=str(value))  # every key and value is valid
+            assert s.ibl.mode == "fis" and value == f"fis/{s.ibl.samples}"
+    assert {ov["ibl.samples"] for k, _, ov in bench.sweep(False) if k == "ibl.mode"} == {8, 16, 32, 64}
+    assert RenderSettings().ibl.mode == "split_sum"
+    for tier in bench.TARGETS:  # no preset switches the mode: the split sum stays the default where it wins
+        assert RenderSettings().with_overrides({"preset": tier}).ibl.mode == "split_sum"

@@ -140,6 +140,9 @@ def sweep(quick: bool) -> list[tuple[str, object, dict]]:
         out.append(("ibl.prefilter_size", sz, {"ibl.prefilter_size": sz}))
     for n in ((64, 1024) if quick else (64, 256, 1024, 4096)):
         out.append(("ibl.lut_samples", n, {"ibl.lut_samples": n}))
+    # the specular IBL past the split sum: per-pixel filtered importance sampling (docs/accuracy.md, "IBL past the split sum")
+    for n in ((16,) if quick else (8, 16, 32, 64)):
+        out.append(("ibl.mode", f"fis/{n}", {"ibl.mode": "fis", "ibl.samples": n}))
     out.append(("ibl", "off", {"ibl.enabled": False}))
     for it in ((2, 10) if quick else (2, 4, 6, 10)):
         out.append(("bloom", f"gaussian/{it}", {"bloom.mode": "gaussian", "bloom.iterations": it}))
