@@ -43,7 +43,7 @@ COMMANDS = (
             "wgpu_cars.app.info:add_version_arguments", needs_gpu=False),
     Command("bench", "benchmark run time against error (reference, sweep, presets, savings)", "wgpu_cars.qa.bench:add_arguments"),
     Command("truth", "path-trace a scene with Mitsuba 3 (the truth extra): the direct and full integrals, their noise, "
-            "the per-pass terms; cached", "wgpu_cars.app.truth:add_arguments", needs_gpu=False),
+            "the per-pass terms; cached", "wgpu_cars.qa.truth.command:add_arguments", needs_gpu=False),
     Command("validate", "compile every WGSL shader variant and the GLSL ES reference set, build every pipeline",
             "wgpu_cars.qa.validate:add_arguments"),
     Command("stress", "render randomised edge cases with strict (non-sanitizing) shaders; check every target for NaN/Inf, the direct "

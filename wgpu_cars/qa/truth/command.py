@@ -14,11 +14,11 @@ import json
 
 import numpy as np
 
-from .. import output, progress
-from ..errors import SettingsError
-from ..qa.reference.tonemap import tonemap_pass
-from ..qa.truth import export, resolved_settings
-from .common import load, parse_size
+from ... import output, progress
+from ...app.common import load, parse_size
+from ...errors import SettingsError
+from ..reference.tonemap import tonemap_pass
+from . import export, resolved_settings
 
 FORMATS = output.EXR + output.LINEAR + output.LDR
 
