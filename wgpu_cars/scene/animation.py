@@ -50,7 +50,7 @@ import numpy as np
 
 from ..errors import AssetError, SettingsError
 from ..limits import MAX_COORDINATE
-from .mesh import compute_tangents
+from .mesh import compute_tangents, normalize_rows
 from .model import Model, SubMesh
 
 PATHS = ("translation", "rotation", "scale", "weights")
@@ -438,7 +438,7 @@ def deform(mesh, skin: SkinVertices | None = None, joint_matrices=None, targets:
             nrm[tri.reshape(-1)] = np.repeat(fn, 3, axis=0)  # flat-normal primitives have 3 corners of their own
         else:
             nrm = morph(nrm, targets.normals, weights)
-        nrm = _unit_rows(nrm, (0.0, 1.0, 0.0))
+        nrm = normalize_rows(nrm, (0.0, 1.0, 0.0))
         if targets.computed_tangents:
             uv = np.array(mesh.uvs, dtype=np.float64)
             uv[:, 1] = 1.0 - uv[:, 1]  # compute_tangents takes v up (the OBJ convention), as MeshData.build gives it
@@ -457,16 +457,7 @@ def deform(mesh, skin: SkinVertices | None = None, joint_matrices=None, targets:
         inv_t[ok] = np.swapaxes(np.linalg.inv(lin[ok]), 1, 2)
         nrm = np.einsum("nij,nj->ni", inv_t, nrm)
         tan = np.einsum("nij,nj->ni", lin, tan)
-    return pos, _unit_rows(nrm, (0.0, 1.0, 0.0)), _unit_rows(tan, (1.0, 0.0, 0.0))
-
-
-def _unit_rows(v: np.ndarray, fallback) -> np.ndarray:
-    n = np.linalg.norm(v, axis=1, keepdims=True)
-    ok = (n[:, 0] > 1e-12) & np.all(np.isfinite(v), axis=1)
-    out = np.empty_like(v)
-    out[ok] = v[ok] / n[ok]
-    out[~ok] = fallback
-    return out
+    return pos, normalize_rows(nrm, (0.0, 1.0, 0.0)), normalize_rows(tan, (1.0, 0.0, 0.0))
 
 
 # -- a scene posed at a time ------------------------------------------------------------------------------------------

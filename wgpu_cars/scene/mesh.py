@@ -47,7 +47,7 @@ EXTRA_FLOATS = sum(n for _, n in EXTRA_ATTRIBUTES)
 EXTRA_STRIDE = EXTRA_FLOATS * 4
 
 
-def _normalize_rows(v: np.ndarray, fallback) -> np.ndarray:
+def normalize_rows(v: np.ndarray, fallback) -> np.ndarray:
     with np.errstate(over="ignore", invalid="ignore"):
         n = np.linalg.norm(v, axis=1, keepdims=True)
     ok = (n[:, 0] > 1e-12) & np.all(np.isfinite(v), axis=1)
@@ -86,13 +86,13 @@ def vertex_normals(positions: np.ndarray, indices: np.ndarray) -> np.ndarray:
     tri = indices.astype(np.int64)
     fn = np.cross(p[tri[:, 1]] - p[tri[:, 0]], p[tri[:, 2]] - p[tri[:, 0]])  # length = 2 * area
     acc = _corner_sum(len(p), tri, fn)
-    return _normalize_rows(acc, (0.0, 1.0, 0.0)).astype(np.float32)
+    return normalize_rows(acc, (0.0, 1.0, 0.0)).astype(np.float32)
 
 
 def compute_tangents(positions, normals, uvs, indices):
     """Per-vertex (tangent, bitangent), orthonormal to the normal, finite everywhere."""
     p = positions.astype(np.float64)
-    n = _normalize_rows(normals.astype(np.float64), (0.0, 1.0, 0.0))
+    n = normalize_rows(normals.astype(np.float64), (0.0, 1.0, 0.0))
     uv = uvs.astype(np.float64)
     tri = indices.astype(np.int64)
     e1 = p[tri[:, 1]] - p[tri[:, 0]]
@@ -222,7 +222,7 @@ class MeshData:
         if normals is None or len(normals) != len(positions):
             normals = vertex_normals(positions, indices)
         else:
-            normals = _normalize_rows(np.asarray(normals, dtype=np.float64), (0.0, 1.0, 0.0)).astype(np.float32)
+            normals = normalize_rows(np.asarray(normals, dtype=np.float64), (0.0, 1.0, 0.0)).astype(np.float32)
         if uvs is None or len(uvs) != len(positions):
             uvs = np.zeros((len(positions), 2), np.float32)
         uvs = np.clip(np.nan_to_num(np.asarray(uvs, dtype=np.float64)[:, :2]), -1e30, 1e30).astype(np.float32)

@@ -80,16 +80,21 @@ def diffuse_fresnel_integral(n_dot_v: float, n: int = 1024) -> float:
     return 1.0 - float(np.sum((1.0 - v_dot_h) ** 5 * l[..., 2] * dw) / np.pi)
 
 
-def prefilter_brute_force(env, directions: np.ndarray, roughness: float, chunk: int = 64) -> np.ndarray:
-    """The prefiltered radiance of ``passes/ibl_prefilter.wgsl`` at unit directions (N,3), over every texel of an
-    equirectangular environment: sum of L D(h) G1(n.l) dOmega / sum of D(h) G1(n.l) dOmega, with n = v = the direction
-    (GGX D with alpha = roughness^2, Schlick-GGX G1 with k = roughness^2 / 2)."""
+def texels(env) -> tuple:
+    """Every texel of an equirectangular environment: unit directions (T, 3), solid angles (T,), radiance (T, 3)."""
     img = env.image.astype(np.float64)
     h, w = img.shape[:2]
     d = equirect_directions(h, w).reshape(-1, 3)
     theta = (np.arange(h) + 0.5) / h * np.pi
     omega = np.repeat((np.sin(theta) * (np.pi / h) * (2 * np.pi / w))[:, None], w, axis=1).reshape(-1)
-    L = img.reshape(-1, 3)
+    return d, omega, img.reshape(-1, 3)
+
+
+def prefilter_brute_force(env, directions: np.ndarray, roughness: float, chunk: int = 64) -> np.ndarray:
+    """The prefiltered radiance of ``passes/ibl_prefilter.wgsl`` at unit directions (N,3), over every texel of an
+    equirectangular environment: sum of L D(h) G1(n.l) dOmega / sum of D(h) G1(n.l) dOmega, with n = v = the direction
+    (GGX D with alpha = roughness^2, Schlick-GGX G1 with k = roughness^2 / 2)."""
+    d, omega, L = texels(env)
     r = float(R.clamp_roughness(roughness))
     alpha = r * r
     k = float(R.k_ibl(r))
@@ -106,11 +111,6 @@ def prefilter_brute_force(env, directions: np.ndarray, roughness: float, chunk: 
 
 def irradiance_brute_force(env, directions: np.ndarray) -> np.ndarray:
     """(1/pi) * integral L cos over every texel of an equirectangular environment, for unit directions (N,3)."""
-    img = env.image.astype(np.float64)
-    h, w = img.shape[:2]
-    d = equirect_directions(h, w).reshape(-1, 3)
-    theta = (np.arange(h) + 0.5) / h * np.pi
-    omega = np.repeat((np.sin(theta) * (np.pi / h) * (2 * np.pi / w))[:, None], w, axis=1).reshape(-1)
-    L = img.reshape(-1, 3)
+    d, omega, L = texels(env)
     cos = np.clip(directions @ d.T, 0.0, None)  # (N, texels)
     return (cos * omega[None]) @ L / np.pi
