@@ -232,3 +232,21 @@ def test_exporter_mirrors_and_instances():
     face_n = np.cross(p[1] - p[0], p[2] - p[0])
     assert np.dot(face_n, b.normals[tri].mean(axis=0)) > 0  # the winding's normal points out, as the shading normal
     assert ts.digest() != export(sc, resolved_settings(sc, {"ibl.multiscatter": False}), (8, 8), Camera()).digest()
+
+
+def test_an_invisible_environment_is_the_background_for_camera_rays_and_still_lights():
+    """``environment.visible=false``: missed camera rays see the scene's background, as the raster's clear colour; the
+    environment still lights the surface (the same integral as with the sky shown)."""
+    sky = Environment("equirect", "flat", image=np.full((8, 16, 3), 0.8, np.float32))
+    sc = Scene("ball", ambient=BLACK, background=(0.25, 0.5, 0.75), environment=sky)
+    sc.add("ball", Model.single("b", P.sphere(0.5, 16, 8), Material(base_color=(0.6, 0.6, 0.6, 1.0), roughness=1.0, specular=0.0)))
+    sc.camera = Camera(position=(0.0, 0.0, 3.0), target=(0.0, 0.0, 0.0), fov_y=40.0, near=0.01, far=100.0)
+    shown, _ = _truth(sc, (12, 8), spp=8)
+    hidden, ts = _truth(sc, (12, 8), spp=8, settings={"environment.visible": False})
+    assert not ts.env_visible and shown.rgb("full").shape == hidden.rgb("full").shape
+    full_hidden, full_shown = hidden.rgb("full"), shown.rgb("full")
+    corner = (0, 0)  # the ball covers the centre; the corners see the sky
+    assert np.allclose(full_hidden[corner], sc.background, atol=1e-5)
+    assert np.allclose(full_shown[corner], 0.8, atol=1e-3)
+    centre = (4, 6)
+    assert abs(float(full_hidden[centre].mean()) - float(full_shown[centre].mean())) < 0.05 * float(full_shown[centre].mean())

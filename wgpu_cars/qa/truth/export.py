@@ -123,12 +123,13 @@ class TruthScene:
     env_image: np.ndarray | None  # (H, W, 3) float32, times the intensity; None: constant ambient
     env_rotation: tuple  # (cos, sin) of environment.rotation
     ambient: tuple  # radiance that lights the scene when there is no environment
-    background: tuple  # what a missed camera ray sees when there is no environment
+    background: tuple  # what a missed camera ray sees when there is no environment, or it is not shown
     multiscatter: bool
     cull: int  # CULL: which faces of single-sided materials are drawn
     ao_radius: float  # ssao.radius: the distance of the ray-traced ambient visibility
     sun: int  # index in lights of the shadowed sun (the raster's light 0 when it casts shadows), or -1
     notes: list = field(default_factory=list)  # what is not matched exactly in this scene
+    env_visible: bool = True  # environment.visible: camera rays that miss see the environment (else the background)
 
     @property
     def triangles(self) -> int:
@@ -312,4 +313,5 @@ def export(scene, settings, size, camera=None) -> TruthScene:
         env_rotation=(math.cos(rot), math.sin(rot)),
         ambient=tuple(float(x) for x in np.asarray(scene.ambient, dtype=np.float64) * settings.lighting.ambient),
         background=tuple(float(x) for x in scene.background), multiscatter=bool(settings.ibl.multiscatter),
-        cull=CULL[settings.culling.face], ao_radius=float(settings.ssao.radius), sun=sun, notes=notes)
+        cull=CULL[settings.culling.face], ao_radius=float(settings.ssao.radius), sun=sun, notes=notes,
+        env_visible=bool(settings.environment.visible))

@@ -534,6 +534,7 @@ class Integrator(mi.SamplingIntegrator):
         self.cull = ts.cull
         self.background = mi.Color3f(*ts.background)
         self.has_env = ts.env_image is not None
+        self.env_visible = bool(getattr(ts, "env_visible", True))
 
     def aov_names(self):
         return list(AOVS)
@@ -611,7 +612,7 @@ class Integrator(mi.SamplingIntegrator):
         ray = mi.Ray3f(ray)
         si = self.trace(scene, sampler, ray, active, camera=True)
         hit0 = active & si.is_valid()
-        sky = self.env.radiance(ray.d) if self.has_env else self.background
+        sky = self.env.radiance(ray.d) if self.has_env and self.env_visible else self.background
         miss = active & NOT(hit0)
         zero = mi.Color3f(0.0)
         full = dr.select(miss, sky, zero)
