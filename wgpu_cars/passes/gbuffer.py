@@ -16,7 +16,7 @@ The original's fp16 position target is replaced by depth reconstruction:
 fp16 keeps 11 bits of mantissa, so 100 m from the origin a position is only
 good to 3 cm, and 10 km out to 4 m; reconstruction from reversed-Z float32
 depth with camera-relative matrices does not depend on the distance to the
-origin (see README, "G-buffer").
+origin (see docs/techniques.md, "G-buffer").
 """
 
 from __future__ import annotations
