@@ -391,6 +391,46 @@ def write_image(path, img, background=(0.0, 0.0, 0.0)) -> Path:
     return write_bytes(p, encode_image(img, suffix, background))
 
 
+def encode_png16(img) -> bytes:
+    """A 16-bit greyscale PNG of (H, W) unsigned integers below 65536 (ids: the render data's ``instance`` and ``semantic``)."""
+    a = np.asarray(img)
+    if a.ndim != 2 or a.shape[0] < 1 or a.shape[1] < 1 or a.dtype.kind not in "ui":
+        raise OutputError(f"a 16-bit PNG holds (H, W) integers, got {a.dtype} {a.shape}")
+    if a.size and (int(a.min()) < 0 or int(a.max()) > 65535):
+        raise OutputError(f"a 16-bit PNG holds integers in [0, 65535], got up to {int(a.max())}")
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(a.astype(np.uint16))).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def encode_exr(channels: dict) -> bytes:
+    """The bytes of a ZIP-compressed scanline OpenEXR file of ``{name: (H, W)}`` channels: uint32 arrays as UINT channels,
+    everything else as FLOAT (NaN as 0, +-Inf as +-float32 max: a file never holds a non-finite value). The same
+    channels give the same bytes."""
+    try:
+        import OpenEXR  # noqa: PLC0415  a dependency, imported only by the writers that need it
+    except ImportError:
+        raise OutputError("writing OpenEXR needs the OpenEXR package (pip install 'OpenEXR>=3.2')") from None
+    big = float(np.finfo(np.float32).max)
+    data = {}
+    for k, v in channels.items():
+        a = np.asarray(v)
+        if a.dtype == np.uint32:
+            data[k] = np.ascontiguousarray(a)
+        else:
+            data[k] = np.ascontiguousarray(np.nan_to_num(a.astype(np.float32), nan=0.0, posinf=big, neginf=-big))
+    shapes = {a.shape for a in data.values()}
+    if not data or len(shapes) != 1 or len(next(iter(shapes))) != 2:
+        raise OutputError(f"EXR channels must all be (H, W) and the same size, got {sorted(shapes)}")
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with tempfile.TemporaryDirectory(prefix="wgpu-cars-exr-") as d:
+        tmp = os.path.join(d, "image.exr")
+        with OpenEXR.File(header, data) as f:
+            f.write(tmp)
+        with open(tmp, "rb") as f:
+            return f.read()
+
+
 def write_exr(path, channels: dict) -> Path:
     """Write float32 channels ``{name: (H, W)}`` (``R G B`` at the top level, layers as ``layer.R``) as a
     ZIP-compressed scanline OpenEXR file, atomically (:func:`atomic_path`). Returns the path."""

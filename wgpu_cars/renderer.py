@@ -43,6 +43,7 @@ import time
 import numpy as np
 import wgpu
 
+from . import data as data_outputs
 from .checks import instance
 from .errors import SettingsError
 from .frame import drawlist
@@ -52,6 +53,7 @@ from .frame import shadows as shadow_setup
 from .frame import views as debug_views
 from .frame.data import FrameData, PassContext
 from .frame.graph import FrameGraph, GraphError, History
+from .frame.ids import IdTable
 from .gpu import textures as T
 from .gpu.device import get_gpu
 from .gpu.pipelines import CACHE
@@ -60,6 +62,7 @@ from .gpu.uploads import BindGroupCache, ModelCache, PersistentTextures, StreamB
 from .passes import environment as envmaps
 from .passes.base import FRAME, FRAME_GROUP
 from .passes.bloom import BloomPass
+from .passes.data import DataPass
 from .passes.debug import DebugViewPass
 from .passes.gbuffer import GBufferPass
 from .passes.ibl import IBLCache, prefilter_mip_count
@@ -81,6 +84,7 @@ PASSES = (
     ShadowDirPass,  # the directional light's map or cascades (persistent: culled while up to date)
     ShadowLocalPass,  # point-light cubes and spot maps (persistent)
     GBufferPass,  # depth, normal, albedo, ARM, [emissive]
+    DataPass,  # render data: instance ids, object coordinates, motion (only when asked for: render(outputs=...))
     LightTilesPass,  # a 128-bit light mask per screen tile
     SSAOPass,
     SSAOBlurPass,
@@ -195,10 +199,59 @@ class Renderer:
 
     # -- public API ----------------------------------------------------------
     def render(self, scene, camera: Camera | None = None, debug_view: str | None = None, live: dict | None = None,
-               time: float | None = None, animation=None) -> np.ndarray:
-        """Render to display-encoded (H, W, 4) uint8; ``time`` (seconds): ``scene.at(time, animation)``."""
+               time: float | None = None, animation=None, outputs=None, layer: str = "opaque", previous=None, next=None,
+               classes=None):
+        """Render to display-encoded (H, W, 4) uint8; ``time`` (seconds): ``scene.at(time, animation)``.
+
+        ``outputs``: render data instead (names such as ``("color", "depth", "instance")``, docs/data.md): returns a
+        :class:`~wgpu_cars.data.RenderData`, a dict of numpy arrays with ``.metadata``; ``layer``, ``previous``,
+        ``next`` and ``classes`` go with it (see :meth:`render_data`)."""
+        if outputs is not None:
+            if debug_view is not None:
+                raise SettingsError("render(debug_view=..., outputs=...): give one; a debug view is a picture, the outputs are data")
+            return self.render_data(scene, camera, outputs, live=live, time=time, animation=animation, layer=layer,
+                                    previous=previous, next=next, classes=classes)
+        for arg, given in (("layer", layer != "opaque"), ("previous", previous is not None), ("next", next is not None),
+                           ("classes", classes is not None)):
+            if given:
+                raise SettingsError(f"render({arg}=...): goes with outputs=(...) (render data); without outputs render returns the image")
         with self._lock:
             return T.read(self.device, self.render_texture(scene, camera, "ldr", debug_view, live=live, time=time, animation=animation))
+
+    def render_data(self, scene, camera: Camera | None = None, outputs=("color", "depth"), live: dict | None = None,
+                    time: float | None = None, animation=None, layer: str = "opaque", previous=None, next=None, classes=None):
+        """One frame's render data: a :class:`~wgpu_cars.data.RenderData` (``{output: array}``, ``.metadata``).
+
+        ``outputs``: names of :data:`wgpu_cars.data.OUTPUTS` (or one comma-separated string). ``layer``: which surface a
+        pixel's data belongs to, ``"opaque"`` (the nearest opaque one) or ``"first"`` (blended ones included). ``previous``
+        and ``next``: the frames ``motion`` and ``motion_next`` point to (a Camera, a Scene, or a (Scene, Camera) pair;
+        None: no motion, 0). ``classes``: the semantic class numbering (a list or a ``{name: id}`` dict; default the
+        scene's names, sorted). Each output is computed only when asked for: docs/data.md."""
+        names = data_outputs.parse_outputs(outputs)
+        data_outputs.check_layer(layer)
+        if time is not None or animation is not None:
+            scene = scene.at(0.0 if time is None else time, animation)
+        with self._lock:
+            self._check_arguments(scene, camera, "ldr", None, None, live)
+            cam = camera or scene.camera or scene.frame_camera()
+            s = self.resolve_settings(scene, live).settings
+            if data_outputs.needs_gpu_data(names) and s.render_scale != 1.0:
+                raise SettingsError(f"render data ({', '.join(n for n in names if n not in ('color', 'hdr'))}) is per pixel of the "
+                                    f"image: it needs render_scale=1, got {s.render_scale:g}")
+            need_ids = any(n in data_outputs.NEEDS_IDS for n in names)
+            runs = data_outputs.request(names, layer, None, None, None).runs  # the data pass writes ids whenever it runs
+            ids = IdTable.build(scene, classes) if runs or classes is not None else None
+            prev = data_outputs.other_frame(scene, cam, previous, "previous")
+            nxt = data_outputs.other_frame(scene, cam, next, "next")
+            req = data_outputs.request(names, layer, ids, prev, nxt)
+            raw_ids = self._frame(scene, camera, "ldr", None, None, live, data=req,
+                                  outputs=lambda frame: data_outputs.resources(names, layer, frame.board))
+            raw = {rid: T.read(self.device, self.last_resources[rid]) for rid in raw_ids}
+            extra = {"settings": self.last_stats.get("settings_source", {}), "frame_gpu_ms": self.last_stats.get("frame_gpu_ms")}
+            extra["motion"] = {k: (data_outputs.camera_json(o.camera, self.size) if o is not None else None)
+                               for k, o in (("previous", prev), ("next", nxt))}
+            return data_outputs.assemble(names, layer, raw, self.last_frame.board, cam, self.size,
+                                         ids if need_ids else None, extra)
 
     def render_hdr(self, scene, camera: Camera | None = None, live: dict | None = None, time: float | None = None,
                    animation=None) -> np.ndarray:
@@ -241,7 +294,9 @@ class Renderer:
             raise SettingsError(f"output must be one of {OUTPUTS}, got {output!r}")
         scene.validate()  # its lists are plain lists: cheap type checks of what they hold
 
-    def _frame(self, scene, camera, output, debug_view, cull_camera, live):
+    def _frame(self, scene, camera, output, debug_view, cull_camera, live, data=None, outputs=None):
+        """One frame; returns its output texture, or with ``outputs`` (``outputs(frame) -> [ResourceId]``, the render data's
+        resources) the list of those ids (their textures are in ``last_resources`` until the next frame)."""
         t0 = time.perf_counter()
         self._check_arguments(scene, camera, output, debug_view, cull_camera, live)
         resolved = self.resolve_settings(scene, live)
@@ -254,11 +309,14 @@ class Renderer:
             except KeyError:
                 raise SettingsError(f"unknown debug view {debug_view!r}; valid: {', '.join(debug_view_names(settings))}") from None
         frame = self._prepare(scene, camera, settings, cull_camera, view, output)
+        frame.data = data
         graph = FrameGraph(self.history)
         ibl = self._import_inputs(graph, scene, settings)
         for p in self.passes.values():
             graph.add(p, frame)
-        graph.output(frame.board.hdr if output == "hdr" else frame.board.ldr)
+        wanted = outputs(frame) if outputs is not None else [frame.board.hdr if output == "hdr" else frame.board.ldr]
+        for rid in wanted:
+            graph.output(rid)
         try:
             compiled = graph.compile(alias=not self.keep_resources)
         except GraphError as exc:
@@ -297,7 +355,7 @@ class Renderer:
         self.last_frame = frame
         self.last_stats = self._stats(compiled, ms, pass_stats, frame, resolved, ibl, created_before, (t_prep - t0, t_end - t_prep))
         self.frame_index += 1
-        return resources[graph._outputs[-1]]
+        return wanted if outputs is not None else resources[graph._outputs[-1]]
 
     def _prepare(self, scene, camera, settings, cull_camera: Camera | None = None, view=None, output: str = "ldr") -> FrameData:
         w, h = self.size

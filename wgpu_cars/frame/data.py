@@ -93,6 +93,37 @@ GIVEN = _Given()
 # -- the frame ----------------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class OtherFrame:
+    """The previous or next frame of a sequence, for motion: its camera and, per object of this frame, the instance
+    transforms there (``None`` for an object that is not in it: it counts as not moving)."""
+
+    camera: Camera
+    transforms: tuple  # per object of this frame's scene: (K,4,4) float64 or None
+
+
+@dataclass(frozen=True)
+class DataRequest:
+    """What the data pass (passes/data.py) writes this frame: its targets, which surface each pixel's data belongs to
+    (``layer``: ``opaque``, the nearest opaque surface, or ``first``, the nearest one, blended ones included), the ids
+    and the other frames for motion."""
+
+    instance: bool = False
+    coordinates: bool = False
+    motion: bool = False  # to the previous frame
+    motion_next: bool = False  # to the next frame
+    normal: bool = False  # the first layer's normal (the opaque layer's comes from the G-buffer)
+    depth: bool = False  # the first layer's depth (the opaque layer's is the G-buffer's)
+    layer: str = "opaque"
+    ids: object = None  # frame/ids.IdTable
+    previous: OtherFrame | None = None
+    next: OtherFrame | None = None
+
+    @property
+    def runs(self) -> bool:
+        return self.instance or self.coordinates or self.motion or self.motion_next or self.normal or self.depth
+
+
 @dataclass
 class Blackboard:
     """The frame's current images, handed from pass to pass (Filament's Blackboard), as typed ids.
@@ -134,6 +165,7 @@ class FrameData:
     scene: Scene | None = None
     debug_view: View | None = None
     output: str = "ldr"  # what the frame returns: the display image or the linear HDR image
+    data: DataRequest | None = None  # the render data asked for (Renderer.render(outputs=...)); None: a picture only
     board: Blackboard = field(default_factory=Blackboard)
     buffers: dict[str, wgpu.GPUBuffer] = field(default_factory=dict)  # the upload stage's: "instances", "lights"
 

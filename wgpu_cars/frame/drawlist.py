@@ -30,6 +30,7 @@ class Batch:
     first_instance: int
     instance_count: int
     mirrored: bool = False  # the transforms have a negative determinant: draw with front_face "cw"
+    indices: np.ndarray | None = None  # which of the object's instances these are, in draw order (int64; the data pass's ids)
 
 
 @dataclass
@@ -85,21 +86,24 @@ def build(objects, origin, frustum: Frustum | None, only_casters: bool = False, 
         k = len(obj.transforms)
         total += k
         rel = relative_matrices(obj.transforms, origin)
+        kept = np.arange(k)
         if frustum is not None:
             lo, hi = obj.model.aabb
             mask = frustum.visible(lo, hi, rel)
             if extra_planes is not None:
                 mask &= Frustum(extra_planes).visible(lo, hi, rel)
             rel = rel[mask]
+            kept = kept[mask]
         n = len(rel)
         culled += k - n
         if n == 0:
             continue
         mirror = np.linalg.det(rel[:, :3, :3]) < 0.0
-        for part, mirrored in ((rel[~mirror], False), (rel[mirror], True)) if mirror.any() else ((rel, False),):
+        parts = ((rel[~mirror], kept[~mirror], False), (rel[mirror], kept[mirror], True)) if mirror.any() else ((rel, kept, False),)
+        for part, idx, mirrored in parts:
             if len(part):
                 chunks.append(pack_columns(part))
-                batches.append(Batch(i, obj.model, first, len(part), mirrored))
+                batches.append(Batch(i, obj.model, first, len(part), mirrored, idx))
                 first += len(part)
         tris += n * obj.model.triangle_count
     limits.MAX_TRIANGLES.check(tris, "scene", f"{'shadow casters' if only_casters else 'the view'}: instances x triangles",

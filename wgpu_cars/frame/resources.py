@@ -8,7 +8,7 @@ a :class:`~wgpu_cars.frame.graph.GraphError` when the graph is built (see ``Fram
 
     scene inputs (imported by the renderer)      SCENE_GEOMETRY, SCENE_LIGHTS, ENV_CUBE, IBL_*, BRDF_LUT
     persistent (kept across frames)              SHADOW_DIR_MAP, SHADOW_POINT_MAPS, SHADOW_SPOT_MAPS
-    transient (allocated per frame, aliased)     DEPTH, GB_*, LIGHT_TILES*, SSAO*, HDR, BRIGHT, BLOOM*, LDR*
+    transient (allocated per frame, aliased)     DEPTH, GB_*, DATA_*, LIGHT_TILES*, SSAO*, HDR, BRIGHT, BLOOM*, LDR*
 
 Which pass writes which is the passes' business (their setup); this module only names them, so a pass
 never imports another pass to find a name. Pure Python: no wgpu, no numpy.
@@ -61,6 +61,14 @@ GB_NORMAL = ResourceId("gb_normal")
 GB_ALBEDO = ResourceId("gb_albedo")
 GB_ARM = ResourceId("gb_arm")
 GB_EMISSIVE = ResourceId("gb_emissive")
+
+# -- render data (passes/data.py): per-instance data for the data outputs, only when asked for (docs/data.md)
+DATA_DEPTH = ResourceId("data_depth")  # the data pass's own depth (reversed Z, as DEPTH)
+DATA_INSTANCE = ResourceId("data_instance")  # r32uint instance ids (frame/ids.py; 0: no surface)
+DATA_COORDS = ResourceId("data_coords")  # object-space position (xyz), w 1 where a surface is
+DATA_MOTION = ResourceId("data_motion")  # pixels to the previous frame (x right, y down)
+DATA_MOTION_NEXT = ResourceId("data_motion_next")  # pixels to the next frame
+DATA_NORMAL = ResourceId("data_normal")  # the shading normal of the first surface (layer "first": blended ones too)
 
 # -- lighting
 LIGHT_TILES = ResourceId("light_tiles")

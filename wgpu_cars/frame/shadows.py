@@ -72,15 +72,14 @@ def frustum_slice_corners(camera, aspect: float, d0: float, d1: float) -> np.nda
     """World-space corners (8,3) of the view frustum between view distances d0 and d1."""
     r, u, b = look_at_basis(camera.position, camera.target, camera.up)
     f = -b
-    th = math.tan(math.radians(camera.fov_y) * 0.5)
-    tw = th * aspect
+    left, right, bottom, top = camera.tan_extents(aspect)  # symmetric, or a pinhole's off-centre frustum
     eye = camera.eye
     pts = []
     for d in (d0, d1):
         c = eye + f * d
-        for sx in (-1, 1):
-            for sy in (-1, 1):
-                pts.append(c + r * (sx * tw * d) + u * (sy * th * d))
+        for sx in (left, right):
+            for sy in (bottom, top):
+                pts.append(c + r * (sx * d) + u * (sy * d))
     return np.array(pts)
 
 

@@ -211,7 +211,9 @@ def get_gpu() -> GPU:
     # Ask for the adapter's real limits for the few we push (large shadow maps,
     # many storage buffers); everything else stays at WebGPU defaults.
     limits = {}
-    for key in ("max-texture-dimension-2d", "max-texture-array-layers", "max-storage-buffer-binding-size", "max-buffer-size"):
+    # (the data pass packs its targets into render passes of at most max-color-attachment-bytes-per-sample)
+    for key in ("max-texture-dimension-2d", "max-texture-array-layers", "max-storage-buffer-binding-size", "max-buffer-size",
+                "max-color-attachment-bytes-per-sample"):
         if key in adapter.limits:
             limits[key] = adapter.limits[key]
     try:

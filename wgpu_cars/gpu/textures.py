@@ -35,6 +35,7 @@ FORMAT_INFO = {
     "r32float": (4, np.float32, 1),
     "depth32float": (4, np.float32, 1),
     "rgba32uint": (16, np.uint32, 4),
+    "r32uint": (4, np.uint32, 1),
 }
 
 HALF_MAX = 65504.0

@@ -25,6 +25,9 @@ INSTANCE_LOCATION = len(VERTEX_ATTRIBUTES)  # the model matrix's first column
 INSTANCE_STRIDE = 64  # mat4x4f
 EXTRA_LOCATION = INSTANCE_LOCATION + 4  # the second vertex stream's first attribute
 EXTRA_SLOT = 2  # its vertex buffer slot
+# the first shader location after the G-buffer's vertex path, for a pass's own per-draw stream (passes/data.py's ids);
+# its buffer goes in the slot after ``layouts(...)``'s last: ``len(layouts(attributes, extras))``
+PASS_LOCATION = EXTRA_LOCATION + len(EXTRA_ATTRIBUTES)
 
 _WGSL_TYPES = {1: "f32", 2: "vec2f", 3: "vec3f", 4: "vec4f"}
 

@@ -506,7 +506,7 @@ def _part_models(model, rig: Rig) -> tuple:
     def sub_model(name: str, subs: list) -> Model:
         used = sorted({sm.material for sm in subs})
         remap = {m: k for k, m in enumerate(used)}
-        out = Model(name=name, submeshes=[SubMesh(sm.name, sm.mesh, remap[sm.material]) for sm in subs],
+        out = Model(name=name, submeshes=[SubMesh(sm.name, sm.mesh, remap[sm.material], sm.semantic_class) for sm in subs],
                     materials=[model.materials[m] for m in used], source=model.source)
         out.files = list(model.files)
         return out
@@ -514,7 +514,8 @@ def _part_models(model, rig: Rig) -> tuple:
     static = sub_model(f"{model.name}/static", static_subs) if static_subs else None
     parts = []
     for p in rig.parts:
-        subs = [SubMesh(model.submeshes[i].name, mesh, model.submeshes[i].material) for i, mesh in zip(p.submeshes, p.local)]
+        subs = [SubMesh(model.submeshes[i].name, mesh, model.submeshes[i].material, model.submeshes[i].semantic_class)
+                for i, mesh in zip(p.submeshes, p.local)]
         parts.append(sub_model(f"{model.name}/{rig.names[p.node]}", subs))
     rig._cache_parts = (model, static, parts)
     return static, parts
@@ -537,13 +538,13 @@ def pose_object(obj, time: float, animation=None, loop: bool = False) -> list:
     cls = type(obj)  # SceneObject (scene.py imports this module, so not the other way round)
     out = []
     if static is not None:  # its box lies inside the model's, which the object's transforms were checked against
-        out.append(cls.trusted(obj.name, static, obj.transforms, obj.cast_shadows))
+        out.append(cls.trusted(obj.name, static, obj.transforms, obj.cast_shadows, obj.semantic_class))
     placed = np.stack([(rest if p.skinned else pose).world[p.node] for p in rig.parts])  # (P,4,4)
     mats = obj.transforms[None] @ placed[:, None]  # (P,K,4,4): object x node
     checked = _in_range(mats, parts)
     for p, m, t in zip(rig.parts, parts, mats):
         name = f"{obj.name}/{rig.names[p.node]}"
-        po = cls.trusted(name, m, np.ascontiguousarray(t), obj.cast_shadows) if checked else _posed(obj, m, name, t)
+        po = cls.trusted(name, m, np.ascontiguousarray(t), obj.cast_shadows, obj.semantic_class) if checked else _posed(obj, m, name, t)
         joints = pose.joint_matrices(p.skin) if p.skinned and p.skin is not None else None
         w = pose.weights.get(p.node)
         if joints is not None or (w is not None and any(t is not None for t in p.morph)):
@@ -568,7 +569,7 @@ def _in_range(mats: np.ndarray, models: list) -> bool:
 
 def _posed(obj, model, name, transforms):
     try:
-        return type(obj)(name, model, transforms, obj.cast_shadows)
+        return type(obj)(name, model, transforms, obj.cast_shadows, semantic_class=obj.semantic_class)
     except AssetError as exc:
         raise AssetError(f"{exc} (posed by its animation)") from None
 

@@ -17,6 +17,8 @@ What is read (Khronos glTF 2.0 specification; the KHR extension specifications):
   ``scenes``, else every root node), nodes with ``matrix`` or TRS, children
   (cycles are errors). Node transforms are baked into the vertices (mirroring
   nodes keep outward faces), one sub-mesh per (node, primitive): the rest pose.
+  A node's ``extras.class`` (a string) is the semantic class of its sub-meshes
+  and of its descendants' without their own (``SubMesh.semantic_class``).
 * **Animations, skins, morph targets** (:mod:`wgpu_cars.scene.gltf_rig`): the
   node hierarchy, animations, skins, ``JOINTS_n`` / ``WEIGHTS_n`` and morph
   targets become ``Model.rig`` (:mod:`wgpu_cars.scene.animation`); what an
@@ -119,7 +121,7 @@ from .images import load_ldr
 from .lights import Light
 from .material import Material, Sampler, TextureRef, uv_transform_matrix
 from .mesh import MeshData, compute_tangents, vertex_normals
-from .model import Model, SubMesh
+from .model import MAX_CLASS_NAME, Model, SubMesh
 
 RANGE_IRRADIANCE = 0.005  # a light without a range reaches to where its irradiance falls to this
 MAX_SPOT_DEG = 89.0  # our spot lights' widest outer half-angle
@@ -1043,6 +1045,18 @@ def _light(reader: _Reader, li: int, world: np.ndarray) -> Light:
         reader.fail(w, str(exc))
 
 
+def _node_class(r: _Reader, nd: dict, w: str, inherited):
+    """A node's semantic class: its ``extras.class`` (a string), else its nearest ancestor's (``inherited``), else None."""
+    extras = nd.get("extras")
+    if not isinstance(extras, dict) or "class" not in extras:
+        return inherited
+    label = extras["class"]
+    if not isinstance(label, str) or not label.strip() or len(label) > MAX_CLASS_NAME or not label.isprintable():
+        r.fail(f"{w}.extras.class", f"expected a class name (a non-empty string of at most {MAX_CLASS_NAME} printable characters), "
+                                    f"got {json.dumps(label)[:40]}")
+    return label
+
+
 def load_gltf(path, image_cache: dict | None = None) -> Model:
     """A :class:`Model` from a ``.gltf`` or ``.glb`` file (see the module docstring for what is read)."""
     path = Path(path)
@@ -1097,9 +1111,15 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
 
     submeshes: list = []
     camera_nodes, light_nodes = [], []
+    inherited: dict = {}  # node -> the semantic class its nearest ancestor with one gave it (walk visits parents first)
     for ni, nd, world in r.walk():
         w = f"nodes[{ni}]"
         rig.visit(ni, nd)
+        label = _node_class(r, nd, w, inherited.get(ni))
+        if label is not None and isinstance(nd.get("children"), list):
+            for c in nd["children"]:
+                if isinstance(c, int) and not isinstance(c, bool):
+                    inherited[c] = label
         if "camera" in nd:
             camera_nodes.append((r.integer(nd, "camera", w, lo=0), world, nd.get("name")))
         next_ext = r.extensions(nd, w)
@@ -1125,7 +1145,7 @@ def load_gltf(path, image_cache: dict | None = None) -> Model:
                 continue
             mat = prim.get("material", "default") if isinstance(prim, dict) else "default"
             material_for(mat, where)
-            submeshes.append(SubMesh(node_name if len(prims) == 1 else f"{node_name}/{pi}", md, index[mat]))
+            submeshes.append(SubMesh(node_name if len(prims) == 1 else f"{node_name}/{pi}", md, index[mat], label))
             if rig.wants_local(ni, nd, prim):  # the primitive again, in its node's own space, for posing
                 vertex_map = r.vertex_map
                 rig.primitive(ni, nd, mi, prim, where, len(submeshes) - 1, r.primitive(prim, where, np.eye(4), material_for), vertex_map)

@@ -28,13 +28,26 @@ from .material import Material
 from .mesh import MeshData
 
 _ids = itertools.count(1)
+MAX_CLASS_NAME = 256
+
+
+def check_class(value, where: str):
+    """A semantic class name (the ``semantic`` output's labels): None or a non-empty string of printable characters."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value.strip() or len(value) > MAX_CLASS_NAME or not value.isprintable():
+        raise AssetError(f"{where}: class must be a non-empty name of at most {MAX_CLASS_NAME} printable characters, got {value!r:.80}")
+    return value
 
 
 @dataclass
 class SubMesh:
+    DIGEST_OPTIONAL = ("semantic_class",)  # batch fingerprints (app/jobs.py) leave it out while None
+
     name: str
     mesh: MeshData
     material: int  # index into Model.materials
+    semantic_class: str | None = None  # its class for the ``semantic`` output (glTF node extras "class"); None: its object's
 
 
 @dataclass
@@ -66,6 +79,7 @@ class Model:
             instance(sm.mesh, MeshData, "SubMesh", "mesh", "a MeshData (MeshData.build(positions, indices))", AssetError)
             if isinstance(sm.material, bool) or not isinstance(sm.material, int) or not 0 <= sm.material < len(self.materials):
                 raise AssetError(f"model {self.name!r}: sub-mesh {sm.name!r} uses material {sm.material!r} of {len(self.materials)}")
+            check_class(sm.semantic_class, f"model {self.name!r}: sub-mesh {sm.name!r}")
         self._aabb = None
         self._aabb_version = None
         self._version = 0

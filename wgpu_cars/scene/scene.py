@@ -19,7 +19,7 @@ from .animation import pose_scene, scene_animations
 from .camera import Camera
 from .environment import Environment
 from .lights import Light
-from .model import Model
+from .model import Model, check_class
 
 
 def transform(position=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0), scale=1.0) -> np.ndarray:
@@ -38,7 +38,8 @@ def transform(position=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0), scale=1.0) -> 
 
 @dataclass
 class SceneObject:
-    DIGEST_OPTIONAL = ("deform",)  # batch fingerprints (app/jobs.py) leave it out while None (not a field: no annotation)
+    # batch fingerprints (app/jobs.py) leave these out while None (not a field: no annotation)
+    DIGEST_OPTIONAL = ("deform", "semantic_class")
 
     name: str
     model: Model
@@ -46,10 +47,12 @@ class SceneObject:
     cast_shadows: bool = True
     version: int = 0  # bump when transforms change, so shadow caches see it
     deform: object = None  # animation.Deform of a posed skinned or morphed part (Scene.at); None: drawn as it is
+    semantic_class: str | None = None  # its class for the ``semantic`` output (a scene file's ``class``); a sub-mesh's own wins
 
     def __post_init__(self):
         instance(self.name, str, "SceneObject", "name", "a string", AssetError)
         instance(self.model, Model, "SceneObject", "model", "a Model", AssetError)
+        check_class(self.semantic_class, f"object {self.name!r}")
         if not isinstance(self.cast_shadows, (bool, np.bool_)):
             raise AssetError(f"object {self.name!r}: cast_shadows must be true or false, got {self.cast_shadows!r}")
         self.transforms = self._checked(self.transforms)
@@ -64,6 +67,8 @@ class SceneObject:
                 object.__setattr__(self, "version", self.version + 1)
             elif name == "model":
                 instance(value, Model, "SceneObject", "model", "a Model", AssetError)
+            elif name == "semantic_class":
+                check_class(value, f"object {self.name!r}")
         object.__setattr__(self, name, value)
 
     def _checked(self, transforms) -> np.ndarray:
@@ -89,11 +94,13 @@ class SceneObject:
         return np.ascontiguousarray(t)
 
     @classmethod
-    def trusted(cls, name: str, model: Model, transforms: np.ndarray, cast_shadows: bool = True) -> SceneObject:
+    def trusted(cls, name: str, model: Model, transforms: np.ndarray, cast_shadows: bool = True,
+                semantic_class: str | None = None) -> SceneObject:
         """An object whose (K,4,4) float64 transforms the caller has already checked (finite, placing the model within
         +-MAX_COORDINATE): Scene.at makes one per moving part every frame, checked all at once."""
         o = cls.__new__(cls)
-        o.__dict__.update(name=name, model=model, transforms=transforms, cast_shadows=cast_shadows, version=0, deform=None)
+        o.__dict__.update(name=name, model=model, transforms=transforms, cast_shadows=cast_shadows, version=0, deform=None,
+                          semantic_class=semantic_class)
         return o
 
     @property
@@ -185,12 +192,13 @@ class Scene(Checked):
                 add(env.source)
         return list(out.values())
 
-    def add(self, name: str, model: Model, transforms=None, cast_shadows: bool = True) -> SceneObject:
+    def add(self, name: str, model: Model, transforms=None, cast_shadows: bool = True, semantic_class: str | None = None) -> SceneObject:
+        """``semantic_class``: the object's class for the ``semantic`` output (docs/data.md)."""
         instance(name, str, "Scene.add", "name", "a string", AssetError)
         instance(model, Model, "Scene.add", "model", "a Model (Model.single(name, mesh, material), or load_model(path))", AssetError)
         if transforms is None:
             transforms = np.eye(4)
-        obj = SceneObject(name, model, transforms, cast_shadows)
+        obj = SceneObject(name, model, transforms, cast_shadows, semantic_class=semantic_class)
         self.objects.append(obj)
         return obj
 

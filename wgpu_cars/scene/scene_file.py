@@ -51,6 +51,7 @@ key is optional, and the example is valid TOML as it stands::
     rotation = [0, 90, 0]     # degrees, applied X, then Y, then Z
     scale = 1.0               # a number, or [x, y, z] (not 0)
     cast_shadows = true
+    class = "car"             # its semantic class (the `semantic` output, docs/data.md); a glTF node's extras.class wins
     # instancing, one of: a list, [models.scatter] or [models.grid] (below)
     instances = [[0, 0, 0], [2, 0, 0, 45, 1.5]]  # [x, y, z] or [x, y, z, yaw_degrees, scale]
 
@@ -125,7 +126,7 @@ from .formats import TRIMESH_SUFFIXES, gltf_files, load_with_trimesh
 from .gltf import load_gltf
 from .lights import Light
 from .material import Material
-from .model import Model
+from .model import MAX_CLASS_NAME, Model
 from .obj import load_obj
 from .scene import Scene, transform
 from .studio import scene_for_model  # the model-viewer default: a neutral studio and a key light
@@ -140,7 +141,7 @@ _LIGHT_KEYS = {
     "spot": ("type", "color", "intensity", "position", "direction", "range", "inner_angle", "outer_angle", "cast_shadows", "name"),
 }
 _MODEL_KEYS = ("path", "builtin", "name", "position", "rotation", "scale", "cast_shadows", "material", "segments",
-               "instances", "scatter", "grid")
+               "instances", "scatter", "grid", "class")
 _MATERIAL_KEYS = ("name", "base_color", "roughness", "metallic", "emissive", "emissive_strength")
 _SCATTER_KEYS = ("count", "center", "size", "seed", "yaw", "scale")
 _GRID_KEYS = ("count", "spacing", "center")
@@ -454,6 +455,11 @@ def _models(ctx: _Ctx, data: dict, scene) -> None:
         rotation = ctx.vector(t["rotation"], f"{where}.rotation") if "rotation" in t else (0.0, 0.0, 0.0)
         scale = ctx.scale(t["scale"], f"{where}.scale") if "scale" in t else (1.0, 1.0, 1.0)
         cast = ctx.boolean(t["cast_shadows"], f"{where}.cast_shadows") if "cast_shadows" in t else True
+        label = None
+        if "class" in t:
+            label = ctx.string(t["class"], f"{where}.class")
+            if not label.strip() or len(label) > MAX_CLASS_NAME or not label.isprintable():
+                ctx.fail(f"{where}.class", f"expected a non-empty name of at most {MAX_CLASS_NAME} printable characters, got {label!r:.80}")
         place = _instances(ctx, t, where)
         if place is None:
             mats = transform(position, rotation, scale)
@@ -464,7 +470,7 @@ def _models(ctx: _Ctx, data: dict, scene) -> None:
         form = next((f".{k}" for k in ("instances", "scatter", "grid") if k in t), "")
         _check_work(ctx, f"{where}{form}", model, mats)
         try:
-            scene.add(name, model, mats, cast_shadows=cast)
+            scene.add(name, model, mats, cast_shadows=cast, semantic_class=label)
         except AssetError as exc:  # the product of position, scale, placement and model size left the safe range
             ctx.fail(f"{where}{form}" if form else where, str(exc))
         if model.lights:  # a glTF's KHR_lights_punctual lights join the scene's, placed with the model
