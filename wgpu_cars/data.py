@@ -374,4 +374,17 @@ def metadata_bytes(data: RenderData, names: dict | None = None) -> bytes:
     meta = {k: v for k, v in data.metadata.items() if not k.startswith("_")}
     if names is not None:
         meta["files"] = names
-    return (json.dumps(output._json_safe(meta), indent=1, allow_nan=False) + "\n").encode()
+    return (compact_json(output._json_safe(meta)) + "\n").encode()
+
+
+def compact_json(o, indent: int = 0) -> str:
+    """JSON text with one key per line and every list of numbers (a vector, a matrix row) on one line."""
+    pad = " " * (indent + 1)
+    if isinstance(o, dict):
+        if not o:
+            return "{}"
+        rows = [f"{pad}{json.dumps(str(k))}: {compact_json(v, indent + 1)}" for k, v in o.items()]
+        return "{\n" + ",\n".join(rows) + "\n" + " " * indent + "}"
+    if isinstance(o, list) and o and not all(isinstance(v, (int, float, str, bool)) or v is None for v in o):
+        return "[\n" + ",\n".join(pad + compact_json(v, indent + 1) for v in o) + "\n" + " " * indent + "]"
+    return json.dumps(o, allow_nan=False)

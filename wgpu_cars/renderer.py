@@ -247,7 +247,7 @@ class Renderer:
             raw_ids = self._frame(scene, camera, "ldr", None, None, live, data=req,
                                   outputs=lambda frame: data_outputs.resources(names, layer, frame.board))
             raw = {rid: T.read(self.device, self.last_resources[rid]) for rid in raw_ids}
-            extra = {"settings": self.last_stats.get("settings_source", {}), "frame_gpu_ms": self.last_stats.get("frame_gpu_ms")}
+            extra = {"settings": self.last_stats.get("settings_source", {})}  # nothing that varies between runs (no timings)
             extra["motion"] = {k: (data_outputs.camera_json(o.camera, self.size) if o is not None else None)
                                for k, o in (("previous", prev), ("next", nxt))}
             return data_outputs.assemble(names, layer, raw, self.last_frame.board, cam, self.size,

@@ -15,6 +15,7 @@ from PIL import Image
 
 from wgpu_cars import data as D
 from wgpu_cars import output
+from wgpu_cars.app.jobs import RandomViews
 from wgpu_cars.errors import AssetError, SettingsError
 from wgpu_cars.frame.ids import IdTable
 from wgpu_cars.scene import load_scene
@@ -232,3 +233,25 @@ def test_data_files_are_lossless_and_deterministic(tmp_path):
     assert meta["files"]["depth"] == "f0001.depth.exr" and np.allclose(meta["camera"]["K"], Camera().intrinsics(13, 9))
     with pytest.raises(Exception, match="65535"):
         output.encode_png16(np.array([[70000]], np.uint32))
+
+
+def test_random_views_are_uniform_on_the_band_and_in_the_shell():
+    sc = Scene()
+    sc.add("ball", Model.single("sphere", P.sphere(), Material()))
+    sc.camera = Camera(position=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0))
+    cams = RandomViews(4000, seed=3, radius=(2.0, 3.0), elevation=(-30.0, 60.0)).cameras(sc)
+    p = np.array([c.position for c in cams])
+    r = np.linalg.norm(p, axis=1)
+    el = np.degrees(np.arcsin(p[:, 1] / r))
+    assert r.min() >= 2.0 and r.max() <= 3.0 and abs(r.mean() - 2.5) < 0.02
+    assert el.min() >= -30.0 and el.max() <= 60.0
+    # uniform on the band: the sine of the elevation is uniform, the azimuth too
+    s = np.sin(np.radians(el))
+    lo, hi = math.sin(math.radians(-30)), math.sin(math.radians(60))
+    assert np.histogram(s, 8, (lo, hi))[0].min() > 4000 / 8 * 0.85
+    az = np.arctan2(p[:, 0], p[:, 2])
+    assert np.histogram(az, 8, (-math.pi, math.pi))[0].min() > 4000 / 8 * 0.85
+    assert all(np.allclose(c.target, 0) for c in cams[:5])
+    same = RandomViews(5, seed=3, radius=(2.0, 3.0), elevation=(-30.0, 60.0)).cameras(sc)
+    assert [c.position for c in same] == [c.position for c in RandomViews(5, seed=3, radius=(2.0, 3.0),
+                                                                          elevation=(-30.0, 60.0)).cameras(sc)]

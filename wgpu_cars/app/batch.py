@@ -49,6 +49,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import shlex
 import sys
@@ -60,6 +61,7 @@ import imageio.v2 as imageio
 import imageio.v3 as iio
 import numpy as np
 
+from .. import data as data_outputs
 from .. import limits, output, progress
 from ..errors import OutputError, SettingsError, WgpuCarsError
 from ..renderer import Renderer
@@ -68,7 +70,7 @@ from ..scene.camera import Camera
 from ..settings import resolve, user_layer
 from . import engines
 from .common import add_camera_options, apply_camera, camera_request, parse_size
-from .jobs import AnimationSpec, Job, SceneEntry, Still, Turntable, expand, load_job, read_toml_kind, safe_name
+from .jobs import AnimationSpec, Job, RandomViews, SceneEntry, Still, Turntable, expand, load_job, read_toml_kind, safe_name
 
 MANIFEST = "manifest.jsonl"
 VIDEO_EXTRA = "pip install 'wgpu-cars[video]'"
@@ -110,18 +112,29 @@ class FrameWorker:
                 _own_models(scene)
                 self.scenes.add(id(scene))
             cam = Camera(**task["camera"])
+            base = scene
             if task.get("time") is not None:  # the scene posed at the frame's time (scene/animation.py): a pure function
                 scene = scene.at(task["time"], task.get("animation"), task.get("loop", False))
             # A frame is a function of its scene, camera and settings alone, the same on any worker, engine or
             # order (tests/gpu/test_batch.py): cached shadow maps are drawn relative to their own origin, not to
             # the camera of the frame that drew them (frame/shadows.ShadowView).
-            if output.is_linear(task["suffix"]):
-                img = r.render_hdr(scene, cam, live=task["settings"])
+            result: dict = {}
+            if task.get("outputs"):  # render data: every output's file and the metadata (wgpu_cars/data.py)
+                def other(o):
+                    if o is None:
+                        return None
+                    posed = base.at(o["time"], task.get("animation"), task.get("loop", False)) if o.get("time") is not None else base
+                    return (posed, Camera(**o["camera"]))
+
+                d = r.render(scene, cam, outputs=task["outputs"], live=task["settings"], layer=task.get("layer", "opaque"),
+                             previous=other(task.get("previous")), next=other(task.get("next")), classes=task.get("classes"))
+                result["files"] = data_outputs.files(d, task["stem"])
+            elif output.is_linear(task["suffix"]):
+                result["data"] = output.encode_image(r.render_hdr(scene, cam, live=task["settings"]), task["suffix"])
             else:
-                img = r.render(scene, cam, live=task["settings"])
-            data = output.encode_image(img, task["suffix"])
+                result["data"] = output.encode_image(r.render(scene, cam, live=task["settings"]), task["suffix"])
             s = r.last_stats
-            return {**info, "data": data, "ms": round((time.perf_counter() - t0) * 1e3, 2), "gpu_ms": s.get("frame_gpu_ms"),
+            return {**info, **result, "ms": round((time.perf_counter() - t0) * 1e3, 2), "gpu_ms": s.get("frame_gpu_ms"),
                     "ibl": (s.get("ibl") or {}).get("source"), "pipelines_created": s.get("created_this_frame", {}).get("pipelines")}
         except WgpuCarsError as exc:
             return {**info, "error": str(exc), "ms": round((time.perf_counter() - t0) * 1e3, 2)}
@@ -260,6 +273,8 @@ class BatchReport:
 
 def _video_check(path, job: Job) -> Path:
     p = output.check_output(path, output.VIDEO, "--video")
+    if job.outputs is not None and "color" not in job.outputs:
+        raise OutputError(f"--video {p}: a video is made of the colour frames; add color to the outputs")
     if FORMAT_SUFFIX[job.format] not in output.LDR:
         raise OutputError(f"--video {p}: a video is made of 8-bit frames; use --format png or jpg, not {job.format}")
     if job.sequences() != 1:
@@ -322,7 +337,10 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
             inputs.append(e.source)
     _check_settings(job, scenes)
     frames = expand(job, scenes)
-    outs = [(f"frame {f.id}", out / f.file, output.IMAGE) for f in frames] + [("manifest", out / MANIFEST, output.JSONL)]
+    fmt = {".png": (".png",), ".exr": output.EXR, ".json": output.JSON}
+    outs = [(f"frame {f.id}", out / f.file, output.IMAGE) for f in frames if not f.files]
+    outs += [(f"frame {f.id} {k}", out / name, fmt[Path(name).suffix]) for f in frames if f.files for k, name in f.files.items()]
+    outs += [("manifest", out / MANIFEST, output.JSONL)]
     if video is not None:
         outs.append(("--video", _video_check(video, job), output.VIDEO))
     paths = output.check_outputs(outs, inputs=inputs)
@@ -336,14 +354,13 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
     manifest = Manifest(out / MANIFEST)
     report = BatchReport(out, len(frames))
     try:
-        ours = {f.file for f in frames} | ({video_path.name} if video_path is not None and video_path.parent == out else set())
+        ours = {n for f in frames for n in f.all_files()} | ({video_path.name} if video_path is not None and video_path.parent == out
+                                                             else set())
         _remove_leftovers(out, ours)
         done, report.damaged_lines = read_manifest(out / MANIFEST)
         todo = []
         for f in frames:
-            rec = done.get(f.id)
-            if rec and "error" not in rec and rec.get("spec") == f.spec and rec.get("file") == f.file \
-                    and rec.get("sha256") and _sha256_file(out / f.file) == rec["sha256"]:
+            if _done(done.get(f.id), f, out):
                 report.skipped += 1
             else:
                 todo.append(f)
@@ -364,9 +381,20 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
         if report.failed:
             report.video_error = f"{video_path}: not written: {len(report.failed)} frame(s) failed; rerun to finish them"
         else:
-            report.video = write_video(video_path, [out / f.file for f in frames], fps)
+            report.video = write_video(video_path, [out / (f.files["color"] if f.files else f.file) for f in frames], fps)
     report.total_seconds = time.perf_counter() - t0
     return report
+
+
+def _done(rec, f, out: Path) -> bool:
+    """Whether a frame's last manifest line says it is done, and its files are still what that line says."""
+    if not rec or "error" in rec or rec.get("spec") != f.spec or not rec.get("sha256"):
+        return False
+    if f.files:
+        shas = rec["sha256"]
+        return rec.get("files") == f.files and isinstance(shas, dict) and \
+            all(shas.get(n) is not None and _sha256_file(out / n) == shas[n] for n in f.files.values())
+    return rec.get("file") == f.file and _sha256_file(out / f.file) == rec["sha256"]
 
 
 def _check_settings(job: Job, scenes: dict) -> None:
@@ -380,9 +408,13 @@ def _check_settings(job: Job, scenes: dict) -> None:
 def _run(eng, job: Job, todo: list, scenes: dict, out: Path, manifest: Manifest, report: BatchReport, on_frame, cache_dir) -> None:
     suffix = FORMAT_SUFFIX[job.format]
     sources = {e.name: e.source for e in job.scenes}
-    tasks = [{"scene": f.scene, "camera": {"position": f.camera.position, "target": f.camera.target, "up": f.camera.up,
-                                           "fov_y": f.camera.fov_y, "near": f.camera.near, "far": f.camera.far},
-              "settings": f.settings, "suffix": suffix, "time": f.time, "animation": f.animation, "loop": f.loop} for f in todo]
+    tasks = [{"scene": f.scene, "camera": _camera_args(f.camera), "settings": f.settings, "suffix": suffix, "time": f.time,
+              "animation": f.animation, "loop": f.loop} for f in todo]
+    if job.outputs is not None:  # render data: the outputs, and the frames its motion points to
+        for t, f in zip(tasks, todo):
+            t.update(outputs=list(job.outputs), layer=job.layer, classes=job.classes, stem=f.id,
+                     previous={"camera": _camera_args(f.previous.camera), "time": f.previous.time} if f.previous else None,
+                     next={"camera": _camera_args(f.next.camera), "time": f.next.time} if f.next else None)
     spec = engines.WorkerSpec("wgpu_cars.app.batch:FrameWorker", {"size": tuple(job.size), "cache_dir": cache_dir})
     for i, ok, value in eng.run(spec, tasks, scenes, needs=lambda t: (t["scene"],)):
         f = todo[i]
@@ -390,7 +422,22 @@ def _run(eng, job: Job, todo: list, scenes: dict, out: Path, manifest: Manifest,
                "variant": f.variant, "settings": f.settings, "size": list(job.size)}
         if f.time is not None:
             rec.update(animation=f.animation, time=f.time, loop=f.loop)
-        if ok and "data" in value:
+        if f.files:
+            rec.pop("file")  # render data: "files" says which (below)
+        if ok and "files" in value:  # render data: every file, then one manifest line with each file's sha256
+            files = value.pop("files")
+            try:
+                if set(files) != set(f.files.values()):
+                    raise OutputError(f"frame {f.id}: the worker made {sorted(files)}, expected {sorted(f.files.values())}")
+                for name, raw in files.items():
+                    output.write_bytes(out / name, raw)
+                rec.update(files=f.files, ms=value.pop("ms"), gpu_ms=value.pop("gpu_ms"),
+                           sha256={n: hashlib.sha256(raw).hexdigest() for n, raw in files.items()}, spec=f.spec, **value)
+                report.rendered += 1
+            except OutputError as exc:
+                rec.update(error=str(exc), ms=value.get("ms"))
+                report.failed.append((f.id, str(exc)))
+        elif ok and "data" in value:
             data = value.pop("data")
             try:
                 output.write_bytes(out / f.file, data)
@@ -409,6 +456,14 @@ def _run(eng, job: Job, todo: list, scenes: dict, out: Path, manifest: Manifest,
             on_frame(rec)
 
 
+def _camera_args(c: Camera) -> dict:
+    """A camera as the keyword arguments that make it again in a worker."""
+    out = {"position": c.position, "target": c.target, "up": c.up, "fov_y": c.fov_y, "near": c.near, "far": c.far}
+    if c.pinhole is not None:
+        out["pinhole"] = c.pinhole
+    return out
+
+
 # -- the command line ----------------------------------------------------------------------------------------------------
 
 def job_from_args(args) -> Job:
@@ -418,8 +473,9 @@ def job_from_args(args) -> Job:
     request = camera_request(args)
     # a .toml that cannot be read (a syntax error, say) is that one line, whether it was meant as a job or a scene
     kind = read_toml_kind(src) if src not in (None, "builtin") else None
+    views = getattr(args, "views", None)
     if kind == "job":
-        flags = [("--turntable", args.turntable), ("--elevation", args.elevation), ("--animation", args.animation)]
+        flags = [("--turntable", args.turntable), ("--elevation", args.elevation), ("--animation", args.animation), ("--views", views)]
         flags += [(f, getattr(args, f[2:].replace("-", "_"))) for f in ("--camera", "--look-from", "--look-at", "--fov", "--orbit")]
         for flag, val in flags:
             if val is not None:
@@ -428,10 +484,17 @@ def job_from_args(args) -> Job:
         job = load_job(src)
         job.overrides = overrides
     else:
-        if args.turntable is None and args.animation is None and request is None:
+        for flag in ("--seed", "--radius", "--elevations"):
+            if getattr(args, flag[2:], None) is not None and views is None:
+                raise SettingsError(f"{flag}: goes with --views N (random views)")
+        if views is not None and args.turntable is not None:
+            raise SettingsError("--views and --turntable both say where the cameras go; give one")
+        if args.turntable is None and args.animation is None and request is None and views is None:
             what = "the built-in scene" if src in (None, "builtin") else src
-            raise SettingsError(f"batch {what}: give --turntable N (frames around it), --animation NAME (its frames), a camera "
-                                "option (--look-from, --orbit, --camera) for one frame, or a job file with [[scenes]] and [[cameras]]")
+            raise SettingsError(f"batch {what}: give --turntable N (frames around it), --views N (random views around it), "
+                                "--animation NAME (its frames), a camera option (--look-from, --orbit, --camera) for one frame, "
+                                "or a job file with [[scenes]] and [[cameras]]")
+
         if args.turntable is not None:
             limits.MAX_FRAMES.count(args.turntable, "--turntable")  # parsed with this check already; API callers too
         if args.elevation is not None and args.turntable is None:
@@ -444,7 +507,11 @@ def job_from_args(args) -> Job:
             if kind is None and not _exists(src):
                 raise WgpuCarsError(f"{src}: file not found")
             entry = SceneEntry(safe_name(Path(src).stem), str(Path(src)))
-        path = Turntable(args.turntable, elevation=args.elevation) if args.turntable is not None else Still()
+        if views is not None:
+            path = RandomViews(views, seed=args.seed if args.seed is not None else 0, radius=_parse_radius(args.radius),
+                               elevation=_parse_elevations(args.elevations))
+        else:
+            path = Turntable(args.turntable, elevation=args.elevation) if args.turntable is not None else Still()
         job = Job(scenes=[entry], cameras=[path], settings=overrides, camera=request)
         if args.animation is not None:
             job.animation = AnimationSpec(args.animation, 24.0 if args.fps is None else args.fps, loop=args.loop)
@@ -454,7 +521,46 @@ def job_from_args(args) -> Job:
         job.size = args.size
     if args.format is not None:
         job.format = args.format
+    if getattr(args, "outputs", None) is not None:
+        job.outputs = data_outputs.parse_outputs(args.outputs, "--outputs")
+    if getattr(args, "layer", None) is not None:
+        job.layer = args.layer
+    if getattr(args, "classes", None) is not None:
+        job.classes = [x.strip() for x in args.classes.split(",") if x.strip()] or None
+    for flag, val in (("--layer", getattr(args, "layer", None)), ("--classes", getattr(args, "classes", None))):
+        if val is not None and job.outputs is None:
+            raise SettingsError(f"{flag}: goes with --outputs (render data)")
     return job
+
+
+def _numbers(flag: str, text, n: tuple) -> list:
+    try:
+        vals = [float(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        vals = []
+    if len(vals) not in n or not all(math.isfinite(v) for v in vals):
+        raise SettingsError(f"{flag} {text}: expected {' or '.join(str(k) for k in n)} numbers separated by a comma")
+    return vals
+
+
+def _parse_radius(text):
+    """``--radius R`` (a sphere) or ``R0,R1`` (a shell); None: the scene camera's distance to its target."""
+    if text is None:
+        return None
+    r = _numbers("--radius", text, (1, 2))
+    if min(r) <= 0 or max(r) > limits.MAX_COORDINATE or r[-1] < r[0]:
+        raise SettingsError(f"--radius {text}: expected R > 0, or R0,R1 with 0 < R0 <= R1 (world units)")
+    return (r[0], r[-1])
+
+
+def _parse_elevations(text):
+    """``--elevations LO,HI`` in degrees (default the whole sphere, -89.9 to 89.9)."""
+    if text is None:
+        return (-89.9, 89.9)
+    lo, hi = _numbers("--elevations", text, (2,))
+    if not -89.9 <= lo <= hi <= 89.9:
+        raise SettingsError(f"--elevations {text}: expected LO,HI degrees with -89.9 <= LO <= HI <= 89.9")
+    return (lo, hi)
 
 
 def _exists(path) -> bool:
@@ -544,5 +650,17 @@ def add_arguments(p) -> None:
     p.add_argument("--fps", type=float, default=None, help="--animation's frames per second and the --video rate "
                                                            "(default: the job's [animation] fps, or 24)")
     p.add_argument("--no-cache", action="store_true", help="do not read or write the IBL disk cache")
+    g = p.add_argument_group("render data and datasets (docs/data.md)")
+    g.add_argument("--outputs", metavar="LIST", help="per frame, these outputs (lossless files) and FRAME.camera.json instead of "
+                                                     "one image, each in the manifest: " + ",".join(data_outputs.OUTPUTS))
+    g.add_argument("--layer", choices=data_outputs.LAYERS, default=None,
+                   help="with --outputs: the nearest opaque surface's data (default) or the first surface's, blended ones included")
+    g.add_argument("--classes", metavar="NAMES", help="with --outputs: semantic class ids 1, 2, ... for these names, in order")
+    g.add_argument("--views", type=limits.MAX_FRAMES.arg("--views"), metavar="N",
+                   help="N random views around the scene (uniform over the sphere, looking at its camera's target), for datasets")
+    g.add_argument("--seed", type=int, default=None, help="--views: the random seed (default 0; recorded in the manifest)")
+    g.add_argument("--radius", metavar="R|R0,R1", help="--views: the distance, or a shell of distances (uniform in [R0, R1]); "
+                                                       "default: the scene camera's distance to its target")
+    g.add_argument("--elevations", metavar="LO,HI", help="--views: the band of elevations in degrees (default -89.9,89.9)")
     add_camera_options(p)  # with --turntable: where the orbit starts; without: one frame
     p.set_defaults(func=cmd_batch)

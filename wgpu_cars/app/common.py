@@ -48,12 +48,14 @@ def make_renderer(args, scene):
     return renderer
 
 
-def pose_for_args(args, scene):
-    """The scene posed at ``--time`` (seconds) with ``--animation`` and ``--loop``; the scene itself without them."""
-    if getattr(args, "time", None) is None and getattr(args, "animation", None) is None:
+def pose_for_args(args, scene, time: float | None = None):
+    """The scene posed at ``--time`` (seconds; ``time`` instead, when given) with ``--animation`` and ``--loop``; the scene
+    itself without them."""
+    if time is None and getattr(args, "time", None) is None and getattr(args, "animation", None) is None:
         return scene
     # --animation: a name, or an index given as digits (a name made of digits wins: Rig.find)
-    return scene.at(args.time or 0.0, args.animation, loop=bool(getattr(args, "loop", False)))
+    t = time if time is not None else (args.time or 0.0)
+    return scene.at(t, args.animation, loop=bool(getattr(args, "loop", False)))
 
 
 def add_animation_options(p, loop: bool = True, time_help: str | None = None) -> None:

@@ -41,6 +41,21 @@ A job file (TOML; ``assets/jobs/example.toml`` is a complete example)::
     type = "still"               # the scene's own camera (framed on its rest pose when it has none), held
     name = "still"               # frames = N: N frames; default: one per [animation] frame, or 1
 
+    [[cameras]]
+    type = "random"              # random viewpoints around the target, for datasets (`batch --views N --seed S`)
+    name = "views"
+    frames = 100
+    seed = 0                     # the same seed gives the same views (numpy's PCG64), recorded in the manifest
+    radius = [3, 5]              # a shell of these radii (uniform in radius), or one number (a sphere);
+                                 # default: the scene camera's distance to its target
+    elevation = [-89.9, 89.9]    # degrees above the target's horizontal plane (uniform on the sphere's band)
+    target = [0, 0.5, 0]         # default: the scene camera's target
+    fov = 40                     # default: the scene camera's
+
+    outputs = ["color", "depth", "instance"]  # top level: render data per frame instead of one image (docs/data.md)
+    layer = "opaque"             # which surface a pixel's data belongs to: opaque | first
+    classes = ["car", "wheel"]   # semantic class ids 1, 2, ... (default: each scene's class names, sorted)
+
     [animation]                  # optional: frame k of every camera path is at time start + k / fps
     name = "Walk"                # the glTF animation, by name or index; default: each model's first
     fps = 24                     # frames per second (also the --video rate)
@@ -83,14 +98,15 @@ from ..settings import user_layer
 from ..toml_input import Validator, show
 
 FORMATS = ("png", "jpg", "hdr", "npy")
-CAMERA_TYPES = ("turntable", "keyframes", "list", "still")
-_TOP_KEYS = ("size", "format", "settings", "scenes", "cameras", "variants", "animation")
+CAMERA_TYPES = ("turntable", "keyframes", "list", "still", "random")
+_TOP_KEYS = ("size", "format", "settings", "scenes", "cameras", "variants", "animation", "outputs", "layer", "classes")
 _SCENE_KEYS = ("name", "path", "builtin")
 _CAMERA_KEYS = {
     "turntable": ("type", "name", "frames", "elevation", "distance", "start", "target", "fov"),
     "keyframes": ("type", "name", "frames", "interpolation", "keys"),
     "list": ("type", "name", "views"),
     "still": ("type", "name", "frames"),
+    "random": ("type", "name", "frames", "seed", "radius", "elevation", "target", "fov"),
 }
 _ANIMATION_KEYS = ("name", "fps", "start", "end", "loop")
 _VIEW_KEYS = ("position", "target", "up", "fov", "near", "far")
@@ -238,6 +254,44 @@ class Still:
 
 
 @dataclass
+class RandomViews:
+    """``frames`` views from random points around the target: directions uniform over the sphere's band of elevations
+    (uniform in azimuth and in the sine of the elevation), distances uniform in ``radius`` (a shell (r0, r1), or one
+    radius); always looking at the target, up +Y. The same seed gives the same views (numpy's PCG64)."""
+
+    frames: int
+    seed: int = 0
+    radius: tuple | None = None  # (r0, r1); None: the scene camera's distance to its target
+    elevation: tuple = (-89.9, 89.9)
+    target: tuple | None = None  # None: the scene camera's target
+    fov: float | None = None
+    name: str = "views"
+    kind = "random"
+
+    def cameras(self, scene) -> list[Camera]:
+        base = scene.camera or scene.frame_camera()
+        lo, hi = scene.bounds()
+        target = np.asarray(self.target if self.target is not None else base.target, np.float64)
+        size = float(np.linalg.norm(hi - lo)) * 0.5 or 1.0
+        if self.radius is None:
+            r0 = r1 = float(np.linalg.norm(base.eye - np.asarray(base.target))) or 3.0 * size
+        else:
+            r0, r1 = self.radius
+        rng = np.random.Generator(np.random.PCG64(self.seed))
+        az = rng.uniform(0.0, 2.0 * math.pi, self.frames)
+        z = rng.uniform(math.sin(math.radians(self.elevation[0])), math.sin(math.radians(self.elevation[1])), self.frames)
+        dist = rng.uniform(r0, r1, self.frames) if r1 > r0 else np.full(self.frames, r0)
+        out = []
+        for a, s, d in zip(az, z, dist):
+            c = math.sqrt(max(0.0, 1.0 - s * s))
+            eye = target + d * np.array([c * math.sin(a), s, c * math.cos(a)])
+            near = max(d - 1.5 * size, d * 1e-3)
+            out.append(Camera(position=tuple(eye), target=tuple(target), up=(0.0, 1.0, 0.0),
+                              fov_y=self.fov if self.fov is not None else base.fov_y, near=near, far=d + 3.0 * size))
+        return out
+
+
+@dataclass
 class AnimationSpec:
     """Which animation a job plays and how: frame k of a camera path is at ``start + k / fps`` seconds."""
 
@@ -281,6 +335,9 @@ class Job:
     path: Path | None = None  # the job file, when there is one
     animation: AnimationSpec | None = None  # frames posed at times (Scene.at), when given
     camera: object = None  # a framing.CameraRequest (the command line's camera options) applied to each scene once loaded
+    outputs: tuple | None = None  # render data per frame (wgpu_cars/data.py names) instead of one image; None: the image
+    layer: str = "opaque"  # with outputs: which surface a pixel's data belongs to
+    classes: object = None  # with outputs: the semantic class numbering (a list of names), None: each scene's, sorted
 
     def sequences(self) -> int:
         return len(self.scenes) * len(self.cameras) * len(self.variants)
@@ -301,11 +358,24 @@ class Frame:
     time: float | None = None  # seconds, with the job's animation
     animation: str | None = None  # the animation's name or index as given (None: each model's first)
     loop: bool = False
+    files: dict | None = None  # with render data: {output: file name} (and "camera": the metadata JSON)
+    previous: Frame | None = field(default=None, repr=False, compare=False)  # the frame before this one on its path (motion)
+    next: Frame | None = field(default=None, repr=False, compare=False)
+    path_info: dict | None = None  # what the manifest records of the camera path beyond its type (a random path's seed)
 
     def camera_dict(self) -> dict:
         c = self.camera
-        return {"path": self.camera_path, "type": self.camera_kind, "index": self.index, "position": list(c.position),
-                "target": list(c.target), "up": list(c.up), "fov_y": c.fov_y, "near": c.near, "far": c.far}
+        out = {"path": self.camera_path, "type": self.camera_kind, "index": self.index, "position": list(c.position),
+               "target": list(c.target), "up": list(c.up), "fov_y": c.fov_y, "near": c.near, "far": c.far}
+        if c.pinhole is not None:
+            out["pinhole"] = list(c.pinhole)
+        if self.path_info:
+            out.update(self.path_info)
+        return out
+
+    def all_files(self) -> list:
+        """Every file of the frame: the image, or each output's and the metadata's."""
+        return list(self.files.values()) if self.files else [self.file]
 
 
 def scene_fingerprint(scene) -> str:
@@ -378,24 +448,53 @@ def expand(job: Job, scenes: dict) -> list[Frame]:
                             "scenes x camera frames x variants", "split it into several jobs", error=SettingsError)
     frames = []
     ext = "jpg" if job.format == "jpeg" else job.format
+    if job.outputs is not None:
+        from .. import data as data_outputs  # noqa: PLC0415  (names and file names only: no GPU)
+
+        names = data_outputs.parse_outputs(job.outputs, "outputs")
+        data_outputs.check_layer(job.layer)
+        if any(n in names for n in ("motion", "motion_next")) and any(p.kind == "random" for p in job.cameras):
+            raise SettingsError("outputs: motion between random views means nothing (each is its own view); leave motion out "
+                                "of a random camera path's outputs")
     for entry in job.scenes:
         scene = scenes[entry.name]
         fp = scene_fingerprint(scene)
         if anim is not None:
             anim.check(scene, entry.name)
+        ids_16bit = True
+        if job.outputs is not None:
+            from ..frame.ids import IdTable  # noqa: PLC0415
+
+            posed = scene.at(anim.time(0), anim.name, anim.loop) if anim is not None else scene
+            table = IdTable.build(posed, job.classes)  # a bad class numbering fails here, before any work
+            ids_16bit = data_outputs.ids_fit_16bit(table)
         for path in job.cameras:
             cams = path.cameras(scene, anim.frame_count(scene) if anim is not None else 1) if path.kind == "still" else path.cameras(scene)
             width = max(4, len(str(len(cams) - 1)))
+            info = {"seed": path.seed, "radius": list(path.radius) if path.radius else None, "elevation": list(path.elevation)} \
+                if path.kind == "random" else None
             for var in job.variants:
                 settings = {**job.settings, **var.settings, **job.overrides}
+                seq = []
                 for k, cam in enumerate(cams):
                     fid = f"{entry.name}-{path.name}-{var.name}-{k:0{width}d}"
-                    f = Frame(fid, f"{fid}.{ext}", entry.name, path.name, path.kind, k, cam, var.name, settings)
+                    f = Frame(fid, f"{fid}.{ext}", entry.name, path.name, path.kind, k, cam, var.name, settings, path_info=info)
                     what = {"scene": fp, "camera": f.camera_dict(), "settings": settings, "size": list(job.size), "format": ext,
                             "version": __version__}
                     if anim is not None:  # only then: the specs of frames without animation stay as they were
                         f.time, f.animation, f.loop = anim.time(k), anim.name, anim.loop
                         what["animation"] = {"name": anim.name, "time": f.time, "loop": anim.loop}
+                    if job.outputs is not None:  # likewise: render data is part of the spec only when asked for
+                        f.files = data_outputs.file_names(names, fid, ids_16bit)
+                        what["data"] = {"outputs": list(names), "layer": job.layer, "classes": job.classes}
+                    seq.append((f, what))
+                for k, (f, what) in enumerate(seq):
+                    if job.outputs is not None and any(n in names for n in ("motion", "motion_next")):
+                        f.previous = seq[k - 1][0] if k > 0 else None
+                        f.next = seq[k + 1][0] if k + 1 < len(seq) else None
+                        what["data"]["previous"] = f.previous.camera_dict() if f.previous else None
+                        what["data"]["next"] = f.next.camera_dict() if f.next else None
+                        what["data"]["times"] = [g.time if g else None for g in (f.previous, f.next)]
                     f.spec = hashlib.sha256(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()
                     frames.append(f)
     return frames
@@ -473,6 +572,21 @@ def _camera_path(ctx: Validator, t, where: str):
     name = ctx.string(t["name"], f"{where}.name") if "name" in t else kind
     if kind == "still":
         return Still(_frames(ctx, t, where) if "frames" in t else None, name)
+    if kind == "random":
+        kw = {}
+        if "seed" in t:
+            kw["seed"] = int(ctx.number(t["seed"], f"{where}.seed", lo=0, hi=2**63 - 1))
+            if not float(t["seed"]).is_integer():
+                ctx.fail(f"{where}.seed", f"expected a whole number, got {show(t['seed'])}")
+        if "radius" in t:
+            kw["radius"] = _radius(ctx, t["radius"], f"{where}.radius")
+        if "elevation" in t:
+            kw["elevation"] = _elevation_range(ctx, t["elevation"], f"{where}.elevation")
+        if "target" in t:
+            kw["target"] = ctx.vector(t["target"], f"{where}.target")
+        if "fov" in t:
+            kw["fov"] = ctx.number(t["fov"], f"{where}.fov", lo=0.1, hi=179.0)
+        return RandomViews(_frames(ctx, t, where), name=name, **kw)
     if kind == "turntable":
         kw = {}
         if "elevation" in t:
@@ -503,6 +617,26 @@ def _camera_path(ctx: Validator, t, where: str):
     if not isinstance(views, list) or not views:
         ctx.fail(f"{where}.views", f"expected a list of views (tables with position and target), got {show(views)}")
     return Views([_view(ctx, v, f"{where}.views[{i}]", _VIEW_KEYS) for i, v in enumerate(views)], name)
+
+
+def _radius(ctx: Validator, v, where: str) -> tuple:
+    """One radius (a sphere) or [r0, r1] (a shell), each > 0."""
+    vals = [v] if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+    if not isinstance(vals, list) or len(vals) not in (1, 2):
+        ctx.fail(where, f"expected a radius or [r0, r1] (a shell), got {show(v)}")
+    r = [ctx.number(x, where, lo=1e-9, hi=limits.MAX_COORDINATE) for x in vals]
+    if len(r) == 2 and r[1] < r[0]:
+        ctx.fail(where, f"[{r[0]:g}, {r[1]:g}]: the outer radius must not be below the inner one")
+    return (r[0], r[-1])
+
+
+def _elevation_range(ctx: Validator, v, where: str) -> tuple:
+    if not isinstance(v, list) or len(v) != 2:
+        ctx.fail(where, f"expected [lowest, highest] in degrees, got {show(v)}")
+    lo, hi = (ctx.number(x, where, lo=-89.9, hi=89.9) for x in v)
+    if hi < lo:
+        ctx.fail(where, f"[{lo:g}, {hi:g}]: the highest must not be below the lowest")
+    return (lo, hi)
 
 
 def _settings_table(ctx: Validator, t, where: str) -> dict:
@@ -586,6 +720,26 @@ def load_job(path) -> Job:
             job.variants.append(Variant(name, _settings_table(ctx, t.get("settings", {}), f"variants[{i}].settings")))
     if "animation" in data:
         job.animation = _animation_table(ctx, data["animation"], "animation")
+    if "outputs" in data:
+        from .. import data as data_outputs  # noqa: PLC0415  (names only: no GPU)
+
+        v = data["outputs"]
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            ctx.fail("outputs", f"expected a list of output names, got {show(v)}")
+        try:
+            job.outputs = data_outputs.parse_outputs(v, "outputs")
+        except SettingsError as exc:
+            ctx.fail("outputs", str(exc).split(": ", 1)[-1])
+    if "layer" in data:
+        job.layer = ctx.string(data["layer"], "layer", ("opaque", "first"))
+    if "classes" in data:
+        v = data["classes"]
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v) or len(set(v)) != len(v):
+            ctx.fail("classes", f"expected a list of distinct class names (ids 1, 2, ...), got {show(v)}")
+        job.classes = list(v)
+    for key in ("layer", "classes"):
+        if key in data and job.outputs is None:
+            ctx.fail(key, "goes with outputs = [...] (render data)")
     _names(ctx, job.scenes, "scenes")
     _names(ctx, job.cameras, "cameras")
     _names(ctx, job.variants, "variants")
