@@ -3,7 +3,8 @@
     .venv/bin/python tools/data_bench.py model out/data/racer.glb        # the glTF model (from assets/models/racer)
     .venv/bin/wgpu-cars batch out/data/racer.glb --views 100 --seed 0 --radius 4,7 --elevations 5,70 \\
         --outputs color,depth,instance --size 640x480 -o out/data/dataset      # the dataset (its own frames/s)
-    .venv/bin/python tools/data_bench.py compare out/data/racer.glb --pyrender /tmp/pyr/bin/python --views 30
+    .venv/bin/python tools/data_bench.py compare out/data/racer.glb --pyrender .venv-pyrender/bin/python --views 20
+    .venv/bin/python tools/data_bench.py sheet out/data/dataset docs/img/data-dataset.png   # the figure of docs/data.md
 
 ``model`` writes the racer (assets/models/racer, read through wgpu-cars's OBJ/MTL reader) as a GLB: one node per
 sub-mesh, its material's base colour factor and texture, metallic and roughness factors, BLEND for the glass, and a
@@ -188,6 +189,30 @@ def compare(model: Path, pyrender_python: str, views: int, size, seed: int, save
             "triangles": int(sum(o.model.triangle_count for o in scene.objects))}
 
 
+def sheet(folder: Path, out: Path, frames=(0, 7, 42, 99), width: int = 240) -> Path:
+    """Colour, depth (1 / z, grey) and instance ids (random colours) of a few dataset frames, one row each."""
+    import OpenEXR  # noqa: PLC0415
+
+    rows = []
+    rng = np.random.default_rng(0)
+    pal = rng.integers(40, 255, (65536, 3)).astype(np.uint8)
+    pal[0] = 0
+    for k in frames:
+        stem = next(folder.glob(f"*-{k:04d}.camera.json")).name[: -len(".camera.json")]
+        col = np.asarray(Image.open(folder / f"{stem}.color.png"))[..., :3]
+        with OpenEXR.File(str(folder / f"{stem}.depth.exr"), separate_channels=True) as f:
+            z = f.channels()["Y"].pixels
+        inv = np.where(z > 0, 1.0 / np.where(z > 0, z, 1.0), 0.0)
+        g = (255 * inv / max(inv.max(), 1e-9)).astype(np.uint8)
+        inst = np.asarray(Image.open(folder / f"{stem}.instance.png")).astype(np.int64)
+        row = np.concatenate([col, np.stack([g] * 3, -1), pal[inst]], axis=1)
+        h = int(row.shape[0] * width * 3 / row.shape[1])
+        rows.append(np.asarray(Image.fromarray(row).resize((width * 3, h), Image.BILINEAR)))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(np.concatenate(rows, axis=0)).save(out)
+    return out
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -201,7 +226,13 @@ def main(argv=None) -> int:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--json", type=Path)
     c.add_argument("--save", help="PNG path for the first view of each renderer (NAME.png: pyrender, NAME-wgpu-cars.png)")
+    sh = sub.add_parser("sheet")
+    sh.add_argument("folder", type=Path)
+    sh.add_argument("out", type=Path)
     a = p.parse_args(argv)
+    if a.cmd == "sheet":
+        print(f"wrote {sheet(a.folder, a.out)}")
+        return 0
     if a.cmd == "model":
         print(f"wrote {write_glb(a.out)}")
         return 0
