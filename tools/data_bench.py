@@ -143,7 +143,7 @@ for line in sys.stdin:
 """
 
 
-def compare(model: Path, pyrender_python: str, views: int, size, seed: int, save: str | None = None) -> dict:
+def compare(model: Path, pyrender_python: str, views: int, size, seed: int, save: str | None = None, settings=()) -> dict:
     from wgpu_cars.app.jobs import RandomViews  # noqa: PLC0415
     from wgpu_cars.data import camera_json  # noqa: PLC0415
     from wgpu_cars.renderer import Renderer  # noqa: PLC0415
@@ -157,7 +157,7 @@ def compare(model: Path, pyrender_python: str, views: int, size, seed: int, save
     child = subprocess.Popen([pyrender_python, "-c", PYRENDER_CHILD, str(model), str(w), str(h)], stdin=subprocess.PIPE,
                              stdout=subprocess.PIPE, text=True)
     hello = json.loads(child.stdout.readline())
-    r = Renderer(size)
+    r = Renderer(size, settings=list(settings))  # --set: e.g. the configuration that compares with pyrender's
     warm = r.render(scene, cams[0], outputs=("color", "depth", "instance"))  # pipelines, IBL maps: not timed (nor pyrender's first)
     if save:
         Image.fromarray(warm["color"]).save(str(save).replace(".png", "-wgpu-cars.png"))
@@ -183,7 +183,7 @@ def compare(model: Path, pyrender_python: str, views: int, size, seed: int, save
                                                ("pyrender_color_depth_seg_ms", theirs), ("pyrender_color_depth_ms", theirs_cd))}
     rng = {k: [float(np.percentile(v, 10)), float(np.percentile(v, 90))] for k, v in (("wgpu_cars_color_depth_instance_ms", ours),
                                                                                        ("pyrender_color_depth_seg_ms", theirs))}
-    return {"views": views, "size": list(size), "pyrender": hello.get("pyrender"), "pyrender_gl": hello.get("gl"),
+    return {"views": views, "size": list(size), "wgpu_cars_settings": list(settings), "pyrender": hello.get("pyrender"), "pyrender_gl": hello.get("gl"),
             "median_ms": med, "p10_p90_ms": rng,
             "frames_per_second": {k.replace("_ms", ""): 1000.0 / v for k, v in med.items()},
             "triangles": int(sum(o.model.triangle_count for o in scene.objects))}
@@ -225,6 +225,8 @@ def main(argv=None) -> int:
     c.add_argument("--size", default="640x480")
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--json", type=Path)
+    c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="wgpu-cars settings for its frames (repeatable), e.g. the configuration that compares with pyrender's")
     c.add_argument("--save", help="PNG path for the first view of each renderer (NAME.png: pyrender, NAME-wgpu-cars.png)")
     sh = sub.add_parser("sheet")
     sh.add_argument("folder", type=Path)
@@ -237,7 +239,7 @@ def main(argv=None) -> int:
         print(f"wrote {write_glb(a.out)}")
         return 0
     size = tuple(int(x) for x in a.size.split("x"))
-    res = compare(a.model, a.pyrender, a.views, size, a.seed, a.save)
+    res = compare(a.model, a.pyrender, a.views, size, a.seed, a.save, a.set)
     print(json.dumps(res, indent=1))
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
