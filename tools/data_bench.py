@@ -183,7 +183,8 @@ def compare(model: Path, pyrender_python: str, views: int, size, seed: int, save
                                                ("pyrender_color_depth_seg_ms", theirs), ("pyrender_color_depth_ms", theirs_cd))}
     rng = {k: [float(np.percentile(v, 10)), float(np.percentile(v, 90))] for k, v in (("wgpu_cars_color_depth_instance_ms", ours),
                                                                                        ("pyrender_color_depth_seg_ms", theirs))}
-    return {"views": views, "size": list(size), "wgpu_cars_settings": list(settings), "pyrender": hello.get("pyrender"), "pyrender_gl": hello.get("gl"),
+    return {"views": views, "size": list(size), "wgpu_cars_settings": list(settings),
+            "pyrender": hello.get("pyrender"), "pyrender_gl": hello.get("gl"),
             "median_ms": med, "p10_p90_ms": rng,
             "frames_per_second": {k.replace("_ms", ""): 1000.0 / v for k, v in med.items()},
             "triangles": int(sum(o.model.triangle_count for o in scene.objects))}
