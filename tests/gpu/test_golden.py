@@ -16,6 +16,9 @@ emissive cube, a blended glass pane; SSAO, IBL from a small procedural sky, bloo
 * ``gaussian``: Gaussian bloom, Blinn-Phong, AgX, grayscale, 2x2 Poisson-free PCF and supersampling
   (render scale 1.25).
 
+The render data (the data pass: depth, normals, instance ids, motion) of the ``views`` configuration is a golden
+too, each output mapped to 8 bits by a fixed mapping (:func:`data8`); its oracles are in test_render_data.py.
+
 Tolerance: lavapipe output differs by about 2 levels in 8 bits between CPU vendors (DESIGN.md), so a
 pixel may be off by up to 3 levels; at most 0.5% of the pixels may be off by more, and the mean
 difference must stay within 0.5 levels. A failure writes the image, the reference and a diff image
@@ -94,6 +97,30 @@ def reinhard8(hdr: np.ndarray) -> np.ndarray:
     return np.clip((c / (1.0 + c)) ** (1.0 / 2.2) * 255.0 + 0.5, 0, 255).astype(np.uint8)
 
 
+DATA = ("depth", "normal", "instance", "motion")
+
+
+def data8(name: str, a: np.ndarray) -> np.ndarray:
+    """One render-data output as an 8-bit image for a golden (a fixed mapping, not part of the code under test)."""
+    a = np.asarray(a, np.float64)
+    if a.ndim == 2 or a.shape[-1] == 1:
+        a = np.repeat(a.reshape(a.shape[:2] + (1,)), 3, axis=-1)
+    if name == "depth":  # camera z, 0 where nothing: 1 / (1 + z/4), nothing black
+        v = np.where(a > 0, 1.0 / (1.0 + a / 4.0), 0.0)
+    elif name == "normal":
+        v = a[..., :3] * 0.5 + 0.5
+    elif name == "instance":  # ids spread over the levels so that a changed id is many levels away
+        v = (a * 53.0 % 256.0) / 255.0
+    else:  # motion in pixels: 0.5 is still
+        v = np.concatenate([np.clip(a[..., :2] / 16.0 + 0.5, 0, 1), np.zeros(a.shape[:2] + (1,))], -1)
+    return np.clip(v * 255.0 + 0.5, 0, 255).astype(np.uint8)
+
+
+def golden_data(r, scene) -> dict:
+    moved = Camera(position=(3.2, 3.0, 3.4), target=(0.0, 0.2, 0.0), fov_y=50.0, near=0.1, far=40.0)
+    return r.render_data(scene, outputs=DATA, previous=moved)
+
+
 @pytest.fixture(scope="module")
 def scene():
     return golden_scene()
@@ -133,6 +160,14 @@ def test_golden_debug_view(renderers, scene, reference_image, view):
     reference_image(f"view_{view}", img, **TOL)
 
 
+@pytest.mark.parametrize("output", DATA)
+def test_golden_render_data(renderers, scene, reference_image, output):
+    r = renderers["views"]
+    out = golden_data(r, scene)
+    assert r.last_stats["passes"]["data"]["ran"]
+    reference_image(f"data_{output}", data8(output, out[output]), **TOL)
+
+
 def test_the_goldens_cover_every_pass(gpu, scene):
     # the frames the goldens above render, on fresh renderers (shadow maps are made in a renderer's first frame)
     ran = set()
@@ -145,6 +180,8 @@ def test_the_goldens_cover_every_pass(gpu, scene):
             ran |= _ran(r)
         if name == "views":
             r.render(scene, debug_view="normal")
+            ran |= _ran(r)
+            golden_data(r, scene)
             ran |= _ran(r)
     missing = {cls.name for cls in PASSES} - ran
     assert not missing, f"passes no golden frame runs: {sorted(missing)}"
