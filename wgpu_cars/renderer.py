@@ -125,6 +125,9 @@ class Renderer:
     each frame (render, read-back) run alone, in call order per thread.
     """
 
+    # the record context each pass gets (a quality tool may put a subclass here: qa/floor.py's probe)
+    context_class = PassContext
+
     def __init__(self, size=(1280, 720), settings=None, gpu=None, cache_dir=None, passes=PASSES):
         """``cache_dir``: where IBL maps are cached (default: the user cache dir); ``False`` disables the disk cache."""
         if not (cache_dir is None or cache_dir is False or isinstance(cache_dir, (str, os.PathLike))):
@@ -280,7 +283,7 @@ class Renderer:
         cpu_timed = not self.timer.gpu
         pass_stats: dict = {}
         for node in compiled.order:
-            ctx = PassContext(self.device, enc, resources, frame_group, frame, self.timer, node.name,
+            ctx = self.context_class(self.device, enc, resources, frame_group, frame, self.timer, node.name,
                               frozenset(r for r in node.optional if r in compiled.available), node.data, owner=node.obj)
             node.obj.record(ctx)
             pass_stats[node.name] = ctx.stats

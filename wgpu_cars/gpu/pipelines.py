@@ -41,6 +41,10 @@ class PipelineCache:
             self.pipelines_created += 1
         return pipe
 
+    def pipelines(self) -> dict:
+        """``{key: pipeline}`` of every pipeline made so far (a key holds its program: ``("render", program, variant)``)."""
+        return dict(self._pipelines)
+
     def empty_layout(self, device):
         lay = self._empty_layouts.get(id(device))
         if lay is None:

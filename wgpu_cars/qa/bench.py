@@ -53,7 +53,7 @@ from ..scene import Camera, Material, Model, Scene, transform
 from ..scene import primitives as P
 from ..scene.builtin import cone_model, default_environment
 from ..settings import PRESETS
-from . import ibl_accuracy, peer, startup
+from . import floor, ibl_accuracy, peer, startup
 from .reference import groundtruth as GT
 from .reference.ibl import brdf_lut
 from .reference.tonemap import tonemap_pass
@@ -806,6 +806,8 @@ def cmd_bench(args) -> int:
         return cmd_peer(args)
     if args.startup:
         return cmd_startup(args)
+    if args.floor:
+        return cmd_floor(args)
     scene = load(args.scene)
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
@@ -872,6 +874,22 @@ def cmd_peer(args) -> int:
     return 0
 
 
+def cmd_floor(args) -> int:
+    """bench --floor: the unit costs of this device, then per pass of a frame its modelled floor next to its measured ms
+    (wgpu_cars/qa/floor.py), for the defaults and ``high`` (or the ``--set`` settings)."""
+    scene = load(args.scene)
+    size = args.size or (1280, 720)
+    configs = {"settings": list(args.set)} if args.set else None
+    report = floor.run(scene, size, frames=args.frames or 7, rounds=args.rounds, configs=configs, log=lambda s: print(s, flush=True))
+    print("\n" + floor.format_units(report["units"]))
+    print("\nwhere the time above the floor is (measured - floor, ms):")
+    for cfg, p, ms, fl, ratio in floor.ratio_summary(report)[:8]:
+        print(f"  {cfg:<9} {p:<14} {ms:8.1f} - {fl:7.1f} = {ms - fl:7.1f}   ratio {ratio:.2f}")
+    if args.json:
+        print(f"wrote {output.write_json(args.json, report)}")
+    return 0
+
+
 def cmd_startup(args) -> int:
     """bench --startup: cold starts of `wgpu-cars render` as new processes (wgpu_cars/qa/startup.py)."""
     report = startup.run(args.scene, args.size or (1280, 720), runs=args.frames or 5, log=lambda s: print(s, flush=True))
@@ -891,6 +909,12 @@ def add_arguments(p) -> None:
     p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
     p.add_argument("--quick", action="store_true", help="small and fast (640x360, 3 frames, reduced sweep): a CI smoke run")
     p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
+    p.add_argument("--floor", action="store_true",
+                   help="the cost model: unit costs of this device, then per pass of a frame its floor next to its measured ms "
+                        "(defaults and high; --set for others)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="--floor, --peer: settings of the measured frame instead of the defaults and high (repeatable)")
+    p.add_argument("--rounds", type=int, default=5, help="--floor: interleaved rounds of the unit-cost microbenchmarks (default 5)")
     p.add_argument("--startup", action="store_true",
                    help="cold starts: `wgpu-cars render` as new processes, command to PNG, with the phases (--frames: runs, default 5)")
     p.add_argument("--truth", action="store_true",
