@@ -322,7 +322,8 @@ class Renderer:
             t[:3, 3] = origin  # the frozen frustum, in this frame's camera-relative coordinates
             frustum = Frustum.from_matrix(cull_camera.projection(w / h) @ cull_camera.view() @ t)
         cull = frustum if settings.culling.frustum else None
-        draws = drawlist.build(scene.objects, origin, cull)
+        lod = rsize[1] / (2.0 * math.tan(math.radians(cam.fov_y) / 2.0)) if settings.culling.lod else None
+        draws = drawlist.build(scene.objects, origin, cull, lod_scale=lod)
         shadows = shadow_setup.setup(scene, settings, cam, w / h)
         packed = light_packing.pack(scene.lights, origin, frustum if settings.culling.frustum else _everything(),
                                     rsize, settings.lighting.tile_size, shadow_slots=shadows.slots)

@@ -45,6 +45,8 @@ def opt(default, doc, choices=None, lo=None, hi=None):
 class CullingSettings:
     face: str = opt("back", "triangle culling: back (default), front (see the inside), none", V.CULL_FACE.names())
     frustum: bool = opt(True, "skip objects and instances outside the view frustum")
+    lod: bool = opt(True, "draw a model's coarser levels of detail (Model.lods: the built-in scene's cars and cones) where an instance is "
+                          "small on screen; false: always the full model")
 
 
 @dataclass(frozen=True)

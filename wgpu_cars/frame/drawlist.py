@@ -68,11 +68,32 @@ def pack_columns(mats: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.swapaxes(mats, 1, 2).reshape(len(mats), 16), dtype=np.float32)
 
 
-def build(objects, origin, frustum: Frustum | None, only_casters: bool = False, extra_planes=None) -> DrawList:
+def lod_levels(model, rel: np.ndarray, lod_scale: float) -> np.ndarray:
+    """Per instance (camera-relative matrices ``rel``), the index into ``[model] + [m for _, m in model.lods]`` to draw:
+    the pixels its bounding sphere spans, 2 r s lod_scale / d (r: the model box's half diagonal, s: the instance's largest
+    axis scale, d: its centre's distance from the camera, at least r s), against each level's max_pixels.
+    ``lod_scale``: render height / (2 tan(fov_y / 2)), pixels per metre at one metre."""
+    lo, hi = (np.asarray(v, np.float64) for v in model.aabb)
+    centre = (lo + hi) * 0.5
+    radius = float(np.linalg.norm(hi - lo)) * 0.5
+    c = rel[:, :3, :3] @ centre + rel[:, :3, 3]
+    s = np.linalg.norm(rel[:, :3, :3], axis=1).max(axis=1)
+    r = radius * s
+    px = 2.0 * r * lod_scale / np.maximum(np.linalg.norm(c, axis=1), np.maximum(r, 1e-12))
+    level = np.zeros(len(rel), np.int64)
+    for k, (max_px, _) in enumerate(model.lods, 1):
+        level[px <= max_px] = k
+    return level
+
+
+def build(objects, origin, frustum: Frustum | None, only_casters: bool = False, extra_planes=None,
+          lod_scale: float | None = None) -> DrawList:
     """Select visible instances of ``objects`` against ``frustum`` (None: keep all).
 
     ``frustum`` is expressed in camera-relative coordinates (world minus
-    ``origin``), like the matrices this returns.
+    ``origin``), like the matrices this returns. ``lod_scale`` (render height / (2 tan(fov_y / 2))): a model with
+    :attr:`~wgpu_cars.scene.model.Model.lods` is drawn per instance at the level its size on screen picks
+    (:func:`lod_levels`), one batch per level; None: always the full model (shadow views).
     """
     origin = np.asarray(origin, dtype=np.float64)
     chunks = []
@@ -95,13 +116,20 @@ def build(objects, origin, frustum: Frustum | None, only_casters: bool = False, 
         culled += k - n
         if n == 0:
             continue
-        mirror = np.linalg.det(rel[:, :3, :3]) < 0.0
-        for part, mirrored in ((rel[~mirror], False), (rel[mirror], True)) if mirror.any() else ((rel, False),):
-            if len(part):
-                chunks.append(pack_columns(part))
-                batches.append(Batch(i, obj.model, first, len(part), mirrored))
-                first += len(part)
-        tris += n * obj.model.triangle_count
+        if lod_scale is not None and obj.model.lods:
+            level = lod_levels(obj.model, rel, lod_scale)
+            models = [obj.model] + [m for _, m in obj.model.lods]
+            groups = [(models[k], rel[level == k]) for k in range(len(models)) if (level == k).any()]
+        else:
+            groups = [(obj.model, rel)]
+        for model, grel in groups:
+            mirror = np.linalg.det(grel[:, :3, :3]) < 0.0
+            for part, mirrored in ((grel[~mirror], False), (grel[mirror], True)) if mirror.any() else ((grel, False),):
+                if len(part):
+                    chunks.append(pack_columns(part))
+                    batches.append(Batch(i, model, first, len(part), mirrored))
+                    first += len(part)
+            tris += len(grel) * model.triangle_count
     limits.MAX_TRIANGLES.check(tris, "scene", f"{'shadow casters' if only_casters else 'the view'}: instances x triangles",
                                "use fewer instances or simpler models")
     inst = np.concatenate(chunks) if chunks else np.zeros((0, 16), np.float32)

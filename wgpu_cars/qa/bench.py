@@ -76,6 +76,7 @@ REFERENCE = {
     "ibl.lut_samples": 4096,
     "environment.cube_size": 1024,
     "bloom.mode": "mips",
+    "culling.lod": False,  # every triangle of every model
 }
 
 

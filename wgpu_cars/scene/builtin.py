@@ -416,12 +416,40 @@ def _covers(coarse: MeshData, fine: MeshData, fine_mask: np.ndarray) -> np.ndarr
     return np.all(inside, axis=2).any(axis=1)
 
 
-def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
+# the cars' levels of detail: (max pixels of the render height the car's bounding sphere spans, detail). At 1280x720
+# and the default view the front row (500 and 380 px) keeps every triangle, the cars behind (200-310 px) draw a
+# third of them (5.4k instead of 16k), a car smaller than 150 px a quarter.
+CAR_LODS = ((360.0, 0.5), (150.0, 0.3))
+
+
+def car_model(spec: CarSpec, detail: float = 1.0, lods=CAR_LODS) -> Model:
     """One cartoon car built from lofts and lathes; one sub-mesh per material.
 
-    ``detail`` scales every segment count (1: about 13k triangles; the OBJ
-    export uses less, to keep the asset small).
+    ``detail`` scales every segment count (1: about 16k triangles; the OBJ
+    export uses less, to keep the asset small). ``lods``: (max pixels, detail)
+    of its coarser levels (Model.lods), the same materials on fewer triangles.
     """
+    parts, tyre = _car_parts(spec, detail)
+    materials = _car_materials(spec, tyre)
+    subs, mats = [], []
+    for key, meshes in parts.items():
+        if not meshes:
+            continue
+        subs.append(SubMesh(key, merge(meshes), len(mats)))
+        mats.append(materials[key])
+    model = Model(spec.name, subs, mats)
+    if lods:
+        levels = []
+        for px, d in lods:
+            coarse, _ = _car_parts(spec, detail * d)
+            keys = [key for key, meshes in parts.items() if meshes]
+            levels.append((px, Model(f"{spec.name}@{d:g}", [SubMesh(k, merge(coarse[k]), i) for i, k in enumerate(keys)], mats)))
+        model.lods = levels
+    return model
+
+
+def _car_parts(spec: CarSpec, detail: float) -> tuple[dict, MeshData]:
+    """The meshes of one car per material key at ``detail``, and its tyre (the tread texture's band)."""
     s = spec
     shape = _CarShape(s, detail)
     q = shape.q
@@ -504,8 +532,13 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
         for side in (-1, 1):
             parts["beacon"].append(P.capsule(0.06, 0.26, 12, 3).transformed(transform((side * 0.28, s.roof + 0.06, zc), (0, 0, 90))))
 
+    return parts, tyre
+
+
+def _car_materials(spec: CarSpec, tyre: MeshData) -> dict:
+    s = spec
     if s.livery:
-        perimeter = 2 * (shape.half_w * 2 + (s.belt - s.sill))  # around the body's mid section
+        perimeter = 2 * (s.width + (s.belt - s.sill))  # around the body's mid section
         maps = proctex.livery(aspect=perimeter / s.length, roundel_v=0.5 + s.wheel_shift / s.length, **_hashable(s.livery))
         paint = _tex_material(f"{s.name}_paint", maps, f"livery/{s.name}")
     else:
@@ -526,13 +559,7 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
         "neon": _emissive(f"{s.name}_neon", s.neon, 14.0),
         "beacon": _emissive("beacon", (1.0, 0.45, 0.02), 12.0, base=(0.6, 0.3, 0.02)),
     }
-    subs, mats = [], []
-    for key, meshes in parts.items():
-        if not meshes:
-            continue
-        subs.append(SubMesh(key, merge(meshes), len(mats)))
-        mats.append(materials[key])
-    return Model(s.name, subs, mats)
+    return materials
 
 
 def _tread_band(tyre: MeshData) -> tuple:
@@ -561,13 +588,34 @@ def _hashable(d: dict) -> dict:
 CONE_BANDS = ((0.30, 0.40), (0.47, 0.53))  # heights of the white reflective bands (m)
 
 
-def cone_model(segments: int = 16) -> Model:
+# the cones' levels of detail: (max pixels, shell segments); a cone 20 m away spans about 50 px at 1280x720
+CONE_LODS = ((60.0, 8), (24.0, 5))
+
+
+def cone_model(segments: int = 16, lods=CONE_LODS) -> Model:
     """A 70 cm traffic cone: a black square base and an orange shell with two white bands (2 sub-meshes).
 
     The shell is one lathe span plus a tip cap (about 50 triangles): the
     bands are painted by a small texture along the profile (its v
     coordinate), not cut into the geometry, so 10,000 instances stay cheap.
+    ``lods``: (max pixels, shell segments) of its coarser levels (Model.lods), the same materials.
     """
+    shell, v_of = _cone_shell(segments)
+    base_h = 0.035
+    maps = proctex.cone_bands(tuple((v_of(a), v_of(b)) for a, b in CONE_BANDS))
+    foot = P.box((0.38, base_h, 0.38)).transformed(transform((0, base_h / 2, 0)))
+    mats = [
+        _tex_material("cone_shell", maps, "cone", normal=False),
+        Material("cone_base", base_color=(0.03, 0.03, 0.03, 1.0), roughness=0.85),
+    ]
+    model = Model("cone", [SubMesh("shell", shell, 0), SubMesh("base", foot, 1)], mats)
+    if lods:
+        model.lods = [(px, Model(f"cone@{n}", [SubMesh("shell", _cone_shell(n)[0], 0), SubMesh("base", foot, 1)], mats)) for px, n in lods]
+    return model
+
+
+def _cone_shell(segments: int):
+    """The cone's shell lathe at ``segments``, and the v coordinate of a height along its profile."""
     base_h, height, r0, r1 = 0.035, 0.70, 0.16, 0.028
     slope = math.atan2(r0 - r1, height - base_h)
     side = (math.cos(slope), math.sin(slope))
@@ -576,13 +624,7 @@ def cone_model(segments: int = 16) -> Model:
     lengths = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(np.asarray(prof), axis=0), axis=1))])
     slant = lengths[1]
     v_of = lambda y: (y - base_h) / (height - base_h) * slant / lengths[-1]  # noqa: E731 - lathe v along the profile
-    maps = proctex.cone_bands(tuple((v_of(a), v_of(b)) for a, b in CONE_BANDS))
-    foot = P.box((0.38, base_h, 0.38)).transformed(transform((0, base_h / 2, 0)))
-    mats = [
-        _tex_material("cone_shell", maps, "cone", normal=False),
-        Material("cone_base", base_color=(0.03, 0.03, 0.03, 1.0), roughness=0.85),
-    ]
-    return Model("cone", [SubMesh("shell", shell, 0), SubMesh("base", foot, 1)], mats)
+    return shell, v_of
 
 
 def lamp_post_model() -> Model:
@@ -749,4 +791,4 @@ def export_hero(folder, detail: float = 0.5):
     This made ``assets/models/racer/``: ``python -c "from wgpu_cars.scene.builtin import export_hero;
     export_hero('assets/models/racer')"``.
     """
-    return export_obj(car_model(CARS[0], detail=detail), folder, name=CARS[0].name)
+    return export_obj(car_model(CARS[0], detail=detail, lods=()), folder, name=CARS[0].name)

@@ -39,7 +39,7 @@ class SubMesh:
 
 @dataclass
 class Model:
-    DIGEST_OPTIONAL = ("rig",)  # batch fingerprints (app/jobs.py) leave it out while None (not a field: no annotation)
+    DIGEST_OPTIONAL = ("rig", "lods")  # batch fingerprints (app/jobs.py) leave these out while None (not a field: no annotation)
 
     name: str
     submeshes: list
@@ -52,6 +52,9 @@ class Model:
     warnings: list = field(default_factory=list)  # one line per unsupported feature: "file: what"
     files: list = field(default_factory=list)  # the files it was read from (model, MTL, textures): Scene.input_files()
     rig: object = None  # animation.Rig: node hierarchy, animations, skins, morph targets (glTF); None: nothing to pose
+    # levels of detail: [(max_pixels, coarser Model), ...], max_pixels decreasing; an instance whose bounding sphere spans
+    # at most max_pixels of the render height is drawn with that model (the last such entry) when culling.lod is on
+    lods: list = None
 
     def __post_init__(self):
         instance(self.name, str, "Model", "name", "a string", AssetError)
@@ -66,6 +69,16 @@ class Model:
             instance(sm.mesh, MeshData, "SubMesh", "mesh", "a MeshData (MeshData.build(positions, indices))", AssetError)
             if isinstance(sm.material, bool) or not isinstance(sm.material, int) or not 0 <= sm.material < len(self.materials):
                 raise AssetError(f"model {self.name!r}: sub-mesh {sm.name!r} uses material {sm.material!r} of {len(self.materials)}")
+        if self.lods is not None:
+            instance(self.lods, list, "Model", "lods", "a list of (max_pixels, Model) pairs", AssetError)
+            last = float("inf")
+            for i, entry in enumerate(self.lods):
+                ok = isinstance(entry, tuple) and len(entry) == 2 and isinstance(entry[1], Model) and not isinstance(entry[0], bool)
+                px = entry[0] if ok else None
+                if not ok or not isinstance(px, (int, float)) or not 0 < px < last:
+                    raise AssetError(f"model {self.name!r}: lods[{i}] must be (max_pixels, Model) with max_pixels > 0 and below the "
+                                     f"entry before it, got {entry!r}")
+                last = px
         self._aabb = None
         self._aabb_version = None
         self._version = 0
@@ -94,6 +107,14 @@ class Model:
                 boxes = [sm.mesh.aabb() for sm in self.submeshes]
                 self._aabb = (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0))
         return self._aabb
+
+    def level(self, pixels: float) -> Model:
+        """The model to draw for an instance whose bounding sphere spans ``pixels`` of the render height (:attr:`lods`)."""
+        out = self
+        for px, m in self.lods or ():
+            if pixels <= px:
+                out = m
+        return out
 
     @property
     def triangle_count(self) -> int:
