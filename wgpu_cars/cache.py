@@ -51,6 +51,7 @@ import numpy as np
 
 from . import output
 from .errors import OutputError, SettingsError, warn
+from .scene import memo
 
 FORMAT_VERSION = 2  # 1: bare .npz / .npy files without metadata
 DEFAULT_CAP_MB = 512
@@ -63,6 +64,11 @@ _STALE_TMP_S = 3600.0  # a temporary file older than this is from a writer that 
 def default_cache_dir() -> Path:
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(base) / "wgpu-cars" / "ibl"
+
+
+def scene_cache_dir() -> Path:
+    """The built-in scene's geometry and textures (wgpu_cars/scene/memo.py), beside the IBL cache."""
+    return default_cache_dir().parent / "scene"
 
 
 def cap_bytes() -> int:
@@ -162,11 +168,12 @@ def entry_record(path) -> dict:
         return {}
 
 
-def load_entry(path, expect: dict, made_from: dict | None = None) -> dict | None:
+def load_entry(path, expect: dict | None, made_from: dict | None = None, label: str = "IBL cache entry") -> dict | None:
     """The arrays of a valid entry, or None (no file, or a bad one: then a warning says why).
 
-    ``expect``: ``{name: (shape, dtype)}`` of every array the entry must hold. ``made_from``: when given, an entry
-    that records another ``environment_hash`` is not used (a warning names both).
+    ``expect``: ``{name: (shape, dtype)}`` of every array the entry must hold; None: the arrays its record lists, as
+    recorded (checksums, finiteness and the record itself are checked all the same). ``made_from``: when given, an
+    entry that records another ``environment_hash`` is not used (a warning names both). ``label`` begins the warnings.
     """
     path = Path(path)
     odd = _not_a_file(path)
@@ -196,12 +203,14 @@ def load_entry(path, expect: dict, made_from: dict | None = None) -> dict | None
                     problem = (f"made from another environment ({(meta.get('made_from') or {}).get('environment', '?')}, "
                                f"hash {recorded}), not this one (hash {wanted})")
                 else:
+                    if expect is None:
+                        expect = {k: (tuple(v.get("shape", ())), v.get("dtype", "?")) for k, v in meta.get("arrays", {}).items()}
                     for name, (shape, dtype) in expect.items():
                         if name not in z.files or name not in meta.get("arrays", {}):
                             problem = f"array {name!r} is missing"
                             break
                         a = z[name]
-                        if a.shape != tuple(shape) or a.dtype != np.dtype(dtype):
+                        if a.shape != tuple(shape) or str(a.dtype) != str(np.dtype(dtype)):
                             problem = f"array {name!r} is {a.dtype}{list(a.shape)}, expected {np.dtype(dtype)}{list(shape)}"
                             break
                         if meta["arrays"][name].get("sha256") != _digest(a):
@@ -216,7 +225,7 @@ def load_entry(path, expect: dict, made_from: dict | None = None) -> dict | None
     except Exception as exc:  # a broken file raises whatever its decoder meets: BadZipFile, EOFError, zlib.error, ...
         problem = f"unreadable ({type(exc).__name__}: {str(exc)[:120]})"
     if problem is not None:
-        warn(f"IBL cache entry {path}: {problem}; recomputing it")
+        warn(f"{label} {path}: {problem}; recomputing it")
         return None
     with contextlib.suppress(OSError):
         os.utime(path)  # recently used: the size cap removes the oldest first
@@ -284,3 +293,18 @@ def info(folder) -> dict:
     items = entries(folder)
     return {"folder": str(folder), "entries": sum(1 for p, _, _ in items if not p.name.endswith(".tmp")),
             "bytes": sum(s for _, s, _ in items), "cap_bytes": cap_bytes()}
+
+
+def scene_entry(what: str, build) -> dict:
+    """The built-in scene's store (scene/memo.py): the arrays of ``what`` from its entry, else ``build()`` written as one."""
+    path = scene_cache_dir() / memo.entry_name(what)
+    arrays = load_entry(path, None, label="scene cache entry")
+    if arrays is not None:
+        return arrays
+    arrays = {k: np.ascontiguousarray(v) for k, v in build().items()}
+    if save_entry(path, arrays, memo.made_from(what)):
+        prune(path.parent, keep=[path])
+    return arrays
+
+
+memo.set_store(scene_entry)

@@ -364,7 +364,7 @@ def encode_image(img, suffix: str, background=(0.0, 0.0, 0.0)) -> bytes:
     buf = io.BytesIO()
     if suffix == ".png":
         mode = {1: "L", 2: "LA", 3: "RGB", 4: "RGBA"}[c]
-        Image.fromarray(np.ascontiguousarray(u8 if c > 1 else u8[:, :, 0]), mode).save(buf, format="PNG")
+        Image.fromarray(np.ascontiguousarray(u8 if c > 1 else u8[:, :, 0]), mode).save(buf, format="PNG", compress_level=PNG_LEVEL)
         return buf.getvalue()
     # JPEG has no alpha: flatten onto the background (display values in [0, 1])
     if c in (2, 4):
@@ -375,6 +375,12 @@ def encode_image(img, suffix: str, background=(0.0, 0.0, 0.0)) -> bytes:
     mode = "L" if u8.shape[2] == 1 else "RGB"
     Image.fromarray(np.ascontiguousarray(u8 if mode == "RGB" else u8[:, :, 0]), mode).save(buf, format="JPEG", quality=95)
     return buf.getvalue()
+
+
+# zlib level of PNG files: 1 writes a 1280x720 frame 4.6x faster than Pillow's default 6 (186 against 854 ms on this
+# project's loaded 2-core host) for a 16% larger file (884 against 763 KB); the file is the same valid PNG, the pixels
+# the same (docs/performance.md, cold start)
+PNG_LEVEL = 1
 
 
 def write_image(path, img, background=(0.0, 0.0, 0.0)) -> Path:

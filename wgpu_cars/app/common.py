@@ -10,7 +10,6 @@ from ..errors import SettingsError
 from ..limits import MAX_COORDINATE
 from ..progress import FractionBar
 from ..renderer import MAX_SIZE, Renderer
-from ..scene import load_scene
 from ..scene.builtin import cars_scene
 from ..scene.framing import CameraRequest, reframe
 
@@ -31,6 +30,8 @@ def load(path: str | None):
     """The scene a command names: a file, or the built-in Cars scene (no path, or ``builtin``)."""
     if path is None or path == "builtin":
         return cars_scene()
+    from ..scene import load_scene  # noqa: PLC0415  start-up: the file readers only when a file is read
+
     return load_scene(path)
 
 

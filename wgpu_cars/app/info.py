@@ -52,21 +52,23 @@ def add_settings_arguments(p) -> None:
 
 
 def cmd_cache(args) -> int:
-    folder = cache.default_cache_dir()
+    folders = (("IBL cache", cache.default_cache_dir()), ("scene cache", cache.scene_cache_dir()))
     if args.clear:
-        n, size = cache.clear(folder)
-        print(f"removed {n} files ({size / 1e6:.1f} MB) from {folder}")
+        for _, folder in folders:
+            n, size = cache.clear(folder)
+            print(f"removed {n} files ({size / 1e6:.1f} MB) from {folder}")
         return 0
-    i = cache.info(folder)
-    print(f"IBL cache: {i['folder']}{'' if Path(folder).is_dir() else ' (not created yet)'}")
-    print(f"  {i['entries']} entries, {i['bytes'] / 1e6:.1f} MB; cap {i['cap_bytes'] / 2**20:.0f} MB "
-          f"(set {cache.CAP_ENV} to change it; the least recently used entries go first)")
-    for p, size, _ in cache.entries(folder):
-        if p.suffix == ".npz":
-            made = cache.entry_record(p).get("made_from") or {}
-            what = made.get("what", "made by an older wgpu-cars (no record)")
-            env = f" from {made['environment']}" if made.get("environment") else ""
-            print(f"  {p.name}  {size / 1e6:.1f} MB  {what}{env}")
+    for label, folder in folders:
+        i = cache.info(folder)
+        print(f"{label}: {i['folder']}{'' if Path(folder).is_dir() else ' (not created yet)'}")
+        print(f"  {i['entries']} entries, {i['bytes'] / 1e6:.1f} MB; cap {i['cap_bytes'] / 2**20:.0f} MB "
+              f"(set {cache.CAP_ENV} to change it; the least recently used entries go first)")
+        for p, size, _ in cache.entries(folder):
+            if p.suffix == ".npz":
+                made = cache.entry_record(p).get("made_from") or {}
+                what = made.get("what", "made by an older wgpu-cars (no record)")
+                env = f" from {made['environment']}" if made.get("environment") else ""
+                print(f"  {p.name}  {size / 1e6:.1f} MB  {what}{env}")
     return 0
 
 

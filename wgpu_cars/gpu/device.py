@@ -53,6 +53,60 @@ def _primary_backends_only() -> None:
 
 _primary_backends_only()
 
+
+def _warm_cffi_types() -> int:
+    """Parse, in one go, every C type string wgpu-py's backend passes to ``ffi.new``; returns how many.
+
+    wgpu-py makes each C struct with ``ffi.new("WGPUXxx *")``, and cffi parses every new type string with pycparser,
+    prefixed by a typedef line for each of wgpu.h's 432 type names: 40-90 ms per string on this project's 2-core
+    host, and a frame of the built-in scene meets 54 of them, so a new process's first frame paid 2-4 s (which had
+    been put down to lavapipe's first use of each pipeline). One parse of all of them costs about one string's.
+    The strings are the literals of the backend's own source, spelled exactly as it spells them (cffi caches by the
+    string); each is parsed as cffi parses one (a parameter of a dummy function) and stored where cffi keeps its
+    parses (``ffi._parsed_types``). Only a speed-up: on any difference in wgpu-py's or cffi's internals it does nothing.
+    """
+    try:
+        import re  # noqa: PLC0415
+        from pathlib import Path  # noqa: PLC0415
+
+        from wgpu.backends.wgpu_native import _api, _ffi, _helpers  # noqa: PLC0415
+
+        ffi, parser = _ffi.ffi, _ffi.ffi._parser
+        src = Path(_api.__file__).read_text() + Path(_helpers.__file__).read_text()
+        declared = {k.split(" ", 1)[1] for k in parser._declarations if k.startswith("typedef ")}
+        base = {"char", "float", "double", "int8_t", "uint8_t", "int16_t", "uint16_t", "int32_t", "uint32_t", "int64_t", "uint64_t",
+                "intptr_t", "uintptr_t"}
+        found = set()
+        for lit in re.findall(r'"([A-Za-z_]\w*(?: ?\*| ?\[\])? ?)"', src):
+            name = re.match(r"\w+", lit).group(0)
+            if name not in declared and name not in base:
+                continue
+            found.add(lit if lit != name or name in base else f"{name} *")  # new_struct("WGPUXxx") makes "WGPUXxx *"
+            if name in base:
+                found.add(name)
+        found.update(f for f in re.findall(r'"(void\([^"()]*\))"', src) if all(
+            re.match(r"\w+", a.strip()).group(0) in declared | base | {"void"} for a in f[5:-1].split(",")))
+        cdecls = sorted(c for c in found if c not in ffi._parsed_types)
+        if not cdecls:
+            return 0
+        ast = parser._parse("void __dummy(\n" + ",\n".join(cdecls) + "\n);")[0]  # as cffi parses one: void __dummy(\n%s\n);
+        params = ast.ext[-1].type.args.params
+        if len(params) != len(cdecls):
+            return 0
+        with ffi._lock:
+            for cdecl, node in zip(cdecls, params):
+                tp = parser._get_type_and_quals(node.type)[0]
+                raw = tp.is_raw_function
+                if raw:
+                    tp = tp.as_function_pointer()
+                ffi._parsed_types.setdefault(cdecl, (ffi._get_cached_btype(tp), raw))
+        return len(cdecls)
+    except Exception:
+        return 0
+
+
+WARMED_CFFI_TYPES = _warm_cffi_types() if os.environ.get("WGPU_CARS_WARM_CFFI", "1") != "0" else 0
+
 # Features we use when the adapter has them. Each one has a fallback path.
 WANTED_FEATURES = (
     "timestamp-query",  # per-pass GPU timing; CPU fallback otherwise

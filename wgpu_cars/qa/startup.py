@@ -43,6 +43,7 @@ print(json.dumps({"marks": marks, "frame_gpu_ms": first["frame_gpu_ms"], "cpu_pr
 """
 
 TARGET_S = 3.0  # issue 16: the built-in scene with a warm IBL cache, command to PNG
+HELP_TARGET_S = 0.5  # issue 25: `wgpu-cars --help`
 
 
 def _wall(cmd: list[str]) -> tuple[float, str]:
@@ -62,13 +63,16 @@ def run(scene: str | None, size: tuple[int, int], runs: int = 5, log=print) -> d
         cmd = [sys.executable, "-m", "wgpu_cars", "render", *([scene] if scene else []), "--size", f"{size[0]}x{size[1]}", "-o", png]
         first, _ = _wall(cmd)
         log(f"first start (fills the IBL disk cache if it was empty): {first:.2f} s")
-        walls, phases = [], []
-        for i in range(runs):  # alternate the CLI and the phase-timing process, so slow spells hit both
+        walls, phases, helps = [], [], {"wgpu-cars --help": [], "wgpu-cars render --help": []}
+        for i in range(runs):  # alternate the CLI, the phase-timing process and --help, so slow spells hit all
             w, _ = _wall(cmd)
             walls.append(w)
             _, out = _wall([sys.executable, "-c", _PHASES, scene or "", str(size[0]), str(size[1]), png])
             phases.append(json.loads(out.strip().splitlines()[-1]))
-            log(f"  start {i + 1}/{runs}: {w:.2f} s   phases: {phases[-1]['marks']}")
+            for what, args in (("wgpu-cars --help", ["--help"]), ("wgpu-cars render --help", ["render", "--help"])):
+                helps[what].append(_wall([sys.executable, "-m", "wgpu_cars", *args])[0])
+            log(f"  start {i + 1}/{runs}: {w:.2f} s   phases: {phases[-1]['marks']}   --help {helps['wgpu-cars --help'][-1]:.2f} s, "
+                f"render --help {helps['wgpu-cars render --help'][-1]:.2f} s")
     names = list(phases[0]["marks"])
     cumulative = {k: statistics.median(p["marks"][k] for p in phases) for k in names}
     prev, each = 0.0, {}
@@ -85,6 +89,9 @@ def run(scene: str | None, size: tuple[int, int], runs: int = 5, log=print) -> d
         "first_frame_gpu_ms": statistics.median(p["frame_gpu_ms"] for p in phases),
         "second_frame_cpu_record_submit_ms": statistics.median(p["second_record_submit_ms"] for p in phases),
         "second_frame_gpu_ms": statistics.median(p["second_gpu_ms"] for p in phases),
+        "help_s": {k: round(statistics.median(v), 3) for k, v in helps.items()}, "help_all_s": {k: [round(x, 3) for x in v]
+                                                                                               for k, v in helps.items()},
+        "help_target_s": HELP_TARGET_S,
     }
 
 
@@ -98,4 +105,8 @@ def format_report(r: dict) -> str:
              f" {r['first_frame_cpu_record_submit_ms']:.0f} ms, GPU {r['first_frame_gpu_ms']:.0f} ms;"
              f" the same frame again in that process: record + submit {r['second_frame_cpu_record_submit_ms']:.0f} ms,"
              f" GPU {r['second_frame_gpu_ms']:.0f} ms"]
+    for what, sec in r.get("help_s", {}).items():
+        met = "met" if sec <= r["help_target_s"] else "not met"
+        goal = f"; target <= {r['help_target_s']:g} s: {met}" if what == "wgpu-cars --help" else ""
+        lines.append(f"  {what}: median {sec:.2f} s ({', '.join(f'{x:.2f}' for x in r['help_all_s'][what])}){goal}")
     return "\n".join(lines)

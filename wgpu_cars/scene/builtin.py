@@ -31,15 +31,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import memo, proctex
 from . import primitives as P
-from . import proctex
 from .camera import Camera
 from .environment import Environment, equirect_directions, procedural_sky
 from .lights import Light
 from .material import Material, TextureRef
 from .mesh import MeshData, merge
 from .model import Model, SubMesh
-from .obj_export import export_obj
 from .scene import Scene, transform
 
 # Towards the sun: ahead of the cars (+X), behind the default camera's right shoulder, 25 degrees up
@@ -68,10 +67,14 @@ SKY_SCALE = 0.6  # the procedural sky's radiance scale: a deeper sky, so the sun
 def _sky(width: int) -> Environment:
     # a stronger Mie glow (turbidity) warms the sky around the low sun; the ground
     # below the horizon is asphalt-coloured, so reflections of it match the floor
-    env = procedural_sky(width, sun_direction=tuple(sun_direction()), sun_radiance=600.0 / SKY_SCALE, turbidity=1.6,
-                         ground=(0.06, 0.055, 0.05))
-    img = env.image * SKY_SCALE
-    return Environment("equirect", env.source.replace("procedural-sky(", f"procedural-sky(scale={SKY_SCALE}, "), image=img)
+    kw = {"sun_direction": tuple(sun_direction()), "sun_radiance": 600.0 / SKY_SCALE, "turbidity": 1.6, "ground": (0.06, 0.055, 0.05)}
+    def build() -> dict:
+        env = procedural_sky(width, **kw)
+        return {"image": env.image * SKY_SCALE, "source": np.frombuffer(env.source.encode(), np.uint8).copy()}
+
+    arrays = memo.cached(f"sky {width} {sorted(kw.items())!r} {SKY_SCALE!r}", build)
+    source = bytes(arrays["source"]).decode()
+    return Environment("equirect", source.replace("procedural-sky(", f"procedural-sky(scale={SKY_SCALE}, "), image=arrays["image"])
 
 
 def default_environment(width: int = 512) -> Environment:
@@ -429,23 +432,34 @@ def car_model(spec: CarSpec, detail: float = 1.0, lods=CAR_LODS) -> Model:
     export uses less, to keep the asset small). ``lods``: (max pixels, detail)
     of its coarser levels (Model.lods), the same materials on fewer triangles.
     """
-    parts, tyre = _car_parts(spec, detail)
-    materials = _car_materials(spec, tyre)
+    levels = _car_geometry(spec, (detail,) + tuple(detail * d for _, d in lods))
+    parts, tread_band = levels[0]
+    materials = _car_materials(spec, tread_band)
     subs, mats = [], []
-    for key, meshes in parts.items():
-        if not meshes:
-            continue
-        subs.append(SubMesh(key, merge(meshes), len(mats)))
+    for key, mesh in parts.items():
+        subs.append(SubMesh(key, mesh, len(mats)))
         mats.append(materials[key])
     model = Model(spec.name, subs, mats)
     if lods:
-        levels = []
-        for px, d in lods:
-            coarse, _ = _car_parts(spec, detail * d)
-            keys = [key for key, meshes in parts.items() if meshes]
-            levels.append((px, Model(f"{spec.name}@{d:g}", [SubMesh(k, merge(coarse[k]), i) for i, k in enumerate(keys)], mats)))
-        model.lods = levels
+        model.lods = [(px, Model(f"{spec.name}@{d:g}", [SubMesh(k, coarse[k], i) for i, k in enumerate(parts)], mats))
+                      for (px, d), (coarse, _) in zip(lods, levels[1:])]
     return model
+
+
+def _car_geometry(spec: CarSpec, details: tuple) -> list:
+    """Per detail, one car's merged mesh per material key and its tyre's tread band, through the scene's disk cache
+    (scene/memo.py: one entry per car, keyed by the code that makes it, the spec and the details)."""
+
+    def build() -> dict:
+        out = {}
+        for i, d in enumerate(details):
+            parts, tyre = _car_parts(spec, d)
+            out[f"{i}.tread_band"] = np.asarray(_tread_band(tyre), np.float64)
+            out.update(memo.pack_meshes({k: merge(m) for k, m in parts.items() if m}, f"{i}."))
+        return out
+
+    arrays = memo.cached(f"car {details!r} {spec!r}", build)
+    return [(memo.unpack_meshes(arrays, f"{i}."), tuple(float(v) for v in arrays[f"{i}.tread_band"])) for i in range(len(details))]
 
 
 def _car_parts(spec: CarSpec, detail: float) -> tuple[dict, MeshData]:
@@ -535,7 +549,7 @@ def _car_parts(spec: CarSpec, detail: float) -> tuple[dict, MeshData]:
     return parts, tyre
 
 
-def _car_materials(spec: CarSpec, tyre: MeshData) -> dict:
+def _car_materials(spec: CarSpec, tread_band: tuple) -> dict:
     s = spec
     if s.livery:
         perimeter = 2 * (s.width + (s.belt - s.sill))  # around the body's mid section
@@ -549,7 +563,7 @@ def _car_materials(spec: CarSpec, tyre: MeshData) -> dict:
         "glass": _glass(),
         "interior": _interior(),
         "chrome": _chrome(),
-        "rubber": _tex_material("rubber", proctex.tread(tread_v=_tread_band(tyre)), "tread", normal_scale=1.0) if s.livery else _rubber(),
+        "rubber": _tex_material("rubber", proctex.tread(tread_v=tread_band), "tread", normal_scale=1.0) if s.livery else _rubber(),
         "trim": _trim(),
         "eye": Material("eye_white", base_color=(0.82, 0.82, 0.80, 1.0), roughness=0.25),
         "iris": Material(f"{s.name}_iris", base_color=(*s.iris, 1.0), roughness=0.2),
@@ -791,4 +805,6 @@ def export_hero(folder, detail: float = 0.5):
     This made ``assets/models/racer/``: ``python -c "from wgpu_cars.scene.builtin import export_hero;
     export_hero('assets/models/racer')"``.
     """
+    from .obj_export import export_obj  # noqa: PLC0415  (start-up: imageio only when exporting)
+
     return export_obj(car_model(CARS[0], detail=detail, lods=()), folder, name=CARS[0].name)

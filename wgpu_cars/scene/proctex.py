@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 
+from . import memo
 from .color import linear_to_srgb
 
 # ---------------------------------------------------------------- building blocks
@@ -153,6 +154,7 @@ def _cracks(size: int, rng: np.random.Generator, cells: int, width: float, amoun
 
 
 @functools.lru_cache(maxsize=8)
+@memo.disk_maps
 def asphalt(size: int = 512, seed: int = 11, tile_m: float = 6.0) -> dict:
     """Weathered parking-lot asphalt covering ``tile_m`` metres: {"albedo", "normal", "arm"} uint8 RGB."""
     rng = np.random.default_rng(seed)
@@ -183,6 +185,7 @@ def _dash(x: np.ndarray, period: float, length: float) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
+@memo.disk_maps
 def road(size: int = 512, seed: int = 23, length_m: float = 10.0, width_m: float = 10.0) -> dict:
     """Fresh two-lane asphalt with painted markings: {"albedo", "normal", "arm"} uint8 RGB.
 
@@ -246,6 +249,7 @@ def _star_mask(du: np.ndarray, dv: np.ndarray, radius: float, points: int = 5, i
 
 
 @functools.lru_cache(maxsize=8)
+@memo.disk_maps
 def livery(size: int = 256, seed: int = 5, paint=(0.50, 0.015, 0.01), stripe=(0.85, 0.75, 0.05), star=(0.85, 0.62, 0.04),
            aspect: float = 1.0, roundel_v: float = 0.5, metallic: float = 0.35, roughness: float = 0.22) -> dict:
     """Body paint for a loft-mapped car body (see ``primitives.superellipse_loft`` UVs).
@@ -290,6 +294,7 @@ def livery(size: int = 256, seed: int = 5, paint=(0.50, 0.015, 0.01), stripe=(0.
 
 
 @functools.lru_cache(maxsize=4)
+@memo.disk_maps
 def tread(size: int = 256, seed: int = 3, blocks: int = 40, tread_v=(0.36, 0.64)) -> dict:
     """Tyre rubber on lathe UVs (u around the wheel, v along the profile): tread blocks, ribbed sidewalls.
 
@@ -321,6 +326,7 @@ def tread(size: int = 256, seed: int = 3, blocks: int = 40, tread_v=(0.36, 0.64)
 
 
 @functools.lru_cache(maxsize=2)
+@memo.disk_maps
 def lens(size: int = 256) -> dict:
     """A headlight on sphere/lathe UVs (front at u = 0.75, v = 0.5): a bright core, a reflector ring.
 
@@ -341,6 +347,7 @@ def lens(size: int = 256) -> dict:
 
 
 @functools.lru_cache(maxsize=4)
+@memo.disk_maps
 def cone_bands(bands=((0.4, 0.55), (0.66, 0.75)), rows: int = 256) -> dict:
     """Traffic-cone shell paint along the lathe's v (a (rows, 4) strip): orange plastic, white bands.
 
@@ -360,6 +367,7 @@ def cone_bands(bands=((0.4, 0.55), (0.66, 0.75)), rows: int = 256) -> dict:
 
 
 @functools.lru_cache(maxsize=2)
+@memo.disk_maps
 def strata(rows: int = 256, seed: int = 31) -> dict:
     """Desert sandstone along a loft's v (a (rows, 4) strip, v = 0 at the foot): banded reds and ochres.
 
