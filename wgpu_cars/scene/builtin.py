@@ -419,10 +419,12 @@ def _covers(coarse: MeshData, fine: MeshData, fine_mask: np.ndarray) -> np.ndarr
     return np.all(inside, axis=2).any(axis=1)
 
 
-# the cars' levels of detail: (max pixels of the render height the car's bounding sphere spans, detail). At 1280x720
-# and the default view the front row (500 and 380 px) keeps every triangle, the cars behind (200-310 px) draw a
-# third of them (5.4k instead of 16k), a car smaller than 150 px a quarter.
-CAR_LODS = ((360.0, 0.5), (150.0, 0.3))
+# Levels of detail for a car: (max pixels of the render height its bounding sphere spans, detail). The built-in
+# scene uses none: (360, 0.5) and (150, 0.3) halve the default view's triangles (96.9k -> 49.5k) but move FLIP
+# against the reference from 0.0673 to 0.0751 (bench --quick's 640x360, defaults; coarser lofts, window outlines and
+# eyes), and 0.0719 with the glass and the face kept whole (docs/performance.md, "The floor"); ``car_model(...,
+# lods=...)`` builds them for a scene that wants them.
+CAR_LODS: tuple = ()
 
 
 def car_model(spec: CarSpec, detail: float = 1.0, lods=CAR_LODS) -> Model:
@@ -602,7 +604,9 @@ def _hashable(d: dict) -> dict:
 CONE_BANDS = ((0.30, 0.40), (0.47, 0.53))  # heights of the white reflective bands (m)
 
 
-# the cones' levels of detail: (max pixels, shell segments); a cone 20 m away spans about 50 px at 1280x720
+# the cones' levels of detail: (max pixels, shell segments); a cone 20 m away spans about 50 px at 1280x720. FLIP
+# against the reference: 0.06728 -> 0.06689 (defaults), 0.06556 -> 0.06530 (high) at 640x360 (the coarse shells alias
+# a little less than the full ones against the supersampled reference)
 CONE_LODS = ((60.0, 8), (24.0, 5))
 
 
