@@ -67,6 +67,7 @@ from ..scene import model as model_module
 from ..scene.camera import Camera
 from ..settings import resolve, user_layer
 from . import engines
+from . import split as S
 from .common import add_camera_options, apply_camera, camera_request, parse_size
 from .jobs import AnimationSpec, Job, SceneEntry, Still, Turntable, expand, load_job, read_toml_kind, safe_name
 
@@ -248,6 +249,7 @@ class BatchReport:
     video_error: str | None = None
     damaged_lines: int = 0
     total_seconds: float = 0.0  # with loading the scenes and checking what was done
+    split: object = None  # software Vulkan, local workers: the split.Split chosen (workers x LP_NUM_THREADS, the rates)
 
     @property
     def ok(self) -> bool:
@@ -293,7 +295,7 @@ def write_video(path: Path, files: list, fps: float) -> Path:
 
 
 def render_batch(job, out_dir, engine="local", workers: int | None = None, address: str | None = None, cache_dir=None,
-                 video=None, fps: float = 24.0, on_frame=None, on_start=None) -> BatchReport:
+                 video=None, fps: float = 24.0, on_frame=None, on_start=None, split="auto") -> BatchReport:
     """Render every frame of ``job`` (a :class:`~wgpu_cars.app.jobs.Job` or a job file) into ``out_dir``.
 
     ``engine``: ``"local"`` (worker processes), ``"ray"`` (Ray actors; ``address`` a cluster, default: start
@@ -302,6 +304,9 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
     ``on_start(todo, skipped, engine)`` and ``on_frame(record)`` are called in this process (the CLI's
     progress bar); the library prints nothing. Frames already done (manifest and file agree) are skipped.
     Failed frames are in the report; they do not stop the run. Bad input raises a WgpuCarsError first.
+    ``split``: on software Vulkan with local workers and no ``workers`` given, how many workers and lavapipe threads
+    (app/split.py): ``"auto"`` (this machine's last measurement at this size, else measured on the first frames),
+    ``"measure"``, ``(workers, threads)``, or None (the engine's default); the choice is ``report.split``.
     """
     if not isinstance(job, Job):
         job = load_job(job)
@@ -347,11 +352,20 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
                 report.skipped += 1
             else:
                 todo.append(f)
-        eng = engines.make_engine(engine, workers, address) if todo else None
-        report.engine = eng.describe() if eng is not None else "none: every frame was done"
+        plan = S.parse(split) if isinstance(split, str) else split
+        if not (todo and engine == "local" and workers is None and plan is not None and engines.device.gpu_count() == 0):
+            plan = None
+        eng = engines.make_engine(engine, workers, address) if todo and plan is None else None
+        report.engine = (eng.describe() if eng is not None else
+                         "local workers on the CPU (software Vulkan), the split of workers and lavapipe threads chosen first"
+                         if todo else "none: every frame was done")
         if on_start is not None:
             on_start(len(todo), report.skipped, report.engine)
         t_render = time.perf_counter()
+        if plan is not None:
+            todo = _choose_split(plan, job, todo, scenes, out, manifest, report, on_frame, cache_dir)
+            eng = engines.LocalEngine(report.split.workers, report.split.lp_threads, gpus=0) if todo else None
+            report.engine = engines.LocalEngine(report.split.workers, report.split.lp_threads, gpus=0).describe()
         if todo:
             try:
                 _run(eng, job, todo, scenes, out, manifest, report, on_frame, cache_dir)
@@ -367,6 +381,45 @@ def render_batch(job, out_dir, engine="local", workers: int | None = None, addre
             report.video = write_video(video_path, [out / f.file for f in frames], fps)
     report.total_seconds = time.perf_counter() - t0
     return report
+
+
+def _choose_split(plan, job, todo, scenes, out, manifest, report, on_frame, cache_dir) -> list:
+    """Set ``report.split`` (app/split.py); a measurement renders the first frames of ``todo`` (kept, as every frame).
+    Returns the frames still to render."""
+    cores = engines.cpu_count()
+    if isinstance(plan, tuple):
+        report.split = S.Split(plan[0], plan[1], {}, "given with --split")
+        return todo
+    known = S.cached(job.size) if plan == "auto" else None
+    if known is not None:
+        report.split = known
+        return todo
+    splits = S.candidates(cores)
+    if len(todo) < S.needed(splits) + 1:
+        report.split = S.Split(cores, 1, {}, f"not measured: {len(todo)} frames to render, a measurement needs more than "
+                                             f"{S.needed(splits)}; {cores} workers of one thread each")
+        return todo
+    rates = {}
+    for k, t in splits:
+        chunk, todo = todo[:k * S.FRAMES_PER_WORKER], todo[k * S.FRAMES_PER_WORKER:]
+        records: list = []
+
+        def seen(rec, records=records):
+            records.append(rec)
+            if on_frame is not None:
+                on_frame(rec)
+
+        e = engines.LocalEngine(k, t, gpus=0)
+        try:
+            _run(e, job, chunk, scenes, out, manifest, report, seen, cache_dir)
+        finally:
+            e.close()
+        rates[f"{k}x{t}"] = round(S.rate(records, k), 3)
+    best = max(rates, key=rates.get)
+    k, t = (int(x) for x in best.split("x"))
+    report.split = S.Split(k, t, rates, f"measured on this batch's first {S.needed(splits)} frames")
+    S.remember(job.size, report.split)
+    return todo
 
 
 def _check_settings(job: Job, scenes: dict) -> None:
@@ -491,7 +544,8 @@ def cmd_batch(args) -> int:
     fps = args.fps if args.fps is not None else job.animation.fps if job.animation is not None else 24.0  # the video's rate
     try:
         report = render_batch(job, args.output, engine=args.engine, workers=args.workers, address=args.address,
-                              cache_dir=False if args.no_cache else None, video=args.video, fps=fps, on_frame=counted, on_start=start)
+                              cache_dir=False if args.no_cache else None, video=args.video, fps=fps, on_frame=counted, on_start=start,
+                              split=args.split)
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()
@@ -508,6 +562,8 @@ def cmd_batch(args) -> int:
     rate = f", {report.frames_per_second:.2f} frames/s" if n else ""
     print(f"{report.frames} frames: {report.rendered} rendered, {report.skipped} skipped (done before), {len(report.failed)} failed"
           f" in {report.seconds:.1f} s{rate}; manifest {report.out_dir / MANIFEST}")
+    if report.split is not None:
+        print(report.split.describe())
     if report.damaged_lines:
         print(f"note: {report.damaged_lines} damaged line(s) in the manifest were ignored (a run killed while writing one)")
     if report.video is not None:
@@ -535,7 +591,11 @@ def add_arguments(p) -> None:
     p.add_argument("--engine", choices=engines.ENGINES, default="local",
                    help="local: worker processes here (default); ray: Ray actors (pip install 'wgpu-cars[cluster]')")
     p.add_argument("--workers", type=limits.MAX_WORKERS.arg("--workers"), default=None, metavar="K",
-                   help="workers (default: the GPU count, else the CPU cores; for ray the cluster's)")
+                   help="workers (default: the GPU count; on software Vulkan the measured split, see --split; for ray the cluster's)")
+    p.add_argument("--split", type=S.parse, default="auto", metavar="auto|measure|K,T",
+                   help="local workers on software Vulkan without --workers: K worker processes of T lavapipe threads "
+                        "(LP_NUM_THREADS) each; auto (default): this machine's last measurement at this size, else measured on "
+                        "the first frames; measure: measure again")
     p.add_argument("--address", default=None, help="--engine ray: the cluster (default: start Ray on this machine)")
     p.add_argument("--video", metavar="OUT.mp4|OUT.gif", help="also write the frames as a video (mp4 needs the video extra)")
     p.add_argument("--animation", metavar="NAME", help="render an animation (glTF; a name or an index): frame k is the scene posed at "

@@ -184,14 +184,36 @@ def _sigint_ignored():
         signal.signal(signal.SIGINT, old)
 
 
+LP_THREADS_ENV = "LP_NUM_THREADS"  # lavapipe's (llvmpipe's) rasteriser threads, read when the driver loads
+
+
+@contextlib.contextmanager
+def _environment(name: str, value):
+    """``name=value`` in this process's environment while a worker is spawned (it inherits it); None: unchanged."""
+    if value is None:
+        yield
+        return
+    old = os.environ.get(name)
+    os.environ[name] = str(value)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = old
+
+
 class _Proc:
-    def __init__(self, ctx, spec, slot, gpus):
+    def __init__(self, ctx, spec, slot, gpus, lp_threads=None):
         parent, child = ctx.Pipe()
         self.slot = slot
         self.conn = parent
         self.process = ctx.Process(target=_serve, args=(child, spec, slot % gpus if gpus else None), daemon=True,
                                    name=f"wgpu-cars-worker-{slot}")
-        with _sigint_ignored():  # the child ignores Ctrl-C from its first instruction (inherited), not only once _serve runs
+        # the child ignores Ctrl-C from its first instruction (inherited), not only once _serve runs; it starts with
+        # the split's LP_NUM_THREADS in its environment (spawn copies it)
+        with _sigint_ignored(), _environment(LP_THREADS_ENV, lp_threads):
             self.process.start()
         child.close()
         self.keys: set = set()
@@ -208,18 +230,21 @@ class _Proc:
 
 
 class LocalEngine:
-    """``workers`` processes on this machine (default: one per GPU, else one per CPU core)."""
+    """``workers`` processes on this machine (default: one per GPU, else one per CPU core); ``lp_threads``: the
+    ``LP_NUM_THREADS`` of each (lavapipe's rasteriser threads; None: the driver's default, one per core)."""
 
     name = "local"
 
-    def __init__(self, workers: int | None = None):
-        self.gpus = device.gpu_count()
+    def __init__(self, workers: int | None = None, lp_threads: int | None = None, gpus: int | None = None):
+        self.gpus = device.gpu_count() if gpus is None else gpus
         self.workers = _check_workers(workers) or self.gpus or cpu_count()
+        self.lp_threads = lp_threads
         self.pids: list = []  # the live worker processes (tests kill one)
 
     def describe(self) -> str:
         on = f"{self.gpus} GPU{'s' if self.gpus != 1 else ''}" if self.gpus else "the CPU (software Vulkan)"
-        return f"{self.workers} local worker process{'es' if self.workers != 1 else ''} on {on}"
+        threads = f" x {LP_THREADS_ENV}={self.lp_threads}" if self.lp_threads is not None else ""
+        return f"{self.workers} local worker process{'es' if self.workers != 1 else ''}{threads} on {on}"
 
     def close(self) -> None:
         pass
@@ -231,14 +256,14 @@ class LocalEngine:
         ctx = multiprocessing.get_context("spawn")
         todo = list(range(len(tasks)))[::-1]
         deaths = _DeathWatch(self.workers)
-        procs = [_Proc(ctx, spec, slot, self.gpus) for slot in range(min(self.workers, len(tasks)))]
+        procs = [_Proc(ctx, spec, slot, self.gpus, self.lp_threads) for slot in range(min(self.workers, len(tasks)))]
         next_slot = len(procs)
         try:
             while True:
                 for k, p in enumerate(procs):
                     if p.task is None and todo and not p.process.is_alive():  # it died between tasks: holding none
                         p.conn.close()
-                        procs[k] = p = _Proc(ctx, spec, next_slot, self.gpus)
+                        procs[k] = p = _Proc(ctx, spec, next_slot, self.gpus, self.lp_threads)
                         next_slot += 1
                     if p.task is None and todo:
                         i = todo.pop()
@@ -278,7 +303,7 @@ class LocalEngine:
                             while todo:
                                 yield todo.pop(), False, deaths.reason()
                         elif todo:
-                            procs.append(_Proc(ctx, spec, next_slot, self.gpus))
+                            procs.append(_Proc(ctx, spec, next_slot, self.gpus, self.lp_threads))
                             next_slot += 1
         finally:
             for p in procs:
