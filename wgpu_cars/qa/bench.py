@@ -865,11 +865,13 @@ def cmd_bench(args) -> int:
 
 
 def cmd_peer(args) -> int:
-    """bench --peer: the peer scene in wgpu-cars and pygfx, alternated (wgpu_cars/qa/peer.py)."""
-    report = peer.run(args.size or (1280, 720), frames=args.frames or 10, log=lambda s: print(s, flush=True))
+    """bench --peer [pygfx|pyrender|all]: the peer scene in wgpu-cars and the peer(s), alternated (wgpu_cars/qa/peer.py)."""
+    peers = tuple(peer.PEERS) if args.peer == "all" else (args.peer,)
+    report = peer.run(args.size or (1280, 720), frames=args.frames or 10, log=lambda s: print(s, flush=True), peers=peers)
     print(f"\npeer scene, {report['size'][0]}x{report['size'][1]}, median of {report['frames'] * report['rounds']} frames per side:")
     for c, r in report["configs"].items():
-        print(f"  {c:<12} wgpu-cars {r['wgpu_cars_ms']:7.1f} ms   pygfx {r['pygfx_ms']:7.1f} ms   ratio {r['ratio']:.2f}")
+        vs = "   ".join(f"{p} {r[p + '_ms']:7.1f} ms   ratio {r['ratio_' + p]:.2f}" for p in peers if p + "_ms" in r)
+        print(f"  {c:<12} wgpu-cars {r['wgpu_cars_ms']:7.1f} ms   {vs}")
     if args.json:
         print(f"wrote {output.write_json(args.json, report)}")
     return 0
@@ -909,7 +911,8 @@ def add_arguments(p) -> None:
     p.add_argument("--json", metavar="OUT", help="write the full report as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
     p.add_argument("--quick", action="store_true", help="small and fast (640x360, 3 frames, reduced sweep): a CI smoke run")
-    p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
+    p.add_argument("--peer", nargs="?", const="pygfx", choices=("pygfx", "pyrender", "all"), default=None,
+                   help="the peer scene against pygfx (default; the peer extra), pyrender (the pyrender extra) or both, alternated")
     p.add_argument("--floor", action="store_true",
                    help="the cost model: unit costs of this device, then per pass of a frame its floor next to its measured ms "
                         "(defaults and high; --set for others)")
