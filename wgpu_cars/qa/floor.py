@@ -130,6 +130,10 @@ _CS = """
 }
 """
 
+# the G-buffer's targets as they are, and one packing of them (measured by bench --floor, not used: another session is
+# changing the G-buffer's targets; see _Bench._build_packing)
+PACKING = {"now": ("rgba16float", "rgba8unorm-srgb", "rgba8unorm", "rgba16float"), "packed": ("rgba32uint", "rgba16float")}
+
 # -- unit costs ---------------------------------------------------------------------------------------
 
 
@@ -152,6 +156,7 @@ class Units:
     triangle_gbuffer: float = 0.0  # the same through the G-buffer program (its material shader on tiny triangles' blocks)
     dispatch_fixed: float = 0.0
     invocation: float = 0.0  # ms per compute invocation
+    packing: dict = field(default_factory=dict)  # "write now" / "write packed" / "read now" / "read packed": ms per pixel
     raw: dict = field(default_factory=dict)  # the microbenchmarks' medians, ms
     rounds: int = 0
     seconds: float = 0.0
@@ -256,6 +261,7 @@ class _Bench:
             _const_fs([TAP_FORMAT]), [TAP_FORMAT], depth={"format": "depth32float", "depth_write_enabled": True,
                                                           "depth_compare": "always"}), depth=("clear", dw))
         self._build_taps()
+        self._build_packing()
         self._build_compute()
 
     def _source(self, kind: str):
@@ -306,6 +312,39 @@ class _Bench:
             f = "linear" if kind.endswith("linear") else "nearest"
             return self.dev.create_sampler(mag_filter=f, min_filter=f, compare="less-equal")
         return self.dev.create_sampler(mag_filter="linear", min_filter="linear", mipmap_filter="linear")
+
+    def _build_packing(self):
+        """The G-buffer's targets as they are (normal rgba16float, albedo rgba8unorm-srgb, ARM rgba8unorm, emissive
+        rgba16float) against one packing of them (an rgba32uint of an octahedral normal in 2 x 16 bits, albedo and ARM
+        in 8 bits each with the specular level and the lit flag, plus the emissive rgba16float): writing them (a
+        constant shader), and the lighting pass's reads of them (loads, and for the packing its unpacking)."""
+        now, packed = PACKING["now"], PACKING["packed"]
+        for name, fmts in (("now", now), ("packed", packed)):
+            self.kinds[f"pack write {name}"] = self._pass_kind(list(fmts), self.pipeline(_const_fs(fmts), fmts),
+                                                                 slots=tuple(range(10, 10 + len(fmts))))
+        w, h = self.size
+        srcs = {}
+        for fmt in dict.fromkeys(now + packed):
+            t = self._tex((w, h), fmt, U.TEXTURE_BINDING | U.RENDER_ATTACHMENT, label=f"pack {fmt}")
+            srcs[fmt] = t.create_view()
+        for name, fmts in (("now", now), ("packed", packed)):
+            decl = "".join(f"@group(0) @binding({i}) var t{i}: {'texture_2d<u32>' if f.endswith('uint') else 'texture_2d<f32>'};\n"
+                           for i, f in enumerate(fmts))
+            if name == "now":
+                body = "let px = vec2i(p.xy);\n    return " + " + ".join(f"textureLoad(t{i}, px, 0)" for i in range(len(fmts))) + ";"
+            else:
+                body = ("let px = vec2i(p.xy);\n    let g = textureLoad(t0, px, 0);\n"
+                        "    let e = unpack2x16snorm(g.x);\n"
+                        "    var n = vec3f(e, 1.0 - abs(e.x) - abs(e.y));\n"
+                        "    let k = max(-n.z, 0.0);\n"
+                        "    n = normalize(vec3f(n.xy + select(vec2f(k), vec2f(-k), n.xy >= vec2f(0.0)), n.z));\n"
+                        "    let albedo = unpack4x8unorm(g.y);\n    let arm = unpack4x8unorm(g.z);\n"
+                        "    return vec4f(n, albedo.w) + pow(albedo, vec4f(2.2)) + arm + textureLoad(t1, px, 0);")
+            fs = decl + "@fragment fn fs(@builtin(position) p: vec4f) -> @location(0) vec4f {\n    " + body + "\n}\n"
+            pipe = self.pipeline(fs, [TAP_FORMAT])
+            bg = self.dev.create_bind_group(layout=pipe.get_bind_group_layout(0),
+                                            entries=[{"binding": i, "resource": srcs[f]} for i, f in enumerate(fmts)])
+            self.kinds[f"pack read {name}"] = self._pass_kind(TAP_FORMAT, pipe, bind_group=bg)
 
     def _build_taps(self):
         for kind in _TAP_KINDS:
@@ -532,6 +571,8 @@ def measure_units(gpu, size=(1280, 720), rounds: int = 5, log=None, between=None
     u.depth_write = max(0.0, (raw["depth write"] - base - (raw["clear depth32float"] - u.pass_fixed)) / px)
     for kind in _TAP_KINDS:
         u.tap[kind] = max(0.0, (raw[f"tap {kind}"] - base) / (px * K_TAPS))
+    for what in ("write now", "write packed", "read now", "read packed"):
+        u.packing[what] = max(0.0, (raw[f"pack {what}"] - u.pass_fixed) / px)
     u.dispatch_fixed = raw["dispatch 1"]
     u.invocation = max(0.0, (raw["dispatch full"] - raw["dispatch 1"]) / px)
     u.triangle, u.triangle_gbuffer, info = b.triangles.slopes(raw)
@@ -899,11 +940,18 @@ def run(scene, size=(1280, 720), frames: int = 7, rounds: int = 5, configs: dict
                        "parts_ms": {k: round(v, 2) for k, v in f.parts.most_common()},
                        "fragments": f.fragments, "triangles": f.triangles, "taps": {k: int(v) for k, v in f.taps.most_common()},
                        "wgpu_passes": f.wgpu_passes, "notes": f.notes}
+        gb, lit = floors.get("gbuffer", PassFloor("gbuffer")), floors.get("lighting", PassFloor("lighting"))
+        pk = units.packing
+        packing = {"gbuffer_fragments": gb.fragments, "lighting_fragments": lit.fragments,
+                   "write_saved_ms": round((pk["write now"] - pk["write packed"]) * gb.fragments, 2),
+                   "read_saved_ms": round((pk["read now"] - pk["read packed"]) * lit.fragments, 2)}
         report["configs"][name] = {"settings": settings, "frame_wall_ms": round(statistics.median(walls[name]), 2), "passes": rows,
+                                   "packing": packing,
                                    "sum_measured_ms": round(sum(r_["measured_ms"] for r_ in rows.values()), 2),
                                    "sum_floor_ms": round(sum(r_["floor_ms"] for r_ in rows.values()), 2),
                                    "covered_pixels": _covered(probe)}
         log(format_config(name, report["configs"][name]))
+        log(format_packing(report["units"], report["configs"][name]))
     return report
 
 
@@ -929,6 +977,17 @@ def format_config(name: str, c: dict) -> str:
     return "\n".join(lines)
 
 
+def format_packing(u: dict, c: dict) -> str:
+    """What packing the G-buffer would save (measured targets and reads, at this frame's fragments; not done here)."""
+    pk, p = u["packing"], c["packing"]
+    ns = {k: v * 1e6 for k, v in pk.items()}
+    return (f"  G-buffer packing (measured, not applied: {', '.join(PACKING['now'])} -> {', '.join(PACKING['packed'])}): writes "
+            f"{ns['write now']:.1f} -> {ns['write packed']:.1f} ns/px, the lighting pass's reads {ns['read now']:.1f} -> "
+            f"{ns['read packed']:.1f} ns/px (with the unpacking); at this frame's {p['gbuffer_fragments']} G-buffer and "
+            f"{p['lighting_fragments']} lit fragments: {p['write_saved_ms']:+.1f} ms in the G-buffer, {p['read_saved_ms']:+.1f} ms "
+            "in the lighting pass (positive: saved)")
+
+
 def format_units(u: dict) -> str:
     """The unit-cost table: ns per pixel, fragment, tap or triangle; ms for the fixed costs."""
     units = Units(tuple(u["size"]), **{k: v for k, v in u.items() if k != "size"})
@@ -945,6 +1004,7 @@ def format_report(report: dict) -> str:
     for name, c in report["configs"].items():
         out.append("")
         out.append(format_config(name, c))
+        out.append(format_packing(report["units"], c))
     return "\n".join(out)
 
 
