@@ -28,7 +28,31 @@ override HALF_RES_AO: bool = true;
 
 // Screen-space AO at this pixel. Half-resolution AO is upsampled with a joint
 // bilateral filter: the four nearest AO texels, bilinear weights times a
-// view-depth similarity, so occlusion does not leak across silhouettes.
+// view-depth similarity, so occlusion does not leak across silhouettes. The four
+// texels come from two gathers at their shared corner (AO, then view depth): the
+// same texels as four loads, clamped to the edge as they were, for two taps
+// instead of four (bench --floor; the image is bit for bit the same).
+struct AoSum {
+    sum: f32,
+    wsum: f32,
+    nearest: f32,
+    nearest_dz: f32,
+};
+
+// one AO texel s = (ao, view depth) with bilinear weight wb: weighted by depth similarity, and the nearest in depth kept
+fn ao_add(a_in: AoSum, s: vec2f, wb: f32, view_depth: f32) -> AoSum {
+    var a = a_in;
+    let dz = abs(s.g - view_depth) / max(view_depth * 0.05, 1e-4);
+    let w = wb * exp(-dz * dz);
+    a.sum += s.r * w;
+    a.wsum += w;
+    if (abs(s.g - view_depth) < a.nearest_dz) {
+        a.nearest_dz = abs(s.g - view_depth);
+        a.nearest = s.r;
+    }
+    return a;
+}
+
 fn screen_ao(px: vec2f, view_depth: f32) -> f32 {
     if (!HALF_RES_AO) {
         return textureLoad(t_ssao, vec2i(px), 0).r;
@@ -37,25 +61,21 @@ fn screen_ao(px: vec2f, view_depth: f32) -> f32 {
     let p = px * vec2f(size) / u_frame.viewport - 0.5;
     let base = vec2i(floor(p));
     let f = p - floor(p);
-    var sum = 0.0;
-    var wsum = 0.0;
-    var nearest = 1.0;
-    var nearest_dz = 1e30;
-    for (var j = 0; j < 2; j++) {
-        for (var i = 0; i < 2; i++) {
-            let q = clamp(base + vec2i(i, j), vec2i(0), size - 1);
-            let s = textureLoad(t_ssao, q, 0).rg;
-            let wb = select(1.0 - f.x, f.x, i == 1) * select(1.0 - f.y, f.y, j == 1);
-            let dz = abs(s.g - view_depth) / max(view_depth * 0.05, 1e-4);
-            let w = wb * exp(-dz * dz);
-            sum += s.r * w;
-            wsum += w;
-            if (abs(s.g - view_depth) < nearest_dz) {
-                nearest_dz = abs(s.g - view_depth);
-                nearest = s.r;
-            }
-        }
-    }
+    // gather order: x (0, 1), y (1, 1), z (1, 0), w (0, 0) from the footprint's top-left texel, base
+    let corner = (vec2f(base) + 1.0) / vec2f(size);
+    let ao = textureGather(0, t_ssao, smp_ao, corner);
+    let dz4 = textureGather(1, t_ssao, smp_ao, corner);
+    var a: AoSum;
+    a.nearest = 1.0;
+    a.nearest_dz = 1e30;
+    // (i, j) = (0, 0), (1, 0), (0, 1), (1, 1): the order the sums had
+    a = ao_add(a, vec2f(ao.w, dz4.w), (1.0 - f.x) * (1.0 - f.y), view_depth);
+    a = ao_add(a, vec2f(ao.z, dz4.z), f.x * (1.0 - f.y), view_depth);
+    a = ao_add(a, vec2f(ao.x, dz4.x), (1.0 - f.x) * f.y, view_depth);
+    a = ao_add(a, vec2f(ao.y, dz4.y), f.x * f.y, view_depth);
+    let sum = a.sum;
+    let wsum = a.wsum;
+    let nearest = a.nearest;
     return select(nearest, sum / wsum, wsum > 1e-3);
 }
 #endif

@@ -95,7 +95,7 @@ def test_lighting_pays_the_shadow_filters_taps_and_the_gbuffer_and_ibl_reads(fil
     assert sum(k for (call, tex, _), k in got.items() if tex == "t_shadow_dir") == n
     for t in ("t_depth", "t_gb_normal", "t_gb_albedo", "t_gb_arm", "t_gb_emissive", "t_tile_masks"):
         assert got[("load", t, "lod0")] == 1
-    assert got[("load", "t_ssao", "lod0")] == 4  # the 2x2 joint bilateral upsample
+    assert got[("gather", "t_ssao", "auto")] == 2 and ("load", "t_ssao", "lod0") not in got  # the 2x2 bilateral upsample: 2 gathers
     assert got[("sample_level", "t_prefilter", "lod")] == 1 and got[("sample_level", "t_brdf_lut", "lod0")] == 1
 
 

@@ -178,8 +178,8 @@ def shading_bindings(v: Variant) -> list:
             b.append(B.texture("t_shadow_spot", dim="2d-array", sample="depth", source=R.SHADOW_SPOT_MAPS))
         b += [B.sampler("smp_shadow", "comparison", source=Sampler("shadow")),
               B.sampler("smp_shadow_hard", "comparison", source=Sampler("shadow_hard"))]
-    if v.ssao:
-        b.append(B.texture("t_ssao", sample="unfilterable-float", source=R.SSAO))
+    if v.ssao:  # gathered (passes/lighting.wgsl screen_ao): a filterable view and a sampler (gathers do not filter)
+        b += [B.texture("t_ssao", source=R.SSAO), B.sampler("smp_ao", source=Sampler("nearest"))]
     if v.ibl:
         b += [B.uniform("u_ibl_shade", IBL_SHADE, B.FS, source=Uniform(_ibl_shade)),
               B.texture("t_irradiance", dim="cube", source=R.IBL_IRRADIANCE),

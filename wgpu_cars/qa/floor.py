@@ -97,6 +97,7 @@ _TAP_KINDS = {
                     "textureSampleLevel(t, s, (p.xy + vec2f(f32(i % 3) - 0.5, f32(i / 3) - 0.5)) / vec2f(size), 0.0)"),
     "bilinear 4B": ("texture_2d<f32>", "sampler",
                     "textureSampleLevel(t, s, (p.xy + vec2f(f32(i % 3) - 0.5, f32(i / 3) - 0.5)) / vec2f(size), 0.0)"),
+    "gather 4B": ("texture_2d<f32>", "sampler", "textureGather(0, t, s, (p.xy + vec2f(f32(i % 3), f32(i / 3))) / vec2f(size))"),
     "trilinear": ("texture_2d<f32>", "sampler", "textureSample(t, s, p.xy / 400.0 + vec2f(f32(i), f32(i * 7)) * 0.003)"),
     "trilinear lod": ("texture_2d<f32>", "sampler",
                       "textureSampleLevel(t, s, p.xy / 400.0 + vec2f(f32(i), f32(i * 7)) * 0.003, 1.2 + 0.3 * sin(p.x * 0.01 + f32(i)))"),
@@ -271,7 +272,7 @@ class _Bench:
             dev.queue.write_texture({"texture": t}, np.full((h, w, 4), 0.5, np.float16), {"bytes_per_row": w * 8, "rows_per_image": h},
                                     (w, h, 1))
             return t.create_view()
-        if kind in ("load 4B", "bilinear 4B"):
+        if kind in ("load 4B", "bilinear 4B", "gather 4B"):
             t = self._tex((w, h), "rgba8unorm", U.TEXTURE_BINDING | U.COPY_DST)
             dev.queue.write_texture({"texture": t}, np.full((h, w, 4), 128, np.uint8), {"bytes_per_row": w * 4, "rows_per_image": h},
                                     (w, h, 1))
@@ -774,6 +775,8 @@ def tap_unit(tap: TC.Tap, textures: dict) -> str:
     cube = tap.texture.startswith(("t_env", "t_irradiance", "t_prefilter", "t_shadow_point")) or (info and info[2] == "3d")
     if tap.call == "compare":
         return f"compare {filt}"
+    if tap.call == "gather":
+        return "gather 4B"
     width = {"rgba16float": "8B", "rg32float": "8B", "rgba32float": "16B", "rgba32uint": "16B"}.get(fmt, "4B")
     if tap.call == "load" or filt == "nearest":
         return "load depth" if fmt.startswith("depth") else f"load {width}"

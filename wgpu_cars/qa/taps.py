@@ -207,6 +207,8 @@ class _Counter:
 
     def _tap(self, name: str, args: list, env: dict) -> Tap:
         kind = TEXTURE_CALLS[name]
+        if name == "textureGather" and args and self.ev.expr(args[0]) is not None:
+            args = args[1:]  # textureGather(component, t, s, coords): the component comes first (not for depth textures)
         tex = env.get(args[0], args[0]) if args else "?"
         smp = env.get(args[1], args[1]) if kind != "load" and len(args) > 1 else ""
         level = "auto"
