@@ -19,7 +19,7 @@ with pyrender 0.1.45 (the ``pyrender`` extra): OpenGL through EGL on Mesa
 forward renderer with a shadowed directional light and no image-based lighting,
 so it is compared with wgpu-cars' ``high`` and with the sun and its shadow alone
 (``sun+shadow``: no SSAO, bloom, IBL or sky). The same sphere (trimesh's
-``uv_sphere(1.5, [160, 320])``, 102k triangles) and plane, the same materials,
+``uv_sphere(1.5, [160, 160])``, 101k triangles) and plane, the same materials,
 ambient 0.3, the sun's direction and 2.5, the camera; the shadow flag
 ``SHADOWS_DIRECTIONAL``; a frame is ``OffscreenRenderer.render`` (colour and
 depth read back to numpy). pyrender 0.1.45 pins PyOpenGL 3.1.0, which works here
@@ -137,7 +137,7 @@ class PyrenderPeer:
 
         self.pyrender = pyrender
         scene = pyrender.Scene(ambient_light=(0.3, 0.3, 0.3), bg_color=(0.0, 0.0, 0.0, 1.0))
-        sphere = trimesh.creation.uv_sphere(radius=1.5, count=[160, 320])
+        sphere = trimesh.creation.uv_sphere(radius=1.5, count=[160, 160])  # 101,120 triangles (pygfx's 320 x 160: 102,400)
         mat = pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.6, roughnessFactor=0.35)
         scene.add(pyrender.Mesh.from_trimesh(sphere, material=mat, smooth=True), pose=_translation(0.0, 1.5, 0.0))
         h = 6.0
