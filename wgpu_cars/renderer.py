@@ -129,6 +129,9 @@ class Renderer:
     each frame (render, read-back) run alone, in call order per thread.
     """
 
+    # the record context each pass gets (a quality tool may put a subclass here: qa/floor.py's probe)
+    context_class = PassContext
+
     def __init__(self, size=(1280, 720), settings=None, gpu=None, cache_dir=None, passes=PASSES):
         """``cache_dir``: where IBL maps are cached (default: the user cache dir); ``False`` disables the disk cache."""
         if not (cache_dir is None or cache_dir is False or isinstance(cache_dir, (str, os.PathLike))):
@@ -338,7 +341,7 @@ class Renderer:
         cpu_timed = not self.timer.gpu
         pass_stats: dict = {}
         for node in compiled.order:
-            ctx = PassContext(self.device, enc, resources, frame_group, frame, self.timer, node.name,
+            ctx = self.context_class(self.device, enc, resources, frame_group, frame, self.timer, node.name,
                               frozenset(r for r in node.optional if r in compiled.available), node.data, owner=node.obj)
             node.obj.record(ctx)
             pass_stats[node.name] = ctx.stats
@@ -377,7 +380,8 @@ class Renderer:
             t[:3, 3] = origin  # the frozen frustum, in this frame's camera-relative coordinates
             frustum = Frustum.from_matrix(cull_camera.projection(w / h) @ cull_camera.view() @ t)
         cull = frustum if settings.culling.frustum else None
-        draws = drawlist.build(scene.objects, origin, cull)
+        lod = rsize[1] / (2.0 * math.tan(math.radians(cam.fov_y) / 2.0)) if settings.culling.lod else None
+        draws = drawlist.build(scene.objects, origin, cull, lod_scale=lod)
         shadows = shadow_setup.setup(scene, settings, cam, w / h)
         packed = light_packing.pack(scene.lights, origin, frustum if settings.culling.frustum else _everything(),
                                     rsize, settings.lighting.tile_size, shadow_slots=shadows.slots)

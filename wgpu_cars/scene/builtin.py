@@ -31,15 +31,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import memo, proctex
 from . import primitives as P
-from . import proctex
 from .camera import Camera
 from .environment import Environment, equirect_directions, procedural_sky
 from .lights import Light
 from .material import Material, TextureRef
 from .mesh import MeshData, merge
 from .model import Model, SubMesh
-from .obj_export import export_obj
 from .scene import Scene, transform
 
 # Towards the sun: ahead of the cars (+X), behind the default camera's right shoulder, 25 degrees up
@@ -68,10 +67,14 @@ SKY_SCALE = 0.6  # the procedural sky's radiance scale: a deeper sky, so the sun
 def _sky(width: int) -> Environment:
     # a stronger Mie glow (turbidity) warms the sky around the low sun; the ground
     # below the horizon is asphalt-coloured, so reflections of it match the floor
-    env = procedural_sky(width, sun_direction=tuple(sun_direction()), sun_radiance=600.0 / SKY_SCALE, turbidity=1.6,
-                         ground=(0.06, 0.055, 0.05))
-    img = env.image * SKY_SCALE
-    return Environment("equirect", env.source.replace("procedural-sky(", f"procedural-sky(scale={SKY_SCALE}, "), image=img)
+    kw = {"sun_direction": tuple(sun_direction()), "sun_radiance": 600.0 / SKY_SCALE, "turbidity": 1.6, "ground": (0.06, 0.055, 0.05)}
+    def build() -> dict:
+        env = procedural_sky(width, **kw)
+        return {"image": env.image * SKY_SCALE, "source": np.frombuffer(env.source.encode(), np.uint8).copy()}
+
+    arrays = memo.cached(f"sky {width} {sorted(kw.items())!r} {SKY_SCALE!r}", build)
+    source = bytes(arrays["source"]).decode()
+    return Environment("equirect", source.replace("procedural-sky(", f"procedural-sky(scale={SKY_SCALE}, "), image=arrays["image"])
 
 
 def default_environment(width: int = 512) -> Environment:
@@ -416,12 +419,53 @@ def _covers(coarse: MeshData, fine: MeshData, fine_mask: np.ndarray) -> np.ndarr
     return np.all(inside, axis=2).any(axis=1)
 
 
-def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
+# Levels of detail for a car: (max pixels of the render height its bounding sphere spans, detail). The built-in
+# scene uses none: (360, 0.5) and (150, 0.3) halve the default view's triangles (96.9k -> 49.5k) but move FLIP
+# against the reference from 0.0673 to 0.0751 (bench --quick's 640x360, defaults; coarser lofts, window outlines and
+# eyes), and 0.0719 with the glass and the face kept whole (docs/performance.md, "The floor"); ``car_model(...,
+# lods=...)`` builds them for a scene that wants them.
+CAR_LODS: tuple = ()
+
+
+def car_model(spec: CarSpec, detail: float = 1.0, lods=CAR_LODS) -> Model:
     """One cartoon car built from lofts and lathes; one sub-mesh per material.
 
-    ``detail`` scales every segment count (1: about 13k triangles; the OBJ
-    export uses less, to keep the asset small).
+    ``detail`` scales every segment count (1: about 16k triangles; the OBJ
+    export uses less, to keep the asset small). ``lods``: (max pixels, detail)
+    of its coarser levels (Model.lods), the same materials on fewer triangles.
     """
+    levels = _car_geometry(spec, (detail,) + tuple(detail * d for _, d in lods))
+    parts, tread_band = levels[0]
+    materials = _car_materials(spec, tread_band)
+    subs, mats = [], []
+    for key, mesh in parts.items():
+        subs.append(SubMesh(key, mesh, len(mats)))
+        mats.append(materials[key])
+    model = Model(spec.name, subs, mats)
+    if lods:
+        model.lods = [(px, Model(f"{spec.name}@{d:g}", [SubMesh(k, coarse[k], i) for i, k in enumerate(parts)], mats))
+                      for (px, d), (coarse, _) in zip(lods, levels[1:])]
+    return model
+
+
+def _car_geometry(spec: CarSpec, details: tuple) -> list:
+    """Per detail, one car's merged mesh per material key and its tyre's tread band, through the scene's disk cache
+    (scene/memo.py: one entry per car, keyed by the code that makes it, the spec and the details)."""
+
+    def build() -> dict:
+        out = {}
+        for i, d in enumerate(details):
+            parts, tyre = _car_parts(spec, d)
+            out[f"{i}.tread_band"] = np.asarray(_tread_band(tyre), np.float64)
+            out.update(memo.pack_meshes({k: merge(m) for k, m in parts.items() if m}, f"{i}."))
+        return out
+
+    arrays = memo.cached(f"car {details!r} {spec!r}", build)
+    return [(memo.unpack_meshes(arrays, f"{i}."), tuple(float(v) for v in arrays[f"{i}.tread_band"])) for i in range(len(details))]
+
+
+def _car_parts(spec: CarSpec, detail: float) -> tuple[dict, MeshData]:
+    """The meshes of one car per material key at ``detail``, and its tyre (the tread texture's band)."""
     s = spec
     shape = _CarShape(s, detail)
     q = shape.q
@@ -504,8 +548,13 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
         for side in (-1, 1):
             parts["beacon"].append(P.capsule(0.06, 0.26, 12, 3).transformed(transform((side * 0.28, s.roof + 0.06, zc), (0, 0, 90))))
 
+    return parts, tyre
+
+
+def _car_materials(spec: CarSpec, tread_band: tuple) -> dict:
+    s = spec
     if s.livery:
-        perimeter = 2 * (shape.half_w * 2 + (s.belt - s.sill))  # around the body's mid section
+        perimeter = 2 * (s.width + (s.belt - s.sill))  # around the body's mid section
         maps = proctex.livery(aspect=perimeter / s.length, roundel_v=0.5 + s.wheel_shift / s.length, **_hashable(s.livery))
         paint = _tex_material(f"{s.name}_paint", maps, f"livery/{s.name}")
     else:
@@ -516,7 +565,7 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
         "glass": _glass(),
         "interior": _interior(),
         "chrome": _chrome(),
-        "rubber": _tex_material("rubber", proctex.tread(tread_v=_tread_band(tyre)), "tread", normal_scale=1.0) if s.livery else _rubber(),
+        "rubber": _tex_material("rubber", proctex.tread(tread_v=tread_band), "tread", normal_scale=1.0) if s.livery else _rubber(),
         "trim": _trim(),
         "eye": Material("eye_white", base_color=(0.82, 0.82, 0.80, 1.0), roughness=0.25),
         "iris": Material(f"{s.name}_iris", base_color=(*s.iris, 1.0), roughness=0.2),
@@ -526,13 +575,7 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
         "neon": _emissive(f"{s.name}_neon", s.neon, 14.0),
         "beacon": _emissive("beacon", (1.0, 0.45, 0.02), 12.0, base=(0.6, 0.3, 0.02)),
     }
-    subs, mats = [], []
-    for key, meshes in parts.items():
-        if not meshes:
-            continue
-        subs.append(SubMesh(key, merge(meshes), len(mats)))
-        mats.append(materials[key])
-    return Model(s.name, subs, mats)
+    return materials
 
 
 def _tread_band(tyre: MeshData) -> tuple:
@@ -561,13 +604,36 @@ def _hashable(d: dict) -> dict:
 CONE_BANDS = ((0.30, 0.40), (0.47, 0.53))  # heights of the white reflective bands (m)
 
 
-def cone_model(segments: int = 16) -> Model:
+# the cones' levels of detail: (max pixels, shell segments); a cone 20 m away spans about 50 px at 1280x720. FLIP
+# against the reference: 0.06728 -> 0.06689 (defaults), 0.06556 -> 0.06530 (high) at 640x360 (the coarse shells alias
+# a little less than the full ones against the supersampled reference)
+CONE_LODS = ((60.0, 8), (24.0, 5))
+
+
+def cone_model(segments: int = 16, lods=CONE_LODS) -> Model:
     """A 70 cm traffic cone: a black square base and an orange shell with two white bands (2 sub-meshes).
 
     The shell is one lathe span plus a tip cap (about 50 triangles): the
     bands are painted by a small texture along the profile (its v
     coordinate), not cut into the geometry, so 10,000 instances stay cheap.
+    ``lods``: (max pixels, shell segments) of its coarser levels (Model.lods), the same materials.
     """
+    shell, v_of = _cone_shell(segments)
+    base_h = 0.035
+    maps = proctex.cone_bands(tuple((v_of(a), v_of(b)) for a, b in CONE_BANDS))
+    foot = P.box((0.38, base_h, 0.38)).transformed(transform((0, base_h / 2, 0)))
+    mats = [
+        _tex_material("cone_shell", maps, "cone", normal=False),
+        Material("cone_base", base_color=(0.03, 0.03, 0.03, 1.0), roughness=0.85),
+    ]
+    model = Model("cone", [SubMesh("shell", shell, 0), SubMesh("base", foot, 1)], mats)
+    if lods:
+        model.lods = [(px, Model(f"cone@{n}", [SubMesh("shell", _cone_shell(n)[0], 0), SubMesh("base", foot, 1)], mats)) for px, n in lods]
+    return model
+
+
+def _cone_shell(segments: int):
+    """The cone's shell lathe at ``segments``, and the v coordinate of a height along its profile."""
     base_h, height, r0, r1 = 0.035, 0.70, 0.16, 0.028
     slope = math.atan2(r0 - r1, height - base_h)
     side = (math.cos(slope), math.sin(slope))
@@ -576,13 +642,7 @@ def cone_model(segments: int = 16) -> Model:
     lengths = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(np.asarray(prof), axis=0), axis=1))])
     slant = lengths[1]
     v_of = lambda y: (y - base_h) / (height - base_h) * slant / lengths[-1]  # noqa: E731 - lathe v along the profile
-    maps = proctex.cone_bands(tuple((v_of(a), v_of(b)) for a, b in CONE_BANDS))
-    foot = P.box((0.38, base_h, 0.38)).transformed(transform((0, base_h / 2, 0)))
-    mats = [
-        _tex_material("cone_shell", maps, "cone", normal=False),
-        Material("cone_base", base_color=(0.03, 0.03, 0.03, 1.0), roughness=0.85),
-    ]
-    return Model("cone", [SubMesh("shell", shell, 0), SubMesh("base", foot, 1)], mats)
+    return shell, v_of
 
 
 def lamp_post_model() -> Model:
@@ -749,4 +809,6 @@ def export_hero(folder, detail: float = 0.5):
     This made ``assets/models/racer/``: ``python -c "from wgpu_cars.scene.builtin import export_hero;
     export_hero('assets/models/racer')"``.
     """
-    return export_obj(car_model(CARS[0], detail=detail), folder, name=CARS[0].name)
+    from .obj_export import export_obj  # noqa: PLC0415  (start-up: imageio only when exporting)
+
+    return export_obj(car_model(CARS[0], detail=detail, lods=()), folder, name=CARS[0].name)
