@@ -53,6 +53,7 @@ from .frame import views as debug_views
 from .frame.data import FrameData, PassContext
 from .frame.graph import FrameGraph, GraphError, History
 from .gpu import textures as T
+from .gpu.deform import DeformStreams
 from .gpu.device import get_gpu
 from .gpu.pipelines import CACHE
 from .gpu.timing import PassTimer
@@ -72,6 +73,7 @@ from .passes.skybox import SkyboxPass
 from .passes.ssao import SSAOBlurPass, SSAOPass
 from .passes.tonemap import TonemapPass
 from .passes.transparent import TransparentPass
+from .scene.animation import rest_scene
 from .scene.camera import Camera, Frustum
 from .scene.scene import Scene
 from .settings import RenderSettings, ResolvedSettings, resolve, user_layer
@@ -155,6 +157,7 @@ class Renderer:
         self.instances = StreamBuffer(self.device, wgpu.BufferUsage.VERTEX, "instances")
         self.light_stream = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, "lights")
         self.frame_stream = StreamBuffer(self.device, wgpu.BufferUsage.UNIFORM, "frame")
+        self.deforms = DeformStreams(self.device, self.gpu.limits)  # skins and morph targets (gpu/deform.py)
         self.timer = PassTimer(self.device, self.gpu.has("timestamp-query"))
         self.samplers = {"linear": T.linear_sampler(self.device), "nearest": T.nearest_sampler(self.device),
                          "shadow": T.comparison_sampler(self.device), "shadow_hard": T.comparison_sampler(self.device, filtered=False)}
@@ -225,6 +228,8 @@ class Renderer:
         """
         if time is not None or animation is not None:  # the scene posed at that time (scene/animation.py)
             scene = scene.at(0.0 if time is None else time, animation)
+        elif isinstance(scene, Scene):
+            scene = rest_scene(scene)  # skins and morph targets at their rest pose (the scene itself when it has none)
         with self._lock:
             return self._frame(scene, camera, output, debug_view, cull_camera, live)
 
@@ -352,6 +357,7 @@ class Renderer:
         frame.buffers["instances"] = self.instances.write(inst if len(inst) else np.zeros((1, 16), np.float32))
         frame.buffers["lights"] = self.light_stream.write(frame.lights.data)
         frame.buffers["frame"] = self._frame_uniform(frame)
+        frame.deforms = self.deforms.upload(frame)  # skinned and morphed parts: nothing at all when the scene has none
 
     def _import_inputs(self, g: FrameGraph, scene, s) -> dict:
         """The scene's inputs: geometry, lights, the environment cube and IBL maps (made at load time, cached)."""

@@ -74,6 +74,8 @@ MAP = Enum("MAP", {"base_color": 1, "normal": 2, "emissive": 4, "metallic": 8, "
                    "specular": 128,  # the specular level in R
                    "shared_uv": 256},  # every map samples the same UV set through the same matrix (uv_base_color)
            doc="material map bits")
+# skins and morph targets (gpu/deform.py, common/deform.wgsl): a DeformParams slot or offset that is not there
+DEFORM = Enum("DEFORM", {"none": 0xFFFFFFFF}, doc="an absent morph attribute or block")
 CULL_FACE = Enum.of("CULL_FACE", ("back", "front", "none"), doc="triangle culling (the pipelines' cull_mode names)")
 TRANSPARENCY = Enum.of("TRANSPARENCY", ("blend", "dither"), doc="how blended materials are drawn")
 

@@ -16,10 +16,19 @@
 // materials under transparency.mode=dither); a material permutation like MAPS.
 override ALPHA_MODE: u32 = 0u;
 
+#if DEFORMED
+#include "common/deform.wgsl"
+
+@vertex
+fn vs_main(v: VertexIn, @builtin(vertex_index) vertex_index: u32) -> SurfaceVsOut {  // skins, morph targets
+    return surface_vertex(deformed_surface(v, vertex_index));
+}
+#else
 @vertex
 fn vs_main(v: VertexIn) -> SurfaceVsOut {
     return surface_vertex(v);
 }
+#endif
 
 struct GBufferOut {
     @location(0) normal: vec4f,

@@ -22,8 +22,16 @@ struct ShadowVsOut {
 #endif
 };
 
+#if DEFORMED
+#include "common/deform.wgsl"
+
+@vertex
+fn vs_main(v_in: VertexIn, @builtin(vertex_index) vertex_index: u32) -> ShadowVsOut {  // skins, morph targets: positions only
+    let v = deformed_point(v_in, vertex_index);
+#else
 @vertex
 fn vs_main(v: VertexIn) -> ShadowVsOut {  // VertexIn: position and uv only (passes/shadow.py SHADOW_ATTRIBUTES), [+ the extras]
+#endif
     let world = instance_matrix(v) * vec4f(v.position, 1.0);
     var o: ShadowVsOut;
     o.position = u_view.view_proj * world;

@@ -22,10 +22,19 @@
 #endif
 #include "common/shading.wgsl"
 
+#if DEFORMED
+#include "common/deform.wgsl"
+
+@vertex
+fn vs_main(v: VertexIn, @builtin(vertex_index) vertex_index: u32) -> SurfaceVsOut {  // skins, morph targets
+    return surface_vertex(deformed_surface(v, vertex_index));
+}
+#else
 @vertex
 fn vs_main(v: VertexIn) -> SurfaceVsOut {
     return surface_vertex(v);
 }
+#endif
 
 @fragment
 fn fs_main(in: SurfaceVsOut, @builtin(front_facing) front: bool) -> @location(0) vec4f {

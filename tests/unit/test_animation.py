@@ -20,7 +20,7 @@ from wgpu_cars.errors import AssetError, AssetWarning, SettingsError
 from wgpu_cars.frame import drawlist
 from wgpu_cars.frame import shadows as shadow_setup
 from wgpu_cars.scene import Camera, Frustum, Light, Scene
-from wgpu_cars.scene.animation import MorphTargets, Sampler, clock, deform, sample, slerp
+from wgpu_cars.scene.animation import MorphTargets, Sampler, clock, deform, rest_scene, sample, slerp
 from wgpu_cars.scene.gltf import load_gltf
 from wgpu_cars.scene.mesh import MeshData
 from wgpu_cars.settings import RenderSettings
@@ -254,10 +254,66 @@ def test_skinned_strip_bent_90_degrees_by_one_joint_lands_where_the_joint_matric
     assert np.allclose(p, want, atol=1e-6)
     assert np.allclose(n, [[0, 0, 1]] * 6, atol=1e-6)  # a turn about z keeps +z normals
     assert np.allclose(t[4:], [[0, 1, 0]] * 2, atol=1e-6)  # the tangent (+x) turned a quarter: +y
-    # not drawn deformed yet: the part stays at its rest place, and the file says so once
-    assert np.allclose(obj.transforms[0], np.eye(4))
-    assert len([w for w in warned if "skins and morph targets are read but not drawn deformed" in w]) == 1
-    assert not any("animation" in w for w in warned)
+    # drawn by the GPU: no warning; the part's box is the union of each joint matrix times the box of the vertices it
+    # moves: joint 0 keeps [0,1]x[0,1], joint 1 turns [0,1]x[1,2] about (0, 1) into [-1,0]x[1,2]
+    assert warned == []
+    lo, hi = d.aabb
+    assert np.allclose(lo, [-1, 0, 0]) and np.allclose(hi, [1, 2, 0])
+    assert np.all(p >= lo - 1e-9) and np.all(p <= hi + 1e-9)
+
+
+def test_a_skinned_part_is_placed_by_the_object_alone_not_by_its_mesh_node(tmp_path):
+    """The spec ignores a skinned mesh node's own transform: the joints place the vertices (model space)."""
+    g = Gltf()
+    j0, j1, pos = strip(g)
+    mesh_node = len(g.json["nodes"]) - 1
+    g.json["nodes"][mesh_node]["translation"] = [5.0, 0.0, 0.0]  # must not move the skinned strip
+    g.animate(j1, "rotation", [0.0, 1.0], [quat_z(0), quat_z(90)])
+    model, _ = load(g, tmp_path)
+    sc = Scene()
+    sc.add("s", model, tr(0, 0, 3))
+    obj = sc.at(1.0).objects[0]
+    assert np.allclose(obj.transforms[0], tr(0, 0, 3))  # the object's transform, without the mesh node's (5, 0, 0)
+    lo, hi = obj.world_aabbs()
+    assert np.allclose(lo[0], [-1, 0, 3]) and np.allclose(hi[0], [1, 2, 3])  # the posed box, placed
+
+
+def test_a_scene_without_a_time_draws_skins_and_morph_targets_at_their_rest_pose(tmp_path):
+    g = Gltf()
+    j0, j1, pos = strip(g)
+    g.json["nodes"][j1]["rotation"] = list(quat_z(90))  # the skeleton's rest is bent: not the bind pose
+    node, qpos, d_pos, _ = morph_quad(g, mesh_weights=[0.5, 0.0])
+    model, _ = load(g, tmp_path)
+    sc = Scene()
+    sc.add("m", model)
+    rest = rest_scene(sc)
+    assert rest is not sc and rest_scene(sc).objects == rest.objects  # made once: the same objects every frame
+    skinned = next(o for o in rest.objects if o.deform is not None and o.deform.skinned)
+    morphed = next(o for o in rest.objects if o.deform is not None and o.deform.morphed)
+    assert np.allclose(skinned.deform.meshes(skinned.model)[0][0][4:], [[-1, 1, 0], [-1, 2, 0]], atol=1e-6)
+    assert np.allclose(morphed.deform.meshes(morphed.model)[0][0], qpos + 0.5 * d_pos)
+    lo, hi = morphed.deform.aabb  # the base box grown by the weighted deltas: z up to 0.5 x 2
+    assert np.allclose(lo, [0, 0, 0]) and np.allclose(hi, [1, 1, 1])
+    g2 = Gltf()
+    g2.quad()
+    plain, _ = load(g2, tmp_path, "b.gltf")
+    sc2 = Scene()
+    sc2.add("q", plain)
+    assert rest_scene(sc2) is sc2  # nothing to deform: the scene itself
+
+
+def test_a_bending_skin_redraws_the_shadow_maps_and_a_held_one_keeps_them(tmp_path):
+    g = Gltf()
+    j0, j1, pos = strip(g)
+    g.animate(j1, "rotation", [0.0, 1.0], [quat_z(0), quat_z(90)])
+    model, _ = load(g, tmp_path)
+    sun = Light("directional", direction=(-0.3, -1.0, -0.2), cast_shadows=True)
+    sc = Scene(lights=[sun], camera=Camera(position=(3, 2, 6), target=(0, 1, 0)))
+    sc.add("s", model)
+    # the part's transforms never change (the object's alone): only its joint matrices say that it bends
+    assert np.array_equal(sc.at(0.25).objects[0].transforms, sc.at(0.75).objects[0].transforms)
+    assert shadow_key(sc.at(0.25)) != shadow_key(sc.at(0.75))
+    assert shadow_key(sc.at(1.0)) == shadow_key(sc.at(3.0))  # held at its last pose
 
 
 @pytest.mark.parametrize("jtype,wtype", [(np.uint8, np.float32), (np.uint16, np.float32), (np.uint8, np.uint8), (np.uint16, np.uint16)])
@@ -329,7 +385,7 @@ def test_a_morph_target_at_weight_half_moves_every_vertex_half_way(tmp_path):
     p, n, _ = obj.deform.meshes(obj.model)[0]
     assert np.allclose(p, pos + 0.5 * d_pos)  # the spec's A + W dA, per vertex
     assert np.allclose(p[0], [0, 0, 1]) and np.allclose(p[2], [1, 1, 0])
-    assert len([w for w in warned if "(2 targets)" in w]) == 1
+    assert warned == []  # drawn on the GPU: no warning
 
 
 def test_node_weights_override_mesh_weights_and_an_animation_samples_them(tmp_path):

@@ -479,11 +479,10 @@ def test_unsupported_scene_features_each_warn_once(tmp_path):
         model = load_gltf(g.write(tmp_path / "a.gltf"))
     text = "\n".join(str(w.message) for w in rec)
     for needle in ("animations[0].channels: expected a non-empty array; animation 0 is not played",
-                   "skins and morph targets are read but not drawn deformed yet (no GPU skinning): skinned meshes show their rest "
-                   "pose, morphed meshes their base shape (meshes[0].primitives[0] (1 targets))",
                    "EXT_mesh_gpu_instancing is not supported (GPU instancing", "VENDOR_magic is not supported (ignored)",
                    "2 scenes: only scene 0 (the default) is loaded"):
         assert text.count(needle) == 1, needle
+    assert "not drawn deformed" not in text  # skins and morph targets are drawn (on the GPU): no warning for them
     assert all(w.startswith(f"{tmp_path / 'a.gltf'}: ") for w in model.warnings) and len(model.warnings) == len(rec)
     with pytest.warns(AssetWarning):
         sc = load_scene(tmp_path / "a.gltf")

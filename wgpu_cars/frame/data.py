@@ -136,6 +136,7 @@ class FrameData:
     output: str = "ldr"  # what the frame returns: the display image or the linear HDR image
     board: Blackboard = field(default_factory=Blackboard)
     buffers: dict[str, wgpu.GPUBuffer] = field(default_factory=dict)  # the upload stage's: "instances", "lights"
+    deforms: object = None  # the upload stage's gpu.deform.FrameDeforms: skinned and morphed parts (None: nothing deformed)
 
     def uniform(self, name: str, data: bytes) -> wgpu.GPUBuffer:
         """``data`` in the stream buffer ``name`` (one per pass and binding; made on first use)."""

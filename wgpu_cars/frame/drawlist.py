@@ -86,7 +86,7 @@ def build(objects, origin, frustum: Frustum | None, only_casters: bool = False, 
         total += k
         rel = relative_matrices(obj.transforms, origin)
         if frustum is not None:
-            lo, hi = obj.model.aabb
+            lo, hi = obj.local_aabb  # a deformed part's posed box (skins, morph targets)
             mask = frustum.visible(lo, hi, rel)
             if extra_planes is not None:
                 mask &= Frustum(extra_planes).visible(lo, hi, rel)

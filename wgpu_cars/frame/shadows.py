@@ -234,13 +234,16 @@ def _caster_signature(objects) -> str:
 
     Content, not object identity: a scene posed at a time (``Scene.at``) is made of new objects each frame,
     and a part that did not move (a static part, an animation held at its end) keeps its key, so its maps
-    are not drawn again; a part that moved changes its transforms, so they are.
+    are not drawn again; a part that moved changes its transforms, so they are; a skinned or morphed part that
+    bends changes its joint matrices or weights (``deform.key()``), so they are too.
     """
     h = hashlib.sha1()
     for o in objects:
         if o.cast_shadows:
             h.update(f"{o.model.uid}:{o.model.version}:{o.transforms.shape}".encode())
             h.update(o.transforms.tobytes())
+            if o.deform is not None:
+                h.update(o.deform.key())
     return h.hexdigest()
 
 

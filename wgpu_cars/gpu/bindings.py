@@ -55,6 +55,7 @@ class Binding:
     read_only: bool = True
     texel_format: str = ""
     struct: Struct | None = None
+    dynamic: bool = False  # a uniform bound at an offset given per draw (set_bind_group's dynamic offsets)
     # where the pass context finds the resource (frame/data.py); not part of the layout, so not compared
     source: object = field(default=None, compare=False)
 
@@ -62,6 +63,8 @@ class Binding:
         entry = {"binding": index, "visibility": self.visibility}
         if self.kind == "uniform":
             entry["buffer"] = {"type": wgpu.BufferBindingType.uniform}
+            if self.dynamic:
+                entry["buffer"]["has_dynamic_offset"] = True
         elif self.kind == "storage":
             t = wgpu.BufferBindingType.read_only_storage if self.read_only else wgpu.BufferBindingType.storage
             entry["buffer"] = {"type": t}
@@ -85,8 +88,9 @@ class Binding:
         return f"@group({group}) @binding({index}) var{space} {self.name}: {self.wgsl_type};"
 
 
-def uniform(name: str, struct: Struct, visibility: int = VS | FS, source=None) -> Binding:
-    return Binding(name, "uniform", struct.name, visibility, struct=struct, source=source)
+def uniform(name: str, struct: Struct, visibility: int = VS | FS, source=None, dynamic: bool = False) -> Binding:
+    """``dynamic``: one struct of a buffer of many, chosen per draw by a dynamic offset (bind ``(buffer, 0, struct.size)``)."""
+    return Binding(name, "uniform", struct.name, visibility, struct=struct, source=source, dynamic=dynamic)
 
 
 def storage(name: str, wgsl_type: str, visibility: int = FS, read_only: bool = True, struct: Struct | None = None,

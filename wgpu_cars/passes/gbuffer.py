@@ -24,6 +24,7 @@ from __future__ import annotations
 from ..frame import resources as R
 from ..frame.graph import TextureDesc
 from ..gpu import vertex
+from ..gpu.deform import STATIC, Deformation
 from ..gpu.pipelines import RenderProgram
 from ..materials import MATERIAL_GROUP
 from ..vocab import CULL_FACE
@@ -39,17 +40,18 @@ TARGETS = {
 
 
 def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_mode: int = 0, extras: bool = False,
-            front_face: str = "ccw") -> RenderProgram:
+            front_face: str = "ccw", deform: Deformation = STATIC) -> RenderProgram:
     """``maps`` and ``alpha_mode`` are the material permutation (pipeline constants MAPS, ALPHA_MODE); ``extras``:
     the model has the second vertex stream (vertex colours, second UV set); ``cull``: "none" for double-sided materials;
-    ``front_face``: "cw" for mirrored instances (``Batch.mirrored``)."""
+    ``front_face``: "cw" for mirrored instances (``Batch.mirrored``); ``deform``: a skinned or morphed part's variant
+    (gpu/deform.py: the skin stream and group 3), STATIC for everything else."""
     targets = [TARGETS[R.GB_NORMAL].format, TARGETS[R.GB_ALBEDO].format, TARGETS[R.GB_ARM].format]
     if emissive:
         targets.append(TARGETS[R.GB_EMISSIVE].format)
     return RenderProgram.create(
         "passes/gbuffer.wgsl",
-        [FRAME_GROUP, None, MATERIAL_GROUP],
-        flags={"EMISSIVE": emissive, "VERTEX_EXTRAS": extras},
+        deform.groups([FRAME_GROUP, None, MATERIAL_GROUP]),
+        flags={"EMISSIVE": emissive, "VERTEX_EXTRAS": extras, **deform.flags()},
         constants={"SPECULAR_AA": specular_aa, "MAPS": maps, "ALPHA_MODE": alpha_mode},
         targets=targets,
         depth_format=R.DEPTH_FORMAT,
@@ -57,8 +59,8 @@ def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_m
         depth_compare="greater",
         cull_mode=cull,
         front_face=front_face,
-        vertex_buffers=vertex.layouts(extras=extras),
-        prelude=vertex.wgsl(extras=extras),
+        vertex_buffers=vertex.layouts(extras=extras, skin=deform.skin),
+        prelude=vertex.wgsl(extras=extras, skin=deform.skin),
         fs_entry="fs_main",
     )
 
@@ -95,6 +97,9 @@ class GBufferPass(Pass):
         out += [program(e, "back", True, maps, a, x) for e in (False, True) for maps in (0, 255, 511, 128 | 64 | 7, 256 | 64 | 7)
                 for a in (0, 1, 2) for x in (False, True)]
         out += [program(e, c, True, front_face="cw") for e in (False, True) for c in CULL_FACE]  # mirrored instances
+        # skins and morph targets: every deformed variant, with and without the extras, plain and with every map
+        out += [program(e, "back", True, maps, a, x, deform=d) for d in Deformation.all() for e in (False, True) for x in (False, True)
+                for maps, a in ((0, 0), (511, 1))]
         return out
 
     def record(self, ctx):
@@ -114,35 +119,43 @@ class GBufferPass(Pass):
         )
         rp.set_bind_group(0, ctx.frame_group)
         # one pipeline per material permutation present (with the model's vertex streams); opaque ones first
-        perms = sorted({(f.maps, f.alpha, f.double_sided, frame.models[b.model].extras, b.mirrored) for b in frame.main_draws.batches
+        deforms = frame.deforms  # skinned and morphed parts (None: nothing deformed this frame)
+        perms = sorted({(f.maps, f.alpha, f.double_sided, frame.models[b.model].extras, b.mirrored,
+                         deforms.variant(b.object_index) if deforms is not None else STATIC) for b in frame.main_draws.batches
                         for f in frame.models[b.model].material_features if opaque_in_gbuffer(f, mode)},
-                       key=lambda p: (p[1], p[0], p[2], p[3], p[4]))
-        for maps, alpha, double_sided, extras, mirrored in perms:
+                       key=lambda p: (p[1], p[0], p[2], p[3], p[4], p[5].skin, p[5].morph))
+        for maps, alpha, double_sided, extras, mirrored, dv in perms:
             rp.set_pipeline(program(emissive, "none" if double_sided else cull, specular_aa, maps, alpha, extras,
-                                    "cw" if mirrored else "ccw").pipeline(dev))
+                                    "cw" if mirrored else "ccw", dv).pipeline(dev))
             draw_batches(rp, frame.main_draws, frame.models, frame.instance_buffer, with_materials=True,
                          material_filter=lambda gm, mi, p=(maps, alpha, double_sided, extras):
                          (gm.material_features[mi][:3], gm.extras) == (p[:3], p[3]) and opaque_in_gbuffer(gm.material_features[mi], mode),
-                         mirrored=mirrored)
+                         mirrored=mirrored, deforms=deforms, deform=dv)
         rp.end()
 
 
 def draw_batches(rp, drawlist, models, instance_buffer, with_materials: bool, base_instance_offset: int = 0, material_filter=None,
-                 mirrored: bool | None = None):
+                 mirrored: bool | None = None, deforms=None, deform: Deformation | None = None):
     """Issue one draw_indexed per (batch, sub-mesh) that ``material_filter(model_gpu, material)`` keeps, of the batches
-    whose ``mirrored`` is the one given (None: every batch); returns the draw count."""
+    whose ``mirrored`` is the one given (None: every batch) and, with ``deform``, whose deformed variant is that one
+    (``deforms``: the frame's gpu.deform.FrameDeforms, which binds each deformed draw's data); returns the draw count."""
     draws = 0
     for b in drawlist.batches:
         if not b.instance_count or (mirrored is not None and b.mirrored != mirrored):
             continue
+        dv = deforms.variant(b.object_index) if deforms is not None else STATIC
+        if deform is not None and dv != deform:
+            continue
         gm = models[b.model]
-        subs = [sm for sm in gm.submeshes if material_filter is None or material_filter(gm, sm.material)]
+        subs = [(k, sm) for k, sm in enumerate(gm.submeshes) if material_filter is None or material_filter(gm, sm.material)]
         if not subs:
             continue
         gm.bind_vertices(rp, instance_buffer, base_instance_offset + b.first_instance, b.instance_count)
-        for sm in subs:
+        for k, sm in subs:
             if with_materials:
                 rp.set_bind_group(2, gm.material_groups[sm.material])
+            if dv:
+                deforms.bind(rp, b, k, gm.extras)
             rp.draw_indexed(sm.index_count, b.instance_count, sm.first_index, sm.base_vertex, 0)
             draws += 1
     return draws

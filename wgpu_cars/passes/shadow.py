@@ -29,6 +29,7 @@ from ..frame.graph import TextureDesc
 from ..frame.shadows import UP_TO_DATE
 from ..gpu import bindings as B
 from ..gpu import vertex
+from ..gpu.deform import STATIC, Deformation
 from ..gpu.pipelines import RenderProgram
 from ..gpu.uniforms import Struct
 from ..gpu.uploads import StreamBuffer
@@ -46,28 +47,33 @@ VIEW_STRIDE = 256  # min uniform offset alignment is 256 on most hardware
 SHADOW_ATTRIBUTES = ("position", "uv")
 
 
-def depth_program(linear: bool, alpha: bool, extras: bool = False) -> RenderProgram:
+def depth_program(linear: bool, alpha: bool, extras: bool = False, deform: Deformation = STATIC) -> RenderProgram:
     """``alpha``: alpha-tested (mask, dither, blend) casters; ``extras``: they have the second vertex stream (vertex
-    alpha, second UV set), fetched only for the alpha test."""
+    alpha, second UV set), fetched only for the alpha test; ``deform``: skinned or morphed casters (gpu/deform.py:
+    positions only)."""
     extras = extras and alpha
     return RenderProgram.create(
         "passes/shadow_depth.wgsl",
-        [VIEW_GROUP, None, MATERIAL_GROUP if alpha else None],
-        flags={"FRAGMENT": linear or alpha, "LINEAR_DEPTH": linear, "ALPHA_TEST": alpha, "VERTEX_EXTRAS": extras},
+        deform.groups([VIEW_GROUP, None, MATERIAL_GROUP if alpha else None]),
+        flags={"FRAGMENT": linear or alpha, "LINEAR_DEPTH": linear, "ALPHA_TEST": alpha, "VERTEX_EXTRAS": extras,
+               **deform.flags(normals=False)},
         depth_format=R.DEPTH_FORMAT, depth_write=True, depth_compare="less",
         cull_mode="none",  # single-sided casters (planes, cards) still cast; cube faces are mirrored
-        vertex_buffers=vertex.layouts(SHADOW_ATTRIBUTES, extras=extras),
-        prelude=vertex.wgsl(SHADOW_ATTRIBUTES, extras=extras),
+        vertex_buffers=vertex.layouts(SHADOW_ATTRIBUTES, extras=extras, skin=deform.skin),
+        prelude=vertex.wgsl(SHADOW_ATTRIBUTES, extras=extras, skin=deform.skin),
         fs_entry="fs_main" if (linear or alpha) else None,
     )
 
 
-def _draw_casters(rp, draws, f, instances, base: int, alpha: bool, extras: bool = False):
+def _draw_casters(rp, draws, f, instances, base: int, alpha: bool, extras: bool = False, deform: Deformation = STATIC):
+    deforms = f.deforms
     for b in draws.batches:
         gm = f.models[b.model]
         if alpha and gm.extras != extras:
             continue
-        subs = [sm for sm in gm.submeshes if (gm.material_features[sm.material].alpha != 0) == alpha]
+        if (deforms.variant(b.object_index) if deforms is not None else STATIC) != deform:
+            continue
+        subs = [(k, sm) for k, sm in enumerate(gm.submeshes) if (gm.material_features[sm.material].alpha != 0) == alpha]
         if not subs:
             continue
         if alpha:
@@ -76,9 +82,11 @@ def _draw_casters(rp, draws, f, instances, base: int, alpha: bool, extras: bool 
             rp.set_vertex_buffer(0, gm.vertex_buffer)
             rp.set_vertex_buffer(1, instances, (base + b.first_instance) * 64, b.instance_count * 64)
             rp.set_index_buffer(gm.index_buffer, "uint32")
-        for sm in subs:
+        for k, sm in subs:
             if alpha:
                 rp.set_bind_group(2, gm.material_groups[sm.material])
+            if deform:
+                deforms.bind(rp, b, k, extras)
             rp.draw_indexed(sm.index_count, b.instance_count, sm.first_index, sm.base_vertex, 0)
 
 
@@ -108,7 +116,10 @@ class _DepthPass(Pass):
 
     @classmethod
     def variants(cls):
-        return [depth_program(lin, a, x) for lin in (False, True) for a in (False, True) for x in (False, True) if a or not x]
+        out = [depth_program(lin, a, x) for lin in (False, True) for a in (False, True) for x in (False, True) if a or not x]
+        out += [depth_program(lin, a, x, d) for d in Deformation.all() for lin in (False, True) for a in (False, True)
+                for x in (False, True) if a or not x]  # skinned and morphed casters
+        return out
 
     @staticmethod
     def _work(f, views) -> ShadowWork:
@@ -146,12 +157,16 @@ class _DepthPass(Pass):
             rp = ctx.begin_render_pass(color_attachments=[], depth_stencil_attachment={
                 "view": view, "depth_clear_value": 1.0, "depth_load_op": "clear", "depth_store_op": "store"})
             rp.set_bind_group(0, group)
-            # depth-only casters first, then alpha-tested ones (without, then with the second vertex stream)
+            # depth-only casters first, then alpha-tested ones (without, then with the second vertex stream); static ones, then
+            # each deformed variant present (skinned and morphed casters)
+            variants = [STATIC] if f.deforms is None else \
+                sorted({f.deforms.variant(b.object_index) for b in work.draws[i].batches}, key=lambda d: (d.skin, d.morph))
             for alpha, extras in ((False, False), (True, False), (True, True)):
                 if alpha and not any(f.models[b.model].extras == extras for b in work.draws[i].batches):
                     continue
-                rp.set_pipeline(depth_program(linear, alpha, extras).pipeline(dev))
-                _draw_casters(rp, work.draws[i], f, work.instances, int(work.bases[i]), alpha, extras)
+                for dv in variants:
+                    rp.set_pipeline(depth_program(linear, alpha, extras, dv).pipeline(dev))
+                    _draw_casters(rp, work.draws[i], f, work.instances, int(work.bases[i]), alpha, extras, dv)
             rp.end()
 
 

@@ -43,6 +43,7 @@ from ..frame import resources as R
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu import vertex
+from ..gpu.deform import STATIC, Deformation
 from ..gpu.pipelines import RenderProgram, freeze
 from ..gpu.uploads import StreamBuffer
 from ..materials import MATERIAL_GROUP
@@ -72,15 +73,16 @@ def group(v: Variant) -> B.BindGroupSpec:
 
 
 def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", extras: bool = False, shadow_filter: str = "poisson",
-            cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw") -> RenderProgram:
+            cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw",
+            deform: Deformation = STATIC) -> RenderProgram:
     """``v``: which shadow maps and IBL maps it binds (the lighting pass's Variant, without G-buffer inputs);
-    ``maps``, ``cull`` (none for double-sided materials), ``extras`` and ``front_face`` as for the G-buffer."""
+    ``maps``, ``cull`` (none for double-sided materials), ``extras``, ``front_face`` and ``deform`` as for the G-buffer."""
     constants = {"LIGHTING_MODEL": LIGHTING_MODEL[model], "MAPS": maps, "SPECULAR_AA": specular_aa,
                  **shading_constants(v, shadow_filter, cascaded, multiscatter)}
     return RenderProgram.create(
         "passes/transparent.wgsl",
-        [FRAME_GROUP, group(v), MATERIAL_GROUP],
-        flags={**v.flags(), "EMISSIVE": True, "VERTEX_EXTRAS": extras},
+        deform.groups([FRAME_GROUP, group(v), MATERIAL_GROUP]),
+        flags={**v.flags(), "EMISSIVE": True, "VERTEX_EXTRAS": extras, **deform.flags()},
         constants=constants,
         targets=[(HDR.format, PREMULTIPLIED)],
         depth_format=R.DEPTH_FORMAT,
@@ -88,8 +90,8 @@ def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", e
         depth_compare="greater",  # reversed Z: in front of the opaque surface
         cull_mode=cull,
         front_face=front_face,
-        vertex_buffers=vertex.layouts(extras=extras),
-        prelude=vertex.wgsl(extras=extras),
+        vertex_buffers=vertex.layouts(extras=extras, skin=deform.skin),
+        prelude=vertex.wgsl(extras=extras, skin=deform.skin),
     )
 
 
@@ -194,6 +196,8 @@ class TransparentPass(Pass):
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, cull, x, specular_aa=aa)
                 for maps in (0, 255, 511, 256 | 64 | 7) for cull in CULL_FACE for x in (False, True) for aa in (False, True)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", cull=c, front_face="cw") for c in CULL_FACE]  # mirrored instances
+        out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, extras=x, deform=d) for d in Deformation.all()
+                for maps in (0, 511) for x in (False, True)]  # skinned and morphed surfaces
         return out
 
     def upload(self, f, todo: TransparentDraws):
@@ -219,13 +223,16 @@ class TransparentPass(Pass):
             gm = f.models[d.batch.model]
             sm = gm.submeshes[d.submesh]
             feat = gm.material_features[sm.material]
-            key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras, d.batch.mirrored)
+            dv = f.deforms.variant(d.batch.object_index) if f.deforms is not None else STATIC
+            key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras, d.batch.mirrored, dv)
             if key != current:
                 rp.set_pipeline(program(v, s.lighting.model, *key[:3], s.shadows.filter, v.dir_shadows and f.shadows.cascaded,
-                                        s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw").pipeline(dev))
+                                        s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw", dv).pipeline(dev))
                 current = key
             gm.bind_vertices(rp, todo.buffer, d.first, d.count)
             rp.set_bind_group(2, gm.material_groups[sm.material])
+            if dv:
+                f.deforms.bind(rp, d.batch, d.submesh, gm.extras)
             rp.draw_indexed(sm.index_count, d.count, sm.first_index, sm.base_vertex, 0)
         rp.end()
         ctx.stats["draws"] = len(todo.draws)

@@ -473,19 +473,40 @@ def _unit_rows(v: np.ndarray, fallback) -> np.ndarray:
 
 @dataclass
 class Deform:
-    """What the GPU will need to deform a posed part (phase 2): per sub-mesh of the part's model its skin
-    vertices and morph targets (None where it has none), the skin's joint matrices (J,4,4) in model space
-    (None when not skinned) and the node's morph weights (None without targets)."""
+    """What the GPU needs to deform a posed part: per sub-mesh of the part's model its skin vertices and morph
+    targets (None where it has none), the skin's joint matrices (J,4,4) in model space (None when not skinned),
+    the node's morph weights (None without targets) and ``aabb``, the posed part's box in the space of its
+    instance transforms (the object's space: skinned vertices land in model space, so a skinned part is placed at
+    the object's transforms alone; a morphed one at the object times its node)."""
 
     joint_matrices: np.ndarray | None
     weights: np.ndarray | None
     skin_vertices: list
     morph: list
+    aabb: tuple | None = None  # (lo, hi) float64: bounds, culling and shadow fits follow the pose
 
     def meshes(self, model) -> list:
         """The numpy reference (:func:`deform`) of each of ``model``'s sub-meshes: (positions, normals, tangents)."""
         return [deform(sm.mesh, sv, self.joint_matrices, mt, self.weights)
                 for sm, sv, mt in zip(model.submeshes, self.skin_vertices, self.morph)]
+
+    @property
+    def skinned(self) -> bool:
+        return self.joint_matrices is not None
+
+    @property
+    def morphed(self) -> bool:
+        return self.weights is not None and any(mt is not None and mt.count for mt in self.morph)
+
+    def key(self) -> bytes:
+        """The pose's content (joint matrices, weights): part of the shadow casters' signature (frame/shadows.py), so a
+        caster that bends redraws the maps and one held still keeps them."""
+        out = b""
+        if self.joint_matrices is not None:
+            out += np.ascontiguousarray(self.joint_matrices, np.float64).tobytes()
+        if self.weights is not None:
+            out += b"w" + np.ascontiguousarray(self.weights, np.float64).tobytes()
+        return out
 
 
 def _rest_pose(rig: Rig) -> Pose:
@@ -495,12 +516,21 @@ def _rest_pose(rig: Rig) -> Pose:
     return cached
 
 
-def _part_models(model, rig: Rig) -> tuple:
-    """(the static rest part or None, one model per rig part), made once per model: their upload-cache ids stay."""
-    cache = getattr(rig, "_cache_parts", None)
+def _deformed(p: RigPart) -> bool:
+    """Whether a part changes shape (a skin, or morph targets), not only place."""
+    return p.skinned or any(mt is not None and mt.count for mt in p.morph)
+
+
+def _part_models(model, rig: Rig, deformed_only: bool = False) -> tuple:
+    """(the static part or None, the posed parts' indices into ``rig.parts``, one model per posed part), made once per
+    model: their upload-cache ids stay. ``deformed_only``: the rest pose of a scene without a time, where only parts
+    that change shape (skins, morph targets) are posed and everything else stays baked as the file's rest."""
+    caches = rig.__dict__.setdefault("_cache_parts", {})
+    cache = caches.get(deformed_only)
     if cache is not None and cache[0] is model:
-        return cache[1], cache[2]
-    moving = {i for p in rig.parts for i in p.submeshes}
+        return cache[1:]
+    posed = [i for i, p in enumerate(rig.parts) if _deformed(p) or not deformed_only]
+    moving = {i for k in posed for i in rig.parts[k].submeshes}
     static_subs = [sm for i, sm in enumerate(model.submeshes) if i not in moving]
 
     def sub_model(name: str, subs: list) -> Model:
@@ -513,49 +543,145 @@ def _part_models(model, rig: Rig) -> tuple:
 
     static = sub_model(f"{model.name}/static", static_subs) if static_subs else None
     parts = []
-    for p in rig.parts:
+    for k in posed:
+        p = rig.parts[k]
         subs = [SubMesh(model.submeshes[i].name, mesh, model.submeshes[i].material) for i, mesh in zip(p.submeshes, p.local)]
         parts.append(sub_model(f"{model.name}/{rig.names[p.node]}", subs))
-    rig._cache_parts = (model, static, parts)
-    return static, parts
+    caches[deformed_only] = (model, static, posed, parts)
+    return static, posed, parts
 
 
-def pose_object(obj, time: float, animation=None, loop: bool = False) -> list:
+@dataclass
+class _PartBounds:
+    """Made once per rig part: what its posed box is computed from."""
+
+    joint_boxes: np.ndarray | None  # (J,2,3) bind-space box of the vertices each joint influences (weight > 0)
+    joint_used: np.ndarray | None  # (J,) bool: the joint influences some vertex
+    morph_lo: np.ndarray | None  # (T,3) the smallest position delta of each target, per axis, over the part's vertices
+    morph_hi: np.ndarray | None  # (T,3) the largest
+
+
+def _part_bounds(rig: Rig, k: int, model) -> _PartBounds:
+    cache = rig.__dict__.setdefault("_cache_bounds", {})
+    hit = cache.get(k)
+    if hit is not None:
+        return hit
+    p = rig.parts[k]
+    boxes = used = None
+    if p.skinned and p.skin is not None:
+        n = len(rig.skins[p.skin].joints)
+        lo = np.full((n, 3), np.inf)
+        hi = np.full((n, 3), -np.inf)
+        for sm, sv in zip(model.submeshes, p.skin_vertices):
+            if sv is None:
+                continue
+            pos = np.asarray(sm.mesh.positions, np.float64)
+            for c in range(sv.influences):
+                on = sv.weights[:, c] > 0.0
+                j = sv.joints[on, c].astype(np.int64)
+                np.minimum.at(lo, j, pos[on])
+                np.maximum.at(hi, j, pos[on])
+        used = np.all(lo <= hi, axis=1)
+        boxes = np.stack([np.where(used[:, None], lo, 0.0), np.where(used[:, None], hi, 0.0)], axis=1)
+    mlo = mhi = None
+    deltas = [mt.positions for mt in p.morph if mt is not None and mt.positions is not None and mt.positions.shape[1]]
+    if deltas:
+        mlo = np.min([d.min(axis=1) for d in deltas], axis=0).astype(np.float64)
+        mhi = np.max([d.max(axis=1) for d in deltas], axis=0).astype(np.float64)
+    hit = cache[k] = _PartBounds(boxes, used, mlo, mhi)
+    return hit
+
+
+def _posed_box(b: _PartBounds, model, joints: np.ndarray | None, weights: np.ndarray | None) -> tuple:
+    """The posed part's box: morphed, the rest box grown by each target's smallest and largest delta times its weight;
+    skinned, the union over the joints of each joint matrix times the (grown) box of the vertices it influences (a
+    blended vertex lies in the convex hull of its joints' images of it, so this holds it)."""
+    grow_lo = grow_hi = np.zeros(3)
+    if weights is not None and b.morph_lo is not None and len(weights) == len(b.morph_lo):
+        w = np.asarray(weights, np.float64)[:, None]
+        grow_lo = np.minimum(w * b.morph_lo, w * b.morph_hi).sum(axis=0)
+        grow_hi = np.maximum(w * b.morph_lo, w * b.morph_hi).sum(axis=0)
+    if joints is None or b.joint_boxes is None:
+        lo, hi = model.aabb
+        return lo + grow_lo, hi + grow_hi
+    m = np.asarray(joints, np.float64)[b.joint_used]
+    boxes = b.joint_boxes[b.joint_used]
+    if not len(m):
+        lo, hi = model.aabb
+        return lo + grow_lo, hi + grow_hi
+    c = (boxes[:, 0] + grow_lo + boxes[:, 1] + grow_hi) * 0.5
+    e = (boxes[:, 1] + grow_hi - boxes[:, 0] - grow_lo) * 0.5
+    with np.errstate(over="ignore", invalid="ignore"):
+        cc = np.einsum("jik,jk->ji", m[:, :3, :3], c) + m[:, :3, 3]
+        ee = np.einsum("jik,jk->ji", np.abs(m[:, :3, :3]), e)
+    return (cc - ee).min(axis=0), (cc + ee).max(axis=0)
+
+
+def pose_object(obj, time: float | None, animation=None, loop: bool = False) -> list:
     """``obj`` (a :class:`~wgpu_cars.scene.scene.SceneObject`) posed at ``time``: a list of scene objects.
 
     Without a rig, or with nothing to pose: ``[obj]`` itself. Otherwise the static rest part (the same object
     data each time, so its shadow key stays) and one object per rig part: its instance transforms are the
-    object's times the node's world matrix at ``time``; a skinned part stays at its rest place (its joint
-    matrices are in its :class:`Deform`) until the GPU deforms it.
+    object's times the node's world matrix at ``time``, or the object's alone for a skinned part (its vertices
+    are placed by the joint matrices, in model space: the spec ignores the mesh node's transform). A skinned
+    or morphed part carries a :class:`Deform` (joint matrices, weights, its posed box) that the GPU applies.
+
+    ``time`` None: the rest pose (no animation sampled), with only the parts that change shape posed (skins at
+    the skeleton's rest, morph targets at their default weights); it is made once and the same objects are
+    returned while ``obj`` does not change, so a still scene keeps its shadow maps.
     """
     rig = getattr(obj.model, "rig", None)
     if rig is None or not rig.parts:
         return [obj]
-    pose = rig.pose(rig.find(animation), time, loop)  # a model without that animation: its rest pose
-    rest = _rest_pose(rig) if any(p.skinned for p in rig.parts) else None
-    static, parts = _part_models(obj.model, rig)
+    rest = time is None
+    if rest:
+        if not any(_deformed(p) for p in rig.parts):
+            return [obj]
+        key = (id(obj), obj.model.uid, obj.model.version, obj.name, bool(obj.cast_shadows), obj.transforms.tobytes())
+        cache = rig.__dict__.setdefault("_cache_rest_objects", {})
+        hit = cache.get(key)
+        if hit is not None and hit[0] is obj:
+            return hit[1]
+        pose = _rest_pose(rig)
+    else:
+        pose = rig.pose(rig.find(animation), time, loop)  # a model without that animation: its rest pose
+    static, posed, parts = _part_models(obj.model, rig, deformed_only=rest)
     cls = type(obj)  # SceneObject (scene.py imports this module, so not the other way round)
     out = []
     if static is not None:  # its box lies inside the model's, which the object's transforms were checked against
         out.append(cls.trusted(obj.name, static, obj.transforms, obj.cast_shadows))
-    placed = np.stack([(rest if p.skinned else pose).world[p.node] for p in rig.parts])  # (P,4,4)
+    eye = np.eye(4)
+    rig_parts = [rig.parts[k] for k in posed]
+    placed = np.stack([eye if p.skinned else pose.world[p.node] for p in rig_parts])  # (P,4,4)
     mats = obj.transforms[None] @ placed[:, None]  # (P,K,4,4): object x node
-    checked = _in_range(mats, parts)
-    for p, m, t in zip(rig.parts, parts, mats):
-        name = f"{obj.name}/{rig.names[p.node]}"
-        po = cls.trusted(name, m, np.ascontiguousarray(t), obj.cast_shadows) if checked else _posed(obj, m, name, t)
+    deforms = []
+    for k, p, m in zip(posed, rig_parts, parts):
         joints = pose.joint_matrices(p.skin) if p.skinned and p.skin is not None else None
         w = pose.weights.get(p.node)
         if joints is not None or (w is not None and any(t is not None for t in p.morph)):
-            po.deform = Deform(joints, w, list(p.skin_vertices), list(p.morph))
+            d = Deform(joints, w, list(p.skin_vertices), list(p.morph))
+            d.aabb = _posed_box(_part_bounds(rig, k, m), m, joints, w)
+            deforms.append(d)
+        else:
+            deforms.append(None)
+    boxes = [d.aabb if d is not None else m.aabb for d, m in zip(deforms, parts)]
+    checked = _in_range(mats, boxes)
+    for p, m, t, d, box in zip(rig_parts, parts, mats, deforms, boxes):
+        name = f"{obj.name}/{rig.names[p.node]}"
+        po = cls.trusted(name, m, np.ascontiguousarray(t), obj.cast_shadows) if checked else _posed(obj, m, name, t, box)
+        po.deform = d
         out.append(po)
+    if rest:
+        if len(cache) > 64:
+            cache.clear()
+        cache[key] = (obj, out)
     return out
 
 
-def _in_range(mats: np.ndarray, models: list) -> bool:
+def _in_range(mats: np.ndarray, boxes: list) -> bool:
     """Whether every posed box of every part lies within +-MAX_COORDINATE (all parts at once; else each is checked
-    by the SceneObject constructor, which names the one that does not)."""
-    boxes = np.array([m.aabb for m in models])  # (P,2,3)
+    by the SceneObject constructor, which names the one that does not). ``boxes``: each part's (lo, hi)."""
+    boxes = np.array([np.asarray(b, np.float64) for b in boxes]).reshape(-1, 2, 3)  # (P,2,3)
     c = (boxes[:, 0] + boxes[:, 1]) * 0.5
     e = (boxes[:, 1] - boxes[:, 0]) * 0.5
     with np.errstate(over="ignore", invalid="ignore"):
@@ -566,9 +692,12 @@ def _in_range(mats: np.ndarray, models: list) -> bool:
     return bool(np.all(np.isfinite(mats))) and reach <= MAX_COORDINATE
 
 
-def _posed(obj, model, name, transforms):
+def _posed(obj, model, name, transforms, box):
     try:
-        return type(obj)(name, model, transforms, obj.cast_shadows)
+        o = type(obj)(name, model, transforms, obj.cast_shadows)
+        if not _in_range(np.asarray(transforms)[None], [box]):  # a deformed part's posed box, not its model's rest box
+            raise AssetError(f"object {name!r}: its posed shape reaches beyond +-{MAX_COORDINATE:g}")
+        return o
     except AssetError as exc:
         raise AssetError(f"{exc} (posed by its animation)") from None
 
@@ -611,6 +740,27 @@ def check_animation(scene, animation) -> None:
     names = scene_animations(scene)
     have = ", ".join(f"{n!r} ({d:.3g} s)" for n, d in names) if names else "none"
     raise SettingsError(f"animation {animation!r}: no model of scene {scene.name!r} has it; its animations: {have}")
+
+
+def rest_scene(scene):
+    """``scene`` with its skinned and morphed parts deformed at the rest pose (skins at the skeleton's rest
+    transforms, morph targets at their default weights): what a render without a time draws. The scene itself
+    when no model has a part that changes shape (the same objects: nothing is made per frame)."""
+    objects = []
+    changed = False
+    for o in scene.objects:
+        rig = getattr(getattr(o, "model", None), "rig", None)  # the render's checks name anything that is not an object
+        if rig is None or not rig.parts:
+            objects.append(o)
+            continue
+        posed = pose_object(o, None)
+        changed = changed or len(posed) != 1 or posed[0] is not o
+        objects.extend(posed)
+    if not changed:
+        return scene
+    out = dataclasses.replace(scene, objects=objects)
+    out.camera = scene.camera if scene.camera is not None else scene.frame_camera()  # as pose_scene: framed on the file's rest
+    return out
 
 
 def pose_scene(scene, time: float, animation=None, loop: bool = False):

@@ -19,7 +19,8 @@ sub-meshes stay baked into the rest pose.
 
 A broken animation or skin does not refuse a file that draws: it is one warning that names the key and the
 problem (``animations[0].samplers[1].output: ...; animation 0 is not played``) and the rest pose is shown.
-What is read but not drawn yet (skinned and morphed shapes: the GPU deformation) is one warning per file.
+Skinned and morphed shapes are deformed on the GPU (:mod:`wgpu_cars.gpu.deform`); what the device's limits
+cannot hold is warned there, at upload, naming the file.
 """
 
 from __future__ import annotations
@@ -35,8 +36,6 @@ OUTPUT_TYPES = {"translation": ("VEC3",), "rotation": ("VEC4",), "scale": ("VEC3
 JOINT_TYPES = (5121, 5123)  # unsigned byte, unsigned short
 WEIGHT_INT_TYPES = (5121, 5123)  # normalised unsigned byte, unsigned short
 MORPH_READ = ("POSITION", "NORMAL", "TANGENT")
-DEFORM_NOT_DRAWN = ("skins and morph targets are read but not drawn deformed yet (no GPU skinning): skinned meshes show "
-                    "their rest pose, morphed meshes their base shape")
 
 
 class _Skip(Exception):
@@ -129,10 +128,6 @@ class RigReader:
         part.local.append(local)
         part.skin_vertices.append(sv)
         part.morph.append(mt)
-        if sv is not None:
-            self.r.unsupported(DEFORM_NOT_DRAWN, f"nodes[{ni}] (skin {si})")
-        if mt is not None:
-            self.r.unsupported(DEFORM_NOT_DRAWN, f"{where} ({mt.count} targets)")
 
     def _skin_vertices(self, attrs: dict, where: str, si: int, vertex_map) -> SkinVertices:
         r = self.r

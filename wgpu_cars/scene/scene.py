@@ -107,9 +107,15 @@ class SceneObject:
             raise AssetError(f"object {self.name!r}: transforms must be (K,4,4) numbers, got {np.shape(transforms)}") from None
         self.transforms = t  # checked, and the version bumped, by __setattr__
 
+    @property
+    def local_aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        """The box its instance transforms place: the model's, or a deformed part's posed box (``deform.aabb``)."""
+        d = self.deform
+        return d.aabb if d is not None and d.aabb is not None else self.model.aabb
+
     def world_aabbs(self) -> tuple[np.ndarray, np.ndarray]:
-        """(K,3) min and max of each instance's transformed model AABB."""
-        return _world_aabbs(self.model.aabb, self.transforms)
+        """(K,3) min and max of each instance's transformed box (:attr:`local_aabb`)."""
+        return _world_aabbs(self.local_aabb, self.transforms)
 
 
 def _world_aabbs(aabb, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
