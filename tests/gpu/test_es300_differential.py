@@ -44,6 +44,8 @@ import math
 import numpy as np
 import pytest
 import wgpu
+from fixtures.animated_gltf import bend_strip, morph_grid, quat_x
+from fixtures.gltf_builder import Gltf
 from fixtures.groups import skip
 
 from wgpu_cars import vocab as V
@@ -63,6 +65,7 @@ from wgpu_cars.qa import es300
 from wgpu_cars.qa.testing import PassHarness
 from wgpu_cars.scene import Camera, Material, Model, Scene, TextureRef
 from wgpu_cars.scene import primitives as P
+from wgpu_cars.scene.gltf import load_gltf
 from wgpu_cars.scene.lights import Light
 from wgpu_cars.scene.material import SRGB_SLOTS
 from wgpu_cars.scene.scene import transform
@@ -729,3 +732,109 @@ def test_lighting_directional_shadow_lookup_matches(renderer_factory, tools, fil
     # the comparison covered shadow: the sun's visibility differs across the lit ground
     vis = r.render(sc, debug_view="shadow_factor")[..., 0]
     assert (vis < 40).mean() > 0.03 and (vis > 215).mean() > 0.3
+
+
+# -- the deformed G-buffer vertex stage: skins and morph targets -------------------------------------------------------
+#
+# The WGSL side is a real frame of a hand-built glTF (a strip on 4 influences, one on 8 from JOINTS_1/WEIGHTS_1, a
+# morphed grid with normal and tangent deltas under a normal map); the GLSL side (es300/gbuffer_skinned.vert, the form
+# WebGL 2 renderers use: joints in a uniform array, deltas in a float texture, every target's weight) draws the same
+# vertex, index and instance buffers with its own skin stream (8 influences, weights rounded to unorm16) and delta
+# texture made here from the posed scene's SceneObject.deform, not from the renderer's GPU data.
+
+
+def _deformed_file(tmp_path):
+    g = Gltf()
+    a0, a1, _ = bend_strip(g)
+    b0, b1, _ = bend_strip(g, eight=True)
+    g.json["nodes"][b0]["translation"] = [1.4, 0.0, 0.0]
+    for j in (a1, b1):
+        g.animate(j, "rotation", [0.0, 1.0], [quat_x(0.0), quat_x(-90.0)])
+    node, pos, _ = morph_grid(g, n=4, weights=(0.6, 0.3))
+    prim = g.json["meshes"][-1]["primitives"][0]
+    rng = np.random.default_rng(9)
+    prim["attributes"]["TANGENT"] = g.accessor(np.array([[1, 0, 0, 1]] * len(pos), np.float32))
+    for t in prim["targets"]:
+        t["TANGENT"] = g.accessor((rng.uniform(-1, 1, (len(pos), 3)) * [0, 0.4, 0.3]).astype(np.float32))
+    img = rng.integers(0, 256, (8, 8, 4), dtype=np.uint8)
+    img[..., 2] = 220
+    prim["material"] = g.material(normalTexture={"index": g.texture(img)})
+    g.json["nodes"][node]["translation"] = [-1.3, 0.2, 0.4]
+    g.json["nodes"][node]["rotation"] = [-0.5, 0.0, 0.0, 0.866]
+    return g.write(tmp_path / "deformed.gltf")
+
+
+def _skin8(sv, n):
+    """(N, 2, 8) uint16: the 8-influence stream es300/gbuffer_skinned.vert reads (weights rounded to unorm16)."""
+    j = np.zeros((n, 8), np.uint16)
+    w = np.zeros((n, 8), np.uint16)
+    if sv is not None:
+        j[:, :sv.influences] = sv.joints
+        w[:, :sv.influences] = np.round(sv.weights * 65535.0)
+    return np.ascontiguousarray(np.concatenate([j.reshape(n, 2, 4), w.reshape(n, 2, 4)], axis=2))
+
+
+def _delta_texture(device, mt, n):
+    """es300's morph layout: texel (t * N + v) * 3 + a (position, normal, tangent), 256 wide, rgba32float."""
+    data = np.zeros((mt.count, n, 3, 4), np.float32)
+    for a, arr in enumerate((mt.positions, None if mt.flat_normals else mt.normals, None if mt.computed_tangents else mt.tangents)):
+        if arr is not None:
+            data[:, :, a, :3] = arr
+    flat = data.reshape(-1, 4)
+    rows = -(-len(flat) // 256)
+    img = np.zeros((rows * 256, 4), np.float32)
+    img[: len(flat)] = flat
+    return texture(device, img.reshape(rows, 256, 4), "rgba32float", "es300 morph deltas")
+
+
+def test_gbuffer_skinned_and_morphed_vertex_stage_matches(renderer_factory, tools, tmp_path):
+    sc = Scene(name="deformed-differential")
+    sc.add("m", load_gltf(_deformed_file(tmp_path)), transform((0.1, 0.0, -0.2), (0.0, 15.0, 0.0)))
+    sc.camera = Camera(position=(1.0, 3.0, 4.2), target=(0.4, 0.8, 0.0), fov_y=45.0, near=0.1, far=20.0)
+    r = renderer_factory(GB_SIZE, {"lighting.specular_aa": False, "ssao.enabled": False, "shadows.enabled": False})
+    r.keep_resources = True
+    r.render(sc, debug_view="normal", time=0.6)
+    f = r.last_frame
+    posed = f.scene
+    wgsl = {n: r.read_resource(n) for n in ("gb_normal", "depth")}
+    variants = {f.deforms.variant(b.object_index) for b in f.main_draws.batches}
+    assert {d.skin for d in variants} == {0, 4, 8} and any(d.morph for d in variants)  # every deformed path is drawn
+    smp = Tx.repeat_sampler(r.device)
+    samplers = {n: smp for n in ("diffuseMap", "normalMap", "emissiveMap", "metallicMap", "roughnessMap", "aoMap")}
+    samplers["morphDeltas"] = "nearest"
+    draws = []
+    for b in f.main_draws.batches:
+        gm = r.models.get(b.model)
+        o = posed.objects[b.object_index]
+        d = o.deform
+        inst = (f.instance_buffer, b.first_instance * 64, b.instance_count * 64)
+        for k, sm in enumerate(gm.submeshes):
+            n = b.model.submeshes[k].mesh.vertex_count
+            sv = d.skin_vertices[k] if d is not None and d.joint_matrices is not None else None
+            skin = np.concatenate([_skin8(d.skin_vertices[i] if sv is not None else None, b.model.submeshes[i].mesh.vertex_count)
+                                   for i in range(len(gm.submeshes))])
+            skin_buf = r.device.create_buffer_with_data(data=skin.tobytes(), usage=wgpu.BufferUsage.VERTEX)
+            u, t = _material(r, b.model.materials[sm.material], False)
+            u.update({"useSkin": sv is not None, "vertexBase": sm.base_vertex, "morphVertexCount": n, "morphTargetCount": 0})
+            if sv is not None:
+                u["jointMatrices"] = list(np.asarray(d.joint_matrices, np.float32))
+            mt = d.morph[k] if d is not None and d.weights is not None and k < len(d.morph) else None
+            if mt is not None and mt.count:
+                u.update({"morphTargetCount": mt.count, "morphWeights": list(np.asarray(d.weights, np.float32))})
+                t["morphDeltas"] = _delta_texture(r.device, mt, n)
+            draws.append(es300.EsDraw([gm.vertex_buffer, inst, skin_buf], gm.index_buffer, sm.index_count, b.instance_count,
+                                      sm.first_index, sm.base_vertex, u, t, front_face="cw" if b.mirrored else "ccw"))
+    common = {"viewProj": (f.proj @ f.view_rot).astype(np.float32)}
+    glsl = es("gbuffer_skinned").run(r.device, GB_SIZE, common, {}, samplers, draws=draws,
+                                     clear=[(0, 0, 1, 0), (0, 0, 0, 0), (1, 1, 0, 0), (0, 0, 0, 0)])
+    depth_w, depth_g = wgsl["depth"][..., 0], glsl[4][..., 0]
+    drawn = depth_w > 0
+    assert drawn.mean() > 0.15, f"{drawn.mean():.0%} covered"
+    edge = drawn != (depth_g > 0)
+    assert edge.mean() < 0.005, f"coverage differs at {int(edge.sum())} pixels"  # unorm16 rounding can move an edge pixel
+    both = drawn & (depth_g > 0)
+    dd = np.abs(depth_w - depth_g)[both]
+    print(f"deformed gbuffer: depth max {dd.max():.3g}")  # shown with -s
+    assert dd.max() <= 2e-6
+    compare("deformed gbuffer normal", np.where(both[..., None], wgsl["gb_normal"], 0), np.where(both[..., None], glsl[0], 0), 3,
+            relative=False)

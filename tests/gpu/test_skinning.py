@@ -15,6 +15,7 @@ import pytest
 from fixtures.animated_gltf import bend_strip, morph_grid, quat_x
 from fixtures.gltf_builder import Gltf
 
+from wgpu_cars.errors import AssetWarning
 from wgpu_cars.gpu.pipelines import CACHE
 from wgpu_cars.qa.testing import rel_positions
 from wgpu_cars.scene import Camera, Light, Material, Model, Scene
@@ -258,11 +259,15 @@ def test_a_bending_skin_casts_the_shadow_of_its_pose_and_redraws_the_map_only_wh
     shadowed = np.abs(r.render(sc, time=0.0)[..., :3].astype(int) - got).max(axis=2) > 8
     assert shadowed.mean() > 0.02  # the test sees the pose (and its shadow) change
 
+    # a point light too: its cube is keyed by the casters alone (the sun's map also by its fit to their boxes)
+    sc.lights = [SUN, Light("point", intensity=8.0, position=(1.5, 3.0, 1.5), range=10.0, cast_shadows=True)]
+
     def ran(t):
         r.render(sc, time=t)
-        return r.last_stats["passes"]["shadow_dir"]["ran"]
+        p = r.last_stats["passes"]
+        return p["shadow_dir"]["ran"], p["shadow_local"]["ran"]
 
-    assert [ran(t) for t in (0.2, 0.4, 1.0, 2.0, 3.0)] == [True, True, True, False, False]  # ends at 1 s, then holds
+    assert [ran(t) for t in (0.2, 0.4, 1.0, 2.0, 3.0)] == [(True, True)] * 3 + [(False, False)] * 2  # ends at 1 s, then holds
     still = floor_scene(_still(tmp_path))
     r.render(still)
     r.render(still)
@@ -311,3 +316,21 @@ def test_morph_weights_of_zero_draw_the_base_shape(tmp_path, renderer_factory, w
     sc = scene_of(load(g, tmp_path), transform((0.0, 0.4, 0.0), (-50.0, 0.0, 0.0)))
     r = renderer_factory(SIZE, FAST)
     check_against_reference(r, sc, sc.at(0.0))
+
+
+def test_morph_targets_beyond_the_devices_binding_are_drawn_as_the_base_shape_with_one_warning(tmp_path, renderer_factory):
+    g = Gltf()
+    morph_grid(g, n=4, weights=(0.5, 0.0))
+    sc = scene_of(load(g, tmp_path, "big.gltf"), transform((0.0, 0.4, 0.0), (-50.0, 0.0, 0.0)))
+    r = renderer_factory(SIZE, FAST)
+    r.deforms.cache.limit = 1000  # below the grid's 2 targets x 16 vertices x 2 attributes x 16 bytes
+    with pytest.warns(AssetWarning) as rec:
+        r.render(sc)
+    msgs = [str(w.message) for w in rec if "morph targets" in str(w.message)]
+    assert len(msgs) == 1 and "big.gltf: node0: 2 morph targets of 16 vertices x 2 attributes need" in msgs[0]
+    assert msgs[0].endswith("drawn with its base shape")
+    base = sc.at(0.0)
+    for o in base.objects:
+        if o.deform is not None:
+            o.deform.weights = np.zeros_like(o.deform.weights)
+    check_against_reference(r, sc, base)  # the base shape, not a wrong one

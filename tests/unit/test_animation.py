@@ -314,6 +314,13 @@ def test_a_bending_skin_redraws_the_shadow_maps_and_a_held_one_keeps_them(tmp_pa
     assert np.array_equal(sc.at(0.25).objects[0].transforms, sc.at(0.75).objects[0].transforms)
     assert shadow_key(sc.at(0.25)) != shadow_key(sc.at(0.75))
     assert shadow_key(sc.at(1.0)) == shadow_key(sc.at(3.0))  # held at its last pose
+    # a point light's cube is keyed by the casters alone (no fitted box): the pose itself must be in the key
+    sc.lights = [Light("point", position=(0.5, 3.0, 1.0), range=10.0, cast_shadows=True)]
+
+    def point_key(scene):
+        return shadow_setup.setup(scene, RenderSettings(), scene.camera, 1.0).point_keys
+
+    assert point_key(sc.at(0.25)) != point_key(sc.at(0.75)) and point_key(sc.at(1.0)) == point_key(sc.at(3.0))
 
 
 @pytest.mark.parametrize("jtype,wtype", [(np.uint8, np.float32), (np.uint16, np.float32), (np.uint8, np.uint8), (np.uint16, np.uint16)])

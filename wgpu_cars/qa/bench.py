@@ -53,7 +53,7 @@ from ..scene import Camera, Material, Model, Scene, transform
 from ..scene import primitives as P
 from ..scene.builtin import cone_model, default_environment
 from ..settings import PRESETS
-from . import ibl_accuracy, peer, startup
+from . import ibl_accuracy, peer, skinning_bench, startup
 from .reference import groundtruth as GT
 from .reference.ibl import brdf_lut
 from .reference.tonemap import tonemap_pass
@@ -806,6 +806,8 @@ def cmd_bench(args) -> int:
         return cmd_peer(args)
     if args.startup:
         return cmd_startup(args)
+    if args.skinning:
+        return cmd_skinning(args)
     scene = load(args.scene)
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
@@ -881,6 +883,18 @@ def cmd_startup(args) -> int:
     return 0
 
 
+def cmd_skinning(args) -> int:
+    """bench --skinning: skins and morph targets per vertex and per joint, and unused (wgpu_cars/qa/skinning_bench.py)."""
+    quick = args.quick
+    report = skinning_bench.run(args.size or (320, 180), sides=(32, 96) if quick else (64, 256),
+                                joint_counts=(2, 64) if quick else (2, 64, 1024), rounds=2 if quick else 3,
+                                frames=args.frames or (2 if quick else 3), log=lambda s: print(s, flush=True))
+    print("\n" + skinning_bench.format_report(report))
+    if args.json:
+        print(f"wrote {output.write_json(args.json, report)}")
+    return 0
+
+
 def add_arguments(p) -> None:
     p.add_argument("scene", nargs="?", help="scene .toml or model .obj; omitted: the built-in Cars scene")
     p.add_argument("--size", type=parse_size, default=None, help="WxH (default 1280x720; 640x360 with --quick)")
@@ -893,6 +907,9 @@ def add_arguments(p) -> None:
     p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
     p.add_argument("--startup", action="store_true",
                    help="cold starts: `wgpu-cars render` as new processes, command to PNG, with the phases (--frames: runs, default 5)")
+    p.add_argument("--skinning", action="store_true",
+                   help="skins and morph targets: G-buffer and frame cost per vertex and per joint against static meshes, and the "
+                        "cost when unused (alternated rounds)")
     p.add_argument("--truth", action="store_true",
                    help="also measure every row and preset against a path-traced truth (Mitsuba 3, the truth extra; docs/truth.md)")
     p.add_argument("--truth-spp", type=int, default=64, help="--truth: samples per pixel of the truth, even (default 64)")

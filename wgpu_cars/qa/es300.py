@@ -546,6 +546,9 @@ def programs() -> list:
     return [
         EsProgram("gbuffer", f"{ES_DIR}/gbuffer.vert", f"{ES_DIR}/gbuffer.frag", gb, "depth32float", "greater", True,
                   vertex.layouts(), "back"),
+        # skins (8 influences; 4 are 8 with the second set's weights 0) and morph targets: the deformed variant of the G-buffer
+        EsProgram("gbuffer_skinned", f"{ES_DIR}/gbuffer_skinned.vert", f"{ES_DIR}/gbuffer.frag", gb, "depth32float", "greater", True,
+                  vertex.layouts(skin=8), "back"),
         EsProgram("shadow_depth", f"{ES_DIR}/shadow_depth.vert", None, (), "depth32float", "less", True, vertex.layouts(SHADOW_ATTRIBUTES)),
         EsProgram("shadow_depth_linear", f"{ES_DIR}/shadow_depth.vert", f"{ES_DIR}/shadow_depth.frag", (), "depth32float", "less", True,
                   vertex.layouts(SHADOW_ATTRIBUTES)),
