@@ -1,26 +1,36 @@
 // Skins and morph targets in the vertex stage (wgpu_cars/gpu/deform.py): the deformed variant of a mesh
 // program. Requires VertexIn (with the skin stream under SKINNED: joints0, weights0[, joints1, weights1])
-// and group 3 (DEFORM_GROUP): u_deform (this draw's DeformParams), sb_joints (the frame's joint matrices,
-// model space), sb_morph_weights (the frame's non-zero morph weights as (weight, target index bits)) and
-// sb_morph (the model's deltas, target-major: [(t * N + v) * A + a] from u_deform.morph_base).
+// and group 3 (DEFORM_GROUP): u_deform (this draw's DeformParams), the object's joint matrices (model space:
+// u_joints.m, a uniform block at this object's offset, or under JOINTS_STORAGE sb_joints from
+// u_deform.joint_base, for skins of more joints than the block holds), sb_morph_weights (the frame's non-zero
+// morph weights as (weight, target index bits)) and sb_morph (the model's deltas, target-major:
+// [(t * N + v) * A + a] from u_deform.morph_base).
 //
 // The glTF order: morph targets first (A + sum w_t dA_t), then the skin (sum w_i M_i, M_i = joint world x
 // inverse bind). The blended skin matrix is folded into the instance matrix (m0..m3 of the VertexIn this
 // returns), so the caller's normal_matrix (the cofactor) and tangent transform apply to the product, as the
 // reference (wgpu_cars/scene/animation.py deform) applies the inverse transpose of the blend.
-// Flags: SKINNED, SKIN8 (8 influences), MORPHED, DEFORM_NORMALS (also normals and tangents: not in shadows).
+// Flags: SKINNED, SKIN8 (8 influences), JOINTS_STORAGE, MORPHED, DEFORM_NORMALS (also normals and tangents:
+// not in shadows).
 
 #if SKINNED
+fn joint(j: u32) -> mat4x4f {
+#if JOINTS_STORAGE
+    return sb_joints[u_deform.joint_base + j];
+#else
+    return u_joints.m[j];
+#endif
+}
+
 fn skin_matrix(v: VertexIn) -> mat4x4f {
     if (u_deform.skinned == 0u) {
         return mat4x4f(vec4f(1.0, 0.0, 0.0, 0.0), vec4f(0.0, 1.0, 0.0, 0.0), vec4f(0.0, 0.0, 1.0, 0.0), vec4f(0.0, 0.0, 0.0, 1.0));
     }
-    let b = u_deform.joint_base;
-    var m = sb_joints[b + v.joints0.x] * v.weights0.x + sb_joints[b + v.joints0.y] * v.weights0.y
-          + sb_joints[b + v.joints0.z] * v.weights0.z + sb_joints[b + v.joints0.w] * v.weights0.w;
+    var m = joint(v.joints0.x) * v.weights0.x + joint(v.joints0.y) * v.weights0.y
+          + joint(v.joints0.z) * v.weights0.z + joint(v.joints0.w) * v.weights0.w;
 #if SKIN8
-    m += sb_joints[b + v.joints1.x] * v.weights1.x + sb_joints[b + v.joints1.y] * v.weights1.y
-       + sb_joints[b + v.joints1.z] * v.weights1.z + sb_joints[b + v.joints1.w] * v.weights1.w;
+    m += joint(v.joints1.x) * v.weights1.x + joint(v.joints1.y) * v.weights1.y
+       + joint(v.joints1.z) * v.weights1.z + joint(v.joints1.w) * v.weights1.w;
 #endif
     return m;
 }

@@ -19,7 +19,8 @@ the pass itself is then checked at 8 bits.
 
 Coverage, per pass (docs/testing.md has the same table):
 
-* gbuffer (vertex and fragment: TBN, mirrored instances, every map, packed ARM, mask and dither, specular AA),
+* gbuffer (vertex and fragment: TBN, mirrored instances, every map, packed ARM, mask and dither, specular AA), the
+  deformed gbuffer vertex stage (skins of 4 and 8 influences, morphed positions, normals and tangents; not flat normals),
   shadow depth (cascades, point cube faces, spot, alpha-tested casters), lighting (both BRDFs, emission, SSAO at
   full and half resolution, the bright target, IBL single and multiple scattering, and the sun's shadow lookup:
   hard / PCF / Poisson, one map and 3 cascades), ssao, ssao_blur, skybox, bloom_blur (Gaussian), bloom_mips

@@ -334,3 +334,43 @@ def test_morph_targets_beyond_the_devices_binding_are_drawn_as_the_base_shape_wi
         if o.deform is not None:
             o.deform.weights = np.zeros_like(o.deform.weights)
     check_against_reference(r, sc, base)  # the base shape, not a wrong one
+
+
+def big_strip(tmp_path, name: str, rest_deg: float = 0.0):
+    """A bent strip whose skin has 1,100 joints (the uniform block holds 1,024): its two joints are the skin's last two;
+    joint 1 rests turned ``rest_deg`` about X and an animation turns it to -90 degrees."""
+    g = Gltf()
+    j0, j1, node = bend_strip(g)
+    extra = [g.node(root=False) for _ in range(1098)]
+    g.json["nodes"][j0]["children"] = [j1] + extra
+    g.json["nodes"][j1]["rotation"] = list(quat_x(rest_deg))
+    sk = g.json["skins"][0]
+    sk["joints"] = extra + [j0, j1]
+    inverse = np.repeat(np.eye(4)[None], 1100, axis=0)
+    inverse[1099] = np.array([[1, 0, 0, 0], [0, 1, 0, -1.0], [0, 0, 1, 0], [0, 0, 0, 1]])
+    sk["inverseBindMatrices"] = g.accessor(np.ascontiguousarray(inverse.astype(np.float32).transpose(0, 2, 1)).reshape(1100, 16))
+    prim = g.json["meshes"][0]["primitives"][0]
+    prim["attributes"]["JOINTS_0"] = g.accessor(np.array([[1098, 1099, 0, 0]] * 10, np.uint16))
+    g.animate(j1, "rotation", [0.0, 1.0], [quat_x(rest_deg), quat_x(-90.0)])
+    return load(g, tmp_path, name)
+
+
+def test_a_skin_of_more_joints_than_the_uniform_block_holds_reads_them_from_storage(tmp_path, renderer_factory):
+    sc = scene_of(big_strip(tmp_path, "a.gltf"))
+    sc.add("other", big_strip(tmp_path, "b.gltf", 40.0), transform((-1.4, 0.0, 0.0)))  # another pose, after the first's joints
+    r = renderer_factory(SIZE, FAST)
+    check_against_reference(r, sc, sc.at(0.5), time=0.5)
+    assert all(r.last_frame.deforms.variant(i).big for i in (0, 1))
+
+
+def test_skinned_objects_of_different_poses_in_one_frame_read_their_own_joints(tmp_path, renderer_factory):
+    """Each object's matrices at its own offset of the uniform block buffer: two files in different poses, one frame."""
+    g = Gltf()
+    j0, j1, node = bend_strip(g)
+    g.json["nodes"][j1]["rotation"] = list(quat_x(35.0))  # a bent rest, no animation
+    sc = scene_of(bent(tmp_path))
+    sc.add("other", load(g, tmp_path, "b.gltf"), transform((-1.4, 0.0, 0.0)))
+    r = renderer_factory(SIZE, FAST)
+    posed = sc.at(0.8)
+    assert not np.allclose(posed.objects[0].deform.joint_matrices, posed.objects[1].deform.joint_matrices)
+    check_against_reference(r, sc, posed, time=0.8)

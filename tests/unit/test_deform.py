@@ -84,9 +84,13 @@ def test_a_static_draw_has_only_the_deformed_flag_off_and_its_three_groups():
     assert D.STATIC.flags() == {"DEFORMED": False} and not D.STATIC
     assert D.STATIC.groups([1, None, 2]) == [1, None, 2]
     d = D.Deformation(8, True)
-    assert d.flags(normals=False) == {"DEFORMED": True, "SKINNED": True, "SKIN8": True, "MORPHED": True, "DEFORM_NORMALS": False}
+    assert d.flags(normals=False) == {"DEFORMED": True, "SKINNED": True, "SKIN8": True, "MORPHED": True, "DEFORM_NORMALS": False,
+                                      "JOINTS_STORAGE": False}
     assert d.groups(["v"]) == ["v", None, None, D.DEFORM_GROUP]
-    assert len(D.Deformation.all()) == 5 and D.STATIC not in D.Deformation.all()
+    assert D.Deformation(4, False, big=True).groups(["v"])[3] is D.DEFORM_GROUP_STORAGE  # skins over 1,024 joints
+    # 4 or 8 influences, each with or without morph targets, from the uniform block or the storage buffer; morph targets alone
+    assert len(D.Deformation.all()) == 9 and D.STATIC not in D.Deformation.all()
+    assert D.JOINT_BLOCK.size == 65536 and D.UNIFORM_JOINTS == 1024
 
 
 @pytest.mark.parametrize("skin", [4, 8])

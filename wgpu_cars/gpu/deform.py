@@ -12,17 +12,21 @@ programs; every other draw keeps its static program, unchanged. What the variant
   block laid out target-major, ``[(t * N + v) * A + a]`` for N vertices and its A morphed attributes
   (position, normal, tangent: the ones it has), then, for a primitive with flat normals, its N base positions
   (the shader rebuilds each morphed face's normal from its three corners).
-* **per frame**: ``sb_joints: array<mat4x4f>``, the joint matrices of every skinned object one after the
-  other (model space: joint world x inverse bind), and ``sb_morph_weights: array<vec2f>``, every morphed
-  object's non-zero weights as (weight, target index); the instance's camera-relative matrix multiplies the
-  blended skin matrix, so normals use the cofactor of that product (``normal_matrix``), as for any mesh.
+* **per frame**: the joint matrices of every skinned object (model space: joint world x inverse bind), and
+  ``sb_morph_weights: array<vec2f>``, every morphed object's non-zero weights as (weight, target index); the
+  instance's camera-relative matrix multiplies the blended skin matrix, so normals use the cofactor of that
+  product (``normal_matrix``), as for any mesh. A skin of up to :data:`UNIFORM_JOINTS` joints reads them from
+  a uniform block ``u_joints.m: array<mat4x4f, 1024>`` (64 KiB, WebGPU's guaranteed uniform binding) at a
+  dynamic offset, each object's matrices at an aligned offset of one uniform buffer; a larger skin from a
+  storage buffer ``sb_joints: array<mat4x4f>`` from its ``joint_base`` (the ``JOINTS_STORAGE`` variant).
+  Measured on lavapipe: the uniform block is about 3x faster per vertex than the storage buffer.
 * **per draw**: one :data:`DEFORM_PARAMS` record per (object, sub-mesh) in a uniform buffer, chosen by a
   dynamic offset: the object's first joint and weights, the sub-mesh's block and slots.
 
-All four bindings are group 3 (:data:`DEFORM_GROUP`), one bind group per model (its morph buffer). The
-device's ``max-storage-buffer-binding-size`` caps a model's morph deltas (:func:`morph_target_cap`) and a
-frame's joints; what does not fit is drawn undeformed with one warning naming the file
-(:class:`DeformCache`), never a wrong shape.
+The four bindings are group 3 (:data:`DEFORM_GROUP`, or :data:`DEFORM_GROUP_STORAGE` for big skins), one bind
+group per model (its morph buffer). The device's ``max-storage-buffer-binding-size`` caps a model's morph deltas
+(:func:`morph_target_cap`) and a frame's joints of big skins; what does not fit is drawn undeformed with one
+warning naming the file (:class:`DeformCache`), never a wrong shape.
 """
 
 from __future__ import annotations
@@ -60,7 +64,16 @@ DEFORM_PARAMS = Struct("DeformParams", [
     ("flat_base", "u32"),  # flat normals: the sub-mesh's base positions (N vec4f), or DEFORM_NONE
 ])
 
+UNIFORM_JOINTS = 1024  # matrices of one skin in the uniform block: 64 KiB, the uniform binding size WebGPU guarantees
+JOINT_BLOCK = Struct("JointBlock", [("m", f"array<mat4x4f, {UNIFORM_JOINTS}>")])
+
 DEFORM_GROUP = B.BindGroupSpec("deform", [
+    B.uniform("u_deform", DEFORM_PARAMS, B.VS, dynamic=True),
+    B.uniform("u_joints", JOINT_BLOCK, B.VS, dynamic=True),
+    B.storage("sb_morph_weights", "array<vec2f>", B.VS),
+    B.storage("sb_morph", "array<vec4f>", B.VS),
+])
+DEFORM_GROUP_STORAGE = B.BindGroupSpec("deform_storage", [  # skins of more joints than the uniform block holds
     B.uniform("u_deform", DEFORM_PARAMS, B.VS, dynamic=True),
     B.storage("sb_joints", "array<mat4x4f>", B.VS),
     B.storage("sb_morph_weights", "array<vec2f>", B.VS),
@@ -70,10 +83,12 @@ DEFORM_GROUP = B.BindGroupSpec("deform", [
 
 @dataclass(frozen=True)
 class Deformation:
-    """Which deformed variant a draw needs: ``skin`` influences (0, 4 or 8) and whether it is morphed."""
+    """Which deformed variant a draw needs: ``skin`` influences (0, 4 or 8), whether it is morphed, and ``big``: a skin of
+    more than :data:`UNIFORM_JOINTS` joints, whose matrices are read from a storage buffer."""
 
     skin: int = 0
     morph: bool = False
+    big: bool = False
 
     def __bool__(self) -> bool:
         return bool(self.skin or self.morph)
@@ -85,22 +100,27 @@ class Deformation:
         if not self:
             return {"DEFORMED": False}
         return {"DEFORMED": True, "SKINNED": self.skin > 0, "SKIN8": self.skin == 8, "MORPHED": self.morph,
-                "DEFORM_NORMALS": normals}
+                "DEFORM_NORMALS": normals, "JOINTS_STORAGE": self.big}
+
+    @property
+    def group(self) -> B.BindGroupSpec:
+        return DEFORM_GROUP_STORAGE if self.big else DEFORM_GROUP
 
     def groups(self, groups: list) -> list:
-        """A program's bind groups with :data:`DEFORM_GROUP` at index 3 when deformed."""
+        """A program's bind groups with its deform group at index 3 when deformed."""
         if not self:
             return list(groups)
-        return list(groups) + [None] * (GROUP_INDEX - len(groups)) + [DEFORM_GROUP]
+        return list(groups) + [None] * (GROUP_INDEX - len(groups)) + [self.group]
 
     @property
     def label(self) -> str:
-        return (f"+skin{self.skin}" if self.skin else "") + ("+morph" if self.morph else "")
+        return (f"+skin{self.skin}" if self.skin else "") + ("+morph" if self.morph else "") + ("+big" if self.big else "")
 
     @classmethod
     def all(cls) -> list:
         """Every deformed variant (not the static one)."""
-        return [cls(s, m) for s, m in itertools.product((0,) + vertex.SKIN_INFLUENCES, (False, True)) if s or m]
+        return [cls(s, m, b) for s, m, b in itertools.product((0,) + vertex.SKIN_INFLUENCES, (False, True), (False, True))
+                if (s or m) and not (b and not s)]
 
 
 STATIC = Deformation()
@@ -226,10 +246,11 @@ class DeformGPU:
     morph_buffer: object = None
     blocks: list = field(default_factory=list)  # MorphBlock or None per sub-mesh
     skinned: list = field(default_factory=list)  # per sub-mesh: it has skin data
+    big: bool = False  # more joints than the uniform block holds: read from the storage buffer
 
     @property
     def variant(self) -> Deformation:
-        return Deformation(self.influences, self.morph_buffer is not None)
+        return Deformation(self.influences, self.morph_buffer is not None, self.big and self.influences > 0)
 
 
 class DeformCache:
@@ -267,6 +288,7 @@ class DeformCache:
             data = skin_stream(sv_list, counts, out.influences)
             out.skin_buffer = dev.create_buffer_with_data(label=f"{model.name}:skin", data=data.tobytes(), usage=wgpu.BufferUsage.VERTEX)
             out.skinned = [sv is not None for sv in sv_list]
+            out.big = len(d.joint_matrices) > UNIFORM_JOINTS
         if d.weights is not None:
             mt_list = list(d.morph) + [None] * (len(counts) - len(d.morph))
             data, blocks = morph_blocks(mt_list, [sm.mesh for sm in model.submeshes], self.limit, model.source or model.name,
@@ -295,6 +317,7 @@ class FrameDeforms:
     first_record: dict  # object index -> index of its sub-mesh 0's record
     stride: int  # bytes between records (the device's uniform offset alignment)
     groups: dict  # model uid -> bind group
+    joint_offsets: dict = field(default_factory=dict)  # object index -> byte offset of its matrices in the uniform block buffer
     joints: int = 0  # matrices this frame
     weights: int = 0
 
@@ -308,7 +331,10 @@ class FrameDeforms:
         g = self.gpu[i]
         if g.skin_buffer is not None:
             rp.set_vertex_buffer(vertex.skin_slot(extras), g.skin_buffer)
-        rp.set_bind_group(GROUP_INDEX, self.groups[batch.model.uid], [(self.first_record[i] + submesh) * self.stride])
+        offsets = [(self.first_record[i] + submesh) * self.stride]
+        if not g.variant.big:  # the uniform block's dynamic offset, after the record's (binding order)
+            offsets.append(self.joint_offsets.get(i, 0))
+        rp.set_bind_group(GROUP_INDEX, self.groups[(batch.model.uid, g.variant.big)], offsets)
 
 
 def variant(frame, batch) -> Deformation:
@@ -326,7 +352,8 @@ class DeformStreams:
         self.align = max(int(limits.get("min-uniform-buffer-offset-alignment", 256)), 16)
         self.stride = -(-DEFORM_PARAMS.size // self.align) * self.align
         self.joint_limit = self.cache.limit // 64
-        self.joints = StreamBuffer(device, wgpu.BufferUsage.STORAGE, "deform:joints")
+        self.joints = StreamBuffer(device, wgpu.BufferUsage.STORAGE, "deform:joints")  # big skins
+        self.joint_blocks = StreamBuffer(device, wgpu.BufferUsage.UNIFORM, "deform:joint_blocks", min_size=JOINT_BLOCK.size)
         self.weights = StreamBuffer(device, wgpu.BufferUsage.STORAGE, "deform:weights")
         self.records = StreamBuffer(device, wgpu.BufferUsage.UNIFORM, "deform:records")
         self._empty = None
@@ -348,7 +375,8 @@ class DeformStreams:
         if not objs:
             return None
         gpu, first, joints, weights, records = {}, {}, [], [], []
-        n_joints = n_weights = 0
+        blocks, block_offsets = [], {}
+        n_joints = n_weights = block_bytes = 0
         for i, o in objs:
             d = o.deform
             g = self.cache.get(o.model, d)
@@ -363,10 +391,17 @@ class DeformStreams:
                 continue
             gpu[i] = g
             first[i] = len(records)
-            jb = n_joints
+            jb = 0
             if jm is not None:
-                joints.append(np.ascontiguousarray(np.swapaxes(jm, 1, 2).reshape(-1, 16), np.float32))  # column-major
-                n_joints += len(jm)
+                cols = np.ascontiguousarray(np.swapaxes(jm, 1, 2).reshape(-1, 16), np.float32)  # column-major
+                if g.big:
+                    jb = n_joints
+                    joints.append(cols)
+                    n_joints += len(jm)
+                else:  # its own aligned offset in the uniform block buffer
+                    block_offsets[i] = block_bytes
+                    blocks.append((block_bytes, cols))
+                    block_bytes += -(-cols.nbytes // self.align) * self.align
             wb, wc = n_weights, 0
             if g.morph_buffer is not None and d.weights is not None:
                 w = np.asarray(d.weights, np.float64)
@@ -399,12 +434,19 @@ class DeformStreams:
             raw[k * self.stride: k * self.stride + DEFORM_PARAMS.size] = arr[k].tobytes()
         rbuf = self.records.write(bytes(raw))
         jbuf = self.joints.write(np.concatenate(joints) if joints else np.zeros((1, 16), np.float32))
+        raw_blocks = np.zeros(((block_bytes + JOINT_BLOCK.size) // 4,), np.float32)  # the last binding reads 64 KiB from its offset
+        for off, cols in blocks:
+            raw_blocks[off // 4: off // 4 + cols.size] = cols.reshape(-1)
+        bbuf = self.joint_blocks.write(raw_blocks)
         wbuf = self.weights.write(np.concatenate(weights) if weights else np.zeros((1, 2), np.float32))
         groups = {}
         for i, g in gpu.items():
             m = scene.objects[i].model
-            if m.uid not in groups:
-                groups[m.uid] = frame.bind_groups.get(DEFORM_GROUP, {
-                    "u_deform": (rbuf, 0, DEFORM_PARAMS.size), "sb_joints": jbuf, "sb_morph_weights": wbuf,
+            big = g.variant.big
+            if (m.uid, big) not in groups:
+                joints_res = {"sb_joints": jbuf} if big else {"u_joints": (bbuf, 0, JOINT_BLOCK.size)}
+                groups[(m.uid, big)] = frame.bind_groups.get(g.variant.group, {
+                    "u_deform": (rbuf, 0, DEFORM_PARAMS.size), **joints_res, "sb_morph_weights": wbuf,
                     "sb_morph": g.morph_buffer if g.morph_buffer is not None else self.empty()})
-        return FrameDeforms(gpu, first, self.stride, groups, n_joints, n_weights)
+        return FrameDeforms(gpu, first, self.stride, groups, joint_offsets=block_offsets, joints=n_joints + sum(len(c) for _, c in blocks),
+                            weights=n_weights)

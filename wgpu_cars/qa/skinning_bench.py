@@ -6,9 +6,11 @@ bends every joint (so ``Scene.at`` samples and poses it each frame), optionally 
 against the same grid as a static mesh with the same transform. Each pair is timed in alternated rounds
 (A B A B ...; the machine is shared, so the rounds are interleaved and the medians kept), and reports:
 
-* the G-buffer pass's GPU time (timestamp queries where the adapter has them) and the frame's wall time
-  (pose + prepare + upload + record + submit + wait), skinned and static, and the difference per vertex;
-* per joint: the CPU time of ``Scene.at`` and of the upload stage's deformation part, over the joint count;
+* per vertex: the G-buffer pass's GPU time (timestamp queries where the adapter has them), skinned (4 and 8
+  influences, and with morph targets) and static, at the rest pose (identity joint matrices: the same pixels, so
+  the difference is the vertex stage's), the grid small in the image, and the difference per vertex;
+* per joint: a new pose every frame: the CPU time of ``Scene.at`` and the frame's wall time (pose + prepare +
+  upload + record + submit + wait) against the static grid's, over the joint count;
 * unused: a static scene (the built-in one) rendered with the deformation stage as it is against with it
   bypassed (its per-frame checks replaced by nothing), alternated: the frame-time difference, and the
   pipelines each way (the same set: no deformed program is made for a static scene).
@@ -73,7 +75,7 @@ def chain_model(side: int, joints: int, eight: bool = False, targets: int = 0, s
     weights = {}
     if targets:
         rng = np.random.default_rng(seed)
-        morph = MorphTargets(positions=(rng.uniform(-1, 1, (targets, len(y), 3)) * 0.02).astype(np.float32),
+        morph = MorphTargets(positions=(rng.uniform(-1, 1, (targets, len(y), 3)) * 1e-3).astype(np.float32),
                              normals=(rng.uniform(-1, 1, (targets, len(y), 3)) * 0.1).astype(np.float32), computed_tangents=True)
         weights[joints] = np.full(targets, 0.5 / targets)
     skin = Skin("chain", np.arange(joints), np.linalg.inv(world[:joints]), 0)
@@ -89,9 +91,11 @@ def chain_model(side: int, joints: int, eight: bool = False, targets: int = 0, s
     return skinned, static
 
 
-def _scene(model, joints: int) -> Scene:
-    cam = Camera(position=(0.5, joints * 0.5, joints * 1.6 + 2.0), target=(0.5, joints * 0.5, 0.0), fov_y=50.0, near=0.1,
-                 far=joints * 4.0 + 20.0)
+def _scene(model, joints: int, far: float = 1.0) -> Scene:
+    """The grid seen from the front; ``far`` > 1 moves the camera back so it covers a small part of the image (fragments
+    cost little; every vertex is still shaded)."""
+    d = (joints * 1.6 + 2.0) * far
+    cam = Camera(position=(0.5, joints * 0.5, d), target=(0.5, joints * 0.5, 0.0), fov_y=50.0, near=0.1, far=d + joints * 4.0 + 20.0)
     sc = Scene(camera=cam, lights=[Light("directional", intensity=2.0, direction=(-0.3, -1.0, -0.4))])
     sc.add("grid", model)
     return sc
@@ -109,16 +113,17 @@ def _frame(r: Renderer, scene: Scene, time_s: float | None) -> dict:
             "prepare_ms": r.last_stats["cpu_prepare_ms"]}
 
 
-def _alternate(pairs: dict, rounds: int, frames: int) -> dict:
+def _alternate(pairs: dict, rounds: int, frames: int, moving: bool = True) -> dict:
     """{name: (renderer, scene, time)} timed in ``rounds`` interleaved rounds of ``frames`` frames each: per name the
-    median of every measure over all its frames (after one warm-up frame each)."""
+    median of every measure over all its frames (after one warm-up frame each). ``moving``: a new pose every frame
+    (else the pose at the time given: at 0 s every joint matrix is the identity, so the image is the static mesh's)."""
     out = {k: [] for k in pairs}
     for r, sc, t in pairs.values():
         _frame(r, sc, t)
     for i in range(rounds):
         for k, (r, sc, t) in pairs.items():
             for f in range(frames):
-                tt = None if t is None else (t + 0.37 * (i * frames + f)) % 1.0  # a new pose every frame
+                tt = None if t is None else (t + 0.37 * (i * frames + f)) % 1.0 if moving else t
                 out[k].append(_frame(r, sc, tt))
     return {k: {m: round(statistics.median(x[m] for x in v), 3) for m in v[0]} for k, v in out.items()}
 
@@ -134,9 +139,12 @@ def run(size=(320, 180), sides=(64, 256), joint_counts=(2, 64, 1024), targets: i
         skinned, static = chain_model(side, joints)
         skinned8, _ = chain_model(side, joints, eight=True)
         morphed, _ = chain_model(side, joints, targets=targets)
-        pairs = {"static": (r_static, _scene(static, joints), None), "skin4": (r_skin, _scene(skinned, joints), 0.0),
-                 "skin8": (r_skin, _scene(skinned8, joints), 0.0), f"skin4+morph{targets}": (r_skin, _scene(morphed, joints), 0.0)}
-        res = _alternate(pairs, rounds, frames)
+        # the same shape (the rest pose: identity joint matrices, morph weights that move each vertex by under 1 mm) and the
+        # same pixels: the difference is the vertex stage's
+        pairs = {"static": (r_static, _scene(static, joints, 4.0), None), "skin4": (r_skin, _scene(skinned, joints, 4.0), 0.0),
+                 "skin8": (r_skin, _scene(skinned8, joints, 4.0), 0.0),
+                 f"skin4+morph{targets}": (r_skin, _scene(morphed, joints, 4.0), 0.0)}
+        res = _alternate(pairs, rounds, frames, moving=False)
         v = side * side
         row = {"vertices": v, "joints": joints, **{f"{k}_{m}": x[m] for k, x in res.items() for m in ("gbuffer_ms", "frame_ms")}}
         for k in list(res)[1:]:
@@ -151,59 +159,67 @@ def run(size=(320, 180), sides=(64, 256), joint_counts=(2, 64, 1024), targets: i
         skinned, static = chain_model(side, joints)
         res = _alternate({"static": (r_static, _scene(static, joints), None), "skin4": (r_skin, _scene(skinned, joints), 0.0)},
                          rounds, frames)
-        row = {"joints": joints, "vertices": side * side, "pose_ms": res["skin4"]["pose_ms"],
-               "frame_ms": res["skin4"]["frame_ms"], "static_frame_ms": res["static"]["frame_ms"],
-               "gbuffer_ms": res["skin4"]["gbuffer_ms"], "static_gbuffer_ms": res["static"]["gbuffer_ms"]}
-        row["pose_us_per_joint"] = round(row["pose_ms"] * 1e3 / joints, 2)
-        row["frame_over_static_us_per_joint"] = round((row["frame_ms"] - row["static_frame_ms"]) * 1e3 / joints, 2)
+        sk, st = res["skin4"], res["static"]
+        row = {"joints": joints, "vertices": side * side, "pose_ms": sk["pose_ms"], "prepare_ms": sk["prepare_ms"],
+               "static_prepare_ms": st["prepare_ms"], "frame_ms": sk["frame_ms"], "static_frame_ms": st["frame_ms"],
+               "gbuffer_ms": sk["gbuffer_ms"], "static_gbuffer_ms": st["gbuffer_ms"]}
+        row["cpu_ms"] = round(row["pose_ms"] + row["prepare_ms"], 3)  # Scene.at, then prepare + upload (the joint matrices)
         report["per_joint"].append(row)
-        log(f"{joints:>6} joints ({side * side:,} vertices): Scene.at {row['pose_ms']:.2f} ms ({row['pose_us_per_joint']} us a joint), "
-            f"frame {row['frame_ms']:.2f} ms against {row['static_frame_ms']:.2f} static "
-            f"({row['frame_over_static_us_per_joint']} us a joint)")
+        log(f"{joints:>6} joints ({side * side:,} vertices, a new pose every frame): Scene.at {row['pose_ms']:.2f} ms, prepare + "
+            f"upload {row['prepare_ms']:.2f} ms (static {row['static_prepare_ms']:.2f}), G-buffer {row['gbuffer_ms']:.2f} ms "
+            f"(static {row['static_gbuffer_ms']:.2f})")
+    pj = report["per_joint"]
+    for lo, hi in zip(pj, pj[1:]):  # the marginal CPU cost of a joint: the slope between two joint counts
+        hi["cpu_us_per_joint_from_previous"] = round((hi["cpu_ms"] - lo["cpu_ms"]) * 1e3 / (hi["joints"] - lo["joints"]), 2)
     report["unused"] = unused_cost(size, rounds, frames, gpu=r_skin.gpu, log=log)
     return report
 
 
 def unused_cost(size, rounds: int, frames: int, gpu=None, log=print) -> dict:
-    """The built-in static scene with the deformation stage as it is, against the same renderer with the stage bypassed
-    (no rest pose, no deformation upload: what the renderer did before skins were drawn), alternated; and the pipelines its
-    first frame makes from an empty cache (none of them deformed)."""
+    """The built-in static scene: the pipelines its first frame makes from an empty cache (none deformed), the CPU time of
+    what the deformation stage does per static frame (``rest_scene`` and the upload's check, timed alone over many calls),
+    and the frame time with the stage as it is against the same renderer with the stage bypassed (no rest pose, no
+    deformation upload: what the renderer did before skins were drawn), in A B B A rounds."""
     scene = load(None)
-    settings = {"ssao.enabled": False, "bloom.mode": "off"}
-    a = Renderer(size, settings, gpu=gpu, cache_dir=False)
-    b = Renderer(size, settings, gpu=a.gpu, cache_dir=False)
+    r = Renderer(size, {"ssao.enabled": False, "bloom.mode": "off"}, gpu=gpu, cache_dir=False)
     CACHE.clear()
-    a.render_texture(scene)
+    r.render_texture(scene)
     made = [k[1] for k in CACHE._pipelines]
     deformed = [p for p in made if dict(getattr(p, "flags", ())).get("DEFORMED") is True]
+    frame = r.last_frame
+    n = 2000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        renderer_module.rest_scene(scene)
+        r.deforms.upload(frame)
+    stage_us = (time.perf_counter() - t0) * 1e6 / n
 
     class _Bypassed:
         def upload(self, frame):
             return None
 
-    b.deforms = _Bypassed()
-    real_rest = renderer_module.rest_scene
+    real_rest, real_stage = renderer_module.rest_scene, r.deforms
     times = {"with_stage": [], "bypassed": []}
-    for r in (a, b):
-        r.render_texture(scene)
-    for _ in range(rounds):
-        for name, r in (("with_stage", a), ("bypassed", b)):
-            renderer_module.rest_scene = real_rest if name == "with_stage" else (lambda s: s)
-            try:
+    try:
+        for i in range(rounds):
+            for name in (("with_stage", "bypassed") if i % 2 == 0 else ("bypassed", "with_stage")):
+                on = name == "with_stage"
+                renderer_module.rest_scene = real_rest if on else (lambda s: s)
+                r.deforms = real_stage if on else _Bypassed()
                 for _f in range(frames):
                     t0 = time.perf_counter()
                     r.render_texture(scene)
                     r.timer.wait_idle()
                     times[name].append((time.perf_counter() - t0) * 1e3)
-            finally:
-                renderer_module.rest_scene = real_rest
-    out = {"scene": "built-in", "with_stage_ms": round(statistics.median(times["with_stage"]), 2),
-           "bypassed_ms": round(statistics.median(times["bypassed"]), 2), "pipelines_first_frame": len(made),
-           "deformed_pipelines": len(deformed), "deforms_this_frame": a.last_frame.deforms is not None,
-           "pipelines_created_second_frame": a.last_stats["created_this_frame"]["pipelines"]}
+    finally:
+        renderer_module.rest_scene, r.deforms = real_rest, real_stage
+    out = {"scene": "built-in", "objects": len(scene.objects), "stage_cpu_us_per_frame": round(stage_us, 2),
+           "with_stage_ms": round(statistics.median(times["with_stage"]), 2), "bypassed_ms": round(statistics.median(times["bypassed"]), 2),
+           "pipelines_first_frame": len(made), "deformed_pipelines": len(deformed), "deforms_this_frame": frame.deforms is not None}
     out["difference_ms"] = round(out["with_stage_ms"] - out["bypassed_ms"], 2)
-    log(f"unused (built-in scene, {size[0]}x{size[1]}): {out['with_stage_ms']} ms with the deformation stage, {out['bypassed_ms']} ms "
-        f"bypassed ({out['difference_ms']:+} ms); {out['pipelines_first_frame']} pipelines, {out['deformed_pipelines']} deformed")
+    log(f"unused (built-in scene, {len(scene.objects)} objects, {size[0]}x{size[1]}): the stage's CPU work {stage_us:.1f} us a frame; "
+        f"{out['with_stage_ms']} ms a frame with it, {out['bypassed_ms']} ms bypassed ({out['difference_ms']:+} ms, A B B A); "
+        f"{out['pipelines_first_frame']} pipelines, {out['deformed_pipelines']} deformed")
     return out
 
 
@@ -216,11 +232,13 @@ def format_report(report: dict) -> str:
                                  for k in ("skin4", "skin8") + tuple(x[:-len("_gbuffer_ms")] for x in row
                                                                      if x.startswith("skin4+morph") and x.endswith("_gbuffer_ms"))))
     for row in report["per_joint"]:
-        lines.append(f"  {row['joints']:>6} joints: Scene.at {row['pose_ms']:.2f} ms ({row['pose_us_per_joint']} us/joint), frame "
-                     f"{row['frame_ms']:.2f} ms vs static {row['static_frame_ms']:.2f} ms "
-                     f"({row['frame_over_static_us_per_joint']} us/joint)")
+        slope = row.get("cpu_us_per_joint_from_previous")
+        lines.append(f"  {row['joints']:>6} joints, a new pose every frame: Scene.at {row['pose_ms']:.2f} ms + prepare/upload "
+                     f"{row['prepare_ms']:.2f} ms (static {row['static_prepare_ms']:.2f})"
+                     + (f": {slope} us a joint more than the row above" if slope is not None else "")
+                     + f"; G-buffer {row['gbuffer_ms']:.2f} ms (static {row['static_gbuffer_ms']:.2f})")
     u = report["unused"]
-    lines.append(f"  unused: {u['with_stage_ms']} ms with the deformation stage vs {u['bypassed_ms']} ms bypassed "
-                 f"({u['difference_ms']:+} ms); its first frame makes {u['pipelines_first_frame']} pipelines, "
-                 f"{u['deformed_pipelines']} of them deformed")
+    lines.append(f"  unused ({u['objects']} objects): the stage's CPU work {u['stage_cpu_us_per_frame']} us a frame; frame "
+                 f"{u['with_stage_ms']} ms with it vs {u['bypassed_ms']} ms bypassed ({u['difference_ms']:+} ms); its first frame makes "
+                 f"{u['pipelines_first_frame']} pipelines, {u['deformed_pipelines']} of them deformed")
     return "\n".join(lines)
