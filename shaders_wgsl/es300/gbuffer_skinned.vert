@@ -17,10 +17,10 @@ layout(location = 5) in vec4 aInstance0;
 layout(location = 6) in vec4 aInstance1;
 layout(location = 7) in vec4 aInstance2;
 layout(location = 8) in vec4 aInstance3;
-layout(location = 11) in uvec4 aJoints0; // JOINTS_0 (uint16x4)
-layout(location = 12) in vec4 aWeights0; // WEIGHTS_0 (unorm16x4)
-layout(location = 13) in uvec4 aJoints1; // JOINTS_1
-layout(location = 14) in vec4 aWeights1; // WEIGHTS_1
+layout(location = 12) in uvec4 aJoints0; // JOINTS_0 (uint16x4)
+layout(location = 13) in vec4 aWeights0; // WEIGHTS_0 (unorm16x4)
+layout(location = 14) in uvec4 aJoints1; // JOINTS_1
+layout(location = 15) in vec4 aWeights1; // WEIGHTS_1
 
 const int MAX_JOINTS = 64;
 const int MAX_TARGETS = 16;

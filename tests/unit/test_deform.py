@@ -96,8 +96,8 @@ def test_a_static_draw_has_only_the_deformed_flag_off_and_its_three_groups():
 @pytest.mark.parametrize("skin", [4, 8])
 def test_vertex_in_and_layouts_of_the_skin_stream(skin):
     text = vertex.wgsl(skin=skin)
-    assert "@location(11) joints0: vec4u" in text and "@location(12) weights0: vec4f" in text
-    assert ("@location(14) weights1: vec4f" in text) == (skin == 8)
+    assert "@location(12) joints0: vec4u" in text and "@location(13) weights0: vec4f" in text
+    assert ("@location(15) weights1: vec4f" in text) == (skin == 8)
     lays = vertex.layouts(extras=True, skin=skin)
     assert len(lays) == 4 and vertex.skin_slot(True) == 3 and vertex.skin_slot(False) == 2
     assert vertex.layouts() == vertex.layouts(skin=0)  # the static layouts do not change

@@ -31,7 +31,9 @@ INSTANCE_STRIDE = 64  # mat4x4f
 EXTRA_LOCATION = INSTANCE_LOCATION + 4  # the second vertex stream's first attribute
 EXTRA_SLOT = 2  # its vertex buffer slot
 
-SKIN_LOCATION = EXTRA_LOCATION + len(EXTRA_ATTRIBUTES)  # the skin stream's first attribute (joints0)
+# the skin stream's first attribute (joints0): one location after the extras is left free for a pass's own per-instance
+# stream (the data pass's ids), so a deformed variant of such a pass has room for both
+SKIN_LOCATION = EXTRA_LOCATION + len(EXTRA_ATTRIBUTES) + 1
 SKIN_SET_BYTES = 16  # per 4 influences: 4 x uint16 joint indices, 4 x unorm16 weights
 SKIN_INFLUENCES = (4, 8)  # JOINTS_0/WEIGHTS_0, and with JOINTS_1/WEIGHTS_1
 
