@@ -10,7 +10,6 @@ from ..errors import SettingsError
 from ..limits import MAX_COORDINATE
 from ..progress import FractionBar
 from ..renderer import MAX_SIZE, Renderer
-from ..scene import load_scene
 from ..scene.builtin import cars_scene
 from ..scene.framing import CameraRequest, reframe
 
@@ -31,6 +30,8 @@ def load(path: str | None):
     """The scene a command names: a file, or the built-in Cars scene (no path, or ``builtin``)."""
     if path is None or path == "builtin":
         return cars_scene()
+    from ..scene import load_scene  # noqa: PLC0415  start-up: the file readers only when a file is read
+
     return load_scene(path)
 
 
@@ -48,12 +49,14 @@ def make_renderer(args, scene):
     return renderer
 
 
-def pose_for_args(args, scene):
-    """The scene posed at ``--time`` (seconds) with ``--animation`` and ``--loop``; the scene itself without them."""
-    if getattr(args, "time", None) is None and getattr(args, "animation", None) is None:
+def pose_for_args(args, scene, time: float | None = None):
+    """The scene posed at ``--time`` (seconds; ``time`` instead, when given) with ``--animation`` and ``--loop``; the scene
+    itself without them."""
+    if time is None and getattr(args, "time", None) is None and getattr(args, "animation", None) is None:
         return scene
     # --animation: a name, or an index given as digits (a name made of digits wins: Rig.find)
-    return scene.at(args.time or 0.0, args.animation, loop=bool(getattr(args, "loop", False)))
+    t = time if time is not None else (args.time or 0.0)
+    return scene.at(t, args.animation, loop=bool(getattr(args, "loop", False)))
 
 
 def add_animation_options(p, loop: bool = True, time_help: str | None = None) -> None:
