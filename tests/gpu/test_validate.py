@@ -76,9 +76,10 @@ def test_every_pass_module_lists_its_variants():
     assert {cls.__name__ for cls in PASSES} <= covered  # every pass of the frame is validated
     empty = [k for k, v in validate.pass_programs().items() if not v]
     assert not empty, f"pass classes whose variants() is empty: {empty}"
-    # lighting: every combination of the 7 flags, both models, every shadow filter
+    # lighting: every combination of the 7 flags with the split sum, both models, every shadow filter; and ibl.mode = fis
     lighting = GROUPS["lighting.LightingPass"]
-    assert len({p.flags for p in lighting}) == 2**7
+    assert len({p.flags for p in lighting if not dict(p.flags)["IBL_FIS"]}) == 2**7
+    assert any(dict(p.flags)["IBL_FIS"] for p in lighting)
     assert {dict(p.constants)["LIGHTING_MODEL"] for p in lighting} == {0, 1}
     assert {dict(p.constants).get("SHADOW_FILTER") for p in lighting} == {None, 0, 1, 2}
 

@@ -58,7 +58,7 @@ def test_same_inputs_same_key(env):
 
 
 def test_the_shader_reads_the_levels_the_precompute_writes():
-    text = shaders.load("common/ibl.wgsl").text
+    text = shaders.load("common/ibl.wgsl", {"IBL_FIS": False}).text  # the split sum (ibl.mode = fis: tests/gpu/test_ibl_fis.py)
     assert re.search(r"override IBL_LOD_EXPONENT: f32;", text)  # no default: only the pipeline sets it
     assert "pow(roughness, IBL_LOD_EXPONENT)" in text
     prog = lighting.program("pbr", lighting.Variant(ibl=True))
