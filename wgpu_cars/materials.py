@@ -5,9 +5,11 @@ shadow, transparent) and, through the generated header, ``shaders_wgsl/common/ma
 
 * :data:`MATERIAL`: the uniform struct of one material (factors, modes, one :data:`MAP_UV` per map);
 * :data:`MATERIAL_GROUP`: its bind group (group 2): the uniform, one texture and one sampler per map slot;
+* :func:`ext_group`: the glTF extensions' maps a material has (group 3; none, and no group, for most materials);
 * :func:`map_flags`: the ``MAP`` bits (wgpu_cars.vocab) of the maps a material has, which are also the
   G-buffer's ``MAPS`` pipeline constant, so a material without a map compiles no tap for it;
-* :class:`MaterialFeatures`: what picks a material's pipeline (maps, alpha mode, culling, blending).
+* :class:`MaterialFeatures`: what picks a material's pipeline (maps, alpha mode, culling, blending, the extension
+  layers and their maps).
 
 A new material feature touches: scene/material.py (the field), this module (its struct field, its
 packing, a MAP bit or a feature flag when it changes the pipeline), common/material.wgsl (its use),
@@ -16,14 +18,15 @@ and the loaders that read it (docs/architecture.md has the recipe).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
 from .gpu import bindings as B
 from .gpu.uniforms import Struct
-from .scene.material import DATA_SLOTS
-from .vocab import ALPHA_MODE, MAP
+from .scene.material import DATA_SLOTS, EXT_SLOTS
+from .vocab import ALPHA_MODE, EXT_MAP, LAYER, MAP
 
 # Where one map samples: uv' = (dot(row0, (u, v, 1)), dot(row1, (u, v, 1))) of its UV set (texcoord 0 or 1);
 # Material.uv_matrix(slot): the material-wide uv_scale / uv_offset, then the texture's KHR_texture_transform.
@@ -44,8 +47,24 @@ MATERIAL = Struct(
         ("occlusion_strength", "f32"),  # glTF occlusionTexture.strength: ao = 1 + s (map - 1)
         ("unlit", "u32"),  # 1: the base colour is the radiance (KHR_materials_unlit, MTL illum 0)
         ("map_flags", "u32"),  # MAP bits of the maps present
+        # -- the glTF material extensions (scene/material.py); their defaults leave each layer off
+        ("layers", "u32"),  # LAYER bits
+        ("ext_maps", "u32"),  # EXT_MAP bits of the extension maps bound in group 3
+        ("clearcoat", "f32"),  # KHR_materials_clearcoat: factor (x the clearcoat map's R)
+        ("clearcoat_roughness", "f32"),  # x the clearcoat_roughness map
+        ("clearcoat_normal_scale", "f32"),
+        ("sheen_roughness", "f32"),  # KHR_materials_sheen (x the sheen_roughness map)
+        ("sheen_color", "vec3f"),  # linear (x the sheen_color map)
+        ("specular_weight", "f32"),  # KHR_materials_specular: specularFactor, F90 (x the specular_weight map)
+        ("specular_color", "vec3f"),  # F0 tint (x the specular_color map): F0 = min(0.08 x specular x tint, 1) x weight
+        ("transmission", "f32"),  # KHR_materials_transmission factor (x the transmission map)
+        ("attenuation_color", "vec3f"),  # KHR_materials_volume
+        ("thickness", "f32"),  # model units (x the thickness map); 0: thin-walled
+        ("attenuation_distance", "f32"),  # 0: infinite (no absorption)
+        ("ior", "f32"),  # KHR_materials_ior, for the refracted ray and the blur
+        ("transmission_opacity", "f32"),  # the coverage the transparent pass blends a transmissive surface with
     ]
-    + [(f"uv_{slot}", MAP_UV) for slot in DATA_SLOTS],
+    + [(f"uv_{slot}", MAP_UV) for slot in DATA_SLOTS + EXT_SLOTS],
     structs={"MapUV": MAP_UV},
 )
 
@@ -58,24 +77,82 @@ MATERIAL_GROUP = B.BindGroupSpec(
 )
 
 
+# the layers the G-buffer carries in targets of their own (transmissive surfaces are the transparent pass's)
+GBUFFER_LAYERS = ("clearcoat", "sheen", "specular_color")
+GBUFFER_LAYER_BITS = sum(LAYER[n] for n in GBUFFER_LAYERS)
+
+
+def layer_flags(layers: int) -> dict:
+    """The preprocessor flags of the LAYER bits ``layers``: CLEARCOAT, SHEEN, SPECULAR_COLOR, TRANSMISSION, and LAYERED
+    when any of the first three is on (common/shading.wgsl then shades through common/layers.wgsl)."""
+    out = {n.upper(): bool(layers & LAYER[n]) for n in LAYER}
+    out["LAYERED"] = bool(layers & GBUFFER_LAYER_BITS)
+    return out
+
+
+def ext_group(ext_maps: int) -> B.BindGroupSpec | None:
+    """Group 3 of a material with the extension maps ``ext_maps`` (EXT_MAP bits): a texture and a sampler for each,
+    in EXT_SLOTS order; None without any (the pipeline's group 3 stays empty, as before the extensions existed)."""
+    if not ext_maps:
+        return None
+    slots = [s for s in EXT_SLOTS if ext_maps & EXT_MAP[s]]
+    return B.BindGroupSpec("material_ext:" + ",".join(slots),
+                           [B.texture(f"t_{s}") for s in slots] + [B.sampler(f"smp_{s}") for s in slots])
+
+
+def ext_flags(ext_maps: int) -> dict:
+    """The preprocessor flags of the extension maps (``TEX_CLEARCOAT`` ...): a tap is compiled only with its binding."""
+    return {f"TEX_{s.upper()}": bool(ext_maps & EXT_MAP[s]) for s in EXT_SLOTS}
+
+
+def ext_map_bits(mat) -> int:
+    """The EXT_MAP bits of the extension maps ``mat`` binds (its maps whose layer is on)."""
+    bits = 0
+    for s in mat.layer_slots():
+        bits |= EXT_MAP[s]
+    return bits
+
+
 class MaterialFeatures(NamedTuple):
-    """What picks a material's pipeline: the G-buffer's MAPS and ALPHA_MODE constants, its culling, and
-    whether it is a blended surface (drawn by the transparent pass when ``transparency.mode=blend``)."""
+    """What picks a material's pipeline: the G-buffer's MAPS and ALPHA_MODE constants, its culling,
+    whether it is drawn by the transparent pass when ``transparency.mode=blend`` (blended or transmissive), and
+    the extension layers (LAYER bits) with their maps (EXT_MAP bits, group 3)."""
 
     maps: int
     alpha: int  # ALPHA_MODE as drawn in the G-buffer and shadow maps (blend: dither)
     double_sided: bool = False
     blend: bool = False
+    layers: int = 0
+    ext_maps: int = 0
 
     @classmethod
     def of(cls, mat, maps: int) -> MaterialFeatures:
-        return cls(maps, ALPHA_MODE[drawn_alpha_mode(mat)], bool(mat.double_sided), mat.alpha_mode == "blend")
+        return cls(maps, ALPHA_MODE[drawn_alpha_mode(mat)], bool(mat.double_sided), forward(mat), mat.layers, ext_map_bits(mat))
+
+
+def forward(mat) -> bool:
+    """Whether the transparent pass draws ``mat`` under ``transparency.mode=blend``: blended surfaces, and transmissive
+    ones (KHR_materials_transmission: the opaque frame behind them is what they transmit)."""
+    return mat.alpha_mode == "blend" or bool(mat.layers & LAYER["transmission"])
 
 
 def drawn_alpha_mode(mat) -> str:
     """How the G-buffer (``transparency.mode=dither``) and the shadow maps draw a material: "blend" as "dither"
-    with the full coverage; with ``transparency.mode=blend`` the transparent pass draws it instead."""
-    return "dither" if mat.alpha_mode == "blend" else mat.alpha_mode
+    with the full coverage, a transmissive one as "dither" with its fallback coverage (:func:`fallback_opacity`);
+    with ``transparency.mode=blend`` the transparent pass draws both instead."""
+    return "dither" if forward(mat) else mat.alpha_mode
+
+
+def fallback_opacity(mat) -> float:
+    """The coverage a transmissive material has where it cannot transmit (the G-buffer's dither under
+    ``transparency.mode=dither``, the shadow maps): 1 - factor x (1 - metallic) x mean(base colour), the share of the
+    light behind that it would let through, times its opacity. The extension suggests simple alpha blending as
+    the fallback."""
+    t = mat.transmission
+    if t is None or not mat.layers & LAYER["transmission"]:
+        return mat.opacity
+    through = t.factor * (1.0 - mat.metallic) * float(np.mean(mat.base_color[:3]))
+    return mat.opacity * (1.0 - through)
 
 
 def map_flags(mat) -> int:
@@ -107,7 +184,7 @@ def _map_uv(m: np.ndarray, texcoord: int) -> np.ndarray:
 def pack(mat, flags: int) -> bytes:
     """The MATERIAL uniform of ``mat`` with its map bits ``flags`` (:func:`map_flags`)."""
     uv = {}
-    for slot in DATA_SLOTS:
+    for slot in DATA_SLOTS + EXT_SLOTS:
         ref = mat.textures.get(slot)
         uv[f"uv_{slot}"] = _map_uv(mat.uv_matrix(slot), ref.texcoord if ref is not None else 0)
     present = [slot for slot in DATA_SLOTS if slot in mat.textures]
@@ -116,6 +193,28 @@ def pack(mat, flags: int) -> bytes:
     return MATERIAL.pack(
         base_color=mat.base_color, emissive=np.asarray(mat.emissive) * mat.emissive_strength,
         roughness=mat.roughness, metallic=mat.metallic, ao=mat.ao, normal_scale=mat.normal_scale,
-        alpha_mode=ALPHA_MODE[drawn_alpha_mode(mat)], alpha_cutoff=mat.alpha_cutoff, opacity=mat.opacity,
-        specular=mat.specular, occlusion_strength=mat.occlusion_strength, unlit=int(mat.unlit), map_flags=flags, **uv,
+        alpha_mode=ALPHA_MODE[drawn_alpha_mode(mat)], alpha_cutoff=mat.alpha_cutoff, opacity=fallback_opacity(mat),
+        specular=mat.specular, occlusion_strength=mat.occlusion_strength, unlit=int(mat.unlit), map_flags=flags,
+        **layer_fields(mat), **uv,
     )
+
+
+def layer_fields(mat) -> dict:
+    """The MATERIAL fields of the extension layers: each layer's values where it is on, the neutral ones elsewhere."""
+    on = mat.layers
+    out = {"layers": on, "ext_maps": ext_map_bits(mat), "clearcoat": 0.0, "clearcoat_roughness": 0.0, "clearcoat_normal_scale": 1.0,
+           "sheen_roughness": 0.0, "sheen_color": (0.0, 0.0, 0.0), "specular_weight": 1.0, "specular_color": (1.0, 1.0, 1.0),
+           "transmission": 0.0, "attenuation_color": (1.0, 1.0, 1.0), "thickness": 0.0, "attenuation_distance": 0.0, "ior": 1.5,
+           "transmission_opacity": mat.opacity}
+    if on & LAYER["clearcoat"]:
+        c = mat.clearcoat
+        out.update(clearcoat=c.factor, clearcoat_roughness=c.roughness, clearcoat_normal_scale=c.normal_scale)
+    if on & LAYER["sheen"]:
+        out.update(sheen_color=mat.sheen.color, sheen_roughness=mat.sheen.roughness)
+    if on & LAYER["specular_color"]:
+        out.update(specular_color=mat.specular_color.color, specular_weight=mat.specular_color.factor)
+    if on & LAYER["transmission"]:
+        t = mat.transmission
+        out.update(transmission=t.factor, attenuation_color=t.attenuation_color, thickness=t.thickness, ior=t.ior,
+                   attenuation_distance=0.0 if math.isinf(t.attenuation_distance) else t.attenuation_distance)
+    return out

@@ -58,6 +58,7 @@ from .gpu.pipelines import CACHE
 from .gpu.timing import PassTimer
 from .gpu.uploads import BindGroupCache, ModelCache, PersistentTextures, StreamBuffer, TextureCache, TexturePool, UniformStreams
 from .passes import environment as envmaps
+from .passes.backdrop import BackdropPass
 from .passes.base import FRAME, FRAME_GROUP
 from .passes.bloom import BloomPass
 from .passes.debug import DebugViewPass
@@ -86,6 +87,7 @@ PASSES = (
     SSAOBlurPass,
     LightingPass,  # G-buffer -> HDR, [bloom bright pass]
     SkyboxPass,  # the environment behind the geometry
+    BackdropPass,  # a mip-mapped copy of the lit image, what transmissive surfaces refract (only when one is in view)
     TransparentPass,  # blended materials, sorted, over the lit image (transparency.mode=blend)
     BloomPass,
     TonemapPass,  # HDR + bloom -> the display image

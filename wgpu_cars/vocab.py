@@ -74,6 +74,18 @@ MAP = Enum("MAP", {"base_color": 1, "normal": 2, "emissive": 4, "metallic": 8, "
                    "specular": 128,  # the specular level in R
                    "shared_uv": 256},  # every map samples the same UV set through the same matrix (uv_base_color)
            doc="material map bits")
+# bits of Material.layers / MaterialFeatures.layers: the glTF material extensions a material uses. Each changes the
+# pipelines only where it is present: a G-buffer target and a lighting-pass variant (clearcoat, sheen, specular
+# colour), or the transparent pass's forward path (transmission); a frame without them compiles none of it.
+LAYER = Enum("LAYER", {"clearcoat": 1,  # KHR_materials_clearcoat: a second GGX lobe with its own roughness and normal
+                       "sheen": 2,  # KHR_materials_sheen: the Charlie lobe, the base scaled by its albedo
+                       "specular_color": 4,  # KHR_materials_specular: a tinted F0 and F90 = specularFactor
+                       "transmission": 8},  # KHR_materials_transmission (+ volume, ior): drawn by the transparent pass
+             doc="material layer bits")
+# bits of Material.ext_maps: the extension maps a material has (bound in group 3, each tap a preprocessor flag)
+EXT_MAP = Enum("EXT_MAP", {"clearcoat": 1, "clearcoat_roughness": 2, "clearcoat_normal": 4, "sheen_color": 8,
+                           "sheen_roughness": 16, "specular_color": 32, "specular_weight": 64, "transmission": 128,
+                           "thickness": 256}, doc="extension map bits")
 CULL_FACE = Enum.of("CULL_FACE", ("back", "front", "none"), doc="triangle culling (the pipelines' cull_mode names)")
 TRANSPARENCY = Enum.of("TRANSPARENCY", ("blend", "dither"), doc="how blended materials are drawn")
 

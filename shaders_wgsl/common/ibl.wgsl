@@ -44,11 +44,15 @@ fn ibl_diffuse_fresnel(n_dot_v: f32) -> f32 {
 // Image-based Lighting"), so rough metals do not darken.
 // Returns radiance before ambient occlusion.
 fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32, specular: f32) -> vec3f {
+    return ambient_ibl_f0(n, v, albedo, roughness, metallic, f0_from(albedo, metallic, specular));
+}
+
+// The same with F0 given (a tinted one: KHR_materials_specular, common/shading.wgsl's layers).
+fn ambient_ibl_f0(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32, f0: vec3f) -> vec3f {
     let n_dot_v = clamp(dot(n, v), MIN_N_DOT_V, 1.0);
     let rot = u_ibl_shade.rotation;
     let intensity = u_ibl_shade.intensity;
     let ab = textureSampleLevel(t_brdf_lut, smp_ibl, vec2f(n_dot_v, roughness), 0.0).rg;
-    let f0 = f0_from(albedo, metallic, specular);
     let f0_a = dot(f0, vec3f(0.2126, 0.7152, 0.0722)) * ab.x;
     let r = ibl_dominant_direction(n, reflect(-v, n), n_dot_v, roughness * roughness, f0_a, ab.y);
     let irradiance = textureSampleLevel(t_irradiance, smp_ibl, env_rotate(n, rot), 0.0).rgb * intensity;

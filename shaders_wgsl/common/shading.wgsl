@@ -4,6 +4,9 @@
 // Requires u_lighting (LightingParams), u_lights, t_tile_masks, the BRDF library and,
 // with the flags SHADOWS / DIR_SHADOWS / POINT_SHADOWS / SPOT_SHADOWS and IBL, the
 // shadow maps (common/shadow.wgsl) and the IBL maps (common/ibl.wgsl).
+// With LAYERED (a material layer in view: CLEARCOAT, SHEEN, SPECULAR_COLOR), the layers of common/layers.wgsl
+// (and common/layer_input.wgsl) are shaded over the base: Surface.layers holds their inputs, g_layers what
+// shading_surface derives from them for this pixel, and every light and the ambient term go through them.
 //
 // Lights come from a uniform array (u_lights, up to MAX_LIGHTS): directional
 // lights first (every pixel loops over them), then shadowed point and spot
@@ -19,18 +22,40 @@ struct Surface {
     metallic: f32,
     ao: f32,
     specular: f32, // specular level: F0 of the dielectric part = 0.08 x this
+#if LAYERED
+    layers: LayerInput,
+#endif
 };
+
+#if LAYERED
+var<private> g_layers: LayerSurface; // this pixel's layers (shading_surface), read by every light and the ambient
+#endif
 
 // The light-independent BRDF terms of a surface.
 fn shading_surface(n: vec3f, v: vec3f, s: Surface) -> BrdfSurface {
+#if LAYERED
+    var b = brdf_surface(n, v, s.albedo, s.roughness, s.metallic, s.specular);
+    g_layers = layer_surface(b, s);
+    b.f0 = g_layers.f0;
+    return b;
+#else
     return brdf_surface(n, v, s.albedo, s.roughness, s.metallic, s.specular);
+#endif
 }
 
-fn surface_brdf(b: BrdfSurface, l: vec3f) -> vec3f {
+fn base_brdf(b: BrdfSurface, l: vec3f) -> vec3f {
     if (LIGHTING_MODEL == LIGHTING_MODEL_BLINN_PHONG) {
         return eval_blinn_phong(b, l);
     }
     return eval_cook_torrance(b, l);
+}
+
+fn surface_brdf(b: BrdfSurface, l: vec3f) -> vec3f {
+#if LAYERED
+    return layered_brdf(g_layers, b, l);
+#else
+    return base_brdf(b, l);
+#endif
 }
 
 // Radiance reflected towards v from light i, before shadowing. Directional
@@ -65,10 +90,18 @@ fn local_light(i: u32, p: vec3f, b: BrdfSurface) -> vec3f {
 // Ambient term, times the material's AO: split-sum IBL from the environment,
 // or the constant ambient when the scene has none.
 fn ambient_light(n: vec3f, v: vec3f, s: Surface) -> vec3f {
+#if LAYERED
+#if IBL
+    return layered_ambient(g_layers, ambient_ibl_f0(n, v, s.albedo, s.roughness, s.metallic, g_layers.f0), n, v, s) * s.ao;
+#else
+    return layered_ambient(g_layers, u_lighting.ambient * s.albedo, n, v, s) * s.ao;
+#endif
+#else
 #if IBL
     return ambient_ibl(n, v, s.albedo, s.roughness, s.metallic, s.specular) * s.ao;
 #else
     return u_lighting.ambient * s.albedo * s.ao;
+#endif
 #endif
 }
 

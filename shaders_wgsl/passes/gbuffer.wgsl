@@ -9,6 +9,9 @@
 #include "common/math.wgsl"
 #include "common/vertex.wgsl"
 #include "common/map_uv.wgsl"
+#if LAYERED
+#include "common/layer_input.wgsl"
+#endif
 #include "common/material.wgsl"
 #include "common/gbuffer.wgsl"
 
@@ -28,6 +31,17 @@ struct GBufferOut {
 #if EMISSIVE
     @location(3) emissive: vec4f,
 #endif
+    // the glTF extensions' layer targets, each only when a material in view has the layer (passes/gbuffer.py);
+    // their locations follow the targets present (GB_LOC_*, generated with the program)
+#if CLEARCOAT
+    @location(GB_LOC_CLEARCOAT) clearcoat: vec4f, // factor, roughness, the coat's normal (octahedral)
+#endif
+#if SHEEN
+    @location(GB_LOC_SHEEN) sheen: vec4f, // colour, roughness
+#endif
+#if SPECULAR_COLOR
+    @location(GB_LOC_SPECULAR) specular: vec4f, // F0 tint, strength (F90)
+#endif
 };
 
 @fragment
@@ -46,6 +60,15 @@ fn fs_main(in: SurfaceVsOut, @builtin(front_facing) front: bool) -> GBufferOut {
     o.arm = vec4f(m.ao, m.roughness, m.metallic, encode_specular_level(m.specular));
 #if EMISSIVE
     o.emissive = vec4f(m.emissive, 1.0);
+#endif
+#if CLEARCOAT
+    o.clearcoat = vec4f(m.layers.clearcoat, m.layers.clearcoat_roughness, oct_encode(m.layers.clearcoat_n));
+#endif
+#if SHEEN
+    o.sheen = vec4f(m.layers.sheen_color, m.layers.sheen_roughness);
+#endif
+#if SPECULAR_COLOR
+    o.specular = vec4f(m.layers.specular_tint, m.layers.specular_weight);
 #endif
     return o;
 }

@@ -19,6 +19,10 @@
 #include "common/envmap.wgsl"
 #include "common/ibl.wgsl"
 #endif
+#if LAYERED
+#include "common/layer_input.wgsl"
+#include "common/layers.wgsl"
+#endif
 #include "common/shading.wgsl"
 
 override OUTPUT_MODE: u32 = OUTPUT_MODE_LIT; // or a lighting debug view
@@ -85,6 +89,26 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
     s.roughness = clamp_roughness(arm.g);
     s.metallic = clamp(finite_or(arm.b, 0.0), 0.0, 1.0);
     s.specular = decode_specular_level(finite_or(arm.a, 0.5));
+#if LAYERED
+    // the glTF extensions' layers of this pixel, from their G-buffer targets (the neutral values for those not present)
+    s.layers = neutral_layers(n);
+#if CLEARCOAT
+    let cc = textureLoad(t_gb_clearcoat, px, 0);
+    s.layers.clearcoat = clamp(finite_or(cc.x, 0.0), 0.0, 1.0);
+    s.layers.clearcoat_roughness = clamp(finite_or(cc.y, 0.0), 0.0, 1.0);
+    s.layers.clearcoat_n = oct_decode(cc.zw);
+#endif
+#if SHEEN
+    let sh = textureLoad(t_gb_sheen, px, 0);
+    s.layers.sheen_color = sh.rgb;
+    s.layers.sheen_roughness = sh.a;
+#endif
+#if SPECULAR_COLOR
+    let sp = textureLoad(t_gb_specular, px, 0);
+    s.layers.specular_tint = max(sp.rgb, vec3f(0.0));
+    s.layers.specular_weight = clamp(finite_or(sp.a, 1.0), 0.0, 1.0);
+#endif
+#endif
 
     let bs = shading_surface(n, v, s);
     let view_dist = -(u_frame.view * vec4f(p, 0.0)).z;
@@ -101,7 +125,11 @@ fn fs_main(in: FullscreenOut) -> LightingOut {
 #endif
 #if EMISSIVE
         // emission needs no light and casts no shadow: added after lighting (the original's order)
+#if LAYERED
+        color += textureLoad(t_gb_emissive, px, 0).rgb * layer_emission_scale(g_layers); // under the sheen and the coat
+#else
         color += textureLoad(t_gb_emissive, px, 0).rgb;
+#endif
 #endif
         // unlit materials: the base colour is the radiance, no light, no shadow, no AO
         color = select(color, s.albedo, is_unlit(normal.w));

@@ -23,7 +23,8 @@
                 4. liveness, backwards from the outputs: a pass whose writes nobody
                    reads is culled ("outputs not read ...")
                 5. order: topological sort (writers before readers; several writers of
-                   one resource apply in declaration order)
+                   one resource apply in declaration order, and a reader declared between
+                   them sees the writes declared before it)
                 6. allocation: transient targets get physical slots; targets with equal
                    descriptions and disjoint lifetimes share one
           |
@@ -350,13 +351,15 @@ class FrameGraph:
         by_name = {p.name: p for p in live}
         deps: dict[str, set[str]] = {p.name: set() for p in live}
         for p in live:
+            reads = set(p.reads) | {o for o in p.optional if o in available}
+            for r in reads:
+                # a read sees the writes declared before it (a copy of the lit image before the transparent pass
+                # draws onto it); a resource only later passes write is read after all of them
+                ws = [q for q in live if q is not p and r in q.writes]
+                before = [q for q in ws if q.index < p.index]
+                deps[p.name].update(q.name for q in (before or ws))
             for q in live:
-                if q is p:
-                    continue
-                reads = set(p.reads) | {o for o in p.optional if o in available}
-                if reads & set(q.writes):
-                    deps[p.name].add(q.name)  # q writes what p reads
-                if set(p.writes) & set(q.writes) and q.index < p.index:
+                if q is not p and set(p.writes) & set(q.writes) and q.index < p.index:
                     deps[p.name].add(q.name)  # writers of one resource keep declaration order
         indeg = {n: len(d) for n, d in deps.items()}
         users: dict[str, list[str]] = {n: [] for n in deps}

@@ -8,7 +8,7 @@ a :class:`~wgpu_cars.frame.graph.GraphError` when the graph is built (see ``Fram
 
     scene inputs (imported by the renderer)      SCENE_GEOMETRY, SCENE_LIGHTS, ENV_CUBE, IBL_*, BRDF_LUT
     persistent (kept across frames)              SHADOW_DIR_MAP, SHADOW_POINT_MAPS, SHADOW_SPOT_MAPS
-    transient (allocated per frame, aliased)     DEPTH, GB_*, LIGHT_TILES*, SSAO*, HDR, BRIGHT, BLOOM*, LDR*
+    transient (allocated per frame, aliased)     DEPTH, GB_*, LIGHT_TILES*, SSAO*, HDR, BACKDROP, BRIGHT, BLOOM*, LDR*
 
 Which pass writes which is the passes' business (their setup); this module only names them, so a pass
 never imports another pass to find a name. Pure Python: no wgpu, no numpy.
@@ -61,6 +61,10 @@ GB_NORMAL = ResourceId("gb_normal")
 GB_ALBEDO = ResourceId("gb_albedo")
 GB_ARM = ResourceId("gb_arm")
 GB_EMISSIVE = ResourceId("gb_emissive")
+# the glTF extensions' layers, each written only when a material in view has it (passes/gbuffer.py)
+GB_CLEARCOAT = ResourceId("gb_clearcoat")
+GB_SHEEN = ResourceId("gb_sheen")
+GB_SPECULAR = ResourceId("gb_specular")
 
 # -- lighting
 LIGHT_TILES = ResourceId("light_tiles")
@@ -68,6 +72,7 @@ LIGHT_TILES_FRONT = ResourceId("light_tiles_front")  # the transparent pass's ma
 SSAO_RAW = ResourceId("ssao_raw")
 SSAO = ResourceId("ssao")
 HDR = ResourceId("hdr")
+BACKDROP = ResourceId("backdrop")  # the lit image before the transparent pass, with mips: what transmissive surfaces refract
 BRIGHT = ResourceId("bright")  # Gaussian bloom's bright pass, written by the lighting pass
 
 # -- bloom

@@ -209,9 +209,11 @@ def get_gpu() -> GPU:
     available = set(adapter.features)
     features = [f for f in WANTED_FEATURES if f in available]
     # Ask for the adapter's real limits for the few we push (large shadow maps,
-    # many storage buffers); everything else stays at WebGPU defaults.
+    # many storage buffers; the G-buffer's extension layers and the transparent pass's extension maps: colour bytes
+    # per sample and textures per stage); everything else stays at WebGPU defaults.
     limits = {}
-    for key in ("max-texture-dimension-2d", "max-texture-array-layers", "max-storage-buffer-binding-size", "max-buffer-size"):
+    for key in ("max-texture-dimension-2d", "max-texture-array-layers", "max-storage-buffer-binding-size", "max-buffer-size",
+                "max-color-attachment-bytes-per-sample", "max-sampled-textures-per-shader-stage", "max-samplers-per-shader-stage"):
         if key in adapter.limits:
             limits[key] = adapter.limits[key]
     try:

@@ -19,8 +19,8 @@ import numpy as np
 import wgpu
 
 from .. import limits, materials
-from ..materials import MATERIAL_GROUP, MaterialFeatures
-from ..scene.material import DATA_SLOTS, SRGB_SLOTS
+from ..materials import MATERIAL_GROUP, MaterialFeatures, ext_group
+from ..scene.material import DATA_SLOTS, EXT_SLOTS, SRGB_SLOTS
 from ..scene.mesh import VERTEX_FLOATS
 from . import bindings as B
 from . import textures as T
@@ -35,6 +35,7 @@ _DEFAULTS = {
     "ao": (255, 255, 255, 255),
     "specular": (255, 255, 255, 255),
 }
+_DEFAULTS.update({s: (255, 255, 255, 255) for s in EXT_SLOTS})  # never bound: a missing extension map is no binding
 
 
 class TextureCache:
@@ -82,6 +83,7 @@ class ModelGPU:
     material_features: list  # per material: MaterialFeatures (pipeline constants and state)
     material_emits: list
     extras_buffer: object = None  # the second vertex stream (colour, uv1), or None: the model has neither
+    material_ext_groups: list = None  # per material: its group 3 (the glTF extensions' maps), or None without any
 
     @property
     def extras(self) -> bool:
@@ -141,13 +143,30 @@ class ModelCache:
         if any(sm.mesh.has_extras for sm in model.submeshes):  # decided per model: one stream for all its sub-meshes
             xdata = np.concatenate([sm.mesh.extras() for sm in model.submeshes])
             xbuf = dev.create_buffer_with_data(label=f"{model.name}:extras", data=xdata.tobytes(), usage=wgpu.BufferUsage.VERTEX)
-        groups, features, emits = [], [], []
+        groups, features, emits, ext = [], [], [], []
         for mi, mat in enumerate(model.materials):
             group, maps = self._material_group(model, mi, mat)
             groups.append(group)
-            features.append(MaterialFeatures.of(mat, maps))
+            feat = MaterialFeatures.of(mat, maps)
+            features.append(feat)
+            ext.append(self._ext_group(mat, feat.ext_maps))
             emits.append(mat.emits)
-        return ModelGPU(vbuf, ibuf, subs, groups, features, emits, xbuf)
+        return ModelGPU(vbuf, ibuf, subs, groups, features, emits, xbuf, ext)
+
+    def _ext_group(self, mat, ext_maps: int):
+        """Group 3: the extension maps of ``mat`` (EXT_MAP bits ``ext_maps``), each with its own sampler; None without."""
+        spec = ext_group(ext_maps)
+        if spec is None:
+            return None
+        res = {}
+        for b in spec.bindings:
+            slot = b.name.split("_", 1)[1]
+            ref = mat.textures[slot]
+            if b.kind == "texture":
+                res[b.name] = self.textures.get(ref.key, ref.image, slot in SRGB_SLOTS).create_view()
+            else:
+                res[b.name] = T.material_sampler(self.device, ref.sampler, self.anisotropy)
+        return spec.create(self.device, res)
 
     def _material_group(self, model, index, mat):
         dev = self.device
@@ -254,6 +273,8 @@ def _usage(desc) -> int:
         usage |= wgpu.TextureUsage.TEXTURE_BINDING
     if "storage" in desc.usage:
         usage |= wgpu.TextureUsage.STORAGE_BINDING
+    if "copy_dst" in desc.usage:
+        usage |= wgpu.TextureUsage.COPY_DST
     return usage
 
 

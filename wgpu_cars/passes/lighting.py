@@ -2,7 +2,9 @@
 
 Optional inputs pick the shader variant, so a frame without them compiles no
 code and declares no binding for them: ``gb_emissive`` (only when something
-visible emits), the shadow maps, ``ssao`` and the IBL maps.
+visible emits), the shadow maps, ``ssao``, the IBL maps, and the glTF extensions'
+layer targets (``gb_clearcoat``, ``gb_sheen``, ``gb_specular``: only when a material
+in view has the layer; common/layers.wgsl shades them).
 """
 
 from __future__ import annotations
@@ -11,14 +13,17 @@ from ..frame import resources as R
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
-from ..vocab import LIGHTING_MODEL, OUTPUT_MODE, SHADOW_FILTER
+from ..materials import GBUFFER_LAYER_BITS, GBUFFER_LAYERS, layer_flags
+from ..vocab import LAYER, LIGHTING_MODEL, OUTPUT_MODE, SHADOW_FILTER
 from .base import FRAME_GROUP, Pass, color_attachment
 from .shading import OPTIONAL_INPUTS, Variant, lighting_binding, lights_bindings, shading_bindings, shading_constants
 
 HDR = TextureDesc(R.HDR_FORMAT)
+# the G-buffer's layer targets (passes/gbuffer.py writes them), by layer
+LAYER_INPUTS = {"clearcoat": R.GB_CLEARCOAT, "sheen": R.GB_SHEEN, "specular_color": R.GB_SPECULAR}
 
 
-def group(v: Variant) -> B.BindGroupSpec:
+def group(v: Variant, layers: int = 0) -> B.BindGroupSpec:
     b = [
         lighting_binding(v.bright),
         B.texture("t_depth", sample="depth", source=R.DEPTH),
@@ -28,20 +33,29 @@ def group(v: Variant) -> B.BindGroupSpec:
     ]
     if v.emissive:
         b.append(B.texture("t_gb_emissive", sample="unfilterable-float", source=R.GB_EMISSIVE))
+    for name in GBUFFER_LAYERS:
+        if layers & LAYER[name]:
+            rid = LAYER_INPUTS[name]
+            b.append(B.texture(f"t_{rid.name}", sample="unfilterable-float", source=rid))
     b += lights_bindings(R.LIGHT_TILES) + shading_bindings(v)
-    return B.BindGroupSpec("lighting" + v.label, b)
+    label = "".join(f"+{n}" for n in GBUFFER_LAYERS if layers & LAYER[n])
+    return B.BindGroupSpec("lighting" + v.label + label, b)
 
 
 def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True,
-            multiscatter: bool = True, cascaded: bool = False) -> RenderProgram:
+            multiscatter: bool = True, cascaded: bool = False, layers: int = 0) -> RenderProgram:
+    """``layers``: the G-buffer's layer targets this frame (LAYER bits), each a binding and its shading."""
+    layers &= GBUFFER_LAYER_BITS
     constants = {"LIGHTING_MODEL": LIGHTING_MODEL[model], "OUTPUT_MODE": OUTPUT_MODE[output_mode],
                  **shading_constants(v, shadow_filter, cascaded, multiscatter)}
     if v.ssao:
         constants["HALF_RES_AO"] = half_ao
+    flags = layer_flags(layers)
+    del flags["TRANSMISSION"]
     return RenderProgram.create(
         "passes/lighting.wgsl",
-        [FRAME_GROUP, group(v)],
-        flags=v.flags(),
+        [FRAME_GROUP, group(v, layers)],
+        flags={**v.flags(), **flags},
         constants=constants,
         targets=[HDR.format] + ([HDR.format] if v.bright else []),
         depth_format=R.DEPTH_FORMAT,
@@ -59,7 +73,7 @@ class LightingPass(Pass):
     def setup(self, b, f):
         for r in (R.DEPTH, R.GB_NORMAL, R.GB_ALBEDO, R.GB_ARM, R.SCENE_LIGHTS, R.LIGHT_TILES):
             b.read(r)
-        for r in (R.GB_EMISSIVE, R.SSAO, *OPTIONAL_INPUTS):
+        for r in (R.GB_EMISSIVE, R.SSAO, *OPTIONAL_INPUTS, *LAYER_INPUTS.values()):
             b.read(r, optional=True)
         b.create(R.HDR, HDR)
         bright = f.settings.bloom.mode == "gaussian" and f.output_mode == "lit"
@@ -76,6 +90,11 @@ class LightingPass(Pass):
         out += [program("pbr", Variant(dir_shadows=True), o, cascaded=c) for o in OUTPUT_MODE for c in (False, True)]
         out += [program("pbr", Variant(ssao=True), "lit", half_ao=h) for h in (False, True)]
         out += [program(m, Variant(ibl=True), "lit", multiscatter=ms) for m in LIGHTING_MODEL for ms in (False, True)]
+        # the layers: each alone and all together, with and without IBL (their ambient terms), emission and shadows
+        for layers in [LAYER[n] for n in GBUFFER_LAYERS] + [GBUFFER_LAYER_BITS]:
+            out += [program(m, Variant(emissive=e, dir_shadows=True, ibl=i), "lit", layers=layers) for m in LIGHTING_MODEL
+                    for e in (False, True) for i in (False, True)]
+            out += [program("pbr", Variant(ibl=True), "lit", multiscatter=False, layers=layers)]
         return out
 
     def record(self, ctx):
@@ -84,8 +103,9 @@ class LightingPass(Pass):
         lit = frame.output_mode == "lit"
         v = Variant.present(ctx, emissive=True, ssao=lit, ibl=lit, bright=ctx.data)
         mode = frame.output_mode if (v.dir_shadows or frame.output_mode not in ("shadow_factor", "cascades")) else "lit"
+        layers = sum(LAYER[n] for n, rid in LAYER_INPUTS.items() if ctx.has(rid)) if lit else 0
         prog = program(s.lighting.model, v, mode, s.shadows.filter, s.ssao.resolution == "half", s.ibl.multiscatter,
-                       v.dir_shadows and frame.shadows.cascaded)
+                       v.dir_shadows and frame.shadows.cascaded, layers)
         targets = [color_attachment(ctx.view(R.HDR), (*frame.background, 1.0))]
         if v.bright:
             targets.append(color_attachment(ctx.view(R.BRIGHT), (0.0, 0.0, 0.0, 1.0)))

@@ -27,6 +27,14 @@ How:
   tile's farthest opaque depth, or the far plane where it shows sky), with the
   same program (passes/light_tiles.wgsl, ``FRONT``).
 
+* transmissive surfaces (KHR_materials_transmission, whatever their alpha mode)
+  are drawn here too, sorted with the blended ones: they refract the backdrop
+  (``passes/backdrop.py``: the lit image before this pass, with mips), so what
+  they show through them is the opaque frame and the sky, not other transparent
+  or transmissive surfaces (as three.js; the extension's minimum).
+* the glTF extensions' layers (clear coat, sheen, specular colour) are shaded
+  per material, from its own maps (no G-buffer in between).
+
 Off, with the reason in --stats, when the mode is ``dither``, in debug views,
 and when nothing transparent is in view.
 """
@@ -40,13 +48,15 @@ import numpy as np
 import wgpu
 
 from ..frame import resources as R
+from ..frame.data import Sampler
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu import vertex
 from ..gpu.pipelines import RenderProgram, freeze
 from ..gpu.uploads import StreamBuffer
-from ..materials import MATERIAL_GROUP
-from ..vocab import CULL_FACE, LIGHTING_MODEL, SHADOW_FILTER
+from ..materials import MATERIAL_GROUP, ext_flags, ext_group, forward, layer_flags
+from ..scene.material import EXT_SLOTS
+from ..vocab import CULL_FACE, EXT_MAP, LAYER, LIGHTING_MODEL, SHADOW_FILTER
 from .base import FRAME_GROUP, Pass, draw_fullscreen
 from .shading import (
     OPTIONAL_INPUTS,
@@ -66,21 +76,32 @@ PREMULTIPLIED = freeze({"color": {"operation": "add", "src_factor": "one", "dst_
 
 
 @cache
-def group(v: Variant) -> B.BindGroupSpec:
+def group(v: Variant, transmission: bool = False) -> B.BindGroupSpec:
     b = [lighting_binding()] + lights_bindings(R.LIGHT_TILES_FRONT)
-    return B.BindGroupSpec("transparent" + v.label, b + shading_bindings(v))
+    if transmission:  # what transmissive surfaces refract (passes/backdrop.py)
+        b += [B.texture("t_backdrop", source=R.BACKDROP), B.sampler("smp_backdrop", source=Sampler("linear"))]
+    return B.BindGroupSpec("transparent" + v.label + ("+transmission" if transmission else ""), b + shading_bindings(v))
 
 
 def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", extras: bool = False, shadow_filter: str = "poisson",
-            cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw") -> RenderProgram:
+            cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw", layers: int = 0,
+            ext_maps: int = 0) -> RenderProgram:
     """``v``: which shadow maps and IBL maps it binds (the lighting pass's Variant, without G-buffer inputs);
-    ``maps``, ``cull`` (none for double-sided materials), ``extras`` and ``front_face`` as for the G-buffer."""
+    ``maps``, ``cull`` (none for double-sided materials), ``extras`` and ``front_face`` as for the G-buffer; ``layers``
+    and ``ext_maps``: the material's glTF extension layers (LAYER bits; transmission only with the backdrop) and maps."""
     constants = {"LIGHTING_MODEL": LIGHTING_MODEL[model], "MAPS": maps, "SPECULAR_AA": specular_aa,
                  **shading_constants(v, shadow_filter, cascaded, multiscatter)}
+    transmission = bool(layers & LAYER["transmission"])
+    flags = layer_flags(layers)
+    flags["LAYERED"] = flags["LAYERED"] or transmission  # transmission shades through the layers' F0 (layers.wgsl)
+    groups = [FRAME_GROUP, group(v, transmission), MATERIAL_GROUP]
+    ext = ext_group(ext_maps)
+    if ext is not None:
+        groups.append(ext)
     return RenderProgram.create(
         "passes/transparent.wgsl",
-        [FRAME_GROUP, group(v), MATERIAL_GROUP],
-        flags={**v.flags(), "EMISSIVE": True, "VERTEX_EXTRAS": extras},
+        groups,
+        flags={**v.flags(), "EMISSIVE": True, "VERTEX_EXTRAS": extras, **flags, **ext_flags(ext_maps)},
         constants=constants,
         targets=[(HDR.format, PREMULTIPLIED)],
         depth_format=R.DEPTH_FORMAT,
@@ -112,10 +133,11 @@ class TransparentDraws:
 
 
 def blended_submeshes(model, mode: str) -> list:
-    """Indices of the model's sub-meshes that this pass draws under ``transparency.mode`` ``mode``."""
+    """Indices of the model's sub-meshes that this pass draws under ``transparency.mode`` ``mode``: blended and
+    transmissive ones (materials.forward)."""
     if mode != "blend":
         return []
-    return [i for i, sm in enumerate(model.submeshes) if model.materials[sm.material].alpha_mode == "blend"]
+    return [i for i, sm in enumerate(model.submeshes) if forward(model.materials[sm.material])]
 
 
 def sort_back_to_front(drawlist, mode: str, centres) -> TransparentDraws:
@@ -180,7 +202,7 @@ class TransparentPass(Pass):
             b.off("nothing transparent in view")
         b.read(R.DEPTH)
         b.read(R.SCENE_LIGHTS)
-        for r in OPTIONAL_INPUTS:
+        for r in OPTIONAL_INPUTS + (R.BACKDROP,):
             b.read(r, optional=True)
         b.create(R.LIGHT_TILES_FRONT, tiles_target(f.lights.tiles_x, f.lights.tiles_y))
         b.write(R.HDR)
@@ -194,6 +216,11 @@ class TransparentPass(Pass):
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, cull, x, specular_aa=aa)
                 for maps in (0, 255, 511, 256 | 64 | 7) for cull in CULL_FACE for x in (False, True) for aa in (False, True)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", cull=c, front_face="cw") for c in CULL_FACE]  # mirrored instances
+        # the glTF extensions: each layer alone and all together, with and without their maps, IBL and the second stream
+        every = sum(EXT_MAP[s] for s in EXT_SLOTS)
+        for layers in [LAYER[n] for n in LAYER] + [sum(LAYER[n] for n in LAYER)]:
+            out += [program(Variant(dir_shadows=True, ibl=i), m, 511, "back", x, layers=layers, ext_maps=e)
+                    for m in LIGHTING_MODEL for i in (False, True) for x in (False, True) for e in (0, every)]
         return out
 
     def upload(self, f, todo: TransparentDraws):
@@ -207,25 +234,36 @@ class TransparentPass(Pass):
         dev = ctx.device
         todo: TransparentDraws = ctx.data
         v = Variant.present(ctx)
+        backdrop = ctx.has(R.BACKDROP)
         # 1. the light masks of what lies in front of the opaque depth
         draw_fullscreen(ctx, tiles_program(f.lights.tile_size, front=True), ctx.view(R.LIGHT_TILES_FRONT), with_frame=True)
         # 2. the sorted surfaces, blended over the HDR image
         rp = ctx.begin_render_pass(color_attachments=[{"view": ctx.view(R.HDR), "load_op": "load", "store_op": "store"}],
                                    depth_stencil_attachment={"view": ctx.view(R.DEPTH), "depth_read_only": True})
         rp.set_bind_group(0, ctx.frame_group)
-        rp.set_bind_group(1, ctx.bind(group(v)))
+        bound = None
         current = None
+        no_transmission = ~LAYER["transmission"]
         for d in todo.draws:
             gm = f.models[d.batch.model]
             sm = gm.submeshes[d.submesh]
             feat = gm.material_features[sm.material]
-            key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras, d.batch.mirrored)
+            layers = feat.layers if backdrop else feat.layers & no_transmission  # without the backdrop: the fallback coverage
+            transmission = bool(layers & LAYER["transmission"])
+            if transmission != bound:
+                rp.set_bind_group(1, ctx.bind(group(v, transmission)))
+                bound = transmission
+            key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras, d.batch.mirrored, layers, feat.ext_maps)
             if key != current:
                 rp.set_pipeline(program(v, s.lighting.model, *key[:3], s.shadows.filter, v.dir_shadows and f.shadows.cascaded,
-                                        s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw").pipeline(dev))
+                                        s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw", key[4],
+                                        key[5]).pipeline(dev))
                 current = key
             gm.bind_vertices(rp, todo.buffer, d.first, d.count)
             rp.set_bind_group(2, gm.material_groups[sm.material])
+            ext = gm.material_ext_groups[sm.material] if gm.material_ext_groups else None
+            if ext is not None:
+                rp.set_bind_group(3, ext)
             rp.draw_indexed(sm.index_count, d.count, sm.first_index, sm.base_vertex, 0)
         rp.end()
         ctx.stats["draws"] = len(todo.draws)

@@ -48,10 +48,36 @@ Per material and per map, read by the G-buffer, transparent and shadow passes:
 
 ``DATA_SLOTS`` adds the ``specular`` slot (linear, one channel in R) to the six
 colour and PBR slots; all seven are bound on the GPU.
+
+The glTF material extensions (each ``None``, off, unless the material uses it; each costs a frame nothing
+unless a material in view has it, see ``docs/formats-gltf.md``):
+
+==================  ========================  =======================================================
+field               glTF extension            what it adds
+==================  ========================  =======================================================
+``clearcoat``       KHR_materials_clearcoat   :class:`Clearcoat`: a second GGX lobe on top, with its own
+                                              roughness and normal; the layers below are weighted by
+                                              1 - factor x F_coat(n_c.v), F_coat Schlick with F0 = 0.04
+``sheen``           KHR_materials_sheen       :class:`Sheen`: the Charlie lobe (Conty and Kulla 2017), the
+                                              base scaled by 1 - max(colour) x E_sheen(n.v, roughness)
+``specular_color``  KHR_materials_specular    :class:`SpecularColor`: F0 of the dielectric part =
+                                              min(0.08 x specular x colour, 1) x factor, F90 = factor
+``transmission``    KHR_materials_transmission :class:`Transmission`: the opaque frame behind, refracted
+                    (+ _volume, _ior)         and blurred by roughness (a mip-mapped copy), tinted by the
+                                              base colour and Beer's law over the thickness; drawn by the
+                                              transparent pass
+==================  ========================  =======================================================
+
+Their maps (``EXT_SLOTS``; single-channel ones read R, as the loaders extract them): ``clearcoat`` and
+``clearcoat_roughness`` multiply the coat's factor and roughness, ``clearcoat_normal`` is its tangent-space
+normal map (without it the coat is not normal-mapped, even where the base is), ``sheen_color`` (sRGB) and
+``sheen_roughness``, ``specular_color`` (sRGB) and ``specular_weight`` (multiplies ``SpecularColor.factor``),
+``transmission`` and ``thickness``. They are bound on the GPU only when the material has them (group 3).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,10 +85,18 @@ import numpy as np
 from ..checks import Checked, number
 from ..errors import AssetError
 from ..limits import MAX_RADIANCE
+from ..vocab import LAYER
 
 SLOTS = ("base_color", "normal", "emissive", "metallic", "roughness", "ao")  # the original's six slots
-DATA_SLOTS = SLOTS + ("specular",)  # every slot, all bound on the GPU
-SRGB_SLOTS = frozenset({"base_color", "emissive"})
+DATA_SLOTS = SLOTS + ("specular",)  # the base slots, all bound on the GPU (group 2)
+# the glTF extensions' maps, each bound only when a material has it (group 3); the layer that reads each
+EXT_SLOTS = ("clearcoat", "clearcoat_roughness", "clearcoat_normal", "sheen_color", "sheen_roughness", "specular_color",
+             "specular_weight", "transmission", "thickness")
+EXT_SLOT_LAYER = {"clearcoat": "clearcoat", "clearcoat_roughness": "clearcoat", "clearcoat_normal": "clearcoat",
+                  "sheen_color": "sheen", "sheen_roughness": "sheen", "specular_color": "specular_color",
+                  "specular_weight": "specular_color", "transmission": "transmission", "thickness": "transmission"}
+ALL_SLOTS = DATA_SLOTS + EXT_SLOTS
+SRGB_SLOTS = frozenset({"base_color", "emissive", "sheen_color", "specular_color"})
 ALPHA_MODES = ("opaque", "mask", "dither", "blend")
 WRAP_MODES = ("repeat", "mirror-repeat", "clamp-to-edge")  # WebGPU address modes
 FILTERS = ("nearest", "linear")
@@ -128,6 +162,108 @@ class TextureRef:
         return f"{self.name}#{self.image.shape}"
 
 
+def _unit(v, what: str) -> float:
+    """A number clipped to [0, 1]; a non-number or a non-finite one is one AssetError line."""
+    return float(np.clip(number(v, what, AssetError), 0.0, 1.0))
+
+
+def _rgb(v, what: str, hi: float | None = 1.0) -> tuple:
+    """Three finite numbers >= 0 (and <= ``hi``); else one AssetError line."""
+    try:
+        a = np.asarray(v, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise AssetError(f"{what} must be 3 numbers, got {v!r}") from None
+    if a.size != 3 or not np.all(np.isfinite(a)) or a.min() < 0.0 or (hi is not None and a.max() > hi):
+        rng = f"in [0, {hi:g}]" if hi is not None else ">= 0"
+        raise AssetError(f"{what} must be 3 finite numbers {rng}, got {v!r}")
+    return tuple(float(x) for x in a)
+
+
+@dataclass
+class Clearcoat(Checked):
+    """KHR_materials_clearcoat: a clear coat over the material (``clearcoatFactor``, ``clearcoatRoughnessFactor``,
+    ``clearcoatNormalTexture.scale``); its maps are the material's ``clearcoat``, ``clearcoat_roughness`` and
+    ``clearcoat_normal`` slots."""
+
+    factor: float = 1.0
+    roughness: float = 0.0
+    normal_scale: float = 1.0
+
+    def __post_init__(self):
+        self.factor = _unit(self.factor, "clearcoat factor")
+        self.roughness = _unit(self.roughness, "clearcoat roughness")
+        self.normal_scale = number(self.normal_scale, "clearcoat normal_scale", AssetError)
+        self._checked_ready()
+
+
+@dataclass
+class Sheen(Checked):
+    """KHR_materials_sheen: ``sheenColorFactor`` (linear RGB) and ``sheenRoughnessFactor``; maps ``sheen_color``
+    (sRGB) and ``sheen_roughness``."""
+
+    color: tuple = (1.0, 1.0, 1.0)
+    roughness: float = 0.0
+
+    def __post_init__(self):
+        self.color = _rgb(self.color, "sheen color")
+        self.roughness = _unit(self.roughness, "sheen roughness")
+        self._checked_ready()
+
+
+# the most a specular colour may scale F0 by: F0 = min(0.08 x specular x colour, 1) needs no more than 1 / 0.0008
+MAX_SPECULAR_COLOR = 1250.0
+
+
+@dataclass
+class SpecularColor(Checked):
+    """KHR_materials_specular's colour and strength: the dielectric F0 = min(0.08 x ``Material.specular`` x
+    ``color``, 1) x ``factor`` and F90 = ``factor`` (``specularColorFactor``, which may exceed 1, and
+    ``specularFactor``); maps ``specular_color`` (sRGB) and ``specular_weight`` (the file's specularTexture A)."""
+
+    color: tuple = (1.0, 1.0, 1.0)
+    factor: float = 1.0
+
+    def __post_init__(self):
+        self.color = _rgb(self.color, "specular color", MAX_SPECULAR_COLOR)
+        self.factor = _unit(self.factor, "specular factor")
+        self._checked_ready()
+
+
+MAX_IOR = 10.0  # a refractive index above this is no material (diamond: 2.42)
+
+
+@dataclass
+class Transmission(Checked):
+    """KHR_materials_transmission with KHR_materials_volume and KHR_materials_ior: ``factor`` of the light that
+    enters the surface is transmitted, refracted by ``ior`` through ``thickness`` (model units; 0: a thin wall,
+    no refraction and no absorption) and attenuated by Beer's law, ``attenuation_color`` ^ (distance /
+    ``attenuation_distance``) (infinity: none); maps ``transmission`` and ``thickness``. The reflected F0 stays
+    ``Material.specular``'s (the glTF reader derives both from the file's ior)."""
+
+    factor: float = 1.0
+    ior: float = 1.5
+    thickness: float = 0.0
+    attenuation_color: tuple = (1.0, 1.0, 1.0)
+    attenuation_distance: float = math.inf
+
+    def __post_init__(self):
+        self.factor = _unit(self.factor, "transmission factor")
+        self.ior = number(self.ior, "transmission ior", AssetError)
+        if not 1.0 <= self.ior <= MAX_IOR:
+            raise AssetError(f"transmission ior must be in [1, {MAX_IOR:g}], got {self.ior:g}")
+        self.thickness = number(self.thickness, "transmission thickness", AssetError)
+        if self.thickness < 0.0:
+            raise AssetError(f"transmission thickness must be >= 0, got {self.thickness:g}")
+        self.attenuation_color = _rgb(self.attenuation_color, "transmission attenuation_color")
+        self.attenuation_distance = number(self.attenuation_distance, "transmission attenuation_distance", AssetError, finite=False)
+        if not self.attenuation_distance > 0.0 or math.isnan(self.attenuation_distance):
+            raise AssetError(f"transmission attenuation_distance must be > 0 (inf: no attenuation), got {self.attenuation_distance:g}")
+        self._checked_ready()
+
+
+LAYER_TYPES = {"clearcoat": Clearcoat, "sheen": Sheen, "specular_color": SpecularColor, "transmission": Transmission}
+
+
 @dataclass
 class Material(Checked):
     """A PBR material; an attribute set after construction is checked as the constructor checks it
@@ -154,6 +290,14 @@ class Material(Checked):
     occlusion_strength: float = 1.0
     specular: float = 0.5  # F0 = 0.08 x specular for the dielectric part; 0.5 -> 0.04
     unlit: bool = False
+    # -- the glTF material extensions (module docstring): None is off
+    clearcoat: Clearcoat | None = None
+    sheen: Sheen | None = None
+    specular_color: SpecularColor | None = None
+    transmission: Transmission | None = None
+    # batch fingerprints (app/jobs.py) leave these out while None (not a field: no annotation), so the fingerprint of a
+    # material without them is what it was before they existed
+    DIGEST_OPTIONAL = ("clearcoat", "sheen", "specular_color", "transmission")
 
     def __post_init__(self):
         where = f"{self.source}: material {self.name!r}" if self.source else f"material {self.name!r}"
@@ -187,9 +331,9 @@ class Material(Checked):
             raise AssetError(f"{where}: alpha_mode must be one of {ALPHA_MODES}, got {self.alpha_mode!r}")
         if not isinstance(self.textures, dict):
             raise AssetError(f"{where}: textures must be a dict of slot -> TextureRef, got {type(self.textures).__name__}")
-        bad = set(self.textures) - set(DATA_SLOTS)
+        bad = set(self.textures) - set(ALL_SLOTS)
         if bad:
-            raise AssetError(f"{where}: unknown texture slots {sorted(bad)}; slots are {DATA_SLOTS}")
+            raise AssetError(f"{where}: unknown texture slots {sorted(bad)}; slots are {ALL_SLOTS}")
         for slot, ref in self.textures.items():
             if not isinstance(ref, TextureRef):
                 raise AssetError(f"{where}: textures[{slot!r}] must be a TextureRef, got {type(ref).__name__}")
@@ -203,7 +347,33 @@ class Material(Checked):
                 raise AssetError(f"{where}: {key} must be 2 numbers, got {v!r}")
             setattr(self, key, tuple(number(x, f"{where}: {key}", AssetError) for x in v))
         self.emissive_strength = float(max(0.0, self.emissive_strength))
+        for key, cls in LAYER_TYPES.items():
+            v = getattr(self, key)
+            if v is not None and not isinstance(v, cls):
+                raise AssetError(f"{where}: {key} must be a {cls.__name__} (wgpu_cars.scene.material) or None, got {type(v).__name__}")
         self._checked_ready()
+
+    @property
+    def layers(self) -> int:
+        """The LAYER bits (wgpu_cars.vocab) of the extensions this material uses. A clear coat of factor 0 and a sheen
+        of colour 0 are off, as the extensions say; so is an unlit material's every layer."""
+        if self.unlit:
+            return 0
+        bits = 0
+        if self.clearcoat is not None and self.clearcoat.factor > 0.0:
+            bits |= LAYER["clearcoat"]
+        if self.sheen is not None and max(self.sheen.color) > 0.0:
+            bits |= LAYER["sheen"]
+        if self.specular_color is not None:
+            bits |= LAYER["specular_color"]
+        if self.transmission is not None and self.transmission.factor > 0.0:
+            bits |= LAYER["transmission"]
+        return bits
+
+    def layer_slots(self) -> list:
+        """The extension slots (EXT_SLOTS order) with a map whose layer is on: the maps bound in group 3."""
+        on = self.layers
+        return [s for s in EXT_SLOTS if s in self.textures and on & LAYER[EXT_SLOT_LAYER[s]]]
 
     @property
     def emits(self) -> bool:
