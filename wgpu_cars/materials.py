@@ -144,15 +144,8 @@ def drawn_alpha_mode(mat) -> str:
 
 
 def fallback_opacity(mat) -> float:
-    """The coverage a transmissive material has where it cannot transmit (the G-buffer's dither under
-    ``transparency.mode=dither``, the shadow maps): 1 - factor x (1 - metallic) x mean(base colour), the share of the
-    light behind that it would let through, times its opacity. The extension suggests simple alpha blending as
-    the fallback."""
-    t = mat.transmission
-    if t is None or not mat.layers & LAYER["transmission"]:
-        return mat.opacity
-    through = t.factor * (1.0 - mat.metallic) * float(np.mean(mat.base_color[:3]))
-    return mat.opacity * (1.0 - through)
+    """The coverage a transmissive material has where it cannot transmit (:attr:`Material.fallback_opacity`)."""
+    return mat.fallback_opacity
 
 
 def map_flags(mat) -> int:

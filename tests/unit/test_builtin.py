@@ -55,8 +55,12 @@ def test_at_least_four_vehicles_with_wheels_paint_glass_and_lights(scene):
         assert tyre_tris % 4 == 0 and tyre_tris >= 4 * 200
         paint = _material(o.model, subs["paint"])
         assert paint.roughness <= 0.4 or "roughness" in paint.textures  # glossy car paint
+        assert paint.clearcoat is not None and paint.clearcoat.factor == 1.0 and paint.clearcoat.roughness < 0.1  # lacquered
         glass = _material(o.model, subs["glass"])
-        assert glass.roughness < 0.15 and max(glass.base_color[:3]) < 0.05  # dark glossy
+        # glossy tinted glass that transmits the cabin (KHR_materials_transmission), with a thin green volume
+        assert glass.roughness < 0.15 and glass.transmission is not None and glass.transmission.factor == 1.0
+        assert max(glass.base_color[:3]) < 0.5 and glass.transmission.thickness > 0.0
+        assert 0.4 < glass.fallback_opacity < 0.8  # where it cannot transmit: the cabin shows about as before
         chrome = _material(o.model, subs["chrome"])
         assert chrome.metallic == 1.0 and chrome.roughness < 0.15
 

@@ -309,21 +309,24 @@ def test_emissive_strength_unlit_and_specular_level(tmp_path):
     em, unlit, spec = (model.materials[sm.material] for sm in model.submeshes)
     assert em.emissive == (1.0, 0.5, 0.0) and em.emissive_strength == 5.0 and em.emits
     assert unlit.unlit and not em.unlit
-    # F0 = ((2 - 1) / (2 + 1))^2 * 0.5 = 1/18; level = F0 / 0.08
-    assert spec.specular == pytest.approx((1 / 9) * 0.5 / 0.08)
-    assert em.specular == pytest.approx(0.04 / 0.08)  # ior 1.5, factor 1: the renderer's F0 0.04
+    # F0 = ((2 - 1) / (2 + 1))^2 = 1/9 from the ior: the level holds F0 up to 0.08, the colour the rest; F0 x factor = 1/18
+    # and F90 = the factor (KHR_materials_specular)
+    assert spec.specular == 1.0
+    assert 0.08 * spec.specular * spec.specular_color.color[0] * spec.specular_color.factor == pytest.approx((1 / 9) * 0.5)
+    assert spec.specular_color.factor == 0.5
+    assert em.specular == pytest.approx(0.04 / 0.08) and em.specular_color is None  # ior 1.5, factor 1: the renderer's F0 0.04
 
 
 def test_unsupported_material_extension_warns_once_naming_every_material(tmp_path):
     g = Gltf()
     for _ in range(2):
-        g.quad(g.material(extensions={"KHR_materials_clearcoat": {"clearcoatFactor": 1}}))
-    g.json["extensionsUsed"] = ["KHR_materials_clearcoat"]
+        g.quad(g.material(extensions={"KHR_materials_anisotropy": {"anisotropyStrength": 1}}))
+    g.json["extensionsUsed"] = ["KHR_materials_anisotropy"]
     with pytest.warns(AssetWarning) as rec:
         model = load_gltf(g.write(tmp_path / "a.gltf"))
     msgs = [str(w.message) for w in rec]
     # one line for the file, naming what is lost and where: not one for extensionsUsed and another for the materials
-    assert msgs == [f"{tmp_path / 'a.gltf'}: KHR_materials_clearcoat is not supported (the clear coat layer; the base layer alone "
+    assert msgs == [f"{tmp_path / 'a.gltf'}: KHR_materials_anisotropy is not supported (anisotropic highlights; an isotropic lobe "
                     "is drawn) (materials[0], materials[1])"]
     assert model.warnings == msgs
 

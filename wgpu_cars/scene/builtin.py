@@ -36,7 +36,7 @@ from . import proctex
 from .camera import Camera
 from .environment import Environment, equirect_directions, procedural_sky
 from .lights import Light
-from .material import Material, TextureRef
+from .material import Clearcoat, Material, TextureRef, Transmission
 from .mesh import MeshData, merge
 from .model import Model, SubMesh
 from .obj_export import export_obj
@@ -144,13 +144,20 @@ def _tex_material(name: str, maps: dict, tag: str, normal: bool = True, **kw) ->
     return Material(name, roughness=kw.pop("roughness", 1.0), metallic=kw.pop("metallic", 1.0), textures=textures, **kw)
 
 
-GLASS_ALPHA = 0.6  # coverage of the tinted windows: 40% of the cabin shows through
+GLASS_TINT = (0.36, 0.40, 0.40)  # what the tinted windows let through of the cabin behind them (by colour)
+PAINT_COAT = Clearcoat(1.0, 0.03)  # a glossy lacquer over every car's paint (KHR_materials_clearcoat)
+# under the coat the pigment's own reflection is weaker and blurred (its interface with the lacquer, not with air):
+# a lower specular level and at least this roughness, so the paint keeps its colour and the coat gives the gloss
+PAINT_BASE_SPECULAR = 0.25
+PAINT_BASE_ROUGHNESS = 0.38
 
 
 def _glass() -> Material:
-    # dark glossy tinted glass, blended over the cabin by the transparent pass (transparency.mode=blend)
-    # (the coverage as opacity, not base-colour alpha: the OBJ export writes it as the MTL's d)
-    return Material("glass", base_color=(0.012, 0.016, 0.02, 1.0), roughness=0.05, metallic=0.0, opacity=GLASS_ALPHA, alpha_mode="blend")
+    # tinted glass (KHR_materials_transmission, _volume, _ior): the transparent pass refracts the cabin behind it
+    # through 5 mm of slightly green glass; where it cannot (transparency.mode=dither, shadows, an OBJ export) it
+    # falls back to a coverage of 1 - mean(tint), about 0.6
+    return Material("glass", base_color=(*GLASS_TINT, 1.0), roughness=0.05, metallic=0.0,
+                    transmission=Transmission(1.0, 1.5, thickness=0.005, attenuation_color=(0.82, 0.92, 0.88), attenuation_distance=0.02))
 
 
 def _interior() -> Material:
@@ -506,13 +513,16 @@ def car_model(spec: CarSpec, detail: float = 1.0) -> Model:
 
     if s.livery:
         perimeter = 2 * (shape.half_w * 2 + (s.belt - s.sill))  # around the body's mid section
-        maps = proctex.livery(aspect=perimeter / s.length, roundel_v=0.5 + s.wheel_shift / s.length, **_hashable(s.livery))
-        paint = _tex_material(f"{s.name}_paint", maps, f"livery/{s.name}")
+        livery = {"roughness": PAINT_BASE_ROUGHNESS, **_hashable(s.livery)}  # the pigment under the coat (PAINT_BASE_*)
+        maps = proctex.livery(aspect=perimeter / s.length, roundel_v=0.5 + s.wheel_shift / s.length, **livery)
+        paint = _tex_material(f"{s.name}_paint", maps, f"livery/{s.name}", clearcoat=PAINT_COAT, specular=PAINT_BASE_SPECULAR)
     else:
-        paint = Material(f"{s.name}_paint", base_color=(*s.paint, 1.0), roughness=s.roughness, metallic=s.metallic)
+        paint = Material(f"{s.name}_paint", base_color=(*s.paint, 1.0), roughness=max(s.roughness, PAINT_BASE_ROUGHNESS),
+                         metallic=s.metallic, specular=PAINT_BASE_SPECULAR, clearcoat=PAINT_COAT)
     materials = {
         "paint": paint,
-        "accent": Material(f"{s.name}_accent", base_color=(*(s.accent or s.paint), 1.0), roughness=0.35, metallic=0.1),
+        "accent": Material(f"{s.name}_accent", base_color=(*(s.accent or s.paint), 1.0), roughness=max(0.35, PAINT_BASE_ROUGHNESS),
+                           metallic=0.1, specular=PAINT_BASE_SPECULAR, clearcoat=PAINT_COAT),
         "glass": _glass(),
         "interior": _interior(),
         "chrome": _chrome(),

@@ -37,10 +37,15 @@ What is read (Khronos glTF 2.0 specification; the KHR extension specifications):
   rotation, scale, texCoord override). A primitive without a material gets the
   spec's default material (white, metallic 1, roughness 1).
 * **Extensions**: ``KHR_texture_transform``, ``KHR_materials_emissive_strength``,
-  ``KHR_materials_unlit`` (``Material.unlit``), ``KHR_materials_ior`` and
-  ``KHR_materials_specular`` (as the specular level: F0 = ((ior-1)/(ior+1))^2 x
-  specularFactor x mean(specularColorFactor) = 0.08 x ``Material.specular``;
-  the specular texture's A channel is the ``specular`` map),
+  ``KHR_materials_unlit`` (``Material.unlit``), ``KHR_materials_ior`` (F0 =
+  ((ior-1)/(ior+1))^2 = 0.08 x ``Material.specular``, an F0 above 0.08 and ior 0's
+  F0 = 1 carried by a specular colour; the refraction of a transmissive one),
+  ``KHR_materials_specular`` (``Material.specular_color``: specularColorFactor and
+  specularFactor with their textures, the specular texture's A channel the
+  ``specular_weight`` map), ``KHR_materials_clearcoat``, ``KHR_materials_sheen``,
+  ``KHR_materials_transmission`` and ``KHR_materials_volume`` (``Material.clearcoat``,
+  ``.sheen``, ``.transmission``, each map's channel as the extension says: clearcoat
+  R, clearcoat roughness G, sheen roughness A, transmission R, thickness G),
   ``KHR_lights_punctual`` (``Model.lights``), ``KHR_mesh_quantization`` (the
   integer component types it allows for POSITION, NORMAL, TANGENT and
   TEXCOORD_n), ``EXT_texture_webp``.
@@ -117,7 +122,7 @@ from .camera import Camera
 from .gltf_rig import RigReader
 from .images import load_ldr
 from .lights import Light
-from .material import Material, Sampler, TextureRef, uv_transform_matrix
+from .material import MAX_SPECULAR_COLOR, Clearcoat, Material, Sampler, Sheen, SpecularColor, TextureRef, Transmission, uv_transform_matrix
 from .mesh import MeshData, compute_tangents, vertex_normals
 from .model import Model, SubMesh
 
@@ -159,7 +164,8 @@ def _type_name(ctype: int, normalized: bool) -> str:
 
 SUPPORTED_EXTENSIONS = {
     "KHR_texture_transform", "KHR_materials_emissive_strength", "KHR_lights_punctual", "KHR_materials_unlit",
-    "KHR_mesh_quantization", "KHR_materials_ior", "KHR_materials_specular", "EXT_texture_webp",
+    "KHR_mesh_quantization", "KHR_materials_ior", "KHR_materials_specular", "EXT_texture_webp", "KHR_materials_clearcoat",
+    "KHR_materials_sheen", "KHR_materials_transmission", "KHR_materials_volume",
 }
 # what an unsupported extension means for the picture, for its one warning
 EXTENSION_EFFECT = {
@@ -170,10 +176,6 @@ EXTENSION_EFFECT = {
     "KHR_materials_variants": "material variants; the default materials are used",
     "KHR_materials_pbrSpecularGlossiness": "specular-glossiness materials; the metallic-roughness fallback is used",
     "KHR_animation_pointer": "animations",
-    "KHR_materials_clearcoat": "the clear coat layer; the base layer alone is drawn",
-    "KHR_materials_transmission": "transmission; the surface is drawn as its alpha mode says",
-    "KHR_materials_volume": "volume absorption; ignored",
-    "KHR_materials_sheen": "the sheen layer; the base layer alone is drawn",
     "KHR_materials_iridescence": "iridescence; ignored",
     "KHR_materials_anisotropy": "anisotropic highlights; an isotropic lobe is drawn",
     "KHR_materials_dispersion": "dispersion; ignored",
@@ -696,22 +698,36 @@ class _Reader:
             kw["unlit"] = True
         ior = 1.5
         if "KHR_materials_ior" in ext:
-            ior = self.number(ext["KHR_materials_ior"], "ior", f"{ew}.KHR_materials_ior", 1.5, 0.0, None)
-        f0 = ((ior - 1.0) / (ior + 1.0)) ** 2 if ior >= 1.0 else 0.0  # ior 0 is the spec's "no specular" special case
+            iw = f"{ew}.KHR_materials_ior"
+            if not isinstance(ext["KHR_materials_ior"], dict):
+                self.fail(iw, "expected an object")
+            ior = self.number(ext["KHR_materials_ior"], "ior", iw, 1.5, 0.0, None)
+            if 0.0 < ior < 1.0:
+                self.fail(f"{iw}.ior", f"must be 0 or at least 1 (KHR_materials_ior), got {ior:g}")
+        # F0 of the dielectric part from the ior; ior 0 is the specular-glossiness conversion's F0 = 1 (KHR_materials_specular)
+        f0 = ((ior - 1.0) / (ior + 1.0)) ** 2 if ior >= 1.0 else 1.0
+        level = min(f0 / 0.08, 1.0)
+        weight, spec_color, spec_tex = 1.0, (1.0, 1.0, 1.0), False
         if "KHR_materials_specular" in ext:
             sp = ext["KHR_materials_specular"]
             sw = f"{ew}.KHR_materials_specular"
             if not isinstance(sp, dict):
                 self.fail(sw, "expected an object")
-            color = self.numbers(sp, "specularColorFactor", sw, [1.0, 1.0, 1.0], 3, 0.0, None)
-            if max(color) - min(color) > 1e-3:
-                self.unsupported("KHR_materials_specular colour (a tinted specular is read as its mean)", w)
-            if "specularColorTexture" in sp:
-                self.unsupported("KHR_materials_specular specularColorTexture (ignored)", w)
-            f0 *= self.number(sp, "specularFactor", sw, 1.0, 0.0, None) * float(np.mean(color))
+            spec_color = self.numbers(sp, "specularColorFactor", sw, [1.0, 1.0, 1.0], 3, 0.0, None)
+            weight = self.number(sp, "specularFactor", sw, 1.0, 0.0, 1.0)
+            if "specularColorTexture" in sp and (info := self.texture_info(sp["specularColorTexture"], f"{sw}.specularColorTexture")):
+                textures["specular_color"] = ref(f"{self.path}#images[{info[0]}]", info[1], info)
+                spec_tex = True
             if "specularTexture" in sp and (info := self.texture_info(sp["specularTexture"], f"{sw}.specularTexture")):
-                textures["specular"] = ref(*self.channel(info[0], 3, info[1]), info)
-        kw["specular"] = float(np.clip(f0 / 0.08, 0.0, 1.0))
+                textures["specular_weight"] = ref(*self.channel(info[0], 3, info[1]), info)
+                spec_tex = True
+        # what the level (F0 up to 0.08) cannot hold goes into the specular colour
+        tint = f0 / (0.08 * level) if level > 0.0 else 1.0
+        color = tuple(min(c * tint, MAX_SPECULAR_COLOR) for c in spec_color)
+        kw["specular"] = float(np.clip(level, 0.0, 1.0))
+        if spec_tex or weight != 1.0 or any(abs(c - 1.0) > 1e-6 for c in color):
+            kw["specular_color"] = SpecularColor(color, weight)
+        self.layers(m, ext, ew, w, textures, ref, ior, kw)
         for key in ext:
             if key not in SUPPORTED_EXTENSIONS:
                 self.extension(key, w)
@@ -722,6 +738,66 @@ class _Reader:
             return Material(**kw)
         except ValueError as exc:
             self.fail(w, str(exc))
+
+    def layers(self, m: dict, ext: dict, ew: str, w: str, textures: dict, ref, ior: float, kw: dict) -> None:
+        """KHR_materials_clearcoat, _sheen, _transmission and _volume into ``kw`` (Material's layers) and ``textures``."""
+
+        def obj(name):
+            o = ext[name]
+            if not isinstance(o, dict):
+                self.fail(f"{ew}.{name}", "expected an object")
+            return o, f"{ew}.{name}"
+
+        def tex(o, key, where, slot, channel=None):
+            if key in o and (info := self.texture_info(o[key], f"{where}.{key}")):
+                if channel is None:
+                    textures[slot] = ref(f"{self.path}#images[{info[0]}]", info[1], info)
+                else:
+                    textures[slot] = ref(*self.channel(info[0], channel, info[1]), info)
+
+        if "KHR_materials_clearcoat" in ext:
+            o, cw = obj("KHR_materials_clearcoat")
+            factor = self.number(o, "clearcoatFactor", cw, 0.0, 0.0, 1.0)
+            rough = self.number(o, "clearcoatRoughnessFactor", cw, 0.0, 0.0, 1.0)
+            scale = 1.0
+            if "clearcoatNormalTexture" in o:
+                nt = o["clearcoatNormalTexture"]
+                scale = self.number(nt, "scale", f"{cw}.clearcoatNormalTexture", 1.0) if isinstance(nt, dict) else 1.0
+            if factor > 0.0:  # a factor of 0 disables the layer (the extension)
+                kw["clearcoat"] = Clearcoat(factor, rough, scale)
+                tex(o, "clearcoatTexture", cw, "clearcoat", 0)
+                tex(o, "clearcoatRoughnessTexture", cw, "clearcoat_roughness", 1)
+                tex(o, "clearcoatNormalTexture", cw, "clearcoat_normal")
+        if "KHR_materials_sheen" in ext:
+            o, shw = obj("KHR_materials_sheen")
+            color = self.numbers(o, "sheenColorFactor", shw, [0.0, 0.0, 0.0], 3, 0.0, 1.0)
+            rough = self.number(o, "sheenRoughnessFactor", shw, 0.0, 0.0, 1.0)
+            if max(color) > 0.0:  # a colour of 0 disables the layer
+                kw["sheen"] = Sheen(color, rough)
+                tex(o, "sheenColorTexture", shw, "sheen_color")
+                tex(o, "sheenRoughnessTexture", shw, "sheen_roughness", 3)
+        if "KHR_materials_transmission" in ext:
+            o, tw = obj("KHR_materials_transmission")
+            factor = self.number(o, "transmissionFactor", tw, 0.0, 0.0, 1.0)
+            t = {"factor": factor, "ior": ior if ior >= 1.0 else 1.0}
+            if "KHR_materials_volume" in ext:
+                vo, vw = obj("KHR_materials_volume")
+                t["thickness"] = self.number(vo, "thicknessFactor", vw, 0.0, 0.0, None)
+                t["attenuation_color"] = self.numbers(vo, "attenuationColor", vw, [1.0, 1.0, 1.0], 3, 0.0, 1.0)
+                dist = vo.get("attenuationDistance", math.inf)
+                if dist != math.inf:
+                    dist = self.number(vo, "attenuationDistance", vw, math.inf, 0.0, None)
+                    if dist <= 0.0:
+                        self.fail(f"{vw}.attenuationDistance", f"must be > 0, got {dist:g}")
+                t["attenuation_distance"] = dist
+                tex(vo, "thicknessTexture", vw, "thickness", 1)
+            if factor > 0.0:
+                kw["transmission"] = Transmission(**t)
+                tex(o, "transmissionTexture", tw, "transmission", 0)
+            elif "thickness" in textures:
+                del textures["thickness"]
+        elif "KHR_materials_volume" in ext:
+            self.unsupported("KHR_materials_volume without KHR_materials_transmission (no light enters the volume: no effect)", w)
 
     # -- meshes ----------------------------------------------------------------
     def attribute_type(self, name: str, index, where: str) -> None:

@@ -370,6 +370,17 @@ class Material(Checked):
             bits |= LAYER["transmission"]
         return bits
 
+    @property
+    def fallback_opacity(self) -> float:
+        """The coverage of a transmissive material where it cannot transmit (the G-buffer's screen-door dither under
+        ``transparency.mode=dither``, the shadow maps, an MTL export's ``d``): 1 - factor x (1 - metallic) x mean(base
+        colour), the share of the light behind it that it lets through, times its opacity (KHR_materials_transmission
+        suggests plain alpha blending as the fallback). Its opacity for every other material."""
+        t = self.transmission
+        if t is None or not self.layers & LAYER["transmission"]:
+            return self.opacity
+        return self.opacity * (1.0 - t.factor * (1.0 - self.metallic) * float(np.mean(self.base_color[:3])))
+
     def layer_slots(self) -> list:
         """The extension slots (EXT_SLOTS order) with a map whose layer is on: the maps bound in group 3."""
         on = self.layers

@@ -83,7 +83,7 @@ def _mtl_block(mat: Material, name: str, tex: _TextureWriter) -> list[str]:
         "Ks 0.500000 0.500000 0.500000",
         f"Ke {ke[0]:.6f} {ke[1]:.6f} {ke[2]:.6f}",
         "Ni 1.450000",
-        f"d {mat.opacity:.6f}",
+        f"d {mat.fallback_opacity:.6f}",  # a transmissive material as the coverage it falls back to (MTL has no transmission)
         "illum 2",
         f"Pr {mat.roughness:.6f}",
         f"Pm {mat.metallic:.6f}",

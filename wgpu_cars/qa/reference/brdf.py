@@ -320,3 +320,167 @@ def spot_attenuation(cos_angle, cos_outer, inv_cos_span) -> np.ndarray:
     # Filament, "Physically Based Rendering in Filament", punctual lights: t = saturate((cos a - cos outer) / span), t^2
     t = saturate((_f(cos_angle) - cos_outer) * inv_cos_span)
     return t * t
+
+
+# -- common/layers.wgsl: the glTF material extensions' lobes ------------------------------------------
+
+MIN_SHEEN_ROUGHNESS = 0.07
+CLEARCOAT_F0 = 0.04  # ((1 - 1.5) / (1 + 1.5))^2, KHR_materials_clearcoat's ior 1.5
+# E_sheen(mu, r) = exp(A + B mu / r + C sqrt(mu)) + D, A..D quartics in sqrt(r), highest power first
+# (tools/fit_sheen_albedo.py; layers.wgsl sheen_albedo has the same numbers, tests/unit/test_reference_layers.py checks)
+SHEEN_ALBEDO_FIT = (
+    (-9.653466445, 18.00134987, -4.481206532, -6.529702228, 2.912479904),
+    (6.856024163, -18.89277037, 18.19671675, -5.769530584, -0.6879229702),
+    (11.02094941, -35.90745961, 41.54207111, -19.84065153, 2.180520539),
+    (1.290292431, -2.774873989, 1.644635159, -0.3736038591, 0.02747796551),
+)
+
+
+def max3(c) -> np.ndarray:
+    return np.max(_f(c), axis=-1)
+
+
+def F_Schlick1(cos_theta, f0) -> np.ndarray:
+    m = saturate(1.0 - _f(cos_theta))
+    m2 = m * m
+    return f0 + (1.0 - f0) * (m2 * m2 * m)
+
+
+def D_Charlie(n_dot_h, roughness) -> np.ndarray:
+    # Conty Estevez and Kulla 2017, "Production Friendly Microfacet Sheen BRDF": (2 + 1/a) sin^(1/a) / (2 pi), a = r^2
+    n_dot_h, roughness = _f(n_dot_h), _f(roughness)
+    inv_a = 1.0 / (roughness * roughness)
+    sin2 = np.maximum(1.0 - n_dot_h * n_dot_h, 0.0)
+    return (2.0 + inv_a) * np.power(sin2, 0.5 * inv_a) * (0.5 * INV_PI)
+
+
+def sheen_l(x, alpha) -> np.ndarray:
+    w = (1.0 - _f(alpha)) ** 2
+    a, b, c = mix(21.5473, 25.3245, w), mix(3.82987, 3.32435, w), mix(0.19823, 0.16801, w)
+    d, e = mix(-1.97760, -1.27393, w), mix(-4.32054, -4.85967, w)
+    x = _f(x)
+    return a / (1.0 + b * np.power(x, c)) + d * x + e
+
+
+def sheen_lambda(cos_theta, alpha) -> np.ndarray:
+    x = np.abs(_f(cos_theta))
+    return np.where(x < 0.5, np.exp(sheen_l(x, alpha)), np.exp(2.0 * sheen_l(0.5, alpha) - sheen_l(1.0 - x, alpha)))
+
+
+def V_Charlie(n_dot_v, n_dot_l, alpha) -> np.ndarray:
+    """The Charlie visibility G / (4 n.v n.l) (KHR_materials_sheen's listing)."""
+    n_dot_v, n_dot_l = _f(n_dot_v), _f(n_dot_l)
+    return 1.0 / ((1.0 + sheen_lambda(n_dot_v, alpha) + sheen_lambda(n_dot_l, alpha)) * (4.0 * n_dot_v * n_dot_l))
+
+
+def sheen_albedo(n_dot_v, roughness) -> np.ndarray:
+    """layers.wgsl ``sheen_albedo``: the fitted directional albedo of D_Charlie V_Charlie."""
+    x = np.sqrt(_f(roughness))
+    a, b, c, d = (np.polyval(p, x) for p in SHEEN_ALBEDO_FIT)
+    mu = saturate(_f(n_dot_v))
+    return np.clip(np.exp(a + b * mu / _f(roughness) + c * np.sqrt(mu)) + d, 0.0, 2.5)
+
+
+def sheen_albedo_quadrature(mu: float, roughness: float, n: int = 256) -> float:
+    """E_sheen(mu, r) = int D_Charlie V_Charlie (n.l) dl over the hemisphere, by a midpoint rule in (theta, phi)
+    (the independent value the fit is checked against; n = 256 agrees with n = 2000 to 1e-3)."""
+    th = (np.arange(n) + 0.5) / n * (PI / 2)
+    ph = (np.arange(2 * n) + 0.5) / (2 * n) * TWO_PI
+    t, p = np.meshgrid(th, ph, indexing="ij")
+    l = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1)
+    v = np.array([np.sqrt(1.0 - mu * mu), 0.0, mu])
+    h = l + v
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    nl = l[..., 2]
+    f = D_Charlie(h[..., 2], roughness) * V_Charlie(mu, nl, roughness * roughness) * nl
+    return float(np.sum(f * np.sin(t)) * (PI / 2 / n) * (TWO_PI / (2 * n)))
+
+
+def eval_sheen_lobe(n, v, l, n_dot_v, roughness) -> np.ndarray:
+    """layers.wgsl: D_Charlie V_Charlie (n.l) towards l, before the colour."""
+    n_dot_l = saturate(dot(n, l))
+    h = safe_normalize(_f(v) + _f(l), n)
+    nl_safe = np.maximum(n_dot_l, 1e-30)
+    out = D_Charlie(saturate(dot(n, h)), roughness) * V_Charlie(n_dot_v, nl_safe, _f(roughness) ** 2) * n_dot_l
+    return np.where(n_dot_l > 0.0, out, 0.0)
+
+
+def eval_clearcoat_lobe(nc, v, l, nc_dot_v, alpha2, k) -> np.ndarray:
+    """layers.wgsl: D_GGX V_SmithSchlick (n_c.l) on the coat's normal and roughness, no Fresnel of its own."""
+    nc_dot_l = saturate(dot(nc, l))
+    h = safe_normalize(_f(v) + _f(l), nc)
+    nch = saturate(dot(nc, h))
+    nxh = np.cross(nc, h)
+    D = D_GGX_lagrange(nch, np.where(nch > 0.0, dot(nxh, nxh), 1.0), alpha2)
+    out = D * V_SmithSchlick(nc_dot_v, nc_dot_l, k) * nc_dot_l
+    return np.where(nc_dot_l > 0.0, out, 0.0)
+
+
+@dataclass
+class Layers:
+    """The glTF extensions' inputs at a point (common/layer_input.wgsl LayerInput); the defaults are neutral."""
+
+    specular_tint: tuple = (1.0, 1.0, 1.0)
+    specular_weight: float = 1.0
+    clearcoat: float = 0.0
+    clearcoat_roughness: float = 0.0
+    clearcoat_n: tuple | None = None  # None: the base normal
+    sheen_color: tuple = (0.0, 0.0, 0.0)
+    sheen_roughness: float = 0.0
+
+
+def _col(x) -> np.ndarray:
+    """A per-point scalar as a column that broadcasts against (..., 3) colours."""
+    return np.asarray(x, dtype=np.float64)[..., None]
+
+
+def layered_surface(n, v, albedo, roughness, metallic, specular, layers: Layers):
+    """(BrdfSurface with F0 / F90, dict of layers.wgsl LayerSurface) of a surface: ``layer_surface``. Scalars may be
+    arrays over the points (the shape of n without its last axis)."""
+    b = brdf_surface(n, v, albedo, roughness, metallic, specular)
+    albedo, metallic = _f(albedo), _f(metallic)
+    w = float(np.clip(layers.specular_weight, 0.0, 1.0))
+    f0_d = np.minimum(dielectric_f0(specular) * np.maximum(_f(layers.specular_tint), 0.0), 1.0) * w
+    f0 = mix(f0_d, albedo, _col(metallic))
+    f90 = mix(w, 1.0, metallic)
+    g = {"f0": f0 / _col(np.maximum(f90, 1e-6)), "f90": f90}
+    sc = np.clip(_f(layers.sheen_color), 0.0, 1.0)
+    sr = float(np.clip(layers.sheen_roughness, MIN_SHEEN_ROUGHNESS, 1.0))
+    g.update(sheen_color=sc, sheen_roughness=sr, sheen_scale=np.maximum(1.0 - max3(sc) * sheen_albedo(b.n_dot_v, sr), 0.0))
+    nc = np.broadcast_to(_f(layers.clearcoat_n), np.shape(b.n)) if layers.clearcoat_n is not None else b.n
+    ncv = np.clip(dot(nc, v), MIN_N_DOT_V, 1.0)
+    rc = clamp_roughness(layers.clearcoat_roughness)
+    g.update(cc_n=nc, cc_n_dot_v=ncv, cc_alpha2=rc ** 4, cc_k=k_direct(rc), cc_roughness=rc,
+             cc_weight=np.clip(layers.clearcoat, 0.0, 1.0) * F_Schlick1(ncv, CLEARCOAT_F0))
+    b.f0 = g["f0"]
+    return b, g
+
+
+def eval_layered(b: BrdfSurface, g: dict, l, model: str = "pbr") -> np.ndarray:
+    """f_r (n.l) of the layered surface (layers.wgsl ``layered_brdf``): the F90 split, the sheen, the coat."""
+    l = _f(l)
+    c = MODELS[model](b, l)
+    n_dot_l = _col(saturate(dot(b.n, l)))
+    c = c * _col(g["f90"]) + (1.0 - _col(g["f90"])) * b.diffuse * n_dot_l
+    c = c * _col(g["sheen_scale"]) + g["sheen_color"] * _col(eval_sheen_lobe(b.n, b.v, l, b.n_dot_v, g["sheen_roughness"]))
+    coat = g["cc_weight"] * eval_clearcoat_lobe(g["cc_n"], b.v, l, g["cc_n_dot_v"], g["cc_alpha2"], g["cc_k"])
+    return c * (1.0 - _col(g["cc_weight"])) + _col(coat)
+
+
+def layer_emission_scale(g: dict) -> np.ndarray:
+    return g["sheen_scale"] * (1.0 - g["cc_weight"])
+
+
+# -- KHR_materials_transmission / _volume (passes/transparent.wgsl) ------------------------------------
+
+
+def beer_transmittance(attenuation_color, distance, attenuation_distance) -> np.ndarray:
+    """KHR_materials_volume: T = c^(x / d) (Beer's law with sigma = -ln(c) / d); an infinite d attenuates nothing."""
+    if not np.isfinite(attenuation_distance) or distance <= 0.0:
+        return np.ones(3)
+    return np.power(np.clip(_f(attenuation_color), 0.0, 1.0), distance / attenuation_distance)
+
+
+def transmission_lod(size: int, roughness: float, ior: float) -> float:
+    """The backdrop's mip read by a transmissive surface: log2(size) x roughness x saturate(2 ior - 2) (three.js)."""
+    return float(np.log2(size) * roughness * np.clip(2.0 * ior - 2.0, 0.0, 1.0))
