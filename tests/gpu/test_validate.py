@@ -70,15 +70,22 @@ def test_every_pass_module_lists_its_variants():
     labels = set(validate.pass_programs())
     expected = {"gbuffer.GBufferPass", "shadow.ShadowDirPass/ShadowLocalPass", "ssao.SSAOPass", "ssao.SSAOBlurPass",
                 "lighting.LightingPass", "skybox.SkyboxPass", "bloom.BloomPass", "tonemap.TonemapPass", "post.PostFilterPass",
-                "post.FxaaPass", "post.ResolveHdrPass/ResolvePass", "debug.DebugViewPass", "light_tiles.LightTilesPass"}
+                "post.FxaaPass", "post.ResolveHdrPass/ResolvePass", "debug.DebugViewPass", "light_tiles.LightTilesPass",
+                "transparent.TransparentPass", "backdrop.BackdropPass"}
     assert expected <= labels, f"missing: {sorted(expected - labels)}"
     covered = {name for label in labels for name in label.split(".", 1)[1].split("/")}
     assert {cls.__name__ for cls in PASSES} <= covered  # every pass of the frame is validated
     empty = [k for k, v in validate.pass_programs().items() if not v]
     assert not empty, f"pass classes whose variants() is empty: {empty}"
-    # lighting: every combination of the 7 flags, both models, every shadow filter
+    # lighting: every combination of the 7 flags, both models, every shadow filter; and each glTF extension layer
     lighting = GROUPS["lighting.LightingPass"]
-    assert len({p.flags for p in lighting}) == 2**7
+    layer_flags = ("LAYERED", "CLEARCOAT", "SHEEN", "SPECULAR_COLOR")
+    assert len({tuple(f for f in p.flags if f[0] not in layer_flags) for p in lighting}) == 2**7
+    for flag in layer_flags[1:]:
+        assert any(dict(p.flags)[flag] for p in lighting), flag
+        assert any(dict(p.flags)[flag] for p in GROUPS["gbuffer.GBufferPass"]), flag
+        assert any(dict(p.flags)[flag] for p in GROUPS["transparent.TransparentPass"]), flag
+    assert any(dict(p.flags)["TRANSMISSION"] for p in GROUPS["transparent.TransparentPass"])
     assert {dict(p.constants)["LIGHTING_MODEL"] for p in lighting} == {0, 1}
     assert {dict(p.constants).get("SHADOW_FILTER") for p in lighting} == {None, 0, 1, 2}
 

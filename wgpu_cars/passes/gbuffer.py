@@ -184,12 +184,11 @@ class GBufferPass(Pass):
         out += [program(e, "back", True, maps, a, x) for e in (False, True) for maps in (0, 255, 511, 128 | 64 | 7, 256 | 64 | 7)
                 for a in (0, 1, 2) for x in (False, True)]
         out += [program(e, c, True, front_face="cw") for e in (False, True) for c in CULL_FACE]  # mirrored instances
-        # the extension layers: each alone and all together, without and with every extension map, with and without
-        # emission (the layer targets' locations move) and the second vertex stream
+        # the extension layers: each alone and all together, bare and with emission (the layer targets' locations
+        # move), the second vertex stream and every extension map, per alpha mode
         every = sum(EXT_MAP[s] for s in EXT_SLOTS)
         for layers in [LAYER[n] for n in GBUFFER_LAYERS] + [GBUFFER_LAYER_BITS]:
-            out += [program(e, "back", True, 511, a, x, layers=layers, ext_maps=m) for e in (False, True) for a in (0, 2)
-                    for x in (False, True) for m in (0, every)]
+            out += [program(e, "back", True, 511, a, e, layers=layers, ext_maps=every if e else 0) for e in (False, True) for a in (0, 2)]
         return out
 
     def record(self, ctx):

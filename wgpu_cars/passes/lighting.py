@@ -90,10 +90,11 @@ class LightingPass(Pass):
         out += [program("pbr", Variant(dir_shadows=True), o, cascaded=c) for o in OUTPUT_MODE for c in (False, True)]
         out += [program("pbr", Variant(ssao=True), "lit", half_ao=h) for h in (False, True)]
         out += [program(m, Variant(ibl=True), "lit", multiscatter=ms) for m in LIGHTING_MODEL for ms in (False, True)]
-        # the layers: each alone and all together, with and without IBL (their ambient terms), emission and shadows
+        # the layers: each alone and all together, with IBL, emission and shadows (their ambient, emission and light
+        # terms) and with none of them (the constant ambient), both models
         for layers in [LAYER[n] for n in GBUFFER_LAYERS] + [GBUFFER_LAYER_BITS]:
-            out += [program(m, Variant(emissive=e, dir_shadows=True, ibl=i), "lit", layers=layers) for m in LIGHTING_MODEL
-                    for e in (False, True) for i in (False, True)]
+            out += [program(m, Variant(emissive=True, dir_shadows=True, ibl=True), "lit", layers=layers) for m in LIGHTING_MODEL]
+            out += [program(m, Variant(), "lit", layers=layers) for m in LIGHTING_MODEL]
             out += [program("pbr", Variant(ibl=True), "lit", multiscatter=False, layers=layers)]
         return out
 

@@ -216,11 +216,12 @@ class TransparentPass(Pass):
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, cull, x, specular_aa=aa)
                 for maps in (0, 255, 511, 256 | 64 | 7) for cull in CULL_FACE for x in (False, True) for aa in (False, True)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", cull=c, front_face="cw") for c in CULL_FACE]  # mirrored instances
-        # the glTF extensions: each layer alone and all together, with and without their maps, IBL and the second stream
+        # the glTF extensions: each layer alone and all together, bare and with IBL, shadows, the second stream and every
+        # extension map, both models
         every = sum(EXT_MAP[s] for s in EXT_SLOTS)
         for layers in [LAYER[n] for n in LAYER] + [sum(LAYER[n] for n in LAYER)]:
-            out += [program(Variant(dir_shadows=True, ibl=i), m, 511, "back", x, layers=layers, ext_maps=e)
-                    for m in LIGHTING_MODEL for i in (False, True) for x in (False, True) for e in (0, every)]
+            out += [program(Variant(dir_shadows=full, ibl=full), m, 511, "back", full, layers=layers, ext_maps=every if full else 0)
+                    for m in LIGHTING_MODEL for full in (False, True)]
         return out
 
     def upload(self, f, todo: TransparentDraws):

@@ -20,6 +20,10 @@ What is matched, and how (docs/truth.md has the whole list):
   ``common/material.wgsl`` reads them: texture matrices (:meth:`Material.uv_matrix`), UV set, wrap
   modes, nearest or linear filtering, sRGB slots decoded to linear before filtering (the GPU's
   ``-srgb`` formats), single-channel maps read from R except a packed ARM map (R, G, B), vertex colours.
+* **The glTF material extensions**: clear coat, sheen and specular colour as ``common/layers.wgsl`` layers them
+  (their factors and maps in ``MaterialData.layers``); a transmissive material is its fallback coverage
+  (``Material.fallback_opacity``, stochastic as the blended ones): the truth does not refract or tint what is
+  behind it (a note says so), which is what the raster draws under ``transparency.mode=dither``.
 * **Lights**: as ``frame/lights.py`` packs them: radiance = colour x intensity, 1 / range, cos(outer),
   1 / (cos(inner) - cos(outer)).
 * **Environment**: the equirectangular image (a cubemap is resampled to one, see :func:`cube_to_equirect`)
@@ -41,9 +45,13 @@ from ...scene.camera import look_at_basis
 from ...scene.color import srgb_to_linear
 from ...scene.environment import direction_to_cube, equirect_directions
 from ...scene.material import SRGB_SLOTS
+from ...vocab import LAYER
 
 FORMAT = 1  # bump when the meaning of any exported field changes: it is part of the cache key
 TEX_SLOTS = ("base_color", "normal", "emissive", "ao", "roughness", "metallic", "specular")
+# the extension maps of the layers the truth shades (transmission is its coverage: no map of its own)
+LAYER_SLOTS = ("clearcoat", "clearcoat_roughness", "clearcoat_normal", "sheen_color", "sheen_roughness", "specular_color",
+               "specular_weight")
 ALPHA = {"opaque": 0, "mask": 1, "dither": 2, "blend": 2}  # blend and dither: stochastic coverage
 CULL = {"back": 0, "front": 1, "none": 2}
 
@@ -77,6 +85,10 @@ class MaterialData:
     double_sided: bool
     packed_arm: bool  # AO, roughness, metallic from one map's R, G, B
     textures: dict = field(default_factory=dict)  # slot -> TexData
+    # the clear coat, sheen and specular colour (layers.wgsl's inputs: clearcoat, clearcoat_roughness,
+    # clearcoat_normal_scale, sheen_color, sheen_roughness, specular_color, specular_weight); None without any
+    # (and then left out of the digest, so the cache keys of scenes without layers stay as they were)
+    layers: dict | None = None
 
 
 @dataclass
@@ -153,7 +165,7 @@ class TruthScene:
                     put(x[k])
             elif hasattr(x, "__dataclass_fields__"):
                 put(type(x).__name__)
-                put({k: getattr(x, k) for k in x.__dataclass_fields__ if k != "notes"})
+                put({k: getattr(x, k) for k in x.__dataclass_fields__ if k != "notes" and not (k == "layers" and getattr(x, k) is None)})
             else:
                 h.update(repr(x).encode())
 
@@ -192,12 +204,30 @@ def _material(mat, transparency_mode: str) -> MaterialData:
     mode = mat.alpha_mode
     if mode == "blend" and transparency_mode == "dither":
         mode = "dither"
+    on = mat.layers
+    if on & LAYER["transmission"]:
+        mode = "dither"  # its fallback coverage, stochastic (module docstring)
     textures = {slot: _texture(mat, slot, mat.textures[slot], packed) for slot in TEX_SLOTS if slot in mat.textures}
+    layers = None
+    if on & (LAYER["clearcoat"] | LAYER["sheen"] | LAYER["specular_color"]):
+        layers = {"clearcoat": 0.0, "clearcoat_roughness": 0.0, "clearcoat_normal_scale": 1.0, "sheen_color": (0.0, 0.0, 0.0),
+                  "sheen_roughness": 0.0, "specular_color": (1.0, 1.0, 1.0), "specular_weight": 1.0}
+        if on & LAYER["clearcoat"]:
+            c = mat.clearcoat
+            layers.update(clearcoat=c.factor, clearcoat_roughness=c.roughness, clearcoat_normal_scale=c.normal_scale)
+        if on & LAYER["sheen"]:
+            layers.update(sheen_color=tuple(mat.sheen.color), sheen_roughness=mat.sheen.roughness)
+        if on & LAYER["specular_color"]:
+            layers.update(specular_color=tuple(mat.specular_color.color), specular_weight=mat.specular_color.factor)
+        for slot in mat.layer_slots():
+            if slot in LAYER_SLOTS:
+                textures[slot] = _texture(mat, slot, mat.textures[slot], packed)
     return MaterialData(
         name=mat.name, base_color=tuple(mat.base_color), emissive=tuple(float(e) * mat.emissive_strength for e in mat.emissive),
-        roughness=mat.roughness, metallic=mat.metallic, ao=mat.ao, opacity=mat.opacity, alpha_mode=ALPHA[mode],
+        roughness=mat.roughness, metallic=mat.metallic, ao=mat.ao, opacity=mat.fallback_opacity, alpha_mode=ALPHA[mode],
         alpha_cutoff=mat.alpha_cutoff, normal_scale=mat.normal_scale, occlusion_strength=mat.occlusion_strength,
-        specular=mat.specular, unlit=bool(mat.unlit), double_sided=bool(mat.double_sided), packed_arm=packed, textures=textures)
+        specular=mat.specular, unlit=bool(mat.unlit), double_sided=bool(mat.double_sided), packed_arm=packed, textures=textures,
+        layers=layers)
 
 
 def _material_key(md: MaterialData) -> str:
@@ -304,6 +334,10 @@ def export(scene, settings, size, camera=None) -> TruthScene:
     rot = math.radians(settings.environment.rotation)
     if settings.lighting.model != "pbr":
         notes.append(f"lighting.model={settings.lighting.model}: the truth shades with the PBR model only")
+    if settings.transparency.mode == "blend" and any(o.model.materials[sm.material].layers & LAYER["transmission"]
+                                                     for o in scene.objects for sm in o.model.submeshes):
+        notes.append("transmissive materials: the raster refracts the frame behind them (transparency.mode=blend), the truth "
+                     "takes them as their fallback coverage (untinted, unrefracted)")
     if settings.lighting.specular_aa:
         notes.append("lighting.specular_aa widens the raster's roughness; the truth uses the material's and supersamples instead")
     return TruthScene(

@@ -137,10 +137,45 @@ class Texture:
 # -- the BRDF ---------------------------------------------------------------------------------------
 
 
-class Brdf:
-    """The material model at one surface point (brdf.wgsl's BrdfSurface), in any frame."""
+class Layers:
+    """The glTF extensions' inputs at a hit (common/layer_input.wgsl's LayerInput): clear coat (factor, roughness,
+    normal), sheen (colour, roughness), specular colour (tint, strength)."""
 
-    def __init__(self, n, v, albedo, roughness, metallic, specular, lut=None):
+    def __init__(self, cc, cc_roughness, cc_n, sheen_color, sheen_roughness, tint, weight):
+        self.cc, self.cc_roughness, self.cc_n = cc, cc_roughness, cc_n
+        self.sheen_color, self.sheen_roughness = sheen_color, sheen_roughness
+        self.tint, self.weight = tint, weight
+
+
+def sheen_albedo(mu, r):
+    """common/layers.wgsl ``sheen_albedo`` (the fit of reference/brdf.py SHEEN_ALBEDO_FIT)."""
+    from ..reference.brdf import SHEEN_ALBEDO_FIT  # noqa: PLC0415
+
+    x = dr.sqrt(r)
+    a, b, c, d = (((((p[0] * x + p[1]) * x + p[2]) * x + p[3]) * x + p[4]) for p in SHEEN_ALBEDO_FIT)
+    mu = dr.clip(mu, 0.0, 1.0)
+    return dr.clip(dr.exp(a + b * mu / r + c * dr.sqrt(mu)) + d, 0.0, 2.5)
+
+
+def _sheen_l(x, alpha):
+    w = (1.0 - alpha) * (1.0 - alpha)
+    a, b, c = dr.lerp(21.5473, 25.3245, w), dr.lerp(3.82987, 3.32435, w), dr.lerp(0.19823, 0.16801, w)
+    d, e = dr.lerp(-1.97760, -1.27393, w), dr.lerp(-4.32054, -4.85967, w)
+    return a / (1.0 + b * dr.power(dr.maximum(x, 1e-12), c)) + d * x + e
+
+
+def _sheen_lambda(cos_theta, alpha):
+    x = dr.abs(cos_theta)
+    return dr.select(x < 0.5, dr.exp(_sheen_l(x, alpha)), dr.exp(2.0 * _sheen_l(0.5, alpha) - _sheen_l(1.0 - x, alpha)))
+
+
+class Brdf:
+    """The material model at one surface point (brdf.wgsl's BrdfSurface), in any frame; with ``layers``
+    (:class:`Layers`) the glTF extensions' layering of common/layers.wgsl: F0 tinted and F90 (specular colour), the
+    Charlie sheen over the base scaled by 1 - max(sheen) E_sheen(n.v), the coat's GGX lobe over both weighted by
+    c F_coat(n_c.v). Schlick's F90 is taken as such here (the raster reaches the same BRDF by a split)."""
+
+    def __init__(self, n, v, albedo, roughness, metallic, specular, lut=None, layers=None):
         self.n = n
         self.v = v
         r = dr.clip(roughness, MIN_ROUGHNESS, 1.0)
@@ -152,22 +187,42 @@ class Brdf:
         self.metallic = metallic
         self.diffuse = albedo * (1.0 - metallic) * INV_PI
         self.f0 = dr.lerp(mi.Color3f(0.08 * dr.clip(specular, 0.0, 1.0)), albedo, metallic)
+        self.f90 = 1.0
         self.k_direct = (r + 1.0) * (r + 1.0) * 0.125
         self.k_ibl = r * r * 0.5
+        self.layers = layers
+        if layers is not None:
+            w = dr.clip(layers.weight, 0.0, 1.0)
+            f0_d = dr.minimum(mi.Color3f(0.08 * dr.clip(specular, 0.0, 1.0)) * layers.tint, 1.0) * w
+            self.f0 = dr.lerp(f0_d, albedo, metallic)
+            self.f90 = dr.lerp(w, 1.0, metallic)
+            self.sheen_color = dr.clip(layers.sheen_color, 0.0, 1.0)
+            self.sheen_r = dr.clip(layers.sheen_roughness, 0.07, 1.0)
+            self.sheen_scale = dr.maximum(1.0 - dr.max(self.sheen_color) * sheen_albedo(self.nv, self.sheen_r), 0.0)
+            self.cc_n = layers.cc_n
+            self.cc_nv = dr.clip(dr.dot(layers.cc_n, v), MIN_N_DOT_V, 1.0)
+            rc = dr.clip(layers.cc_roughness, MIN_ROUGHNESS, 1.0)
+            self.cc_a2 = rc * rc * rc * rc
+            self.cc_k_direct = (rc + 1.0) * (rc + 1.0) * 0.125
+            self.cc_k_ibl = rc * rc * 0.5
+            self.cc_weight = dr.clip(layers.cc, 0.0, 1.0) * (0.04 + 0.96 * schlick5(self.cc_nv))
+            self.emission_scale = self.sheen_scale * (1.0 - self.cc_weight)
         self.lut = lut  # (E table, E_avg table) for multiscatter, or None
         if lut is not None:
             e = lut.e(self.nv, r)
             self.e_o = e
-            f_avg = self.f0 + (1.0 - self.f0) / 21.0
+            f_avg = self.f0 + (self.f90 - self.f0) / 21.0
             ab = lut.ab(self.nv, r)
-            self.fss_ess = self.f0 * ab[0] + ab[1]
+            self.fss_ess = self.f0 * ab[0] + self.f90 * ab[1]
             ems = 1.0 - e
             self.fms_ems = self.fss_ess * f_avg / (1.0 - ems * f_avg) * ems
             self.kd_ms = albedo * (1.0 - metallic) * dr.maximum(1.0 - self.fss_ess - self.fms_ems, 0.0)
             self.e_avg = lut.e_avg(r)
-        fs = luminance(self.f0 + (1.0 - self.f0) * schlick5(self.nv))
+        fs = luminance(self.f0 + (self.f90 - self.f0) * schlick5(self.nv))
         fd = luminance(albedo * (1.0 - metallic)) * (1.0 - fs)
         self.p_spec = dr.clip(fs / dr.maximum(fs + fd, 1e-6), 0.1, 0.9)
+        # the coat's own lobe is sampled with this probability (none without a coat)
+        self.p_coat = dr.clip(self.cc_weight * 4.0, 0.0, 0.5) if layers is not None else 0.0
 
     def _d(self, nh, h):
         nxh = dr.cross(self.n, h)
@@ -181,7 +236,7 @@ class Brdf:
         h = safe_normalize(self.v + l, self.n)
         nh = dr.clip(dr.dot(self.n, h), 0.0, 1.0)
         hv = dr.clip(dr.dot(h, self.v), 0.0, 1.0)
-        F = self.f0 + (1.0 - self.f0) * schlick5(hv)
+        F = self.f0 + (self.f90 - self.f0) * schlick5(hv)
         D = self._d(nh, h)
         k = self.k_direct if punctual else self.k_ibl
         vis = 0.25 / ((self.nv * (1.0 - k) + k) * (nl * (1.0 - k) + k))
@@ -192,28 +247,73 @@ class Brdf:
             e_i = self.lut.e(nl, self.r)
             ms = self.fms_ems * ((1.0 - e_i) * INV_PI / dr.maximum(1.0 - self.e_avg, 1e-4))
             out = (spec + ms + self.kd_ms * INV_PI) * nl
-        return dr.select(nl > 0.0, out, 0.0)
+        out = dr.select(nl > 0.0, out, 0.0)
+        if self.layers is not None:
+            out = out * self.sheen_scale + self.sheen_color * self._sheen(l, h, nl)
+            out = out * (1.0 - self.cc_weight) + self.cc_weight * self._coat(l, punctual)
+        return out
+
+    def _sheen(self, l, h, nl):
+        """D_Charlie V_Charlie (n.l) (KHR_materials_sheen)."""
+        a = self.sheen_r * self.sheen_r
+        inv_a = 1.0 / a
+        nh = dr.clip(dr.dot(self.n, h), 0.0, 1.0)
+        d = (2.0 + inv_a) * dr.power(dr.maximum(1.0 - nh * nh, 0.0), 0.5 * inv_a) * (0.5 * INV_PI)
+        vis = 1.0 / ((1.0 + _sheen_lambda(self.nv, a) + _sheen_lambda(dr.maximum(nl, 1e-6), a)) * (4.0 * self.nv))
+        return dr.select(nl > 0.0, d * vis, 0.0)
+
+    def _coat_d(self, nch, h):
+        nxh = dr.cross(self.cc_n, h)
+        om = dr.select(nch > 0.0, dr.squared_norm(nxh), 1.0)
+        d = nch * nch * self.cc_a2 + om
+        return self.cc_a2 / (PI * d * d)
+
+    def _coat(self, l, punctual: bool):
+        """The coat's D V (n_c.l), no Fresnel of its own (KHR_materials_clearcoat)."""
+        ncl = dr.clip(dr.dot(self.cc_n, l), 0.0, 1.0)
+        h = safe_normalize(self.v + l, self.cc_n)
+        nch = dr.clip(dr.dot(self.cc_n, h), 0.0, 1.0)
+        k = self.cc_k_direct if punctual else self.cc_k_ibl
+        vis = 0.25 / ((self.cc_nv * (1.0 - k) + k) * (ncl * (1.0 - k) + k))
+        return dr.select(ncl > 0.0, self._coat_d(nch, h) * vis * ncl, 0.0)
 
     def pdf(self, l):
-        """Solid-angle density of :meth:`sample` (GGX half vectors mixed with the cosine lobe)."""
+        """Solid-angle density of :meth:`sample` (GGX half vectors mixed with the cosine lobe, and the coat's GGX)."""
         nl = dr.dot(self.n, l)
         h = safe_normalize(self.v + l, self.n)
         nh = dr.clip(dr.dot(self.n, h), 0.0, 1.0)
         hv = dr.maximum(dr.dot(h, self.v), 1e-8)
         p_ggx = self._d(nh, h) * nh / (4.0 * hv)
         p_cos = dr.maximum(nl, 0.0) * INV_PI
-        return dr.select(nl > 0.0, self.p_spec * p_ggx + (1.0 - self.p_spec) * p_cos, 0.0)
+        base = dr.select(nl > 0.0, self.p_spec * p_ggx + (1.0 - self.p_spec) * p_cos, 0.0)
+        if self.layers is None:
+            return base
+        hc = safe_normalize(self.v + l, self.cc_n)
+        nch = dr.clip(dr.dot(self.cc_n, hc), 0.0, 1.0)
+        p_coat = dr.select(dr.dot(self.cc_n, l) > 0.0, self._coat_d(nch, hc) * nch / (4.0 * dr.maximum(dr.dot(hc, self.v), 1e-8)), 0.0)
+        return self.p_coat * p_coat + (1.0 - self.p_coat) * base
 
-    def sample(self, u1, u2):
-        """A direction l (world), by GGX half vectors with probability p_spec, else the cosine lobe."""
-        frame = mi.Frame3f(self.n)
-        cos_h = dr.sqrt(dr.maximum((1.0 - u2[0]) / (1.0 + (self.a2 - 1.0) * u2[0]), 0.0))
+    @staticmethod
+    def _ggx_half(n, a2, u2):
+        frame = mi.Frame3f(n)
+        cos_h = dr.sqrt(dr.maximum((1.0 - u2[0]) / (1.0 + (a2 - 1.0) * u2[0]), 0.0))
         sin_h = dr.safe_sqrt(1.0 - cos_h * cos_h)
         phi = 2.0 * PI * u2[1]
-        h = frame.to_world(mi.Vector3f(sin_h * dr.cos(phi), sin_h * dr.sin(phi), cos_h))
+        return frame.to_world(mi.Vector3f(sin_h * dr.cos(phi), sin_h * dr.sin(phi), cos_h))
+
+    def sample(self, u1, u2):
+        """A direction l (world), by GGX half vectors with probability p_spec, else the cosine lobe (the coat's GGX
+        first, with probability p_coat: u1 is reused, rescaled, for the base's choice)."""
+        h = self._ggx_half(self.n, self.a2, u2)
         l_ggx = 2.0 * dr.dot(self.v, h) * h - self.v
-        l_cos = frame.to_world(mi.warp.square_to_cosine_hemisphere(u2))
-        return dr.normalize(dr.select(u1 < self.p_spec, l_ggx, l_cos))
+        l_cos = mi.Frame3f(self.n).to_world(mi.warp.square_to_cosine_hemisphere(u2))
+        if self.layers is None:
+            return dr.normalize(dr.select(u1 < self.p_spec, l_ggx, l_cos))
+        coat = u1 < self.p_coat
+        u = dr.select(coat, 0.0, (u1 - self.p_coat) / dr.maximum(1.0 - self.p_coat, 1e-6))
+        hc = self._ggx_half(self.cc_n, self.cc_a2, u2)
+        l_coat = 2.0 * dr.dot(self.v, hc) * hc - self.v
+        return dr.normalize(dr.select(coat, l_coat, dr.select(u < self.p_spec, l_ggx, l_cos)))
 
 
 class Lut:
@@ -384,6 +484,7 @@ class Materials:
         self.mats = materials
         self.textures = [{slot: Texture(td) for slot, td in m.textures.items()} for m in materials]
         self.opaque = all(m.alpha_mode == 0 for m in materials)
+        self.layered = any(getattr(m, "layers", None) is not None for m in materials)  # then shade() also returns Layers
         self.ds = buffer(np.array([1.0 if m.double_sided else 0.0 for m in materials]))
 
     def _coverage_fn(self, k):
@@ -450,9 +551,42 @@ class Materials:
             metal = dr.clip(arm[2] * m.metallic, 0.0, 1.0)
             albedo = dr.clip(mi.Color3f(base[0], base[1], base[2]), 0.0, 1.0)
             unlit = mi.Float(1.0 if m.unlit else 0.0)
-            return albedo, n, ao, rough, metal, dr.clip(spec, 0.0, 1.0), em, unlit
+            out = (albedo, n, ao, rough, metal, dr.clip(spec, 0.0, 1.0), em, unlit)
+            if self.layered:
+                out += self._layers(m, tex, uv0, uv1, ng, t, dr.cross(ng, t) * hand_face)
+            return out
 
         return f
+
+    @staticmethod
+    def _layers(m, tex, uv0, uv1, ng, t, b):
+        """The layers' inputs at a hit, as common/material.wgsl sample_layers (neutral for a material without)."""
+        L = m.layers or {"clearcoat": 0.0, "clearcoat_roughness": 0.0, "clearcoat_normal_scale": 1.0, "sheen_color": (0.0, 0.0, 0.0),
+                         "sheen_roughness": 0.0, "specular_color": (1.0, 1.0, 1.0), "specular_weight": 1.0}
+        cc, ccr = mi.Float(L["clearcoat"]), mi.Float(L["clearcoat_roughness"])
+        if "clearcoat" in tex:
+            cc = cc * tex["clearcoat"].sample(uv0, uv1)[0]
+        if "clearcoat_roughness" in tex:
+            ccr = ccr * tex["clearcoat_roughness"].sample(uv0, uv1)[0]
+        ccn = ng
+        if "clearcoat_normal" in tex:
+            raw = tex["clearcoat_normal"].sample(uv0, uv1)
+            s = L["clearcoat_normal_scale"]
+            ccn = safe_normalize(t * ((raw[0] * 2.0 - 1.0) * s) + b * ((raw[1] * 2.0 - 1.0) * s) + ng * (raw[2] * 2.0 - 1.0), ng)
+        shc, shr = mi.Color3f(*L["sheen_color"]), mi.Float(L["sheen_roughness"])
+        if "sheen_color" in tex:
+            c = tex["sheen_color"].sample(uv0, uv1)
+            shc = shc * mi.Color3f(c[0], c[1], c[2])
+        if "sheen_roughness" in tex:
+            shr = shr * tex["sheen_roughness"].sample(uv0, uv1)[0]
+        tint, w = mi.Color3f(*L["specular_color"]), mi.Float(L["specular_weight"])
+        if "specular_color" in tex:
+            c = tex["specular_color"].sample(uv0, uv1)
+            tint = tint * mi.Color3f(c[0], c[1], c[2])
+        if "specular_weight" in tex:
+            w = w * tex["specular_weight"].sample(uv0, uv1)[0]
+        return (dr.clip(cc, 0.0, 1.0), dr.clip(ccr, 0.0, 1.0), ccn, dr.clip(shc, 0.0, 1.0), dr.clip(shr, 0.0, 1.0), tint,
+                dr.clip(w, 0.0, 1.0))
 
     def shade(self, mat, uv0, uv1, vcol, ng, t_in, hand_face):
         fns = [self._shade_fn(k) for k in range(len(self.mats))]
@@ -636,9 +770,14 @@ class Integrator(mi.SamplingIntegrator):
         front = dr.dot(si.n, ray.d) < 0.0
         face = dr.select(front, 1.0, -1.0)
         ng = safe_normalize(si.sh_frame.n, mi.Vector3f(0.0, 1.0, 0.0)) * face
-        albedo, n, ao, rough, metal, spec, em, unlit = self.materials.shade(mat, si.uv, uv1, vcol, ng, tan, hand * face)
+        shaded = self.materials.shade(mat, si.uv, uv1, vcol, ng, tan, hand * face)
+        albedo, n, ao, rough, metal, spec, em, unlit = shaded[:8]
+        layers = Layers(*shaded[8:]) if self.materials.layered else None
         is_unlit = alive & (unlit > 0.5)
         lit = alive & NOT(is_unlit)
+        b = Brdf(n, v, albedo, rough, metal, spec, self.lut, layers)
+        if layers is not None:
+            em = em * b.emission_scale  # under the sheen and the coat (common/layers.wgsl layer_emission_scale)
         # emission (and unlit surfaces' radiance): the raster adds it after lighting, no light, no shadow
         e = dr.select(is_unlit, albedo, em)
         full = dr.select(alive, full + beta * e, full)
@@ -646,7 +785,6 @@ class Integrator(mi.SamplingIntegrator):
         ambient = dr.select(first, ambient + e, ambient)
         n0 = dr.select(first, n, n0)
         nv0 = dr.select(first, dr.dot(n, v), nv0)
-        b = Brdf(n, v, albedo, rough, metal, spec, self.lut)
         p = si.p
         # punctual lights, shadowed by exact visibility (no AO: the raster applies it to the ambient term only)
         if self.lights.n:
