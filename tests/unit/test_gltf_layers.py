@@ -16,10 +16,11 @@ from fixtures.gltf_builder import Gltf
 from wgpu_cars import materials
 from wgpu_cars.app.jobs import scene_fingerprint as fingerprint
 from wgpu_cars.errors import AssetError, AssetWarning
-from wgpu_cars.scene import Material, Model, Scene
+from wgpu_cars.scene import Material, Model, Scene, TextureRef
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.gltf import load_gltf
 from wgpu_cars.scene.material import Clearcoat, Sheen, SpecularColor, Transmission
+from wgpu_cars.scene.model import SubMesh
 from wgpu_cars.vocab import EXT_MAP, LAYER
 
 
@@ -253,3 +254,40 @@ def test_materials_without_layers_keep_their_batch_fingerprints():
     for k in Material.DIGEST_OPTIONAL:
         del legacy.__dict__[k]
     assert fingerprint(scene(plain)) == fingerprint(scene(legacy))
+
+
+# ---------------------------------------------------------------- MTL's PBR extension keys
+
+
+def test_mtl_coat_and_sheen_keys_and_the_obj_export_round_trip(tmp_path):
+    from wgpu_cars.scene.mtl import parse_mtl  # noqa: PLC0415
+    from wgpu_cars.scene.obj_export import export_obj  # noqa: PLC0415
+
+    (tmp_path / "a.mtl").write_text("newmtl lacquer\nKd 0.5 0.1 0.1\nPr 0.4\nPc 1.0\nPcr 0.05\nnewmtl velvet\nKd 0.2 0.2 0.6\nPs 0.7\n")
+    mats = parse_mtl(tmp_path / "a.mtl")
+    assert (mats["lacquer"].clearcoat.factor, mats["lacquer"].clearcoat.roughness) == (1.0, 0.05)
+    assert mats["velvet"].sheen.color == (0.7, 0.7, 0.7) and mats["velvet"].clearcoat is None
+    model = Model("m", [SubMesh("q", P.plane(), 0)], [mats["lacquer"]])
+    obj = export_obj(model, tmp_path / "out")
+    text = (obj.with_suffix(".mtl")).read_text()
+    assert "Pc 1.000000" in text and "Pcr 0.050000" in text
+
+
+def test_extension_maps_beyond_the_devices_textures_per_stage_are_left_out_with_a_warning():
+    from types import SimpleNamespace  # noqa: PLC0415
+
+    from wgpu_cars.gpu.uploads import ModelCache  # noqa: PLC0415
+
+    img = np.zeros((2, 2, 4), np.uint8)
+    refs = {s: TextureRef(s, img)
+            for s in ("clearcoat", "clearcoat_roughness", "clearcoat_normal", "sheen_color")}
+    mat = Material("m", clearcoat=Clearcoat(), sheen=Sheen(), textures=refs)
+    cache = ModelCache.__new__(ModelCache)
+    model = SimpleNamespace(name="car")
+    bits = materials.ext_map_bits(mat)
+    cache.device = SimpleNamespace(limits={"max-sampled-textures-per-shader-stage": 37, "max-samplers-per-shader-stage": 32})
+    assert cache._fit_ext_maps(model, mat, bits) == bits  # lavapipe's limits: all four
+    cache.device = SimpleNamespace(limits={"max-sampled-textures-per-shader-stage": 16, "max-samplers-per-shader-stage": 16})
+    with pytest.warns(AssetWarning, match=r"car: material 'm': the device binds 1 extension maps .* clearcoat_roughness, "
+                                          r"clearcoat_normal, sheen_color left out"):
+        assert cache._fit_ext_maps(model, mat, bits) == EXT_MAP["clearcoat"]

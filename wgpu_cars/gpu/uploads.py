@@ -19,9 +19,11 @@ import numpy as np
 import wgpu
 
 from .. import limits, materials
+from ..errors import warn
 from ..materials import MATERIAL_GROUP, MaterialFeatures, ext_group
 from ..scene.material import DATA_SLOTS, EXT_SLOTS, SRGB_SLOTS
 from ..scene.mesh import VERTEX_FLOATS
+from ..vocab import EXT_MAP
 from . import bindings as B
 from . import textures as T
 
@@ -148,10 +150,32 @@ class ModelCache:
             group, maps = self._material_group(model, mi, mat)
             groups.append(group)
             feat = MaterialFeatures.of(mat, maps)
+            feat = feat._replace(ext_maps=self._fit_ext_maps(model, mat, feat.ext_maps))
             features.append(feat)
             ext.append(self._ext_group(mat, feat.ext_maps))
             emits.append(mat.emits)
         return ModelGPU(vbuf, ibuf, subs, groups, features, emits, xbuf, ext)
+
+    # what the passes that draw materials bind besides group 3, at most: the transparent pass's group 1 (8 textures
+    # with the backdrop, 4 samplers) and the material's group 2 (7 of each)
+    PASS_TEXTURES, PASS_SAMPLERS = 15, 11
+
+    def _fit_ext_maps(self, model, mat, ext_maps: int) -> int:
+        """``ext_maps`` less the maps that would pass the device's textures or samplers per shader stage (WebGPU's
+        default 16 holds one extension map beside the transparent pass's bindings; lavapipe's 37 / 32 hold all):
+        the last ones in EXT_SLOTS order are left out, with one warning."""
+        limits = getattr(self.device, "limits", {}) or {}
+        room = min(int(limits.get("max-sampled-textures-per-shader-stage", 16)) - self.PASS_TEXTURES,
+                   int(limits.get("max-samplers-per-shader-stage", 16)) - self.PASS_SAMPLERS)
+        slots = [s for s in EXT_SLOTS if ext_maps & EXT_MAP[s]]
+        if len(slots) <= room:
+            return ext_maps
+        dropped = slots[max(room, 0):]
+        warn(f"{model.name}: material {mat.name!r}: the device binds {max(room, 0)} extension maps beside the passes' own "
+             f"textures; {', '.join(dropped)} left out (their factors still apply)")
+        for slot in dropped:
+            ext_maps &= ~EXT_MAP[slot]
+        return ext_maps
 
     def _ext_group(self, mat, ext_maps: int):
         """Group 3: the extension maps of ``mat`` (EXT_MAP bits ``ext_maps``), each with its own sampler; None without."""

@@ -101,6 +101,9 @@ Scalars::
     metallic    Pm, else the mean of Ka when illum is 3..8 (Blender's importer
                 rule: its exporter writes metallic into Ka); with a map, Pm
                 (default 1) multiplies the map
+    clearcoat   Pc (the coat's weight) and Pcr (its roughness): Material.clearcoat,
+                as Blender's importer reads them into its coat
+    sheen       Ps: a white sheen of that weight, roughness 0.5 (Blender's default)
     opacity     d (or 1 - Tr); below 1 -> alpha_mode "blend" (drawn dithered
                 until the renderer's forward transparency pass exists)
 
@@ -136,7 +139,7 @@ import numpy as np
 
 from ..errors import AssetError, warn
 from .images import load_ldr
-from .material import SRGB_SLOTS, Material, TextureRef, height_to_normal, is_grayscale
+from .material import SRGB_SLOTS, Clearcoat, Material, Sheen, TextureRef, height_to_normal, is_grayscale
 
 # option -> most numeric arguments; "-o/-s/-t" take 1 to 3 numbers
 _OPTIONS = {
@@ -161,6 +164,7 @@ _COLOR_KEYS = ("kd", "ke", "ka", "ks", "tf")
 _SCALAR_KEYS = ("pr", "pm", "d", "tr", "ns", "ni", "illum", "pc", "pcr", "ps", "aniso", "anisor", "sharpness")
 _CHANNELS = {"r": 0, "g": 1, "b": 2, "m": 3, "l": -1}
 _REFLECTIVE_ILLUM = {3, 4, 5, 6, 7, 8}  # Blender's importer: these illum models read Ka as metallic
+SHEEN_ROUGHNESS = 0.5  # an MTL sheen (Ps) has no roughness of its own: Blender's default for its principled sheen
 PBR_KEYS = frozenset({"pr", "pm", "ps", "pc", "pcr", "aniso", "anisor", "map_pr", "map_pm", "map_ps"})
 SPECULAR_MAPS = ("specular", "metallic")  # materials.specular_map: what map_Ks means in a file without PBR keys
 _BLENDER_HEADER = re.compile(r"^\s*#\s*Blender\b.*\bMTL\b", re.IGNORECASE | re.MULTILINE)
@@ -445,6 +449,12 @@ def _build(p: _Pending, mtl_dir: Path, model_dir: Path, cache: dict, reading: st
         kw["metallic"] = s["pm"]
     elif "ka" in s and int(s.get("illum", -1)) in _REFLECTIVE_ILLUM and blender_rules:
         kw["metallic"] = float(np.clip(np.mean(s["ka"]), 0.0, 1.0))
+    # the PBR extension's coat and sheen (Pc, Pcr, Ps: as Blender's importer maps them to its coat and sheen weights)
+    if s.get("pc", 0.0) > 0.0:
+        kw["clearcoat"] = Clearcoat(float(np.clip(s["pc"], 0.0, 1.0)), float(np.clip(s.get("pcr", 0.0), 0.0, 1.0)))
+    if s.get("ps", 0.0) > 0.0:
+        w = float(np.clip(s["ps"], 0.0, 1.0))
+        kw["sheen"] = Sheen((w, w, w), SHEEN_ROUGHNESS)
     illum = int(s["illum"]) if "illum" in s else None
     metal_tint = None  # a classic material whose tinted Ks makes it a metal: its base colour
     if blender:  # Blender wrote its principled "Specular" level into Ks

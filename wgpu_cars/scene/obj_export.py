@@ -88,6 +88,10 @@ def _mtl_block(mat: Material, name: str, tex: _TextureWriter) -> list[str]:
         f"Pr {mat.roughness:.6f}",
         f"Pm {mat.metallic:.6f}",
     ]
+    if mat.clearcoat is not None:  # the PBR extension's coat (Blender's importer reads it as its coat weight and roughness)
+        lines += [f"Pc {mat.clearcoat.factor:.6f}", f"Pcr {mat.clearcoat.roughness:.6f}"]
+    if mat.sheen is not None:
+        lines.append(f"Ps {max(mat.sheen.color):.6f}")
     t = mat.textures
     stem = _safe(name)
     if "base_color" in t:
