@@ -74,7 +74,8 @@ def test_skipped_passes_cost_nothing(renderer_factory, scene):
     assert not any(n.startswith(("ssao", "bloom", "bright")) for n in slots)  # no targets for skipped passes
     assert not any(n.startswith(("shadow", "ibl", "brdf")) for n in r.last_graph.available)
     lighting = next(n for n in r.last_graph.order if n.name == "lighting")
-    assert [o for o in lighting.optional if o in r.last_graph.available] == ["gb_emissive"]  # no shadow/SSAO/IBL variant
+    # no shadow/SSAO/IBL variant; the emission and the cars' lacquer (their clear coat) are in view
+    assert [o for o in lighting.optional if o in r.last_graph.available] == ["gb_emissive", "gb_clearcoat"]
 
 
 def test_stress_suite_small_fixed_seed(gpu):
