@@ -53,7 +53,7 @@ from ..scene import Camera, Material, Model, Scene, transform
 from ..scene import primitives as P
 from ..scene.builtin import cone_model, default_environment
 from ..settings import PRESETS
-from . import ibl_accuracy, peer, startup
+from . import ibl_accuracy, material_bench, peer, startup
 from .reference import groundtruth as GT
 from .reference.ibl import brdf_lut
 from .reference.tonemap import tonemap_pass
@@ -806,6 +806,8 @@ def cmd_bench(args) -> int:
         return cmd_peer(args)
     if args.startup:
         return cmd_startup(args)
+    if args.materials:
+        return cmd_materials(args)
     scene = load(args.scene)
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
@@ -872,6 +874,16 @@ def cmd_peer(args) -> int:
     return 0
 
 
+def cmd_materials(args) -> int:
+    """bench --materials: each glTF material extension's cost, used and unused (wgpu_cars/qa/material_bench.py)."""
+    report = material_bench.run(args.size or ((640, 360) if args.quick else (960, 540)), frames=args.frames or (3 if args.quick else 5),
+                                log=lambda s: print(s, flush=True))
+    print("\n" + material_bench.format_table(report))
+    if args.json:
+        print(f"wrote {output.write_json(args.json, report)}")
+    return 0
+
+
 def cmd_startup(args) -> int:
     """bench --startup: cold starts of `wgpu-cars render` as new processes (wgpu_cars/qa/startup.py)."""
     report = startup.run(args.scene, args.size or (1280, 720), runs=args.frames or 5, log=lambda s: print(s, flush=True))
@@ -891,6 +903,8 @@ def add_arguments(p) -> None:
     p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
     p.add_argument("--quick", action="store_true", help="small and fast (640x360, 3 frames, reduced sweep): a CI smoke run")
     p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
+    p.add_argument("--materials", action="store_true",
+                   help="the glTF material extensions' costs: each used, and unused (in the scene, out of view), alternated with a base")
     p.add_argument("--startup", action="store_true",
                    help="cold starts: `wgpu-cars render` as new processes, command to PNG, with the phases (--frames: runs, default 5)")
     p.add_argument("--truth", action="store_true",
