@@ -53,7 +53,7 @@ from ..scene import Camera, Material, Model, Scene, transform
 from ..scene import primitives as P
 from ..scene.builtin import cone_model, default_environment
 from ..settings import PRESETS
-from . import ibl_accuracy, material_bench, peer, startup
+from . import floor, ibl_accuracy, material_bench, peer, startup
 from .reference import groundtruth as GT
 from .reference.ibl import brdf_lut
 from .reference.tonemap import tonemap_pass
@@ -76,6 +76,7 @@ REFERENCE = {
     "ibl.lut_samples": 4096,
     "environment.cube_size": 1024,
     "bloom.mode": "mips",
+    "culling.lod": False,  # every triangle of every model
 }
 
 
@@ -808,6 +809,8 @@ def cmd_bench(args) -> int:
         return cmd_startup(args)
     if args.materials:
         return cmd_materials(args)
+    if args.floor:
+        return cmd_floor(args)
     scene = load(args.scene)
     paths = output.check_outputs(outs, inputs=[args.scene, *scene.input_files()])
     size = (640, 360) if args.quick and args.size is None else (args.size or (1280, 720))
@@ -864,11 +867,29 @@ def cmd_bench(args) -> int:
 
 
 def cmd_peer(args) -> int:
-    """bench --peer: the peer scene in wgpu-cars and pygfx, alternated (wgpu_cars/qa/peer.py)."""
-    report = peer.run(args.size or (1280, 720), frames=args.frames or 10, log=lambda s: print(s, flush=True))
+    """bench --peer [pygfx|pyrender|all]: the peer scene in wgpu-cars and the peer(s), alternated (wgpu_cars/qa/peer.py)."""
+    peers = tuple(peer.PEERS) if args.peer == "all" else (args.peer,)
+    report = peer.run(args.size or (1280, 720), frames=args.frames or 10, log=lambda s: print(s, flush=True), peers=peers)
     print(f"\npeer scene, {report['size'][0]}x{report['size'][1]}, median of {report['frames'] * report['rounds']} frames per side:")
     for c, r in report["configs"].items():
-        print(f"  {c:<12} wgpu-cars {r['wgpu_cars_ms']:7.1f} ms   pygfx {r['pygfx_ms']:7.1f} ms   ratio {r['ratio']:.2f}")
+        vs = "   ".join(f"{p} {r[p + '_ms']:7.1f} ms   ratio {r['ratio_' + p]:.2f}" for p in peers if p + "_ms" in r)
+        print(f"  {c:<12} wgpu-cars {r['wgpu_cars_ms']:7.1f} ms   {vs}")
+    if args.json:
+        print(f"wrote {output.write_json(args.json, report)}")
+    return 0
+
+
+def cmd_floor(args) -> int:
+    """bench --floor: the unit costs of this device, then per pass of a frame its modelled floor next to its measured ms
+    (wgpu_cars/qa/floor.py), for the defaults and ``high`` (or the ``--set`` settings)."""
+    scene = load(args.scene)
+    size = args.size or (1280, 720)
+    configs = {"settings": list(args.set)} if args.set else None
+    report = floor.run(scene, size, frames=args.frames or 7, rounds=args.rounds, configs=configs, log=lambda s: print(s, flush=True))
+    print("\n" + floor.format_units(report["units"]))
+    print("\nwhere the time above the floor is (measured - floor, ms):")
+    for cfg, p, ms, fl, ratio in floor.ratio_summary(report)[:8]:
+        print(f"  {cfg:<9} {p:<14} {ms:8.1f} - {fl:7.1f} = {ms - fl:7.1f}   ratio {ratio:.2f}")
     if args.json:
         print(f"wrote {output.write_json(args.json, report)}")
     return 0
@@ -902,7 +923,14 @@ def add_arguments(p) -> None:
     p.add_argument("--json", metavar="OUT", help="write the full report as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="Pareto plot of frame time against FLIP (needs matplotlib)")
     p.add_argument("--quick", action="store_true", help="small and fast (640x360, 3 frames, reduced sweep): a CI smoke run")
-    p.add_argument("--peer", action="store_true", help="the peer scene against pygfx (the peer extra), alternated rounds")
+    p.add_argument("--peer", nargs="?", const="pygfx", choices=("pygfx", "pyrender", "all"), default=None,
+                   help="the peer scene against pygfx (default; the peer extra), pyrender (the pyrender extra) or both, alternated")
+    p.add_argument("--floor", action="store_true",
+                   help="the cost model: unit costs of this device, then per pass of a frame its floor next to its measured ms "
+                        "(defaults and high; --set for others)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="--floor, --peer: settings of the measured frame instead of the defaults and high (repeatable)")
+    p.add_argument("--rounds", type=int, default=5, help="--floor: interleaved rounds of the unit-cost microbenchmarks (default 5)")
     p.add_argument("--materials", action="store_true",
                    help="the glTF material extensions' costs: each used, and unused (in the scene, out of view), alternated with a base")
     p.add_argument("--startup", action="store_true",

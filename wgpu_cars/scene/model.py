@@ -28,18 +28,31 @@ from .material import Material
 from .mesh import MeshData
 
 _ids = itertools.count(1)
+MAX_CLASS_NAME = 256
+
+
+def check_class(value, where: str):
+    """A semantic class name (the ``semantic`` output's labels): None or a non-empty string of printable characters."""
+    if value is None:
+        return None
+    if not isinstance(value, str) or not value.strip() or len(value) > MAX_CLASS_NAME or not value.isprintable():
+        raise AssetError(f"{where}: class must be a non-empty name of at most {MAX_CLASS_NAME} printable characters, got {value!r:.80}")
+    return value
 
 
 @dataclass
 class SubMesh:
+    DIGEST_OPTIONAL = ("semantic_class",)  # batch fingerprints (app/jobs.py) leave it out while None
+
     name: str
     mesh: MeshData
     material: int  # index into Model.materials
+    semantic_class: str | None = None  # its class for the ``semantic`` output (glTF node extras "class"); None: its object's
 
 
 @dataclass
 class Model:
-    DIGEST_OPTIONAL = ("rig",)  # batch fingerprints (app/jobs.py) leave it out while None (not a field: no annotation)
+    DIGEST_OPTIONAL = ("rig", "lods")  # batch fingerprints (app/jobs.py) leave these out while None (not a field: no annotation)
 
     name: str
     submeshes: list
@@ -52,6 +65,9 @@ class Model:
     warnings: list = field(default_factory=list)  # one line per unsupported feature: "file: what"
     files: list = field(default_factory=list)  # the files it was read from (model, MTL, textures): Scene.input_files()
     rig: object = None  # animation.Rig: node hierarchy, animations, skins, morph targets (glTF); None: nothing to pose
+    # levels of detail: [(max_pixels, coarser Model), ...], max_pixels decreasing; an instance whose bounding sphere spans
+    # at most max_pixels of the render height is drawn with that model (the last such entry) when culling.lod is on
+    lods: list = None
 
     def __post_init__(self):
         instance(self.name, str, "Model", "name", "a string", AssetError)
@@ -66,6 +82,17 @@ class Model:
             instance(sm.mesh, MeshData, "SubMesh", "mesh", "a MeshData (MeshData.build(positions, indices))", AssetError)
             if isinstance(sm.material, bool) or not isinstance(sm.material, int) or not 0 <= sm.material < len(self.materials):
                 raise AssetError(f"model {self.name!r}: sub-mesh {sm.name!r} uses material {sm.material!r} of {len(self.materials)}")
+            check_class(sm.semantic_class, f"model {self.name!r}: sub-mesh {sm.name!r}")
+        if self.lods is not None:
+            instance(self.lods, list, "Model", "lods", "a list of (max_pixels, Model) pairs", AssetError)
+            last = float("inf")
+            for i, entry in enumerate(self.lods):
+                ok = isinstance(entry, tuple) and len(entry) == 2 and isinstance(entry[1], Model) and not isinstance(entry[0], bool)
+                px = entry[0] if ok else None
+                if not ok or not isinstance(px, (int, float)) or not 0 < px < last:
+                    raise AssetError(f"model {self.name!r}: lods[{i}] must be (max_pixels, Model) with max_pixels > 0 and below the "
+                                     f"entry before it, got {entry!r}")
+                last = px
         self._aabb = None
         self._aabb_version = None
         self._version = 0
@@ -94,6 +121,14 @@ class Model:
                 boxes = [sm.mesh.aabb() for sm in self.submeshes]
                 self._aabb = (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0))
         return self._aabb
+
+    def level(self, pixels: float) -> Model:
+        """The model to draw for an instance whose bounding sphere spans ``pixels`` of the render height (:attr:`lods`)."""
+        out = self
+        for px, m in self.lods or ():
+            if pixels <= px:
+                out = m
+        return out
 
     @property
     def triangle_count(self) -> int:
