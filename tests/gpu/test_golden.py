@@ -16,6 +16,10 @@ emissive cube, a blended glass pane; SSAO, IBL from a small procedural sky, bloo
 * ``gaussian``: Gaussian bloom, Blinn-Phong, AgX, grayscale, 2x2 Poisson-free PCF and supersampling
   (render scale 1.25).
 
+``golden_layers``: the ``views`` renderer on the scene with the glTF material extensions (a clear-coated, sheened box
+with a tinted specular, the pane transmissive glass with a volume: the backdrop pass and the layer variants); the
+other goldens' scene has none, so the extensions leave them byte-identical (their oracles: test_material_layers.py).
+
 The render data (the data pass: depth, normals, instance ids, motion) of the ``views`` configuration is a golden
 too, each output mapped to 8 bits by a fixed mapping (:func:`data8`); its oracles are in test_render_data.py.
 
@@ -38,6 +42,7 @@ from wgpu_cars.renderer import PASSES, Renderer, debug_view_names
 from wgpu_cars.scene import Camera, Light, Material, Model, Scene, TextureRef
 from wgpu_cars.scene import primitives as P
 from wgpu_cars.scene.environment import procedural_sky
+from wgpu_cars.scene.material import Clearcoat, Sheen, SpecularColor, Transmission
 from wgpu_cars.scene.scene import transform
 from wgpu_cars.settings import RenderSettings
 
@@ -95,6 +100,17 @@ def reinhard8(hdr: np.ndarray) -> np.ndarray:
     """Linear radiance to 8 bits for a golden: x / (1 + x), then 1/2.2 (a fixed mapping, not the tone mapper under test)."""
     c = np.clip(hdr[..., :3], 0.0, None)
     return np.clip((c / (1.0 + c)) ** (1.0 / 2.2) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+
+
+def layers_scene() -> Scene:
+    """The golden scene with the material extensions: the box clear-coated, sheened and tinted, the pane transmissive."""
+    sc = golden_scene()
+    box = next(o for o in sc.objects if o.name == "box").model.materials[0]
+    box.clearcoat, box.sheen, box.specular_color = Clearcoat(1.0, 0.08), Sheen((0.4, 0.6, 0.9), 0.5), SpecularColor((1.0, 0.7, 0.4))
+    pane = next(o for o in sc.objects if o.name == "pane").model.materials[0]
+    pane.base_color, pane.alpha_mode = (0.8, 0.9, 1.0, 1.0), "opaque"
+    pane.transmission = Transmission(1.0, 1.5, 0.05, (0.5, 0.8, 0.9), 0.1)
+    return sc
 
 
 DATA = ("depth", "normal", "instance", "motion")
@@ -160,6 +176,13 @@ def test_golden_debug_view(renderers, scene, reference_image, view):
     reference_image(f"view_{view}", img, **TOL)
 
 
+def test_golden_layers(renderers, reference_image):
+    r = renderers["views"]
+    img = r.render(layers_scene())
+    assert {"backdrop", "transparent"} <= _ran(r) and "gb_clearcoat" in r.last_graph.describe()["resources"]
+    reference_image("golden_layers", img, **TOL)
+
+
 @pytest.mark.parametrize("output", DATA)
 def test_golden_render_data(renderers, scene, reference_image, output):
     r = renderers["views"]
@@ -182,6 +205,8 @@ def test_the_goldens_cover_every_pass(gpu, scene):
             r.render(scene, debug_view="normal")
             ran |= _ran(r)
             golden_data(r, scene)
+            ran |= _ran(r)
+            r.render(layers_scene())
             ran |= _ran(r)
     missing = {cls.name for cls in PASSES} - ran
     assert not missing, f"passes no golden frame runs: {sorted(missing)}"

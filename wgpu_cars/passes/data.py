@@ -38,7 +38,7 @@ from ..gpu import bindings as B
 from ..gpu import vertex
 from ..gpu.pipelines import RenderProgram, freeze
 from ..gpu.uploads import StreamBuffer
-from ..materials import MATERIAL_GROUP
+from ..materials import MATERIAL_GROUP, ext_flags, layer_flags
 from ..vocab import CULL_FACE
 from .base import FRAME_GROUP, Pass, color_attachment
 
@@ -71,6 +71,7 @@ def program(targets: tuple, motion: bool, alpha: int = 0, blended: bool = False,
     material permutation as the G-buffer's (``alpha``, ``maps``, ``cull``, ``extras``, ``front_face``)."""
     flags = {TARGETS[t][3]: t in targets for t in TARGETS}
     flags.update(MOTION_ANY=motion, VERTEX_EXTRAS=extras, EMISSIVE=False)
+    flags.update(**layer_flags(0), **ext_flags(0))  # the material extensions' layers shade nothing here (materials.py)
     return RenderProgram.create(
         "passes/data.wgsl",
         [FRAME_GROUP, CLIP_GROUP if motion else None, MATERIAL_GROUP],
