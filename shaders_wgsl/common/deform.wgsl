@@ -64,6 +64,15 @@ fn morphed_face_normal(local: u32) -> vec3f {
 }
 #endif
 
+// The vertex's skin matrix (the identity for a part that is only morphed).
+fn vertex_skin(v: VertexIn) -> mat4x4f {
+#if SKINNED
+    return skin_matrix(v);
+#else
+    return mat4x4f(vec4f(1.0, 0.0, 0.0, 0.0), vec4f(0.0, 1.0, 0.0, 0.0), vec4f(0.0, 0.0, 1.0, 0.0), vec4f(0.0, 0.0, 0.0, 1.0));
+#endif
+}
+
 // The vertex with its morphed position and the instance matrix times its skin matrix.
 fn deformed_point(v: VertexIn, vertex_index: u32) -> VertexIn {
     var o = v;

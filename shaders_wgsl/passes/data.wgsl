@@ -39,8 +39,18 @@ struct DataVsOut {
 #endif
 };
 
+#if DEFORMED
+#include "common/deform.wgsl"
+#endif
+
 @vertex
-fn vs_main(v: VertexIn, d: DataIn) -> DataVsOut {
+fn vs_main(in_v: VertexIn, d: DataIn, @builtin(vertex_index) vertex_index: u32) -> DataVsOut {
+#if DEFORMED
+    // skins and morph targets, as the G-buffer draws them: the morphed position, the instance matrix times the skin
+    let v = deformed_surface(in_v, vertex_index);
+#else
+    let v = in_v;
+#endif
     let s = surface_vertex(v);
     var o: DataVsOut;
     o.position = s.position;
@@ -56,7 +66,11 @@ fn vs_main(v: VertexIn, d: DataIn) -> DataVsOut {
     o.object_pos = v.position;
 #if MOTION_ANY
     // object space -> clip space of this, the previous and the next frame: each composed on the CPU in float64
-    let p = vec4f(v.position, 1.0);
+    // (a skinned vertex: through this frame's skin matrix in all three; its deformation's own motion is not counted)
+    var p = vec4f(v.position, 1.0);
+#if DEFORMED
+    p = vertex_skin(in_v) * p;
+#endif
     let base = d.ident.y * 3u;
     o.clip_cur = s_clip[base] * p;
     o.clip_prev = s_clip[base + 1u] * p;

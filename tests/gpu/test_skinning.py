@@ -374,3 +374,24 @@ def test_skinned_objects_of_different_poses_in_one_frame_read_their_own_joints(t
     posed = sc.at(0.8)
     assert not np.allclose(posed.objects[0].deform.joint_matrices, posed.objects[1].deform.joint_matrices)
     check_against_reference(r, sc, posed, time=0.8)
+
+
+@pytest.mark.parametrize("kind", ["skin", "morph"])
+def test_render_data_of_a_deformed_part_is_where_the_gbuffer_draws_it(tmp_path, renderer_factory, kind):
+    # the data pass draws deformed parts through the G-buffer's deformed vertex path: its ids cover exactly the posed
+    # shape the G-buffer covers (drawn at the rest shape, the bent strip's ids would miss most of it), its world normals
+    # and depth are the G-buffer's
+    if kind == "skin":
+        sc = scene_of(bent(tmp_path))
+    else:
+        g = Gltf()
+        morph_grid(g, n=5, weights=(1.0, 1.0))
+        sc = scene_of(load(g, tmp_path), transform((0.0, 0.4, 0.0), (-50.0, 0.0, 0.0)))
+    r = renderer_factory(SIZE, FAST)
+    mask, _, nrm, *_ = drawn(r, sc, time=1.0)
+    out = r.render_data(sc, outputs=("instance", "normal"), layer="first", time=1.0)  # "first": the data pass's own normal
+    ids = out["instance"].reshape(mask.shape)
+    assert mask.mean() > 0.05
+    assert np.array_equal(ids > 0, mask), f"{int(((ids > 0) != mask).sum())} pixels where ids and the G-buffer differ"
+    err = np.linalg.norm(out["normal"][mask] - nrm[mask], axis=-1)
+    assert err.max() < 2e-2, f"normals: max {err.max():.3g} from the G-buffer's"

@@ -31,11 +31,13 @@ from __future__ import annotations
 import numpy as np
 import wgpu
 
+from ..errors import warn
 from ..frame import resources as R
 from ..frame.data import Owned
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu import vertex
+from ..gpu.deform import STATIC, Deformation, variant
 from ..gpu.pipelines import RenderProgram, freeze
 from ..gpu.uploads import StreamBuffer
 from ..materials import MATERIAL_GROUP
@@ -66,14 +68,16 @@ def data_out(targets) -> str:
 
 
 def program(targets: tuple, motion: bool, alpha: int = 0, blended: bool = False, material: bool = False, maps: int = 0,
-            cull: str = "back", extras: bool = False, front_face: str = "ccw", specular_aa: bool = True) -> RenderProgram:
+            cull: str = "back", extras: bool = False, front_face: str = "ccw", specular_aa: bool = True,
+            deform: Deformation = STATIC) -> RenderProgram:
     """One data-pass pipeline: ``targets`` (resource ids, in location order), ``motion`` (binds the clip matrices), and the
-    material permutation as the G-buffer's (``alpha``, ``maps``, ``cull``, ``extras``, ``front_face``)."""
+    material permutation as the G-buffer's (``alpha``, ``maps``, ``cull``, ``extras``, ``front_face``, ``deform``: a
+    skinned or morphed part's variant, gpu/deform.py, drawn through the G-buffer's deformed vertex path)."""
     flags = {TARGETS[t][3]: t in targets for t in TARGETS}
-    flags.update(MOTION_ANY=motion, VERTEX_EXTRAS=extras, EMISSIVE=False)
+    flags.update(MOTION_ANY=motion, VERTEX_EXTRAS=extras, EMISSIVE=False, **deform.flags())
     return RenderProgram.create(
         "passes/data.wgsl",
-        [FRAME_GROUP, CLIP_GROUP if motion else None, MATERIAL_GROUP],
+        deform.groups([FRAME_GROUP, CLIP_GROUP if motion else None, MATERIAL_GROUP]),
         flags=flags,
         constants={"ALPHA_MODE": alpha, "BLENDED": blended, "MATERIAL": material or alpha != 0 or blended, "MAPS": maps,
                    "SPECULAR_AA": specular_aa},
@@ -83,8 +87,8 @@ def program(targets: tuple, motion: bool, alpha: int = 0, blended: bool = False,
         depth_compare="greater",
         cull_mode=cull,
         front_face=front_face,
-        vertex_buffers=vertex.layouts(extras=extras) + (STREAM_LAYOUT,),
-        prelude=vertex.wgsl(extras=extras) + DATA_IN + data_out(targets),
+        vertex_buffers=vertex.layouts(extras=extras, skin=deform.skin) + (STREAM_LAYOUT,),
+        prelude=vertex.wgsl(extras=extras, skin=deform.skin) + DATA_IN + data_out(targets),
         fs_entry="fs_main",
     )
 
@@ -113,6 +117,7 @@ class DataPass(Pass):
         self.clip = None
         self.clip_buffer = None
         self._offsets: dict = {}
+        self._warned_deform = False
 
     def setup(self, b, f):
         req = f.data
@@ -140,6 +145,7 @@ class DataPass(Pass):
                for c in CULL_FACE for x in (False, True)]
         out += [program((R.DATA_INSTANCE,), False), program((R.DATA_INSTANCE, R.DATA_NORMAL), False, material=True),
                 program(everything, True, blended=True, material=True, front_face="cw")]
+        out += [program(everything, True, a, extras=x, deform=d) for d in Deformation.all() for a in (0, 1) for x in (False, True)]
         return out
 
     # -- upload: the per-draw stream and the clip matrices ----------------------------------------------------------
@@ -167,6 +173,10 @@ class DataPass(Pass):
         self.stream_buffer = self.stream.write(np.ascontiguousarray(stream))
         if req.motion or req.motion_next:
             self.clip_buffer = self.clip.write(clip_matrices(f))
+            if f.deforms is not None and not self._warned_deform:
+                self._warned_deform = True
+                warn("render data: the motion of skinned and morphed parts is their object's and the camera's motion through "
+                     "this frame's deformation; how the deformation itself moves between frames is not counted (docs/data.md)")
 
     # -- record -------------------------------------------------------------------------------------------------------
     def record(self, ctx):
@@ -185,7 +195,7 @@ class DataPass(Pass):
                 blended = f.blend and blend_mode
                 if blended and not first:
                     continue  # the G-buffer does not draw it: the transparent pass does (layer "first" counts it)
-                perms.add((0 if blended else f.alpha, blended, f.maps, f.double_sided, gm.extras, b.mirrored))
+                perms.add((0 if blended else f.alpha, blended, f.maps, f.double_sided, gm.extras, b.mirrored, variant(frame, b)))
         for gi, group in enumerate(pack_targets(targets, limit)):
             colors = [color_attachment(ctx.view(t)) for t in group]
             rp = ctx.begin_render_pass(
@@ -198,20 +208,21 @@ class DataPass(Pass):
             if motion:
                 rp.set_bind_group(1, ctx.bind(CLIP_GROUP))
             draws = 0
-            for alpha, blended, maps, double_sided, extras, mirrored in sorted(perms):
+            for perm in sorted(perms, key=lambda p: p[:6] + (p[6].skin, p[6].morph, p[6].big)):
+                alpha, blended, maps, double_sided, extras, mirrored, dv = perm
                 prog = program(group, motion, alpha, blended, first and req.normal, maps, "none" if double_sided else s.culling.face,
-                               extras, "cw" if mirrored else "ccw", s.lighting.specular_aa)
+                               extras, "cw" if mirrored else "ccw", s.lighting.specular_aa, dv)
                 rp.set_pipeline(prog.pipeline(ctx.device))
-                draws += self._draw(rp, frame, (alpha, blended, maps, double_sided, extras, mirrored), blend_mode)
+                draws += self._draw(rp, frame, perm, blend_mode)
             rp.end()
             ctx.stats[f"draws_{gi}" if gi else "draws"] = draws
         ctx.stats["render_passes"] = len(pack_targets(targets, limit))
 
     def _draw(self, rp, frame, perm, blend_mode: bool) -> int:
-        alpha, blended, maps, double_sided, extras, mirrored = perm
+        alpha, blended, maps, double_sided, extras, mirrored, dv = perm
         draws = 0
         for bi, b in enumerate(frame.main_draws.batches):
-            if not b.instance_count or b.mirrored != mirrored:
+            if not b.instance_count or b.mirrored != mirrored or variant(frame, b) != dv:
                 continue
             gm = frame.models[b.model]
             if gm.extras != extras:
@@ -225,10 +236,12 @@ class DataPass(Pass):
                 if not bound:
                     gm.bind_vertices(rp, frame.instance_buffer, b.first_instance, b.instance_count)
                     bound = True
-                slot = len(vertex.layouts(extras=extras))
+                slot = len(vertex.layouts(extras=extras, skin=dv.skin))
                 off = self._offsets[(bi, si)] * STREAM_STRIDE
                 rp.set_vertex_buffer(slot, self.stream_buffer, off, b.instance_count * STREAM_STRIDE)
                 rp.set_bind_group(2, gm.material_groups[sm.material])
+                if dv:
+                    frame.deforms.bind(rp, b, si, extras)
                 rp.draw_indexed(sm.index_count, b.instance_count, sm.first_index, sm.base_vertex, 0)
                 draws += 1
         return draws
