@@ -100,6 +100,28 @@ def ext_group(ext_maps: int) -> B.BindGroupSpec | None:
                            [B.texture(f"t_{s}") for s in slots] + [B.sampler(f"smp_{s}") for s in slots])
 
 
+EXT_GROUP_INDEX = 3  # the extension maps' bind group; 4 after a skinned or morphed part's deform group (gpu/deform.py)
+
+
+def ext_index(deformed: bool, ext_maps: int, max_bind_groups: int) -> int | None:
+    """The bind group of a draw's extension maps: 3, or 4 when the draw is deformed (group 3 is then the deform
+    group); None without maps, or when the device has no group 4 (WebGPU's default max-bind-groups is 4): that draw
+    then samples no extension maps, their factors still apply (docs/limitations.md)."""
+    if not ext_maps:
+        return None
+    index = EXT_GROUP_INDEX + 1 if deformed else EXT_GROUP_INDEX
+    return index if index < max_bind_groups else None
+
+
+def with_ext_group(groups: list, ext_maps: int) -> list:
+    """A program's bind groups (deform.groups(...): 3 or 4 of them) with the extension maps' group after them."""
+    ext = ext_group(ext_maps)
+    if ext is None:
+        return list(groups)
+    groups = list(groups) + [None] * max(0, EXT_GROUP_INDEX - len(groups))
+    return groups + [ext]
+
+
 def ext_flags(ext_maps: int) -> dict:
     """The preprocessor flags of the extension maps (``TEX_CLEARCOAT`` ...): a tap is compiled only with its binding."""
     return {f"TEX_{s.upper()}": bool(ext_maps & EXT_MAP[s]) for s in EXT_SLOTS}

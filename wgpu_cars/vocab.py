@@ -86,6 +86,8 @@ LAYER = Enum("LAYER", {"clearcoat": 1,  # KHR_materials_clearcoat: a second GGX 
 EXT_MAP = Enum("EXT_MAP", {"clearcoat": 1, "clearcoat_roughness": 2, "clearcoat_normal": 4, "sheen_color": 8,
                            "sheen_roughness": 16, "specular_color": 32, "specular_weight": 64, "transmission": 128,
                            "thickness": 256}, doc="extension map bits")
+# skins and morph targets (gpu/deform.py, common/deform.wgsl): a DeformParams slot or offset that is not there
+DEFORM = Enum("DEFORM", {"none": 0xFFFFFFFF}, doc="an absent morph attribute or block")
 CULL_FACE = Enum.of("CULL_FACE", ("back", "front", "none"), doc="triangle culling (the pipelines' cull_mode names)")
 TRANSPARENCY = Enum.of("TRANSPARENCY", ("blend", "dither"), doc="how blended materials are drawn")
 

@@ -33,10 +33,19 @@
 #endif
 #include "common/shading.wgsl"
 
+#if DEFORMED
+#include "common/deform.wgsl"
+
+@vertex
+fn vs_main(v: VertexIn, @builtin(vertex_index) vertex_index: u32) -> SurfaceVsOut {  // skins, morph targets
+    return surface_vertex(deformed_surface(v, vertex_index));
+}
+#else
 @vertex
 fn vs_main(v: VertexIn) -> SurfaceVsOut {
     return surface_vertex(v);
 }
+#endif
 
 #if TRANSMISSION
 // The light that comes through: the backdrop where the refracted ray leaves the volume (a thin wall: right behind

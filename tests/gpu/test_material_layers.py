@@ -321,3 +321,38 @@ def test_under_dither_a_transmissive_surface_falls_back_to_its_coverage(renderer
     # covered by the glass where the screen door's threshold is below 1 - mean(base colour) = 0.6: 40% of the red shows
     assert glass.fallback_opacity == pytest.approx(0.6)
     assert (red > 0.9).mean() == pytest.approx(1.0 - glass.fallback_opacity, abs=0.08)
+
+
+# ---------------------------------------------------------------- with skins and morph targets (gpu/deform.py)
+
+
+@pytest.mark.parametrize("transparent", [False, True])
+def test_a_skinned_part_samples_its_extension_maps_after_the_deform_group(tmp_path, renderer_factory, transparent):
+    """A deformed draw binds the deform group at 3, so its extension maps go to group 4 (materials.ext_index): a clear
+    coat whose factor map is 0 draws as no coat, one whose map is 1 does not (G-buffer and transparent pass)."""
+    from fixtures.animated_gltf import bend_strip, quat_x  # noqa: PLC0415
+    from fixtures.gltf_builder import Gltf  # noqa: PLC0415
+
+    from wgpu_cars.scene.gltf import load_gltf  # noqa: PLC0415
+
+    def strip(coat_map):
+        g = Gltf()
+        _, j1, _ = bend_strip(g)
+        g.animate(j1, "rotation", [0.0, 1.0], [quat_x(0.0), quat_x(-40.0)])
+        model = load_gltf(g.write(tmp_path / f"s{coat_map}.gltf"))
+        m = model.materials[0]
+        m.base_color, m.roughness, m.double_sided = (0.3, 0.05, 0.05, 0.6 if transparent else 1.0), 0.6, True
+        m.alpha_mode = "blend" if transparent else "opaque"
+        if coat_map is not None:
+            m.clearcoat = Clearcoat(1.0, 0.1)
+            m.textures["clearcoat"] = TextureRef(f"coat{coat_map}", np.full((2, 2, 4), (coat_map, 0, 0, 255), np.uint8))
+        sc = Scene(ambient=(0.05, 0.05, 0.05), camera=Camera(position=(0.5, 1.0, 3.5), target=(0.5, 1.0, 0.0), fov_y=50.0))
+        sc.lights = [Light("directional", direction=(0.0, -0.3, -1.0), intensity=3.0)]
+        sc.add("strip", model)
+        return sc.at(1.0) if hasattr(sc, "at") else sc
+
+    r = renderer_factory((48, 32), QUIET)
+    plain, off, on = (r.render_hdr(strip(c)) for c in (None, 0, 255))
+    assert r.last_frame.deforms is not None
+    assert np.abs(plain - off).max() < 2e-3, "a coat map of 0 is no coat"
+    assert np.abs(on - plain).max() > 0.05, "the coat map of 1 was not sampled"

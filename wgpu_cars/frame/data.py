@@ -168,6 +168,7 @@ class FrameData:
     data: DataRequest | None = None  # the render data asked for (Renderer.render(outputs=...)); None: a picture only
     board: Blackboard = field(default_factory=Blackboard)
     buffers: dict[str, wgpu.GPUBuffer] = field(default_factory=dict)  # the upload stage's: "instances", "lights"
+    deforms: object = None  # the upload stage's gpu.deform.FrameDeforms: skinned and morphed parts (None: nothing deformed)
 
     def uniform(self, name: str, data: bytes) -> wgpu.GPUBuffer:
         """``data`` in the stream buffer ``name`` (one per pass and binding; made on first use)."""

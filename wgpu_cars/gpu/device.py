@@ -268,7 +268,8 @@ def get_gpu() -> GPU:
     limits = {}
     # (the data pass packs its targets into render passes of at most max-color-attachment-bytes-per-sample)
     for key in ("max-texture-dimension-2d", "max-texture-array-layers", "max-storage-buffer-binding-size", "max-buffer-size",
-                "max-color-attachment-bytes-per-sample", "max-sampled-textures-per-shader-stage", "max-samplers-per-shader-stage"):
+                "max-color-attachment-bytes-per-sample", "max-sampled-textures-per-shader-stage", "max-samplers-per-shader-stage",
+                "max-bind-groups"):  # (group 4: the extension maps of a skinned or morphed part, materials.ext_index)
         if key in adapter.limits:
             limits[key] = adapter.limits[key]
     try:

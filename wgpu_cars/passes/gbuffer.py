@@ -38,8 +38,9 @@ from dataclasses import dataclass
 from ..frame import resources as R
 from ..frame.graph import TextureDesc
 from ..gpu import vertex
+from ..gpu.deform import STATIC, Deformation
 from ..gpu.pipelines import RenderProgram
-from ..materials import GBUFFER_LAYER_BITS, GBUFFER_LAYERS, MATERIAL_GROUP, ext_flags, ext_group, forward, layer_flags
+from ..materials import GBUFFER_LAYER_BITS, GBUFFER_LAYERS, MATERIAL_GROUP, ext_flags, ext_index, forward, layer_flags, with_ext_group
 from ..scene.material import EXT_SLOTS
 from ..vocab import CULL_FACE, EXT_MAP, LAYER
 from .base import FRAME_GROUP, Pass, color_attachment
@@ -67,29 +68,27 @@ def layer_targets(layers: int) -> list:
 
 
 def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_mode: int = 0, extras: bool = False,
-            front_face: str = "ccw", layers: int = 0, ext_maps: int = 0) -> RenderProgram:
+            front_face: str = "ccw", layers: int = 0, ext_maps: int = 0, deform: Deformation = STATIC) -> RenderProgram:
     """``maps`` and ``alpha_mode`` are the material permutation (pipeline constants MAPS, ALPHA_MODE); ``extras``:
     the model has the second vertex stream (vertex colours, second UV set); ``cull``: "none" for double-sided materials;
     ``front_face``: "cw" for mirrored instances (``Batch.mirrored``); ``layers``: the frame's layer targets (LAYER bits of
-    GBUFFER_LAYERS); ``ext_maps``: the material's extension maps (EXT_MAP bits, its group 3)."""
+    GBUFFER_LAYERS); ``ext_maps``: the material's extension maps (EXT_MAP bits, its group: materials.ext_index);
+    ``deform``: a skinned or morphed part's variant (gpu/deform.py: the skin stream and group 3), STATIC for everything else."""
     layers &= GBUFFER_LAYER_BITS
     targets = [TARGETS[R.GB_NORMAL].format, TARGETS[R.GB_ALBEDO].format, TARGETS[R.GB_ARM].format]
     if emissive:
         targets.append(TARGETS[R.GB_EMISSIVE].format)
-    prelude = vertex.wgsl(extras=extras)
+    prelude = vertex.wgsl(extras=extras, skin=deform.skin)
     for name in GBUFFER_LAYERS:
         if layers & LAYER[name]:
             prelude += f"const {_LOC_NAMES[name]}: u32 = {len(targets)}u;\n"
             targets.append(TARGETS[LAYER_TARGETS[name]].format)
-    groups = [FRAME_GROUP, None, MATERIAL_GROUP]
-    ext = ext_group(ext_maps)
-    if ext is not None:
-        groups.append(ext)
+    groups = with_ext_group(deform.groups([FRAME_GROUP, None, MATERIAL_GROUP]), ext_maps)
     flags = {"EMISSIVE": emissive, "VERTEX_EXTRAS": extras, **layer_flags(layers), **ext_flags(ext_maps)}
     return RenderProgram.create(
         "passes/gbuffer.wgsl",
         groups,
-        flags=flags,
+        flags={**flags, **deform.flags()},
         constants={"SPECULAR_AA": specular_aa, "MAPS": maps, "ALPHA_MODE": alpha_mode},
         targets=targets,
         depth_format=R.DEPTH_FORMAT,
@@ -97,7 +96,7 @@ def program(emissive: bool, cull: str, specular_aa: bool, maps: int = 0, alpha_m
         depth_compare="greater",
         cull_mode=cull,
         front_face=front_face,
-        vertex_buffers=vertex.layouts(extras=extras),
+        vertex_buffers=vertex.layouts(extras=extras, skin=deform.skin),
         prelude=prelude,
         fs_entry="fs_main",
     )
@@ -189,6 +188,11 @@ class GBufferPass(Pass):
         every = sum(EXT_MAP[s] for s in EXT_SLOTS)
         for layers in [LAYER[n] for n in GBUFFER_LAYERS] + [GBUFFER_LAYER_BITS]:
             out += [program(e, "back", True, 511, a, e, layers=layers, ext_maps=every if e else 0) for e in (False, True) for a in (0, 2)]
+        # skins and morph targets: every deformed variant, with and without the extras, plain and with every map
+        out += [program(e, "back", True, maps, a, x, deform=d) for d in Deformation.all() for e in (False, True) for x in (False, True)
+                for maps, a in ((0, 0), (511, 1))]
+        # a deformed part with the extensions' maps (its maps in group 4, after the deform group)
+        out += [program(True, "back", True, 511, 0, True, layers=GBUFFER_LAYER_BITS, ext_maps=every, deform=d) for d in Deformation.all()]
         return out
 
     def record(self, ctx):
@@ -211,39 +215,50 @@ class GBufferPass(Pass):
         )
         rp.set_bind_group(0, ctx.frame_group)
         # one pipeline per material permutation present (with the model's vertex streams); opaque ones first
-        perms = sorted({(f.maps, f.alpha, f.double_sided, frame.models[b.model].extras, b.mirrored, f.ext_maps)
-                        for b in frame.main_draws.batches for f in frame.models[b.model].material_features if opaque_in_gbuffer(f, mode)},
-                       key=lambda p: (p[1], p[0], p[2], p[3], p[4], p[5]))
-        for maps, alpha, double_sided, extras, mirrored, ext_maps in perms:
+        deforms = frame.deforms  # skinned and morphed parts (None: nothing deformed this frame)
+        groups_max = int((getattr(dev, "limits", None) or {}).get("max-bind-groups", 4))
+        perms = sorted({(f.maps, f.alpha, f.double_sided, frame.models[b.model].extras, b.mirrored,
+                         deforms.variant(b.object_index) if deforms is not None else STATIC, f.ext_maps) for b in frame.main_draws.batches
+                        for f in frame.models[b.model].material_features if opaque_in_gbuffer(f, mode)},
+                       key=lambda p: (p[1], p[0], p[2], p[3], p[4], p[5].skin, p[5].morph, p[6]))
+        for maps, alpha, double_sided, extras, mirrored, dv, ext_maps in perms:
+            bound_maps = ext_maps if ext_index(bool(dv), ext_maps, groups_max) is not None else 0
             rp.set_pipeline(program(emissive, "none" if double_sided else cull, specular_aa, maps, alpha, extras,
-                                    "cw" if mirrored else "ccw", layers, ext_maps).pipeline(dev))
+                                    "cw" if mirrored else "ccw", layers, bound_maps, dv).pipeline(dev))
             draw_batches(rp, frame.main_draws, frame.models, frame.instance_buffer, with_materials=True,
                          material_filter=lambda gm, mi, p=(maps, alpha, double_sided, extras, ext_maps):
                          (gm.material_features[mi][:3], gm.extras, gm.material_features[mi].ext_maps) == (p[:3], p[3], p[4])
                          and opaque_in_gbuffer(gm.material_features[mi], mode),
-                         mirrored=mirrored)
+                         mirrored=mirrored, deforms=deforms, deform=dv, ext_maps=bound_maps)
         rp.end()
 
 
 def draw_batches(rp, drawlist, models, instance_buffer, with_materials: bool, base_instance_offset: int = 0, material_filter=None,
-                 mirrored: bool | None = None):
+                 mirrored: bool | None = None, deforms=None, deform: Deformation | None = None, ext_maps: int = -1):
     """Issue one draw_indexed per (batch, sub-mesh) that ``material_filter(model_gpu, material)`` keeps, of the batches
-    whose ``mirrored`` is the one given (None: every batch); returns the draw count."""
+    whose ``mirrored`` is the one given (None: every batch) and, with ``deform``, whose deformed variant is that one
+    (``deforms``: the frame's gpu.deform.FrameDeforms, which binds each deformed draw's data); ``ext_maps`` 0: the
+    program binds no extension maps (the default binds each material's); returns the draw count."""
     draws = 0
     for b in drawlist.batches:
         if not b.instance_count or (mirrored is not None and b.mirrored != mirrored):
             continue
+        dv = deforms.variant(b.object_index) if deforms is not None else STATIC
+        if deform is not None and dv != deform:
+            continue
         gm = models[b.model]
-        subs = [sm for sm in gm.submeshes if material_filter is None or material_filter(gm, sm.material)]
+        subs = [(k, sm) for k, sm in enumerate(gm.submeshes) if material_filter is None or material_filter(gm, sm.material)]
         if not subs:
             continue
         gm.bind_vertices(rp, instance_buffer, base_instance_offset + b.first_instance, b.instance_count)
-        for sm in subs:
+        for k, sm in subs:
             if with_materials:
                 rp.set_bind_group(2, gm.material_groups[sm.material])
-                ext = gm.material_ext_groups[sm.material] if gm.material_ext_groups else None
-                if ext is not None:  # the glTF extensions' maps (materials.ext_group)
-                    rp.set_bind_group(3, ext)
+                ext = gm.material_ext_groups[sm.material] if gm.material_ext_groups and ext_maps else None
+                if ext is not None:  # the glTF extensions' maps (materials.ext_group), after the deform group when deformed
+                    rp.set_bind_group(4 if dv else 3, ext)
+            if dv:
+                deforms.bind(rp, b, k, gm.extras)
             rp.draw_indexed(sm.index_count, b.instance_count, sm.first_index, sm.base_vertex, 0)
             draws += 1
     return draws

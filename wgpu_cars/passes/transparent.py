@@ -52,9 +52,10 @@ from ..frame.data import Sampler
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu import vertex
+from ..gpu.deform import STATIC, Deformation
 from ..gpu.pipelines import RenderProgram, freeze
 from ..gpu.uploads import StreamBuffer
-from ..materials import MATERIAL_GROUP, ext_flags, ext_group, forward, layer_flags
+from ..materials import MATERIAL_GROUP, ext_flags, ext_index, forward, layer_flags, with_ext_group
 from ..scene.material import EXT_SLOTS
 from ..vocab import CULL_FACE, EXT_MAP, LAYER, LIGHTING_MODEL, SHADOW_FILTER
 from .base import FRAME_GROUP, Pass, draw_fullscreen
@@ -85,23 +86,21 @@ def group(v: Variant, transmission: bool = False) -> B.BindGroupSpec:
 
 def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", extras: bool = False, shadow_filter: str = "poisson",
             cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw", layers: int = 0,
-            ext_maps: int = 0) -> RenderProgram:
+            ext_maps: int = 0, deform: Deformation = STATIC) -> RenderProgram:
     """``v``: which shadow maps and IBL maps it binds (the lighting pass's Variant, without G-buffer inputs);
-    ``maps``, ``cull`` (none for double-sided materials), ``extras`` and ``front_face`` as for the G-buffer; ``layers``
-    and ``ext_maps``: the material's glTF extension layers (LAYER bits; transmission only with the backdrop) and maps."""
+    ``maps``, ``cull`` (none for double-sided materials), ``extras``, ``front_face`` and ``deform`` as for the G-buffer;
+    ``layers`` and ``ext_maps``: the material's glTF extension layers (LAYER bits; transmission only with the backdrop)
+    and maps (their group after the deform group: materials.ext_index)."""
     constants = {"LIGHTING_MODEL": LIGHTING_MODEL[model], "MAPS": maps, "SPECULAR_AA": specular_aa,
                  **shading_constants(v, shadow_filter, cascaded, multiscatter)}
     transmission = bool(layers & LAYER["transmission"])
     flags = layer_flags(layers)
     flags["LAYERED"] = flags["LAYERED"] or transmission  # transmission shades through the layers' F0 (layers.wgsl)
-    groups = [FRAME_GROUP, group(v, transmission), MATERIAL_GROUP]
-    ext = ext_group(ext_maps)
-    if ext is not None:
-        groups.append(ext)
+    groups = with_ext_group(deform.groups([FRAME_GROUP, group(v, transmission), MATERIAL_GROUP]), ext_maps)
     return RenderProgram.create(
         "passes/transparent.wgsl",
         groups,
-        flags={**v.flags(), "EMISSIVE": True, "VERTEX_EXTRAS": extras, **flags, **ext_flags(ext_maps)},
+        flags={**v.flags(), "EMISSIVE": True, "VERTEX_EXTRAS": extras, **flags, **ext_flags(ext_maps), **deform.flags()},
         constants=constants,
         targets=[(HDR.format, PREMULTIPLIED)],
         depth_format=R.DEPTH_FORMAT,
@@ -109,8 +108,8 @@ def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", e
         depth_compare="greater",  # reversed Z: in front of the opaque surface
         cull_mode=cull,
         front_face=front_face,
-        vertex_buffers=vertex.layouts(extras=extras),
-        prelude=vertex.wgsl(extras=extras),
+        vertex_buffers=vertex.layouts(extras=extras, skin=deform.skin),
+        prelude=vertex.wgsl(extras=extras, skin=deform.skin),
     )
 
 
@@ -222,6 +221,10 @@ class TransparentPass(Pass):
         for layers in [LAYER[n] for n in LAYER] + [sum(LAYER[n] for n in LAYER)]:
             out += [program(Variant(dir_shadows=full, ibl=full), m, 511, "back", full, layers=layers, ext_maps=every if full else 0)
                     for m in LIGHTING_MODEL for full in (False, True)]
+        out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, extras=x, deform=d) for d in Deformation.all()
+                for maps in (0, 511) for x in (False, True)]  # skinned and morphed surfaces
+        out += [program(Variant(dir_shadows=True, ibl=True), "pbr", 511, extras=True, layers=sum(LAYER[n] for n in LAYER), ext_maps=every,
+                        deform=d) for d in Deformation.all()]  # ... with the extensions' maps (group 4)
         return out
 
     def upload(self, f, todo: TransparentDraws):
@@ -245,6 +248,7 @@ class TransparentPass(Pass):
         bound = None
         current = None
         no_transmission = ~LAYER["transmission"]
+        groups_max = int((getattr(dev, "limits", None) or {}).get("max-bind-groups", 4))
         for d in todo.draws:
             gm = f.models[d.batch.model]
             sm = gm.submeshes[d.submesh]
@@ -254,17 +258,21 @@ class TransparentPass(Pass):
             if transmission != bound:
                 rp.set_bind_group(1, ctx.bind(group(v, transmission)))
                 bound = transmission
-            key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras, d.batch.mirrored, layers, feat.ext_maps)
+            dv = f.deforms.variant(d.batch.object_index) if f.deforms is not None else STATIC
+            ext_at = ext_index(bool(dv), feat.ext_maps, groups_max)
+            key = (feat.maps, "none" if feat.double_sided else s.culling.face, gm.extras, d.batch.mirrored, layers,
+                   feat.ext_maps if ext_at is not None else 0, dv)
             if key != current:
                 rp.set_pipeline(program(v, s.lighting.model, *key[:3], s.shadows.filter, v.dir_shadows and f.shadows.cascaded,
                                         s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw", key[4],
-                                        key[5]).pipeline(dev))
+                                        key[5], dv).pipeline(dev))
                 current = key
             gm.bind_vertices(rp, todo.buffer, d.first, d.count)
             rp.set_bind_group(2, gm.material_groups[sm.material])
-            ext = gm.material_ext_groups[sm.material] if gm.material_ext_groups else None
-            if ext is not None:
-                rp.set_bind_group(3, ext)
+            if ext_at is not None and gm.material_ext_groups and gm.material_ext_groups[sm.material] is not None:
+                rp.set_bind_group(ext_at, gm.material_ext_groups[sm.material])
+            if dv:
+                f.deforms.bind(rp, d.batch, d.submesh, gm.extras)
             rp.draw_indexed(sm.index_count, d.count, sm.first_index, sm.base_vertex, 0)
         rp.end()
         ctx.stats["draws"] = len(todo.draws)
