@@ -57,6 +57,7 @@ from dataclasses import dataclass
 from .errors import AssetError, SettingsError
 
 MAX_COORDINATE = 1e15
+MAX_SIZE = 16384  # the largest output side (the 2D texture limit of lavapipe and common desktop GPUs)
 MAX_RADIANCE = 1e30
 
 # Sizes of the passes' fixed arrays and variants, which the settings' ranges come from (one constant each).

@@ -60,6 +60,7 @@ from .gpu.device import get_gpu
 from .gpu.pipelines import CACHE
 from .gpu.timing import PassTimer
 from .gpu.uploads import BindGroupCache, ModelCache, PersistentTextures, StreamBuffer, TextureCache, TexturePool, UniformStreams
+from .limits import MAX_SIZE  # the largest output side (re-exported)
 from .passes import environment as envmaps
 from .passes.base import FRAME, FRAME_GROUP
 from .passes.bloom import BloomPass
@@ -103,7 +104,6 @@ PASSES = (
 )
 
 OUTPUTS = ("ldr", "hdr")
-MAX_SIZE = 16384  # the largest output side (the 2D texture limit of lavapipe and common desktop GPUs)
 
 
 def debug_view_names(settings: RenderSettings | None = None) -> list[str]:

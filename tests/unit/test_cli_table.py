@@ -14,6 +14,8 @@ import sys
 import pytest
 
 from wgpu_cars.app import cli
+from wgpu_cars.frame import views
+from wgpu_cars.renderer import debug_view_names
 
 
 def test_version_is_a_row_of_the_table_and_prints_what_a_bug_report_needs(capsys):
@@ -51,3 +53,17 @@ def test_the_command_line_module_imports_no_quality_tool_and_help_loads_neither_
             "print(sorted(m for m in sys.modules if m.startswith('wgpu_cars.qa')))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_render_help_lists_the_default_settings_debug_views_without_the_renderer():
+    # `render --help` names the debug views from frame/views.py's defaults: they must be the renderer's for the defaults
+    assert views.names() == debug_view_names()
+
+
+def test_render_help_imports_no_gpu_code():
+    code = ("import sys; from wgpu_cars.app import cli\n"
+            "try:\n    cli.main(['render', '--help'])\nexcept SystemExit:\n    pass\n"
+            "print(sorted(m for m in sys.modules if m.startswith('wgpu') and not m.startswith('wgpu_cars')"
+            " or m in ('wgpu_cars.renderer', 'wgpu_cars.gpu.device')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]", out

@@ -7,10 +7,8 @@ import math
 import re
 
 from ..errors import SettingsError
-from ..limits import MAX_COORDINATE
+from ..limits import MAX_COORDINATE, MAX_SIZE
 from ..progress import FractionBar
-from ..renderer import MAX_SIZE, Renderer
-from ..scene.builtin import cars_scene
 from ..scene.framing import CameraRequest, reframe
 
 
@@ -29,6 +27,8 @@ def parse_size(text: str):
 def load(path: str | None):
     """The scene a command names: a file, or the built-in Cars scene (no path, or ``builtin``)."""
     if path is None or path == "builtin":
+        from ..scene.builtin import cars_scene  # noqa: PLC0415  (on first use: `--help` loads no scene code)
+
         return cars_scene()
     from ..scene import load_scene  # noqa: PLC0415  start-up: the file readers only when a file is read
 
@@ -43,6 +43,8 @@ def ibl_progress():
 def make_renderer(args, scene):
     """The renderer for a command: --set is the user layer (the scene's [settings] stay the scene layer),
     with the CLI's cache choice and progress bar."""
+    from ..renderer import Renderer  # noqa: PLC0415  (on first use: `--help` starts no GPU)
+
     renderer = Renderer(size=args.size, settings=list(args.set), cache_dir=False if getattr(args, "no_cache", False) else None)
     renderer.resolve_settings(scene)  # a bad --set or scene setting fails here, before any GPU work
     renderer.ibl.progress = ibl_progress()

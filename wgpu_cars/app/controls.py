@@ -19,7 +19,6 @@ from dataclasses import dataclass, replace
 
 from pyglm import glm
 
-from ..renderer import debug_view_names
 from ..scene.camera import Camera
 from ..settings import RenderSettings
 
@@ -488,6 +487,8 @@ def _wrap(head: str, items: list, width: float, measure=len) -> list:
 
 
 def _default_debug_views(settings) -> list:
+    from ..renderer import debug_view_names  # noqa: PLC0415  (on first use: `view --help` starts no GPU)
+
     return debug_view_names(settings)
 
 

@@ -8,8 +8,8 @@ from pathlib import Path
 from .. import data as data_outputs
 from .. import output
 from ..errors import OutputError, SettingsError
+from ..frame import views as debug_views
 from ..frame.ids import IdTable
-from ..renderer import debug_view_names
 from .common import add_animation_options, add_render_options, apply_camera, camera_request, load, make_renderer, pose_for_args
 
 
@@ -132,7 +132,7 @@ def add_arguments(p) -> None:
                    help="output image, format from the extension: .png, .jpg/.jpeg (tone-mapped), .hdr, .npy (linear radiance) "
                         "(default out/render.png); with --outputs, a folder for the data files")
     p.add_argument("--stats", metavar="FILE.json", help="write per-pass timing, culling and skipped passes of the -o frame as JSON")
-    p.add_argument("--debug-view", metavar="NAME", help="write one internal buffer instead of the image: " + ", ".join(debug_view_names()))
+    p.add_argument("--debug-view", metavar="NAME", help="write one internal buffer instead of the image: " + ", ".join(debug_views.names()))
     p.add_argument("--hdr", metavar="FILE.hdr", help="also write the linear HDR image (Radiance .hdr, or .npy float32)")
     g = p.add_argument_group("render data (docs/data.md)")
     g.add_argument("--outputs", metavar="LIST", help="write these outputs into the -o folder, each lossless (EXR floats, 16-bit PNG "
