@@ -8,11 +8,13 @@ camera that the exporter got wrong (mirrored, a wrong aspect or fov) fails every
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 
+from wgpu_cars.app import cli
 from wgpu_cars.qa.reference import brdf as R
 from wgpu_cars.qa.reference import groundtruth as GT
 from wgpu_cars.qa.truth import export, resolved_settings
@@ -250,3 +252,15 @@ def test_an_invisible_environment_is_the_background_for_camera_rays_and_still_li
     assert np.allclose(full_shown[corner], 0.8, atol=1e-3)
     centre = (4, 6)
     assert abs(float(full_hidden[centre].mean()) - float(full_shown[centre].mean())) < 0.05 * float(full_shown[centre].mean())
+
+
+def test_the_truth_command_writes_the_image_and_its_json(tmp_path, capsys):
+    # the command end to end (its imports run only here: Mitsuba is imported on first use), on the peer scene, tiny
+    out, meta = tmp_path / "t.npy", tmp_path / "t.json"
+    rc = cli.main(["truth", "assets/scenes/peer.toml", "--size", "16x9", "--spp", "2", "--no-cache", "-o", str(out), "--json", str(meta)])
+    assert rc == 0, capsys.readouterr()
+    img = np.load(out)
+    assert img.shape[:2] == (9, 16) and np.isfinite(img).all() and img.max() > 0
+    assert json.loads(meta.read_text())["spp"] == 2
+    assert cli.main(["truth", "assets/scenes/peer.toml", "--spp", "3", "-o", str(out)]) == 2  # odd spp: one line, no traceback
+    assert "Traceback" not in capsys.readouterr().err

@@ -49,8 +49,8 @@ def cmd_truth(args) -> int:
     if args.spp < 2 or args.spp % 2:
         raise SettingsError(f"--spp must be even and at least 2 (two half-sample renders), got {args.spp}")
     settings = resolved_settings(scene, list(args.set))
-    from ..qa.truth import backend  # noqa: PLC0415  Mitsuba: only now
-    from ..qa.truth.render import render  # noqa: PLC0415
+    from . import backend  # noqa: PLC0415  Mitsuba: only now
+    from .render import render  # noqa: PLC0415
 
     print(f"truth: {backend.describe()}", flush=True)
     ts = export(scene, settings, args.size)
