@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .errors import warn
 from .gpu import bindings as B
 from .gpu.uniforms import Struct
 from .scene.material import DATA_SLOTS, EXT_SLOTS
@@ -110,7 +111,16 @@ def ext_index(deformed: bool, ext_maps: int, max_bind_groups: int) -> int | None
     if not ext_maps:
         return None
     index = EXT_GROUP_INDEX + 1 if deformed else EXT_GROUP_INDEX
-    return index if index < max_bind_groups else None
+    if index < max_bind_groups:
+        return index
+    if max_bind_groups not in _WARNED_GROUPS:  # once per device limit, not per frame
+        _WARNED_GROUPS.add(max_bind_groups)
+        warn(f"the device has {max_bind_groups} bind groups: skinned and morphed parts are drawn without their glTF "
+             "extension maps (clear coat, sheen, specular, transmission maps), which need group 4; their factors apply")
+    return None
+
+
+_WARNED_GROUPS: set = set()
 
 
 def with_ext_group(groups: list, ext_maps: int) -> list:

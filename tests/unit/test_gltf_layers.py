@@ -291,3 +291,12 @@ def test_extension_maps_beyond_the_devices_textures_per_stage_are_left_out_with_
     with pytest.warns(AssetWarning, match=r"car: material 'm': the device binds 1 extension maps .* clearcoat_roughness, "
                                           r"clearcoat_normal, sheen_color left out"):
         assert cache._fit_ext_maps(model, mat, bits) == EXT_MAP["clearcoat"]
+
+
+def test_a_deformed_draws_extension_maps_go_to_group_4_or_are_left_out_with_one_warning():
+    bits = EXT_MAP["clearcoat"]
+    assert materials.ext_index(False, bits, 4) == 3 and materials.ext_index(True, bits, 8) == 4
+    assert materials.ext_index(True, 0, 8) is None  # no maps: no group
+    materials._WARNED_GROUPS.discard(4)
+    with pytest.warns(AssetWarning, match=r"the device has 4 bind groups: skinned and morphed parts are drawn without"):
+        assert materials.ext_index(True, bits, 4) is None
