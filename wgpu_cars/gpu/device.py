@@ -263,11 +263,13 @@ def get_gpu() -> GPU:
     available = set(adapter.features)
     features = [f for f in WANTED_FEATURES if f in available]
     # Ask for the adapter's real limits for the few we push (large shadow maps,
-    # many storage buffers); everything else stays at WebGPU defaults.
+    # many storage buffers; the G-buffer's extension layers and the transparent pass's extension maps: colour bytes
+    # per sample and textures per stage); everything else stays at WebGPU defaults.
     limits = {}
     # (the data pass packs its targets into render passes of at most max-color-attachment-bytes-per-sample)
     for key in ("max-texture-dimension-2d", "max-texture-array-layers", "max-storage-buffer-binding-size", "max-buffer-size",
-                "max-color-attachment-bytes-per-sample"):
+                "max-color-attachment-bytes-per-sample", "max-sampled-textures-per-shader-stage", "max-samplers-per-shader-stage",
+                "max-bind-groups"):  # (group 4: the extension maps of a skinned or morphed part, materials.ext_index)
         if key in adapter.limits:
             limits[key] = adapter.limits[key]
     try:

@@ -40,7 +40,7 @@ from ..gpu import vertex
 from ..gpu.deform import STATIC, Deformation, variant
 from ..gpu.pipelines import RenderProgram, freeze
 from ..gpu.uploads import StreamBuffer
-from ..materials import MATERIAL_GROUP
+from ..materials import MATERIAL_GROUP, ext_flags, layer_flags
 from ..vocab import CULL_FACE
 from .base import FRAME_GROUP, Pass, color_attachment
 
@@ -75,6 +75,7 @@ def program(targets: tuple, motion: bool, alpha: int = 0, blended: bool = False,
     skinned or morphed part's variant, gpu/deform.py, drawn through the G-buffer's deformed vertex path)."""
     flags = {TARGETS[t][3]: t in targets for t in TARGETS}
     flags.update(MOTION_ANY=motion, VERTEX_EXTRAS=extras, EMISSIVE=False, **deform.flags())
+    flags.update(**layer_flags(0), **ext_flags(0))  # the material extensions' layers shade nothing here (materials.py)
     return RenderProgram.create(
         "passes/data.wgsl",
         deform.groups([FRAME_GROUP, CLIP_GROUP if motion else None, MATERIAL_GROUP]),

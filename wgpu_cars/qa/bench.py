@@ -53,7 +53,7 @@ from ..scene import Camera, Material, Model, Scene, transform
 from ..scene import primitives as P
 from ..scene.builtin import cone_model, default_environment
 from ..settings import PRESETS
-from . import floor, ibl_accuracy, peer, skinning_bench, startup
+from . import floor, ibl_accuracy, material_bench, peer, skinning_bench, startup
 from .reference import groundtruth as GT
 from .reference.ibl import brdf_lut
 from .reference.tonemap import tonemap_pass
@@ -807,6 +807,8 @@ def cmd_bench(args) -> int:
         return cmd_peer(args)
     if args.startup:
         return cmd_startup(args)
+    if args.materials:
+        return cmd_materials(args)
     if args.floor:
         return cmd_floor(args)
     if args.skinning:
@@ -895,6 +897,16 @@ def cmd_floor(args) -> int:
     return 0
 
 
+def cmd_materials(args) -> int:
+    """bench --materials: each glTF material extension's cost, used and unused (wgpu_cars/qa/material_bench.py)."""
+    report = material_bench.run(args.size or ((640, 360) if args.quick else (960, 540)), frames=args.frames or (3 if args.quick else 5),
+                                log=lambda s: print(s, flush=True))
+    print("\n" + material_bench.format_table(report))
+    if args.json:
+        print(f"wrote {output.write_json(args.json, report)}")
+    return 0
+
+
 def cmd_startup(args) -> int:
     """bench --startup: cold starts of `wgpu-cars render` as new processes (wgpu_cars/qa/startup.py)."""
     report = startup.run(args.scene, args.size or (1280, 720), runs=args.frames or 5, log=lambda s: print(s, flush=True))
@@ -933,6 +945,8 @@ def add_arguments(p) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="--floor, --peer: settings of the measured frame instead of the defaults and high (repeatable)")
     p.add_argument("--rounds", type=int, default=5, help="--floor: interleaved rounds of the unit-cost microbenchmarks (default 5)")
+    p.add_argument("--materials", action="store_true",
+                   help="the glTF material extensions' costs: each used, and unused (in the scene, out of view), alternated with a base")
     p.add_argument("--startup", action="store_true",
                    help="cold starts: `wgpu-cars render` as new processes, command to PNG, with the phases (--frames: runs, default 5)")
     p.add_argument("--skinning", action="store_true",
