@@ -145,11 +145,15 @@ fn fis_specular(n: vec3f, v: vec3f, roughness_in: f32, n_dot_v: f32, f0: vec3f, 
 // the diffuse and the multiple-scattering terms stay the split sum's.
 // fpx: the pixel (the rotation of the FIS sequence). Returns radiance before ambient occlusion.
 fn ambient_ibl(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32, specular: f32, fpx: vec2f) -> vec3f {
+    return ambient_ibl_f0(n, v, albedo, roughness, metallic, f0_from(albedo, metallic, specular), fpx);
+}
+
+// The same with F0 given (a tinted one: KHR_materials_specular, common/shading.wgsl's layers).
+fn ambient_ibl_f0(n: vec3f, v: vec3f, albedo: vec3f, roughness: f32, metallic: f32, f0: vec3f, fpx: vec2f) -> vec3f {
     let n_dot_v = clamp(dot(n, v), MIN_N_DOT_V, 1.0);
     let rot = u_ibl_shade.rotation;
     let intensity = u_ibl_shade.intensity;
     let ab = textureSampleLevel(t_brdf_lut, smp_ibl, vec2f(n_dot_v, roughness), 0.0).rg;
-    let f0 = f0_from(albedo, metallic, specular);
     let irradiance = textureSampleLevel(t_irradiance, smp_ibl, env_rotate(n, rot), 0.0).rgb * intensity;
     let fss_ess = f0 * ab.x + ab.y;
 #if IBL_FIS

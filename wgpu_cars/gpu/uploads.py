@@ -19,9 +19,11 @@ import numpy as np
 import wgpu
 
 from .. import limits, materials
-from ..materials import MATERIAL_GROUP, MaterialFeatures
-from ..scene.material import DATA_SLOTS, SRGB_SLOTS
+from ..errors import warn
+from ..materials import MATERIAL_GROUP, MaterialFeatures, ext_group
+from ..scene.material import DATA_SLOTS, EXT_SLOTS, SRGB_SLOTS
 from ..scene.mesh import VERTEX_FLOATS
+from ..vocab import EXT_MAP
 from . import bindings as B
 from . import textures as T
 
@@ -35,6 +37,7 @@ _DEFAULTS = {
     "ao": (255, 255, 255, 255),
     "specular": (255, 255, 255, 255),
 }
+_DEFAULTS.update({s: (255, 255, 255, 255) for s in EXT_SLOTS})  # never bound: a missing extension map is no binding
 
 
 class TextureCache:
@@ -82,6 +85,7 @@ class ModelGPU:
     material_features: list  # per material: MaterialFeatures (pipeline constants and state)
     material_emits: list
     extras_buffer: object = None  # the second vertex stream (colour, uv1), or None: the model has neither
+    material_ext_groups: list = None  # per material: its group 3 (the glTF extensions' maps), or None without any
 
     @property
     def extras(self) -> bool:
@@ -141,13 +145,52 @@ class ModelCache:
         if any(sm.mesh.has_extras for sm in model.submeshes):  # decided per model: one stream for all its sub-meshes
             xdata = np.concatenate([sm.mesh.extras() for sm in model.submeshes])
             xbuf = dev.create_buffer_with_data(label=f"{model.name}:extras", data=xdata.tobytes(), usage=wgpu.BufferUsage.VERTEX)
-        groups, features, emits = [], [], []
+        groups, features, emits, ext = [], [], [], []
         for mi, mat in enumerate(model.materials):
             group, maps = self._material_group(model, mi, mat)
             groups.append(group)
-            features.append(MaterialFeatures.of(mat, maps))
+            feat = MaterialFeatures.of(mat, maps)
+            feat = feat._replace(ext_maps=self._fit_ext_maps(model, mat, feat.ext_maps))
+            features.append(feat)
+            ext.append(self._ext_group(mat, feat.ext_maps))
             emits.append(mat.emits)
-        return ModelGPU(vbuf, ibuf, subs, groups, features, emits, xbuf)
+        return ModelGPU(vbuf, ibuf, subs, groups, features, emits, xbuf, ext)
+
+    # what the passes that draw materials bind besides group 3, at most: the transparent pass's group 1 (8 textures
+    # with the backdrop, 4 samplers) and the material's group 2 (7 of each)
+    PASS_TEXTURES, PASS_SAMPLERS = 15, 11
+
+    def _fit_ext_maps(self, model, mat, ext_maps: int) -> int:
+        """``ext_maps`` less the maps that would pass the device's textures or samplers per shader stage (WebGPU's
+        default 16 holds one extension map beside the transparent pass's bindings; lavapipe's 37 / 32 hold all):
+        the last ones in EXT_SLOTS order are left out, with one warning."""
+        limits = getattr(self.device, "limits", {}) or {}
+        room = min(int(limits.get("max-sampled-textures-per-shader-stage", 16)) - self.PASS_TEXTURES,
+                   int(limits.get("max-samplers-per-shader-stage", 16)) - self.PASS_SAMPLERS)
+        slots = [s for s in EXT_SLOTS if ext_maps & EXT_MAP[s]]
+        if len(slots) <= room:
+            return ext_maps
+        dropped = slots[max(room, 0):]
+        warn(f"{model.name}: material {mat.name!r}: the device binds {max(room, 0)} extension maps beside the passes' own "
+             f"textures; {', '.join(dropped)} left out (their factors still apply)")
+        for slot in dropped:
+            ext_maps &= ~EXT_MAP[slot]
+        return ext_maps
+
+    def _ext_group(self, mat, ext_maps: int):
+        """Group 3: the extension maps of ``mat`` (EXT_MAP bits ``ext_maps``), each with its own sampler; None without."""
+        spec = ext_group(ext_maps)
+        if spec is None:
+            return None
+        res = {}
+        for b in spec.bindings:
+            slot = b.name.split("_", 1)[1]
+            ref = mat.textures[slot]
+            if b.kind == "texture":
+                res[b.name] = self.textures.get(ref.key, ref.image, slot in SRGB_SLOTS).create_view()
+            else:
+                res[b.name] = T.material_sampler(self.device, ref.sampler, self.anisotropy)
+        return spec.create(self.device, res)
 
     def _material_group(self, model, index, mat):
         dev = self.device
@@ -254,6 +297,8 @@ def _usage(desc) -> int:
         usage |= wgpu.TextureUsage.TEXTURE_BINDING
     if "storage" in desc.usage:
         usage |= wgpu.TextureUsage.STORAGE_BINDING
+    if "copy_dst" in desc.usage:
+        usage |= wgpu.TextureUsage.COPY_DST
     return usage
 
 
