@@ -87,18 +87,18 @@ fn local_light(i: u32, p: vec3f, b: BrdfSurface) -> vec3f {
     return surface_brdf(b, l) * (u_lights.lights[i].color * atten);
 }
 
-// Ambient term, times the material's AO: split-sum IBL from the environment,
-// or the constant ambient when the scene has none.
-fn ambient_light(n: vec3f, v: vec3f, s: Surface) -> vec3f {
+// Ambient term, times the material's AO: IBL from the environment (the split sum, or with IBL_FIS filtered
+// importance sampling; fpx: the pixel), or the constant ambient when the scene has none.
+fn ambient_light(n: vec3f, v: vec3f, s: Surface, fpx: vec2f) -> vec3f {
 #if LAYERED
 #if IBL
-    return layered_ambient(g_layers, ambient_ibl_f0(n, v, s.albedo, s.roughness, s.metallic, g_layers.f0), n, v, s) * s.ao;
+    return layered_ambient(g_layers, ambient_ibl_f0(n, v, s.albedo, s.roughness, s.metallic, g_layers.f0, fpx), n, v, s) * s.ao;
 #else
     return layered_ambient(g_layers, u_lighting.ambient * s.albedo, n, v, s) * s.ao;
 #endif
 #else
 #if IBL
-    return ambient_ibl(n, v, s.albedo, s.roughness, s.metallic, s.specular) * s.ao;
+    return ambient_ibl(n, v, s.albedo, s.roughness, s.metallic, s.specular, fpx) * s.ao;
 #else
     return u_lighting.ambient * s.albedo * s.ao;
 #endif

@@ -109,12 +109,13 @@ fn fs_main(in: SurfaceVsOut, @builtin(front_facing) front: bool) -> @location(0)
     let view_dist = -(u_frame.view * vec4f(p, 0.0)).z;
     let d = direct_light(p, n, bs, view_dist, in.position.xy);
 #if TRANSMISSION
-    var color = d.color + ambient_light(n, v, s_ambient) + (m.emissive + transmitted(m, s, n, v, p, in) * t) * layer_emission_scale(g_layers);
+    var color = d.color + ambient_light(n, v, s_ambient, in.position.xy) + (m.emissive + transmitted(m, s, n, v, p, in) * t)
+        * layer_emission_scale(g_layers);
 #else
 #if LAYERED
-    var color = d.color + ambient_light(n, v, s) + m.emissive * layer_emission_scale(g_layers);
+    var color = d.color + ambient_light(n, v, s, in.position.xy) + m.emissive * layer_emission_scale(g_layers);
 #else
-    var color = d.color + ambient_light(n, v, s) + m.emissive;
+    var color = d.color + ambient_light(n, v, s, in.position.xy) + m.emissive;
 #endif
 #endif
     // unlit materials: the base colour is the radiance

@@ -77,10 +77,13 @@ def test_every_pass_module_lists_its_variants():
     assert {cls.__name__ for cls in PASSES} <= covered  # every pass of the frame is validated
     empty = [k for k, v in validate.pass_programs().items() if not v]
     assert not empty, f"pass classes whose variants() is empty: {empty}"
-    # lighting: every combination of the 7 flags, both models, every shadow filter; and each glTF extension layer
+    # lighting: every combination of the 7 flags with the split sum, both models, every shadow filter; each glTF
+    # extension layer; and ibl.mode = fis
     lighting = GROUPS["lighting.LightingPass"]
     layer_flags = ("LAYERED", "CLEARCOAT", "SHEEN", "SPECULAR_COLOR")
-    assert len({tuple(f for f in p.flags if f[0] not in layer_flags) for p in lighting}) == 2**7
+    assert len({tuple(f for f in p.flags if f[0] not in layer_flags) for p in lighting if not dict(p.flags)["IBL_FIS"]}) == 2**7
+    assert any(dict(p.flags)["IBL_FIS"] for p in lighting)
+    assert any(dict(p.flags)["IBL_FIS"] for p in GROUPS["transparent.TransparentPass"])
     for flag in layer_flags[1:]:
         assert any(dict(p.flags)[flag] for p in lighting), flag
         assert any(dict(p.flags)[flag] for p in GROUPS["gbuffer.GBufferPass"]), flag

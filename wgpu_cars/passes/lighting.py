@@ -13,6 +13,7 @@ from ..frame import resources as R
 from ..frame.graph import TextureDesc
 from ..gpu import bindings as B
 from ..gpu.pipelines import RenderProgram
+from ..limits import IBL_MAX_SAMPLES
 from ..materials import GBUFFER_LAYER_BITS, GBUFFER_LAYERS, layer_flags
 from ..vocab import LAYER, LIGHTING_MODEL, OUTPUT_MODE, SHADOW_FILTER
 from .base import FRAME_GROUP, Pass, color_attachment
@@ -43,11 +44,12 @@ def group(v: Variant, layers: int = 0) -> B.BindGroupSpec:
 
 
 def program(model: str, v: Variant, output_mode: str = "lit", shadow_filter: str = "poisson", half_ao: bool = True,
-            multiscatter: bool = True, cascaded: bool = False, layers: int = 0) -> RenderProgram:
-    """``layers``: the G-buffer's layer targets this frame (LAYER bits), each a binding and its shading."""
+            multiscatter: bool = True, cascaded: bool = False, layers: int = 0, ibl_samples: int = 16) -> RenderProgram:
+    """``layers``: the G-buffer's layer targets this frame (LAYER bits), each a binding and its shading;
+    ``ibl_samples``: ibl.samples (with ``v.fis``)."""
     layers &= GBUFFER_LAYER_BITS
     constants = {"LIGHTING_MODEL": LIGHTING_MODEL[model], "OUTPUT_MODE": OUTPUT_MODE[output_mode],
-                 **shading_constants(v, shadow_filter, cascaded, multiscatter)}
+                 **shading_constants(v, shadow_filter, cascaded, multiscatter, ibl_samples)}
     if v.ssao:
         constants["HALF_RES_AO"] = half_ao
     flags = layer_flags(layers)
@@ -90,6 +92,12 @@ class LightingPass(Pass):
         out += [program("pbr", Variant(dir_shadows=True), o, cascaded=c) for o in OUTPUT_MODE for c in (False, True)]
         out += [program("pbr", Variant(ssao=True), "lit", half_ao=h) for h in (False, True)]
         out += [program(m, Variant(ibl=True), "lit", multiscatter=ms) for m in LIGHTING_MODEL for ms in (False, True)]
+        # ibl.mode = fis: the IBL programs with the sampled specular, at the ends of ibl.samples' range; with the layers
+        fis = (Variant(ibl=True, fis=True), Variant(True, True, True, True, True, True, True, True))
+        out += [program(m, v, "lit", multiscatter=ms, ibl_samples=n) for m in LIGHTING_MODEL for v in fis for ms in (False, True)
+                for n in (1, 16, IBL_MAX_SAMPLES)]
+        out += [program(m, Variant(emissive=True, dir_shadows=True, ibl=True, fis=True), "lit", layers=GBUFFER_LAYER_BITS)
+                for m in LIGHTING_MODEL]
         # the layers: each alone and all together, with IBL, emission and shadows (their ambient, emission and light
         # terms) and with none of them (the constant ambient), both models
         for layers in [LAYER[n] for n in GBUFFER_LAYERS] + [GBUFFER_LAYER_BITS]:
@@ -106,7 +114,7 @@ class LightingPass(Pass):
         mode = frame.output_mode if (v.dir_shadows or frame.output_mode not in ("shadow_factor", "cascades")) else "lit"
         layers = sum(LAYER[n] for n, rid in LAYER_INPUTS.items() if ctx.has(rid)) if lit else 0
         prog = program(s.lighting.model, v, mode, s.shadows.filter, s.ssao.resolution == "half", s.ibl.multiscatter,
-                       v.dir_shadows and frame.shadows.cascaded, layers)
+                       v.dir_shadows and frame.shadows.cascaded, layers, s.ibl.samples)
         targets = [color_attachment(ctx.view(R.HDR), (*frame.background, 1.0))]
         if v.bright:
             targets.append(color_attachment(ctx.view(R.BRIGHT), (0.0, 0.0, 0.0, 1.0)))

@@ -55,6 +55,7 @@ from ..gpu import vertex
 from ..gpu.deform import STATIC, Deformation
 from ..gpu.pipelines import RenderProgram, freeze
 from ..gpu.uploads import StreamBuffer
+from ..limits import IBL_MAX_SAMPLES
 from ..materials import MATERIAL_GROUP, ext_flags, ext_index, forward, layer_flags, with_ext_group
 from ..scene.material import EXT_SLOTS
 from ..vocab import CULL_FACE, EXT_MAP, LAYER, LIGHTING_MODEL, SHADOW_FILTER
@@ -86,13 +87,13 @@ def group(v: Variant, transmission: bool = False) -> B.BindGroupSpec:
 
 def program(v: Variant, model: str = "pbr", maps: int = 0, cull: str = "back", extras: bool = False, shadow_filter: str = "poisson",
             cascaded: bool = False, multiscatter: bool = True, specular_aa: bool = True, front_face: str = "ccw", layers: int = 0,
-            ext_maps: int = 0, deform: Deformation = STATIC) -> RenderProgram:
+            ext_maps: int = 0, deform: Deformation = STATIC, ibl_samples: int = 16) -> RenderProgram:
     """``v``: which shadow maps and IBL maps it binds (the lighting pass's Variant, without G-buffer inputs);
     ``maps``, ``cull`` (none for double-sided materials), ``extras``, ``front_face`` and ``deform`` as for the G-buffer;
     ``layers`` and ``ext_maps``: the material's glTF extension layers (LAYER bits; transmission only with the backdrop)
     and maps (their group after the deform group: materials.ext_index)."""
     constants = {"LIGHTING_MODEL": LIGHTING_MODEL[model], "MAPS": maps, "SPECULAR_AA": specular_aa,
-                 **shading_constants(v, shadow_filter, cascaded, multiscatter)}
+                 **shading_constants(v, shadow_filter, cascaded, multiscatter, ibl_samples)}
     transmission = bool(layers & LAYER["transmission"])
     flags = layer_flags(layers)
     flags["LAYERED"] = flags["LAYERED"] or transmission  # transmission shades through the layers' F0 (layers.wgsl)
@@ -212,6 +213,8 @@ class TransparentPass(Pass):
         out = [program(v, m) for m in LIGHTING_MODEL for v in Variant.all() if not (v.emissive or v.ssao or v.bright)]
         out += [program(Variant(dir_shadows=True), "pbr", shadow_filter=f, cascaded=c) for f in SHADOW_FILTER for c in (False, True)]
         out += [program(Variant(ibl=True), "pbr", multiscatter=False)]
+        out += [program(Variant(dir_shadows=True, point_shadows=True, spot_shadows=True, ibl=True, fis=True), m, multiscatter=ms,
+                        ibl_samples=n) for m in LIGHTING_MODEL for ms in (False, True) for n in (1, 16, IBL_MAX_SAMPLES)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", maps, cull, x, specular_aa=aa)
                 for maps in (0, 255, 511, 256 | 64 | 7) for cull in CULL_FACE for x in (False, True) for aa in (False, True)]
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", cull=c, front_face="cw") for c in CULL_FACE]  # mirrored instances
@@ -225,6 +228,8 @@ class TransparentPass(Pass):
                 for maps in (0, 511) for x in (False, True)]  # skinned and morphed surfaces
         out += [program(Variant(dir_shadows=True, ibl=True), "pbr", 511, extras=True, layers=sum(LAYER[n] for n in LAYER), ext_maps=every,
                         deform=d) for d in Deformation.all()]  # ... with the extensions' maps (group 4)
+        # ibl.mode = fis with every layer (transmission's ambient too)
+        out += [program(Variant(dir_shadows=True, ibl=True, fis=True), m, 511, layers=sum(LAYER[n] for n in LAYER)) for m in LIGHTING_MODEL]
         return out
 
     def upload(self, f, todo: TransparentDraws):
@@ -265,7 +270,7 @@ class TransparentPass(Pass):
             if key != current:
                 rp.set_pipeline(program(v, s.lighting.model, *key[:3], s.shadows.filter, v.dir_shadows and f.shadows.cascaded,
                                         s.ibl.multiscatter, s.lighting.specular_aa, "cw" if key[3] else "ccw", key[4],
-                                        key[5], dv).pipeline(dev))
+                                        key[5], dv, s.ibl.samples).pipeline(dev))
                 current = key
             gm.bind_vertices(rp, todo.buffer, d.first, d.count)
             rp.set_bind_group(2, gm.material_groups[sm.material])
