@@ -106,7 +106,10 @@ def interrupt_when(cmd, cwd: Path, ready, timeout: float = 120.0):
     """Start ``cmd`` in its own process group; once ``ready()`` (or after ``timeout``), SIGINT the whole group as a
     terminal's Ctrl-C does; return (exit status, stdout, stderr)."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    p = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env)
+    # SIGINT at its default in the child, as in a terminal: a test run started in the background of a shell (`make
+    # test &`) has it ignored, and an ignored signal stays ignored across exec
+    p = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True, env=env,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.monotonic()
     while p.poll() is None and not ready() and time.monotonic() - t0 < timeout:
         time.sleep(0.01)
