@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from wgpu_cars.gpu import shaders
+from wgpu_cars.materials import layer_flags
 from wgpu_cars.qa import stress
 from wgpu_cars.renderer import Renderer
 
@@ -83,7 +84,7 @@ def test_the_production_variant_hides_the_planted_nan(gpu, tmp_path, monkeypatch
 def test_strict_variant_is_compiled_only_inside_the_stress_block():
     src = lambda: shaders.load("passes/lighting.wgsl", {"EMISSIVE": False, "SHADOWS": False, "DIR_SHADOWS": False,  # noqa: E731
                                                         "POINT_SHADOWS": False, "SPOT_SHADOWS": False, "SSAO": False, "IBL": False,
-                                                        "BRIGHT": False}).text
+                                                        "BRIGHT": False, **layer_flags(0)}).text
     production = src()
     assert "o[i] = clamp(x, 0.0, HALF_MAX);" in production and "s[i] = min(c[i], HALF_MAX);" not in production
     key = shaders.variant_key()

@@ -495,7 +495,8 @@ class _Triangles:
         mat_bg = materials.MATERIAL_GROUP.create(dev, mat)
         frame_bg = FRAME_GROUP.create(dev, {"u_frame": frame_buf})
         bare = RenderProgram.create("passes/floor_vertex.wgsl", [FRAME_GROUP, None, materials.MATERIAL_GROUP],
-                                    flags={"EMISSIVE": False, "VERTEX_EXTRAS": False}, constants={"MAPS": 0},
+                                    flags={"EMISSIVE": False, "VERTEX_EXTRAS": False, **materials.layer_flags(0),
+                                           **materials.ext_flags(0)}, constants={"MAPS": 0},
                                     targets=["rgba16float"], depth_format="depth32float", depth_write=True, depth_compare="greater",
                                     cull_mode="back", vertex_buffers=vertex.layouts(), prelude=vertex.wgsl())
         progs = {"triangle": bare, "triangle, G-buffer program": gbuffer.program(False, "back", True, 0, 0)}
