@@ -2,6 +2,10 @@
 bit; the second process reads instead of building; a corrupt entry is one warning and rebuilt; another version of the
 code is another key; the switch turns it off."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -66,3 +70,15 @@ def test_another_version_of_the_code_is_another_key_and_the_switch_turns_it_off(
     assert memo.entry_name("x") != key
     monkeypatch.setenv(memo.ENV, "0")
     assert memo.cached("y", lambda: {"a": np.ones(3)})["a"].sum() == 3 and not cache_home.exists()
+
+
+def test_a_process_that_imports_only_the_scene_uses_the_cache(cache_home, tmp_path):
+    # the store plugs in through wgpu_cars.cache: a process that builds the built-in scene before anything imports the
+    # cache (the command line since its imports went lazy) must still read and write the entries
+    code = ("from wgpu_cars.scene import builtin, memo\n"
+            "builtin._car_geometry(builtin.CARS[1], (0.2,))\n"
+            "print(memo._store is not None)\n")
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env).stdout
+    assert out.split() == ["True"]
+    assert len(list(cache_home.glob("*.npz"))) == 1
