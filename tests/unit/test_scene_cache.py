@@ -72,10 +72,10 @@ def test_another_version_of_the_code_is_another_key_and_the_switch_turns_it_off(
     assert memo.cached("y", lambda: {"a": np.ones(3)})["a"].sum() == 3 and not cache_home.exists()
 
 
-def test_a_process_that_imports_only_the_scene_uses_the_cache(cache_home, tmp_path):
-    # the store plugs in through wgpu_cars.cache: a process that builds the built-in scene before anything imports the
-    # cache (the command line since its imports went lazy) must still read and write the entries
-    code = ("from wgpu_cars.scene import builtin, memo\n"
+def test_the_command_lines_scene_uses_the_cache(cache_home, tmp_path):
+    # the store plugs in through wgpu_cars.cache: the command line builds the built-in scene (app/common.py load) before
+    # it imports the renderer (its imports are lazy), so app/common.py must plug it in itself
+    code = ("from wgpu_cars.app import common  # noqa\nfrom wgpu_cars.scene import builtin, memo\n"
             "builtin._car_geometry(builtin.CARS[1], (0.2,))\n"
             "print(memo._store is not None)\n")
     env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path)}

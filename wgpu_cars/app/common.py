@@ -6,6 +6,7 @@ import argparse
 import math
 import re
 
+from .. import cache  # noqa: F401  (plugs the built-in scene's disk cache into scene/memo.py before load() builds it)
 from ..errors import SettingsError
 from ..limits import MAX_COORDINATE, MAX_SIZE
 from ..progress import FractionBar

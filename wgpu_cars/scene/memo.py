@@ -67,11 +67,9 @@ def set_store(store) -> None:
 
 def cached(what: str, build) -> dict:
     """``build()`` (a dict of arrays), or the same arrays from the disk cache when it made them with this code."""
-    if not enabled():
+    if _store is None or not enabled():
         return build()
-    if _store is None:  # the store plugs itself in when wgpu_cars.cache is imported: do it now, whoever asks first
-        from .. import cache  # noqa: F401, PLC0415  (the cache's conventions live there; it imports this module)
-    return _store(what, build) if _store is not None else build()
+    return _store(what, build)
 
 
 MESH_ARRAYS = ("positions", "normals", "uvs", "tangents", "bitangents", "indices", "colors", "uvs1")
