@@ -197,7 +197,8 @@ class DataPass(Pass):
                 if blended and not first:
                     continue  # the G-buffer does not draw it: the transparent pass does (layer "first" counts it)
                 perms.add((0 if blended else f.alpha, blended, f.maps, f.double_sided, gm.extras, b.mirrored, variant(frame, b)))
-        for gi, group in enumerate(pack_targets(targets, limit)):
+        groups = pack_targets(targets, limit)
+        for gi, group in enumerate(groups):
             colors = [color_attachment(ctx.view(t)) for t in group]
             rp = ctx.begin_render_pass(
                 label=f"data {gi}",
@@ -217,10 +218,11 @@ class DataPass(Pass):
                 draws += self._draw(rp, frame, perm, blend_mode)
             rp.end()
             ctx.stats[f"draws_{gi}" if gi else "draws"] = draws
-        ctx.stats["render_passes"] = len(pack_targets(targets, limit))
+        ctx.stats["render_passes"] = len(groups)
 
     def _draw(self, rp, frame, perm, blend_mode: bool) -> int:
         alpha, blended, maps, double_sided, extras, mirrored, dv = perm
+        slot = len(vertex.layouts(extras=extras, skin=dv.skin))  # the id stream: after the model's streams
         draws = 0
         for bi, b in enumerate(frame.main_draws.batches):
             if not b.instance_count or b.mirrored != mirrored or variant(frame, b) != dv:
@@ -237,7 +239,6 @@ class DataPass(Pass):
                 if not bound:
                     gm.bind_vertices(rp, frame.instance_buffer, b.first_instance, b.instance_count)
                     bound = True
-                slot = len(vertex.layouts(extras=extras, skin=dv.skin))
                 off = self._offsets[(bi, si)] * STREAM_STRIDE
                 rp.set_vertex_buffer(slot, self.stream_buffer, off, b.instance_count * STREAM_STRIDE)
                 rp.set_bind_group(2, gm.material_groups[sm.material])
