@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from fixtures.rays import pixel_rays
 
 from wgpu_cars.app import cli
 from wgpu_cars.qa.reference import brdf as R
@@ -21,7 +22,6 @@ from wgpu_cars.qa.truth import export, resolved_settings
 from wgpu_cars.qa.truth.render import render
 from wgpu_cars.scene import Camera, Material, Model, Scene, transform
 from wgpu_cars.scene import primitives as P
-from wgpu_cars.scene.camera import look_at_basis
 from wgpu_cars.scene.environment import Environment, procedural_sky
 from wgpu_cars.scene.lights import Light
 
@@ -31,17 +31,6 @@ BLACK = (0.0, 0.0, 0.0)
 def _truth(scene, size, spp=16, settings=None, max_depth=1):
     ts = export(scene, resolved_settings(scene, settings), size)
     return render(ts, spp=spp, max_depth=max_depth, use_cache=False), ts
-
-
-def pixel_rays(cam: Camera, size):
-    """(H, W, 3) unit directions through pixel centres (row 0 at the top), from the raster's camera basis."""
-    w, h = size
-    r, u, b = look_at_basis(cam.position, cam.target, cam.up)
-    t = math.tan(math.radians(cam.fov_y) * 0.5)
-    x = (2.0 * (np.arange(w) + 0.5) / w - 1.0) * t * w / h
-    y = (1.0 - 2.0 * (np.arange(h) + 0.5) / h) * t
-    d = x[None, :, None] * r + y[:, None, None] * u - b
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 def lambert_plane_scene(light, specular=0.0, roughness=1.0, albedo=(0.7, 0.5, 0.3)):

@@ -7,10 +7,9 @@ this also checks that split from the other side. Transmission is the truth's fal
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
+from fixtures.rays import pixel_rays
 
 from wgpu_cars.qa.reference import brdf as R
 from wgpu_cars.qa.truth import export, resolved_settings
@@ -18,7 +17,6 @@ from wgpu_cars.qa.truth.export import ALPHA
 from wgpu_cars.qa.truth.render import render
 from wgpu_cars.scene import Camera, Material, Model, Scene, transform
 from wgpu_cars.scene import primitives as P
-from wgpu_cars.scene.camera import look_at_basis
 from wgpu_cars.scene.lights import Light
 from wgpu_cars.scene.material import Clearcoat, Sheen, SpecularColor, Transmission
 
@@ -26,16 +24,6 @@ BLACK = (0.0, 0.0, 0.0)
 SIZE = (48, 32)
 LIGHT = Light("directional", intensity=3.0, direction=(-0.3, -0.8, -0.4))
 GLINT = Light("directional", intensity=3.0, direction=(0.0, -0.6, 0.8))  # its highlight at the middle of the view
-
-
-def pixel_rays(cam: Camera, size):
-    w, h = size
-    r, u, b = look_at_basis(cam.position, cam.target, cam.up)
-    t = math.tan(math.radians(cam.fov_y) * 0.5)
-    x = (2.0 * (np.arange(w) + 0.5) / w - 1.0) * t * w / h
-    y = (1.0 - 2.0 * (np.arange(h) + 0.5) / h) * t
-    d = x[None, :, None] * r + y[:, None, None] * u - b
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 def plane_scene(mat, light=LIGHT):
